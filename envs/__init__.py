@@ -1,0 +1,5 @@
+"""Gymnasium environments of sb3-adelta (installed as ``sb3_adelta.envs``; numpy + gymnasium only)."""
+
+from .pendulum import PendulumEnv, PendulumVectorEnv
+
+__all__ = ["PendulumEnv", "PendulumVectorEnv"]

@@ -1,0 +1,463 @@
+"""Inverted pendulum on a cart (Wang, Tanaka & Griffin 1996), as used by LSPI and the thesis §5.1.
+
+The physics is written once, as batched numpy functions of state arrays; the single env
+(:class:`PendulumEnv`) and the native vector env (:class:`PendulumVectorEnv`) both call
+:func:`pendulum_transition`. The adaptive-delta and 3-action front ends registered by
+``sb3_adelta`` are wrappers around these envs (same physics, different action front end).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+import gymnasium as gym
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from ._render import Canvas
+
+__all__ = [
+    "GRAVITY",
+    "POLE_MASS",
+    "CART_MASS",
+    "POLE_LENGTH",
+    "ALPHA",
+    "angular_acceleration",
+    "rk4_step",
+    "pendulum_transition",
+    "PendulumEnv",
+    "PendulumVectorEnv",
+]
+
+# Constants of Wang et al. (1996) / Lagoudakis & Parr (2003), named as in the thesis §5.1.
+GRAVITY = 9.8  # g, m/s^2
+POLE_MASS = 2.0  # m, kg
+CART_MASS = 8.0  # M, kg
+POLE_LENGTH = 0.5  # l, m (used as is, not halved)
+ALPHA = 1.0 / (POLE_MASS + CART_MASS)  # α = 1 / (m + M)
+_AML = ALPHA * POLE_MASS * POLE_LENGTH  # α m l
+FALL_ANGLE = math.pi / 2  # |θ| beyond this ends the episode
+
+
+def angular_acceleration(theta: NDArray, theta_dot: NDArray, u: NDArray) -> NDArray:
+    """θ̈ = (g sin θ − α m l θ̇² sin(2θ)/2 − α cos θ · u) / (4l/3 − α m l cos² θ)."""
+    return _angular_acceleration(theta, theta_dot, ALPHA * u)
+
+
+def _angular_acceleration(theta: NDArray, theta_dot: NDArray, alpha_u: NDArray) -> NDArray:
+    """:func:`angular_acceleration` given α·u (computed once per step, not once per RK4 stage)."""
+    # Written in place on a few temporaries: this runs 4× per step on every row, and numpy's
+    # cost at 1k rows is per operation. sin(2θ)/2 = sin θ cos θ saves a transcendental.
+    sin, cos = np.sin(theta), np.cos(theta)
+    coupling = theta_dot * theta_dot
+    coupling *= _AML
+    coupling *= sin
+    coupling += alpha_u
+    coupling *= cos  # cos θ · (α m l θ̇² sin θ + α u)
+    sin *= GRAVITY
+    sin -= coupling  # numerator
+    cos *= cos
+    cos *= -_AML
+    cos += 4.0 * POLE_LENGTH / 3.0  # denominator 4l/3 − α m l cos² θ
+    sin /= cos
+    return sin
+
+
+def rk4_step(
+    theta: NDArray, theta_dot: NDArray, u: NDArray, dt: float, substeps: int = 1
+) -> tuple[NDArray, NDArray]:
+    """Advance (θ, θ̇) by ``dt`` with ``substeps`` classical RK4 steps, the force u held constant."""
+    h = dt / substeps
+    alpha_u = ALPHA * u
+    for _ in range(substeps):  # a handful of substeps, each vectorised over the whole batch
+        # state derivative is (θ̇, θ̈): the k*_t are velocities, the k*_w accelerations
+        k1_w = _angular_acceleration(theta, theta_dot, alpha_u)
+        k2_t = theta_dot + (0.5 * h) * k1_w
+        k2_w = _angular_acceleration(theta + (0.5 * h) * theta_dot, k2_t, alpha_u)
+        k3_t = theta_dot + (0.5 * h) * k2_w
+        k3_w = _angular_acceleration(theta + (0.5 * h) * k2_t, k3_t, alpha_u)
+        k4_t = theta_dot + h * k3_w
+        k4_w = _angular_acceleration(theta + h * k3_t, k4_t, alpha_u)
+        k2_t += k3_t
+        k2_t *= 2.0
+        k2_t += theta_dot
+        k2_t += k4_t
+        k2_w += k3_w
+        k2_w *= 2.0
+        k2_w += k1_w
+        k2_w += k4_w
+        theta = theta + (h / 6.0) * k2_t
+        theta_dot = theta_dot + (h / 6.0) * k2_w
+    return theta, theta_dot
+
+
+def pendulum_transition(
+    theta: NDArray,
+    theta_dot: NDArray,
+    u: NDArray,
+    dt: float,
+    substeps: int,
+    reward: Literal["thesis", "lspi"],
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """One control step: returns new θ, new θ̇, reward and terminated, all batched.
+
+    Reward: −|2θ/π| (``"thesis"``) or 0 (``"lspi"``) while |θ| ≤ π/2; −1 and terminated beyond.
+    """
+    theta, theta_dot = rk4_step(theta, theta_dot, u, dt, substeps)
+    terminated = np.abs(theta) > FALL_ANGLE
+    if reward == "thesis":
+        r = np.where(terminated, -1.0, -np.abs(theta) * (2.0 / math.pi))
+    else:
+        r = np.where(terminated, -1.0, 0.0)
+    return theta, theta_dot, r, terminated
+
+
+_ACTION_UNITS = ("normalized", "newtons")
+_REWARDS = ("thesis", "lspi")
+
+
+class _PendulumConfig:
+    """Validated kwargs shared by the single and vector env."""
+
+    def __init__(
+        self,
+        max_force: float,
+        noise: float,
+        dt: float,
+        reward: str,
+        init_range: float,
+        substeps: int,
+        action_units: str,
+        render_mode: str | None,
+        render_modes: list[str],
+    ) -> None:
+        for name, value in (("max_force", max_force), ("dt", dt)):
+            if not _is_real(value) or not math.isfinite(value) or value <= 0:
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        if not _is_real(noise) or not math.isfinite(noise) or noise < 0:
+            raise ValueError(f"noise must be a finite number >= 0 (0 turns it off), got {noise!r}")
+        if not _is_real(init_range) or not 0 <= init_range < FALL_ANGLE:
+            raise ValueError(f"init_range must be a number in [0, π/2), got {init_range!r}")
+        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+        if reward not in _REWARDS:
+            raise ValueError(f"reward must be one of {_REWARDS}, got {reward!r}")
+        if action_units not in _ACTION_UNITS:
+            raise ValueError(f"action_units must be one of {_ACTION_UNITS}, got {action_units!r}")
+        if render_mode is not None and render_mode not in render_modes:
+            raise ValueError(f"render_mode must be None or one of {render_modes}, got {render_mode!r}")
+        self.max_force = float(max_force)
+        self.noise = float(noise)
+        self.dt = float(dt)
+        self.reward = reward
+        self.init_range = float(init_range)
+        self.substeps = int(substeps)
+        self.action_units = action_units
+        # Newtons per action unit: SAC's [-1, 1] convention, or the force itself.
+        self.force_scale = self.max_force if action_units == "normalized" else 1.0
+        bound = self._bound = 1.0 if action_units == "normalized" else self.max_force
+        self.action_space = spaces.Box(-bound, bound, shape=(1,), dtype=np.float32)
+        high = np.array([math.pi, np.inf], dtype=np.float32)
+        self.observation_space = spaces.Box(-high, high, dtype=np.float32)
+
+    def forces(self, actions: Any, n: int) -> NDArray[np.float64]:
+        """Check a batch of actions of shape (n, 1) and return the commanded force in newtons."""
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape == (n,):
+            a = a[:, None]
+        if a.shape != (n, 1):
+            raise ValueError(f"action must have shape {(n, 1) if n > 1 else (1,)}, got {np.shape(actions)}")
+        bound = self._bound
+        if not (a.min() >= -bound and a.max() <= bound):  # NaN fails both comparisons
+            raise ValueError(f"action must lie in [{-bound}, {bound}] ({self.action_units}), got {a[:, 0]}")
+        return a[:, 0] * self.force_scale
+
+    def draw_noise(self, rng: np.random.Generator, n: int) -> NDArray[np.float64] | float:
+        """Uniform force noise in [−noise, noise] for n rows (no draw at all when noise is off)."""
+        if self.noise == 0.0:
+            return 0.0
+        return rng.uniform(-self.noise, self.noise, size=n)
+
+    def draw_start(self, rng: np.random.Generator, n: int) -> NDArray[np.float64]:
+        """Random starts, (θ, θ̇) ~ U(−init_range, init_range), shape (n, 2)."""
+        return rng.uniform(-self.init_range, self.init_range, size=(n, 2))
+
+    @staticmethod
+    def parse_state(options: dict[str, Any] | None, n: int) -> NDArray[np.float64] | None:
+        """``options={"state": (θ, θ̇)}`` (or one row per env) as an (n, 2) array, or None."""
+        if not options or "state" not in options:
+            return None
+        state = np.asarray(options["state"], dtype=np.float64)
+        if state.shape == (2,):
+            state = np.broadcast_to(state, (n, 2))
+        if state.shape != (n, 2) or not np.all(np.isfinite(state)):
+            raise ValueError(f"options['state'] must be finite (theta, theta_dot) or shape ({n}, 2), got {state!r}")
+        if np.any(np.abs(state[:, 0]) > FALL_ANGLE):
+            raise ValueError(f"options['state'] theta must lie in [-π/2, π/2], got {state[:, 0]}")
+        return state.copy()
+
+
+def _is_real(x: Any) -> bool:
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
+
+
+def _draw_frame(theta: float, force: float, max_force: float) -> NDArray[np.uint8]:
+    """Cart and pole at angle θ, with a bar showing the last commanded force."""
+    width, height = 600, 400
+    canvas = Canvas(width, height)
+    ground, cx = 300.0, width / 2
+    canvas.rect(0, ground, width, ground + 2, (0, 0, 0))
+    canvas.rect(cx - 50, ground - 30, cx + 50, ground, (60, 60, 60))
+    pivot = (cx, ground - 30)
+    pole_px = 2 * POLE_LENGTH * 200  # 200 px per metre
+    tip = (cx + pole_px * math.sin(theta), pivot[1] - pole_px * math.cos(theta))
+    canvas.line(pivot, tip, 10, (202, 152, 101))
+    canvas.circle(pivot, 6, (129, 132, 203))
+    bar = 250 * max(-1.0, min(1.0, force / max_force))
+    canvas.rect(cx, ground + 40, cx + bar, ground + 60, (200, 60, 60) if bar > 0 else (60, 60, 200))
+    return canvas.image
+
+
+class PendulumEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    """
+    ## Description
+
+    The inverted pendulum of Wang, Tanaka & Griffin (1996), as used by Lagoudakis & Parr's LSPI
+    (2003) and the thesis "Learning Continuous-Action Control Policies", §5.1. A pole is
+    attached to a cart on an unbounded track; a force on the cart must keep the pole upright.
+    The dynamics are
+
+        θ̈ = (g sin θ − α m l θ̇² sin(2θ)/2 − α cos θ · u) / (4l/3 − α m l cos² θ),
+
+    g = 9.8, m = 2.0 kg (pole), M = 8.0 kg (cart), l = 0.5 m, α = 1/(m + M). The control u is
+    the commanded force plus uniform noise in [−noise, noise] N, given at 50 Hz and held
+    constant over each step; one step integrates dt = 0.02 s with ``substeps`` classical RK4
+    steps (default 1: RK4's error at this step size is ~1e-9 rad).
+
+    This class is the continuous front end (`ContinuousPendulum-v0`). `AdaptiveDeltaPendulum-v0`
+    (Discrete(2) increase/decrease, obs (θ, θ̇, F)) and `DiscretePendulum-v0` (−F, 0, +F) are the
+    same physics behind `sb3_adelta`'s action wrappers.
+
+    ## Action Space
+
+    `Box(-1, 1, (1,), float32)`, scaled to ±`max_force` newtons (SAC's convention), or with
+    `action_units="newtons"` `Box(-max_force, max_force, (1,))` in newtons. Actions outside the
+    box raise `ValueError` (they are not clipped).
+
+    ## Observation Space
+
+    | Num | Observation              | Min  | Max |
+    |-----|--------------------------|------|-----|
+    | 0   | pole angle θ (rad)       | −π   | π   |
+    | 1   | angular velocity θ̇ (rad/s) | −Inf | Inf |
+
+    ## Rewards
+
+    `reward="thesis"`: −|2θ/π| while |θ| ≤ π/2. `reward="lspi"`: 0 while |θ| ≤ π/2. Both give
+    −1 on the step the pole falls.
+
+    ## Starting State
+
+    θ and θ̇ uniform in (−`init_range`, `init_range`), 0.2 by default;
+    `reset(options={"state": (theta, theta_dot)})` starts exactly there.
+
+    ## Episode End
+
+    1. Termination: |θ| > π/2 (the pole is below the horizontal).
+    2. Truncation: 15000 steps (5 minutes at 50 Hz) for the registered ids.
+
+    ## Arguments
+
+    | Parameter      | Type  | Default        | Description                                        |
+    |----------------|-------|----------------|----------------------------------------------------|
+    | `max_force`    | float | `50.0`         | force range ±max_force, N                          |
+    | `noise`        | float | `10.0`         | uniform force noise ±noise, N (0 turns it off)     |
+    | `dt`           | float | `0.02`         | control period, s                                  |
+    | `substeps`     | int   | `1`            | RK4 steps per control period                       |
+    | `reward`       | str   | `"thesis"`     | `"thesis"` (−\\|2θ/π\\|) or `"lspi"` (0)           |
+    | `init_range`   | float | `0.2`          | half-width of the random start of θ and θ̇         |
+    | `action_units` | str   | `"normalized"` | `"normalized"` ([−1, 1]) or `"newtons"`            |
+    | `render_mode`  | str   | `None`         | `"rgb_array"` draws cart, pole and force           |
+
+    `info["force"]` is the force actually applied (commanded + noise), N.
+
+    ```python
+    >>> import gymnasium as gym, sb3_adelta
+    >>> env = gym.make("ContinuousPendulum-v0", noise=0.0)
+    >>> obs, info = env.reset(seed=0, options={"state": (0.1, 0.0)})
+    >>> obs
+    array([0.1, 0. ], dtype=float32)
+
+    ```
+
+    ## Vectorized environment
+
+    `gym.make_vec("ContinuousPendulum-v0", num_envs=1024)` builds :class:`PendulumVectorEnv`,
+    which steps all rows with the same batched functions (next-step autoreset); with
+    `num_envs=1` and the same seed it reproduces this env exactly.
+
+    ## Version History
+
+    * v0: initial version (thesis §5.1 settings).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        max_force: float = 50.0,
+        noise: float = 10.0,
+        dt: float = 0.02,
+        reward: Literal["thesis", "lspi"] = "thesis",
+        init_range: float = 0.2,
+        substeps: int = 1,
+        action_units: Literal["normalized", "newtons"] = "normalized",
+        render_mode: str | None = None,
+    ) -> None:
+        self.config = _PendulumConfig(
+            max_force, noise, dt, reward, init_range, substeps, action_units, render_mode,
+            self.metadata["render_modes"],
+        )
+        self.action_space = self.config.action_space
+        self.observation_space = self.config.observation_space
+        self.render_mode = render_mode
+        self.state: NDArray[np.float64] | None = None  # (θ, θ̇)
+        self._last_force = 0.0
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        super().reset(seed=seed)
+        state = self.config.parse_state(options, 1)
+        if state is None:
+            state = self.config.draw_start(self.np_random, 1)
+        self.state = state[0]
+        self._last_force = 0.0
+        return self.state.astype(np.float32), {}
+
+    def step(
+        self, action: NDArray[np.float32]
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        if self.state is None:
+            raise gym.error.ResetNeeded("Call reset() before step().")
+        force = self.config.forces(action, 1) + self.config.draw_noise(self.np_random, 1)
+        theta, theta_dot, reward, terminated = pendulum_transition(
+            self.state[:1], self.state[1:], force, self.config.dt, self.config.substeps, self.config.reward
+        )
+        self.state = np.concatenate([theta, theta_dot])
+        self._last_force = float(force[0])
+        return self.state.astype(np.float32), float(reward[0]), bool(terminated[0]), False, {"force": self._last_force}
+
+    def render(self) -> NDArray[np.uint8] | None:
+        if self.render_mode is None:
+            gym.logger.warn('Call gym.make(..., render_mode="rgb_array") to render.')
+            return None
+        theta = 0.0 if self.state is None else float(self.state[0])
+        return _draw_frame(theta, self._last_force, self.config.max_force)
+
+
+class PendulumVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray]):
+    """Native numpy vector version of :class:`PendulumEnv` (same kwargs, plus ``num_envs`` and
+    ``max_episode_steps``), with next-step autoreset: the step after a row ends resets it and
+    ignores its action, returning its first observation with reward 0.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int = 15000,
+        max_force: float = 50.0,
+        noise: float = 10.0,
+        dt: float = 0.02,
+        reward: Literal["thesis", "lspi"] = "thesis",
+        init_range: float = 0.2,
+        substeps: int = 1,
+        action_units: Literal["normalized", "newtons"] = "normalized",
+        render_mode: str | None = None,
+    ) -> None:
+        for name, value in (("num_envs", num_envs), ("max_episode_steps", max_episode_steps)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        self.config = _PendulumConfig(
+            max_force, noise, dt, reward, init_range, substeps, action_units, render_mode,
+            self.metadata["render_modes"],
+        )
+        self.num_envs = int(num_envs)
+        self.max_episode_steps = int(max_episode_steps)
+        self.render_mode = render_mode
+        self.single_action_space = self.config.action_space
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.single_observation_space = self.config.observation_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.theta = np.zeros(self.num_envs)
+        self.theta_dot = np.zeros(self.num_envs)
+        self.steps = np.zeros(self.num_envs, dtype=np.int64)
+        self.prev_done = np.zeros(self.num_envs, dtype=np.bool_)
+        self._last_force = np.zeros(self.num_envs)
+        self._all = np.ones(self.num_envs, dtype=np.bool_)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        super().reset(seed=seed)
+        state = self.config.parse_state(options, self.num_envs)
+        if state is None:
+            state = self.config.draw_start(self.np_random, self.num_envs)
+        self.theta, self.theta_dot = state[:, 0].copy(), state[:, 1].copy()
+        self.steps[:] = 0
+        self.prev_done[:] = False
+        self._last_force[:] = 0.0
+        return self._obs(), {}
+
+    def step(
+        self, actions: NDArray[np.float32]
+    ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        n, cfg = self.num_envs, self.config
+        force = cfg.forces(actions, n)
+        resetting = np.flatnonzero(self.prev_done)  # indices: rows ending are few per step
+        live = self._all
+        if len(resetting):
+            live = live.copy()
+            live[resetting] = False
+        if cfg.noise > 0.0:
+            # Draw noise only for rows that really step, so one row reproduces the single env.
+            if len(resetting):
+                force[live] += cfg.draw_noise(self.np_random, n - len(resetting))
+            else:
+                force += cfg.draw_noise(self.np_random, n)
+        theta, theta_dot, reward, terminated = pendulum_transition(
+            self.theta, self.theta_dot, force, cfg.dt, cfg.substeps, cfg.reward
+        )
+        self.steps += 1
+        if len(resetting):
+            start = cfg.draw_start(self.np_random, len(resetting))
+            theta[resetting], theta_dot[resetting] = start[:, 0], start[:, 1]
+            reward[resetting] = 0.0
+            terminated[resetting] = False
+            self.steps[resetting] = 0
+            force[resetting] = 0.0
+        truncated = self.steps >= self.max_episode_steps
+        self.theta, self.theta_dot = theta, theta_dot
+        self.prev_done = terminated | truncated
+        self._last_force = force
+        return self._obs(), reward, terminated, truncated, {"force": force, "_force": live}
+
+    def _obs(self) -> NDArray[np.float32]:
+        obs = np.empty((self.num_envs, 2), dtype=np.float32)
+        obs[:, 0], obs[:, 1] = self.theta, self.theta_dot
+        return obs
+
+    def render(self) -> tuple[NDArray[np.uint8], ...] | None:
+        if self.render_mode is None:
+            gym.logger.warn('Call gym.make_vec(..., render_mode="rgb_array") to render.')
+            return None
+        return tuple(
+            _draw_frame(float(t), float(f), self.config.max_force) for t, f in zip(self.theta, self._last_force)
+        )

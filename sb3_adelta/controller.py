@@ -1,0 +1,266 @@
+"""The adaptive-delta continuous-action controller (thesis Fig. 4.4, §4.3).
+
+Each step the policy only decides, per action variable, *increase* (e = +1) or *decrease*
+(e = -1). The step size Δ adapts like adaptive delta modulation::
+
+    Δ_n = clip(Δ_{n-1} · K^(e_n · e_{n-1}), Δmin, Δmax)
+    A_n = clip(A_{n-1} + e_n · Δ_n · (Amax − Amin) / (R − 1), Amin, Amax)
+
+Conventions (DESIGN §3):
+
+- A is held as a *level* on the grid of R levels, ``A = Amin + level · (Amax − Amin)/(R − 1)``,
+  and Δ is measured in levels. Working in level units keeps the arithmetic exact (the float path
+  then gives bit-for-bit the same A as the integer path of §4.3).
+- Reset: e_prev = 0, so the first step uses Δ unchanged; Δ = ``initial_delta`` (default Δmin);
+  A = ``initial_action`` (default: grid level ``R // 2``, the upper of the two middle levels for
+  even R, e.g. +0.196 N for ±50 N at R = 256).
+- ``mode="constant"`` is the thesis's non-adaptive scheme: Δ stays at ``initial_delta``.
+
+Only numpy is imported here: the controller must start fast and run without torch.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ["AdaptiveDelta"]
+
+
+def _is_power_of_two(x: float) -> bool:
+    """True for 1, 2, 4, ... (the values a left shift of 1 can reach)."""
+    return x >= 1 and float(x).is_integer() and (int(x) & (int(x) - 1)) == 0
+
+
+class AdaptiveDelta:
+    """Batched adaptive-delta controller over ``n_rows`` × ``n_vars`` action variables.
+
+    :param low: Amin per action variable (scalar or 1-D array), physical units.
+    :param high: Amax per action variable, same shape as ``low``; every ``low < high``.
+    :param resolution: number of levels R of each action (>= 2), e.g. 256 = 2^8.
+    :param K: Δ growth factor (> 1). K = 2 enables the integer path.
+    :param delta_min: Δmin in levels (> 0, default 1).
+    :param delta_max: Δmax in levels (default R, as in the thesis).
+    :param initial_action: A after reset, physical units (default: level R // 2).
+    :param initial_delta: Δ after reset in levels (default Δmin); the fixed Δ in constant mode.
+    :param mode: ``"adaptive"`` (Fig. 4.4) or ``"constant"`` (Δ never changes).
+    :param integer_path: ``None`` picks the integer path (level index and shift exponent,
+        §4.3) whenever it is exact: K = 2, power-of-two Δmin, Δmax, initial Δ and an initial
+        action on the grid. ``True`` demands it, ``False`` forces the float path.
+    """
+
+    def __init__(
+        self,
+        low: ArrayLike,
+        high: ArrayLike,
+        resolution: int = 256,
+        K: float = 2.0,
+        delta_min: float = 1.0,
+        delta_max: float | None = None,
+        initial_action: ArrayLike | None = None,
+        initial_delta: float | None = None,
+        mode: Literal["adaptive", "constant"] = "adaptive",
+        integer_path: bool | None = None,
+    ) -> None:
+        low_arr = np.asarray(low, dtype=np.float64)
+        high_arr = np.asarray(high, dtype=np.float64)
+        if low_arr.shape != high_arr.shape or low_arr.ndim > 1:
+            raise ValueError(
+                f"low and high must be scalars or 1-D arrays of the same shape, got shapes "
+                f"{low_arr.shape} and {high_arr.shape}"
+            )
+        if not (np.all(np.isfinite(low_arr)) and np.all(np.isfinite(high_arr))):
+            raise ValueError(f"low and high must be finite, got low={low_arr}, high={high_arr}")
+        if not np.all(low_arr < high_arr):
+            raise ValueError(f"low must be < high for every variable, got low={low_arr}, high={high_arr}")
+        if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or resolution < 2:
+            raise ValueError(f"resolution must be an integer >= 2, got {resolution!r}")
+        if not isinstance(K, (int, float, np.number)) or not math.isfinite(K) or K <= 1:
+            raise ValueError(f"K must be a finite number > 1, got {K!r}")
+        if mode not in ("adaptive", "constant"):
+            raise ValueError(f"mode must be 'adaptive' or 'constant', got {mode!r}")
+        delta_max = float(resolution) if delta_max is None else delta_max
+        for name, value in (("delta_min", delta_min), ("delta_max", delta_max)):
+            if not isinstance(value, (int, float, np.number)) or not math.isfinite(value) or value <= 0:
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        if delta_min > delta_max:
+            raise ValueError(f"delta_min must be <= delta_max, got {delta_min} > {delta_max}")
+        initial_delta = float(delta_min) if initial_delta is None else initial_delta
+        if (
+            not isinstance(initial_delta, (int, float, np.number))
+            or not delta_min <= initial_delta <= delta_max
+        ):
+            raise ValueError(
+                f"initial_delta must lie in [delta_min, delta_max] = [{delta_min}, {delta_max}], "
+                f"got {initial_delta!r}"
+            )
+
+        self.low = low_arr.reshape(-1)
+        self.high = high_arr.reshape(-1)
+        self.n_vars = self.low.size
+        self.resolution = int(resolution)
+        self.K = float(K)
+        self.delta_min = float(delta_min)
+        self.delta_max = float(delta_max)
+        self.initial_delta = float(initial_delta)
+        self.mode = mode
+        self._unit = (self.high - self.low) / (self.resolution - 1)  # one level, physical units
+        self._top = self.resolution - 1  # highest level index
+
+        if initial_action is None:
+            level0 = np.full(self.n_vars, float(self.resolution // 2))
+        else:
+            a0 = np.broadcast_to(np.asarray(initial_action, dtype=np.float64), self.low.shape)
+            if not (np.all(np.isfinite(a0)) and np.all((a0 >= self.low) & (a0 <= self.high))):
+                raise ValueError(
+                    f"initial_action must lie in [low, high] = [{self.low}, {self.high}], got {initial_action!r}"
+                )
+            level0 = (a0 - self.low) * self._top / (self.high - self.low)
+            # Snap values within rounding of a level onto it, so A = level exactly round-trips.
+            nearest = np.rint(level0)
+            level0 = np.where(np.abs(level0 - nearest) < 1e-9, nearest, level0)
+
+        exact = (
+            self.K == 2.0
+            and all(_is_power_of_two(d) for d in (self.delta_min, self.delta_max, self.initial_delta))
+            and bool(np.all(level0 == np.rint(level0)))
+        )
+        if integer_path is None:
+            integer_path = exact
+        elif integer_path and not exact:
+            raise ValueError(
+                "integer_path=True needs K=2, power-of-two delta_min, delta_max and initial_delta "
+                "(>= 1) and an initial_action on the grid"
+            )
+        self.integer_path = bool(integer_path)
+
+        if self.integer_path:
+            self._level0 = level0.astype(np.int64)
+            self._shift_min = int(math.log2(self.delta_min))
+            self._shift_max = int(math.log2(self.delta_max))
+            self._shift0 = int(math.log2(self.initial_delta))
+        else:
+            self._level0 = level0
+            # K^(e·e_prev) for e·e_prev in {-1, 0, +1}, looked up rather than raised to a power.
+            self._k_pow = np.array([1.0 / self.K, 1.0, self.K])
+        self.reset(1)
+
+    # ------------------------------------------------------------------ state
+    def reset(self, n_rows: int = 1) -> NDArray[np.float64]:
+        """Start ``n_rows`` fresh rows (e_prev = 0, Δ and A at their initial values); return A."""
+        if isinstance(n_rows, bool) or not isinstance(n_rows, (int, np.integer)) or n_rows < 1:
+            raise ValueError(f"n_rows must be an integer >= 1, got {n_rows!r}")
+        shape = (int(n_rows), self.n_vars)
+        self._level = np.broadcast_to(self._level0, shape).copy()
+        if self.integer_path:
+            self._shift = np.full(shape, self._shift0, dtype=np.int64)
+            self._delta = np.left_shift(1, self._shift)  # Δ = 2^shift, an integer number of levels
+        else:
+            self._delta = np.full(shape, self.initial_delta)
+        self._e_prev = np.zeros(shape, dtype=np.int64)
+        self._A = self._level_to_A(self._level)
+        self._A0 = self._A[0].copy()
+        return self.A
+
+    def reset_rows(self, rows: ArrayLike) -> None:
+        """Reset only some rows: ``rows`` is a boolean mask of length ``n_rows`` or row indices."""
+        rows = np.asarray(rows)
+        if rows.dtype == np.bool_:
+            if rows.shape != (self.n_rows,):
+                raise ValueError(f"rows mask must have shape ({self.n_rows},), got {rows.shape}")
+        elif not np.issubdtype(rows.dtype, np.integer) or np.any((rows < -self.n_rows) | (rows >= self.n_rows)):
+            raise ValueError(f"rows must be a boolean mask or indices in [0, {self.n_rows}), got {rows!r}")
+        self._reset_rows(rows)
+
+    def _reset_rows(self, rows: NDArray) -> None:
+        self._level[rows] = self._level0
+        if self.integer_path:
+            self._shift[rows] = self._shift0
+        self._delta[rows] = self.initial_delta
+        self._e_prev[rows] = 0
+        self._A[rows] = self._A0
+
+    def _level_to_A(self, level: NDArray) -> NDArray[np.float64]:
+        """A = Amin + level · (Amax − Amin)/(R − 1)."""
+        A = level * self._unit
+        A += self.low
+        # level·unit at the top level may overshoot the span by an ulp; A >= Amin already holds.
+        np.minimum(A, self.high, out=A)
+        return A
+
+    @property
+    def n_rows(self) -> int:
+        """Number of independent rows (e.g. sub-environments)."""
+        return self._level.shape[0]
+
+    @property
+    def A(self) -> NDArray[np.float64]:
+        """Current action, physical units, shape ``(n_rows, n_vars)`` (read-only view)."""
+        return _read_only(self._A)
+
+    @property
+    def level(self) -> NDArray:
+        """Current action as a grid level in [0, R − 1] (read-only view)."""
+        return _read_only(self._level)
+
+    @property
+    def delta(self) -> NDArray[np.float64]:
+        """Current Δ in levels, shape ``(n_rows, n_vars)``."""
+        return self._delta.astype(np.float64)
+
+    @property
+    def e_prev(self) -> NDArray[np.int64]:
+        """Last decision per variable (0 right after reset), read-only view."""
+        return _read_only(self._e_prev)
+
+    # ------------------------------------------------------------------ step
+    def step(self, e: ArrayLike) -> NDArray[np.float64]:
+        """Apply decisions ``e`` (shape ``(n_rows, n_vars)``, values ±1); return the new A."""
+        e = np.asarray(e)
+        if e.shape != self._level.shape:
+            raise ValueError(f"e must have shape (n_rows, n_vars) = {self._level.shape}, got {e.shape}")
+        if e.dtype.kind not in "iuf":
+            raise ValueError(f"e must hold numbers -1 or +1, got dtype {e.dtype}")
+        if not np.all((e == 1) | (e == -1)):
+            raise ValueError(f"e must contain only -1 (decrease) or +1 (increase), got {np.unique(e)}")
+        return self._step(e.astype(np.int64))
+
+    def _step(self, e: NDArray[np.int64]) -> NDArray[np.float64]:
+        """Step with decisions already known to be ±1 int64 (front ends validate the action)."""
+        if self.mode == "adaptive":
+            if self.integer_path:
+                # §4.3: with K = 2, Δ = 2^shift, and Δ·K^(e·e_prev) is shift + e·e_prev.
+                self._shift += e * self._e_prev
+                _clip(self._shift, self._shift_min, self._shift_max)
+                np.left_shift(1, self._shift, out=self._delta)
+            else:
+                self._delta *= self._k_pow[e * self._e_prev + 1]
+                _clip(self._delta, self.delta_min, self.delta_max)
+        self._e_prev = e
+        e = e * self._delta
+        self._level += e
+        _clip(self._level, 0, self._top)
+        self._A = self._level_to_A(self._level)
+        return self.A
+
+    def __repr__(self) -> str:
+        return (
+            f"AdaptiveDelta(n_vars={self.n_vars}, resolution={self.resolution}, K={self.K}, "
+            f"delta=[{self.delta_min}, {self.delta_max}], mode={self.mode!r}, "
+            f"integer_path={self.integer_path})"
+        )
+
+
+def _clip(a: np.ndarray, lo: float, hi: float) -> None:
+    """In-place clip; two ufunc calls cost a fraction of ``np.clip``'s wrapper overhead."""
+    np.maximum(a, lo, out=a)
+    np.minimum(a, hi, out=a)
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    view = a.view()
+    view.flags.writeable = False
+    return view

@@ -1,0 +1,101 @@
+"""Registered env ids and the factories behind them.
+
+Each domain's physics lives once in ``sb3_adelta.envs``; the adaptive-delta and k-action ids
+are that physics behind an action front end from :mod:`sb3_adelta.wrappers`. All ids have
+native vector versions (``gym.make_vec(id, num_envs=...)``) and pass kwargs through
+``gym.make``: physics kwargs go to the env, controller kwargs (``resolution``, ``K``,
+``delta_min``, ...) to the front end.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+import gymnasium as gym
+
+from sb3_adelta.envs.pendulum import PendulumEnv, PendulumVectorEnv
+
+from .wrappers import (
+    AdaptiveDeltaVectorWrapper,
+    AdaptiveDeltaWrapper,
+    DiscreteActionSetVectorWrapper,
+    DiscreteActionSetWrapper,
+)
+
+# kwargs that configure the adaptive-delta front end rather than the physics
+CONTROLLER_KWARGS = (
+    "resolution", "K", "delta_min", "delta_max", "observe", "action_space",
+    "initial_action", "initial_delta", "mode",
+)
+PENDULUM_HORIZON = 15000  # 5 minutes at 50 Hz (thesis §5.1.5)
+
+
+def _split(kwargs: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    front = {k: kwargs.pop(k) for k in CONTROLLER_KWARGS if k in kwargs}
+    return front, kwargs
+
+
+def _pendulum_actions(n_actions: int, max_force: float) -> np.ndarray:
+    if isinstance(n_actions, bool) or not isinstance(n_actions, (int, np.integer)) or n_actions < 2:
+        raise ValueError(f"n_actions must be an integer >= 2, got {n_actions!r}")
+    return np.linspace(-max_force, max_force, n_actions)
+
+
+def make_adaptive_delta_pendulum(**kwargs: Any) -> gym.Env:
+    """``AdaptiveDeltaPendulum-v0``: Discrete(2) increase/decrease of F, obs (θ, θ̇, F)."""
+    front, physics = _split(kwargs)
+    return AdaptiveDeltaWrapper(PendulumEnv(action_units="newtons", **physics), **front)
+
+
+def make_adaptive_delta_pendulum_vector(num_envs: int = 1, **kwargs: Any) -> gym.vector.VectorEnv:
+    """Native vector version of ``AdaptiveDeltaPendulum-v0``."""
+    front, physics = _split(kwargs)
+    return AdaptiveDeltaVectorWrapper(PendulumVectorEnv(num_envs, action_units="newtons", **physics), **front)
+
+
+def make_discrete_pendulum(n_actions: int = 3, max_force: float = 50.0, **kwargs: Any) -> gym.Env:
+    """``DiscretePendulum-v0``: the classic actions −F, 0, +F (``n_actions`` evenly spaced)."""
+    env = PendulumEnv(max_force=max_force, action_units="newtons", **kwargs)
+    return DiscreteActionSetWrapper(env, _pendulum_actions(n_actions, max_force))
+
+
+def make_discrete_pendulum_vector(
+    num_envs: int = 1, n_actions: int = 3, max_force: float = 50.0, **kwargs: Any
+) -> gym.vector.VectorEnv:
+    """Native vector version of ``DiscretePendulum-v0``."""
+    env = PendulumVectorEnv(num_envs, max_force=max_force, action_units="newtons", **kwargs)
+    return DiscreteActionSetVectorWrapper(env, _pendulum_actions(n_actions, max_force))
+
+
+_IDS: dict[str, tuple[str, str, int]] = {
+    "AdaptiveDeltaPendulum-v0": (
+        "sb3_adelta.registration:make_adaptive_delta_pendulum",
+        "sb3_adelta.registration:make_adaptive_delta_pendulum_vector",
+        PENDULUM_HORIZON,
+    ),
+    "DiscretePendulum-v0": (
+        "sb3_adelta.registration:make_discrete_pendulum",
+        "sb3_adelta.registration:make_discrete_pendulum_vector",
+        PENDULUM_HORIZON,
+    ),
+    "ContinuousPendulum-v0": (
+        "sb3_adelta.envs.pendulum:PendulumEnv",
+        "sb3_adelta.envs.pendulum:PendulumVectorEnv",
+        PENDULUM_HORIZON,
+    ),
+}
+ENV_IDS = tuple(_IDS)
+
+
+def register_envs() -> None:
+    """Register every sb3-adelta env id with gymnasium (idempotent)."""
+    for env_id, (entry_point, vector_entry_point, horizon) in _IDS.items():
+        if env_id not in gym.registry:
+            gym.register(
+                id=env_id,
+                entry_point=entry_point,
+                vector_entry_point=vector_entry_point,
+                max_episode_steps=horizon,
+            )

@@ -1,0 +1,353 @@
+"""Action front ends: adaptive delta (thesis Ch. 4) and a fixed k-action set, single and vector.
+
+:class:`AdaptiveDeltaWrapper` turns any env with a ``Box`` action space into one a
+discrete-action learner can drive: each step it decides increase/decrease per action variable
+and :class:`~sb3_adelta.controller.AdaptiveDelta` turns the decisions into the continuous action.
+:class:`AdaptiveDeltaVectorWrapper` does the same for a whole vector env in one batched call;
+both share :class:`_AdaptiveDeltaFrontEnd` (spaces, decoding, observation) and the controller.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+import gymnasium as gym
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
+from gymnasium.vector.utils import batch_space
+
+from .controller import AdaptiveDelta
+
+__all__ = [
+    "AdaptiveDeltaWrapper",
+    "AdaptiveDeltaVectorWrapper",
+    "DiscreteActionSetWrapper",
+    "DiscreteActionSetVectorWrapper",
+    "decode_decisions",
+]
+
+_OBSERVABLE = ("action", "delta", "e_prev")
+
+
+def decode_decisions(actions: NDArray, n_vars: int, action_space: str) -> NDArray[np.int64]:
+    """Map a batch of actions to decisions e ∈ {−1, +1}, shape ``(batch, n_vars)``.
+
+    ``"discrete"``: index of ``Discrete(2**n)``, bits most-significant first, bit 1 = increase
+    (n = 2: 0 = (−1, −1), 1 = (−1, +1), 2 = (+1, −1), 3 = (+1, +1)). ``"multibinary"``: 1 = increase.
+    """
+    a = np.asarray(actions)
+    if a.dtype.kind not in "iub":
+        raise ValueError(f"action must hold integers, got {a!r} of dtype {a.dtype}")
+    a = a.astype(np.int64, copy=False)
+    # Viewed as unsigned, a negative index becomes huge: one comparison checks both bounds.
+    limit = 1 << n_vars if action_space == "discrete" else 2
+    if a.size and a.view(np.uint64).max() >= limit:
+        raise ValueError(f"action must be an integer in [0, {limit}) per {action_space} action, got {a}")
+    if action_space == "multibinary":
+        bits = a.reshape(-1, n_vars)
+    elif n_vars == 1:
+        bits = a.reshape(-1, 1)
+    else:
+        bits = (a.reshape(-1, 1) >> np.arange(n_vars - 1, -1, -1)) & 1
+    e = bits * 2  # a fresh array: the controller keeps it as e_prev
+    e -= 1
+    return e
+
+
+class _AdaptiveDeltaFrontEnd:
+    """What the single and the vector wrapper share: validation, spaces, decoding, observation."""
+
+    def __init__(
+        self,
+        action_space: gym.Space,
+        observation_space: gym.Space,
+        observe: Sequence[str],
+        decision_space: str,
+        controller_kwargs: dict[str, Any],
+    ) -> None:
+        if not isinstance(action_space, spaces.Box):
+            raise TypeError(
+                f"AdaptiveDeltaWrapper needs an env with a Box action space, got {action_space}; "
+                "it controls continuous actions"
+            )
+        if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
+            raise TypeError(
+                f"AdaptiveDeltaWrapper appends A to a flat Box observation, got {observation_space}; "
+                "wrap the env in gymnasium.wrappers.FlattenObservation first"
+            )
+        if isinstance(observe, str) or not all(o in _OBSERVABLE for o in observe) or len(set(observe)) != len(observe):
+            raise ValueError(f"observe must be a sequence of distinct names from {_OBSERVABLE}, got {observe!r}")
+        if decision_space not in ("discrete", "multibinary"):
+            raise ValueError(f"action_space must be 'discrete' or 'multibinary', got {decision_space!r}")
+        self.base_shape = action_space.shape
+        self.base_dtype = action_space.dtype
+        self.controller = AdaptiveDelta(action_space.low.reshape(-1), action_space.high.reshape(-1), **controller_kwargs)
+        n = self.n_vars = self.controller.n_vars
+        self.observe = tuple(o for o in _OBSERVABLE if o in observe)  # fixed order: A, Δ, e_prev
+        self.decision_space = decision_space
+        self.action_space: gym.Space = (
+            spaces.Discrete(1 << n) if decision_space == "discrete" else spaces.MultiBinary(n)
+        )
+        c = self.controller
+        bounds = {
+            "action": (c.low, c.high),
+            "delta": (np.full(n, c.delta_min), np.full(n, c.delta_max)),
+            "e_prev": (np.full(n, -1.0), np.full(n, 1.0)),
+        }
+        dtype = observation_space.dtype
+        low = np.concatenate([observation_space.low] + [bounds[o][0] for o in self.observe]).astype(dtype)
+        high = np.concatenate([observation_space.high] + [bounds[o][1] for o in self.observe]).astype(dtype)
+        self.observation_space = spaces.Box(low, high, dtype=dtype)
+
+    def step(self, actions: Any) -> NDArray:
+        """Decode a batch of actions, step the controller; the base env's actions (batch, *shape)."""
+        e = decode_decisions(actions, self.n_vars, self.decision_space)
+        if len(e) != self.controller.n_rows:
+            raise ValueError(f"expected {self.controller.n_rows} action(s), got {np.shape(actions)}")
+        self.controller._step(e)
+        return self.base_action()
+
+    def base_action(self) -> NDArray:
+        """The controller's A as a batch of base-env actions."""
+        return self.controller._A.reshape((-1, *self.base_shape)).astype(self.base_dtype)
+
+    def observation(self, obs: NDArray) -> NDArray:
+        """Base observations (batch, d) followed by the observed controller state."""
+        c, d, k = self.controller, obs.shape[1], self.n_vars
+        out = np.empty((obs.shape[0], d + k * len(self.observe)), dtype=obs.dtype)
+        for j in range(d):  # per feature column: numpy copies a narrow 2-D block row by row, slowly
+            out[:, j] = obs[:, j]
+        for i, name in enumerate(self.observe):
+            out[:, d + i * k : d + (i + 1) * k] = c._A if name == "action" else c._delta if name == "delta" else c._e_prev
+        return out
+
+    def info(self, base_action: NDArray) -> dict[str, NDArray]:
+        """``action``: what the base env was given; ``delta``: Δ per variable, in levels."""
+        return {"action": base_action, "delta": self.controller.delta}
+
+
+def _controller_kwargs(
+    resolution: int,
+    K: float,
+    delta_min: float,
+    delta_max: float | None,
+    initial_action: ArrayLike | None,
+    initial_delta: float | None,
+    mode: str,
+) -> dict[str, Any]:
+    return dict(
+        resolution=resolution, K=K, delta_min=delta_min, delta_max=delta_max,
+        initial_action=initial_action, initial_delta=initial_delta, mode=mode,
+    )
+
+
+class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """Control any ``Box``-action env with binary increase/decrease decisions per variable.
+
+    The action space becomes ``Discrete(2**n)`` (joint decision index, bits most significant
+    first, bit 1 = increase) or ``MultiBinary(n)``. The observation is the base observation
+    followed by the current A (and Δ, e_prev when ``observe`` names them). ``info["action"]``
+    holds the continuous action passed to the base env, ``info["delta"]`` the Δ per variable.
+
+    >>> import gymnasium as gym
+    >>> from sb3_adelta import AdaptiveDeltaWrapper
+    >>> env = AdaptiveDeltaWrapper(gym.make("Pendulum-v1"), resolution=256)
+    >>> env.action_space, env.observation_space.shape
+    (Discrete(2), (4,))
+
+    :param env: env with a ``Box`` action space and a flat ``Box`` observation space.
+    :param resolution: levels per action variable (256 = 2^8).
+    :param K: Δ growth factor (> 1).
+    :param delta_min: smallest Δ, in levels.
+    :param delta_max: largest Δ, in levels (default: ``resolution``).
+    :param observe: which controller state to append: any of ``"action"``, ``"delta"``, ``"e_prev"``.
+    :param action_space: ``"discrete"`` or ``"multibinary"``.
+    :param initial_action: A at reset, in the base env's action units (default: mid-range level).
+    :param initial_delta: Δ at reset (default ``delta_min``), the fixed Δ when ``mode="constant"``.
+    :param mode: ``"adaptive"`` or ``"constant"`` Δ.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        resolution: int = 256,
+        K: float = 2.0,
+        delta_min: float = 1.0,
+        delta_max: float | None = None,
+        observe: Sequence[str] = ("action",),
+        action_space: Literal["discrete", "multibinary"] = "discrete",
+        initial_action: ArrayLike | None = None,
+        initial_delta: float | None = None,
+        mode: Literal["adaptive", "constant"] = "adaptive",
+    ) -> None:
+        gym.utils.RecordConstructorArgs.__init__(
+            self, resolution=resolution, K=K, delta_min=delta_min, delta_max=delta_max, observe=observe,
+            action_space=action_space, initial_action=initial_action, initial_delta=initial_delta, mode=mode,
+        )
+        gym.Wrapper.__init__(self, env)
+        self.front_end = _AdaptiveDeltaFrontEnd(
+            env.action_space, env.observation_space, observe, action_space,
+            _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode),
+        )
+        self.action_space = self.front_end.action_space
+        self.observation_space = self.front_end.observation_space
+
+    @property
+    def controller(self) -> AdaptiveDelta:
+        """The adaptive-delta controller (one row)."""
+        return self.front_end.controller
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[NDArray, dict]:
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.controller.reset(1)
+        return self._observe(obs), {**info, **self._info(self.front_end.base_action())}
+
+    def step(self, action: Any) -> tuple[NDArray, Any, bool, bool, dict]:
+        base_action = self.front_end.step(action)
+        obs, reward, terminated, truncated, info = self.env.step(base_action[0])
+        return self._observe(obs), reward, terminated, truncated, {**info, **self._info(base_action)}
+
+    def _observe(self, obs: NDArray) -> NDArray:
+        return self.front_end.observation(np.asarray(obs)[None])[0]
+
+    def _info(self, base_action: NDArray) -> dict[str, NDArray]:
+        return {k: v[0] for k, v in self.front_end.info(base_action).items()}
+
+
+class AdaptiveDeltaVectorWrapper(VectorWrapper):
+    """:class:`AdaptiveDeltaWrapper` for a vector env: one controller row per sub-env.
+
+    Supports next-step autoreset (a row's controller restarts on the step its env resets) and
+    disabled autoreset (``reset(options={"reset_mask": mask})`` restarts the masked rows).
+    ``info["action"]`` and ``info["delta"]`` hold the batch of applied actions and Δ.
+    Takes the same parameters as :class:`AdaptiveDeltaWrapper`.
+    """
+
+    def __init__(
+        self,
+        env: VectorEnv,
+        resolution: int = 256,
+        K: float = 2.0,
+        delta_min: float = 1.0,
+        delta_max: float | None = None,
+        observe: Sequence[str] = ("action",),
+        action_space: Literal["discrete", "multibinary"] = "discrete",
+        initial_action: ArrayLike | None = None,
+        initial_delta: float | None = None,
+        mode: Literal["adaptive", "constant"] = "adaptive",
+    ) -> None:
+        super().__init__(env)
+        self._autoreset = env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP)
+        if self._autoreset not in (AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED):
+            raise ValueError(
+                f"AdaptiveDeltaVectorWrapper supports autoreset_mode NEXT_STEP or DISABLED, got {self._autoreset}"
+            )
+        self.front_end = _AdaptiveDeltaFrontEnd(
+            env.single_action_space, env.single_observation_space, observe, action_space,
+            _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode),
+        )
+        self.controller.reset(self.num_envs)
+        self.single_action_space = self.front_end.action_space
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.single_observation_space = self.front_end.observation_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self._prev_done = np.zeros(self.num_envs, dtype=np.bool_)
+        self._all = np.ones(self.num_envs, dtype=np.bool_)
+
+    @property
+    def controller(self) -> AdaptiveDelta:
+        """The adaptive-delta controller (one row per sub-env)."""
+        return self.front_end.controller
+
+    def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None) -> tuple[NDArray, dict]:
+        obs, info = self.env.reset(seed=seed, options=options)
+        mask = None if options is None else options.get("reset_mask")
+        if mask is None:
+            self.controller.reset(self.num_envs)
+            self._prev_done[:] = False
+        else:
+            mask = np.asarray(mask, dtype=np.bool_)
+            self.controller.reset_rows(mask)
+            self._prev_done[mask] = False
+        return self.front_end.observation(obs), {**info, **self._info(self.front_end.base_action())}
+
+    def step(self, actions: Any) -> tuple[NDArray, NDArray, NDArray, NDArray, dict]:
+        base_actions = self.front_end.step(actions)
+        obs, rewards, terminations, truncations, info = self.env.step(base_actions)
+        if self._autoreset == AutoresetMode.NEXT_STEP and self._prev_done.any():
+            # These rows were reset by the env this step (their action was ignored): restart them too.
+            self.controller._reset_rows(np.flatnonzero(self._prev_done))
+        self._prev_done = np.logical_or(terminations, truncations)
+        return self.front_end.observation(obs), rewards, terminations, truncations, {**info, **self._info(base_actions)}
+
+    def _info(self, base_actions: NDArray) -> dict[str, NDArray]:
+        info = self.front_end.info(base_actions)
+        return {**info, **{f"_{k}": self._all for k in info}}
+
+
+class DiscreteActionSetWrapper(gym.ActionWrapper, gym.utils.RecordConstructorArgs):
+    """A ``Discrete(k)`` front end choosing among k fixed continuous actions (a lookup table).
+
+    The k-action baselines (the pendulum's −F, 0, +F; LSPI's 5 bicycle actions) are sets of
+    given actions, often not a uniform grid, so this is a table rather than gymnasium's
+    ``DiscretizeAction`` (which uses bin centres of a uniform grid).
+
+    ``info["action"]`` holds the continuous action the base env was given.
+
+    :param env: env with a ``Box`` action space.
+    :param actions: array of shape ``(k, *env.action_space.shape)``, every row inside the box.
+    """
+
+    def __init__(self, env: gym.Env, actions: ArrayLike) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self, actions=actions)
+        gym.ActionWrapper.__init__(self, env)
+        self.table = _action_table(env.action_space, actions)
+        self.action_space = spaces.Discrete(len(self.table))
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict]:
+        applied = self.table[_table_index(action, len(self.table), 1)[0]]
+        obs, reward, terminated, truncated, info = self.env.step(applied)
+        return obs, reward, terminated, truncated, {**info, "action": applied}
+
+    def action(self, action: Any) -> NDArray:
+        return self.table[_table_index(action, len(self.table), 1)[0]]
+
+
+class DiscreteActionSetVectorWrapper(VectorWrapper):
+    """:class:`DiscreteActionSetWrapper` for a vector env (one table lookup per step)."""
+
+    def __init__(self, env: VectorEnv, actions: ArrayLike) -> None:
+        super().__init__(env)
+        self.table = _action_table(env.single_action_space, actions)
+        self.single_action_space = spaces.Discrete(len(self.table))
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._all = np.ones(self.num_envs, dtype=np.bool_)
+
+    def step(self, actions: Any) -> tuple[NDArray, NDArray, NDArray, NDArray, dict]:
+        applied = self.table[_table_index(actions, len(self.table), self.num_envs)]
+        obs, rewards, terminations, truncations, info = self.env.step(applied)
+        return obs, rewards, terminations, truncations, {**info, "action": applied, "_action": self._all}
+
+
+def _action_table(space: gym.Space, actions: ArrayLike) -> NDArray:
+    if not isinstance(space, spaces.Box):
+        raise TypeError(f"DiscreteActionSetWrapper needs an env with a Box action space, got {space}")
+    table = np.asarray(actions, dtype=space.dtype)
+    if table.ndim == 1 and space.shape == (1,):
+        table = table[:, None]
+    if table.ndim < 1 or table.shape[1:] != space.shape or len(table) < 2:
+        raise ValueError(f"actions must have shape (k >= 2, *{space.shape}), got {np.shape(actions)}")
+    if not np.all((table >= space.low) & (table <= space.high)):
+        raise ValueError(f"every action must lie in the env's action space {space}, got {table.tolist()}")
+    return table
+
+
+def _table_index(action: Any, k: int, n: int) -> NDArray[np.int64]:
+    a = np.asarray(action).reshape(-1)
+    if a.shape != (n,) or not np.issubdtype(a.dtype, np.integer) or np.any((a < 0) | (a >= k)):
+        raise ValueError(f"action must be {n} integer(s) in [0, {k}), got {action!r}")
+    return a
