@@ -12,11 +12,11 @@ import statistics
 import time
 from collections.abc import Callable
 
-import numpy as np
-
 import gymnasium as gym
-import sb3_adelta  # noqa: F401  (registers the ids)
+import numpy as np
 from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
+
+import sb3_adelta  # noqa: F401  (registers the ids)
 
 
 def time_block(env: gym.vector.VectorEnv, actions: np.ndarray) -> float:
@@ -45,8 +45,12 @@ def main() -> None:
             lambda: gym.make_vec("ContinuousPendulum-v0", num_envs=n, vectorization_mode="sync"),
             boxes[: args.sync_steps],
         ),
-        "native vector pendulum (newtons)": (lambda: sb3_adelta.envs.PendulumVectorEnv(n, action_units="newtons"), newtons),
-        "native vector AdaptiveDeltaPendulum": (lambda: gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=n), decisions),
+        "native vector pendulum (newtons)": (
+            lambda: sb3_adelta.envs.PendulumVectorEnv(n, action_units="newtons"), newtons
+        ),
+        "native vector AdaptiveDeltaPendulum": (
+            lambda: gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=n), decisions
+        ),
         "gymnasium CartPoleVectorEnv (reference)": (lambda: CartPoleVectorEnv(n), decisions),
     }
     envs = {name: make() for name, (make, _) in cases.items()}

@@ -11,13 +11,12 @@ from __future__ import annotations
 import math
 from typing import Any, Literal
 
-import numpy as np
-from numpy.typing import NDArray
-
 import gymnasium as gym
+import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
 
 from ._render import Canvas
 
@@ -458,6 +457,5 @@ class PendulumVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         if self.render_mode is None:
             gym.logger.warn('Call gym.make_vec(..., render_mode="rgb_array") to render.')
             return None
-        return tuple(
-            _draw_frame(float(t), float(f), self.config.max_force) for t, f in zip(self.theta, self._last_force)
-        )
+        rows = zip(self.theta, self._last_force, strict=True)
+        return tuple(_draw_frame(float(t), float(f), self.config.max_force) for t, f in rows)

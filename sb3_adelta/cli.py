@@ -8,9 +8,8 @@ import sys
 from importlib import resources
 from typing import Any
 
-import yaml
-
 import gymnasium as gym
+import yaml
 
 from .evaluation import evaluate_episodes
 from .policies import DeltaPDPolicy

@@ -11,9 +11,8 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 import gymnasium as gym
+import numpy as np
 
 from sb3_adelta.envs.pendulum import PendulumEnv, PendulumVectorEnv
 

@@ -12,13 +12,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any, Literal
 
-import numpy as np
-from numpy.typing import ArrayLike, NDArray
-
 import gymnasium as gym
+import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 from gymnasium.vector.utils import batch_space
+from numpy.typing import ArrayLike, NDArray
 
 from .controller import AdaptiveDelta
 
@@ -85,7 +84,8 @@ class _AdaptiveDeltaFrontEnd:
             raise ValueError(f"action_space must be 'discrete' or 'multibinary', got {decision_space!r}")
         self.base_shape = action_space.shape
         self.base_dtype = action_space.dtype
-        self.controller = AdaptiveDelta(action_space.low.reshape(-1), action_space.high.reshape(-1), **controller_kwargs)
+        low, high = action_space.low.reshape(-1), action_space.high.reshape(-1)
+        self.controller = AdaptiveDelta(low, high, **controller_kwargs)
         n = self.n_vars = self.controller.n_vars
         self.observe = tuple(o for o in _OBSERVABLE if o in observe)  # fixed order: A, Δ, e_prev
         self.decision_space = decision_space
@@ -121,8 +121,9 @@ class _AdaptiveDeltaFrontEnd:
         out = np.empty((obs.shape[0], d + k * len(self.observe)), dtype=obs.dtype)
         for j in range(d):  # per feature column: numpy copies a narrow 2-D block row by row, slowly
             out[:, j] = obs[:, j]
+        state = {"action": c._A, "delta": c._delta, "e_prev": c._e_prev}
         for i, name in enumerate(self.observe):
-            out[:, d + i * k : d + (i + 1) * k] = c._A if name == "action" else c._delta if name == "delta" else c._e_prev
+            out[:, d + i * k : d + (i + 1) * k] = state[name]
         return out
 
     def info(self, base_action: NDArray) -> dict[str, NDArray]:
@@ -263,9 +264,11 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
         """The adaptive-delta controller (one row per sub-env)."""
         return self.front_end.controller
 
-    def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None) -> tuple[NDArray, dict]:
+    def reset(
+        self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray, dict]:
+        mask = None if options is None else options.get("reset_mask")  # read first: envs may pop it
         obs, info = self.env.reset(seed=seed, options=options)
-        mask = None if options is None else options.get("reset_mask")
         if mask is None:
             self.controller.reset(self.num_envs)
             self._prev_done[:] = False

@@ -1,0 +1,193 @@
+"""The adaptive-delta and k-action front ends on third-party and hand-made envs."""
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium import spaces
+from gymnasium.utils.env_checker import check_env
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+from sb3_adelta import (
+    AdaptiveDelta,
+    AdaptiveDeltaVectorWrapper,
+    AdaptiveDeltaWrapper,
+    DiscreteActionSetVectorWrapper,
+    DiscreteActionSetWrapper,
+)
+from sb3_adelta.wrappers import decode_decisions
+
+
+class RecorderEnv(gym.Env):
+    """Box(2,) actions on [(-2, 2), (0, 10)], records every action it receives; ends after `length` steps."""
+
+    def __init__(self, length=1000):
+        self.action_space = spaces.Box(np.array([-2.0, 0.0], np.float32), np.array([2.0, 10.0], np.float32))
+        self.observation_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self.length, self.received, self.t = length, [], 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.zeros(1, np.float32), {}
+
+    def step(self, action):
+        assert self.action_space.contains(action), action
+        self.received.append(np.array(action))
+        self.t += 1
+        return np.full(1, 0.5, np.float32), 1.0, self.t >= self.length, False, {"base": True}
+
+
+def test_discrete_bit_order_is_msb_first_with_1_increase():
+    e = decode_decisions(np.array([0, 1, 2, 3]), 2, "discrete")
+    np.testing.assert_array_equal(e, [[-1, -1], [-1, 1], [1, -1], [1, 1]])
+    np.testing.assert_array_equal(decode_decisions(np.array([[1, 0]]), 2, "multibinary"), [[1, -1]])
+
+
+def test_wrapper_drives_each_variable_by_its_bit():
+    base = RecorderEnv()
+    env = AdaptiveDeltaWrapper(base, resolution=256)
+    assert env.action_space == spaces.Discrete(4)
+    env.reset(seed=0)
+    ctrl = AdaptiveDelta(base.action_space.low, base.action_space.high, resolution=256)
+    for a in [2, 2, 2, 1, 3, 0, 0]:
+        obs, reward, term, trunc, info = env.step(a)
+        e = decode_decisions(np.array([a]), 2, "discrete")
+        expected = ctrl.step(e)[0].astype(np.float32)
+        np.testing.assert_array_equal(base.received[-1], expected)  # what the base env got
+        np.testing.assert_array_equal(info["action"], expected)
+        np.testing.assert_array_equal(info["delta"], ctrl.delta[0])
+        np.testing.assert_array_equal(obs, np.concatenate([[0.5], expected]).astype(np.float32))
+        assert info["base"] and reward == 1.0
+    # action 2 = (+1, -1): variable 0 went up, variable 1 down, before the later flips
+    assert base.received[2][0] > base.received[0][0] and base.received[2][1] < base.received[0][1]
+
+
+def test_multibinary_and_observe_all():
+    base = RecorderEnv()
+    env = AdaptiveDeltaWrapper(base, action_space="multibinary", observe=("e_prev", "action", "delta"), resolution=16)
+    assert env.action_space == spaces.MultiBinary(2)
+    # order is fixed (A, Δ, e_prev) whatever order observe lists them in
+    np.testing.assert_array_equal(env.observation_space.low, [-1, -2, 0, 1, 1, -1, -1])
+    np.testing.assert_array_equal(env.observation_space.high, [1, 2, 10, 16, 16, 1, 1])
+    obs, _ = env.reset()
+    np.testing.assert_array_equal(obs[5:], [0, 0])  # e_prev = 0 after reset
+    obs, *_ = env.step(np.array([1, 0]))
+    obs, *_ = env.step(np.array([1, 0]))
+    np.testing.assert_array_equal(obs[3:5], [2, 2])
+    np.testing.assert_array_equal(obs[5:], [1, -1])
+    assert env.observation_space.contains(obs)
+
+
+@pytest.mark.parametrize("env_id", ["Pendulum-v1", "MountainCarContinuous-v0"])
+def test_wraps_gymnasium_box_envs_and_passes_check_env(env_id):
+    base = gym.make(env_id)
+    env = AdaptiveDeltaWrapper(base, observe=("action", "delta"))
+    assert env.action_space == spaces.Discrete(2)
+    assert env.observation_space.shape == (base.observation_space.shape[0] + 2,)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # gymnasium warns about checking a wrapped env
+        check_env(env, skip_render_check=True)
+    obs, _ = env.reset(seed=0)
+    for _ in range(300):
+        obs, _, term, trunc, info = env.step(env.action_space.sample())
+        assert env.observation_space.contains(obs)
+        assert base.action_space.contains(info["action"])
+        if term or trunc:
+            obs, _ = env.reset()
+    assert obs[-2] == info["action"][0] or term or trunc
+
+
+def test_reset_restarts_the_controller():
+    env = AdaptiveDeltaWrapper(RecorderEnv())
+    obs0, info0 = env.reset()
+    for _ in range(6):
+        env.step(3)
+    obs, info = env.reset()
+    np.testing.assert_array_equal(obs, obs0)
+    np.testing.assert_array_equal(info["delta"], [1.0, 1.0])
+
+
+def test_rejects_non_box_envs_and_bad_arguments():
+    with pytest.raises(TypeError, match="Box action space"):
+        AdaptiveDeltaWrapper(gym.make("CartPole-v1"))
+    with pytest.raises(ValueError, match="observe"):
+        AdaptiveDeltaWrapper(RecorderEnv(), observe=("force",))
+    with pytest.raises(ValueError, match="observe"):
+        AdaptiveDeltaWrapper(RecorderEnv(), observe="action")
+    with pytest.raises(ValueError, match="action_space"):
+        AdaptiveDeltaWrapper(RecorderEnv(), action_space="box")
+    with pytest.raises(ValueError, match="resolution"):
+        AdaptiveDeltaWrapper(RecorderEnv(), resolution=1)
+
+
+@pytest.mark.parametrize("action", [4, -1, 1.0, np.array([1, 2])])
+def test_rejects_invalid_actions(action):
+    env = AdaptiveDeltaWrapper(RecorderEnv())
+    env.reset()
+    with pytest.raises(ValueError, match="action"):
+        env.step(action)
+
+
+def test_vector_wrapper_equals_single_wrapper_row_by_row_through_autoreset():
+    n, length = 3, 7  # episodes end every 7 steps, so autoreset is exercised repeatedly
+    vec = AdaptiveDeltaVectorWrapper(SyncVectorEnv([lambda: RecorderEnv(length) for _ in range(n)]), resolution=32)
+    singles = [AdaptiveDeltaWrapper(RecorderEnv(length), resolution=32) for _ in range(n)]
+    obs, _ = vec.reset(seed=0)
+    expected = [s.reset()[0] for s in singles]
+    np.testing.assert_array_equal(obs, np.stack(expected))
+    rng = np.random.default_rng(0)
+    done = np.zeros(n, bool)
+    for _ in range(40):
+        actions = rng.integers(0, 4, size=n)
+        obs, rewards, terms, truncs, info = vec.step(actions)
+        for i, s in enumerate(singles):
+            if done[i]:  # next-step autoreset: this step only reset row i
+                o = s.reset()[0]
+            else:
+                o, r, term, trunc, inf = s.step(actions[i])
+                assert (term, trunc) == (terms[i], truncs[i])
+                np.testing.assert_array_equal(info["action"][i], inf["action"])
+            np.testing.assert_array_equal(obs[i], o)
+        done = terms | truncs
+
+
+def test_vector_wrapper_with_disabled_autoreset_uses_reset_mask():
+    base = SyncVectorEnv([lambda: RecorderEnv(3) for _ in range(2)], autoreset_mode=AutoresetMode.DISABLED)
+    vec = AdaptiveDeltaVectorWrapper(base)
+    obs0, _ = vec.reset(seed=0)
+    for _ in range(3):
+        obs, _, terms, _, _ = vec.step(np.array([3, 0]))
+    assert terms.all()
+    obs, _ = vec.reset(options={"reset_mask": np.array([True, False])})
+    np.testing.assert_array_equal(obs[0], obs0[0])
+    assert not np.array_equal(obs[1, 1:], obs0[1, 1:])  # row 1 kept its controller state
+
+
+def test_vector_wrapper_rejects_same_step_autoreset():
+    base = SyncVectorEnv([RecorderEnv], autoreset_mode=AutoresetMode.SAME_STEP)
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        AdaptiveDeltaVectorWrapper(base)
+
+
+def test_discrete_action_set_looks_up_given_actions():
+    base = RecorderEnv()
+    table = [[-2.0, 0.0], [2.0, 0.0], [0.0, 10.0]]
+    env = DiscreteActionSetWrapper(base, table)
+    assert env.action_space == spaces.Discrete(3)
+    env.reset()
+    for a in [2, 0, 1]:
+        *_, info = env.step(a)
+        np.testing.assert_array_equal(base.received[-1], table[a])
+        np.testing.assert_array_equal(info["action"], table[a])
+    with pytest.raises(ValueError, match="action"):
+        env.step(3)
+    with pytest.raises(ValueError, match="action space"):
+        DiscreteActionSetWrapper(RecorderEnv(), [[-3.0, 0.0], [0.0, 0.0]])
+    with pytest.raises(ValueError, match="shape"):
+        DiscreteActionSetWrapper(RecorderEnv(), [[0.0], [1.0]])
+    vec = DiscreteActionSetVectorWrapper(SyncVectorEnv([RecorderEnv, RecorderEnv]), table)
+    vec.reset()
+    *_, info = vec.step(np.array([1, 2]))
+    np.testing.assert_array_equal(info["action"], [table[1], table[2]])
