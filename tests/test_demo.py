@@ -2,10 +2,10 @@
 
 import json
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
-import gymnasium as gym
 from sb3_adelta.cli import main
 from sb3_adelta.evaluation import evaluate_episodes
 from sb3_adelta.policies import DeltaPDPolicy
