@@ -108,11 +108,13 @@ def pendulum_transition(
     Reward: −|2θ/π| (``"thesis"``) or 0 (``"lspi"``) while |θ| ≤ π/2; −1 and terminated beyond.
     """
     theta, theta_dot = rk4_step(theta, theta_dot, u, dt, substeps)
-    terminated = np.abs(theta) > FALL_ANGLE
+    r = np.abs(theta)
+    terminated = r > FALL_ANGLE
     if reward == "thesis":
-        r = np.where(terminated, -1.0, -np.abs(theta) * (2.0 / math.pi))
+        r *= -2.0 / math.pi
     else:
-        r = np.where(terminated, -1.0, 0.0)
+        r[:] = 0.0
+    r[terminated] = -1.0
     return theta, theta_dot, r, terminated
 
 
@@ -428,7 +430,9 @@ class PendulumVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         if cfg.noise > 0.0:
             # Draw noise only for rows that really step, so one row reproduces the single env.
             if len(resetting):
-                force[live] += cfg.draw_noise(self.np_random, n - len(resetting))
+                noise = np.zeros(n)
+                noise[live] = cfg.draw_noise(self.np_random, n - len(resetting))
+                force += noise
             else:
                 force += cfg.draw_noise(self.np_random, n)
         theta, theta_dot, reward, terminated = pendulum_transition(
