@@ -450,7 +450,8 @@ class PendulumVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self.theta, self.theta_dot = theta, theta_dot
         self.prev_done = terminated | truncated
         self._last_force = force
-        return self._obs(), reward, terminated, truncated, {"force": force, "_force": live}
+        mask = live if len(resetting) else live.copy()  # never hand out the shared all-True mask
+        return self._obs(), reward, terminated, truncated, {"force": force, "_force": mask}
 
     def _obs(self) -> NDArray[np.float32]:
         obs = np.empty((self.num_envs, 2), dtype=np.float32)

@@ -187,7 +187,8 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     ) -> None:
         gym.utils.RecordConstructorArgs.__init__(
             self, resolution=resolution, K=K, delta_min=delta_min, delta_max=delta_max, observe=observe,
-            action_space=action_space, initial_action=initial_action, initial_delta=initial_delta, mode=mode,
+            action_space=action_space, initial_delta=initial_delta, mode=mode,
+            initial_action=None if initial_action is None else np.asarray(initial_action).tolist(),
         )
         gym.Wrapper.__init__(self, env)
         self.front_end = _AdaptiveDeltaFrontEnd(
@@ -289,7 +290,7 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
 
     def _info(self, base_actions: NDArray) -> dict[str, NDArray]:
         info = self.front_end.info(base_actions)
-        return {**info, **{f"_{k}": self._all for k in info}}
+        return {**info, **{f"_{k}": self._all.copy() for k in info}}
 
 
 class DiscreteActionSetWrapper(gym.ActionWrapper, gym.utils.RecordConstructorArgs):
@@ -306,13 +307,14 @@ class DiscreteActionSetWrapper(gym.ActionWrapper, gym.utils.RecordConstructorArg
     """
 
     def __init__(self, env: gym.Env, actions: ArrayLike) -> None:
-        gym.utils.RecordConstructorArgs.__init__(self, actions=actions)
+        # recorded as nested lists so the env spec stays comparable and JSON-serialisable
+        gym.utils.RecordConstructorArgs.__init__(self, actions=np.asarray(actions).tolist())
         gym.ActionWrapper.__init__(self, env)
         self.table = _action_table(env.action_space, actions)
         self.action_space = spaces.Discrete(len(self.table))
 
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict]:
-        applied = self.table[_table_index(action, len(self.table), 1)[0]]
+        applied = self.table[_table_index(action, len(self.table), 1)[0]].copy()  # not a view of the table
         obs, reward, terminated, truncated, info = self.env.step(applied)
         return obs, reward, terminated, truncated, {**info, "action": applied}
 
@@ -333,7 +335,7 @@ class DiscreteActionSetVectorWrapper(VectorWrapper):
     def step(self, actions: Any) -> tuple[NDArray, NDArray, NDArray, NDArray, dict]:
         applied = self.table[_table_index(actions, len(self.table), self.num_envs)]
         obs, rewards, terminations, truncations, info = self.env.step(applied)
-        return obs, rewards, terminations, truncations, {**info, "action": applied, "_action": self._all}
+        return obs, rewards, terminations, truncations, {**info, "action": applied, "_action": self._all.copy()}
 
 
 def _action_table(space: gym.Space, actions: ArrayLike) -> NDArray:
