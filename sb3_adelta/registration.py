@@ -14,6 +14,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from sb3_adelta.envs.bicycle import DISPLACEMENT_MAX, TORQUE_MAX, BicycleEnv, BicycleVectorEnv
 from sb3_adelta.envs.pendulum import PendulumEnv, PendulumVectorEnv
 
 from .wrappers import (
@@ -29,6 +30,14 @@ CONTROLLER_KWARGS = (
     "initial_action", "initial_delta", "mode",
 )
 PENDULUM_HORIZON = 15000  # 5 minutes at 50 Hz (thesis §5.1.5)
+BICYCLE_HORIZON = 72000  # 12 minutes at 100 Hz (thesis §5.2.1)
+# k-action sets of the bicycle, (τ, d) per action
+BICYCLE_ACTIONS = {
+    # LSPI's 5 actions (Lagoudakis & Parr 2003)
+    "lspi5": [(-TORQUE_MAX, 0.0), (TORQUE_MAX, 0.0), (0.0, -DISPLACEMENT_MAX), (0.0, DISPLACEMENT_MAX), (0.0, 0.0)],
+    # Randløv & Alstrøm's 3×3 grid, action a = 3·i + j: τ = 2(i − 1), d = 0.02(j − 1)
+    "grid9": [(TORQUE_MAX * (i - 1), DISPLACEMENT_MAX * (j - 1)) for i in range(3) for j in range(3)],
+}
 
 
 def _split(kwargs: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -68,6 +77,35 @@ def make_discrete_pendulum_vector(
     return DiscreteActionSetVectorWrapper(env, _pendulum_actions(n_actions, max_force))
 
 
+def _bicycle_actions(actions: str) -> list[tuple[float, float]]:
+    if actions not in BICYCLE_ACTIONS:
+        raise ValueError(f"actions must be one of {tuple(BICYCLE_ACTIONS)}, got {actions!r}")
+    return BICYCLE_ACTIONS[actions]
+
+
+def make_adaptive_delta_bicycle(**kwargs: Any) -> gym.Env:
+    """``AdaptiveDeltaBicycle-v0``: Discrete(4) joint increase/decrease of (τ, d), obs of 8 values."""
+    front, physics = _split(kwargs)
+    return AdaptiveDeltaWrapper(BicycleEnv(action_units="physical", **physics), **front)
+
+
+def make_adaptive_delta_bicycle_vector(num_envs: int = 1, **kwargs: Any) -> gym.vector.VectorEnv:
+    """Native vector version of ``AdaptiveDeltaBicycle-v0``."""
+    front, physics = _split(kwargs)
+    return AdaptiveDeltaVectorWrapper(BicycleVectorEnv(num_envs, action_units="physical", **physics), **front)
+
+
+def make_discrete_bicycle(actions: str = "lspi5", **kwargs: Any) -> gym.Env:
+    """``DiscreteBicycle-v0``: LSPI's 5 actions, or ``actions="grid9"`` for Randløv's 3×3."""
+    return DiscreteActionSetWrapper(BicycleEnv(action_units="physical", **kwargs), _bicycle_actions(actions))
+
+
+def make_discrete_bicycle_vector(num_envs: int = 1, actions: str = "lspi5", **kwargs: Any) -> gym.vector.VectorEnv:
+    """Native vector version of ``DiscreteBicycle-v0``."""
+    env = BicycleVectorEnv(num_envs, action_units="physical", **kwargs)
+    return DiscreteActionSetVectorWrapper(env, _bicycle_actions(actions))
+
+
 _IDS: dict[str, tuple[str, str, int]] = {
     "AdaptiveDeltaPendulum-v0": (
         "sb3_adelta.registration:make_adaptive_delta_pendulum",
@@ -83,6 +121,21 @@ _IDS: dict[str, tuple[str, str, int]] = {
         "sb3_adelta.envs.pendulum:PendulumEnv",
         "sb3_adelta.envs.pendulum:PendulumVectorEnv",
         PENDULUM_HORIZON,
+    ),
+    "AdaptiveDeltaBicycle-v0": (
+        "sb3_adelta.registration:make_adaptive_delta_bicycle",
+        "sb3_adelta.registration:make_adaptive_delta_bicycle_vector",
+        BICYCLE_HORIZON,
+    ),
+    "DiscreteBicycle-v0": (
+        "sb3_adelta.registration:make_discrete_bicycle",
+        "sb3_adelta.registration:make_discrete_bicycle_vector",
+        BICYCLE_HORIZON,
+    ),
+    "ContinuousBicycle-v0": (
+        "sb3_adelta.envs.bicycle:BicycleEnv",
+        "sb3_adelta.envs.bicycle:BicycleVectorEnv",
+        BICYCLE_HORIZON,
     ),
 }
 ENV_IDS = tuple(_IDS)

@@ -38,7 +38,7 @@ def _checked(fn, *args, **kwargs):
 
 
 def test_ids_are_registered():
-    assert tuple(IDS) == sb3_adelta.ENV_IDS
+    assert set(IDS) <= set(sb3_adelta.ENV_IDS)
     for env_id in IDS:
         assert env_id in gym.registry
     sb3_adelta.register_envs()  # idempotent

@@ -1,0 +1,605 @@
+"""Bicycle balancing and riding (Randløv & Alstrøm 1998), as used by LSPI and the thesis §5.2.
+
+Physics transcribed from Randløv & Alstrøm's original C simulator (``bike()``), in its order of
+operations, as batched numpy functions shared by :class:`BicycleEnv` and
+:class:`BicycleVectorEnv`. The adaptive-delta and k-action front ends registered by
+``sb3_adelta`` wrap these envs. Differences from the original: float64 throughout (the original
+mixes float and double) and π to full precision.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal, NamedTuple
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+from ._render import Canvas
+
+__all__ = [
+    "BicycleState",
+    "bicycle_step",
+    "standard_start",
+    "distance_to_goal",
+    "angle_to_goal",
+    "randlov_angle_to_goal",
+    "BicycleEnv",
+    "BicycleVectorEnv",
+]
+
+# Constants of Randløv & Alstrøm (1998), named as there.
+DT = 0.01  # s
+V = 10.0 / 3.6  # m/s, constant forward speed (10 km/h)
+G = 9.82  # m/s^2
+D_CM = 0.30  # m, vertical distance between the centre of mass of bicycle and cyclist
+C = 0.66  # m, horizontal distance between the front tyre's contact point and the centre of mass
+H = 0.94  # m, height of the centre of mass over the ground
+L = 1.11  # m, distance between the front and back tyres' contact points
+R = 0.34  # m, tyre radius
+M_C = 15.0  # kg, bicycle
+M_D = 1.7  # kg, tyre
+M_P = 60.0  # kg, cyclist
+M = M_C + M_P
+SIGMA_DOT = V / R  # rad/s, angular velocity of a tyre
+I_BIKE = 13.0 / 3.0 * M_C * H**2 + M_P * (H + D_CM) ** 2
+I_DC = M_D * R**2
+I_DV = 1.5 * M_D * R**2
+I_DL = 0.5 * M_D * R**2
+HANDLEBAR_LIMIT = 1.3963  # rad (80°)
+FALL_ANGLE = math.pi / 15  # |ω| beyond this: the bicycle has fallen
+LARGE_RADIUS = 9999999.0  # the original's turning radius when θ = 0 ("just a large number")
+GOAL = (1000.0, 0.0)  # m, the goal's centre: 1 km east of the start, which heads north
+GOAL_RADIUS = 10.0  # m
+TORQUE_MAX = 2.0  # N·m, |τ| bound
+DISPLACEMENT_MAX = 0.02  # m, |d| bound
+
+
+class BicycleState(NamedTuple):
+    """Batched state: handlebar θ, lean ω, tyre contact points, heading ψ (angle to the y-axis)."""
+
+    theta: NDArray
+    theta_dot: NDArray
+    omega: NDArray
+    omega_dot: NDArray
+    xf: NDArray
+    yf: NDArray
+    xb: NDArray
+    yb: NDArray
+    psi: NDArray
+
+
+def bicycle_step(
+    s: BicycleState, torque: NDArray, displacement: NDArray, dt: float = DT
+) -> tuple[BicycleState, NDArray]:
+    """One step of the original simulator; ``displacement`` already includes the noise.
+
+    Returns the new state and ω̈ (computed from the state before the step, as the original).
+    """
+    theta, theta_dot, omega, omega_dot = s.theta, s.theta_dot, s.omega, s.omega_dot
+    # Turning radii of front tyre, back tyre and centre of mass (always positive); at θ = 0 the
+    # original uses "a large number" for all three, which we keep (it moves the tyres by ~1e-9).
+    straight = theta == 0.0
+    with np.errstate(divide="ignore"):
+        tan_theta = np.tan(theta)
+        rf = np.where(straight, LARGE_RADIUS, L / np.abs(np.sin(theta)))
+        rb = np.where(straight, LARGE_RADIUS, L / np.abs(tan_theta))
+        r_cm = np.where(straight, LARGE_RADIUS, np.sqrt((L - C) ** 2 + L**2 / tan_theta**2))
+
+    # Main physics equations.
+    phi = omega + np.arctan(displacement / H)  # total lean including the rider's displacement
+    omega_d_dot = (
+        H * M * G * np.sin(phi)
+        - np.cos(phi)
+        * (I_DC * SIGMA_DOT * theta_dot + np.sign(theta) * V**2 * (M_D * R * (1.0 / rf + 1.0 / rb) + M * H / r_cm))
+    ) / I_BIKE
+    theta_d_dot = (torque - I_DV * omega_dot * SIGMA_DOT) / I_DL
+
+    # Euler's method in the original's order (each position uses its freshly updated velocity).
+    omega_dot = omega_dot + omega_d_dot * dt
+    omega = omega + omega_dot * dt
+    theta_dot = theta_dot + theta_d_dot * dt
+    theta = theta + theta_dot * dt
+    theta = np.where(np.abs(theta) > HANDLEBAR_LIMIT, np.sign(theta) * HANDLEBAR_LIMIT, theta)
+
+    # New tyre positions: each advances v·dt along its heading plus half the chord's turn.
+    psi = s.psi
+    step = V * dt
+    turn_f = _half_chord_angle(step / (2.0 * rf), psi + theta)
+    xf = s.xf - step * np.sin(psi + theta + turn_f)
+    yf = s.yf + step * np.cos(psi + theta + turn_f)
+    turn_b = _half_chord_angle(step / (2.0 * rb), psi)
+    xb = s.xb - step * np.sin(psi + turn_b)
+    yb = s.yb + step * np.cos(psi + turn_b)
+
+    # Round-off changes the bicycle's length over many steps: pull the back tyre to l away.
+    length = np.sqrt((xf - xb) ** 2 + (yf - yb) ** 2)
+    fix = np.abs(length - L) > 0.01
+    if fix.any():
+        xb = np.where(fix, xb + (xb - xf) * (L - length) / length, xb)
+        yb = np.where(fix, yb + (yb - yf) * (L - length) / length, yb)
+
+    return BicycleState(theta, theta_dot, omega, omega_dot, xf, yf, xb, yb, _heading(xf, yf, xb, yb)), omega_d_dot
+
+
+def _half_chord_angle(x: NDArray, direction: NDArray) -> NDArray:
+    """sign(direction)·asin(x), or ·π/2 where x > 1 (the original's guard)."""
+    return np.sign(direction) * np.where(x > 1.0, math.pi / 2, np.arcsin(np.minimum(x, 1.0)))
+
+
+def _heading(xf: NDArray, yf: NDArray, xb: NDArray, yb: NDArray) -> NDArray:
+    """ψ, the bicycle's angle to the y-axis, recomputed from the tyres as the original does."""
+    dy, dx = yf - yb, xb - xf
+    with np.errstate(divide="ignore", invalid="ignore"):
+        forward = np.arctan(dx / dy)
+        backward = np.sign(dx) * (math.pi / 2) - np.arctan(dy / dx)
+    psi = np.where(dy > 0, forward, backward)
+    return np.where((dx == 0) & (dy < 0), math.pi, psi)
+
+
+def distance_to_goal(xf: NDArray, yf: NDArray) -> NDArray:
+    """The original's distance from the front tyre to the goal circle: sqrt(max(0, d² − r²)),
+    the tangent length, which is 0 exactly when the front tyre is inside the goal."""
+    d2 = (GOAL[0] - xf) ** 2 + (GOAL[1] - yf) ** 2
+    return np.sqrt(np.maximum(0.0, d2 - GOAL_RADIUS**2))
+
+
+def angle_to_goal(xf: NDArray, yf: NDArray, xb: NDArray, yb: NDArray) -> NDArray:
+    """Signed angle (rad, in (−π, π]) from the heading (back → front tyre) to the direction to the
+    goal; positive when the goal is to the left (counter-clockwise)."""
+    hx, hy = xf - xb, yf - yb
+    gx, gy = GOAL[0] - xf, GOAL[1] - yf
+    return np.arctan2(hx * gy - hy * gx, hx * gx + hy * gy)
+
+
+def randlov_angle_to_goal(xf: NDArray, yf: NDArray, xb: NDArray, yb: NDArray) -> NDArray:
+    """The original's ``calc_angle_to_goal``: cos-based, 0 facing the goal, ±2 facing away."""
+    gx, gy = GOAL[0] - xf, GOAL[1] - yf
+    scalar = ((xf - xb) * gx + (yf - yb) * gy) / (L * np.sqrt(gx**2 + gy**2))
+    cross = (yb - yf) * gx + (xf - xb) * gy
+    return np.where(cross <= 0, scalar - 1.0, np.abs(scalar - 1.0))
+
+
+def standard_start(n: int) -> BicycleState:
+    """Upright, at rest, back tyre at the origin, heading north: 90° to the goal (east)."""
+    z = np.zeros(n)
+    return BicycleState(z, z.copy(), z.copy(), z.copy(), z.copy(), np.full(n, L), z.copy(), z.copy(), z.copy())
+
+
+def _place(s: BicycleState, heading: NDArray) -> BicycleState:
+    """Turn the frame about the back tyre to heading ψ (angle to the y-axis)."""
+    xf = s.xb - L * np.sin(heading)
+    yf = s.yb + L * np.cos(heading)
+    return s._replace(xf=xf, yf=yf, psi=_heading(xf, yf, s.xb, s.yb))
+
+
+_REWARDS = ("thesis", "lspi", "randlov")
+_ACTION_UNITS = ("normalized", "physical")
+_STARTS = ("standard", "random")
+
+
+def _is_real(x: Any) -> bool:
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
+
+
+class _BicycleConfig:
+    """Validated kwargs and the pieces of a step shared by the single and vector env."""
+
+    def __init__(
+        self,
+        noise: float,
+        reward: str,
+        terminate_at_goal: bool,
+        action_units: str,
+        render_mode: str | None,
+        render_modes: list[str],
+    ) -> None:
+        if not _is_real(noise) or not math.isfinite(noise) or noise < 0:
+            raise ValueError(f"noise must be a finite number >= 0 (0 turns it off), got {noise!r}")
+        if reward not in _REWARDS:
+            raise ValueError(f"reward must be one of {_REWARDS}, got {reward!r}")
+        if not isinstance(terminate_at_goal, (bool, np.bool_)):
+            raise ValueError(f"terminate_at_goal must be a bool, got {terminate_at_goal!r}")
+        if action_units not in _ACTION_UNITS:
+            raise ValueError(f"action_units must be one of {_ACTION_UNITS}, got {action_units!r}")
+        if render_mode is not None and render_mode not in render_modes:
+            raise ValueError(f"render_mode must be None or one of {render_modes}, got {render_mode!r}")
+        self.noise = float(noise)
+        self.reward = reward
+        self.terminate_at_goal = bool(terminate_at_goal)
+        self.action_units = action_units
+        self.bound = np.array([TORQUE_MAX, DISPLACEMENT_MAX])
+        # physical units per action unit: SAC's [-1, 1]² convention, or (τ, d) themselves
+        self.scale = self.bound if action_units == "normalized" else np.ones(2)
+        box = np.ones(2) if action_units == "normalized" else self.bound
+        self.action_space = spaces.Box(-box.astype(np.float32), box.astype(np.float32), dtype=np.float32)
+        self._box = box
+        high = np.array([HANDLEBAR_LIMIT, np.inf, math.pi / 2, np.inf, np.inf, math.pi], dtype=np.float32)
+        self.observation_space = spaces.Box(-high, high, dtype=np.float32)
+
+    def controls(self, actions: Any, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Check a batch of actions (n, 2); return torque and commanded displacement."""
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape == (2,) and n == 1:
+            a = a[None]
+        if a.shape != (n, 2):
+            raise ValueError(f"action must have shape {(n, 2) if n > 1 else (2,)}, got {np.shape(actions)}")
+        if not (np.all(a >= -self._box) and np.all(a <= self._box)):  # NaN fails too
+            raise ValueError(f"action must lie in [-{self._box}, {self._box}] ({self.action_units}), got {a}")
+        a = a * self.scale
+        return a[:, 0], a[:, 1]
+
+    def draw_noise(self, rng: np.random.Generator, n: int) -> NDArray[np.float64] | float:
+        """Uniform displacement noise in [−noise, noise] (no draw when off)."""
+        return 0.0 if self.noise == 0.0 else rng.uniform(-self.noise, self.noise, size=n)
+
+    def reward_fn(
+        self, s: BicycleState, omega_prev: NDArray, last_distance: NDArray, distance: NDArray, fallen: NDArray
+    ) -> NDArray[np.float64]:
+        """Reward of a step that ended in state ``s``."""
+        progress = last_distance - distance
+        if self.reward == "thesis":
+            # The thesis prints −(240/π)·ω; |ω| is what "penalises large angles" means (ω < 0 is
+            # as bad as ω > 0, and a signed term would reward leaning one way).
+            return -(240.0 / math.pi) * np.abs(s.omega) + 1.2 * progress / (V * DT)
+        if self.reward == "lspi":
+            return (15.0 * omega_prev / math.pi) ** 2 - (15.0 * s.omega / math.pi) ** 2 + 0.01 * progress
+        angle = randlov_angle_to_goal(s.xf, s.yf, s.xb, s.yb)
+        r = np.where(distance < 1e-3, 0.01, (0.95 - angle**2) * 0.0001)
+        return np.where(fallen, -1.0, r)
+
+
+def _parse_options(options: dict[str, Any] | None) -> tuple[str, NDArray | None]:
+    """``{"start": "standard"|"random"}`` and ``{"state": (θ, θ̇, ω, ω̇)}``."""
+    options = options or {}
+    unknown = set(options) - {"start", "state", "reset_mask"}
+    if unknown:
+        raise ValueError(f"options may hold 'start' and 'state', got {sorted(unknown)}")
+    start = options.get("start", "standard")
+    if start not in _STARTS:
+        raise ValueError(f"options['start'] must be one of {_STARTS}, got {start!r}")
+    state = options.get("state")
+    if state is not None:
+        state = np.asarray(state, dtype=np.float64)
+        if state.shape[-1:] != (4,) or state.ndim > 2 or not np.all(np.isfinite(state)):
+            raise ValueError(f"options['state'] must be finite (theta, theta_dot, omega, omega_dot), got {state!r}")
+        if np.any(np.abs(state[..., 0]) > HANDLEBAR_LIMIT) or np.any(np.abs(state[..., 2]) > FALL_ANGLE):
+            raise ValueError("options['state'] needs |theta| <= 1.3963 and |omega| <= π/15 (not fallen)")
+        if start != "standard":
+            raise ValueError("options['state'] sets the standard start; it cannot be combined with start='random'")
+    return start, state
+
+
+class _Rider:
+    """Batched episode bookkeeping and the step itself, shared by the single and vector env."""
+
+    def __init__(self, config: _BicycleConfig, n: int) -> None:
+        self.config, self.n = config, n
+        self.state = standard_start(n)
+        self.omega_d_dot = np.zeros(n)
+        self.distance = distance_to_goal(self.state.xf, self.state.yf)
+        self.closest = self.distance.copy()
+        self.success_step = np.full(n, -1, dtype=np.int64)
+        self.steps = np.zeros(n, dtype=np.int64)
+
+    def start(self, rng: np.random.Generator, rows: NDArray, kind: str, state: NDArray | None) -> None:
+        """(Re)start ``rows`` (indices) from the standard or a random start."""
+        k = len(rows)
+        s = standard_start(k)
+        if kind == "random":
+            # LSPI's sample-collection spread (Lagoudakis & Parr 2003)
+            u = rng.uniform(-1.0, 1.0, size=(k, 5))
+            s = s._replace(
+                theta=u[:, 0] * (math.pi / 100), theta_dot=u[:, 1] * 0.1,
+                omega=u[:, 2] * (math.pi / 1200), omega_dot=u[:, 3] * 0.05,
+            )
+            s = _place(s, u[:, 4] * math.pi)
+        elif state is not None:
+            state = np.broadcast_to(state, (k, 4))
+            s = s._replace(theta=state[:, 0].copy(), theta_dot=state[:, 1].copy(),
+                           omega=state[:, 2].copy(), omega_dot=state[:, 3].copy())
+        for name, value in zip(BicycleState._fields, s, strict=True):
+            getattr(self.state, name)[rows] = value
+        self.omega_d_dot[rows] = 0.0
+        self.distance[rows] = distance_to_goal(s.xf, s.yf)
+        self.closest[rows] = self.distance[rows]
+        self.success_step[rows] = -1
+        self.steps[rows] = 0
+
+    def step(self, torque: NDArray, displacement: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        """Advance every row; returns reward, fallen, at_goal."""
+        omega_prev, last_distance = self.state.omega, self.distance
+        self.state, self.omega_d_dot = bicycle_step(self.state, torque, displacement)
+        self.distance = distance_to_goal(self.state.xf, self.state.yf)
+        np.minimum(self.closest, self.distance, out=self.closest)
+        self.steps += 1
+        fallen = np.abs(self.state.omega) > FALL_ANGLE
+        at_goal = self.distance == 0.0
+        first = at_goal & (self.success_step < 0)
+        self.success_step[first] = self.steps[first]
+        reward = self.config.reward_fn(self.state, omega_prev, last_distance, self.distance, fallen)
+        return reward, fallen, at_goal
+
+    def observation(self) -> NDArray[np.float32]:
+        s = self.state
+        obs = np.empty((self.n, 6), dtype=np.float32)
+        obs[:, 0], obs[:, 1], obs[:, 2], obs[:, 3] = s.theta, s.theta_dot, s.omega, s.omega_dot
+        obs[:, 4] = self.omega_d_dot
+        obs[:, 5] = angle_to_goal(s.xf, s.yf, s.xb, s.yb)
+        return obs
+
+
+def _draw_frame(path: NDArray, omega: float) -> NDArray[np.uint8]:
+    """Top-down path (front tyre) with the goal circle, and the lean angle as a gauge."""
+    width, height = 600, 400
+    canvas = Canvas(width, height)
+    span = max(1100.0, float(np.abs(path).max()) * 1.1 if len(path) else 0.0)
+    scale = (height - 20) / (2 * span)
+    to_px = lambda x, y: (width / 2 - 100 + x * scale, height / 2 - y * scale)  # noqa: E731
+    gx, gy = to_px(*GOAL)
+    canvas.circle((gx, gy), max(2.0, GOAL_RADIUS * scale), (80, 180, 80))
+    canvas.circle(to_px(0.0, 0.0), 3, (0, 0, 0))
+    if len(path):
+        px, py = to_px(path[:, 0], path[:, 1])
+        inside = (px >= 0) & (px < width) & (py >= 0) & (py < height)
+        canvas.image[py[inside].astype(int), px[inside].astype(int)] = (200, 40, 40)
+    centre = (width - 60.0, height - 20.0)
+    canvas.line(centre, (centre[0] + 50 * math.sin(omega), centre[1] - 50 * math.cos(omega)), 6, (40, 40, 200))
+    canvas.rect(centre[0] - 50, centre[1], centre[0] + 50, centre[1] + 3, (0, 0, 0))
+    return canvas.image
+
+
+class BicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    """
+    ## Description
+
+    Balance a bicycle and ride it to a goal 1 km away: the simulator of Randløv & Alstrøm,
+    "Learning to Drive a Bicycle using Reinforcement Learning and Shaping" (ICML 1998), as used by
+    Lagoudakis & Parr's LSPI (2003) and the thesis "Learning Continuous-Action Control Policies"
+    §5.2. The bicycle moves at a constant 10 km/h; the rider applies a torque τ to the handlebar
+    and shifts the centre of mass sideways by d (plus uniform noise ±0.02 m). Euler integration
+    at dt = 0.01 s in the original's order, handlebar clipped at |θ| ≤ 1.3963 rad (80°), both
+    tyres' contact points advanced and the wheelbase held at l = 1.11 m. It starts heading north
+    with the goal (radius 10 m) 1 km to the east, i.e. at 90° to it.
+
+    This class is the continuous front end (`ContinuousBicycle-v0`). `AdaptiveDeltaBicycle-v0`
+    (Discrete(4) joint increase/decrease of (τ, d), 256 levels each) and `DiscreteBicycle-v0`
+    (LSPI's 5 actions, or Randløv's 3×3 grid) are the same physics behind `sb3_adelta`'s wrappers.
+
+    ## Action Space
+
+    `Box(-1, 1, (2,), float32)` scaled to (τ ∈ [−2, 2] N·m, d ∈ [−0.02, 0.02] m), or with
+    `action_units="physical"` the box [−2, 2] × [−0.02, 0.02] itself. Out-of-box actions raise.
+
+    ## Observation Space
+
+    | Num | Observation                                     | Min     | Max    |
+    |-----|-------------------------------------------------|---------|--------|
+    | 0   | handlebar angle θ (rad)                         | −1.3963 | 1.3963 |
+    | 1   | θ̇ (rad/s)                                       | −Inf    | Inf    |
+    | 2   | lean angle ω from vertical (rad)                | −π/2    | π/2    |
+    | 3   | ω̇ (rad/s)                                       | −Inf    | Inf    |
+    | 4   | ω̈ (rad/s²)                                      | −Inf    | Inf    |
+    | 5   | ψ: signed angle from heading to the goal (rad)  | −π      | π      |
+
+    ψ > 0 when the goal lies to the left. At the standard start ψ ≈ −π/2 (−1.5719: the goal is seen
+    from the front tyre, 1.11 m north of the start).
+
+    ## Rewards
+
+    - `"thesis"` (default): −(240/π)·|ω| + 1.2·(last_distance − distance)/(v·dt). The thesis
+      prints ω; |ω| is what "penalises large vertical angles" means (a signed term would pay the
+      bicycle for leaning left).
+    - `"lspi"`: (15·ω_prev/π)² − (15·ω/π)² + 0.01·(last_distance − distance).
+    - `"randlov"`: the original's: −1 on a fall, 0.01 inside the goal, else
+      (0.95 − ψ_R²)·0.0001 with the original's cosine-based angle ψ_R.
+
+    Distances are from the front tyre to the goal circle, as the original computes them:
+    sqrt(max(0, d² − r²)) (0 inside the goal).
+
+    ## Starting State
+
+    `options={"start": "standard"}` (default, for evaluation): upright, at rest, heading 90° to
+    the goal. `"random"`: LSPI's sample-collection spread θ ~ U(±π/100), θ̇ ~ U(±0.1),
+    ω ~ U(±π/1200), ω̇ ~ U(±0.05), heading ~ U(±π). `options={"state": (θ, θ̇, ω, ω̇)}` sets those
+    exactly on the standard start.
+
+    ## Episode End
+
+    1. Termination: |ω| > π/15 (fallen), or reaching the goal when `terminate_at_goal=True`.
+    2. Truncation: 72000 steps (12 minutes) for the registered ids.
+
+    Reaching the goal sets `info["is_success"]` (and `info["success_step"]`, the step it first
+    happened) but by default rides on: the thesis reports balancing steps, steps to the goal and
+    closest distance separately. `info` also holds `distance`, `closest_distance`, the
+    `front_tyre` and `back_tyre` positions (m) and `fell`.
+
+    ## Arguments
+
+    | Parameter           | Type  | Default        | Description                                    |
+    |---------------------|-------|----------------|------------------------------------------------|
+    | `noise`             | float | `0.02`         | displacement noise ±noise, m (0 turns it off)  |
+    | `reward`            | str   | `"thesis"`     | `"thesis"`, `"lspi"` or `"randlov"`            |
+    | `terminate_at_goal` | bool  | `False`        | end the episode when the goal is reached      |
+    | `action_units`      | str   | `"normalized"` | `"normalized"` ([−1, 1]²) or `"physical"`      |
+    | `render_mode`       | str   | `None`         | `"rgb_array"`: top-down path, goal, lean gauge |
+
+    ```python
+    >>> import gymnasium as gym, sb3_adelta
+    >>> env = gym.make("ContinuousBicycle-v0")
+    >>> obs, info = env.reset(seed=0)
+    >>> [round(float(x), 4) for x in obs]
+    [0.0, 0.0, 0.0, 0.0, 0.0, -1.5719]
+
+    ```
+
+    ## Vectorized environment
+
+    `gym.make_vec("ContinuousBicycle-v0", num_envs=1024)` builds :class:`BicycleVectorEnv`
+    (next-step autoreset), which steps all rows with the same batched functions; with
+    `num_envs=1` and the same seed it reproduces this env exactly.
+
+    ## Version History
+
+    * v0: initial version (thesis §5.2 settings).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
+
+    def __init__(
+        self,
+        noise: float = DISPLACEMENT_MAX,
+        reward: Literal["thesis", "lspi", "randlov"] = "thesis",
+        terminate_at_goal: bool = False,
+        action_units: Literal["normalized", "physical"] = "normalized",
+        render_mode: str | None = None,
+    ) -> None:
+        self.config = _BicycleConfig(
+            noise, reward, terminate_at_goal, action_units, render_mode, self.metadata["render_modes"]
+        )
+        self.action_space = self.config.action_space
+        self.observation_space = self.config.observation_space
+        self.render_mode = render_mode
+        self.rider = _Rider(self.config, 1)
+        self._path: list[tuple[float, float]] = []
+        self._started = False
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        super().reset(seed=seed)
+        kind, state = _parse_options(options)
+        self.rider.start(self.np_random, np.arange(1), kind, state)
+        self._started = True
+        self._path = [(float(self.rider.state.xf[0]), float(self.rider.state.yf[0]))]
+        return self.rider.observation()[0], self._info(np.zeros(1, dtype=np.bool_))
+
+    def step(self, action: NDArray[np.float32]) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        if not self._started:
+            raise gym.error.ResetNeeded("Call reset() before step().")
+        torque, displacement = self.config.controls(action, 1)
+        reward, fallen, at_goal = self.rider.step(torque, displacement + self.config.draw_noise(self.np_random, 1))
+        if self.render_mode is not None:
+            self._path.append((float(self.rider.state.xf[0]), float(self.rider.state.yf[0])))
+        terminated = bool(fallen[0] or (self.config.terminate_at_goal and at_goal[0]))
+        return self.rider.observation()[0], float(reward[0]), terminated, False, self._info(fallen)
+
+    def _info(self, fallen: NDArray[np.bool_]) -> dict[str, Any]:
+        r, s = self.rider, self.rider.state
+        return {
+            "distance": float(r.distance[0]),
+            "closest_distance": float(r.closest[0]),
+            "front_tyre": np.array([s.xf[0], s.yf[0]]),
+            "back_tyre": np.array([s.xb[0], s.yb[0]]),
+            "is_success": bool(r.success_step[0] >= 0),
+            "success_step": int(r.success_step[0]),
+            "fell": bool(fallen[0]),
+        }
+
+    def render(self) -> NDArray[np.uint8] | None:
+        if self.render_mode is None:
+            gym.logger.warn('Call gym.make(..., render_mode="rgb_array") to render.')
+            return None
+        return _draw_frame(np.array(self._path).reshape(-1, 2), float(self.rider.state.omega[0]))
+
+
+class BicycleVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray]):
+    """Native numpy vector version of :class:`BicycleEnv` (same kwargs plus ``num_envs`` and
+    ``max_episode_steps``), next-step autoreset. ``reset(options=...)`` applies to every row;
+    rows restarted by autoreset use the start of the last ``reset`` (standard by default).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int = 72000,
+        noise: float = DISPLACEMENT_MAX,
+        reward: Literal["thesis", "lspi", "randlov"] = "thesis",
+        terminate_at_goal: bool = False,
+        action_units: Literal["normalized", "physical"] = "normalized",
+        render_mode: str | None = None,
+    ) -> None:
+        for name, value in (("num_envs", num_envs), ("max_episode_steps", max_episode_steps)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        self.config = _BicycleConfig(
+            noise, reward, terminate_at_goal, action_units, render_mode, self.metadata["render_modes"]
+        )
+        self.num_envs = int(num_envs)
+        self.max_episode_steps = int(max_episode_steps)
+        self.render_mode = render_mode
+        self.single_action_space = self.config.action_space
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.single_observation_space = self.config.observation_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.rider = _Rider(self.config, self.num_envs)
+        self.prev_done = np.zeros(self.num_envs, dtype=np.bool_)
+        self._start: tuple[str, NDArray | None] = ("standard", None)
+        self._all = np.ones(self.num_envs, dtype=np.bool_)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        super().reset(seed=seed)
+        kind, state = _parse_options(options)
+        if state is not None and state.ndim == 2 and state.shape[0] != self.num_envs:
+            raise ValueError(f"options['state'] must be (4,) or ({self.num_envs}, 4), got {state.shape}")
+        self._start = (kind, None)  # autoresets restart from the kind, not a per-row state
+        self.rider.start(self.np_random, np.arange(self.num_envs), kind, state)
+        self.prev_done[:] = False
+        return self.rider.observation(), self._info(np.zeros(self.num_envs, dtype=np.bool_), self._all)
+
+    def step(
+        self, actions: NDArray[np.float32]
+    ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        n, cfg = self.num_envs, self.config
+        torque, displacement = cfg.controls(actions, n)
+        resetting = np.flatnonzero(self.prev_done)
+        live = self._all
+        if len(resetting):
+            live = live.copy()
+            live[resetting] = False
+        if cfg.noise > 0.0:
+            # Draw noise only for rows that really step, so one row reproduces the single env.
+            if len(resetting):
+                noise = np.zeros(n)
+                noise[live] = cfg.draw_noise(self.np_random, n - len(resetting))
+                displacement = displacement + noise
+            else:
+                displacement = displacement + cfg.draw_noise(self.np_random, n)
+        reward, fallen, at_goal = self.rider.step(torque, displacement)
+        terminated = fallen | (at_goal & cfg.terminate_at_goal)
+        if len(resetting):
+            self.rider.start(self.np_random, resetting, *self._start)
+            reward[resetting] = 0.0
+            terminated[resetting] = fallen[resetting] = False
+        truncated = self.rider.steps >= self.max_episode_steps
+        self.prev_done = terminated | truncated
+        return self.rider.observation(), reward, terminated, truncated, self._info(fallen, live)
+
+    def _info(self, fallen: NDArray[np.bool_], live: NDArray[np.bool_]) -> dict[str, Any]:
+        r, s = self.rider, self.rider.state
+        info = {
+            "distance": r.distance.copy(),
+            "closest_distance": r.closest.copy(),
+            "front_tyre": np.stack([s.xf, s.yf], axis=1),
+            "back_tyre": np.stack([s.xb, s.yb], axis=1),
+            "is_success": r.success_step >= 0,
+            "success_step": r.success_step.copy(),
+            "fell": fallen,
+        }
+        mask = live.copy()
+        return {**info, **{f"_{k}": mask for k in list(info)}}
+
+    def render(self) -> tuple[NDArray[np.uint8], ...] | None:
+        if self.render_mode is None:
+            gym.logger.warn('Call gym.make_vec(..., render_mode="rgb_array") to render.')
+            return None
+        s = self.rider.state
+        return tuple(_draw_frame(np.array([[x, y]]), float(w)) for x, y, w in zip(s.xf, s.yf, s.omega, strict=True))
