@@ -1,4 +1,4 @@
-"""Env throughput: native vector pendulum vs SyncVectorEnv, CartPole reference, front-end overhead.
+"""Env throughput: native vector pendulum and bicycle vs SyncVectorEnv, CartPole reference, front-end overhead.
 
 Run: ``python benchmarks/bench_envs.py [--num-envs 1024] [--steps 2000] [--repeats 5]``.
 Prints env-steps/s (median over repeats) and ratios measured in this one run. Actions are drawn
@@ -38,6 +38,9 @@ def main() -> None:
     boxes = rng.uniform(-1, 1, size=(args.steps, n, 1)).astype(np.float32)
     newtons = 50.0 * boxes
     decisions = rng.integers(0, 2, size=(args.steps, n))
+    boxes2 = rng.uniform(-1, 1, size=(args.steps, n, 2)).astype(np.float32)
+    physical2 = (boxes2 * np.array([2.0, 0.02], dtype=np.float32)).astype(np.float32)
+    decisions4 = rng.integers(0, 4, size=(args.steps, n))
 
     cases: dict[str, tuple[Callable[[], gym.vector.VectorEnv], np.ndarray]] = {
         "native vector ContinuousPendulum": (lambda: gym.make_vec("ContinuousPendulum-v0", num_envs=n), boxes),
@@ -52,6 +55,17 @@ def main() -> None:
             lambda: gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=n), decisions
         ),
         "gymnasium CartPoleVectorEnv (reference)": (lambda: CartPoleVectorEnv(n), decisions),
+        "native vector ContinuousBicycle": (lambda: gym.make_vec("ContinuousBicycle-v0", num_envs=n), boxes2),
+        "SyncVectorEnv ContinuousBicycle": (
+            lambda: gym.make_vec("ContinuousBicycle-v0", num_envs=n, vectorization_mode="sync"),
+            boxes2[: args.sync_steps],
+        ),
+        "native vector bicycle (physical units)": (
+            lambda: sb3_adelta.envs.BicycleVectorEnv(n, action_units="physical"), physical2
+        ),
+        "native vector AdaptiveDeltaBicycle": (
+            lambda: gym.make_vec("AdaptiveDeltaBicycle-v0", num_envs=n), decisions4
+        ),
     }
     envs = {name: make() for name, (make, _) in cases.items()}
     for name, env in envs.items():
@@ -71,6 +85,11 @@ def main() -> None:
     print(f"  native / SyncVectorEnv:            {native / sync:8.1f}x")
     print(f"  native / CartPoleVectorEnv:        {native / rates['gymnasium CartPoleVectorEnv (reference)']:8.2f}x")
     print(f"  adaptive-delta front-end overhead: {base / adelta - 1:8.1%} (time per step vs the same physics)")
+    bike, bike_sync = rates["native vector ContinuousBicycle"], rates["SyncVectorEnv ContinuousBicycle"]
+    bike_base = rates["native vector bicycle (physical units)"]
+    bike_adelta = rates["native vector AdaptiveDeltaBicycle"]
+    print(f"  bicycle native / SyncVectorEnv:    {bike / bike_sync:8.1f}x")
+    print(f"  bicycle front-end overhead:        {bike_base / bike_adelta - 1:8.1%}")
 
 
 if __name__ == "__main__":

@@ -81,21 +81,22 @@ def bicycle_step(
     Returns the new state and ω̈ (computed from the state before the step, as the original).
     """
     theta, theta_dot, omega, omega_dot = s.theta, s.theta_dot, s.omega, s.omega_dot
-    # Turning radii of front tyre, back tyre and centre of mass (always positive); at θ = 0 the
-    # original uses "a large number" for all three, which we keep (it moves the tyres by ~1e-9).
+    # Inverse turning radii of front tyre, back tyre and centre of mass (the original divides by
+    # the radii; inverses avoid 1/0). At θ = 0 the original uses "a large number" for all three
+    # radii, which we keep: it moves the tyres by ~1e-9 rad per step.
     straight = theta == 0.0
-    with np.errstate(divide="ignore"):
-        tan_theta = np.tan(theta)
-        rf = np.where(straight, LARGE_RADIUS, L / np.abs(np.sin(theta)))
-        rb = np.where(straight, LARGE_RADIUS, L / np.abs(tan_theta))
-        r_cm = np.where(straight, LARGE_RADIUS, np.sqrt((L - C) ** 2 + L**2 / tan_theta**2))
+    tan_theta = np.abs(np.tan(theta))
+    inv_rf = np.where(straight, 1.0 / LARGE_RADIUS, np.abs(np.sin(theta)) / L)
+    inv_rb = np.where(straight, 1.0 / LARGE_RADIUS, tan_theta / L)
+    # 1/r_CM = 1/sqrt((l − c)² + l²/tan²θ) = |tan θ| / sqrt((l − c)² tan²θ + l²)
+    inv_rcm = np.where(straight, 1.0 / LARGE_RADIUS, tan_theta / np.sqrt((L - C) ** 2 * tan_theta**2 + L**2))
 
     # Main physics equations.
     phi = omega + np.arctan(displacement / H)  # total lean including the rider's displacement
     omega_d_dot = (
         H * M * G * np.sin(phi)
         - np.cos(phi)
-        * (I_DC * SIGMA_DOT * theta_dot + np.sign(theta) * V**2 * (M_D * R * (1.0 / rf + 1.0 / rb) + M * H / r_cm))
+        * (I_DC * SIGMA_DOT * theta_dot + np.sign(theta) * V**2 * (M_D * R * (inv_rf + inv_rb) + M * H * inv_rcm))
     ) / I_BIKE
     theta_d_dot = (torque - I_DV * omega_dot * SIGMA_DOT) / I_DL
 
@@ -109,10 +110,10 @@ def bicycle_step(
     # New tyre positions: each advances v·dt along its heading plus half the chord's turn.
     psi = s.psi
     step = V * dt
-    turn_f = _half_chord_angle(step / (2.0 * rf), psi + theta)
+    turn_f = _half_chord_angle((0.5 * step) * inv_rf, psi + theta)
     xf = s.xf - step * np.sin(psi + theta + turn_f)
     yf = s.yf + step * np.cos(psi + theta + turn_f)
-    turn_b = _half_chord_angle(step / (2.0 * rb), psi)
+    turn_b = _half_chord_angle((0.5 * step) * inv_rb, psi)
     xb = s.xb - step * np.sin(psi + turn_b)
     yb = s.yb + step * np.cos(psi + turn_b)
 
@@ -127,18 +128,17 @@ def bicycle_step(
 
 
 def _half_chord_angle(x: NDArray, direction: NDArray) -> NDArray:
-    """sign(direction)·asin(x), or ·π/2 where x > 1 (the original's guard)."""
-    return np.sign(direction) * np.where(x > 1.0, math.pi / 2, np.arcsin(np.minimum(x, 1.0)))
+    """sign(direction)·asin(x), with the original's π/2 where x > 1 (asin(min(x, 1)) is exactly that)."""
+    return np.sign(direction) * np.arcsin(np.minimum(x, 1.0))
 
 
 def _heading(xf: NDArray, yf: NDArray, xb: NDArray, yb: NDArray) -> NDArray:
-    """ψ, the bicycle's angle to the y-axis, recomputed from the tyres as the original does."""
-    dy, dx = yf - yb, xb - xf
-    with np.errstate(divide="ignore", invalid="ignore"):
-        forward = np.arctan(dx / dy)
-        backward = np.sign(dx) * (math.pi / 2) - np.arctan(dy / dx)
-    psi = np.where(dy > 0, forward, backward)
-    return np.where((dx == 0) & (dy < 0), math.pi, psi)
+    """ψ, the bicycle's angle to the y-axis (xf = xb − l sin ψ, yf = yb + l cos ψ).
+
+    The original's piecewise formula (atan((xb−xf)/(yf−yb)) when yf > yb, else
+    sign(xb−xf)·π/2 − atan((yf−yb)/(xb−xf)), π when straight south) is atan2(xb − xf, yf − yb).
+    """
+    return np.arctan2(xb - xf, yf - yb)
 
 
 def distance_to_goal(xf: NDArray, yf: NDArray) -> NDArray:
@@ -228,10 +228,9 @@ class _BicycleConfig:
             a = a[None]
         if a.shape != (n, 2):
             raise ValueError(f"action must have shape {(n, 2) if n > 1 else (2,)}, got {np.shape(actions)}")
-        if not (np.all(a >= -self._box) and np.all(a <= self._box)):  # NaN fails too
+        if not np.all(np.abs(a) <= self._box):  # NaN fails too
             raise ValueError(f"action must lie in [-{self._box}, {self._box}] ({self.action_units}), got {a}")
-        a = a * self.scale
-        return a[:, 0], a[:, 1]
+        return a[:, 0] * self.scale[0], a[:, 1] * self.scale[1]  # contiguous columns for the physics
 
     def draw_noise(self, rng: np.random.Generator, n: int) -> NDArray[np.float64] | float:
         """Uniform displacement noise in [−noise, noise] (no draw when off)."""
