@@ -333,22 +333,32 @@ class _Rider:
 
 
 def _draw_frame(path: NDArray, omega: float) -> NDArray[np.uint8]:
-    """Top-down path (front tyre) with the goal circle, and the lean angle as a gauge."""
-    width, height = 600, 400
+    """Top-down map fitting start, goal and the front tyre's path; a gauge shows the lean ω."""
+    width, height, margin = 600, 400, 30
     canvas = Canvas(width, height)
-    span = max(1100.0, float(np.abs(path).max()) * 1.1 if len(path) else 0.0)
-    scale = (height - 20) / (2 * span)
-    to_px = lambda x, y: (width / 2 - 100 + x * scale, height / 2 - y * scale)  # noqa: E731
-    gx, gy = to_px(*GOAL)
-    canvas.circle((gx, gy), max(2.0, GOAL_RADIUS * scale), (80, 180, 80))
-    canvas.circle(to_px(0.0, 0.0), 3, (0, 0, 0))
+    pts = np.vstack([path.reshape(-1, 2), [[0.0, 0.0], [GOAL[0] + GOAL_RADIUS, GOAL[1] + GOAL_RADIUS]],
+                     [[GOAL[0] - GOAL_RADIUS, GOAL[1] - GOAL_RADIUS]]])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    scale = min((width - 2 * margin) / max(hi[0] - lo[0], 1e-9), (height - 2 * margin) / max(hi[1] - lo[1], 1e-9))
+    centre = (lo + hi) / 2
+
+    def to_px(x: NDArray, y: NDArray) -> tuple[NDArray, NDArray]:
+        return width / 2 + (x - centre[0]) * scale, height / 2 - (y - centre[1]) * scale
+
+    gx, gy = to_px(np.array(GOAL[0]), np.array(GOAL[1]))
+    canvas.circle((float(gx), float(gy)), max(6.0, GOAL_RADIUS * scale), (80, 180, 80))
+    sx, sy = to_px(np.array(0.0), np.array(0.0))
+    canvas.circle((float(sx), float(sy)), 4, (0, 0, 0))
     if len(path):
-        px, py = to_px(path[:, 0], path[:, 1])
-        inside = (px >= 0) & (px < width) & (py >= 0) & (py < height)
-        canvas.image[py[inside].astype(int), px[inside].astype(int)] = (200, 40, 40)
-    centre = (width - 60.0, height - 20.0)
-    canvas.line(centre, (centre[0] + 50 * math.sin(omega), centre[1] - 50 * math.cos(omega)), 6, (40, 40, 200))
-    canvas.rect(centre[0] - 50, centre[1], centre[0] + 50, centre[1] + 3, (0, 0, 0))
+        px, py = (np.rint(v).astype(int) for v in to_px(path[:, 0], path[:, 1]))
+        for dx in (-1, 0, 1):  # 3×3 pixels per point: a visible trail (loop over offsets, not points)
+            for dy in (-1, 0, 1):
+                x, y = px + dx, py + dy
+                inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
+                canvas.image[y[inside], x[inside]] = (200, 40, 40)
+    base = (width - 60.0, height - 20.0)
+    canvas.rect(base[0] - 50, base[1], base[0] + 50, base[1] + 3, (0, 0, 0))
+    canvas.line(base, (base[0] + 50 * math.sin(omega), base[1] - 50 * math.cos(omega)), 6, (40, 40, 200))
     return canvas.image
 
 
