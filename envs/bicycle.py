@@ -149,7 +149,7 @@ def distance_to_goal(xf: NDArray, yf: NDArray) -> NDArray:
 
 
 def angle_to_goal(xf: NDArray, yf: NDArray, xb: NDArray, yb: NDArray) -> NDArray:
-    """Signed angle (rad, in (−π, π]) from the heading (back → front tyre) to the direction to the
+    """Signed angle (rad, in [−π, π]) from the heading (back → front tyre) to the direction to the
     goal; positive when the goal is to the left (counter-clockwise)."""
     hx, hy = xf - xb, yf - yb
     gx, gy = GOAL[0] - xf, GOAL[1] - yf
@@ -255,7 +255,7 @@ class _BicycleConfig:
 def _parse_options(options: dict[str, Any] | None) -> tuple[str, NDArray | None]:
     """``{"start": "standard"|"random"}`` and ``{"state": (θ, θ̇, ω, ω̇)}``."""
     options = options or {}
-    unknown = set(options) - {"start", "state", "reset_mask"}
+    unknown = set(options) - {"start", "state"}
     if unknown:
         raise ValueError(f"options may hold 'start' and 'state', got {sorted(unknown)}")
     start = options.get("start", "standard")

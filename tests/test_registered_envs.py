@@ -1,4 +1,7 @@
-"""The registered ids: env checkers, native vector versions, kwargs pass-through, import hygiene."""
+"""The registered ids: env checkers, native vector versions, kwargs pass-through, import hygiene.
+
+The generic tests run for every id (pendulum and bicycle); domain-specific ones say so in their name.
+"""
 
 import subprocess
 import sys
@@ -13,10 +16,27 @@ from gymnasium.vector.utils import batch_space
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import sb3_adelta
+from sb3_adelta.envs.bicycle import BicycleEnv, BicycleVectorEnv
 from sb3_adelta.envs.pendulum import PendulumEnv, PendulumVectorEnv
-from sb3_adelta.registration import make_adaptive_delta_pendulum, make_discrete_pendulum
+from sb3_adelta.registration import (
+    make_adaptive_delta_bicycle,
+    make_adaptive_delta_pendulum,
+    make_discrete_bicycle,
+    make_discrete_pendulum,
+)
 
-IDS = ["AdaptiveDeltaPendulum-v0", "DiscretePendulum-v0", "ContinuousPendulum-v0"]
+PENDULUM_IDS = ["AdaptiveDeltaPendulum-v0", "DiscretePendulum-v0", "ContinuousPendulum-v0"]
+BICYCLE_IDS = ["AdaptiveDeltaBicycle-v0", "DiscreteBicycle-v0", "ContinuousBicycle-v0"]
+IDS = PENDULUM_IDS + BICYCLE_IDS
+LSPI5 = [(-2.0, 0.0), (2.0, 0.0), (0.0, -0.02), (0.0, 0.02), (0.0, 0.0)]
+
+
+def _is_pendulum(env_id):
+    return env_id in PENDULUM_IDS
+
+
+def _fixed_state(env_id):
+    return (0.0, 0.0) if _is_pendulum(env_id) else (0.0, 0.0, 0.0, 0.0)
 
 
 # what gymnasium's checker is expected to say about these envs (θ̇ is unbounded; the
@@ -55,9 +75,12 @@ def test_gymnasium_check_env_made(env_id):
     _checked(gym_check_env, gym.make(env_id))
 
 
-@pytest.mark.parametrize("factory", [make_adaptive_delta_pendulum, make_discrete_pendulum])
+@pytest.mark.parametrize(
+    "factory",
+    [make_adaptive_delta_pendulum, make_discrete_pendulum, make_adaptive_delta_bicycle, make_discrete_bicycle],
+)
 def test_gymnasium_check_env_front_end(factory):
-    # gym.make(id).unwrapped is the base PendulumEnv: check the action front end itself too
+    # gym.make(id).unwrapped is the base physics env: check the action front end itself too
     _checked(gym_check_env, factory())
 
 
@@ -86,7 +109,11 @@ def test_step_returns_python_scalars(env_id):
     obs, r, term, trunc, info = env.step(env.action_space.sample())
     assert type(r) is float and type(term) is bool and type(trunc) is bool
     assert obs.dtype == np.float32 and env.observation_space.contains(obs)
-    assert isinstance(info["force"], float)
+    if _is_pendulum(env_id):
+        assert isinstance(info["force"], float)
+    else:
+        assert type(info["distance"]) is float and type(info["closest_distance"]) is float
+        assert type(info["is_success"]) is bool and type(info["success_step"]) is int and type(info["fell"]) is bool
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -95,7 +122,7 @@ def test_make_vec_is_native(env_id, mode):
     venv = gym.make_vec(env_id, num_envs=8, vectorization_mode=mode)
     env = gym.make(env_id)
     assert isinstance(venv, VectorEnv) and not isinstance(venv, (SyncVectorEnv, AsyncVectorEnv))
-    assert isinstance(venv.unwrapped, PendulumVectorEnv)
+    assert isinstance(venv.unwrapped, PendulumVectorEnv if _is_pendulum(env_id) else BicycleVectorEnv)
     assert venv.num_envs == 8
     assert venv.single_observation_space == env.observation_space
     assert venv.single_action_space == env.action_space
@@ -121,8 +148,8 @@ def test_make_vec_one_row_equals_make(env_id):
     done, n_done = False, 0
     for _ in range(300):
         a = env.action_space.sample()
-        if env_id == "ContinuousPendulum-v0":
-            a = np.clip(a + rng.normal(0, 0.1, 1), -1, 1).astype(np.float32)
+        if env_id.startswith("Continuous"):
+            a = np.clip(a + rng.normal(0, 0.1, a.shape), -1, 1).astype(np.float32)
         vobs, vr, vterm, vtrunc, vinfo = venv.step(np.asarray(a)[None])
         if done:  # next-step autoreset: the vector env restarts this row now
             obs, _ = env.reset()
@@ -130,7 +157,11 @@ def test_make_vec_one_row_equals_make(env_id):
         else:
             obs, r, term, trunc, info = env.step(a)
             assert (vr[0], vterm[0], vtrunc[0]) == (r, term, trunc)
-            assert vinfo["force"][0] == info["force"]
+            if _is_pendulum(env_id):
+                assert vinfo["force"][0] == info["force"]
+            else:
+                assert vinfo["distance"][0] == info["distance"] and vinfo["fell"][0] == info["fell"]
+                np.testing.assert_array_equal(vinfo["front_tyre"][0], info["front_tyre"])
             n_done += term or trunc
         np.testing.assert_array_equal(vobs[0], obs)
         done = bool(vterm[0] or vtrunc[0])
@@ -204,19 +235,28 @@ def test_kwargs_pass_through_continuous():
         gym.make_vec("DiscretePendulum-v0", num_envs=2, vectorization_mode="vector_entry_point", noise=-1.0)
 
 
-@pytest.mark.parametrize("env_id", IDS)
-def test_max_episode_steps_is_15000(env_id):
-    assert gym.spec(env_id).max_episode_steps == 15000
+def _check_horizon(env_id, horizon):
+    assert gym.spec(env_id).max_episode_steps == horizon
     env = gym.make(env_id)
-    assert env.spec.max_episode_steps == 15000
+    assert env.spec.max_episode_steps == horizon
     limits = []
     while isinstance(env, gym.Wrapper):
         if isinstance(env, gym.wrappers.TimeLimit):
             limits.append(env._max_episode_steps)
         env = env.env
-    assert limits == [15000]
+    assert limits == [horizon]
     venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point")
-    assert venv.unwrapped.max_episode_steps == 15000
+    assert venv.unwrapped.max_episode_steps == horizon
+
+
+@pytest.mark.parametrize("env_id", PENDULUM_IDS)
+def test_max_episode_steps_is_15000(env_id):
+    _check_horizon(env_id, 15000)
+
+
+@pytest.mark.parametrize("env_id", BICYCLE_IDS)
+def test_bicycle_max_episode_steps_is_72000(env_id):
+    _check_horizon(env_id, 72000)
 
 
 def _run_fresh(code):
@@ -270,28 +310,44 @@ def test_discrete_pendulum_actions():
     assert seen == {0: {-50.0}, 1: {0.0}, 2: {50.0}}
 
 
-
-
 @pytest.mark.parametrize("env_id", IDS)
 def test_returned_data_is_not_reused(env_id):
     env = gym.make(env_id, noise=0.0, disable_env_checker=True)
-    env.reset(seed=0, options={"state": (0.0, 0.0)})
-    # a non-zero force each step: DiscretePendulum's action 1 is 0 N, so use 2 (+F) there
-    action = {"ContinuousPendulum-v0": np.array([0.5], dtype=np.float32), "DiscretePendulum-v0": 2}.get(env_id, 1)
+    twin = gym.make(env_id, noise=0.0, disable_env_checker=True)  # left alone: the reference
+    for e in (env, twin):
+        e.reset(seed=0, options={"state": _fixed_state(env_id)})
+    # a non-zero control each step: DiscretePendulum's action 1 is 0 N, so use 2 (+F) there
+    action = {
+        "ContinuousPendulum-v0": np.array([0.5], dtype=np.float32),
+        "ContinuousBicycle-v0": np.array([0.5, 0.5], dtype=np.float32),
+        "DiscretePendulum-v0": 2,
+    }.get(env_id, 1)
     obs1, _, _, _, info1 = env.step(action)
     obs2, _, _, _, info2 = env.step(action)
+    twin.step(action)
+    twin.step(action)
     assert not np.shares_memory(obs1, obs2)
     for key in info1:
         assert not np.shares_memory(info1[key], info2[key]), key
-    forces = [info2["force"]]
+    if _is_pendulum(env_id):
+        forces = [info2["force"]]
     for info in (info1, info2):  # a user editing what they were given must not change the env
         for value in info.values():
             if isinstance(value, np.ndarray):
                 value[...] = 0
-    forces.append(env.step(action)[4]["force"])
-    assert forces[1] != 0.0
-
-
+    if _is_pendulum(env_id):
+        forces.append(env.step(action)[4]["force"])
+        assert forces[1] != 0.0
+    else:
+        obs1[...] = 0
+        obs2[...] = 0
+        obs3, r3, _, _, info3 = env.step(action)
+        want_obs, want_r, _, _, want_info = twin.step(action)
+        np.testing.assert_array_equal(obs3, want_obs)
+        assert r3 == want_r and info3["distance"] == want_info["distance"]
+        np.testing.assert_array_equal(info3["front_tyre"], want_info["front_tyre"])
+        np.testing.assert_array_equal(info3["back_tyre"], want_info["back_tyre"])
+        assert info3["front_tyre"][1] > 1.11  # rode on from where it was
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -304,3 +360,148 @@ def test_vector_returned_data_is_not_reused(env_id):
     assert not np.shares_memory(obs1, obs2)
     for key in info1:
         assert not np.shares_memory(info1[key], info2[key]), key
+
+
+# --------------------------------------------------------------------------- bicycle ids
+
+
+def _reference_step(tau_d):
+    """The physics stepped directly with (τ, d): what a front end must have passed on."""
+    ref = BicycleEnv(noise=0.0, action_units="physical")
+    ref.reset()
+    obs, r, *_ = ref.step(np.asarray(tau_d, dtype=np.float32))
+    return obs, r
+
+
+def test_adaptive_delta_bicycle_spaces_and_decision_bits():
+    env = gym.make("AdaptiveDeltaBicycle-v0", noise=0.0)
+    assert env.action_space == gym.spaces.Discrete(4)
+    assert env.observation_space.shape == (8,) and env.observation_space.dtype == np.float32
+    np.testing.assert_array_equal(env.observation_space.low[6:], np.float32([-2.0, -0.02]))
+    np.testing.assert_array_equal(env.observation_space.high[6:], np.float32([2.0, 0.02]))
+    assert isinstance(env.unwrapped, BicycleEnv) and env.unwrapped.config.action_units == "physical"
+    low, unit = np.array([-2.0, -0.02]), np.array([4.0, 0.04]) / 255  # 256 levels per variable
+
+    # Discrete(4) index, bits most significant first (τ, then d), bit 1 = increase
+    for decision, signs in {0: (-1, -1), 1: (-1, 1), 2: (1, -1), 3: (1, 1)}.items():
+        obs, info = env.reset(seed=0)
+        a0 = low + 128 * unit  # level R // 2
+        np.testing.assert_allclose(obs[6:], a0, rtol=1e-6)
+        obs, r, term, trunc, info = env.step(decision)
+        want = low + (128 + np.array(signs)) * unit
+        np.testing.assert_allclose(info["action"], want, rtol=1e-6)
+        np.testing.assert_array_equal(obs[6:], np.float32(info["action"]))
+        if decision == 2:  # (+τ, −d)
+            assert obs[6] > a0[0] and obs[7] < a0[1]
+        ref_obs, ref_r = _reference_step(info["action"])
+        np.testing.assert_array_equal(obs[:6], ref_obs)  # the physics received exactly (τ, d)
+        assert r == ref_r and not term and not trunc
+
+    # A stays inside [−2, 2] × [−0.02, 0.02]: pushing up saturates at the top of the range
+    env.reset(seed=0)
+    for _ in range(12):
+        obs, _, term, _, info = env.step(3)
+        assert env.observation_space.contains(obs)
+        assert np.all(np.abs(info["action"]) <= [2.0, 0.02])
+    np.testing.assert_array_equal(obs[6:], np.float32([2.0, 0.02]))
+
+
+def test_discrete_bicycle_default_is_lspi5():
+    env = gym.make("DiscreteBicycle-v0", noise=0.0)
+    assert env.action_space == gym.spaces.Discrete(5)
+    assert env.observation_space.shape == (6,) and isinstance(env.unwrapped, BicycleEnv)
+    for a, tau_d in enumerate(LSPI5):
+        env.reset(seed=0)
+        obs, r, _, _, info = env.step(a)
+        np.testing.assert_array_equal(info["action"], np.float32(tau_d))
+        ref_obs, ref_r = _reference_step(tau_d)
+        np.testing.assert_array_equal(obs, ref_obs)
+        assert r == ref_r
+    with pytest.raises(ValueError):
+        env.step(5)
+
+
+def test_discrete_bicycle_grid9():
+    grid = [(2.0 * (i - 1), 0.02 * (j - 1)) for i in range(3) for j in range(3)]  # a = 3i + j
+    env = gym.make("DiscreteBicycle-v0", actions="grid9", noise=0.0)
+    assert env.action_space == gym.spaces.Discrete(9)
+    for a, tau_d in enumerate(grid):
+        env.reset(seed=0)
+        obs, r, _, _, info = env.step(a)
+        np.testing.assert_array_equal(info["action"], np.float32(tau_d))
+        np.testing.assert_array_equal(obs, _reference_step(tau_d)[0])
+    assert env.step(7)[4]["action"].tolist() == [2.0, 0.0]  # i = 2, j = 1: full right torque, no lean
+
+    venv = gym.make_vec("DiscreteBicycle-v0", num_envs=9, vectorization_mode="vector_entry_point",
+                        actions="grid9", noise=0.0)
+    assert venv.single_action_space == gym.spaces.Discrete(9)
+    venv.reset(seed=0)
+    obs, _, _, _, info = venv.step(np.arange(9))
+    np.testing.assert_array_equal(info["action"], np.float32(grid))
+    ref = BicycleVectorEnv(num_envs=9, noise=0.0, action_units="physical")
+    ref.reset(seed=0)
+    np.testing.assert_array_equal(obs, ref.step(np.float32(grid))[0])
+
+
+@pytest.mark.parametrize("actions", ["grid", "LSPI5", 5, None])
+def test_discrete_bicycle_bad_actions_raise(actions):
+    with pytest.raises(ValueError, match="actions"):
+        gym.make("DiscreteBicycle-v0", actions=actions)
+    with pytest.raises(ValueError, match="actions"):
+        gym.make_vec("DiscreteBicycle-v0", num_envs=2, vectorization_mode="vector_entry_point", actions=actions)
+
+
+@pytest.mark.parametrize("env_id", BICYCLE_IDS)
+def test_bicycle_kwargs_pass_through(env_id):
+    default = gym.make(env_id).unwrapped.config
+    assert (default.noise, default.reward, default.terminate_at_goal) == (0.02, "thesis", False)
+    kwargs = dict(noise=0.005, reward="lspi", terminate_at_goal=True)
+    env = gym.make(env_id, **kwargs)
+    venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point", **kwargs)
+    for cfg in (env.unwrapped.config, venv.unwrapped.config):
+        assert (cfg.noise, cfg.reward, cfg.terminate_at_goal) == (0.005, "lspi", True)
+    with pytest.raises(ValueError, match="reward"):
+        gym.make(env_id, reward="foo")
+    with pytest.raises(ValueError, match="noise"):
+        gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point", noise=-1.0)
+    # noise=0 reached the physics: two seeds give the same trajectory
+    runs = []
+    for seed in (0, 1):
+        e = gym.make(env_id, noise=0.0)
+        e.reset(seed=seed)
+        e.action_space.seed(0)
+        runs.append([e.step(e.action_space.sample())[0] for _ in range(10)])
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_continuous_bicycle_units_pass_through():
+    env = gym.make("ContinuousBicycle-v0", action_units="physical", noise=0.0)
+    np.testing.assert_array_equal(env.action_space.high, np.float32([2.0, 0.02]))
+    venv = gym.make_vec("ContinuousBicycle-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                        action_units="physical")
+    np.testing.assert_array_equal(venv.single_action_space.high, np.float32([2.0, 0.02]))
+    default = gym.make("ContinuousBicycle-v0", noise=0.0)
+    np.testing.assert_array_equal(default.action_space.high, [1.0, 1.0])
+    env.reset(seed=0)
+    default.reset(seed=0)
+    # the normalized box scales to the physical one: 0.5 ↔ (1 N·m, 0.01 m)
+    a = env.step(np.float32([1.0, 0.01]))[0]
+    b = default.step(np.float32([0.5, 0.5]))[0]
+    np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-7)
+
+
+def test_adaptive_delta_bicycle_controller_kwargs_go_to_the_front_end():
+    env = gym.make("AdaptiveDeltaBicycle-v0", resolution=16, observe=("action", "delta"), noise=0.0)
+    assert env.observation_space.shape == (10,)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(3)
+    want = [-2.0 + 9 * 4.0 / 15, -0.02 + 9 * 0.04 / 15]  # level 8 + 1 of 16
+    np.testing.assert_allclose(info["action"], want, rtol=1e-6)
+    assert env.unwrapped.config.noise == 0.0  # physics kwargs still reach the env
+    venv = gym.make_vec("AdaptiveDeltaBicycle-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                        resolution=16, observe=("action", "delta"), noise=0.0)
+    assert venv.single_observation_space.shape == (10,) and venv.single_action_space == gym.spaces.Discrete(4)
+    venv.reset(seed=0)
+    _, _, _, _, info = venv.step(np.array([3, 0]))
+    np.testing.assert_allclose(info["action"], [want, [-2.0 + 7 * 4.0 / 15, -0.02 + 7 * 0.04 / 15]], rtol=1e-6)
+    assert venv.unwrapped.config.noise == 0.0
