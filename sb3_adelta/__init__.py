@@ -24,9 +24,26 @@ from .wrappers import (  # noqa: E402
 
 __version__ = "0.1.0"
 
+# The learners build on SB3 (and so torch): imported on first use, so that importing the
+# package, the envs and the controller stays fast and torch-free.
+_LAZY = {"LSPI": "lspi", "FQI": "fqi", "LinearQPolicy": "linear_q", "Transitions": "transitions"}
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 register_envs()
 
 __all__ = [
+    "LSPI",
+    "FQI",
+    "LinearQPolicy",
+    "Transitions",
     "AdaptiveDelta",
     "AdaptiveDeltaWrapper",
     "AdaptiveDeltaVectorWrapper",

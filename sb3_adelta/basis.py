@@ -1,0 +1,353 @@
+"""Basis functions for linear Q: state features φ(s) and per-action blocks φ(s, a).
+
+A basis maps a batch of observations ``(n, d)`` to state features ``(n, k)``. The state-action
+features of the thesis (§5.1.1) put φ(s) in the block of action a and zeros elsewhere, so
+Q(s, a) = φ(s)·w_a: :meth:`Basis.phi` builds those blocks and :meth:`Basis.q_values` evaluates
+all actions at once. Every basis is described by a JSON-able config (:meth:`Basis.config`,
+:func:`basis_from_config`) so learners can save it without pickling.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "Basis",
+    "RBFBasis",
+    "PolynomialBasis",
+    "BicycleBasis",
+    "pendulum_basis",
+    "default_basis",
+    "basis_for_space",
+    "basis_for_env",
+    "basis_from_config",
+    "make_basis",
+]
+
+
+class Basis:
+    """Base class: subclasses implement :meth:`features` and :meth:`config`."""
+
+    n_features: int  # k, features per action
+    obs_dim: int  # d, observation size it expects
+
+    def features(self, obs: NDArray) -> NDArray[np.float64]:
+        """State features φ(s), shape ``(n, k)``."""
+        raise NotImplementedError
+
+    def config(self) -> dict[str, Any]:
+        """JSON-able description; :func:`basis_from_config` rebuilds the basis from it."""
+        raise NotImplementedError
+
+    def _check(self, obs: ArrayLike) -> NDArray[np.float64]:
+        x = np.asarray(obs, dtype=np.float64)
+        if x.ndim == 1:
+            x = x[None]
+        if x.ndim != 2 or x.shape[1] != self.obs_dim:
+            raise ValueError(f"observations must have shape (n, {self.obs_dim}), got {np.shape(obs)}")
+        return x
+
+    def phi(self, obs: ArrayLike, actions: ArrayLike, n_actions: int) -> NDArray[np.float64]:
+        """Block features φ(s, a), shape ``(n, k · n_actions)``: φ(s) in block a, zeros elsewhere."""
+        f = self.features(obs)
+        a = np.asarray(actions, dtype=np.int64).reshape(-1)
+        if a.shape != (len(f),) or np.any((a < 0) | (a >= n_actions)):
+            raise ValueError(f"actions must be {len(f)} integers in [0, {n_actions}), got {np.shape(actions)}")
+        out = np.zeros((len(f), n_actions, self.n_features))
+        out[np.arange(len(f)), a] = f
+        return out.reshape(len(f), -1)
+
+    def q_values(self, obs: ArrayLike, weights: NDArray) -> NDArray[np.float64]:
+        """Q(s, ·) for all actions, shape ``(n, n_actions)``, from weights of shape (k · n_actions,)."""
+        w = np.asarray(weights, dtype=np.float64).reshape(-1, self.n_features)  # (A, k)
+        return self.features(obs) @ w.T
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(n_features={self.n_features}, obs_dim={self.obs_dim})"
+
+
+class RBFBasis(Basis):
+    """A constant plus Gaussians on a grid: exp(−Σ_j ((s_j − μ_j)/scale_j)² / (2σ²)).
+
+    :param centers: per observation dimension, the grid values of μ (their product is the grid).
+    :param scales: per dimension, the normaliser of the distance (1 = none).
+    :param sigma2: σ².
+    :param dims: which observation entries to use (default: the first ``len(centers)``).
+    :param obs_dim: the full observation size (default: ``max(dims) + 1``).
+    """
+
+    def __init__(
+        self,
+        centers: Sequence[Sequence[float]],
+        scales: Sequence[float] | None = None,
+        sigma2: float = 1.0,
+        dims: Sequence[int] | None = None,
+        obs_dim: int | None = None,
+        constant: bool = True,
+    ) -> None:
+        if len(centers) == 0 or any(len(c) == 0 for c in centers):
+            raise ValueError(f"centers must list at least one value per dimension, got {centers!r}")
+        scales = [1.0] * len(centers) if scales is None else list(scales)
+        if len(scales) != len(centers) or not all(math.isfinite(s) and s > 0 for s in scales):
+            raise ValueError(f"scales must be {len(centers)} finite numbers > 0, got {scales!r}")
+        if not (math.isfinite(sigma2) and sigma2 > 0):
+            raise ValueError(f"sigma2 must be a finite number > 0, got {sigma2!r}")
+        dims = list(range(len(centers))) if dims is None else [int(d) for d in dims]
+        if len(dims) != len(centers) or min(dims) < 0:
+            raise ValueError(f"dims must list {len(centers)} observation indices, got {dims!r}")
+        self.obs_dim = max(dims) + 1 if obs_dim is None else int(obs_dim)
+        if max(dims) >= self.obs_dim:
+            raise ValueError(f"dims {dims} do not fit an observation of size {self.obs_dim}")
+        self.centers = [[float(v) for v in c] for c in centers]
+        self.scales = [float(s) for s in scales]
+        self.sigma2 = float(sigma2)
+        self.dims = dims
+        self.constant = bool(constant)
+        grid = np.array(list(itertools.product(*self.centers)))  # (m, len(dims))
+        self._mu = grid / np.array(self.scales)
+        self._mu_sq = (self._mu**2).sum(axis=1)
+        self.n_features = len(grid) + int(self.constant)
+
+    def features(self, obs: ArrayLike) -> NDArray[np.float64]:
+        x = self._check(obs)[:, self.dims] / np.array(self.scales)
+        # ‖x − μ‖² = ‖x‖² − 2 x·μ + ‖μ‖²: one matrix product instead of a loop over centres
+        d2 = (x**2).sum(axis=1)[:, None] - 2.0 * (x @ self._mu.T) + self._mu_sq
+        g = np.exp(-np.maximum(d2, 0.0) / (2.0 * self.sigma2))
+        return np.hstack([np.ones((len(x), 1)), g]) if self.constant else g
+
+    def config(self) -> dict[str, Any]:
+        return {
+            "type": "rbf", "centers": self.centers, "scales": self.scales, "sigma2": self.sigma2,
+            "dims": self.dims, "obs_dim": self.obs_dim, "constant": self.constant,
+        }
+
+
+class PolynomialBasis(Basis):
+    """Monomials of the (optionally normalised) observation: each term is a tuple of exponents.
+
+    :param exponents: one tuple of ``obs_dim`` non-negative integers per term ((0, …, 0) = constant).
+    :param scales: divide each observation entry by this first (default 1).
+    """
+
+    def __init__(self, exponents: Sequence[Sequence[int]], scales: Sequence[float] | None = None) -> None:
+        e = np.asarray(exponents, dtype=np.int64)
+        if e.ndim != 2 or len(e) == 0 or np.any(e < 0):
+            raise ValueError(f"exponents must be a non-empty list of tuples of integers >= 0, got {exponents!r}")
+        self.obs_dim = e.shape[1]
+        scales = [1.0] * self.obs_dim if scales is None else [float(s) for s in scales]
+        if len(scales) != self.obs_dim or not all(math.isfinite(s) and s > 0 for s in scales):
+            raise ValueError(f"scales must be {self.obs_dim} finite numbers > 0, got {scales!r}")
+        self.exponents = e
+        self.scales = scales
+        self.n_features = len(e)
+        # Each term as a product of columns of a table [1, z_j^p for the (j, p) pairs used]:
+        # features are then a few column gathers and products, whatever the number of terms.
+        self._pairs = sorted({(j, int(p)) for term in e for j, p in enumerate(term) if p > 0})
+        column = {pair: i + 1 for i, pair in enumerate(self._pairs)}
+        width = max(1, int((e > 0).sum(axis=1).max()))
+        self._factors = np.zeros((len(e), width), dtype=np.int64)  # 0 = the constant column
+        for t, term in enumerate(e):
+            cols = [column[(j, int(p))] for j, p in enumerate(term) if p > 0]
+            self._factors[t, : len(cols)] = cols
+
+    @classmethod
+    def full(cls, obs_dim: int, degree: int = 2, scales: Sequence[float] | None = None) -> PolynomialBasis:
+        """All monomials up to ``degree`` (constant included)."""
+        terms = [t for t in itertools.product(range(degree + 1), repeat=obs_dim) if sum(t) <= degree]
+        return cls(sorted(terms, key=lambda t: (sum(t), [-v for v in t])), scales)
+
+    def _variables(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The quantities the monomials are built of, ``(n, exponents.shape[1])``."""
+        return x / np.array(self.scales)
+
+    def features(self, obs: ArrayLike) -> NDArray[np.float64]:
+        z = self._variables(self._check(obs))
+        table = np.empty((len(z), len(self._pairs) + 1))
+        table[:, 0] = 1.0
+        for i, (j, p) in enumerate(self._pairs):  # per variable power used, vectorised over samples
+            table[:, i + 1] = z[:, j] if p == 1 else z[:, j] ** p
+        out = table[:, self._factors[:, 0]]
+        for f in range(1, self._factors.shape[1]):  # per factor slot (≤ 3 for the bicycle)
+            out *= table[:, self._factors[:, f]]
+        return out
+
+    def config(self) -> dict[str, Any]:
+        return {"type": "polynomial", "exponents": self.exponents.tolist(), "scales": self.scales}
+
+
+# The thesis's bicycle basis (§5.2) over the variables below; θ = t, ω = w, v = displacement.
+_BICYCLE_VARIABLES = ("t", "td", "w", "wd", "psi", "psib", "tau", "v")
+_BICYCLE_TERMS_29 = (
+    "1", "w", "wd", "w^2", "wd^2", "w*wd", "v", "v*w", "v*wd", "v*w*wd",
+    "t", "td", "t^2", "td^2", "t*td", "tau", "tau*t", "tau*td", "tau*t*td",
+    "w*t", "w*t^2", "w^2*t", "tau*v", "psi", "psi^2", "psi*t", "psib", "psib^2", "psib*t",
+)
+# LSPI's 20-term riding set (Lagoudakis & Parr 2003): the 29 without the τ and v terms.
+_BICYCLE_TERMS_20 = tuple(t for t in _BICYCLE_TERMS_29 if not {"tau", "v"} & {f.split("^")[0] for f in t.split("*")})
+
+
+def _term_exponents(term: str) -> list[int]:
+    e = [0] * len(_BICYCLE_VARIABLES)
+    if term != "1":
+        for factor in term.split("*"):
+            base, _, power = factor.partition("^")
+            e[_BICYCLE_VARIABLES.index(base)] += int(power) if power else 1
+    return e
+
+
+class BicycleBasis(PolynomialBasis):
+    """The bicycle's polynomial terms in θ, θ̇, ω, ω̇, ψ, ψ̄ and, under adaptive delta, τ and the
+    displacement v (thesis §5.2), with ψ̄ = π − ψ for ψ > 0 and −π − ψ for ψ < 0.
+
+    :param terms: ``"thesis"`` (29 terms; obs of 8: θ, θ̇, ω, ω̇, ω̈, ψ, τ, v) or ``"lspi"``
+        (LSPI's 20 riding terms; obs of 6). ω̈ is ignored, as in the thesis.
+    """
+
+    def __init__(self, terms: str = "thesis") -> None:
+        if terms not in ("thesis", "lspi"):
+            raise ValueError(f"terms must be 'thesis' (29) or 'lspi' (20), got {terms!r}")
+        names = _BICYCLE_TERMS_29 if terms == "thesis" else _BICYCLE_TERMS_20
+        super().__init__([_term_exponents(t) for t in names])
+        self.terms, self.term_names = terms, names
+        self.obs_dim = 8 if terms == "thesis" else 6
+
+    def _variables(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        psi = x[:, 5]
+        psib = np.where(psi > 0, math.pi - psi, np.where(psi < 0, -math.pi - psi, 0.0))
+        zero = np.zeros(len(x))
+        tau, v = (x[:, 6], x[:, 7]) if self.obs_dim == 8 else (zero, zero)
+        return np.stack([x[:, 0], x[:, 1], x[:, 2], x[:, 3], psi, psib, tau, v], axis=1)
+
+    def config(self) -> dict[str, Any]:
+        return {"type": "bicycle", "terms": self.terms}
+
+
+def pendulum_basis(with_force: bool, max_force: float = 50.0) -> RBFBasis:
+    """The thesis's pendulum bases (§5.1.1, §5.1.2).
+
+    ``with_force=False``: constant + 3×3 Gaussians over {−π/4, 0, π/4} × {−1, 0, 1}, σ² = 1, on
+    (θ, θ̇) (10 per action, as in LSPI). ``with_force=True``: constant + 3×3×3 over
+    {−π/4, 0, π/4} × {−2.5, 0, 2.5} × {−F, 0, F}, normalised by (π/4, 2.5, F), σ² = 1, on
+    (θ, θ̇, F) (28 per action).
+    """
+    q = math.pi / 4
+    if not with_force:
+        return RBFBasis([[-q, 0.0, q], [-1.0, 0.0, 1.0]], sigma2=1.0)
+    return RBFBasis(
+        [[-q, 0.0, q], [-2.5, 0.0, 2.5], [-max_force, 0.0, max_force]], scales=[q, 2.5, max_force], sigma2=1.0
+    )
+
+
+def default_basis(observation_space: gym.Space) -> Basis:
+    """A generic basis for any flat Box observation space.
+
+    Up to 4 dimensions: constant + Gaussians on a 3-per-dimension grid at the box's centre and
+    half-way to each bound, distances normalised by the half-range (σ² = 1); an unbounded
+    dimension uses {−1, 0, 1} unscaled. More dimensions: all monomials up to degree 2 of the
+    observation normalised by its half-range (1 where unbounded).
+    """
+    if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
+        raise TypeError(f"default_basis needs a flat Box observation space, got {observation_space}")
+    low, high = observation_space.low.astype(np.float64), observation_space.high.astype(np.float64)
+    finite = np.isfinite(low) & np.isfinite(high)
+    low, high = np.where(finite, low, -1.0), np.where(finite, high, 1.0)  # unbounded: unit scale at 0
+    mid, half = (low + high) / 2, (high - low) / 2
+    d = observation_space.shape[0]
+    if d <= 4:
+        rows = zip(mid, half, finite, strict=True)
+        centers = [[m - h / 2, m, m + h / 2] if f else [-1.0, 0.0, 1.0] for m, h, f in rows]
+        scales = [h / 2 if f else 1.0 for h, f in zip(half, finite, strict=True)]
+        return RBFBasis(centers, scales=scales, sigma2=1.0)
+    return PolynomialBasis.full(d, degree=2, scales=half.tolist())
+
+
+def basis_for_space(space: gym.Space) -> Basis:
+    """The thesis's basis for the observation spaces of our envs, else :func:`default_basis`.
+
+    Recognised by shape and bounds: (θ, θ̇) with |θ| ≤ π → the 2-D pendulum set; (θ, θ̇, F) with
+    a finite force bound → the 3-D set normalised by that F; the bicycle's 8 (with τ ≤ 2,
+    d ≤ 0.02) and 6 observations (|θ| ≤ 1.3963) → its 29 and 20 terms.
+    """
+    if isinstance(space, spaces.Box) and len(space.shape) == 1:
+        high = space.high.astype(np.float64)
+        n = space.shape[0]
+        if n in (2, 3) and np.isclose(high[0], math.pi) and np.isinf(high[1]):
+            if n == 2:
+                return pendulum_basis(False)
+            if np.isfinite(high[2]):
+                return pendulum_basis(True, float(high[2]))
+        if n in (6, 8) and np.isclose(high[0], 1.3963, atol=1e-6):
+            if n == 6:
+                return BicycleBasis("lspi")
+            if np.allclose(high[6:], [2.0, 0.02]):
+                return BicycleBasis("thesis")
+    return default_basis(space)
+
+
+_OUR_IDS = ("AdaptiveDeltaPendulum-v0", "DiscretePendulum-v0", "AdaptiveDeltaBicycle-v0", "DiscreteBicycle-v0")
+
+
+def basis_for_env(env: gym.Env | gym.vector.VectorEnv) -> Basis:
+    """The thesis's basis for our discrete-action env ids, else :func:`default_basis`."""
+    spec = getattr(env, "spec", None) or getattr(getattr(env, "unwrapped", None), "spec", None)
+    space = getattr(env, "single_observation_space", None) or env.observation_space
+    if getattr(spec, "id", None) in _OUR_IDS:
+        return basis_for_space(space)
+    return default_basis(space)
+
+
+def make_basis(basis: Basis | str | dict | None, env: gym.Env | gym.vector.VectorEnv | None = None) -> Basis:
+    """Resolve a learner's ``basis=`` argument: an object, a name, a config dict, or None (the env's)."""
+    if isinstance(basis, Basis):
+        return basis
+    if isinstance(basis, dict):
+        return basis_from_config(basis)
+    names = {
+        "pendulum_2d": lambda: pendulum_basis(False),
+        "pendulum_3d": lambda: pendulum_basis(True, _env_max_force(env)),  # F from the env, else 50 N
+        "bicycle": lambda: BicycleBasis("thesis"),
+        "bicycle_lspi": lambda: BicycleBasis("lspi"),
+    }
+    if basis is None or basis == "auto":
+        if env is None:
+            raise ValueError("basis=None needs an env to choose the basis for")
+        return basis_for_env(env)
+    if basis == "default":
+        if env is None:
+            raise ValueError("basis='default' needs an env")
+        return default_basis(getattr(env, "single_observation_space", None) or env.observation_space)
+    if basis not in names:
+        raise ValueError(f"basis must be a Basis, a config dict, None or one of {['auto', 'default', *names]}, "
+                         f"got {basis!r}")
+    return names[basis]()
+
+
+def _env_max_force(env: Any) -> float:
+    space = None if env is None else getattr(env, "single_observation_space", None) or env.observation_space
+    if isinstance(space, spaces.Box) and space.shape == (3,) and np.isfinite(space.high[2]):
+        return float(space.high[2])
+    return 50.0
+
+
+def basis_from_config(config: dict[str, Any]) -> Basis:
+    """Rebuild a basis from :meth:`Basis.config` (used by ``load``)."""
+    kind = config.get("type")
+    args = {k: v for k, v in config.items() if k != "type"}
+    try:
+        if kind == "rbf":
+            return RBFBasis(**args)
+        if kind == "polynomial":
+            return PolynomialBasis(**args)
+        if kind == "bicycle":
+            return BicycleBasis(**args)
+    except TypeError as err:
+        raise ValueError(f"malformed basis config {config!r}: {err}") from err
+    raise ValueError(f"basis config type must be 'rbf', 'polynomial' or 'bicycle', got {kind!r}")

@@ -1,0 +1,190 @@
+"""LSTDQ, LSPI and Fitted Q Iteration as matrix work over a whole sample set (thesis Figs 2.1–2.3).
+
+Q(s, a) = φ(s)·w_a with block features (:mod:`sb3_adelta.basis`). Samples are sorted by action
+once, so every per-action block of Φ is a contiguous slice and the matrices below are built
+from a handful of BLAS products per iteration, never a Python loop per sample.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .basis import Basis
+from .transitions import Transitions
+
+
+@dataclass
+class Prepared:
+    """Features of a sample set, sorted by action (``bounds[a]:bounds[a+1]`` are action a's rows)."""
+
+    F: NDArray[np.float64]  # φ(s), (n, k)
+    F_next: NDArray[np.float64]  # φ(s'), zero rows where terminated (no bootstrap), (n, k)
+    rewards: NDArray[np.float64]  # (n,)
+    bounds: NDArray[np.int64]  # (A + 1,)
+    n_actions: int
+    terminated: NDArray[np.bool_]  # (n,)
+
+    @property
+    def k(self) -> int:
+        return self.F.shape[1]
+
+
+def prepare(transitions: Transitions, basis: Basis, n_actions: int) -> Prepared:
+    """Evaluate the basis once on s and s' and sort the samples by action."""
+    if len(transitions) == 0:
+        raise ValueError("cannot learn from an empty sample set")
+    if transitions.actions.max() >= n_actions:
+        raise ValueError(f"actions must lie in [0, {n_actions}), got max {transitions.actions.max()}")
+    order = np.argsort(transitions.actions, kind="stable")
+    F = basis.features(transitions.obs[order])
+    F_next = basis.features(transitions.next_obs[order])
+    F_next[transitions.terminated[order]] = 0.0  # terminal transitions do not bootstrap
+    bounds = np.searchsorted(transitions.actions[order], np.arange(n_actions + 1))
+    return Prepared(F, F_next, transitions.rewards[order], bounds, n_actions, transitions.terminated[order])
+
+
+def greedy(F: NDArray[np.float64], w: NDArray[np.float64], n_actions: int) -> NDArray[np.int64]:
+    """argmax_a φ(s)·w_a for every row (ties go to the lowest action)."""
+    return np.argmax(F @ w.reshape(n_actions, -1).T, axis=1)
+
+
+def _block_gram(p: Prepared) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """ΦᵀΦ (block-diagonal) and Φᵀr, one k×k block per action."""
+    K = p.k * p.n_actions
+    G, b = np.zeros((K, K)), np.zeros(K)
+    for a in range(p.n_actions):  # one BLAS product per action block
+        lo, hi = p.bounds[a], p.bounds[a + 1]
+        blk = slice(a * p.k, (a + 1) * p.k)
+        G[blk, blk] = p.F[lo:hi].T @ p.F[lo:hi]
+        b[blk] = p.F[lo:hi].T @ p.rewards[lo:hi]
+    return G, b
+
+
+def _next_features(p: Prepared, next_actions: NDArray[np.int64]) -> NDArray[np.float64]:
+    """Φ' = φ(s', π(s')) as block features (n, k·A)."""
+    n = len(next_actions)
+    out = np.zeros((n, p.n_actions, p.k))
+    out[np.arange(n), next_actions] = p.F_next
+    return out.reshape(n, -1)
+
+
+def _solve(A: NDArray[np.float64], b: NDArray[np.float64], what: str) -> NDArray[np.float64]:
+    """Solve A w = b; if A is singular, fall back to least squares with a warning."""
+    try:
+        w = np.linalg.solve(A, b)
+        if np.all(np.isfinite(w)) and np.linalg.cond(A) < 1e12:
+            return w
+    except np.linalg.LinAlgError:
+        pass
+    warnings.warn(f"{what}: the system is singular or ill-conditioned; using least squares", stacklevel=3)
+    return np.linalg.lstsq(A, b, rcond=None)[0]
+
+
+class LSTDQ:
+    """LSTDQ (Lagoudakis & Parr 2003, thesis Fig. 2.2) on a prepared sample set.
+
+    A = Φᵀ(Φ − γΦ') + ridge·I, b = Φᵀr, w = A⁻¹b, with Φ' the features of (s', π(s')).
+    ΦᵀΦ and Φᵀr do not depend on the policy and are computed once.
+    """
+
+    def __init__(self, prepared: Prepared, gamma: float, ridge: float = 0.0) -> None:
+        self.p, self.gamma, self.ridge = prepared, gamma, ridge
+        self.G, self.b = _block_gram(prepared)
+
+    def evaluate(self, next_actions: NDArray[np.int64]) -> NDArray[np.float64]:
+        """Weights of Q^π for the policy that takes ``next_actions`` at the samples' s'."""
+        p = self.p
+        Phi_next = _next_features(p, next_actions)
+        C = np.empty((p.k * p.n_actions, p.k * p.n_actions))
+        for a in range(p.n_actions):  # Φᵀ Φ' block row by block row: Φ is zero outside block a
+            lo, hi = p.bounds[a], p.bounds[a + 1]
+            C[a * p.k : (a + 1) * p.k] = p.F[lo:hi].T @ Phi_next[lo:hi]
+        A = self.G - self.gamma * C
+        if self.ridge:
+            A[np.diag_indices_from(A)] += self.ridge
+        return _solve(A, self.b, "LSTDQ")
+
+
+@dataclass
+class IterationLog:
+    """What one policy-iteration step changed."""
+
+    iteration: int
+    weight_change: float  # ‖w' − w‖
+    policy_changes: int  # samples whose greedy action at s' changed
+
+
+def lspi(
+    prepared: Prepared,
+    gamma: float,
+    epsilon: float = 1e-6,
+    max_iterations: int = 20,
+    ridge: float = 0.0,
+    w0: NDArray[np.float64] | None = None,
+    on_iteration: Callable[[IterationLog, NDArray[np.float64]], bool | None] | None = None,
+) -> tuple[NDArray[np.float64], list[IterationLog], bool]:
+    """Policy iteration with LSTDQ (thesis Fig. 2.3): until ‖w − w'‖ < ε or ``max_iterations``.
+
+    ``on_iteration(entry, weights)`` is told each step; returning False stops early. Returns the
+    weights, the per-iteration log and whether it converged.
+    """
+    K = prepared.k * prepared.n_actions
+    w = np.zeros(K) if w0 is None else np.asarray(w0, dtype=np.float64).copy()
+    solver = LSTDQ(prepared, gamma, ridge)
+    log: list[IterationLog] = []
+    policy = greedy(prepared.F_next, w, prepared.n_actions)
+    for it in range(1, max_iterations + 1):
+        w_new = solver.evaluate(policy)
+        new_policy = greedy(prepared.F_next, w_new, prepared.n_actions)
+        entry = IterationLog(it, float(np.linalg.norm(w_new - w)), int((new_policy != policy).sum()))
+        log.append(entry)
+        w, policy = w_new, new_policy
+        stop = on_iteration is not None and on_iteration(entry, w) is False
+        if entry.weight_change < epsilon:
+            return w, log, True
+        if stop:
+            break
+    return w, log, False
+
+
+def fqi_linear(
+    prepared: Prepared,
+    gamma: float,
+    n_iterations: int = 20,
+    ridge: float = 0.0,
+    on_iteration: Callable[[IterationLog, NDArray[np.float64]], bool | None] | None = None,
+) -> tuple[NDArray[np.float64], list[IterationLog]]:
+    """Fitted Q Iteration (thesis Fig. 2.1) with least-squares regression on the basis.
+
+    Q_{i+1} = argmin_w ‖Φw − (r + γ max_a' Q_i(s', a'))‖²; terminal samples have no max term.
+    ΦᵀΦ is block-diagonal, so each action's block is factorised once and reused.
+    """
+    p = prepared
+    k, A = p.k, p.n_actions
+    G, _ = _block_gram(p)
+    # the inverse of each block, computed once (pseudo-inverse where it is singular)
+    inverses = []
+    for a in range(A):  # one k×k factorisation per action
+        blk = G[a * k : (a + 1) * k, a * k : (a + 1) * k] + ridge * np.eye(k)
+        inverses.append(np.linalg.pinv(blk, hermitian=True))
+    w = np.zeros(k * A)
+    log: list[IterationLog] = []
+    terminal = p.terminated
+    policy = np.zeros(len(p.rewards), dtype=np.int64)
+    for it in range(1, n_iterations + 1):
+        q_next = p.F_next @ w.reshape(A, k).T
+        target = p.rewards + gamma * np.where(terminal, 0.0, q_next.max(axis=1))
+        rows = [slice(p.bounds[a], p.bounds[a + 1]) for a in range(A)]
+        w_new = np.concatenate([inverses[a] @ (p.F[rows[a]].T @ target[rows[a]]) for a in range(A)])
+        new_policy = np.argmax(p.F_next @ w_new.reshape(A, k).T, axis=1)
+        entry = IterationLog(it, float(np.linalg.norm(w_new - w)), int((new_policy != policy).sum()))
+        log.append(entry)
+        w, policy = w_new, new_policy
+        if on_iteration is not None and on_iteration(entry, w) is False:
+            break
+    return w, log

@@ -1,0 +1,218 @@
+"""Fitted Q Iteration (Ernst, Geurts & Wehenkel 2005; thesis §2.6) with SB3's interface.
+
+``regressor="linear"`` is the thesis's variant: least squares on the same basis as LSPI.
+``regressor="extra_trees"`` regresses Q(s, a) on (s, a) with scikit-learn's
+``ExtraTreesRegressor`` (Ernst et al.'s defaults: 50 trees, all inputs tried per split, splits
+down to 2 samples). Trees are saved as plain node arrays (children, feature, threshold, value)
+and evaluated by :class:`TreeEnsemble` in numpy, so loading never unpickles anything.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+from stable_baselines3.common.callbacks import BaseCallback
+
+from .batch import IterationLog, Prepared, fqi_linear
+from .linear_q import LinearQAlgorithm, LinearQPolicy
+
+_TREE_ARRAYS = ("tree_left", "tree_right", "tree_feature", "tree_threshold", "tree_value", "tree_roots")
+
+
+class TreeEnsemble:
+    """An averaged ensemble of regression trees stored as flat node arrays.
+
+    Node i of the ensemble: ``left[i]``/``right[i]`` children (−1 at a leaf), split on input
+    ``feature[i]`` at ``threshold[i]`` (go left when x ≤ threshold), leaf value ``value[i]``;
+    ``roots`` are the trees' root nodes.
+    """
+
+    def __init__(
+        self, left: NDArray, right: NDArray, feature: NDArray, threshold: NDArray, value: NDArray, roots: NDArray
+    ) -> None:
+        n = len(left)
+        arrays = (left, right, feature, threshold, value)
+        if any(np.shape(a) != (n,) for a in arrays) or np.ndim(roots) != 1 or len(roots) == 0:
+            raise ValueError("tree arrays must be 1-D and of equal length, with at least one root")
+        self.left, self.right = np.asarray(left, np.int64), np.asarray(right, np.int64)
+        self.feature, self.threshold = np.asarray(feature, np.int64), np.asarray(threshold, np.float64)
+        self.value, self.roots = np.asarray(value, np.float64), np.asarray(roots, np.int64)
+        inner = self.left >= 0
+        if (
+            np.any((self.left >= n) | (self.right >= n))
+            or np.any((self.roots < 0) | (self.roots >= n))
+            or np.any(inner != (self.right >= 0))
+            or np.any(self.feature[inner] < 0)
+        ):
+            raise ValueError("tree arrays do not describe valid trees")
+
+    @classmethod
+    def from_sklearn(cls, forest: Any) -> TreeEnsemble:
+        """Flatten a fitted scikit-learn forest (or list of trees) into node arrays."""
+        parts, roots, offset = [], [], 0
+        for est in forest.estimators_:
+            t = est.tree_
+            left = np.where(t.children_left >= 0, t.children_left + offset, -1)
+            right = np.where(t.children_right >= 0, t.children_right + offset, -1)
+            parts.append((left, right, t.feature, t.threshold, t.value[:, 0, 0]))
+            roots.append(offset)
+            offset += t.node_count
+        left, right, feature, threshold, value = (np.concatenate(p) for p in zip(*parts, strict=True))
+        return cls(left, right, feature, threshold, value, np.array(roots))
+
+    def predict(self, X: NDArray) -> NDArray[np.float64]:
+        """Mean over trees of each tree's leaf value, for a batch X (n, d)."""
+        # scikit-learn compares float32 inputs with float64 thresholds: do the same, bit for bit
+        X = np.asarray(X, dtype=np.float32).astype(np.float64)
+        node = np.repeat(self.roots[:, None], len(X), axis=1)  # (trees, n): every sample in every tree
+        cols = np.broadcast_to(np.arange(len(X)), node.shape)
+        while True:  # one pass per tree level, vectorised over trees and samples
+            inner = self.left[node] >= 0
+            if not inner.any():
+                break
+            go_left = X[cols, np.maximum(self.feature[node], 0)] <= self.threshold[node]
+            node = np.where(inner, np.where(go_left, self.left[node], self.right[node]), node)
+        return self.value[node].mean(axis=0)
+
+    def arrays(self) -> dict[str, NDArray]:
+        return dict(zip(_TREE_ARRAYS, (self.left, self.right, self.feature, self.threshold, self.value, self.roots),
+                        strict=True))
+
+
+class TreeQPolicy:
+    """Greedy policy of a tree-ensemble Q over inputs (s, a): a fitted scikit-learn forest while
+    training, a :class:`TreeEnsemble` after loading (they predict the same values)."""
+
+    def __init__(self, obs_dim: int, n_actions: int) -> None:
+        self.obs_dim, self.n_actions = obs_dim, n_actions
+        self.forest: Any = None
+        self.ensemble: TreeEnsemble | None = None
+
+    def _predict(self, X: NDArray) -> NDArray[np.float64]:
+        if self.forest is not None:
+            return self.forest.predict(X)
+        if self.ensemble is not None:
+            return self.ensemble.predict(X)
+        return np.zeros(len(X))
+
+    def q_values(self, obs: NDArray) -> NDArray[np.float64]:
+        obs = np.asarray(obs, dtype=np.float64).reshape(-1, self.obs_dim)
+        return np.stack([self._predict(_with_action(obs, a)) for a in range(self.n_actions)], axis=1)
+
+    def predict(self, observation: NDArray, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[NDArray[np.int64], None]:
+        obs = np.asarray(observation, dtype=np.float64)
+        actions = np.argmax(self.q_values(obs), axis=1)
+        return (actions[0] if obs.ndim == 1 else actions), None
+
+
+def _with_action(obs: NDArray, a: int | NDArray) -> NDArray[np.float64]:
+    return np.column_stack([obs, np.broadcast_to(a, len(obs))]).astype(np.float64)
+
+
+class FQI(LinearQAlgorithm):
+    """Fitted Q Iteration on a fixed random sample set (thesis Fig. 2.1).
+
+    :param n_iterations: N, the number of fitted Bellman backups (thesis: 20 pendulum, 50 bicycle).
+    :param regressor: ``"linear"`` (least squares on the basis) or ``"extra_trees"``.
+    :param n_estimators: trees of the extra-trees regressor (Ernst et al.: 50).
+    :param min_samples_split: smallest node that is split (Ernst et al.'s n_min = 2).
+    Other parameters: see :class:`~sb3_adelta.linear_q.LinearQAlgorithm`.
+    """
+
+    _hyperparameters: ClassVar[tuple[str, ...]] = (
+        *LinearQAlgorithm._hyperparameters, "n_iterations", "regressor", "n_estimators", "min_samples_split",
+    )
+
+    def __init__(
+        self,
+        *args: Any,
+        n_iterations: int = 20,
+        regressor: str = "linear",
+        n_estimators: int = 50,
+        min_samples_split: int = 2,
+        **kwargs: Any,
+    ) -> None:
+        for name, value, low in (("n_iterations", n_iterations, 1), ("n_estimators", n_estimators, 1),
+                                 ("min_samples_split", min_samples_split, 2)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+                raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+        if regressor not in ("linear", "extra_trees"):
+            raise ValueError(f"regressor must be 'linear' or 'extra_trees', got {regressor!r}")
+        self.n_iterations, self.regressor = int(n_iterations), regressor
+        self.n_estimators, self.min_samples_split = int(n_estimators), int(min_samples_split)
+        super().__init__(*args, **kwargs)
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        if self.regressor == "extra_trees":
+            self.policy = TreeQPolicy(self.observation_space.shape[0], int(self.action_space.n))  # type: ignore
+
+    def _fit(self, prepared: Prepared, callback: BaseCallback | None) -> None:
+        if self.regressor == "linear":
+            def on_iteration(entry: IterationLog, weights: NDArray[np.float64]) -> bool:
+                self.policy.weights = weights  # type: ignore[attr-defined]
+                return self._iteration_done(entry, callback)
+
+            weights, _ = fqi_linear(prepared, self.gamma, self.n_iterations, self.ridge, on_iteration=on_iteration)
+            self.policy.weights = weights  # type: ignore[attr-defined]
+        else:
+            raise RuntimeError("extra_trees fits from raw transitions; fit() routes it to _fit_trees")
+
+    def fit(self, transitions: Any, callback: BaseCallback | None = None) -> FQI:
+        if self.regressor == "linear":
+            return super().fit(transitions, callback)  # type: ignore[return-value]
+        from .transitions import Transitions
+
+        if not isinstance(transitions, Transitions):
+            transitions = Transitions.from_replay_buffer(transitions)
+        if getattr(self, "_logger", None) is None:
+            from stable_baselines3.common.logger import configure
+
+            self._logger = configure(None, [""])
+        self.training_log = []
+        self._fit_trees(transitions, callback)
+        return self
+
+    def _fit_trees(self, t: Any, callback: BaseCallback | None) -> None:
+        """Ernst et al.'s tree-based FQI: Q_{i+1} = regress (s, a) → r + γ max_a' Q_i(s', a')."""
+        from sklearn.ensemble import ExtraTreesRegressor
+
+        X = _with_action(t.obs, t.actions)
+        n_actions = int(self.action_space.n)
+        q_next = np.zeros((len(t), n_actions))
+        policy = self.policy  # TreeQPolicy
+        previous = np.zeros(len(t))
+        for it in range(1, self.n_iterations + 1):
+            target = t.rewards + self.gamma * np.where(t.terminated, 0.0, q_next.max(axis=1))
+            forest = ExtraTreesRegressor(
+                n_estimators=self.n_estimators, max_features=None, min_samples_split=self.min_samples_split,
+                random_state=None if self.seed is None else self.seed + it, n_jobs=1,
+            ).fit(X, target)
+            policy.forest, policy.ensemble = forest, None  # type: ignore[attr-defined]
+            q_next = policy.q_values(t.next_obs)  # type: ignore[attr-defined]
+            fitted = forest.predict(X)
+            entry = IterationLog(it, float(np.linalg.norm(fitted - previous) / np.sqrt(len(t))), 0)
+            previous = fitted
+            if not self._iteration_done(entry, callback):
+                break
+
+    def _arrays(self) -> dict[str, NDArray]:
+        if self.regressor == "linear":
+            return super()._arrays()
+        policy = self.policy  # TreeQPolicy
+        if policy.forest is not None:  # type: ignore[attr-defined]
+            return TreeEnsemble.from_sklearn(policy.forest).arrays()  # type: ignore[attr-defined]
+        if policy.ensemble is not None:  # type: ignore[attr-defined]
+            return policy.ensemble.arrays()  # type: ignore[attr-defined]
+        raise ValueError("an extra-trees FQI model has nothing to save before it is fitted")
+
+    def _set_arrays(self, arrays: dict[str, NDArray]) -> None:
+        if self.regressor == "linear":
+            return super()._set_arrays(arrays)
+        self.policy.ensemble = TreeEnsemble(*(arrays[k] for k in _TREE_ARRAYS))  # type: ignore[attr-defined]
+
+
+__all__ = ["FQI", "TreeEnsemble", "TreeQPolicy", "LinearQPolicy"]

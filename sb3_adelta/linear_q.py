@@ -1,0 +1,370 @@
+"""What LSPI and FQI share: an SB3 ``BaseAlgorithm`` that collects random samples and fits a Q.
+
+``learn(total_timesteps)`` collects that many transitions with a uniformly random policy from the
+env's own resets (or ``n_episodes=`` whole episodes, as the thesis counts), then fits. Callbacks
+get an ``on_step`` per fitting iteration (so ``EvalCallback`` evaluates the iterates), and
+``progress_bar=True`` shows the collection. ``fit(transitions)`` learns offline. Models save as
+an ``.npz`` archive of arrays plus a JSON config and load without unpickling anything.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import os
+import zipfile
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.type_aliases import MaybeCallback
+from stable_baselines3.common.vec_env import VecEnv
+
+from .basis import Basis, basis_from_config, make_basis
+from .batch import IterationLog, Prepared, prepare
+from .transitions import Transitions, collect_random
+
+FORMAT = "sb3-adelta-model"
+FORMAT_VERSION = 1
+
+
+class LinearQPolicy:
+    """Greedy policy of a linear Q: a = argmax_a φ(s)·w_a (no torch)."""
+
+    def __init__(self, basis: Basis, n_actions: int, weights: NDArray[np.float64] | None = None) -> None:
+        self.basis, self.n_actions = basis, n_actions
+        self.weights = np.zeros(basis.n_features * n_actions) if weights is None else np.asarray(weights, float)
+
+    def q_values(self, obs: NDArray) -> NDArray[np.float64]:
+        return self.basis.q_values(obs, self.weights)
+
+    def predict(
+        self, observation: NDArray, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[NDArray[np.int64], None]:
+        obs = np.asarray(observation, dtype=np.float64)
+        single = obs.ndim == 1
+        actions = np.argmax(self.q_values(obs.reshape(-1, self.basis.obs_dim)), axis=1)
+        return (actions[0] if single else actions), None
+
+
+class _CollectionProgress(BaseCallback):
+    """A progress bar over collected samples (SB3's counts env steps of the training env)."""
+
+    def __init__(self, total: int) -> None:
+        super().__init__()
+        from tqdm.rich import tqdm  # SB3's own progress-bar dependency (stable-baselines3[extra])
+
+        self.pbar = tqdm(total=total, desc="collecting samples")
+
+    def advance(self, n: int) -> None:
+        self.pbar.update(n)
+
+    def _on_step(self) -> bool:
+        return True
+
+    def close(self) -> None:
+        self.pbar.refresh()
+        self.pbar.close()
+
+
+class LinearQAlgorithm(BaseAlgorithm):
+    """Base of :class:`~sb3_adelta.LSPI` and :class:`~sb3_adelta.FQI` (see the module docstring).
+
+    :param policy: ``"LinearQPolicy"`` (the only one; optional).
+    :param env: the env (or its id) to collect from; needs a Discrete action space.
+    :param basis: a :class:`~sb3_adelta.basis.Basis`, a name (``"pendulum_3d"``, ``"bicycle"``,
+        ...), a config dict, or None for the env's thesis basis / a generic default.
+    :param gamma: discount factor.
+    :param ridge: Tikhonov term added to the normal equations (0 = none).
+    :param n_episodes: collect this many whole episodes in ``learn`` instead of ``total_timesteps``.
+    :param collection_envs: rows of the vector env used for collection.
+    :param collection_max_episode_steps: cap episodes during collection (the bicycle's 15).
+    :param collection_options: reset options for collection (the bicycle's ``{"start": "random"}``).
+    """
+
+    policy_aliases: ClassVar[dict[str, type]] = {"LinearQPolicy": LinearQPolicy}  # type: ignore[assignment]
+    _hyperparameters: ClassVar[tuple[str, ...]] = (
+        "gamma", "ridge", "n_episodes", "collection_envs", "collection_max_episode_steps", "collection_options",
+    )
+
+    def __init__(
+        self,
+        policy: str | type = "LinearQPolicy",
+        env: gym.Env | VecEnv | str | None = None,
+        basis: Basis | str | dict | None = None,
+        gamma: float = 0.95,
+        ridge: float = 0.0,
+        n_episodes: int | None = None,
+        collection_envs: int = 64,
+        collection_max_episode_steps: int | None = None,
+        collection_options: dict[str, Any] | None = None,
+        tensorboard_log: str | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        _init_setup_model: bool = True,
+    ) -> None:
+        if policy not in ("LinearQPolicy", LinearQPolicy):
+            raise ValueError(f"policy must be 'LinearQPolicy', got {policy!r}")
+        if not (isinstance(gamma, (int, float)) and 0.0 <= gamma <= 1.0):
+            raise ValueError(f"gamma must be a number in [0, 1], got {gamma!r}")
+        if not (isinstance(ridge, (int, float)) and np.isfinite(ridge) and ridge >= 0):
+            raise ValueError(f"ridge must be a finite number >= 0, got {ridge!r}")
+        for name, value in (("n_episodes", n_episodes), ("collection_max_episode_steps", collection_max_episode_steps)):
+            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1):
+                raise ValueError(f"{name} must be an integer >= 1 or None, got {value!r}")
+        if isinstance(collection_envs, bool) or not isinstance(collection_envs, (int, np.integer)) \
+                or collection_envs < 1:
+            raise ValueError(f"collection_envs must be an integer >= 1, got {collection_envs!r}")
+        if collection_options is not None and not isinstance(collection_options, dict):
+            raise ValueError(f"collection_options must be a dict or None, got {collection_options!r}")
+        super().__init__(
+            policy=LinearQPolicy,  # type: ignore[arg-type]
+            env=env,
+            learning_rate=0.0,
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+            device="cpu",
+            support_multi_env=True,
+            seed=seed,
+            supported_action_spaces=(spaces.Discrete,),
+        )
+        self.gamma, self.ridge, self.n_episodes = float(gamma), float(ridge), n_episodes
+        self.collection_envs = int(collection_envs)
+        self.collection_max_episode_steps = collection_max_episode_steps
+        self.collection_options = collection_options
+        self._basis_arg = basis
+        self.training_log: list[IterationLog] = []
+        if _init_setup_model:
+            self._setup_model()
+
+    # ------------------------------------------------------------------ model
+    def _setup_model(self) -> None:
+        if not isinstance(self.action_space, spaces.Discrete):
+            raise TypeError(f"{type(self).__name__} needs a Discrete action space, got {self.action_space}")
+        if self.observation_space is None or len(self.observation_space.shape) != 1:
+            raise TypeError(f"{type(self).__name__} needs a flat Box observation space, got {self.observation_space}")
+        basis = make_basis(self._basis_arg, self._basis_env())
+        if basis.obs_dim != self.observation_space.shape[0]:
+            raise ValueError(
+                f"basis expects observations of size {basis.obs_dim}, the env gives {self.observation_space.shape[0]}"
+            )
+        self._basis = basis
+        self.policy = LinearQPolicy(basis, int(self.action_space.n))  # type: ignore[assignment]
+        self.set_random_seed(self.seed)
+
+    def _basis_env(self) -> Any:
+        """Something with ``spec`` and ``observation_space`` to choose the basis from."""
+        if self.env is None:
+            return _SpaceHolder(self.observation_space, None)
+        spec = self.env.get_attr("spec")[0]
+        return _SpaceHolder(self.observation_space, spec)
+
+    @property
+    def basis(self) -> Basis:
+        """The basis functions of the Q approximation."""
+        return self._basis
+
+    @property
+    def weights(self) -> NDArray[np.float64]:
+        """The Q weights, blocks of ``basis.n_features`` per action."""
+        return self.policy.weights  # type: ignore[attr-defined]
+
+    def predict(
+        self,
+        observation: NDArray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray[np.int64], None]:
+        """Greedy actions for one observation or a batch (like ``BaseAlgorithm.predict``)."""
+        return self.policy.predict(observation, state, episode_start, deterministic)  # type: ignore[return-value]
+
+    def q_values(self, observation: NDArray) -> NDArray[np.float64]:
+        """Q(s, ·) for a batch of observations, shape (n, n_actions)."""
+        return self.policy.q_values(observation)  # type: ignore[attr-defined]
+
+    # ------------------------------------------------------------------ learning
+    def _fit(self, prepared: Prepared, callback: BaseCallback) -> None:
+        """Subclasses fit ``self.policy.weights`` from the prepared samples."""
+        raise NotImplementedError
+
+    def _iteration_done(self, entry: IterationLog, callback: BaseCallback | None) -> bool:
+        """Log one fitting iteration and give the callbacks their step; False stops fitting."""
+        self.training_log.append(entry)
+        self.logger.record("train/iteration", entry.iteration)
+        self.logger.record("train/weight_change", entry.weight_change)
+        self.logger.record("train/policy_changes", entry.policy_changes)
+        self.logger.dump(step=entry.iteration)
+        return True if callback is None else bool(callback.on_step())
+
+    def fit(self, transitions: Transitions | Any, callback: BaseCallback | None = None) -> LinearQAlgorithm:
+        """Learn from a given batch: :class:`Transitions`, or an SB3 ``ReplayBuffer``."""
+        if not isinstance(transitions, Transitions):
+            transitions = Transitions.from_replay_buffer(transitions)
+        if transitions.obs.shape[1] != self.basis.obs_dim:
+            raise ValueError(f"transitions have observations of size {transitions.obs.shape[1]}, "
+                             f"the basis expects {self.basis.obs_dim}")
+        if getattr(self, "_logger", None) is None:  # fit() before any learn(): log nowhere
+            from stable_baselines3.common.logger import configure
+
+            self._logger = configure(None, [""])
+        self.training_log = []
+        self._fit(prepare(transitions, self.basis, int(self.action_space.n)), callback)
+        return self
+
+    def learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 1,
+        tb_log_name: str = "run",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+        n_episodes: int | None = None,
+    ) -> LinearQAlgorithm:
+        """Collect ``total_timesteps`` random transitions (or ``n_episodes`` episodes) and fit."""
+        n_episodes = self.n_episodes if n_episodes is None else n_episodes
+        total_timesteps, callback = self._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name)
+        callback.on_training_start(locals(), globals())
+        bar = _CollectionProgress(n_episodes or total_timesteps) if progress_bar else None
+        env = self._collection_env()
+        seed = None if self.seed is None else self.seed + self.num_timesteps
+        transitions = collect_random(
+            env, n_transitions=None if n_episodes else total_timesteps, n_episodes=n_episodes,
+            options=self.collection_options, seed=seed,
+        )
+        env.close()
+        if bar is not None:
+            bar.advance(n_episodes or len(transitions))
+            bar.close()
+        self.num_timesteps += len(transitions)
+        self.logger.record("collect/samples", len(transitions))
+        if n_episodes:
+            self.logger.record("collect/episodes", transitions.episodes)
+        callback.on_rollout_start()
+        self.fit(transitions, callback)
+        callback.on_rollout_end()
+        callback.on_training_end()
+        return self
+
+    def _collection_env(self) -> gym.vector.VectorEnv:
+        """A vector env of the training env, native where the id has one, capped as configured."""
+        spec = self.env.get_attr("spec")[0] if self.env is not None else None
+        if spec is None:
+            raise ValueError(f"{type(self).__name__}.learn needs an env created from a registered id (with a spec); "
+                             "for anything else collect Transitions yourself and call fit()")
+        kwargs = {k: v for k, v in spec.kwargs.items() if k != "render_mode"}
+        if self.collection_max_episode_steps is not None:
+            kwargs["max_episode_steps"] = self.collection_max_episode_steps
+        # Wrappers the id's own entry point applies (our front ends) are part of the id; of the
+        # rest, SB3's Monitor is not re-creatable from a spec and collection does not need it.
+        prior = len(gym.make(spec.id, disable_env_checker=True).spec.additional_wrappers)
+        wrappers = tuple(w for w in spec.additional_wrappers[prior:] if w.name != "Monitor")
+        if spec.vector_entry_point is not None and not wrappers:
+            return gym.make_vec(
+                spec.id, num_envs=self.collection_envs, vectorization_mode="vector_entry_point", **kwargs
+            )
+        spec = dataclasses.replace(spec, additional_wrappers=spec.additional_wrappers[:prior] + wrappers, kwargs={})
+        return gym.make_vec(spec, num_envs=self.collection_envs, vectorization_mode="sync", **kwargs)
+
+    # ------------------------------------------------------------------ save / load
+    def _config(self) -> dict[str, Any]:
+        return {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "algorithm": type(self).__name__,
+            "hyperparameters": {name: getattr(self, name) for name in self._hyperparameters},
+            "basis": self.basis.config(),
+            "observation_shape": list(self.observation_space.shape),
+            "n_actions": int(self.action_space.n),
+            "num_timesteps": int(self.num_timesteps),
+        }
+
+    def _arrays(self) -> dict[str, NDArray]:
+        return {"weights": self.weights}
+
+    def _set_arrays(self, arrays: dict[str, NDArray]) -> None:
+        weights = arrays["weights"]
+        if weights.shape != self.weights.shape or weights.dtype.kind != "f":
+            raise ValueError(f"weights must be {self.weights.shape} floats, got {weights.shape} {weights.dtype}")
+        self.policy.weights = weights.astype(np.float64)  # type: ignore[attr-defined]
+
+    def save(self, path: str | os.PathLike | io.BufferedIOBase, exclude: Any = None, include: Any = None) -> None:
+        """Save weights and config to ``path`` (".zip" appended if it has no suffix, as SB3 does)."""
+        arrays = {**self._arrays(), "config": np.array(json.dumps(self._config()))}
+        if isinstance(path, (str, os.PathLike)):
+            path = os.fspath(path)
+            if not os.path.splitext(path)[1]:
+                path += ".zip"
+            os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+            with open(path, "wb") as f:
+                np.savez(f, **arrays)
+        else:
+            np.savez(path, **arrays)
+
+    @classmethod
+    def load(  # type: ignore[override]
+        cls,
+        path: str | os.PathLike | io.BufferedIOBase,
+        env: gym.Env | VecEnv | None = None,
+        device: Any = "auto",
+        custom_objects: Any = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        **kwargs: Any,
+    ) -> LinearQAlgorithm:
+        """Load a saved model; nothing is unpickled. A foreign, truncated or tampered file, or an
+        env whose spaces do not match the model's, raises ``ValueError``."""
+        if isinstance(path, (str, os.PathLike)) and not os.path.exists(path):
+            if os.path.exists(os.fspath(path) + ".zip"):  # saved without a suffix, as SB3 does
+                path = os.fspath(path) + ".zip"
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {k: data[k] for k in data.files}
+            config = json.loads(str(arrays.pop("config")))
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError, json.JSONDecodeError) as err:
+            raise ValueError(f"{path!s} is not a readable sb3-adelta model file: {err}") from err
+        if not isinstance(config, dict) or config.get("format") != FORMAT:
+            raise ValueError(f"{path!s} is not an sb3-adelta model file (format {config.get('format')!r})")
+        if config.get("format_version") != FORMAT_VERSION:
+            raise ValueError(f"{path!s} has format version {config.get('format_version')}, "
+                             f"this sb3-adelta reads version {FORMAT_VERSION}")
+        if config.get("algorithm") != cls.__name__:
+            raise ValueError(f"{path!s} holds a {config.get('algorithm')} model, not {cls.__name__}")
+        try:
+            basis = basis_from_config(config["basis"])
+            obs_shape, n_actions = tuple(config["observation_shape"]), int(config["n_actions"])
+            hyper = dict(config["hyperparameters"])
+        except (KeyError, TypeError, ValueError) as err:
+            raise ValueError(f"{path!s} has a malformed config: {err}") from err
+        observation_space = spaces.Box(-np.inf, np.inf, shape=obs_shape, dtype=np.float32)
+        if env is not None:
+            model_env = env if isinstance(env, VecEnv) else None
+            o_space = model_env.observation_space if model_env else env.observation_space
+            a_space = model_env.action_space if model_env else env.action_space
+            if o_space.shape != obs_shape or not isinstance(a_space, spaces.Discrete) or a_space.n != n_actions:
+                raise ValueError(f"env spaces {o_space}, {a_space} do not match the model's "
+                                 f"(observations {obs_shape}, Discrete({n_actions}))")
+            observation_space = o_space
+        model = cls(env=env, basis=basis, _init_setup_model=False, **{**hyper, **kwargs})
+        if env is None:
+            model.observation_space, model.action_space = observation_space, spaces.Discrete(n_actions)
+        model._setup_model()
+        try:
+            model._set_arrays(arrays)
+        except (KeyError, ValueError) as err:
+            raise ValueError(f"{path!s} has malformed arrays: {err}") from err
+        model.num_timesteps = int(config.get("num_timesteps", 0))
+        return model
+
+
+class _SpaceHolder:
+    """The minimum :func:`~sb3_adelta.basis.basis_for_env` reads."""
+
+    def __init__(self, observation_space: gym.Space, spec: Any) -> None:
+        self.observation_space, self.spec = observation_space, spec

@@ -1,0 +1,130 @@
+"""Batches of transitions (s, a, r, s', terminated) for the batch learners, and their collection.
+
+Batch learners (LSPI, FQI) learn from a fixed sample set gathered in advance with a uniformly
+random policy (thesis §5.1.5). :func:`collect_random` gathers it from a vector env in one batched
+rollout; :meth:`Transitions.from_replay_buffer` takes SB3's buffer for offline use.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+
+@dataclass
+class Transitions:
+    """``n`` transitions. ``terminated`` rows do not bootstrap; time-limit truncations do."""
+
+    obs: NDArray[np.float64]  # (n, d)
+    actions: NDArray[np.int64]  # (n,)
+    rewards: NDArray[np.float64]  # (n,)
+    next_obs: NDArray[np.float64]  # (n, d)
+    terminated: NDArray[np.bool_]  # (n,)
+    episodes: int = 0  # how many episodes they came from (0 = unknown)
+
+    def __post_init__(self) -> None:
+        self.obs = np.asarray(self.obs, dtype=np.float64)
+        self.next_obs = np.asarray(self.next_obs, dtype=np.float64)
+        self.actions = np.asarray(self.actions).reshape(-1)
+        self.rewards = np.asarray(self.rewards, dtype=np.float64).reshape(-1)
+        self.terminated = np.asarray(self.terminated).reshape(-1)
+        n = len(self.actions)
+        if self.obs.ndim != 2 or self.obs.shape[0] != n or self.next_obs.shape != self.obs.shape:
+            raise ValueError(
+                f"obs and next_obs must be (n, d) with n = {n} actions, got {self.obs.shape} and {self.next_obs.shape}"
+            )
+        if self.rewards.shape != (n,) or self.terminated.shape != (n,):
+            raise ValueError(f"rewards and terminated must have {n} entries")
+        if self.actions.dtype.kind not in "iu" or (n and self.actions.min() < 0):
+            raise ValueError(f"actions must be integers >= 0, got dtype {self.actions.dtype}")
+        self.actions = self.actions.astype(np.int64)
+        self.terminated = self.terminated.astype(np.bool_)
+        finite = np.isfinite(self.obs).all() and np.isfinite(self.next_obs).all() and np.isfinite(self.rewards).all()
+        if not finite:
+            raise ValueError("transitions must be finite (obs, next_obs and rewards)")
+
+    def __len__(self) -> int:
+        return len(self.actions)
+
+    @classmethod
+    def from_replay_buffer(cls, buffer: Any) -> Transitions:
+        """Transitions stored in an SB3 ``ReplayBuffer`` (``timeouts`` are treated as truncations)."""
+        end = buffer.buffer_size if buffer.full else buffer.pos
+        if end == 0:
+            raise ValueError("the replay buffer is empty")
+        flat = lambda x: x[:end].reshape(end * buffer.n_envs, *x.shape[2:])  # noqa: E731
+        dones = flat(buffer.dones).astype(bool)
+        timeouts = flat(buffer.timeouts).astype(bool) if hasattr(buffer, "timeouts") else np.zeros_like(dones)
+        next_obs = flat(buffer.next_observations) if not buffer.optimize_memory_usage else flat(
+            np.roll(buffer.observations, -1, axis=0)
+        )
+        return cls(
+            obs=flat(buffer.observations).reshape(end * buffer.n_envs, -1),
+            actions=flat(buffer.actions).reshape(-1),
+            rewards=flat(buffer.rewards).reshape(-1),
+            next_obs=next_obs.reshape(end * buffer.n_envs, -1),
+            terminated=dones & ~timeouts,
+        )
+
+
+def collect_random(
+    env: gym.vector.VectorEnv,
+    n_transitions: int | None = None,
+    n_episodes: int | None = None,
+    options: dict[str, Any] | None = None,
+    seed: int | None = None,
+) -> Transitions:
+    """Uniformly random actions on a vector env with next-step autoreset, until enough samples.
+
+    Give ``n_transitions`` or ``n_episodes`` (the thesis counts training episodes); the result
+    holds exactly that many samples, or that many whole episodes. Episodes end as the env ends
+    them: cap their length with the env's ``max_episode_steps`` (the bicycle's 15-step episodes),
+    which makes the cut a truncation that bootstraps. ``options`` go to the first reset (e.g.
+    the bicycle's ``{"start": "random"}``, which its autoresets then keep). The step on which a
+    row autoresets is not a transition and is dropped.
+    """
+    if (n_transitions is None) == (n_episodes is None):
+        raise ValueError("give exactly one of n_transitions or n_episodes")
+    target = n_transitions if n_transitions is not None else n_episodes
+    if isinstance(target, bool) or not isinstance(target, (int, np.integer)) or target < 1:
+        raise ValueError(f"n_transitions / n_episodes must be an integer >= 1, got {target!r}")
+    if not isinstance(env.single_action_space, gym.spaces.Discrete):
+        raise TypeError(f"collect_random needs a Discrete action space, got {env.single_action_space}")
+    from gymnasium.vector import AutoresetMode
+
+    if env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP) != AutoresetMode.NEXT_STEP:
+        raise ValueError("collect_random needs a vector env with next-step autoreset")
+    n = env.num_envs
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=int(rng.integers(2**31)), options=options)
+    k_actions = int(env.single_action_space.n)
+    chunks: list[tuple[NDArray, ...]] = []
+    started = min(n, target) if n_episodes is not None else n  # episodes under way or done
+    active = np.zeros(n, dtype=np.bool_)
+    active[:started] = True  # rows still collecting
+    resetting = np.zeros(n, dtype=np.bool_)  # rows whose next step is their autoreset
+    count = 0
+    while active.any():
+        actions = rng.integers(0, k_actions, size=n)
+        next_obs, rewards, terminated, truncated, _ = env.step(actions)
+        keep = active & ~resetting
+        if n_transitions is not None and count + keep.sum() > n_transitions:
+            keep[np.flatnonzero(keep)[n_transitions - count :]] = False
+        chunks.append((obs[keep], actions[keep], rewards[keep], next_obs[keep], terminated[keep]))
+        count += int(keep.sum())
+        if n_transitions is not None and count >= n_transitions:
+            break
+        ended = (terminated | truncated) & keep
+        if n_episodes is not None and ended.any():
+            rows = np.flatnonzero(ended)
+            more = max(0, n_episodes - started)
+            active[rows[more:]] = False  # over budget: this row is done
+            started += min(more, len(rows))
+        resetting = ended
+        obs = next_obs
+    parts = [np.concatenate(c) for c in zip(*chunks, strict=True)]
+    return Transitions(*parts, episodes=started if n_episodes is not None else 0)
