@@ -100,6 +100,8 @@ class RBFBasis(Basis):
             raise ValueError(f"scales must be {len(centers)} finite numbers > 0, got {scales!r}")
         if not (math.isfinite(sigma2) and sigma2 > 0):
             raise ValueError(f"sigma2 must be a finite number > 0, got {sigma2!r}")
+        if dims is not None and not all(isinstance(d, (int, np.integer)) and not isinstance(d, bool) for d in dims):
+            raise ValueError(f"dims must be observation indices (integers), got {dims!r}")
         dims = list(range(len(centers))) if dims is None else [int(d) for d in dims]
         if len(dims) != len(centers) or min(dims) < 0:
             raise ValueError(f"dims must list {len(centers)} observation indices, got {dims!r}")
@@ -138,7 +140,10 @@ class PolynomialBasis(Basis):
     """
 
     def __init__(self, exponents: Sequence[Sequence[int]], scales: Sequence[float] | None = None) -> None:
-        e = np.asarray(exponents, dtype=np.int64)
+        raw = np.asarray(exponents)
+        if raw.dtype.kind not in "iuf" or np.any(raw != np.floor(raw)):
+            raise ValueError(f"exponents must be integers >= 0, got {exponents!r}")
+        e = raw.astype(np.int64)
         if e.ndim != 2 or len(e) == 0 or np.any(e < 0):
             raise ValueError(f"exponents must be a non-empty list of tuples of integers >= 0, got {exponents!r}")
         self.obs_dim = e.shape[1]
@@ -339,6 +344,8 @@ def _env_max_force(env: Any) -> float:
 
 def basis_from_config(config: dict[str, Any]) -> Basis:
     """Rebuild a basis from :meth:`Basis.config` (used by ``load``)."""
+    if not isinstance(config, dict):
+        raise ValueError(f"a basis config must be a dict, got {type(config).__name__}")
     kind = config.get("type")
     args = {k: v for k, v in config.items() if k != "type"}
     try:

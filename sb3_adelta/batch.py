@@ -177,8 +177,8 @@ def fqi_linear(
     terminal = p.terminated
     policy = np.zeros(len(p.rewards), dtype=np.int64)
     for it in range(1, n_iterations + 1):
-        q_next = p.F_next @ w.reshape(A, k).T
-        target = p.rewards + gamma * np.where(terminal, 0.0, q_next.max(axis=1))
+        q_next_max = (w.reshape(A, k) @ p.F_next.T).max(axis=0)  # (A, n): the max runs along rows
+        target = p.rewards + gamma * np.where(terminal, 0.0, q_next_max)
         rows = [slice(p.bounds[a], p.bounds[a + 1]) for a in range(A)]
         w_new = np.concatenate([inverses[a] @ (p.F[rows[a]].T @ target[rows[a]]) for a in range(A)])
         new_policy = np.argmax(p.F_next @ w_new.reshape(A, k).T, axis=1)

@@ -13,6 +13,7 @@ import dataclasses
 import io
 import json
 import os
+import warnings
 import zipfile
 from typing import Any, ClassVar
 
@@ -57,9 +58,14 @@ class _CollectionProgress(BaseCallback):
 
     def __init__(self, total: int) -> None:
         super().__init__()
-        from tqdm.rich import tqdm  # SB3's own progress-bar dependency (stable-baselines3[extra])
+        try:
+            from tqdm.rich import tqdm  # SB3's own progress-bar dependency (stable-baselines3[extra])
+        except ImportError as err:
+            raise ImportError("progress_bar=True needs tqdm and rich: pip install tqdm rich") from err
 
-        self.pbar = tqdm(total=total, desc="collecting samples")
+        with warnings.catch_warnings():  # tqdm.rich warns that it is experimental, as SB3's bar does
+            warnings.simplefilter("ignore")
+            self.pbar = tqdm(total=total, desc="collecting samples")
 
     def advance(self, n: int) -> None:
         self.pbar.update(n)
@@ -122,6 +128,12 @@ class LinearQAlgorithm(BaseAlgorithm):
             raise ValueError(f"collection_envs must be an integer >= 1, got {collection_envs!r}")
         if collection_options is not None and not isinstance(collection_options, dict):
             raise ValueError(f"collection_options must be a dict or None, got {collection_options!r}")
+        if isinstance(env, str):
+            env = gym.make(env)
+        action_space = getattr(env, "action_space", None)
+        if env is not None and not isinstance(action_space, spaces.Discrete):
+            raise TypeError(f"{type(self).__name__} needs an env with a Discrete action space, got {action_space}; "
+                            "wrap a Box-action env in sb3_adelta.AdaptiveDeltaWrapper")
         super().__init__(
             policy=LinearQPolicy,  # type: ignore[arg-type]
             env=env,
@@ -330,7 +342,8 @@ class LinearQAlgorithm(BaseAlgorithm):
         except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError, json.JSONDecodeError) as err:
             raise ValueError(f"{path!s} is not a readable sb3-adelta model file: {err}") from err
         if not isinstance(config, dict) or config.get("format") != FORMAT:
-            raise ValueError(f"{path!s} is not an sb3-adelta model file (format {config.get('format')!r})")
+            found = config.get("format") if isinstance(config, dict) else type(config).__name__
+            raise ValueError(f"{path!s} is not an sb3-adelta model file (format {found!r})")
         if config.get("format_version") != FORMAT_VERSION:
             raise ValueError(f"{path!s} has format version {config.get('format_version')}, "
                              f"this sb3-adelta reads version {FORMAT_VERSION}")
@@ -338,10 +351,13 @@ class LinearQAlgorithm(BaseAlgorithm):
             raise ValueError(f"{path!s} holds a {config.get('algorithm')} model, not {cls.__name__}")
         try:
             basis = basis_from_config(config["basis"])
-            obs_shape, n_actions = tuple(config["observation_shape"]), int(config["n_actions"])
+            obs_shape, n_actions = tuple(int(d) for d in config["observation_shape"]), int(config["n_actions"])
             hyper = dict(config["hyperparameters"])
-        except (KeyError, TypeError, ValueError) as err:
+        except (KeyError, TypeError, ValueError, AttributeError) as err:
             raise ValueError(f"{path!s} has a malformed config: {err}") from err
+        unknown = set(hyper) - set(cls._hyperparameters)
+        if unknown:
+            raise ValueError(f"{path!s} has unknown hyperparameters {sorted(unknown)} for {cls.__name__}")
         observation_space = spaces.Box(-np.inf, np.inf, shape=obs_shape, dtype=np.float32)
         if env is not None:
             model_env = env if isinstance(env, VecEnv) else None
