@@ -65,14 +65,6 @@ def _block_gram(p: Prepared) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return G, b
 
 
-def _next_features(p: Prepared, next_actions: NDArray[np.int64]) -> NDArray[np.float64]:
-    """Φ' = φ(s', π(s')) as block features (n, k·A)."""
-    n = len(next_actions)
-    out = np.zeros((n, p.n_actions, p.k))
-    out[np.arange(n), next_actions] = p.F_next
-    return out.reshape(n, -1)
-
-
 def _solve(A: NDArray[np.float64], b: NDArray[np.float64], what: str) -> NDArray[np.float64]:
     """Solve A w = b; if A is singular, fall back to least squares with a warning."""
     try:
@@ -95,15 +87,27 @@ class LSTDQ:
     def __init__(self, prepared: Prepared, gamma: float, ridge: float = 0.0) -> None:
         self.p, self.gamma, self.ridge = prepared, gamma, ridge
         self.G, self.b = _block_gram(prepared)
+        p = prepared
+        self.H = [p.F[lo:hi].T @ p.F_next[lo:hi] for lo, hi in zip(p.bounds[:-1], p.bounds[1:], strict=True)]
 
     def evaluate(self, next_actions: NDArray[np.int64]) -> NDArray[np.float64]:
         """Weights of Q^π for the policy that takes ``next_actions`` at the samples' s'."""
-        p = self.p
-        Phi_next = _next_features(p, next_actions)
-        C = np.empty((p.k * p.n_actions, p.k * p.n_actions))
-        for a in range(p.n_actions):  # Φᵀ Φ' block row by block row: Φ is zero outside block a
+        p, k, n_act = self.p, self.p.k, self.p.n_actions
+        # Φᵀ Φ' has block (a, a') = Σ over samples with action a and π(s') = a' of φ(s) φ(s')ᵀ.
+        # Within action a's rows: pick the samples with π(s') = a' and take one k×k product; the
+        # last block is the precomputed Σ φ(s) φ(s')ᵀ minus the others.
+        C = np.zeros((k * n_act, k * n_act))
+        for a in range(n_act):  # per action block (A² − A small products per iteration)
             lo, hi = p.bounds[a], p.bounds[a + 1]
-            C[a * p.k : (a + 1) * p.k] = p.F[lo:hi].T @ Phi_next[lo:hi]
+            rows = slice(a * k, (a + 1) * k)
+            rest = self.H[a].copy()
+            F, F_next, chosen = p.F[lo:hi], p.F_next[lo:hi], next_actions[lo:hi]
+            for a_next in range(n_act - 1):
+                pick = chosen == a_next
+                block = F[pick].T @ F_next[pick]
+                C[rows, a_next * k : (a_next + 1) * k] = block
+                rest -= block
+            C[rows, (n_act - 1) * k :] = rest
         A = self.G - self.gamma * C
         if self.ridge:
             A[np.diag_indices_from(A)] += self.ridge
