@@ -184,7 +184,9 @@ def test_kwargs_pass_through_adaptive_delta():
     default = gym.make("AdaptiveDeltaPendulum-v0")
     assert (default.observation_space.low[2], default.observation_space.high[2]) == (-50.0, 50.0)
     # controller kwargs go to the front end: R = 16 levels over ±50 N, start at level 8
-    env = gym.make("AdaptiveDeltaPendulum-v0", resolution=16, observe=("action", "delta"), noise=0.0)
+    env = gym.make(
+        "AdaptiveDeltaPendulum-v0", resolution=16, observe=("action", "delta"), noise=0.0, initial_delta=1.0
+    )
     assert env.observation_space.shape == (4,)
     env.reset(seed=0)
     _, _, _, _, info = env.step(1)
@@ -505,3 +507,19 @@ def test_adaptive_delta_bicycle_controller_kwargs_go_to_the_front_end():
     _, _, _, _, info = venv.step(np.array([3, 0]))
     np.testing.assert_allclose(info["action"], [want, [-2.0 + 7 * 4.0 / 15, -0.02 + 7 * 0.04 / 15]], rtol=1e-6)
     assert venv.unwrapped.config.noise == 0.0
+
+
+def test_pendulum_delta_starts_at_32_levels_and_random_episodes_match_the_thesis():
+    from sb3_adelta.transitions import collect_random
+
+    env = gym.make("AdaptiveDeltaPendulum-v0")
+    _, info = env.reset(seed=0)
+    assert info["delta"][0] == 32.0
+    # bounded by delta_max when that is smaller; constant mode keeps its own default
+    assert gym.make("AdaptiveDeltaPendulum-v0", delta_max=8.0).reset(seed=0)[1]["delta"][0] == 8.0
+    assert gym.make("AdaptiveDeltaPendulum-v0", mode="constant").reset(seed=0)[1]["delta"][0] == 1.0
+    # thesis §5.1.5: random episodes last about 42 steps at 50 N and 36 at 100 N
+    for max_force, thesis in ((50.0, 42.0), (100.0, 36.0)):
+        venv = gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=64, max_force=max_force)
+        samples = collect_random(venv, n_episodes=2000, seed=0)
+        assert abs(len(samples) / 2000 - thesis) < 1.5

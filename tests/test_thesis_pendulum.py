@@ -1,0 +1,36 @@
+"""Thesis §5.1.2/§5.1.5 on AdaptiveDeltaPendulum-v0 (50 N, noise ±10 N): LSPI from 1000 random
+episodes on the thesis basis balances, with a mean |F| far below the 3-action controller's."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from sb3_adelta import LSPI
+from sb3_adelta.evaluation import evaluate_episodes
+
+
+def _train_and_evaluate(env_id, seed, episodes, horizon, n_eval):
+    model = LSPI(env=env_id, seed=seed).learn(0, n_episodes=episodes)
+    results = evaluate_episodes(model, gym.make_vec(env_id, num_envs=n_eval), seed=1000 + seed, horizon=horizon)
+    return results.success.mean(), results.mean_abs_action.mean()
+
+
+def _compare(seeds, horizon, n_eval):
+    adelta = np.array([_train_and_evaluate("AdaptiveDeltaPendulum-v0", s, 1000, horizon, n_eval) for s in seeds])
+    three = np.array([_train_and_evaluate("DiscretePendulum-v0", s, 1000, horizon, n_eval) for s in seeds])
+    return adelta, three
+
+
+def test_lspi_adaptive_delta_balances_with_far_less_force_than_three_actions():
+    adelta, three = _compare(seeds=(0, 1, 2), horizon=3000, n_eval=20)
+    assert adelta[:, 0].min() >= 0.9  # every sample set: (nearly) every test episode balances 3000 steps
+    assert three[:, 0].min() >= 0.9
+    # thesis: 2.66 N against 8.44 N; measured over 10 seeds here: 4.3 N against 8.2 N
+    assert adelta[:, 1].mean() < 0.7 * three[:, 1].mean()
+
+
+@pytest.mark.slow
+def test_lspi_adaptive_delta_full_horizon():
+    adelta, three = _compare(seeds=tuple(range(5)), horizon=15000, n_eval=50)
+    assert adelta[:, 0].mean() >= 0.95
+    assert adelta[:, 1].mean() < 0.7 * three[:, 1].mean()
