@@ -164,10 +164,9 @@ class FQI(LinearQAlgorithm):
     def fit(self, transitions: Any, callback: BaseCallback | None = None) -> FQI:
         if self.regressor == "linear":
             return super().fit(transitions, callback)  # type: ignore[return-value]
-        from .transitions import Transitions
+        from .linear_q import _as_transitions
 
-        if not isinstance(transitions, Transitions):
-            transitions = Transitions.from_replay_buffer(transitions)
+        transitions = _as_transitions(transitions)
         if getattr(self, "_logger", None) is None:
             from stable_baselines3.common.logger import configure
 

@@ -31,6 +31,7 @@ from .batch import IterationLog, Prepared, prepare
 from .transitions import Transitions, collect_random
 
 FORMAT = "sb3-adelta-model"
+_BICYCLE_IDS = ("AdaptiveDeltaBicycle-v0", "DiscreteBicycle-v0")
 FORMAT_VERSION = 1
 
 
@@ -89,8 +90,10 @@ class LinearQAlgorithm(BaseAlgorithm):
     :param ridge: Tikhonov term added to the normal equations (0 = none).
     :param n_episodes: collect this many whole episodes in ``learn`` instead of ``total_timesteps``.
     :param collection_envs: rows of the vector env used for collection.
-    :param collection_max_episode_steps: cap episodes during collection (the bicycle's 15).
-    :param collection_options: reset options for collection (the bicycle's ``{"start": "random"}``).
+    :param collection_max_episode_steps: cap episodes during collection (default: 15 on the
+        bicycle ids, as the thesis; none elsewhere).
+    :param collection_options: reset options for collection (default: ``{"start": "random"}`` on
+        the bicycle ids, LSPI's spread; none elsewhere).
     """
 
     policy_aliases: ClassVar[dict[str, type]] = {"LinearQPolicy": LinearQPolicy}  # type: ignore[assignment]
@@ -147,6 +150,12 @@ class LinearQAlgorithm(BaseAlgorithm):
         )
         self.gamma, self.ridge, self.n_episodes = float(gamma), float(ridge), n_episodes
         self.collection_envs = int(collection_envs)
+        # The thesis's collection protocol for the bicycle: 15-step episodes from random starts.
+        bicycle = self.env is not None and getattr(self.env.get_attr("spec")[0], "id", "") in _BICYCLE_IDS
+        if collection_max_episode_steps is None and bicycle:
+            collection_max_episode_steps = 15
+        if collection_options is None and bicycle:
+            collection_options = {"start": "random"}
         self.collection_max_episode_steps = collection_max_episode_steps
         self.collection_options = collection_options
         self._basis_arg = basis
@@ -215,9 +224,9 @@ class LinearQAlgorithm(BaseAlgorithm):
         return True if callback is None else bool(callback.on_step())
 
     def fit(self, transitions: Transitions | Any, callback: BaseCallback | None = None) -> LinearQAlgorithm:
-        """Learn from a given batch: :class:`Transitions`, or an SB3 ``ReplayBuffer``."""
-        if not isinstance(transitions, Transitions):
-            transitions = Transitions.from_replay_buffer(transitions)
+        """Learn from a given batch: :class:`Transitions`, a dict or tuple of its arrays
+        (obs, actions, rewards, next_obs, terminated), or an SB3 ``ReplayBuffer``."""
+        transitions = _as_transitions(transitions)
         if transitions.obs.shape[1] != self.basis.obs_dim:
             raise ValueError(f"transitions have observations of size {transitions.obs.shape[1]}, "
                              f"the basis expects {self.basis.obs_dim}")
@@ -377,6 +386,18 @@ class LinearQAlgorithm(BaseAlgorithm):
             raise ValueError(f"{path!s} has malformed arrays: {err}") from err
         model.num_timesteps = int(config.get("num_timesteps", 0))
         return model
+
+
+def _as_transitions(data: Any) -> Transitions:
+    if isinstance(data, Transitions):
+        return data
+    if isinstance(data, dict):
+        return Transitions(**data)
+    if isinstance(data, (tuple, list)):
+        return Transitions(*data)
+    if hasattr(data, "observations") and hasattr(data, "buffer_size"):
+        return Transitions.from_replay_buffer(data)
+    raise TypeError(f"fit() takes Transitions, a dict or tuple of arrays, or an SB3 ReplayBuffer, got {type(data)}")
 
 
 class _SpaceHolder:

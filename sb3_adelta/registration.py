@@ -30,10 +30,12 @@ CONTROLLER_KWARGS = (
     "initial_action", "initial_delta", "mode",
 )
 PENDULUM_HORIZON = 15000  # 5 minutes at 50 Hz (thesis §5.1.5)
-# Δ at the start of a pendulum episode, in levels. With Δ0 = 32 random-decision episodes last
-# 42.8 steps at 50 N and 36.4 at 100 N, the thesis's "about 42" and "36" (§5.1.5); with Δ0 = 1
-# they last 46.6 and 44.8, and LSPI on the thesis basis then fails (measured, 800 episodes).
-PENDULUM_INITIAL_DELTA = 32.0
+# Δ at the start of an episode of the registered adaptive-delta ids, in levels. With Δ0 = 32
+# random-decision pendulum episodes last 42.8 steps at 50 N and 36.4 at 100 N, the thesis's
+# "about 42" and "36" (§5.1.5); with Δ0 = 1 they last 46.6 and 44.8, and LSPI on the thesis
+# bases then fails on both domains (measured: pendulum 2 of 8 sample sets balance at 800
+# episodes against 8 of 8; bicycle, γ = 0.8, 15000 episodes: 0 of 4 against 4 of 4).
+INITIAL_DELTA = 32.0
 BICYCLE_HORIZON = 72000  # 12 minutes at 100 Hz (thesis §5.2.1)
 # k-action sets of the bicycle, (τ, d) per action
 BICYCLE_ACTIONS = {
@@ -55,24 +57,24 @@ def _pendulum_actions(n_actions: int, max_force: float) -> np.ndarray:
     return np.linspace(-max_force, max_force, n_actions)
 
 
-def _pendulum_front(kwargs: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Controller kwargs with the pendulum's adaptive Δ starting at 32 levels (within the bounds)."""
+def _adaptive_front(kwargs: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Controller kwargs with adaptive Δ starting at 32 levels (within Δ's bounds), physics kwargs."""
     front, physics = _split(kwargs)
     if front.get("mode", "adaptive") == "adaptive" and front.get("initial_delta") is None:
         top = front.get("delta_max") or float(front.get("resolution", 256))
-        front["initial_delta"] = max(float(front.get("delta_min", 1.0)), min(PENDULUM_INITIAL_DELTA, float(top)))
+        front["initial_delta"] = max(float(front.get("delta_min", 1.0)), min(INITIAL_DELTA, float(top)))
     return front, physics
 
 
 def make_adaptive_delta_pendulum(**kwargs: Any) -> gym.Env:
     """``AdaptiveDeltaPendulum-v0``: Discrete(2) increase/decrease of F, obs (θ, θ̇, F); Δ starts at 32."""
-    front, physics = _pendulum_front(kwargs)
+    front, physics = _adaptive_front(kwargs)
     return AdaptiveDeltaWrapper(PendulumEnv(action_units="newtons", **physics), **front)
 
 
 def make_adaptive_delta_pendulum_vector(num_envs: int = 1, **kwargs: Any) -> gym.vector.VectorEnv:
     """Native vector version of ``AdaptiveDeltaPendulum-v0``."""
-    front, physics = _pendulum_front(kwargs)
+    front, physics = _adaptive_front(kwargs)
     return AdaptiveDeltaVectorWrapper(PendulumVectorEnv(num_envs, action_units="newtons", **physics), **front)
 
 
@@ -97,14 +99,14 @@ def _bicycle_actions(actions: str) -> list[tuple[float, float]]:
 
 
 def make_adaptive_delta_bicycle(**kwargs: Any) -> gym.Env:
-    """``AdaptiveDeltaBicycle-v0``: Discrete(4) joint increase/decrease of (τ, d), obs of 8 values."""
-    front, physics = _split(kwargs)
+    """``AdaptiveDeltaBicycle-v0``: Discrete(4) joint increase/decrease of (τ, d), obs of 8; Δ starts at 32."""
+    front, physics = _adaptive_front(kwargs)
     return AdaptiveDeltaWrapper(BicycleEnv(action_units="physical", **physics), **front)
 
 
 def make_adaptive_delta_bicycle_vector(num_envs: int = 1, **kwargs: Any) -> gym.vector.VectorEnv:
     """Native vector version of ``AdaptiveDeltaBicycle-v0``."""
-    front, physics = _split(kwargs)
+    front, physics = _adaptive_front(kwargs)
     return AdaptiveDeltaVectorWrapper(BicycleVectorEnv(num_envs, action_units="physical", **physics), **front)
 
 

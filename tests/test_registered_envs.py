@@ -389,8 +389,9 @@ def test_adaptive_delta_bicycle_spaces_and_decision_bits():
         obs, info = env.reset(seed=0)
         a0 = low + 128 * unit  # level R // 2
         np.testing.assert_allclose(obs[6:], a0, rtol=1e-6)
+        assert np.array_equal(info["delta"], [32.0, 32.0])  # the registered ids start Δ at 32 levels
         obs, r, term, trunc, info = env.step(decision)
-        want = low + (128 + np.array(signs)) * unit
+        want = low + (128 + 32 * np.array(signs)) * unit
         np.testing.assert_allclose(info["action"], want, rtol=1e-6)
         np.testing.assert_array_equal(obs[6:], np.float32(info["action"]))
         if decision == 2:  # (+τ, −d)
@@ -493,7 +494,9 @@ def test_continuous_bicycle_units_pass_through():
 
 
 def test_adaptive_delta_bicycle_controller_kwargs_go_to_the_front_end():
-    env = gym.make("AdaptiveDeltaBicycle-v0", resolution=16, observe=("action", "delta"), noise=0.0)
+    env = gym.make(
+        "AdaptiveDeltaBicycle-v0", resolution=16, observe=("action", "delta"), noise=0.0, initial_delta=1.0
+    )
     assert env.observation_space.shape == (10,)
     env.reset(seed=0)
     _, _, _, _, info = env.step(3)
@@ -501,7 +504,7 @@ def test_adaptive_delta_bicycle_controller_kwargs_go_to_the_front_end():
     np.testing.assert_allclose(info["action"], want, rtol=1e-6)
     assert env.unwrapped.config.noise == 0.0  # physics kwargs still reach the env
     venv = gym.make_vec("AdaptiveDeltaBicycle-v0", num_envs=2, vectorization_mode="vector_entry_point",
-                        resolution=16, observe=("action", "delta"), noise=0.0)
+                        resolution=16, observe=("action", "delta"), noise=0.0, initial_delta=1.0)
     assert venv.single_observation_space.shape == (10,) and venv.single_action_space == gym.spaces.Discrete(4)
     venv.reset(seed=0)
     _, _, _, _, info = venv.step(np.array([3, 0]))

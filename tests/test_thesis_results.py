@@ -1,5 +1,6 @@
-"""Thesis §5.1.2/§5.1.5 on AdaptiveDeltaPendulum-v0 (50 N, noise ±10 N): LSPI from 1000 random
-episodes on the thesis basis balances, with a mean |F| far below the 3-action controller's."""
+"""Thesis results. §5.1.2/§5.1.5 on AdaptiveDeltaPendulum-v0 (50 N, noise ±10 N): LSPI from 1000 random
+episodes on the thesis basis balances, with a mean |F| far below the 3-action controller's;
+§5.2.1: LSPI balances the bicycle."""
 
 import gymnasium as gym
 import numpy as np
@@ -34,3 +35,14 @@ def test_lspi_adaptive_delta_full_horizon():
     adelta, three = _compare(seeds=tuple(range(5)), horizon=15000, n_eval=50)
     assert adelta[:, 0].mean() >= 0.95
     assert adelta[:, 1].mean() < 0.7 * three[:, 1].mean()
+
+
+@pytest.mark.parametrize("seed", [1])
+def test_lspi_adaptive_delta_bicycle_balances(seed):
+    # thesis §5.2.1 setting: 15000 random 15-step episodes from LSPI's random starts (the bicycle
+    # ids' collection defaults), the 29-term basis; γ = 0.8 as Lagoudakis & Parr's bicycle
+    model = LSPI(env="AdaptiveDeltaBicycle-v0", seed=seed, gamma=0.8).learn(0, n_episodes=15000)
+    assert model.num_timesteps == 15000 * 15
+    results = evaluate_episodes(model, gym.make_vec("AdaptiveDeltaBicycle-v0", num_envs=10), seed=10 + seed,
+                                horizon=3000)
+    assert results.success.mean() >= 0.9
