@@ -19,6 +19,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
+from ._autoreset import live_noise, split_rows
 from ._render import Canvas
 
 __all__ = [
@@ -569,19 +570,9 @@ class BicycleVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArr
     ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
         n, cfg = self.num_envs, self.config
         torque, displacement = cfg.controls(actions, n)
-        resetting = np.flatnonzero(self.prev_done)
-        live = self._all
-        if len(resetting):
-            live = live.copy()
-            live[resetting] = False
+        resetting, live = split_rows(self.prev_done, self._all)
         if cfg.noise > 0.0:
-            # Draw noise only for rows that really step, so one row reproduces the single env.
-            if len(resetting):
-                noise = np.zeros(n)
-                noise[live] = cfg.draw_noise(self.np_random, n - len(resetting))
-                displacement = displacement + noise
-            else:
-                displacement = displacement + cfg.draw_noise(self.np_random, n)
+            displacement = displacement + live_noise(cfg.draw_noise, self.np_random, resetting, live)
         reward, fallen, at_goal = self.rider.step(torque, displacement)
         terminated = fallen | (at_goal & cfg.terminate_at_goal)
         if len(resetting):

@@ -18,6 +18,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
+from ._autoreset import live_noise, split_rows
 from ._render import Canvas
 
 __all__ = [
@@ -422,19 +423,9 @@ class PendulumVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
     ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
         n, cfg = self.num_envs, self.config
         force = cfg.forces(actions, n)
-        resetting = np.flatnonzero(self.prev_done)  # indices: rows ending are few per step
-        live = self._all
-        if len(resetting):
-            live = live.copy()
-            live[resetting] = False
+        resetting, live = split_rows(self.prev_done, self._all)
         if cfg.noise > 0.0:
-            # Draw noise only for rows that really step, so one row reproduces the single env.
-            if len(resetting):
-                noise = np.zeros(n)
-                noise[live] = cfg.draw_noise(self.np_random, n - len(resetting))
-                force += noise
-            else:
-                force += cfg.draw_noise(self.np_random, n)
+            force += live_noise(cfg.draw_noise, self.np_random, resetting, live)
         theta, theta_dot, reward, terminated = pendulum_transition(
             self.theta, self.theta_dot, force, cfg.dt, cfg.substeps, cfg.reward
         )
