@@ -190,6 +190,8 @@ def _is_real(x: Any) -> bool:
 class _BicycleConfig:
     """Validated kwargs and the pieces of a step shared by the single and vector env."""
 
+    dt = DT  # control period, s
+
     def __init__(
         self,
         noise: float,
@@ -475,6 +477,7 @@ class BicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.observation_space = self.config.observation_space
         self.render_mode = render_mode
         self.rider = _Rider(self.config, 1)
+        self.dt = DT
         self._path: list[tuple[float, float]] = []
         self._started = False
 
@@ -549,6 +552,7 @@ class BicycleVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArr
         self.single_observation_space = self.config.observation_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.rider = _Rider(self.config, self.num_envs)
+        self.dt = DT
         self.prev_done = np.zeros(self.num_envs, dtype=np.bool_)
         self._start: tuple[str, NDArray | None] = ("standard", None)
         self._all = np.ones(self.num_envs, dtype=np.bool_)

@@ -331,6 +331,11 @@ class PendulumEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.state: NDArray[np.float64] | None = None  # (θ, θ̇)
         self._last_force = 0.0
 
+    @property
+    def dt(self) -> float:
+        """Control period, s."""
+        return self.config.dt
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
@@ -404,6 +409,11 @@ class PendulumVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self.prev_done = np.zeros(self.num_envs, dtype=np.bool_)
         self._last_force = np.zeros(self.num_envs)
         self._all = np.ones(self.num_envs, dtype=np.bool_)
+
+    @property
+    def dt(self) -> float:
+        """Control period, s."""
+        return self.config.dt
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

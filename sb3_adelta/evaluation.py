@@ -1,13 +1,33 @@
-"""Batched evaluation of a policy on a vector env: one episode per row, all rows at once."""
+"""Batched evaluation: one episode per row of a vector env, all rows stepped together.
+
+Per episode it measures what the thesis reports (balancing steps, success, crash, mean |action|,
+the histograms of the applied action and of Δ; on the bicycle steps to the goal and closest
+distance) and how smooth the control is (total variation, switch rate, squared action rate,
+a CAPS-style score). :meth:`EpisodeResults.summary` gives means with 95 % confidence intervals.
+
+Definitions, for an episode of T steps, applied actions A_1 … A_T (per variable, physical units),
+A_0 the action at reset when the env reports it (else A_1), increments d_t = A_t − A_{t−1}, control
+period dt and action range R = high − low:
+
+- total variation per second: Σ_t |d_t| / (T·dt)
+- switch rate: the fraction of steps on which the increment's sign reverses (zero increments are
+  skipped: they neither switch nor reset the last sign)
+- mean squared action rate: Σ_t (d_t / dt)² / T
+- CAPS-style smoothness (the temporal term of Mysore et al. 2021, normalised): Σ_t ‖d_t / R‖₂ / T,
+  0 for constant control, up to √n_vars for full-range jumps every step
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import gymnasium as gym
 import numpy as np
-from numpy.typing import NDArray
+from gymnasium import spaces
+from numpy.typing import ArrayLike, NDArray
+
+DELTA_BINS = 21  # histogram of log2 Δ: bins for Δ = 1, 2, 4, … 2^20 levels
 
 
 class Predictor(Protocol):
@@ -18,26 +38,60 @@ class Predictor(Protocol):
     ) -> tuple[Any, Any]: ...
 
 
+def mean_ci(values: ArrayLike, confidence: float = 0.95) -> tuple[float, float]:
+    """Mean and the half-width of its Student-t confidence interval (0 for a single value)."""
+    from scipy import stats
+
+    x = np.asarray(values, dtype=np.float64).reshape(-1)
+    if len(x) == 0:
+        return float("nan"), float("nan")
+    if len(x) == 1:
+        return float(x[0]), 0.0
+    half = stats.t.ppf(0.5 + confidence / 2, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x))
+    return float(x.mean()), float(half)
+
+
+
 @dataclass
 class EpisodeResults:
-    """Per-episode results of :func:`evaluate_episodes` (arrays of length ``n_episodes``)."""
+    """Per-episode results of :func:`evaluate_episodes` (first axis: episodes)."""
 
     balancing_steps: NDArray[np.int64]  # steps before the episode ended (fall or horizon)
     crashed: NDArray[np.bool_]  # ended by termination (the plant failed)
-    success: NDArray[np.bool_]  # ran the full horizon without failing
-    mean_abs_action: NDArray[np.float64]  # mean |action| per variable, shape (n_episodes, n_vars)
+    success: NDArray[np.bool_]  # ran the full horizon without failing (bicycle: reached the goal)
+    mean_abs_action: NDArray[np.float64]  # (n, n_vars), the thesis's "mean force magnitude"
     episode_return: NDArray[np.float64]
+    discounted_return: NDArray[np.float64]
+    action_tv_per_second: NDArray[np.float64]  # (n, n_vars)
+    switch_rate: NDArray[np.float64]  # (n, n_vars)
+    mean_squared_action_rate: NDArray[np.float64]  # (n, n_vars)
+    caps_smoothness: NDArray[np.float64]  # (n,)
+    action_histogram: NDArray[np.int64]  # (n, n_vars, bins) counts of applied actions
+    action_bin_edges: NDArray[np.float64]  # (n_vars, bins + 1)
+    delta_histogram: NDArray[np.int64] | None  # (n, n_vars, DELTA_BINS) counts of log2 Δ
+    steps_to_goal: NDArray[np.int64] | None = None  # first step in the goal, −1 if never (bicycle)
+    closest_distance: NDArray[np.float64] | None = None  # m (bicycle)
+    extra: dict[str, Any] = field(default_factory=dict)
 
-    def summary(self) -> dict[str, float]:
-        """Means over episodes (the thesis's "mean force magnitude" is ``mean_abs_action``)."""
-        return {
-            "episodes": float(len(self.balancing_steps)),
-            "success_rate": float(self.success.mean()),
-            "crash_rate": float(self.crashed.mean()),
-            "balancing_steps": float(self.balancing_steps.mean()),
-            "mean_abs_action": float(self.mean_abs_action.mean()),
-            "episode_return": float(self.episode_return.mean()),
+    def summary(self, confidence: float = 0.95) -> dict[str, float]:
+        """Means over episodes; ``<name>_ci`` is the half-width of the confidence interval."""
+        columns: dict[str, NDArray] = {
+            "success_rate": self.success, "crash_rate": self.crashed, "balancing_steps": self.balancing_steps,
+            "mean_abs_action": self.mean_abs_action.mean(axis=1), "episode_return": self.episode_return,
+            "discounted_return": self.discounted_return, "action_tv": self.action_tv_per_second.mean(axis=1),
+            "switch_rate": self.switch_rate.mean(axis=1),
+            "mean_squared_action_rate": self.mean_squared_action_rate.mean(axis=1),
+            "caps_smoothness": self.caps_smoothness,
         }
+        if self.steps_to_goal is not None:
+            reached = self.steps_to_goal[self.steps_to_goal >= 0]
+            columns["steps_to_goal"] = reached if len(reached) else np.array([np.nan])
+        if self.closest_distance is not None:
+            columns["closest_distance"] = self.closest_distance
+        out: dict[str, float] = {"episodes": float(len(self.balancing_steps))}
+        for name, values in columns.items():
+            out[name], out[f"{name}_ci"] = mean_ci(values, confidence)
+        return out
 
 
 def evaluate_episodes(
@@ -46,44 +100,132 @@ def evaluate_episodes(
     seed: int | None = None,
     horizon: int | None = None,
     deterministic: bool = True,
+    gamma: float = 0.95,
+    action_bins: int = 51,
+    options: dict[str, Any] | None = None,
 ) -> EpisodeResults:
     """Run the first episode of every row of ``env`` (so ``num_envs`` episodes) to its end.
 
-    Rows that end keep stepping (the env auto-resets them) but no longer count, so the cost
-    is one batched ``predict`` and one vector ``step`` per time step. The applied action is
-    read from ``info["action"]`` (our front ends report it), else taken from the Box action.
+    Rows that end keep stepping (the env auto-resets them) but no longer count, so the cost is
+    one batched ``predict`` and one vector ``step`` per time step. The applied action is read
+    from ``info["action"]`` (our front ends report it), else taken from the Box action; Δ from
+    ``info["delta"]`` when present.
 
     :param horizon: stop after this many steps (default: the env's own time limit).
+    :param gamma: discount of ``discounted_return``.
+    :param action_bins: bins of the action histograms over the base env's action range.
+    :param options: reset options (e.g. the bicycle's ``{"start": "standard"}``).
     """
     n = env.num_envs
     limit = horizon if horizon is not None else _horizon(env)
-    if limit is None or limit < 1:
+    if limit is None or isinstance(limit, bool) or not isinstance(limit, (int, np.integer)) or limit < 1:
         raise ValueError(f"horizon must be an integer >= 1 (the env has no time limit), got {horizon!r}")
-    obs, _ = env.reset(seed=seed)
+    if isinstance(action_bins, bool) or not isinstance(action_bins, int) or action_bins < 1:
+        raise ValueError(f"action_bins must be an integer >= 1, got {action_bins!r}")
+    dt = float(getattr(env.unwrapped, "dt", 1.0))
+    obs, info = env.reset(seed=seed, options=options)
+    low, high = _action_range(env)
+    n_vars = len(low)
+    edges = np.linspace(low, high, action_bins + 1, axis=1)  # (n_vars, bins + 1)
+    width = np.where(high > low, high - low, 1.0)
+
     alive = np.ones(n, dtype=np.bool_)
     steps = np.zeros(n, dtype=np.int64)
     crashed = np.zeros(n, dtype=np.bool_)
-    returns = np.zeros(n)
-    abs_action: NDArray[np.float64] | None = None
-    for _ in range(limit):
+    returns, discounted = np.zeros(n), np.zeros(n)
+    abs_sum, tv, sq, switches = (np.zeros((n, n_vars)) for _ in range(4))
+    caps = np.zeros(n)
+    last_sign = np.zeros((n, n_vars))
+    action_hist = np.zeros((n, n_vars, action_bins), dtype=np.int64)
+    delta_hist = np.zeros((n, n_vars, DELTA_BINS), dtype=np.int64) if "delta" in info else None
+    prev = _applied(info, None, n) if "action" in info else None
+    steps_to_goal = closest = None
+    row_index = np.arange(n)[:, None] * n_vars + np.arange(n_vars)  # (n, n_vars) flat cells
+    for t in range(limit):
         actions, _ = model.predict(obs, deterministic=deterministic)
         obs, rewards, terminated, truncated, info = env.step(actions)
-        applied = np.abs(np.asarray(info["action"] if "action" in info else actions, dtype=np.float64)).reshape(n, -1)
-        abs_action = applied * alive[:, None] if abs_action is None else abs_action + applied * alive[:, None]
-        steps += alive
+        applied = _applied(info, actions, n)
+        live = alive[:, None]
+        if prev is None:
+            prev = applied
+        d = applied - prev
+        prev = applied
+        abs_sum += np.abs(applied) * live
+        tv += np.abs(d) * live
+        sq += (d / dt) ** 2 * live
+        caps += np.sqrt(((d / width) ** 2).sum(axis=1)) * alive
+        sign = np.sign(d)
+        switches += ((sign != 0) & (last_sign != 0) & (sign != last_sign)) * live
+        last_sign = np.where(sign != 0, sign, last_sign)
+        # histograms: one bincount over (row, variable, bin) cells of the live rows
+        b = np.clip(((applied - low) / width * action_bins).astype(np.int64), 0, action_bins - 1)
+        cells = (row_index * action_bins + b)[alive].ravel()
+        action_hist += np.bincount(cells, minlength=n * n_vars * action_bins).reshape(action_hist.shape)
+        if delta_hist is not None and "delta" in info:
+            db = np.clip(np.floor(np.log2(np.maximum(_as_2d(info["delta"], n), 1.0))), 0, DELTA_BINS - 1)
+            cells = (row_index * DELTA_BINS + db.astype(np.int64))[alive].ravel()
+            delta_hist += np.bincount(cells, minlength=n * n_vars * DELTA_BINS).reshape(delta_hist.shape)
+        rewards = np.asarray(rewards, dtype=np.float64)
         returns += np.where(alive, rewards, 0.0)
-        crashed |= alive & terminated
-        alive &= ~(terminated | truncated)
+        discounted += np.where(alive, rewards * gamma**t, 0.0)
+        if "success_step" in info:
+            current = np.asarray(info["success_step"])
+            steps_to_goal = current.copy() if steps_to_goal is None else np.where(alive, current, steps_to_goal)
+            dist = np.asarray(info["closest_distance"], dtype=np.float64)
+            closest = dist.copy() if closest is None else np.where(alive, dist, closest)
+        steps += alive
+        crashed |= alive & np.asarray(terminated) & ~_reached(info, n)
+        alive &= ~(np.asarray(terminated) | np.asarray(truncated))
         if not alive.any():
             break
-    assert abs_action is not None
+    per_step = np.maximum(steps, 1)[:, None]
+    success = ~crashed & (steps >= limit)
+    if steps_to_goal is not None:
+        success = steps_to_goal >= 0  # the bicycle succeeds by reaching the goal
     return EpisodeResults(
         balancing_steps=steps,
         crashed=crashed,
-        success=~crashed & (steps >= limit),
-        mean_abs_action=abs_action / np.maximum(steps, 1)[:, None],
+        success=success,
+        mean_abs_action=abs_sum / per_step,
         episode_return=returns,
+        discounted_return=discounted,
+        action_tv_per_second=tv / (per_step * dt),
+        switch_rate=switches / per_step,
+        mean_squared_action_rate=sq / per_step,
+        caps_smoothness=caps / per_step[:, 0],
+        action_histogram=action_hist,
+        action_bin_edges=edges,
+        delta_histogram=delta_hist,
+        steps_to_goal=steps_to_goal,
+        closest_distance=closest,
     )
+
+
+def _as_2d(x: Any, n: int) -> NDArray[np.float64]:
+    return np.asarray(x, dtype=np.float64).reshape(n, -1)
+
+
+def _applied(info: dict[str, Any], actions: Any, n: int) -> NDArray[np.float64]:
+    """The applied action per row, shape (n, n_vars)."""
+    return _as_2d(info["action"] if "action" in info else actions, n)
+
+
+def _reached(info: dict[str, Any], n: int) -> NDArray[np.bool_]:
+    """Rows that ended by reaching the goal (``terminate_at_goal``): not a crash."""
+    if "fell" in info:
+        return ~np.asarray(info["fell"], dtype=np.bool_)
+    return np.zeros(n, dtype=np.bool_)
+
+
+def _action_range(env: gym.vector.VectorEnv) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Bounds of the applied (base env) action per variable."""
+    space = getattr(env.unwrapped, "single_action_space", None)
+    if isinstance(space, spaces.Box):
+        return space.low.astype(np.float64).reshape(-1), space.high.astype(np.float64).reshape(-1)
+    space = env.single_action_space
+    if isinstance(space, spaces.Box):
+        return space.low.astype(np.float64).reshape(-1), space.high.astype(np.float64).reshape(-1)
+    raise TypeError(f"cannot tell the applied action's range for {env}: no Box action space")
 
 
 def _horizon(env: gym.vector.VectorEnv) -> int | None:

@@ -45,4 +45,5 @@ def test_lspi_adaptive_delta_bicycle_balances(seed):
     assert model.num_timesteps == 15000 * 15
     results = evaluate_episodes(model, gym.make_vec("AdaptiveDeltaBicycle-v0", num_envs=10), seed=10 + seed,
                                 horizon=3000)
-    assert results.success.mean() >= 0.9
+    # on the bicycle "success" means reaching the goal (not in 3000 steps); here: balancing
+    assert (results.balancing_steps == 3000).mean() >= 0.9 and results.crashed.mean() <= 0.1

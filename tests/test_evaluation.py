@@ -1,0 +1,118 @@
+"""Episode metrics of evaluate_episodes against the same quantities computed by hand."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from sb3_adelta.evaluation import DELTA_BINS, evaluate_episodes, mean_ci
+from sb3_adelta.policies import DeltaPDPolicy
+
+
+def reference(env_id, policy, seed, horizon, gamma, bins, **kwargs):
+    """Step a single env and compute every metric from its definition, one step at a time."""
+    env = gym.make(env_id, **kwargs)
+    obs, info = env.reset(seed=seed)
+    low = env.unwrapped.action_space.low.astype(float)
+    high = env.unwrapped.action_space.high.astype(float)
+    dt = env.unwrapped.dt
+    prev = np.asarray(info["action"], float)
+    steps, ret, disc, crashed = 0, 0.0, 0.0, False
+    abs_sum = tv = sq = switches = np.zeros(len(low))
+    caps, last_sign = 0.0, np.zeros(len(low))
+    hist = np.zeros((len(low), bins), int)
+    dhist = np.zeros((len(low), DELTA_BINS), int)
+    for t in range(horizon):
+        action, _ = policy.predict(obs)
+        obs, r, term, trunc, info = env.step(int(action))
+        a = np.asarray(info["action"], float)
+        d = a - prev
+        prev = a
+        abs_sum = abs_sum + np.abs(a)
+        tv = tv + np.abs(d)
+        sq = sq + (d / dt) ** 2
+        caps += math.sqrt(float(((d / (high - low)) ** 2).sum()))
+        for j in range(len(low)):
+            s = np.sign(d[j])
+            if s != 0 and last_sign[j] != 0 and s != last_sign[j]:
+                switches = switches + np.eye(len(low))[j]
+            if s != 0:
+                last_sign[j] = s
+            hist[j, min(int((a[j] - low[j]) / (high[j] - low[j]) * bins), bins - 1)] += 1
+            dhist[j, int(math.log2(info["delta"][j]))] += 1
+        ret += r
+        disc += r * gamma**t
+        steps += 1
+        if term or trunc:
+            crashed = term
+            break
+    return dict(steps=steps, crashed=crashed, ret=ret, disc=disc, mean_abs=abs_sum / steps, tv=tv / (steps * dt),
+                sq=sq / steps, switch=switches / steps, caps=caps / steps, hist=hist, dhist=dhist)
+
+
+@pytest.mark.parametrize("kwargs", [{"noise": 0.0}, {}])
+def test_metrics_match_their_definitions(kwargs):
+    policy = DeltaPDPolicy(kp=120.0, kd=15.0)
+    ref = reference("AdaptiveDeltaPendulum-v0", policy, seed=4, horizon=400, gamma=0.9, bins=11, **kwargs)
+    env = gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=1, **kwargs)
+    res = evaluate_episodes(policy, env, seed=4, horizon=400, gamma=0.9, action_bins=11)
+    assert res.balancing_steps[0] == ref["steps"] == 400 and not res.crashed[0] and res.success[0]
+    np.testing.assert_allclose(res.episode_return[0], ref["ret"], rtol=1e-12)
+    np.testing.assert_allclose(res.discounted_return[0], ref["disc"], rtol=1e-12)
+    np.testing.assert_allclose(res.mean_abs_action[0], ref["mean_abs"], rtol=1e-9)
+    np.testing.assert_allclose(res.action_tv_per_second[0], ref["tv"], rtol=1e-9)
+    np.testing.assert_allclose(res.mean_squared_action_rate[0], ref["sq"], rtol=1e-9)
+    np.testing.assert_allclose(res.switch_rate[0], ref["switch"], rtol=1e-12)
+    np.testing.assert_allclose(res.caps_smoothness[0], ref["caps"], rtol=1e-9)
+    np.testing.assert_array_equal(res.action_histogram[0], ref["hist"])
+    np.testing.assert_array_equal(res.delta_histogram[0], ref["dhist"])
+    assert res.action_histogram[0].sum() == 400 and res.action_bin_edges.shape == (1, 12)
+
+
+def test_alternating_decisions_switch_every_step_and_falls_count_as_crashes():
+    class Alternate:
+        def __init__(self):
+            self.t = 0
+
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            self.t += 1
+            return np.full(len(obs), self.t % 2), None
+
+    res = evaluate_episodes(Alternate(), gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=3, noise=0.0), seed=0)
+    assert res.crashed.all() and not res.success.any()
+    steps = res.balancing_steps
+    np.testing.assert_allclose(res.switch_rate[:, 0], (steps - 1) / steps)  # every increment reverses
+    # Δ halves on every flip from 32 down to Δmin = 1, so most steps use Δ = 1
+    assert res.delta_histogram[:, 0, 0].sum() > 0.8 * steps.sum()
+
+
+def test_bicycle_goal_metrics_follow_the_info():
+    class Coast:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.zeros(len(obs), dtype=np.int64), None
+
+    res = evaluate_episodes(Coast(), gym.make_vec("DiscreteBicycle-v0", num_envs=2), seed=0, horizon=300)
+    assert res.steps_to_goal is not None and np.all(res.steps_to_goal == -1) and not res.success.any()
+    assert np.all(res.closest_distance < 1000.0) and np.all(res.closest_distance > 900.0)
+    summary = res.summary()
+    assert math.isnan(summary["steps_to_goal"]) and summary["closest_distance"] == pytest.approx(
+        res.closest_distance.mean())
+
+
+def test_mean_ci_is_student_t():
+    mean, half = mean_ci([1.0, 2.0, 3.0])
+    assert mean == 2.0 and half == pytest.approx(4.302652729911275 / math.sqrt(3))
+    assert mean_ci([5.0]) == (5.0, 0.0)
+    summary = evaluate_episodes(DeltaPDPolicy(), gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=4), seed=1,
+                                horizon=100).summary()
+    for key in ("success_rate", "mean_abs_action", "action_tv", "switch_rate", "caps_smoothness"):
+        assert f"{key}_ci" in summary and summary[f"{key}_ci"] >= 0
+
+
+def test_bad_arguments():
+    env = gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=1)
+    with pytest.raises(ValueError, match="horizon"):
+        evaluate_episodes(DeltaPDPolicy(), env, horizon=0)
+    with pytest.raises(ValueError, match="action_bins"):
+        evaluate_episodes(DeltaPDPolicy(), env, action_bins=0)
