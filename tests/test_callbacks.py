@@ -1,0 +1,49 @@
+"""The same eval/ tags reach TensorBoard from LSPI, DQN and SAC runs."""
+
+import gymnasium as gym
+import pytest
+from stable_baselines3 import DQN, SAC
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+from sb3_adelta import LSPI
+from sb3_adelta.callbacks import EpisodeMetricsCallback
+
+COMMON = {"eval/success_rate", "eval/balancing_steps", "eval/mean_abs_action", "eval/action_tv", "eval/switch_rate",
+          "eval/caps_smoothness"}
+
+
+def _tags(log_dir):
+    (run,) = [p for p in log_dir.iterdir() if p.is_dir()]
+    acc = EventAccumulator(str(run), size_guidance={"histograms": 0, "scalars": 0})
+    acc.Reload()
+    return set(acc.Tags()["scalars"]), set(acc.Tags()["histograms"]), acc
+
+
+@pytest.mark.parametrize(
+    "make_model, env_id, steps",
+    [
+        (lambda env, log: LSPI(env=env, tensorboard_log=log, seed=0), "AdaptiveDeltaPendulum-v0", 3000),
+        (lambda env, log: DQN("MlpPolicy", env, learning_starts=50, tensorboard_log=log, seed=0),
+         "AdaptiveDeltaPendulum-v0", 300),
+        (lambda env, log: DQN("MlpPolicy", env, learning_starts=50, tensorboard_log=log, seed=0),
+         "DiscretePendulum-v0", 300),
+        (lambda env, log: SAC("MlpPolicy", env, learning_starts=50, tensorboard_log=log, seed=0),
+         "ContinuousPendulum-v0", 150),
+    ],
+)
+def test_every_algorithm_logs_the_same_eval_tags(make_model, env_id, steps, tmp_path):
+    model = make_model(env_id, str(tmp_path))
+    callback = EpisodeMetricsCallback(gym.make_vec(env_id, num_envs=3), eval_freq=100, horizon=50)
+    model.learn(steps, callback=callback)
+    scalars, histograms, acc = _tags(tmp_path)
+    assert COMMON <= scalars
+    assert "eval/action_values" in histograms
+    assert ("eval/delta" in histograms) == env_id.startswith("AdaptiveDelta")
+    assert acc.Scalars("eval/balancing_steps")[-1].value == pytest.approx(callback.last_results.balancing_steps.mean())
+
+
+def test_bad_arguments():
+    with pytest.raises(TypeError, match="VectorEnv"):
+        EpisodeMetricsCallback(gym.make("AdaptiveDeltaPendulum-v0"))
+    with pytest.raises(ValueError, match="eval_freq"):
+        EpisodeMetricsCallback(gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=1), eval_freq=0)
