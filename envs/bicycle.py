@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from ._autoreset import live_noise, split_rows
 from ._render import Canvas
+from ._validate import is_real, require_int
 
 __all__ = [
     "BicycleState",
@@ -183,10 +184,6 @@ _ACTION_UNITS = ("normalized", "physical")
 _STARTS = ("standard", "random")
 
 
-def _is_real(x: Any) -> bool:
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
-
-
 class _BicycleConfig:
     """Validated kwargs and the pieces of a step shared by the single and vector env."""
 
@@ -201,7 +198,7 @@ class _BicycleConfig:
         render_mode: str | None,
         render_modes: list[str],
     ) -> None:
-        if not _is_real(noise) or not math.isfinite(noise) or noise < 0:
+        if not is_real(noise) or not math.isfinite(noise) or noise < 0:
             raise ValueError(f"noise must be a finite number >= 0 (0 turns it off), got {noise!r}")
         if reward not in _REWARDS:
             raise ValueError(f"reward must be one of {_REWARDS}, got {reward!r}")
@@ -538,9 +535,8 @@ class BicycleVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArr
         action_units: Literal["normalized", "physical"] = "normalized",
         render_mode: str | None = None,
     ) -> None:
-        for name, value in (("num_envs", num_envs), ("max_episode_steps", max_episode_steps)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        num_envs = require_int("num_envs", num_envs)
+        max_episode_steps = require_int("max_episode_steps", max_episode_steps)
         self.config = _BicycleConfig(
             noise, reward, terminate_at_goal, action_units, render_mode, self.metadata["render_modes"]
         )

@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from ._autoreset import live_noise, split_rows
 from ._render import Canvas
+from ._validate import is_real, require_int
 
 __all__ = [
     "GRAVITY",
@@ -139,14 +140,13 @@ class _PendulumConfig:
         render_modes: list[str],
     ) -> None:
         for name, value in (("max_force", max_force), ("dt", dt)):
-            if not _is_real(value) or not math.isfinite(value) or value <= 0:
+            if not is_real(value) or not math.isfinite(value) or value <= 0:
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        if not _is_real(noise) or not math.isfinite(noise) or noise < 0:
+        if not is_real(noise) or not math.isfinite(noise) or noise < 0:
             raise ValueError(f"noise must be a finite number >= 0 (0 turns it off), got {noise!r}")
-        if not _is_real(init_range) or not 0 <= init_range < FALL_ANGLE:
+        if not is_real(init_range) or not 0 <= init_range < FALL_ANGLE:
             raise ValueError(f"init_range must be a number in [0, π/2), got {init_range!r}")
-        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
-            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+        require_int("substeps", substeps)
         if reward not in _REWARDS:
             raise ValueError(f"reward must be one of {_REWARDS}, got {reward!r}")
         if action_units not in _ACTION_UNITS:
@@ -202,10 +202,6 @@ class _PendulumConfig:
         if np.any(np.abs(state[:, 0]) > FALL_ANGLE):
             raise ValueError(f"options['state'] theta must lie in [-π/2, π/2], got {state[:, 0]}")
         return state.copy()
-
-
-def _is_real(x: Any) -> bool:
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
 
 
 def _draw_frame(theta: float, force: float, max_force: float) -> NDArray[np.uint8]:
@@ -389,9 +385,8 @@ class PendulumVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         action_units: Literal["normalized", "newtons"] = "normalized",
         render_mode: str | None = None,
     ) -> None:
-        for name, value in (("num_envs", num_envs), ("max_episode_steps", max_episode_steps)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        num_envs = require_int("num_envs", num_envs)
+        max_episode_steps = require_int("max_episode_steps", max_episode_steps)
         self.config = _PendulumConfig(
             max_force, noise, dt, reward, init_range, substeps, action_units, render_mode,
             self.metadata["render_modes"],
