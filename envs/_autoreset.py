@@ -1,10 +1,12 @@
-"""Next-step autoreset bookkeeping shared by the native vector envs."""
+"""What the native vector envs share: their set-up and next-step autoreset bookkeeping."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
+from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 
@@ -33,3 +35,13 @@ def live_noise(
     noise = np.zeros(len(live))
     noise[live] = draw(rng, len(live) - len(resetting))
     return noise
+
+
+def init_vector_env(env: Any, num_envs: int, max_episode_steps: int, config: Any, render_mode: str | None) -> None:
+    """The attributes every native vector env sets: sizes, batched spaces, autoreset state."""
+    env.num_envs, env.max_episode_steps, env.render_mode = num_envs, max_episode_steps, render_mode
+    env.single_action_space, env.single_observation_space = config.action_space, config.observation_space
+    env.action_space = batch_space(config.action_space, num_envs)
+    env.observation_space = batch_space(config.observation_space, num_envs)
+    env.prev_done = np.zeros(num_envs, dtype=np.bool_)  # rows the next step resets
+    env._all = np.ones(num_envs, dtype=np.bool_)

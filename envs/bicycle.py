@@ -16,10 +16,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from ._autoreset import live_noise, split_rows
+from ._autoreset import init_vector_env, live_noise, split_rows
 from ._render import Canvas
 from ._validate import is_real, require_int
 
@@ -540,18 +539,10 @@ class BicycleVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArr
         self.config = _BicycleConfig(
             noise, reward, terminate_at_goal, action_units, render_mode, self.metadata["render_modes"]
         )
-        self.num_envs = int(num_envs)
-        self.max_episode_steps = int(max_episode_steps)
-        self.render_mode = render_mode
-        self.single_action_space = self.config.action_space
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.single_observation_space = self.config.observation_space
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        init_vector_env(self, num_envs, max_episode_steps, self.config, render_mode)
         self.rider = _Rider(self.config, self.num_envs)
         self.dt = DT
-        self.prev_done = np.zeros(self.num_envs, dtype=np.bool_)
         self._start: tuple[str, NDArray | None] = ("standard", None)
-        self._all = np.ones(self.num_envs, dtype=np.bool_)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
