@@ -15,6 +15,8 @@ import numpy as np
 from numpy.typing import NDArray
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_adelta.envs._validate import require_int
+
 from .batch import IterationLog, Prepared, fqi_linear
 from .linear_q import LinearQAlgorithm, LinearQPolicy
 
@@ -135,10 +137,9 @@ class FQI(LinearQAlgorithm):
         min_samples_split: int = 2,
         **kwargs: Any,
     ) -> None:
-        for name, value, low in (("n_iterations", n_iterations, 1), ("n_estimators", n_estimators, 1),
-                                 ("min_samples_split", min_samples_split, 2)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-                raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+        require_int("n_iterations", n_iterations)
+        require_int("n_estimators", n_estimators)
+        require_int("min_samples_split", min_samples_split, minimum=2)
         if regressor not in ("linear", "extra_trees"):
             raise ValueError(f"regressor must be 'linear' or 'extra_trees', got {regressor!r}")
         self.n_iterations, self.regressor = int(n_iterations), regressor

@@ -26,6 +26,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.vec_env import VecEnv
 
+from sb3_adelta.envs._validate import require_int
+
 from .basis import Basis, basis_from_config, make_basis
 from .batch import IterationLog, Prepared, prepare
 from .transitions import Transitions, collect_random
@@ -124,11 +126,9 @@ class LinearQAlgorithm(BaseAlgorithm):
         if not (isinstance(ridge, (int, float)) and np.isfinite(ridge) and ridge >= 0):
             raise ValueError(f"ridge must be a finite number >= 0, got {ridge!r}")
         for name, value in (("n_episodes", n_episodes), ("collection_max_episode_steps", collection_max_episode_steps)):
-            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1):
-                raise ValueError(f"{name} must be an integer >= 1 or None, got {value!r}")
-        if isinstance(collection_envs, bool) or not isinstance(collection_envs, (int, np.integer)) \
-                or collection_envs < 1:
-            raise ValueError(f"collection_envs must be an integer >= 1, got {collection_envs!r}")
+            if value is not None:
+                require_int(name, value)
+        require_int("collection_envs", collection_envs)
         if collection_options is not None and not isinstance(collection_options, dict):
             raise ValueError(f"collection_options must be a dict or None, got {collection_options!r}")
         if isinstance(env, str):

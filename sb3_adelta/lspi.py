@@ -8,6 +8,8 @@ import numpy as np
 from numpy.typing import NDArray
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_adelta.envs._validate import require_int
+
 from .batch import IterationLog, Prepared, lspi
 from .linear_q import LinearQAlgorithm
 
@@ -30,8 +32,7 @@ class LSPI(LinearQAlgorithm):
     def __init__(self, *args: Any, epsilon: float = 1e-6, max_iterations: int = 20, **kwargs: Any) -> None:
         if not (isinstance(epsilon, (int, float)) and np.isfinite(epsilon) and epsilon > 0):
             raise ValueError(f"epsilon must be a finite number > 0, got {epsilon!r}")
-        if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 1:
-            raise ValueError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+        require_int("max_iterations", max_iterations)
         self.epsilon, self.max_iterations = float(epsilon), int(max_iterations)
         self.converged = False
         super().__init__(*args, **kwargs)
