@@ -54,6 +54,32 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_train(args: argparse.Namespace) -> int:
+    """Train from the YAML hyperparameters and save the run as rl-zoo does."""
+    from . import zoo
+
+    hp = zoo.resolve(args.algo, args.env, args.conf, parse_kv(args.params, "-params"),
+                     parse_kv(args.env_kwargs, "--env-kwargs"), args.n_timesteps)
+    run = zoo.train(args.algo, args.env, args.log_folder, args.seed, args.tensorboard_log, args.eval_freq,
+                    args.progress, hp, argv=["sb3-adelta", *args.argv])
+    print(f"saved {run / (args.env + '.zip')}")
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    """Evaluate a saved run: print the metrics table and write metrics.json."""
+    from . import zoo
+
+    run, summary = zoo.evaluate(args.algo, args.env, args.log_folder, args.exp_id, args.n_episodes, args.horizon,
+                                args.seed)
+    print(f"{args.algo} on {args.env} ({run}), {int(summary['episodes'])} episodes:")
+    for key, value in summary.items():
+        if key != "episodes" and not key.endswith("_ci"):
+            print(f"  {key:26s} {value:12.4f} ± {summary[key + '_ci']:.4f}")
+    print(f"wrote {run / 'metrics.json'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sb3-adelta", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -67,11 +93,38 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--env-kwargs", nargs="*", default=[], metavar="k:v", help="e.g. max_force:100 noise:20")
     demo.add_argument("--json", action="store_true", help="also print the summary as JSON")
     demo.set_defaults(func=cmd_demo)
+
+    from .zoo import ALGOS
+
+    train = sub.add_parser("train", help="train an agent from rl-zoo-style YAML hyperparameters")
+    train.add_argument("--algo", required=True, choices=ALGOS)
+    train.add_argument("--env", required=True, choices=ENV_IDS)
+    train.add_argument("-conf", "--conf-file", dest="conf", default=None, help="YAML file (default: the shipped one)")
+    train.add_argument("-params", "--hyperparams", dest="params", nargs="*", default=[], metavar="k:v")
+    train.add_argument("--env-kwargs", nargs="*", default=[], metavar="k:v")
+    train.add_argument("-n", "--n-timesteps", type=int, default=None)
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("-tb", "--tensorboard-log", default=None)
+    train.add_argument("-f", "--log-folder", default="logs")
+    train.add_argument("--eval-freq", type=int, default=0, help="evaluate every N callback steps (0: off)")
+    train.add_argument("--progress", action="store_true", help="show a progress bar")
+    train.set_defaults(func=cmd_train)
+
+    evaluate = sub.add_parser("evaluate", help="evaluate a saved run and write metrics.json")
+    evaluate.add_argument("--algo", required=True, choices=ALGOS)
+    evaluate.add_argument("--env", required=True, choices=ENV_IDS)
+    evaluate.add_argument("-f", "--log-folder", default="logs")
+    evaluate.add_argument("--exp-id", type=int, default=0, help="run number (0: the latest)")
+    evaluate.add_argument("--n-episodes", type=int, default=20)
+    evaluate.add_argument("--horizon", type=int, default=None)
+    evaluate.add_argument("--seed", type=int, default=0)
+    evaluate.set_defaults(func=cmd_evaluate)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # recorded with each run
     try:
         return args.func(args)
     except ValueError as err:  # bad kwargs reach us as ValueError naming the parameter

@@ -1,0 +1,179 @@
+"""Train and evaluate from rl-zoo-style YAML, saving runs the way rl-baselines3-zoo does.
+
+A run of ``--algo A --env ID`` lives in ``LOGDIR/A/ID_<n>/``: the model ``ID.zip``, and in
+``ID/`` the resolved ``config.yml``, the CLI ``args.yml`` and the ``command`` that made it.
+Config files are read with ``yaml.safe_load``; nothing is evaluated as code.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import os
+import shlex
+import sys
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import yaml
+
+from .registration import ENV_IDS
+
+ALGOS = ("lspi", "fqi", "dqn", "sac")
+
+
+def algo_class(algo: str) -> type:
+    """The algorithm class for a CLI name (imports SB3/torch only now)."""
+    if algo == "lspi":
+        from .lspi import LSPI
+
+        return LSPI
+    if algo == "fqi":
+        from .fqi import FQI
+
+        return FQI
+    if algo == "dqn":
+        from stable_baselines3 import DQN
+
+        return DQN
+    if algo == "sac":
+        from stable_baselines3 import SAC
+
+        return SAC
+    raise ValueError(f"unknown algorithm {algo!r}; valid: {', '.join(ALGOS)}")
+
+
+def load_table(algo: str, conf: str | os.PathLike | None = None) -> dict[str, Any]:
+    """The YAML table of ``algo``: ``conf`` if given, else the shipped ``hyperparams/<algo>.yml``."""
+    try:
+        if conf is not None:
+            text = Path(conf).read_text()
+            where = str(conf)
+        else:
+            text = resources.files("sb3_adelta.hyperparams").joinpath(f"{algo}.yml").read_text()
+            where = f"hyperparams/{algo}.yml"
+    except FileNotFoundError as err:
+        raise ValueError(f"no hyperparameter file for {algo!r}: {err.filename}") from err
+    try:
+        table = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ValueError(f"{where} is not valid YAML: {err}") from err
+    if not isinstance(table, dict) or not all(isinstance(v, dict) for v in table.values()):
+        raise ValueError(f"{where} must map env ids to dicts of hyperparameters")
+    return table
+
+
+def resolve(algo: str, env_id: str, conf: Any = None, params: dict[str, Any] | None = None,
+            env_kwargs: dict[str, Any] | None = None, n_timesteps: int | None = None) -> dict[str, Any]:
+    """The entry for ``env_id`` with the overrides applied, every key checked against the algorithm."""
+    if algo not in ALGOS:
+        raise ValueError(f"unknown algorithm {algo!r}; valid: {', '.join(ALGOS)}")
+    if env_id not in ENV_IDS:
+        raise ValueError(f"unknown env id {env_id!r}; valid: {', '.join(ENV_IDS)}")
+    table = load_table(algo, conf)
+    if env_id not in table:
+        raise ValueError(f"the {algo} hyperparameters have no entry for {env_id!r}; they have: {', '.join(table)}")
+    hp = dict(table[env_id])
+    hp.update(params or {})
+    hp["env_kwargs"] = {**(hp.get("env_kwargs") or {}), **(env_kwargs or {})}
+    if n_timesteps is not None:
+        hp["n_timesteps"] = n_timesteps
+    hp.setdefault("n_timesteps", 0)
+    valid = set(inspect.signature(algo_class(algo).__init__).parameters) - {"self", "env", "args", "kwargs"}
+    if algo in ("lspi", "fqi"):
+        valid |= _learner_parameters(algo)
+    unknown = set(hp) - valid - {"n_timesteps", "env_kwargs", "policy"}
+    if unknown:
+        raise ValueError(f"unknown {algo} hyperparameters {sorted(unknown)}; valid: {', '.join(sorted(valid))}")
+    return hp
+
+
+def _learner_parameters(algo: str) -> set[str]:
+    from .linear_q import LinearQAlgorithm
+
+    cls = algo_class(algo)
+    names = set(inspect.signature(LinearQAlgorithm.__init__).parameters) | set(cls._hyperparameters)
+    return names | set(inspect.signature(cls.__init__).parameters)
+
+
+def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: int | None = None,
+          tensorboard_log: str | None = None, eval_freq: int = 0, progress: bool = False,
+          hyperparams: dict[str, Any] | None = None, argv: list[str] | None = None) -> Path:
+    """Train one run and save it; returns the run folder."""
+    from .callbacks import EpisodeMetricsCallback
+
+    hp = dict(hyperparams if hyperparams is not None else resolve(algo, env_id))
+    n_timesteps = int(hp.pop("n_timesteps", 0))
+    env_kwargs = hp.pop("env_kwargs", {}) or {}
+    policy = hp.pop("policy", "LinearQPolicy" if algo in ("lspi", "fqi") else "MlpPolicy")
+    if policy == "LinearDQNPolicy":
+        from .dqn_linear import LinearDQNPolicy
+
+        policy = LinearDQNPolicy
+    env = gym.make(env_id, **env_kwargs)
+    model = algo_class(algo)(policy, env, seed=seed, tensorboard_log=tensorboard_log, **hp)
+    callback = None
+    if eval_freq:
+        callback = EpisodeMetricsCallback(gym.make_vec(env_id, num_envs=10, **env_kwargs), eval_freq=eval_freq)
+    model.learn(n_timesteps, callback=callback, progress_bar=progress, tb_log_name=f"{env_id}_{algo}")
+    run = _next_run(Path(log_folder) / algo, env_id)
+    model.save(run / f"{env_id}.zip")
+    meta = run / env_id
+    meta.mkdir(parents=True, exist_ok=True)
+    config = {"n_timesteps": n_timesteps, "policy": policy if isinstance(policy, str) else policy.__name__,
+              "env_kwargs": env_kwargs, **hp}
+    (meta / "config.yml").write_text(yaml.safe_dump(_plain(config), sort_keys=True))
+    (meta / "args.yml").write_text(yaml.safe_dump(_plain({"algo": algo, "env": env_id, "seed": seed,
+                                                          "log_folder": str(log_folder), "eval_freq": eval_freq})))
+    (meta / "command").write_text(shlex.join(argv if argv is not None else sys.argv) + "\n")
+    return run
+
+
+def _next_run(folder: Path, env_id: str) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    taken = [int(p.name.rsplit("_", 1)[1]) for p in folder.glob(f"{env_id}_*") if p.name.rsplit("_", 1)[1].isdigit()]
+    run = folder / f"{env_id}_{max(taken, default=0) + 1}"
+    run.mkdir()
+    return run
+
+
+def find_run(log_folder: str | os.PathLike, algo: str, env_id: str, exp_id: int = 0) -> Path:
+    """``LOGDIR/algo/env_<exp_id>``; exp_id 0 means the latest run."""
+    folder = Path(log_folder) / algo
+    runs = sorted((int(p.name.rsplit("_", 1)[1]), p) for p in folder.glob(f"{env_id}_*")
+                  if p.name.rsplit("_", 1)[1].isdigit())
+    if not runs:
+        raise ValueError(f"no {algo} run of {env_id} under {folder}")
+    if exp_id == 0:
+        return runs[-1][1]
+    for n, path in runs:
+        if n == exp_id:
+            return path
+    raise ValueError(f"no run {env_id}_{exp_id} under {folder}; there are: {', '.join(str(n) for n, _ in runs)}")
+
+
+def evaluate(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", exp_id: int = 0,
+             n_episodes: int = 20, horizon: int | None = None, seed: int = 0) -> tuple[Path, dict[str, float]]:
+    """Evaluate a saved run on ``n_episodes`` side by side; writes ``metrics.json`` into the run."""
+    from .evaluation import evaluate_episodes
+
+    run = find_run(log_folder, algo, env_id, exp_id)
+    config = yaml.safe_load((run / env_id / "config.yml").read_text()) or {}
+    env_kwargs = config.get("env_kwargs") or {}
+    model = algo_class(algo).load(run / f"{env_id}.zip")
+    venv = gym.make_vec(env_id, num_envs=n_episodes, **env_kwargs)
+    results = evaluate_episodes(model, venv, seed=seed, horizon=horizon)
+    summary = results.summary()
+    (run / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return run, summary
+
+
+def _plain(x: Any) -> Any:
+    """Config values as plain YAML types (tuples → lists)."""
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    return x

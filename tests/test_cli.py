@@ -1,0 +1,61 @@
+"""sb3-adelta train / evaluate end to end in a temp dir, and every bad input."""
+
+import json
+
+import pytest
+import yaml
+
+from sb3_adelta import LSPI
+from sb3_adelta.cli import main
+
+
+def test_train_then_evaluate_lspi(tmp_path, capsys):
+    logs = tmp_path / "logs"
+    assert main(["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-f", str(logs), "--seed", "3",
+                 "-params", "n_episodes:300", "--env-kwargs", "noise:5.0"]) == 0
+    run = logs / "lspi" / "DiscretePendulum-v0_1"
+    meta = run / "DiscretePendulum-v0"
+    config = yaml.safe_load((meta / "config.yml").read_text())
+    assert config["n_episodes"] == 300 and config["env_kwargs"]["noise"] == 5.0 and config["gamma"] == 0.95
+    assert yaml.safe_load((meta / "args.yml").read_text())["seed"] == 3
+    assert "n_episodes:300" in (meta / "command").read_text()
+    model = LSPI.load(run / "DiscretePendulum-v0.zip")
+    assert model.num_timesteps > 300  # 300 whole episodes of several steps each
+    # a second run gets the next number; evaluate picks the latest unless told
+    assert main(["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-f", str(logs),
+                 "-params", "n_episodes:50"]) == 0
+    assert (logs / "lspi" / "DiscretePendulum-v0_2").is_dir()
+    capsys.readouterr()
+    assert main(["evaluate", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-f", str(logs), "--exp-id", "1",
+                 "--n-episodes", "4", "--horizon", "200"]) == 0
+    out = capsys.readouterr().out
+    assert "success_rate" in out and "mean_abs_action" in out
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["episodes"] == 4 and 0 <= metrics["success_rate"] <= 1 and metrics["balancing_steps"] <= 200
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-params", "learning_rate:0.1"], "unknown lspi"),
+        (["train", "--algo", "lspi", "--env", "ContinuousPendulum-v0"], "no entry"),
+        (["evaluate", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-f", "nowhere"], "no lspi run"),
+    ],
+)
+def test_bad_input_is_a_clear_error(argv, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_malformed_or_missing_config_file(tmp_path, capsys):
+    bad = tmp_path / "bad.yml"
+    bad.write_text("DiscretePendulum-v0: [1, 2\n")
+    assert main(["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-conf", str(bad)]) == 2
+    assert "not valid YAML" in capsys.readouterr().err
+    assert main(["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-conf", str(tmp_path / "no.yml")]) == 2
+    assert "no hyperparameter file" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # argparse lists the valid choices
+        main(["train", "--algo", "ppo", "--env", "DiscretePendulum-v0"])
+    with pytest.raises(SystemExit):
+        main(["train", "--algo", "lspi", "--env", "CartPole-v1"])
