@@ -80,6 +80,33 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_plot(args: argparse.Namespace) -> int:
+    """Appendix A figures of one run, or a side-by-side comparison of several (PNG)."""
+    from . import plots, zoo
+
+    specs = args.compare or ([f"{args.algo}:{args.env}:{args.exp_id}"] if args.algo and args.env else [])
+    if not specs:
+        raise ValueError("give --algo and --env (one run) or --compare algo:env[:exp_id] ... (several)")
+    traces, runs = [], []
+    for spec in specs:
+        algo, _, rest = spec.partition(":")
+        env_id, _, exp = rest.partition(":")
+        if not env_id.endswith("Pendulum-v0") or env_id not in zoo.ENV_IDS:
+            raise ValueError(f"plot draws the pendulum's figures; got {spec!r} (use algo:<pendulum id>[:exp_id])")
+        run = zoo.find_run(args.log_folder, algo, env_id, int(exp or 0))
+        config = yaml.safe_load((run / env_id / "config.yml").read_text()) or {}
+        model = zoo.algo_class(algo).load(run / f"{env_id}.zip")
+        label = f"{algo} {env_id.removesuffix('-v0')}"
+        traces.append(plots.record(model, env_id, config.get("env_kwargs"), args.horizon, args.seed, label))
+        runs.append(run)
+    if len(traces) == 1 and not args.compare:
+        for path in plots.plot_run(traces[0], args.out or runs[0] / "plots"):
+            print(f"wrote {path}")
+    else:
+        print(f"wrote {plots.plot_comparison(traces, args.out or 'comparison.png')}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sb3-adelta", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -119,6 +146,17 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--horizon", type=int, default=None)
     evaluate.add_argument("--seed", type=int, default=0)
     evaluate.set_defaults(func=cmd_evaluate)
+
+    plot = sub.add_parser("plot", help="the thesis's Appendix A figures of a run, or a comparison of runs")
+    plot.add_argument("--algo", choices=ALGOS, default=None)
+    plot.add_argument("--env", choices=ENV_IDS, default=None)
+    plot.add_argument("-f", "--log-folder", default="logs")
+    plot.add_argument("--exp-id", type=int, default=0)
+    plot.add_argument("--compare", nargs="+", default=None, metavar="algo:env[:exp_id]")
+    plot.add_argument("--horizon", type=int, default=3000)
+    plot.add_argument("--seed", type=int, default=0)
+    plot.add_argument("--out", default=None, help="folder (one run) or PNG file (comparison)")
+    plot.set_defaults(func=cmd_plot)
     return parser
 
 

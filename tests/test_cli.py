@@ -59,3 +59,24 @@ def test_malformed_or_missing_config_file(tmp_path, capsys):
         main(["train", "--algo", "ppo", "--env", "DiscretePendulum-v0"])
     with pytest.raises(SystemExit):
         main(["train", "--algo", "lspi", "--env", "CartPole-v1"])
+
+
+def test_plot_one_run_and_a_comparison(tmp_path, capsys):
+    import matplotlib.image as mpimg
+
+    logs = str(tmp_path / "logs")
+    for env_id in ("AdaptiveDeltaPendulum-v0", "DiscretePendulum-v0"):
+        assert main(["train", "--algo", "lspi", "--env", env_id, "-f", logs, "-params", "n_episodes:300"]) == 0
+    assert main(["plot", "--algo", "lspi", "--env", "AdaptiveDeltaPendulum-v0", "-f", logs, "--horizon", "200"]) == 0
+    plots = tmp_path / "logs" / "lspi" / "AdaptiveDeltaPendulum-v0_1" / "plots"
+    for name in ("angle.png", "velocity_acceleration.png", "force_delta_histograms.png"):
+        image = mpimg.imread(plots / name)
+        assert image.ndim == 3 and image.shape[0] > 200 and image.std() > 0  # a real, non-blank picture
+    out = tmp_path / "cmp.png"
+    assert main(["plot", "--compare", "lspi:AdaptiveDeltaPendulum-v0", "lspi:DiscretePendulum-v0:1", "-f", logs,
+                 "--horizon", "200", "--out", str(out)]) == 0
+    assert mpimg.imread(out).shape[1] > mpimg.imread(plots / "angle.png").shape[1]  # two columns
+    capsys.readouterr()
+    assert main(["plot", "-f", logs]) == 2
+    assert main(["plot", "--compare", "lspi:AdaptiveDeltaBicycle-v0", "-f", logs]) == 2
+    assert "pendulum" in capsys.readouterr().err
