@@ -107,6 +107,29 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_quickstart(args: argparse.Namespace) -> int:
+    """Train LSPI with the thesis defaults on the adaptive-delta pendulum and the 3-action
+    baseline, evaluate both over the full 5-minute horizon and print them side by side."""
+    from . import zoo
+
+    rows = []
+    for env_id in ("AdaptiveDeltaPendulum-v0", "DiscretePendulum-v0"):
+        hp = zoo.resolve("lspi", env_id, params={"n_episodes": args.n_training_episodes})
+        run = zoo.train("lspi", env_id, args.log_folder, args.seed, args.tensorboard_log, hyperparams=hp,
+                        argv=["sb3-adelta", *args.argv])
+        _, summary = zoo.evaluate("lspi", env_id, args.log_folder, int(run.name.rsplit("_", 1)[1]),
+                                  args.n_episodes, args.horizon, args.seed)
+        rows.append((env_id, summary))
+    print(f"LSPI from {args.n_training_episodes} random episodes, {args.n_episodes} test episodes "
+          f"of {args.horizon or 15000} steps (±50 N, noise ±10 N):")
+    print(f"  {'env':26s} {'success rate':>14s} {'balancing steps':>16s} {'mean |F| (N)':>16s}")
+    for env_id, m in rows:
+        print(f"  {env_id:26s} {m['success_rate']:14.2f} {m['balancing_steps']:16.0f} "
+              f"{m['mean_abs_action']:9.4f} ± {m['mean_abs_action_ci']:.4f}")
+    print(f"runs saved under {args.log_folder}/lspi/")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sb3-adelta", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -157,6 +180,15 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--seed", type=int, default=0)
     plot.add_argument("--out", default=None, help="folder (one run) or PNG file (comparison)")
     plot.set_defaults(func=cmd_plot)
+
+    quick = sub.add_parser("quickstart", help="LSPI on the adaptive-delta pendulum beside the 3-action baseline")
+    quick.add_argument("--n-training-episodes", type=int, default=1000)
+    quick.add_argument("--n-episodes", type=int, default=20, help="test episodes, run side by side")
+    quick.add_argument("--horizon", type=int, default=None, help="steps per test episode (default: 15000)")
+    quick.add_argument("--seed", type=int, default=0)
+    quick.add_argument("-f", "--log-folder", default="logs")
+    quick.add_argument("-tb", "--tensorboard-log", default=None)
+    quick.set_defaults(func=cmd_quickstart)
     return parser
 
 

@@ -80,3 +80,13 @@ def test_plot_one_run_and_a_comparison(tmp_path, capsys):
     assert main(["plot", "-f", logs]) == 2
     assert main(["plot", "--compare", "lspi:AdaptiveDeltaBicycle-v0", "-f", logs]) == 2
     assert "pendulum" in capsys.readouterr().err
+
+
+def test_quickstart_prints_both_controllers(tmp_path, capsys):
+    assert main(["quickstart", "--n-training-episodes", "300", "--n-episodes", "3", "--horizon", "300",
+                 "-f", str(tmp_path / "logs")]) == 0
+    out = capsys.readouterr().out
+    lines = [line for line in out.splitlines() if "Pendulum-v0" in line]
+    assert [line.split()[0] for line in lines] == ["AdaptiveDeltaPendulum-v0", "DiscretePendulum-v0"]
+    assert all(0.0 <= float(line.split()[1]) <= 1.0 for line in lines)
+    assert (tmp_path / "logs" / "lspi" / "DiscretePendulum-v0_1" / "metrics.json").exists()
