@@ -90,3 +90,13 @@ def test_quickstart_prints_both_controllers(tmp_path, capsys):
     assert [line.split()[0] for line in lines] == ["AdaptiveDeltaPendulum-v0", "DiscretePendulum-v0"]
     assert all(0.0 <= float(line.split()[1]) <= 1.0 for line in lines)
     assert (tmp_path / "logs" / "lspi" / "DiscretePendulum-v0_1" / "metrics.json").exists()
+
+
+def test_train_dqn_from_the_shipped_yaml(tmp_path):
+    logs = tmp_path / "logs"
+    assert main(["train", "--algo", "dqn", "--env", "AdaptiveDeltaPendulum-v0", "-f", str(logs), "-n", "300",
+                 "-params", "learning_starts:100"]) == 0
+    config = yaml.safe_load((logs / "dqn" / "AdaptiveDeltaPendulum-v0_1" / "AdaptiveDeltaPendulum-v0" /
+                             "config.yml").read_text())
+    assert config["n_timesteps"] == 300 and config["policy_kwargs"] == {"net_arch": [64, 64]}
+    assert (logs / "dqn" / "AdaptiveDeltaPendulum-v0_1" / "AdaptiveDeltaPendulum-v0.zip").exists()
