@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from stable_baselines3 import DQN, SAC
 
-pytest.importorskip("rl_zoo3", reason="the [zoo] extra (rl_zoo3) is part of the test extra")
+# rl_zoo3 (in the test extra) is deliberately not imported here: it patches gymnasium's TimeLimit
+# for the whole process, which would change what the other tests see.
 
 
 @pytest.mark.parametrize(
