@@ -17,3 +17,11 @@ def require_int(name: str, value: Any, minimum: int = 1) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
         raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
     return int(value)
+
+
+def require_choice(name: str, value: Any, choices: Any, allow_none: bool = False) -> None:
+    """A ValueError naming ``name`` unless ``value`` is one of ``choices`` (or None, if allowed)."""
+    if (value is None and allow_none) or (value is not None and value in choices):
+        return
+    allowed = f"None or one of {list(choices)}" if allow_none else f"one of {tuple(choices)}"
+    raise ValueError(f"{name} must be {allowed}, got {value!r}")

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from ._autoreset import init_vector_env, live_noise, split_rows
 from ._render import Canvas
-from ._validate import is_real, require_int
+from ._validate import is_real, require_choice, require_int
 
 __all__ = [
     "BicycleState",
@@ -199,14 +199,11 @@ class _BicycleConfig:
     ) -> None:
         if not is_real(noise) or not math.isfinite(noise) or noise < 0:
             raise ValueError(f"noise must be a finite number >= 0 (0 turns it off), got {noise!r}")
-        if reward not in _REWARDS:
-            raise ValueError(f"reward must be one of {_REWARDS}, got {reward!r}")
+        require_choice("reward", reward, _REWARDS)
         if not isinstance(terminate_at_goal, (bool, np.bool_)):
             raise ValueError(f"terminate_at_goal must be a bool, got {terminate_at_goal!r}")
-        if action_units not in _ACTION_UNITS:
-            raise ValueError(f"action_units must be one of {_ACTION_UNITS}, got {action_units!r}")
-        if render_mode is not None and render_mode not in render_modes:
-            raise ValueError(f"render_mode must be None or one of {render_modes}, got {render_mode!r}")
+        require_choice("action_units", action_units, _ACTION_UNITS)
+        require_choice("render_mode", render_mode, render_modes, allow_none=True)
         self.noise = float(noise)
         self.reward = reward
         self.terminate_at_goal = bool(terminate_at_goal)

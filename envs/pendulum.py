@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from ._autoreset import init_vector_env, live_noise, split_rows
 from ._render import Canvas
-from ._validate import is_real, require_int
+from ._validate import is_real, require_choice, require_int
 
 __all__ = [
     "GRAVITY",
@@ -146,12 +146,9 @@ class _PendulumConfig:
         if not is_real(init_range) or not 0 <= init_range < FALL_ANGLE:
             raise ValueError(f"init_range must be a number in [0, π/2), got {init_range!r}")
         require_int("substeps", substeps)
-        if reward not in _REWARDS:
-            raise ValueError(f"reward must be one of {_REWARDS}, got {reward!r}")
-        if action_units not in _ACTION_UNITS:
-            raise ValueError(f"action_units must be one of {_ACTION_UNITS}, got {action_units!r}")
-        if render_mode is not None and render_mode not in render_modes:
-            raise ValueError(f"render_mode must be None or one of {render_modes}, got {render_mode!r}")
+        require_choice("reward", reward, _REWARDS)
+        require_choice("action_units", action_units, _ACTION_UNITS)
+        require_choice("render_mode", render_mode, render_modes, allow_none=True)
         self.max_force = float(max_force)
         self.noise = float(noise)
         self.dt = float(dt)
