@@ -36,6 +36,42 @@ def parse_kv(pairs: list[str], option: str) -> dict[str, Any]:
     return out
 
 
+def _int_at_least(low: int):
+    """An argparse type: an integer >= ``low`` (argparse names the option in its error)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {value}")
+        return value
+
+    parse.__name__ = f"integer >= {low}"
+    return parse
+
+
+POSITIVE, NON_NEGATIVE = _int_at_least(1), _int_at_least(0)
+
+
+def parse_run_spec(spec: str) -> tuple[str, str, int]:
+    """``algo:env[:exp_id]`` checked against the known algorithms and pendulum ids."""
+    from .zoo import ALGOS
+
+    algo, _, rest = spec.partition(":")
+    env_id, _, exp = rest.partition(":")
+    if algo not in ALGOS:
+        raise ValueError(f"--compare {spec!r}: unknown algorithm {algo!r}; valid: {', '.join(ALGOS)}")
+    pendulums = [e for e in ENV_IDS if e.endswith("Pendulum-v0")]
+    if env_id not in pendulums:
+        raise ValueError(f"--compare {spec!r}: plot draws the pendulum's figures; env must be one of "
+                         f"{', '.join(pendulums)}")
+    if exp and not exp.isdigit():
+        raise ValueError(f"--compare {spec!r}: exp_id must be a non-negative integer, got {exp!r}")
+    return algo, env_id, int(exp or 0)
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     """Run the delta-modulated PD rule and print balancing steps and mean |F|."""
     hp = load_hyperparams("pd", args.env)
@@ -89,11 +125,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
         raise ValueError("give --algo and --env (one run) or --compare algo:env[:exp_id] ... (several)")
     traces, runs = [], []
     for spec in specs:
-        algo, _, rest = spec.partition(":")
-        env_id, _, exp = rest.partition(":")
-        if not env_id.endswith("Pendulum-v0") or env_id not in zoo.ENV_IDS:
-            raise ValueError(f"plot draws the pendulum's figures; got {spec!r} (use algo:<pendulum id>[:exp_id])")
-        run = zoo.find_run(args.log_folder, algo, env_id, int(exp or 0))
+        algo, env_id, exp_id = parse_run_spec(spec)
+        run = zoo.find_run(args.log_folder, algo, env_id, exp_id)
         config = yaml.safe_load((run / env_id / "config.yml").read_text()) or {}
         model = zoo.algo_class(algo).load(run / f"{env_id}.zip")
         label = f"{algo} {env_id.removesuffix('-v0')}"
@@ -135,9 +168,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="balance the pendulum with the delta-modulated PD rule (no learning)")
     demo.add_argument("--env", default="AdaptiveDeltaPendulum-v0", choices=[e for e in ENV_IDS if "AdaptiveDelta" in e])
-    demo.add_argument("-n", "--n-episodes", type=int, default=None, help="episodes, run side by side")
-    demo.add_argument("--horizon", type=int, default=None, help="steps per episode (default: the env's 15000)")
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("-n", "--n-episodes", type=POSITIVE, default=None, help="episodes, run side by side")
+    demo.add_argument("--horizon", type=POSITIVE, default=None, help="steps per episode (default: the env's 15000)")
+    demo.add_argument("--seed", type=NON_NEGATIVE, default=0)
     demo.add_argument("--kp", type=float, default=None)
     demo.add_argument("--kd", type=float, default=None)
     demo.add_argument("--env-kwargs", nargs="*", default=[], metavar="k:v", help="e.g. max_force:100 noise:20")
@@ -152,11 +185,11 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("-conf", "--conf-file", dest="conf", default=None, help="YAML file (default: the shipped one)")
     train.add_argument("-params", "--hyperparams", dest="params", nargs="*", default=[], metavar="k:v")
     train.add_argument("--env-kwargs", nargs="*", default=[], metavar="k:v")
-    train.add_argument("-n", "--n-timesteps", type=int, default=None)
-    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("-n", "--n-timesteps", type=NON_NEGATIVE, default=None)
+    train.add_argument("--seed", type=NON_NEGATIVE, default=0)
     train.add_argument("-tb", "--tensorboard-log", default=None)
     train.add_argument("-f", "--log-folder", default="logs")
-    train.add_argument("--eval-freq", type=int, default=0, help="evaluate every N callback steps (0: off)")
+    train.add_argument("--eval-freq", type=NON_NEGATIVE, default=0, help="evaluate every N callback steps (0: off)")
     train.add_argument("--progress", action="store_true", help="show a progress bar")
     train.set_defaults(func=cmd_train)
 
@@ -164,28 +197,28 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--algo", required=True, choices=ALGOS)
     evaluate.add_argument("--env", required=True, choices=ENV_IDS)
     evaluate.add_argument("-f", "--log-folder", default="logs")
-    evaluate.add_argument("--exp-id", type=int, default=0, help="run number (0: the latest)")
-    evaluate.add_argument("--n-episodes", type=int, default=20)
-    evaluate.add_argument("--horizon", type=int, default=None)
-    evaluate.add_argument("--seed", type=int, default=0)
+    evaluate.add_argument("--exp-id", type=NON_NEGATIVE, default=0, help="run number (0: the latest)")
+    evaluate.add_argument("--n-episodes", type=POSITIVE, default=20)
+    evaluate.add_argument("--horizon", type=POSITIVE, default=None)
+    evaluate.add_argument("--seed", type=NON_NEGATIVE, default=0)
     evaluate.set_defaults(func=cmd_evaluate)
 
     plot = sub.add_parser("plot", help="the thesis's Appendix A figures of a run, or a comparison of runs")
     plot.add_argument("--algo", choices=ALGOS, default=None)
     plot.add_argument("--env", choices=ENV_IDS, default=None)
     plot.add_argument("-f", "--log-folder", default="logs")
-    plot.add_argument("--exp-id", type=int, default=0)
+    plot.add_argument("--exp-id", type=NON_NEGATIVE, default=0)
     plot.add_argument("--compare", nargs="+", default=None, metavar="algo:env[:exp_id]")
-    plot.add_argument("--horizon", type=int, default=3000)
-    plot.add_argument("--seed", type=int, default=0)
+    plot.add_argument("--horizon", type=POSITIVE, default=3000)
+    plot.add_argument("--seed", type=NON_NEGATIVE, default=0)
     plot.add_argument("--out", default=None, help="folder (one run) or PNG file (comparison)")
     plot.set_defaults(func=cmd_plot)
 
     quick = sub.add_parser("quickstart", help="LSPI on the adaptive-delta pendulum beside the 3-action baseline")
-    quick.add_argument("--n-training-episodes", type=int, default=1000)
-    quick.add_argument("--n-episodes", type=int, default=20, help="test episodes, run side by side")
-    quick.add_argument("--horizon", type=int, default=None, help="steps per test episode (default: 15000)")
-    quick.add_argument("--seed", type=int, default=0)
+    quick.add_argument("--n-training-episodes", type=POSITIVE, default=1000)
+    quick.add_argument("--n-episodes", type=POSITIVE, default=20, help="test episodes, run side by side")
+    quick.add_argument("--horizon", type=POSITIVE, default=None, help="steps per test episode (default: 15000)")
+    quick.add_argument("--seed", type=NON_NEGATIVE, default=0)
     quick.add_argument("-f", "--log-folder", default="logs")
     quick.add_argument("-tb", "--tensorboard-log", default=None)
     quick.set_defaults(func=cmd_quickstart)

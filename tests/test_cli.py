@@ -40,12 +40,38 @@ def test_train_then_evaluate_lspi(tmp_path, capsys):
         (["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-params", "learning_rate:0.1"], "unknown lspi"),
         (["train", "--algo", "lspi", "--env", "ContinuousPendulum-v0"], "no entry"),
         (["evaluate", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-f", "nowhere"], "no lspi run"),
+        (["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-params", "gamma:2"], "gamma"),
+        (["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-params", "n_episodes:-3"], "n_episodes"),
+        (["plot", "--compare", "ppo:DiscretePendulum-v0"], "unknown algorithm 'ppo'; valid: lspi"),
+        (["plot", "--compare", "lspi:DiscreteBicycle-v0"], "env must be one of AdaptiveDeltaPendulum-v0"),
+        (["plot", "--compare", "lspi:DiscretePendulum-v0:x"], "exp_id must be a non-negative integer"),
+        (["plot"], "give --algo and --env"),
     ],
 )
 def test_bad_input_is_a_clear_error(argv, message, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main(argv) == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["evaluate", "--algo", "lspi", "--env", "DiscretePendulum-v0", "--n-episodes", "0"], "--n-episodes"),
+        (["evaluate", "--algo", "lspi", "--env", "DiscretePendulum-v0", "--horizon", "-5"], "--horizon"),
+        (["evaluate", "--algo", "lspi", "--env", "DiscretePendulum-v0", "--exp-id", "-1"], "--exp-id"),
+        (["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-n", "-5"], "--n-timesteps"),
+        (["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "--seed", "-1"], "--seed"),
+        (["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "--eval-freq", "x"], "--eval-freq"),
+        (["plot", "--algo", "lspi", "--env", "DiscretePendulum-v0", "--horizon", "0"], "--horizon"),
+    ],
+)
+def test_bad_numbers_are_refused_by_argparse_naming_the_option(argv, message, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and "expected an integer >=" in err
 
 
 def test_malformed_or_missing_config_file(tmp_path, capsys):
