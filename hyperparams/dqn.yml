@@ -1,4 +1,6 @@
-# SB3 DQN (Q-learning with experience replay) in rl-zoo's format, keyed by env id.
+# SB3 DQN (Q-learning with experience replay, deep MLP Q-network) in rl-zoo's format, keyed by env id.
+# The linear-basis variant (the thesis's Q-learning/ER) is hyperparams/dqn_linear.yml.
+# "measured": sb3-adelta train --algo dqn --env ID, then 10 test episodes (seed 1).
 AdaptiveDeltaPendulum-v0:   # measured: 30000 steps → 10 of 10 test episodes balance 3000 steps, mean |F| 16.5 N
   n_timesteps: 30000
   policy: MlpPolicy
@@ -8,6 +10,45 @@ AdaptiveDeltaPendulum-v0:   # measured: 30000 steps → 10 of 10 test episodes b
   batch_size: 64
   gamma: 0.95
   target_update_interval: 500
+  train_freq: 1
+  exploration_fraction: 0.2
+  exploration_final_eps: 0.02
+  policy_kwargs: {net_arch: [64, 64]}
+DiscretePendulum-v0:        # measured: 30000 steps → 10 of 10 balance 3000 steps, mean |F| 4.1 N
+  n_timesteps: 30000
+  policy: MlpPolicy
+  learning_rate: 0.001
+  buffer_size: 50000
+  learning_starts: 1000
+  batch_size: 64
+  gamma: 0.95
+  target_update_interval: 500
+  train_freq: 1
+  exploration_fraction: 0.2
+  exploration_final_eps: 0.02
+  policy_kwargs: {net_arch: [64, 64]}
+DiscreteBicycle-v0:         # measured: 100000 steps (~100 s) → 10 of 10 stay up for 5000 steps (50 s), none reach the goal
+  n_timesteps: 100000
+  policy: MlpPolicy
+  learning_rate: 0.001
+  buffer_size: 100000
+  learning_starts: 1000
+  batch_size: 64
+  gamma: 0.98
+  target_update_interval: 1000
+  train_freq: 1
+  exploration_fraction: 0.2
+  exploration_final_eps: 0.02
+  policy_kwargs: {net_arch: [64, 64]}
+AdaptiveDeltaBicycle-v0:    # measured: 100000 steps → rides 1694 steps on average, then falls (10 of 10); LSPI is the learner here
+  n_timesteps: 100000
+  policy: MlpPolicy
+  learning_rate: 0.001
+  buffer_size: 100000
+  learning_starts: 1000
+  batch_size: 64
+  gamma: 0.98
+  target_update_interval: 1000
   train_freq: 1
   exploration_fraction: 0.2
   exploration_final_eps: 0.02

@@ -48,14 +48,20 @@ def algo_class(algo: str) -> type:
 def load_table(algo: str, conf: str | os.PathLike | None = None) -> dict[str, Any]:
     """The YAML table of ``algo``: ``conf`` if given, else the shipped ``hyperparams/<algo>.yml``."""
     try:
-        if conf is not None:
+        if conf is not None and not Path(conf).exists() and Path(conf).parent.name == "hyperparams":
+            # rl-zoo's spelling `-conf hyperparams/<name>.yml` finds our shipped files from anywhere
+            text = resources.files("sb3_adelta.hyperparams").joinpath(Path(conf).name).read_text()
+            where = f"hyperparams/{Path(conf).name}"
+        elif conf is not None:
             text = Path(conf).read_text()
             where = str(conf)
         else:
             text = resources.files("sb3_adelta.hyperparams").joinpath(f"{algo}.yml").read_text()
             where = f"hyperparams/{algo}.yml"
     except FileNotFoundError as err:
-        raise ValueError(f"no hyperparameter file for {algo!r}: {err.filename}") from err
+        shipped = sorted(f.name for f in resources.files("sb3_adelta.hyperparams").iterdir() if f.name.endswith(".yml"))
+        raise ValueError(f"no hyperparameter file for {algo!r}: {err.filename or conf}; shipped: "
+                         f"{', '.join('hyperparams/' + name for name in shipped)}") from err
     try:
         table = yaml.safe_load(text)
     except yaml.YAMLError as err:

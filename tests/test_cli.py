@@ -126,3 +126,31 @@ def test_train_dqn_from_the_shipped_yaml(tmp_path):
                              "config.yml").read_text())
     assert config["n_timesteps"] == 300 and config["policy_kwargs"] == {"net_arch": [64, 64]}
     assert (logs / "dqn" / "AdaptiveDeltaPendulum-v0_1" / "AdaptiveDeltaPendulum-v0.zip").exists()
+
+
+def test_every_registered_id_has_an_entry_where_the_algorithm_applies():
+    from sb3_adelta import zoo
+
+    discrete = [e for e in zoo.ENV_IDS if not e.startswith("Continuous")]
+    continuous = [e for e in zoo.ENV_IDS if e.startswith("Continuous")]
+    for algo, ids in (("lspi", discrete), ("fqi", discrete), ("dqn", discrete), ("sac", continuous)):
+        table = zoo.load_table(algo)
+        assert sorted(table) == sorted(ids), algo
+        for env_id in ids:
+            hp = zoo.resolve(algo, env_id)  # every key is a valid hyperparameter of the algorithm
+            assert hp["n_timesteps"] > 0 or hp.get("n_episodes", 0) > 0
+    pendulums = [e for e in discrete if "Pendulum" in e]
+    assert sorted(zoo.load_table("dqn", "hyperparams/dqn_linear.yml")) == sorted(pendulums)
+
+
+def test_linear_dqn_from_the_shipped_file_by_rl_zoo_spelling(tmp_path, monkeypatch):
+    from stable_baselines3 import DQN
+
+    from sb3_adelta.dqn_linear import BasisFeatures
+
+    monkeypatch.chdir(tmp_path)  # no hyperparams/ folder here: the shipped file is found
+    assert main(["train", "--algo", "dqn", "--env", "AdaptiveDeltaPendulum-v0", "-conf", "hyperparams/dqn_linear.yml",
+                 "-n", "200", "-params", "learning_starts:50"]) == 0
+    model = DQN.load(tmp_path / "logs" / "dqn" / "AdaptiveDeltaPendulum-v0_1" / "AdaptiveDeltaPendulum-v0.zip")
+    assert isinstance(model.q_net.features_extractor, BasisFeatures)
+    assert main(["train", "--algo", "dqn", "--env", "AdaptiveDeltaPendulum-v0", "-conf", "hyperparams/nope.yml"]) == 2
