@@ -115,15 +115,30 @@ class RBFBasis(Basis):
         self.constant = bool(constant)
         grid = np.array(list(itertools.product(*self.centers)))  # (m, len(dims))
         self._mu = grid / np.array(self.scales)
-        self._mu_sq = (self._mu**2).sum(axis=1)
+        self._sizes = [len(c) for c in self.centers]
+        self._flat_dims = np.repeat(self.dims, self._sizes)
+        self._flat_scales = np.repeat(self.scales, self._sizes)
+        self._flat_centres = np.concatenate([np.array(c) / sc for c, sc in zip(self.centers, self.scales, strict=True)])
         self.n_features = len(grid) + int(self.constant)
 
     def features(self, obs: ArrayLike) -> NDArray[np.float64]:
-        x = self._check(obs)[:, self.dims] / np.array(self.scales)
-        # ‖x − μ‖² = ‖x‖² − 2 x·μ + ‖μ‖²: one matrix product instead of a loop over centres
-        d2 = (x**2).sum(axis=1)[:, None] - 2.0 * (x @ self._mu.T) + self._mu_sq
-        g = np.exp(-np.maximum(d2, 0.0) / (2.0 * self.sigma2))
-        return np.hstack([np.ones((len(x), 1)), g]) if self.constant else g
+        x = self._check(obs)
+        n = len(x)
+        # The grid Gaussian factorises, exp(−Σ_j z_j²/2σ²) = Π_j exp(−z_j²/2σ²): one exp per
+        # (dimension, centre) pair, then outer products per dimension (9 exps instead of 27 for 3×3×3).
+        z = x[:, self._flat_dims] / self._flat_scales - self._flat_centres  # (n, Σ m_j)
+        e = np.exp(z * z * (-0.5 / self.sigma2))
+        g = e[:, : self._sizes[0]]
+        start = self._sizes[0]
+        for m in self._sizes[1:]:  # per dimension, C order as itertools.product
+            g = (g[:, :, None] * e[:, None, start : start + m]).reshape(n, -1)
+            start += m
+        if not self.constant:
+            return g
+        out = np.empty((n, self.n_features))
+        out[:, 0] = 1.0
+        out[:, 1:] = g
+        return out
 
     def config(self) -> dict[str, Any]:
         return {
