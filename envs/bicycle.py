@@ -305,6 +305,13 @@ class _Rider:
         self.success_step[rows] = -1
         self.steps[rows] = 0
 
+    def keep_rows(self, rows: NDArray) -> None:
+        """Keep only ``rows`` (indices): batched rollouts drop the rows whose episode ended."""
+        self.state = BicycleState(*(v[rows] for v in self.state))
+        self.omega_d_dot, self.distance, self.closest = self.omega_d_dot[rows], self.distance[rows], self.closest[rows]
+        self.success_step, self.steps = self.success_step[rows], self.steps[rows]
+        self.n = len(self.steps)
+
     def step(self, torque: NDArray, displacement: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         """Advance every row; returns reward, fallen, at_goal."""
         omega_prev, last_distance = self.state.omega, self.distance

@@ -175,6 +175,17 @@ class AdaptiveDelta:
             raise ValueError(f"rows must be a boolean mask or indices in [0, {self.n_rows}), got {rows!r}")
         self._reset_rows(rows)
 
+    def keep_rows(self, rows: NDArray) -> None:
+        """Keep only ``rows`` (indices, in the given order): batched rollouts drop finished rows."""
+        rows = np.asarray(rows)
+        if not np.issubdtype(rows.dtype, np.integer) or np.any((rows < 0) | (rows >= self.n_rows)):
+            raise ValueError(f"rows must be indices in [0, {self.n_rows}), got {rows!r}")
+        self._level, self._delta, self._e_prev, self._A = (
+            self._level[rows], self._delta[rows], self._e_prev[rows], self._A[rows]
+        )
+        if self.integer_path:
+            self._shift = self._shift[rows]
+
     def _reset_rows(self, rows: NDArray) -> None:
         self._level[rows] = self._level0
         if self.integer_path:

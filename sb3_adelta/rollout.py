@@ -1,0 +1,373 @@
+"""Many linear policies × many episodes in one vectorised rollout (the scale of thesis §5.1.5).
+
+:func:`evaluate_linear_policies` stacks the weight vectors of P greedy linear-Q policies and runs E
+first episodes of each, P·E rows stepped together on the same batched physics as our native vector
+envs (``envs.pendulum.pendulum_transition``, ``envs.bicycle._Rider``) behind the same front ends
+(the adaptive-delta controller or the k-action table). One step is: features of every live row,
+Q(s, ·) from each row's own policy, the greedy decisions, one physics step. Rows whose episode
+ends drop out (every array is compacted), so the cost follows the live rows.
+
+Randomness is counter-based: every row owns a stream, ``u = mix(key(seed_p, e), draw, column)``
+(SplitMix64's finaliser), so an episode's starts and noise depend only on its policy's seed and
+its episode index, never on which other rows share the batch or when they finish. Evaluating each
+policy alone with the same seed gives exactly the same per-episode results; with one seed for all
+policies, they meet the same noise (common random numbers, which sharpens comparisons).
+
+The per-episode metrics are those of :func:`sb3_adelta.evaluation.evaluate_episodes`, with the same
+definitions (histograms aside).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .basis import Basis
+from .envs.bicycle import BicycleVectorEnv, _parse_options, _Rider
+from .envs.pendulum import PendulumVectorEnv, pendulum_transition
+from .evaluation import mean_ci
+from .wrappers import AdaptiveDeltaVectorWrapper, DiscreteActionSetVectorWrapper
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_M1, _M2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
+_S30, _S27, _S31, _S11 = (np.uint64(s) for s in (30, 27, 31, 11))
+
+
+def _mix(z: NDArray[np.uint64]) -> NDArray[np.uint64]:
+    """SplitMix64's finaliser (Steele, Lea & Flood 2014): a bijective, well-mixed hash of uint64."""
+    z = (z ^ (z >> _S30)) * _M1
+    z = (z ^ (z >> _S27)) * _M2
+    return z ^ (z >> _S31)
+
+
+def episode_keys(seeds: ArrayLike, n_episodes: int) -> NDArray[np.uint64]:
+    """Stream keys of shape (P, E): one per (policy seed, episode index)."""
+    s = np.asarray(seeds, dtype=np.uint64).reshape(-1, 1)
+    with np.errstate(over="ignore"):
+        return _mix(_mix(s * _GOLDEN + np.uint64(1)) + np.arange(n_episodes, dtype=np.uint64) * _GOLDEN)
+
+
+class RowStreams:
+    """A stand-in for ``np.random.Generator.uniform`` with one counter-based stream per row.
+
+    Each call is one draw for every current row (the envs' ``draw_start``/``draw_noise`` call it
+    exactly so), so a row's k-th draw depends only on its key and k.
+    """
+
+    def __init__(self, keys: NDArray[np.uint64]) -> None:
+        self.keys = np.asarray(keys, dtype=np.uint64).reshape(-1)
+        self.draws = 0
+
+    def keep_rows(self, rows: NDArray) -> None:
+        self.keys = self.keys[rows]
+
+    def uniform(self, low: float = 0.0, high: float = 1.0, size: int | tuple[int, ...] | None = None) -> NDArray:
+        shape = (size,) if isinstance(size, (int, np.integer)) else tuple(size or (len(self.keys),))
+        if shape[0] != len(self.keys):
+            raise ValueError(f"RowStreams draws one value per row ({len(self.keys)} rows), asked for {shape}")
+        columns = int(np.prod(shape[1:], dtype=np.int64))
+        if columns > 64:
+            raise ValueError(f"RowStreams draws at most 64 values per row at a time, asked for {columns}")
+        counter = np.uint64(self.draws * 64) + np.arange(columns, dtype=np.uint64) + np.uint64(1)
+        self.draws += 1
+        with np.errstate(over="ignore"):
+            z = _mix(self.keys[:, None] + counter * _M2)
+        u = (z >> _S11).astype(np.float64) * (1.0 / 9007199254740992.0)  # 53 bits → [0, 1)
+        return (low + (high - low) * u).reshape(shape)
+
+
+class _PendulumPlant:
+    """The cart-pole of ``envs.pendulum`` on compactable arrays."""
+
+    def __init__(self, native: PendulumVectorEnv, n: int, streams: RowStreams, options: dict | None) -> None:
+        self.cfg = cfg = native.config
+        state = cfg.parse_state(options, n)
+        if state is None:
+            state = cfg.draw_start(streams, n)
+        self.theta, self.theta_dot = state[:, 0].copy(), state[:, 1].copy()
+
+    def observation(self) -> NDArray[np.float32]:
+        obs = np.empty((len(self.theta), 2), dtype=np.float32)
+        obs[:, 0], obs[:, 1] = self.theta, self.theta_dot
+        return obs
+
+    def step(self, base_action: NDArray, streams: RowStreams) -> tuple[NDArray, NDArray, NDArray]:
+        """Returns reward, terminated, crashed."""
+        cfg, n = self.cfg, len(self.theta)
+        force = cfg.forces(base_action, n)
+        if cfg.noise > 0.0:
+            force = force + cfg.draw_noise(streams, n)
+        self.theta, self.theta_dot, reward, terminated = pendulum_transition(
+            self.theta, self.theta_dot, force, cfg.dt, cfg.substeps, cfg.reward
+        )
+        return reward, terminated, terminated
+
+    def keep_rows(self, rows: NDArray) -> None:
+        self.theta, self.theta_dot = self.theta[rows], self.theta_dot[rows]
+
+
+class _BicyclePlant:
+    """Randløv & Alstrøm's bicycle of ``envs.bicycle`` (its ``_Rider``) on compactable arrays."""
+
+    def __init__(self, native: BicycleVectorEnv, n: int, streams: RowStreams, options: dict | None) -> None:
+        self.cfg = native.config
+        kind, state = _parse_options(options)
+        self.rider = _Rider(self.cfg, n)
+        self.rider.start(streams, np.arange(n), kind, state)
+
+    def observation(self) -> NDArray[np.float32]:
+        return self.rider.observation()
+
+    def step(self, base_action: NDArray, streams: RowStreams) -> tuple[NDArray, NDArray, NDArray]:
+        cfg, n = self.cfg, self.rider.n
+        torque, displacement = cfg.controls(base_action, n)
+        if cfg.noise > 0.0:
+            displacement = displacement + cfg.draw_noise(streams, n)
+        reward, fallen, at_goal = self.rider.step(torque, displacement)
+        return reward, fallen | (at_goal & cfg.terminate_at_goal), fallen
+
+    def keep_rows(self, rows: NDArray) -> None:
+        self.rider.keep_rows(rows)
+
+
+class _FrontEnd:
+    """Greedy action indices → the base env's actions: the adaptive-delta controller or a table."""
+
+    def __init__(self, venv: gym.vector.VectorEnv, n: int) -> None:
+        if isinstance(venv, AdaptiveDeltaVectorWrapper):
+            self.ad = copy.deepcopy(venv.front_end)
+            self.ad.controller.reset(n)
+            self.table = None
+            self.initial: NDArray | None = self.ad.base_action().reshape(n, -1).astype(np.float64)
+            self.n_actions = int(self.ad.action_space.n)
+        elif isinstance(venv, DiscreteActionSetVectorWrapper):
+            self.ad, self.table, self.initial = None, venv.table, None
+            self.n_actions = len(venv.table)
+        else:
+            raise ValueError(f"env_id must have a Discrete front end (an adaptive-delta or k-action id) for greedy "
+                             f"linear policies, got {venv.spec.id if venv.spec else venv}")
+
+    def step(self, actions: NDArray[np.int64]) -> NDArray:
+        return self.ad.step(actions) if self.ad is not None else self.table[actions]
+
+    def observation(self, obs: NDArray) -> NDArray:
+        return self.ad.observation(obs) if self.ad is not None else obs
+
+    def keep_rows(self, rows: NDArray) -> None:
+        if self.ad is not None:
+            self.ad.controller.keep_rows(rows)
+
+
+def linear_weights(model: Any) -> tuple[Basis, NDArray[np.float64], NDArray[np.float64]]:
+    """(basis, weights (n_actions, k), bias (n_actions,)) of LSPI/FQI (linear), a LinearQPolicy, or
+    SB3 DQN with :class:`~sb3_adelta.dqn_linear.LinearDQNPolicy`."""
+    policy = getattr(model, "policy", model)
+    if hasattr(policy, "weights") and hasattr(policy, "basis"):
+        if getattr(model, "regressor", "linear") != "linear":
+            raise ValueError(f"model must be linear in its features, got regressor={model.regressor!r}")
+        w = np.asarray(policy.weights, dtype=np.float64).reshape(policy.n_actions, -1)
+        return policy.basis, w, np.zeros(policy.n_actions)
+    q_net = getattr(policy, "q_net", None)
+    extractor = getattr(q_net, "features_extractor", None)
+    if extractor is not None and hasattr(extractor, "basis"):
+        layers = [m for m in q_net.q_net.modules() if hasattr(m, "weight")]
+        if len(layers) == 1:  # Q = W φ + b: the thesis's linear Q-learning
+            return (extractor.basis, layers[0].weight.detach().cpu().double().numpy(),
+                    layers[0].bias.detach().cpu().double().numpy())
+    raise ValueError(f"model must be a linear-Q model (LSPI, linear FQI, LinearQPolicy or DQN with "
+                     f"LinearDQNPolicy and net_arch=[]), got {type(model).__name__}")
+
+
+@dataclass
+class PolicyResults:
+    """Per-(policy, episode) results of :func:`evaluate_linear_policies`; first two axes (P, E)."""
+
+    balancing_steps: NDArray[np.int64]
+    crashed: NDArray[np.bool_]
+    success: NDArray[np.bool_]  # full horizon without failing (bicycle: reached the goal)
+    mean_abs_action: NDArray[np.float64]  # (P, E, n_vars)
+    episode_return: NDArray[np.float64]
+    discounted_return: NDArray[np.float64]
+    action_tv_per_second: NDArray[np.float64]  # (P, E, n_vars)
+    switch_rate: NDArray[np.float64]  # (P, E, n_vars)
+    mean_squared_action_rate: NDArray[np.float64]  # (P, E, n_vars)
+    caps_smoothness: NDArray[np.float64]
+    steps_to_goal: NDArray[np.int64] | None = None  # bicycle: first step in the goal, −1 if never
+    closest_distance: NDArray[np.float64] | None = None  # bicycle, m
+
+    @property
+    def n_policies(self) -> int:
+        return self.balancing_steps.shape[0]
+
+    def policy(self, p: int) -> dict[str, NDArray]:
+        """Policy p's per-episode arrays (a record for a results file)."""
+        return {f.name: getattr(self, f.name)[p] for f in fields(self) if getattr(self, f.name) is not None}
+
+    def summary(self, p: int, confidence: float = 0.95) -> dict[str, float]:
+        """Policy p's means over its episodes with confidence half-widths (``<name>_ci``)."""
+        out: dict[str, float] = {"episodes": float(self.balancing_steps.shape[1])}
+        for name, values in self.policy(p).items():
+            if name == "steps_to_goal":
+                values = values[values >= 0] if (values >= 0).any() else np.array([np.nan])
+            if values.ndim == 2:
+                values = values.mean(axis=1)
+            out[name], out[f"{name}_ci"] = mean_ci(values, confidence)
+        return out
+
+
+def evaluate_linear_policies(
+    env_id: str,
+    weights: ArrayLike,
+    basis: Basis,
+    n_episodes: int,
+    seed: int | Sequence[int] = 0,
+    horizon: int | None = None,
+    gamma: float = 0.95,
+    bias: ArrayLike | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    options: dict[str, Any] | None = None,
+) -> PolicyResults:
+    """Run ``n_episodes`` first episodes of each of P greedy policies a = argmax_a φ(s)·w_a (+ b_a).
+
+    :param env_id: one of our adaptive-delta or k-action ids (its physics and front end are used).
+    :param weights: shape (P, n_actions · k) (LSPI/FQI's layout) or (P, n_actions, k).
+    :param basis: the features φ, k per action.
+    :param seed: one seed for every policy (common random numbers) or one per policy.
+    :param horizon: steps per episode (default: the env's time limit).
+    :param bias: optional per-action offsets, shape (P, n_actions) (a DQN linear layer's bias).
+    :param options: reset options, e.g. ``{"state": ...}`` or the bicycle's ``{"start": "random"}``.
+    """
+    venv = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point", **(env_kwargs or {}))
+    native = venv.unwrapped
+    if not isinstance(native, (PendulumVectorEnv, BicycleVectorEnv)):
+        raise ValueError(f"env_id must be one of our pendulum or bicycle ids, got {env_id!r}")
+    k = basis.n_features
+    w = np.asarray(weights, dtype=np.float64)
+    if w.ndim == 2 and w.shape[1] % k == 0:
+        w = w.reshape(len(w), -1, k)
+    n_policies = len(w)
+    probe = _FrontEnd(venv, 1)
+    if w.ndim != 3 or w.shape[1:] != (probe.n_actions, k) or n_policies == 0:
+        raise ValueError(f"weights must have shape (P, {probe.n_actions * k}) or (P, {probe.n_actions}, {k}) "
+                         f"for {env_id} with this basis, got {np.shape(weights)}")
+    if not np.all(np.isfinite(w)):
+        raise ValueError("weights must be finite")
+    b = np.zeros((n_policies, probe.n_actions)) if bias is None else np.asarray(bias, dtype=np.float64)
+    if b.shape != (n_policies, probe.n_actions):
+        raise ValueError(f"bias must have shape ({n_policies}, {probe.n_actions}), got {np.shape(bias)}")
+    if isinstance(n_episodes, bool) or not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1:
+        raise ValueError(f"n_episodes must be an integer >= 1, got {n_episodes!r}")
+    seeds = np.broadcast_to(np.asarray(seed), (n_policies,)) if np.ndim(seed) == 0 else np.asarray(seed)
+    if seeds.shape != (n_policies,) or seeds.dtype.kind not in "iu" or np.any(seeds < 0):
+        raise ValueError(f"seed must be an integer >= 0 or {n_policies} of them (one per policy), got {seed!r}")
+    limit = native.max_episode_steps if horizon is None else horizon
+    if isinstance(limit, bool) or not isinstance(limit, (int, np.integer)) or limit < 1:
+        raise ValueError(f"horizon must be an integer >= 1, got {horizon!r}")
+    if not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"gamma must be a number in [0, 1], got {gamma!r}")
+    return _rollout(venv, native, w, b, basis, int(n_episodes), seeds, int(limit), float(gamma), options)
+
+
+def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, basis: Basis, n_episodes: int,
+             seeds: NDArray, limit: int, gamma: float, options: dict | None) -> PolicyResults:
+    n_policies, n_actions, _ = w.shape
+    n = n_policies * n_episodes
+    if options and "state" in options and np.ndim(options["state"]) == 2:
+        # one start per episode index, the same for every policy
+        state = np.asarray(options["state"], dtype=np.float64)
+        if len(state) != n_episodes:
+            raise ValueError(f"options['state'] must give one start per episode ({n_episodes}), got {state.shape}")
+        options = {**options, "state": np.tile(state, (n_policies, 1))}
+    streams = RowStreams(episode_keys(seeds, n_episodes))
+    bicycle = isinstance(native, BicycleVectorEnv)
+    plant = (_BicyclePlant if bicycle else _PendulumPlant)(native, n, streams, options)
+    front = _FrontEnd(venv, n)
+    low = native.single_action_space.low.astype(np.float64).reshape(-1)
+    high = native.single_action_space.high.astype(np.float64).reshape(-1)
+    width = np.where(high > low, high - low, 1.0)
+    dt = float(native.dt)
+    n_vars = len(low)
+
+    # per-row state, compacted as rows finish; `ids` maps a live row to its (policy, episode) cell
+    ids = np.arange(n)
+    w_rows, b_rows = np.repeat(w, n_episodes, axis=0), np.repeat(b, n_episodes, axis=0)
+    acc = {name: np.zeros((n, n_vars)) for name in ("abs", "tv", "sq", "switches", "last_sign")}
+    acc["returns"], acc["discounted"], acc["caps"] = np.zeros(n), np.zeros(n), np.zeros(n)
+    prev = front.initial
+    out = {
+        "balancing_steps": np.zeros(n, dtype=np.int64), "crashed": np.zeros(n, dtype=np.bool_),
+        **{name: np.zeros((n, n_vars)) for name in ("abs", "tv", "sq", "switches")},
+        **{name: np.zeros(n) for name in ("returns", "discounted", "caps")},
+    }
+    if bicycle:
+        out["steps_to_goal"], out["closest"] = np.zeros(n, dtype=np.int64), np.zeros(n)
+
+    obs = front.observation(plant.observation())
+    for t in range(limit):
+        phi = basis.features(obs)
+        # each row against its own policy's weights: a row-wise contraction, independent of the batch
+        q = np.einsum("rf,raf->ra", phi, w_rows) + b_rows
+        applied_raw = front.step(np.argmax(q, axis=1))
+        reward, terminated, crashed = plant.step(applied_raw, streams)
+        applied = np.asarray(applied_raw, dtype=np.float64).reshape(len(ids), n_vars)
+        d = applied - (applied if prev is None else prev)
+        prev = applied
+        acc["abs"] += np.abs(applied)
+        acc["tv"] += np.abs(d)
+        acc["sq"] += (d / dt) ** 2
+        acc["caps"] += np.sqrt(((d / width) ** 2).sum(axis=1))
+        sign = np.sign(d)
+        last = acc["last_sign"]
+        acc["switches"] += (sign != 0) & (last != 0) & (sign != last)
+        acc["last_sign"] = np.where(sign != 0, sign, last)
+        acc["returns"] += reward
+        acc["discounted"] += reward * gamma**t  # as evaluate_episodes, to the last bit
+        done = terminated if t + 1 < limit else np.ones(len(ids), dtype=np.bool_)
+        if done.any():
+            cells = ids[done]
+            out["balancing_steps"][cells] = t + 1
+            out["crashed"][cells] = crashed[done]
+            for name in ("abs", "tv", "sq", "switches", "returns", "discounted", "caps"):
+                out[name][cells] = acc[name][done]
+            if bicycle:
+                out["steps_to_goal"][cells] = plant.rider.success_step[done]
+                out["closest"][cells] = plant.rider.closest[done]
+            keep = np.flatnonzero(~done)
+            if len(keep) == 0:
+                break
+            ids, w_rows, b_rows, prev = ids[keep], w_rows[keep], b_rows[keep], prev[keep]
+            acc = {name: value[keep] for name, value in acc.items()}
+            plant.keep_rows(keep)
+            front.keep_rows(keep)
+            streams.keep_rows(keep)
+        obs = front.observation(plant.observation())
+
+    steps = out["balancing_steps"]
+    per_step = np.maximum(steps, 1)[:, None]
+    success = ~out["crashed"] & (steps >= limit)
+    if bicycle:
+        success = out["steps_to_goal"] >= 0
+
+    def shaped(x: NDArray) -> NDArray:
+        return x.reshape(n_policies, n_episodes, *x.shape[1:])
+
+    return PolicyResults(
+        balancing_steps=shaped(steps),
+        crashed=shaped(out["crashed"]),
+        success=shaped(success),
+        mean_abs_action=shaped(out["abs"] / per_step),
+        episode_return=shaped(out["returns"]),
+        discounted_return=shaped(out["discounted"]),
+        action_tv_per_second=shaped(out["tv"] / (per_step * dt)),
+        switch_rate=shaped(out["switches"] / per_step),
+        mean_squared_action_rate=shaped(out["sq"] / per_step),
+        caps_smoothness=shaped(out["caps"] / per_step[:, 0]),
+        steps_to_goal=shaped(out["steps_to_goal"]) if bicycle else None,
+        closest_distance=shaped(out["closest"]) if bicycle else None,
+    )
