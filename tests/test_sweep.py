@@ -1,0 +1,436 @@
+"""The resumable sweep runner: seeds, backends, kill/resume, validation, aggregation."""
+
+from __future__ import annotations
+
+import fcntl
+import importlib
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sb3_adelta.evaluation import mean_ci
+from sb3_adelta.sweep import (
+    ResultsFile,
+    SweepWorkError,
+    Unit,
+    aggregate,
+    load_records,
+    make_units,
+    run_sweep,
+    success_distribution,
+    to_jsonable,
+    unit_seed,
+)
+
+# A cheap deterministic work function in a module of its own, so spawned workers, Ray workers and
+# a `python -c` subprocess can import it (a function defined in this test file could not be).
+WORK_MODULE = '''
+import os
+import time
+
+import numpy as np
+
+
+def work(config, units):
+    """Per-episode metrics drawn from the unit's seed; optional sleep per unit, optional failure."""
+    sleep = float(os.environ.get("SWEEP_WORK_SLEEP", 0))
+    out = []
+    for u in units:
+        if config.get("fail") == [u.size, u.repeat]:
+            raise ValueError(f"boom at size {u.size} repeat {u.repeat}")
+        time.sleep(sleep)
+        rng = np.random.default_rng(u.seed)
+        n = config.get("episodes", 6)
+        out.append({
+            "size": np.int64(u.size), "repeat": u.repeat, "seed": np.uint32(u.seed),
+            "success": rng.random(n) < u.size / (u.size + 10),
+            "balancing_steps": rng.integers(0, 500, n),
+            "mean_abs_action": rng.random((n, 2)),
+            "score": np.float32(rng.random()),
+        })
+    return out[::-1]  # any order is allowed
+'''
+
+
+@pytest.fixture(scope="session")
+def work_mod(tmp_path_factory):
+    """The module above, importable here and (via PYTHONPATH) in every child process."""
+    root = tmp_path_factory.mktemp("workmod")
+    (root / "sweep_work_mod.py").write_text(WORK_MODULE)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.syspath_prepend(str(root))
+        mp.setenv("PYTHONPATH", os.pathsep.join(p for p in (str(root), os.environ.get("PYTHONPATH")) if p))
+        mp.delenv("SWEEP_WORK_SLEEP", raising=False)
+        yield importlib.import_module("sweep_work_mod")
+
+
+def keys(records):
+    return [(r["size"], r["repeat"]) for r in records]
+
+
+def result_lines(out: Path) -> list[bytes]:
+    path = out / "results.jsonl"
+    return path.read_bytes().split(b"\n")[:-1] if path.exists() else []
+
+
+# ---------------------------------------------------------------------------------------------- seeds
+
+
+def test_unit_seed_deterministic_and_distinct():
+    sizes, repeats = [1, 2, 5, 10, 20, 50, 100, 200], 100
+    seeds = [unit_seed(7, s, r) for s in sizes for r in range(repeats)]
+    assert seeds == [unit_seed(7, s, r) for s in sizes for r in range(repeats)]
+    assert len(set(seeds)) == len(seeds)
+    assert all(isinstance(x, int) and 0 <= x < 2**32 for x in seeds)
+    assert unit_seed(7, 10, 3) == int(np.random.SeedSequence([7, 10, 3]).generate_state(1, np.uint32)[0])
+    assert unit_seed(8, 10, 3) != unit_seed(7, 10, 3)
+    # make_units: the same seeds, whatever other sizes are in the grid and in which order
+    units = make_units([20, 5], 3, base_seed=7)
+    assert [(u.size, u.repeat) for u in units] == [(20, 0), (20, 1), (20, 2), (5, 0), (5, 1), (5, 2)]
+    assert {u.key: u.seed for u in units} == {u.key: u.seed for u in make_units([5, 20, 50], 4, base_seed=7)
+                                              if u.repeat < 3 and u.size != 50}
+    assert all(u.seed == unit_seed(7, u.size, u.repeat) for u in units)
+
+
+# ---------------------------------------------------------------------------------------------- backends
+
+
+def test_serial_and_process_records_identical_whatever_the_chunking(tmp_path, work_mod):
+    sizes, repeats = [5, 20, 10], 4
+    ref = load_records(run_sweep(work_mod.work, {}, sizes, repeats, tmp_path / "s1", backend="serial",
+                                 chunk_size=1, progress=False))
+    assert keys(ref) == sorted((s, r) for s in sizes for r in range(repeats))
+    assert all(r["seed"] == unit_seed(0, r["size"], r["repeat"]) for r in ref)
+    assert type(ref[0]["success"][0]) is bool and type(ref[0]["balancing_steps"][0]) is int
+    assert np.shape(ref[0]["mean_abs_action"]) == (6, 2)
+    serial_big = load_records(run_sweep(work_mod.work, {}, sizes, repeats, tmp_path / "s3", backend="serial",
+                                        chunk_size=3, progress=False))
+    process = load_records(run_sweep(work_mod.work, {}, sizes, repeats, tmp_path / "p", backend="process",
+                                     workers=2, progress=False))
+    assert serial_big == ref
+    assert process == ref
+    other_seed = load_records(run_sweep(work_mod.work, {}, sizes, repeats, tmp_path / "b1", base_seed=1,
+                                        backend="serial", progress=False))
+    assert [r["success"] for r in other_seed] != [r["success"] for r in ref]
+
+
+def test_ray_backend_identical_records(tmp_path, work_mod):
+    ray = pytest.importorskip("ray")
+    sizes, repeats = [5, 10], 3
+    ref = load_records(run_sweep(work_mod.work, {}, sizes, repeats, tmp_path / "s", backend="serial", progress=False))
+    got = load_records(run_sweep(work_mod.work, {}, sizes, repeats, tmp_path / "r", backend="ray", workers=2,
+                                 chunk_size=2, progress=False))
+    assert got == ref
+    assert not ray.is_initialized()  # the runner shuts down the local ray it started
+
+
+def test_ray_missing_names_the_extra(tmp_path, work_mod, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # makes `import ray` raise ImportError
+    with pytest.raises(ImportError, match=r"sb3-adelta\[ray\]"):
+        run_sweep(work_mod.work, {}, [5], 2, tmp_path, backend="ray", progress=False)
+
+
+# ---------------------------------------------------------------------------------------------- kill / resume
+
+
+def test_kill_and_resume_loses_and_duplicates_nothing(tmp_path, work_mod):
+    sizes, repeats, out = [5, 10, 20], 8, tmp_path / "killed"
+    code = textwrap.dedent(f"""
+        import sweep_work_mod
+        from sb3_adelta.sweep import run_sweep
+        run_sweep(sweep_work_mod.work, {{}}, {sizes}, {repeats}, {str(out)!r}, backend="process", workers=2,
+                  chunk_size=1, progress=False)
+    """)
+    env = dict(os.environ, SWEEP_WORK_SLEEP="0.1")
+    with open(tmp_path / "stderr.txt", "wb") as err:
+        proc = subprocess.Popen([sys.executable, "-c", code], env=env, start_new_session=True, stderr=err)
+        try:
+            deadline = time.monotonic() + 60
+            while len(result_lines(out)) < 4:
+                assert proc.poll() is None, (tmp_path / "stderr.txt").read_text()
+                assert time.monotonic() < deadline, "the sweep wrote no records in 60 s"
+                time.sleep(0.02)
+        finally:
+            os.killpg(proc.pid, signal.SIGKILL)  # the group: the pool's workers die too
+            proc.wait()
+    n_killed = len(result_lines(out))
+    assert 4 <= n_killed < len(sizes) * repeats, "the sweep finished before the kill: nothing was tested"
+    with open(out / "results.jsonl", "ab") as f:  # as if killed in the middle of a write
+        f.write(b'{"size":20,"repeat":7,"seed":12')
+
+    path = run_sweep(work_mod.work, {}, sizes, repeats, out, backend="serial", progress=False)
+    ref = load_records(run_sweep(work_mod.work, {}, sizes, repeats, tmp_path / "ref", backend="serial",
+                                 progress=False))
+    data = path.read_bytes()
+    assert data.endswith(b"\n")
+    lines = data.split(b"\n")[:-1]
+    assert len(lines) == len(sizes) * repeats  # each unit exactly once
+    parsed = [json.loads(line) for line in lines]  # every line whole
+    assert len(set(keys(parsed))) == len(parsed)
+    assert load_records(out) == ref
+
+
+def test_results_file_drops_and_truncates_a_partial_line(tmp_path):
+    rf = ResultsFile(tmp_path / "r.jsonl")
+    assert rf.load() == {}
+    rf.append([{"size": 5, "repeat": 0, "seed": 1, "x": np.arange(3)}, {"size": 5, "repeat": 1, "seed": 2}])
+    with open(rf.path, "ab") as f:
+        f.write(b'{"size": 5, "rep')
+    assert sorted(rf.load()) == [(5, 0), (5, 1)]
+    assert rf.path.read_bytes().endswith(b'"seed":2}\n')  # the fragment is gone from the file
+    rf.append([{"size": 5, "repeat": 2, "seed": 3}])
+    assert rf.load()[(5, 0)]["x"] == [0, 1, 2] and sorted(rf.load()) == [(5, 0), (5, 1), (5, 2)]
+    with open(rf.path, "ab") as f:
+        f.write(b'{"size": 5, "repeat": 1, "seed": 2}\n')
+    with pytest.raises(ValueError, match="size=5 repeat=1"):
+        rf.load()
+    bad = ResultsFile(tmp_path / "bad.jsonl")
+    bad.path.write_bytes(b'{"size": 5, "repeat": 0, "seed": 1}\nnot json\n')
+    with pytest.raises(ValueError, match="bad.jsonl:2"):
+        bad.load()
+
+
+def counting_work():
+    """A serial work function recording which units it was called for."""
+    calls: list[tuple[int, int]] = []
+
+    def work(config, units):
+        calls.extend(u.key for u in units)
+        return [{"size": u.size, "repeat": u.repeat, "seed": u.seed, "success": [u.seed % 2 == 0]} for u in units]
+
+    return work, calls
+
+
+def test_resume_skips_done_units_and_grows_the_grid(tmp_path):
+    work, calls = counting_work()
+    cfg = {"lr": 0.1, "basis": (3, 3)}
+    run_sweep(work, cfg, [5, 10], 3, tmp_path, backend="serial", progress=False)
+    assert sorted(calls) == [(s, r) for s in (5, 10) for r in range(3)]
+    calls.clear()
+    run_sweep(work, cfg, [5, 10], 3, tmp_path, backend="serial", progress=False)
+    assert calls == []
+    run_sweep(work, cfg, [5, 10, 20], 4, tmp_path, backend="serial", progress=False)
+    assert sorted(calls) == [(5, 3), (10, 3), (20, 0), (20, 1), (20, 2), (20, 3)]
+    manifest = json.loads((tmp_path / "sweep.json").read_text())
+    assert manifest == {"config": {"lr": 0.1, "basis": [3, 3]}, "sizes": [5, 10, 20], "repeats": 4, "base_seed": 0}
+    calls.clear()
+    run_sweep(work, cfg, [10], 2, tmp_path, backend="serial", progress=False)  # a sub-grid: all done
+    assert calls == []
+    assert json.loads((tmp_path / "sweep.json").read_text()) == manifest  # the grid never shrinks
+    assert keys(load_records(tmp_path)) == [(s, r) for s in (5, 10, 20) for r in range(4)]
+
+    with pytest.raises(ValueError, match=r"config\['lr'\].*0\.1.*0\.2"):
+        run_sweep(work, {"lr": 0.2, "basis": (3, 3)}, [5], 1, tmp_path, backend="serial", progress=False)
+    with pytest.raises(ValueError, match=r"config\['gamma'\] is new"):
+        run_sweep(work, {**cfg, "gamma": 0.9}, [5], 1, tmp_path, backend="serial", progress=False)
+    with pytest.raises(ValueError, match="base_seed"):
+        run_sweep(work, cfg, [5], 1, tmp_path, base_seed=3, backend="serial", progress=False)
+    assert calls == []
+    assert json.loads((tmp_path / "sweep.json").read_text()) == manifest
+
+
+def test_results_without_manifest_and_concurrent_sweeps_are_refused(tmp_path):
+    work, calls = counting_work()
+    (tmp_path / "a").mkdir()
+    (tmp_path / "a" / "results.jsonl").write_text('{"size": 5, "repeat": 0, "seed": 1}\n')
+    with pytest.raises(ValueError, match="without sweep.json"):
+        run_sweep(work, {}, [5], 1, tmp_path / "a", backend="serial", progress=False)
+    (tmp_path / "b").mkdir()
+    fd = os.open(tmp_path / "b" / ".sweep.lock", os.O_RDWR | os.O_CREAT)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        with pytest.raises(RuntimeError, match="another sweep is running"):
+            run_sweep(work, {}, [5], 1, tmp_path / "b", backend="serial", progress=False)
+    finally:
+        os.close(fd)
+    run_sweep(work, {}, [5], 1, tmp_path / "b", backend="serial", progress=False)  # lock released: runs
+    assert calls == [(5, 0)]
+
+
+def test_progress_bar_counts_done_units(tmp_path, capsys):
+    work, _ = counting_work()
+    run_sweep(work, {}, [5], 2, tmp_path, backend="serial", progress=False)
+    assert capsys.readouterr().err == ""
+    run_sweep(work, {}, [5], 4, tmp_path, backend="serial", progress=True)
+    err = capsys.readouterr().err
+    assert "2/4" in err and "4/4" in err
+
+
+# ---------------------------------------------------------------------------------------------- validation
+
+
+@pytest.mark.parametrize(
+    "bug, match",
+    [
+        ("missing", r"no record for \[size=10 repeat=1\]"),
+        ("seed", "size=10 repeat=0 has seed"),
+        ("twice", "two records for size=10 repeat=0"),
+        ("foreign", "size=99 repeat=0, not a unit of the chunk"),
+        ("set", r"record\['x'\]: set"),
+        ("no_seed", "needs int fields"),
+        ("not_list", "expected a list of dicts"),
+    ],
+)
+def test_bad_records_are_refused_and_earlier_ones_kept(tmp_path, bug, match):
+    def work(config, units):
+        recs = [{"size": u.size, "repeat": u.repeat, "seed": u.seed} for u in units]
+        if units[0].size != 10:
+            return recs
+        if bug == "missing":
+            recs.pop()
+        elif bug == "seed":
+            recs[0]["seed"] += 1
+        elif bug == "twice":
+            recs.append(dict(recs[0]))
+        elif bug == "foreign":
+            recs[0]["size"] = 99
+        elif bug == "set":
+            recs[0]["x"] = {1, 2}
+        elif bug == "no_seed":
+            del recs[0]["seed"]
+        elif bug == "not_list":
+            return recs[0]
+        return recs
+
+    with pytest.raises(RuntimeError, match=match) as info:
+        run_sweep(work, {}, [5, 10, 20], 2, tmp_path, backend="serial", chunk_size=2, progress=False)
+    assert isinstance(info.value, SweepWorkError) and {u.size for u in info.value.units} == {10}
+    assert keys(load_records(tmp_path)) == [(5, 0), (5, 1)]  # written before; nothing after the bad chunk
+
+
+def test_worker_exception_names_the_unit_keeps_records_and_resumes(tmp_path):
+    fail = [True]
+
+    def work(config, units):
+        if fail[0] and any(u.key == (10, 1) for u in units):
+            raise ZeroDivisionError("boom")
+        return [{"size": u.size, "repeat": u.repeat, "seed": u.seed} for u in units]
+
+    with pytest.raises(RuntimeError, match=r"size=10 repeat=1.*boom") as info:
+        run_sweep(work, {}, [5, 10, 20], 3, tmp_path, backend="serial", chunk_size=1, progress=False)
+    assert isinstance(info.value.__cause__, ZeroDivisionError)
+    assert info.value.units == [Unit(10, 1, unit_seed(0, 10, 1))]
+    assert keys(load_records(tmp_path)) == [(5, 0), (5, 1), (5, 2), (10, 0)]  # scheduling stopped
+    fail[0] = False
+    run_sweep(work, {}, [5, 10, 20], 3, tmp_path, backend="serial", chunk_size=1, progress=False)
+    assert keys(load_records(tmp_path)) == [(s, r) for s in (5, 10, 20) for r in range(3)]
+
+
+def test_worker_exception_in_a_process_pool(tmp_path, work_mod):
+    with pytest.raises(RuntimeError, match=r"size=10 repeat=1.*boom at size 10 repeat 1") as info:
+        run_sweep(work_mod.work, {"fail": [10, 1]}, [5, 10], 3, tmp_path, backend="process", workers=2,
+                  chunk_size=1, progress=False)
+    assert isinstance(info.value.__cause__, ValueError)
+    done = keys(load_records(tmp_path))  # whatever completed is kept, the failed unit is not
+    assert (10, 1) not in done and len(done) == len(set(done))
+    with pytest.raises(ValueError, match="picklable"):
+        run_sweep(lambda c, u: [], {}, [5], 1, tmp_path / "lambda", backend="process", progress=False)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"sizes": []}, "sizes"),
+        ({"sizes": [0, 5]}, "sizes must be positive"),
+        ({"sizes": [5, 2.5]}, "sizes must be positive ints"),
+        ({"sizes": [5, 10, 5]}, "sizes must not repeat"),
+        ({"sizes": 5}, "sizes must be a non-empty sequence"),
+        ({"repeats": 0}, "repeats"),
+        ({"workers": 0}, "workers"),
+        ({"chunk_size": 0}, "chunk_size"),
+        ({"backend": "thread"}, "backend must be one of 'serial', 'process', 'ray'"),
+        ({"base_seed": -1}, "base_seed"),
+        ({"start_method": "fork"}, "start_method"),
+        ({"config": {"x": object()}}, "config must be JSON-serialisable"),
+    ],
+)
+def test_bad_inputs(tmp_path, kwargs, match):
+    work, calls = counting_work()
+    args = {"config": {}, "sizes": [5, 10], "repeats": 2, "out": tmp_path / "out", **kwargs}
+    with pytest.raises(ValueError, match=match):
+        run_sweep(work, backend=kwargs.get("backend", "serial"), progress=False,
+                  **{k: v for k, v in args.items() if k != "backend"})
+    assert calls == [] and not (tmp_path / "out" / "results.jsonl").exists()
+
+
+def test_to_jsonable():
+    rec = {"a": np.float32(0.5), "b": np.array([[1, 2]], np.int16), "c": (np.bool_(True), None), "d": "x"}
+    out = to_jsonable(rec)
+    assert out == {"a": 0.5, "b": [[1, 2]], "c": [True, None], "d": "x"}
+    assert type(out["a"]) is float and type(out["b"][0][0]) is int and type(out["c"][0]) is bool
+    with pytest.raises(TypeError, match=r"record\['e'\]"):
+        to_jsonable({"e": {1}})
+    with pytest.raises(TypeError, match="key 1"):
+        to_jsonable({1: 2})
+
+
+# ---------------------------------------------------------------------------------------------- aggregation
+
+T_975_2, T_975_1 = 4.302652729749462, 12.706204736174694  # Student-t quantiles, 2 and 1 degrees of freedom
+
+RECORDS = [
+    {"size": 10, "repeat": 0, "seed": 0, "success": [True, False, True, True], "steps_to_goal": [-1, 30, 50, -1],
+     "mean_abs_action": [[1, 3], [2, 2], [0, 4], [1, 1]], "closest_distance": [1.0, 2.0, 3.0, 6.0]},
+    {"size": 10, "repeat": 1, "seed": 0, "success": [False, False, True, True], "steps_to_goal": [-1, -1, -1, -1],
+     "mean_abs_action": [0.5, 0.5, 1.0, 1.0], "closest_distance": [0.0, 0.0, 0.0, 0.0]},
+    {"size": 10, "repeat": 2, "seed": 0, "success": [True, True, True, True], "steps_to_goal": [10, 20, 30, 40],
+     "mean_abs_action": [[2, 2], [2, 2], [2, 2], [2, 2]], "closest_distance": [1.0, 1.0, 1.0, 1.0]},
+    {"size": 20, "repeat": 0, "seed": 0, "success": [True, False], "steps_to_goal": [-1, -1],
+     "mean_abs_action": [[0.0, 1.0, 2.0]] * 2},
+]
+
+
+def test_aggregate_against_hand_computed_values():
+    agg = aggregate(RECORDS)
+    assert sorted(agg) == [10, 20]
+    a = agg[10]
+    assert a["units"] == 3
+    # success: unit means 0.75, 0.5, 1.0 → mean 0.75, sd 0.25
+    assert a["success"] == pytest.approx(0.75)
+    assert a["success_ci"] == pytest.approx(T_975_2 * 0.25 / math.sqrt(3))
+    # steps_to_goal: −1 left out → 40, (none: dropped), 25
+    assert a["steps_to_goal"] == pytest.approx(32.5) and a["steps_to_goal_units"] == 2
+    assert a["steps_to_goal_ci"] == pytest.approx(T_975_1 * np.std([40, 25], ddof=1) / math.sqrt(2))
+    # mean_abs_action: variables averaged per episode → (2 + 2 + 2 + 1) / 4 = 1.75, 0.75, 2.0
+    assert a["mean_abs_action"] == pytest.approx((1.75 + 0.75 + 2.0) / 3)
+    assert a["mean_abs_action_ci"] == pytest.approx(T_975_2 * np.std([1.75, 0.75, 2.0], ddof=1) / math.sqrt(3))
+    assert a["closest_distance"] == pytest.approx(4 / 3)  # unit means 3, 0, 1
+    assert "crashed" not in a and "balancing_steps_ci" not in a  # not in the records: skipped
+    b = agg[20]
+    assert b["units"] == 1 and b["success"] == 0.5 and b["success_ci"] == 0.0
+    assert b["mean_abs_action"] == pytest.approx(1.0)
+    assert b["steps_to_goal_units"] == 0 and math.isnan(b["steps_to_goal"])
+    assert "closest_distance" not in b
+    only = aggregate(RECORDS, metrics=["success"], confidence=0.9)
+    assert set(only[10]) == {"units", "success", "success_ci"}
+    assert only[10]["success_ci"] == pytest.approx(2.9199855803537242 * 0.25 / math.sqrt(3))
+
+
+def test_aggregate_matches_a_per_unit_loop_on_random_records(work_mod):
+    units = make_units([5, 10], 7)
+    records = to_jsonable(work_mod.work({"episodes": 9}, units))
+    agg = aggregate(records)
+    for size in (5, 10):
+        recs = [r for r in records if r["size"] == size]
+        for m in ("success", "balancing_steps", "mean_abs_action"):
+            mean, half = mean_ci([np.mean([np.mean(e) for e in r[m]]) for r in recs])
+            assert agg[size][m] == pytest.approx(mean) and agg[size][f"{m}_ci"] == pytest.approx(half)
+
+
+def test_success_distribution():
+    counts, edges = success_distribution(RECORDS, 10, bins=4)
+    np.testing.assert_allclose(edges, [0, 0.25, 0.5, 0.75, 1.0])
+    assert counts.tolist() == [0, 0, 1, 2]  # rates 0.5, 0.75 and 1.0 (the last bin holds 1.0)
+    counts, _ = success_distribution(RECORDS, 20)
+    assert counts.sum() == 1 and counts[5] == 1
+    with pytest.raises(ValueError, match=r"size 30 has no records; sizes present: \[10, 20\]"):
+        success_distribution(RECORDS, 30)
