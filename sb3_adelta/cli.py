@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from importlib import resources
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -163,6 +164,71 @@ def cmd_quickstart(args: argparse.Namespace) -> int:
     return 0
 
 
+def parse_sizes(text: str) -> list[int]:
+    """``50,100,...,1000`` (an arithmetic run written with ``...``) or an explicit list like ``100,800``."""
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    try:
+        if "..." in parts:
+            i = parts.index("...")
+            if i < 2 or i != len(parts) - 2:
+                raise ValueError
+            first, second, last = int(parts[i - 2]), int(parts[i - 1]), int(parts[i + 1])
+            step = second - first
+            if step <= 0 or (last - first) % step:
+                raise ValueError
+            return [int(p) for p in parts[: i - 2]] + list(range(first, last + 1, step))
+        return [int(p) for p in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected sizes like 50,100,...,1000 or 100,400,800, got {text!r}") from None
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Train and evaluate over sizes × repeats, resumably; print the per-size means with CIs."""
+    import json
+
+    from . import plots
+    from .experiments import METRIC_LABELS, sweep_config, sweep_work
+    from .sweep import aggregate, load_records, run_sweep
+
+    config = sweep_config(args.algo, args.env, args.eval_episodes, args.horizon, parse_kv(args.params, "-params"),
+                          parse_kv(args.env_kwargs, "--env-kwargs"), parse_kv(args.eval_env_kwargs,
+                                                                               "--eval-env-kwargs"))
+    path = run_sweep(sweep_work, config, args.episodes, args.repeats, args.out, base_seed=args.seed,
+                     workers=args.workers, backend=args.backend, progress=not args.no_progress,
+                     ray_address=args.ray_address)
+    agg = aggregate(load_records(args.out))
+    metrics = [m for m in METRIC_LABELS if any(m in row for row in agg.values())]
+    print(f"{args.algo} on {args.env}: {path}")
+    print("  " + f"{'episodes':>9s} " + " ".join(f"{m:>24s}" for m in metrics))
+    for size, row in sorted(agg.items()):
+        print("  " + f"{size:9d} " + " ".join(f"{row[m]:13.4g} ± {row[m + '_ci']:8.2g}" for m in metrics))
+    (Path(args.out) / "summary.json").write_text(json.dumps({str(k): v for k, v in agg.items()}, indent=2) + "\n")
+    for m in ("success", "balancing_steps"):
+        plots.plot_sweep(agg, m, Path(args.out) / f"{m}.png", f"{args.algo} on {args.env}", METRIC_LABELS[m])
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """Run named thesis experiments; each writes figures and a report.md beside the thesis's numbers."""
+    from .experiments import COMPARISON, REPRODUCTIONS, run_reproduction
+
+    names = [*REPRODUCTIONS, COMPARISON]
+    if args.list or not args.names:
+        for name in names:
+            title = REPRODUCTIONS[name].title if name in REPRODUCTIONS else "SAC vs 3 actions vs adaptive delta"
+            print(f"  {name:26s} {title}")
+        return 0
+    chosen = names if args.names == ["all"] else args.names
+    unknown = [n for n in chosen if n not in names]
+    if unknown:
+        raise ValueError(f"unknown reproduction(s) {', '.join(unknown)}; valid: all, {', '.join(names)}")
+    for name in chosen:
+        report = run_reproduction(name, args.quick, args.out, args.workers, args.backend, not args.no_progress)
+        print(f"wrote {report}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sb3-adelta", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -213,6 +279,36 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--seed", type=NON_NEGATIVE, default=0)
     plot.add_argument("--out", default=None, help="folder (one run) or PNG file (comparison)")
     plot.set_defaults(func=cmd_plot)
+
+    from .sweep import BACKENDS
+
+    sweep = sub.add_parser("sweep", help="train and evaluate over training-set sizes × sample sets (resumable)")
+    sweep.add_argument("--algo", required=True, choices=("lspi", "fqi", "dqn"))
+    sweep.add_argument("--env", required=True, choices=[e for e in ENV_IDS if not e.startswith("Continuous")])
+    sweep.add_argument("--episodes", required=True, type=parse_sizes, help="training sizes, e.g. 50,100,...,1000")
+    sweep.add_argument("--repeats", type=POSITIVE, default=100, help="independent sample sets per size")
+    sweep.add_argument("--eval-episodes", type=POSITIVE, default=100, help="test episodes per policy")
+    sweep.add_argument("--horizon", type=POSITIVE, default=None, help="steps per test episode (default: the env's)")
+    sweep.add_argument("--out", required=True, help="folder of results.jsonl (re-run to resume)")
+    sweep.add_argument("--workers", type=POSITIVE, default=None, help="default: every core")
+    sweep.add_argument("--backend", choices=BACKENDS, default="process")
+    sweep.add_argument("--ray-address", default=None, help="an existing Ray cluster (default: start a local one)")
+    sweep.add_argument("--seed", type=NON_NEGATIVE, default=0, help="base seed of the per-unit seeds")
+    sweep.add_argument("-params", "--hyperparams", dest="params", nargs="*", default=[], metavar="k:v")
+    sweep.add_argument("--env-kwargs", nargs="*", default=[], metavar="k:v", help="training (and test) env")
+    sweep.add_argument("--eval-env-kwargs", nargs="*", default=[], metavar="k:v", help="test env only")
+    sweep.add_argument("--no-progress", action="store_true")
+    sweep.set_defaults(func=cmd_sweep)
+
+    repro = sub.add_parser("reproduce", help="the thesis's experiments: figures and a report beside its numbers")
+    repro.add_argument("names", nargs="*", help="names (see --list) or all")
+    repro.add_argument("--list", action="store_true")
+    repro.add_argument("--quick", action="store_true", help="a few sample sets and sizes: minutes, not hours")
+    repro.add_argument("--out", default="reproductions")
+    repro.add_argument("--workers", type=POSITIVE, default=None)
+    repro.add_argument("--backend", choices=BACKENDS, default="process")
+    repro.add_argument("--no-progress", action="store_true")
+    repro.set_defaults(func=cmd_reproduce)
 
     quick = sub.add_parser("quickstart", help="LSPI on the adaptive-delta pendulum beside the 3-action baseline")
     quick.add_argument("--n-training-episodes", type=POSITIVE, default=1000)

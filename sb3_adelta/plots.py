@@ -107,6 +107,41 @@ def plot_comparison(traces: list[Trace], path: str | Path) -> Path:
     return _save(fig, Path(path))
 
 
+def plot_sweep(agg: dict[int, dict[str, float]], metric: str, path: str | Path, title: str,
+               ylabel: str) -> Path:
+    """A thesis-style curve: the metric's mean over sample sets per training-set size, 95 % CI band."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sizes = np.array(sorted(agg))
+    mean = np.array([agg[s].get(metric, np.nan) for s in sizes], dtype=np.float64)
+    ci = np.array([agg[s].get(f"{metric}_ci", np.nan) for s in sizes], dtype=np.float64)
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    ax.plot(sizes, mean, marker="o", lw=1.2)
+    ax.fill_between(sizes, mean - np.nan_to_num(ci), mean + np.nan_to_num(ci), alpha=0.25, label="95 % CI")
+    ax.set(xlabel="training episodes", ylabel=ylabel, title=title)
+    if metric in ("success", "crashed"):
+        ax.set_ylim(-0.02, 1.02)
+    ax.legend(loc="best")
+    ax.grid(alpha=0.3)
+    return _save(fig, Path(path))
+
+
+def plot_success_distribution(counts: NDArray, edges: NDArray, path: str | Path, title: str) -> Path:
+    """Histogram of per-policy success rates (thesis Figs 5.42–5.44, 5.57)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    ax.bar(edges[:-1], counts, width=np.diff(edges), align="edge", edgecolor="black")
+    ax.set(xlabel="policy success rate", ylabel="policies", title=title)
+    return _save(fig, Path(path))
+
+
 def _save(fig: Any, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()

@@ -104,13 +104,10 @@ def _learner_parameters(algo: str) -> set[str]:
     return names | set(inspect.signature(cls.__init__).parameters)
 
 
-def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: int | None = None,
-          tensorboard_log: str | None = None, eval_freq: int = 0, progress: bool = False,
-          hyperparams: dict[str, Any] | None = None, argv: list[str] | None = None) -> Path:
-    """Train one run and save it; returns the run folder."""
-    from .callbacks import EpisodeMetricsCallback
-
-    hp = dict(hyperparams if hyperparams is not None else resolve(algo, env_id))
+def make_model(algo: str, env_id: str, hyperparams: dict[str, Any], seed: int | None = None,
+               tensorboard_log: str | None = None) -> tuple[Any, int, dict[str, Any]]:
+    """The algorithm built from a resolved entry: (model, n_timesteps, env_kwargs)."""
+    hp = dict(hyperparams)
     n_timesteps = int(hp.pop("n_timesteps", 0))
     env_kwargs = hp.pop("env_kwargs", {}) or {}
     policy = hp.pop("policy", "LinearQPolicy" if algo in ("lspi", "fqi") else "MlpPolicy")
@@ -120,6 +117,20 @@ def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: 
         policy = LinearDQNPolicy
     env = gym.make(env_id, **env_kwargs)
     model = algo_class(algo)(policy, env, seed=seed, tensorboard_log=tensorboard_log, **hp)
+    return model, n_timesteps, env_kwargs
+
+
+def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: int | None = None,
+          tensorboard_log: str | None = None, eval_freq: int = 0, progress: bool = False,
+          hyperparams: dict[str, Any] | None = None, argv: list[str] | None = None) -> Path:
+    """Train one run and save it; returns the run folder."""
+    from .callbacks import EpisodeMetricsCallback
+
+    hp = dict(hyperparams if hyperparams is not None else resolve(algo, env_id))
+    model, n_timesteps, env_kwargs = make_model(algo, env_id, hp, seed, tensorboard_log)
+    policy = hp.pop("policy", "LinearQPolicy" if algo in ("lspi", "fqi") else "MlpPolicy")
+    hp.pop("n_timesteps", None)
+    hp.pop("env_kwargs", None)
     callback = None
     if eval_freq:
         callback = EpisodeMetricsCallback(gym.make_vec(env_id, num_envs=10, **env_kwargs), eval_freq=eval_freq)

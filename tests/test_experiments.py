@@ -1,0 +1,161 @@
+"""Sweeps of real learners and the named reproductions, end to end."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from sb3_adelta.cli import main
+from sb3_adelta.experiments import COMPARISON, REPRODUCTIONS, run_reproduction, sweep_config, sweep_work, train_unit
+from sb3_adelta.rollout import evaluate_linear_policies
+from sb3_adelta.sweep import Unit, load_records, make_units
+
+SMALL = ["--episodes", "60,120", "--repeats", "3", "--eval-episodes", "4", "--horizon", "400", "--backend", "serial",
+         "--no-progress"]
+
+
+def test_sweep_work_is_per_unit_and_independent_of_chunking():
+    config = sweep_config("lspi", "AdaptiveDeltaPendulum-v0", 4, 300)
+    units = make_units([40, 80], 2, base_seed=3)
+    together = sweep_work(config, units)
+    apart = [r for u in units for r in sweep_work(config, [u])]
+    assert together == apart
+    # a record is that unit's policy evaluated on its own seed
+    basis, w, b = train_unit(config, units[1].size, units[1].seed)
+    alone = evaluate_linear_policies("AdaptiveDeltaPendulum-v0", w[None], basis, 4, seed=units[1].seed, horizon=300,
+                                     bias=b[None], env_kwargs=config["eval_env_kwargs"])
+    assert together[1]["balancing_steps"] == alone.balancing_steps[0].tolist()
+    assert together[1]["size"] == 40 and together[1]["repeat"] == 1 and together[1]["seed"] == units[1].seed
+
+
+def test_more_training_episodes_give_better_policies():
+    config = sweep_config("lspi", "AdaptiveDeltaPendulum-v0", 5, 1500)
+    small = sweep_work(config, make_units([30], 4))
+    large = sweep_work(config, make_units([600], 4))
+    assert np.mean([r["success"] for r in large]) > np.mean([r["success"] for r in small])
+    assert np.mean([r["success"] for r in large]) >= 0.75
+
+
+def test_q_learning_er_units_train_a_linear_dqn():
+    config = sweep_config("dqn", "AdaptiveDeltaPendulum-v0", 3, 200, hyperparams={"n_updates": 200})
+    records = sweep_work(config, make_units([20], 1))
+    assert len(records[0]["balancing_steps"]) == 3 and np.all(np.array(records[0]["mean_abs_action"]) >= 0)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (("ppo", "AdaptiveDeltaPendulum-v0", 5), "unknown sweep algorithm 'ppo'; valid: lspi, fqi, dqn"),
+        (("lspi", "ContinuousPendulum-v0", 5), "env must be one of"),
+        (("lspi", "AdaptiveDeltaPendulum-v0", 0), "eval_episodes"),
+    ],
+)
+def test_sweep_config_refuses_bad_input(args, message):
+    with pytest.raises(ValueError, match=message):
+        sweep_config(*args)
+    with pytest.raises(ValueError, match="unknown dqn sweep hyperparameters"):
+        sweep_config("dqn", "AdaptiveDeltaPendulum-v0", 5, hyperparams={"lr": 1})
+    with pytest.raises(ValueError, match="unknown lspi hyperparameters"):
+        sweep_config("lspi", "AdaptiveDeltaPendulum-v0", 5, hyperparams={"lr": 1})
+
+
+def test_cli_sweep_resumes_and_extends(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    argv = ["sweep", "--algo", "lspi", "--env", "DiscretePendulum-v0", "--out", str(out), *SMALL]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "success" in printed and "±" in printed
+    first = (out / "results.jsonl").read_text()
+    assert len(first.splitlines()) == 6
+    assert main(argv) == 0  # nothing left to do: the file is unchanged
+    assert (out / "results.jsonl").read_text() == first
+    argv[argv.index("--repeats") + 1] = "4"
+    assert main(argv) == 0
+    records = load_records(out)
+    assert sorted((r["size"], r["repeat"]) for r in records) == [(s, r) for s in (60, 120) for r in range(4)]
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary) == {"60", "120"} and 0 <= summary["120"]["success"] <= 1
+    assert (out / "success.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_killed_cli_sweep_resumes_losing_and_duplicating_nothing(tmp_path):
+    args = ["sweep", "--algo", "lspi", "--env", "AdaptiveDeltaPendulum-v0", "--episodes", "40,80,...,240",
+            "--repeats", "2", "--eval-episodes", "3", "--horizon", "1500", "--backend", "serial", "--no-progress"]
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "sb3_adelta.cli", *args, "--out", str(killed)],
+                            start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    results = killed / "results.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if results.exists() and len(results.read_text().splitlines()) >= 2:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the sweep finished before it could be killed: " + proc.stderr.read().decode()[-500:]
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done_before = len(results.read_text().splitlines())
+    assert 2 <= done_before < 12
+    assert main([*args, "--out", str(killed)]) == 0
+    assert main([*args, "--out", str(tmp_path / "whole")]) == 0
+    resumed, whole = load_records(killed), load_records(tmp_path / "whole")
+    assert len(resumed) == 12 and len({(r["size"], r["repeat"]) for r in resumed}) == 12
+    assert resumed == whole
+
+
+def test_reproduce_list_and_bad_names(capsys):
+    assert main(["reproduce", "--list"]) == 0
+    listed = capsys.readouterr().out
+    assert all(name in listed for name in [*REPRODUCTIONS, COMPARISON])
+    assert main(["reproduce", "pendulum-nope"]) == 2
+    assert "unknown reproduction(s) pendulum-nope; valid: all" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", sorted(REPRODUCTIONS))
+def test_every_reproduction_runs_at_quick_scale(name, tmp_path):
+    report = run_reproduction(name, quick=True, out=tmp_path, backend="serial", progress=False)
+    text = report.read_text()
+    rep = REPRODUCTIONS[name]
+    for metric, (value, _) in rep.thesis.items():
+        assert f"| {metric} |" in text and str(value) in text  # ours beside the thesis's
+    for line in text.splitlines():
+        if line.startswith("!["):
+            image = report.parent / line.split("(")[1].rstrip(")")
+            assert image.read_bytes()[:4] == b"\x89PNG", image
+    summary = json.loads((report.parent / "summary.json").read_text())
+    scale = rep.quick
+    assert sorted(int(s) for s in summary["aggregate"]) == sorted(scale.sizes)
+    for row in summary["aggregate"].values():
+        assert row["units"] == scale.repeats and 0 <= row["success"] <= 1
+        assert 0 < row["balancing_steps"] <= (scale.horizon or 72000)
+    records = load_records(report.parent)
+    assert len(records) == len(scale.sizes) * scale.repeats
+    assert all(len(r["success"]) == scale.eval_episodes for r in records)
+
+
+def test_transfer_runs_the_100_newton_policy_at_25600_newtons(tmp_path):
+    rep = REPRODUCTIONS["pendulum-transfer-25600"]
+    config = rep.config(rep.quick)
+    assert config["env_kwargs"]["max_force"] == 100.0 and config["eval_env_kwargs"]["max_force"] == 25600.0
+    assert config["eval_env_kwargs"]["resolution"] == 65536
+    records = sweep_work(config, [Unit(600, 0, 5)])
+    # a controller that balances uses a tiny part of the ±25600 N range, as in the thesis
+    if all(records[0]["success"]):
+        assert np.mean(records[0]["mean_abs_action"]) < 100
+
+
+def test_comparison_at_quick_scale(tmp_path):
+    report = run_reproduction(COMPARISON, quick=True, out=tmp_path, progress=False)
+    text = report.read_text()
+    for label in ("adaptive delta (LSPI)", "3 actions (LSPI)", "continuous (SAC)"):
+        assert label in text
+    summary = json.loads((report.parent / "summary.json").read_text())
+    ad, three = summary["adaptive delta (LSPI)"], summary["3 actions (LSPI)"]
+    assert ad["success_rate"][0] > 0.5 and three["success_rate"][0] > 0.5
+    # the point of the thesis: the adaptive-delta controller uses far less force, far more smoothly
+    assert ad["mean_abs_action"][0] < three["mean_abs_action"][0]
+    assert ad["action_tv"][0] < three["action_tv"][0]
