@@ -24,7 +24,7 @@ COMPARISON = "pendulum-comparison"
 # Q-learning/ER (thesis §5.1.6) on a fixed set of random episodes: SB3 DQN's gradient steps on a
 # replay buffer holding exactly those samples, with the linear Q of LinearDQNPolicy.
 QER_DEFAULTS: dict[str, Any] = {
-    "learning_rate": 0.01, "batch_size": 32, "n_updates": 10000, "target_update_interval": 250, "gamma": 0.95,
+    "learning_rate": 0.001, "batch_size": 32, "n_updates": 10000, "target_update_interval": 250, "gamma": 0.95,
 }
 
 
