@@ -294,7 +294,8 @@ def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproduct
     (folder / "summary.json").write_text(json.dumps({"aggregate": {str(k): v for k, v in agg.items()},
                                                       "ours": ours, "elapsed_s": elapsed}, indent=2) + "\n")
     report = folder / "report.md"
-    report.write_text(_report(rep, scale, quick, agg, ours, figures, elapsed, metrics))
+    table = [m for m in METRIC_LABELS if any(m in row for row in agg.values())]  # every aggregated metric
+    report.write_text(_report(rep, scale, quick, agg, ours, figures, elapsed, table))
     return report
 
 
