@@ -159,3 +159,19 @@ def test_comparison_at_quick_scale(tmp_path):
     # the point of the thesis: the adaptive-delta controller uses far less force, far more smoothly
     assert ad["mean_abs_action"][0] < three["mean_abs_action"][0]
     assert ad["action_tv"][0] < three["action_tv"][0]
+
+
+def test_episode_lists_on_the_command_line(capsys):
+    import argparse
+
+    from sb3_adelta.cli import parse_sizes
+
+    assert parse_sizes("50,100,...,1000") == list(range(50, 1001, 50))
+    assert parse_sizes("10,100,200,...,400") == [10, 100, 200, 300, 400]
+    assert parse_sizes("100,800") == [100, 800]
+    for bad in ("50,...,1000", "50,100,...,975", "a,b", "100,50,...,0", "50,100,...,1000,2000"):
+        with pytest.raises(argparse.ArgumentTypeError, match="expected sizes like"):
+            parse_sizes(bad)
+    assert main(["sweep", "--algo", "lspi", "--env", "DiscretePendulum-v0", "--episodes", "0,5", "--out", "x",
+                 "--backend", "serial"]) == 2
+    assert "sizes" in capsys.readouterr().err
