@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -19,8 +18,9 @@ from .registration import ENV_IDS
 
 def load_hyperparams(algo: str, env_id: str) -> dict[str, Any]:
     """The entry for ``env_id`` in the shipped ``hyperparams/<algo>.yml`` (rl-zoo format)."""
-    text = resources.files("sb3_adelta.hyperparams").joinpath(f"{algo}.yml").read_text()
-    table = yaml.safe_load(text)
+    from .zoo import load_table
+
+    table = load_table(algo)
     if env_id not in table:
         raise SystemExit(f"hyperparams/{algo}.yml has no entry for {env_id!r}; it has: {', '.join(table)}")
     return dict(table[env_id])

@@ -151,12 +151,11 @@ def evaluate_episodes(
         d = applied - prev
         prev = applied
         abs_sum += np.abs(applied) * live
-        tv += np.abs(d) * live
-        sq += (d / dt) ** 2 * live
-        caps += np.sqrt(((d / width) ** 2).sum(axis=1)) * alive
-        sign = np.sign(d)
-        switches += ((sign != 0) & (last_sign != 0) & (sign != last_sign)) * live
-        last_sign = np.where(sign != 0, sign, last_sign)
+        abs_d, sq_d, caps_d, switched, last_sign = increment_terms(d, width, dt, last_sign)
+        tv += abs_d * live
+        sq += sq_d * live
+        caps += caps_d * alive
+        switches += switched * live
         # histograms: one bincount over (row, variable, bin) cells of the live rows
         b = np.clip(((applied - low) / width * action_bins).astype(np.int64), 0, action_bins - 1)
         cells = (row_index * action_bins + b)[alive].ravel()
@@ -199,6 +198,17 @@ def evaluate_episodes(
         steps_to_goal=steps_to_goal,
         closest_distance=closest,
     )
+
+
+def increment_terms(
+    d: NDArray[np.float64], width: NDArray[np.float64], dt: float, last_sign: NDArray[np.float64]
+) -> tuple[NDArray, NDArray, NDArray, NDArray[np.bool_], NDArray]:
+    """One step's terms of the smoothness metrics (module docstring) for increments d (rows, n_vars):
+    |d|, (d/dt)², the CAPS term ‖d/R‖₂, whether the sign switched, and the updated last sign."""
+    sign = np.sign(d)
+    switched = (sign != 0) & (last_sign != 0) & (sign != last_sign)
+    caps = np.sqrt(((d / width) ** 2).sum(axis=1))
+    return np.abs(d), (d / dt) ** 2, caps, switched, np.where(sign != 0, sign, last_sign)
 
 
 def _as_2d(x: Any, n: int) -> NDArray[np.float64]:

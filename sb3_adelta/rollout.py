@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 from .basis import Basis
 from .envs.bicycle import BicycleVectorEnv, _parse_options, _Rider
 from .envs.pendulum import PendulumVectorEnv, pendulum_transition
-from .evaluation import mean_ci
+from .evaluation import increment_terms, mean_ci
 from .wrappers import AdaptiveDeltaVectorWrapper, DiscreteActionSetVectorWrapper
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -319,13 +319,11 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, ba
         d = applied - (applied if prev is None else prev)
         prev = applied
         acc["abs"] += np.abs(applied)
-        acc["tv"] += np.abs(d)
-        acc["sq"] += (d / dt) ** 2
-        acc["caps"] += np.sqrt(((d / width) ** 2).sum(axis=1))
-        sign = np.sign(d)
-        last = acc["last_sign"]
-        acc["switches"] += (sign != 0) & (last != 0) & (sign != last)
-        acc["last_sign"] = np.where(sign != 0, sign, last)
+        abs_d, sq_d, caps_d, switched, acc["last_sign"] = increment_terms(d, width, dt, acc["last_sign"])
+        acc["tv"] += abs_d
+        acc["sq"] += sq_d
+        acc["caps"] += caps_d
+        acc["switches"] += switched
         acc["returns"] += reward
         acc["discounted"] += reward * gamma**t  # as evaluate_episodes, to the last bit
         done = terminated if t + 1 < limit else np.ones(len(ids), dtype=np.bool_)

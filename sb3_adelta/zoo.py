@@ -104,13 +104,19 @@ def _learner_parameters(algo: str) -> set[str]:
     return names | set(inspect.signature(cls.__init__).parameters)
 
 
-def make_model(algo: str, env_id: str, hyperparams: dict[str, Any], seed: int | None = None,
-               tensorboard_log: str | None = None) -> tuple[Any, int, dict[str, Any]]:
-    """The algorithm built from a resolved entry: (model, n_timesteps, env_kwargs)."""
+def _split(algo: str, hyperparams: dict[str, Any]) -> tuple[int, dict[str, Any], str, dict[str, Any]]:
+    """An entry as (n_timesteps, env_kwargs, policy name, the algorithm's own kwargs)."""
     hp = dict(hyperparams)
     n_timesteps = int(hp.pop("n_timesteps", 0))
     env_kwargs = hp.pop("env_kwargs", {}) or {}
     policy = hp.pop("policy", "LinearQPolicy" if algo in ("lspi", "fqi") else "MlpPolicy")
+    return n_timesteps, env_kwargs, policy, hp
+
+
+def make_model(algo: str, env_id: str, hyperparams: dict[str, Any], seed: int | None = None,
+               tensorboard_log: str | None = None) -> tuple[Any, int, dict[str, Any]]:
+    """The algorithm built from a resolved entry: (model, n_timesteps, env_kwargs)."""
+    n_timesteps, env_kwargs, policy, hp = _split(algo, hyperparams)
     if policy == "LinearDQNPolicy":
         from .dqn_linear import LinearDQNPolicy
 
@@ -128,9 +134,7 @@ def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: 
 
     hp = dict(hyperparams if hyperparams is not None else resolve(algo, env_id))
     model, n_timesteps, env_kwargs = make_model(algo, env_id, hp, seed, tensorboard_log)
-    policy = hp.pop("policy", "LinearQPolicy" if algo in ("lspi", "fqi") else "MlpPolicy")
-    hp.pop("n_timesteps", None)
-    hp.pop("env_kwargs", None)
+    _, _, policy, hp = _split(algo, hp)
     callback = None
     if eval_freq:
         callback = EpisodeMetricsCallback(gym.make_vec(env_id, num_envs=10, **env_kwargs), eval_freq=eval_freq)
@@ -139,7 +143,7 @@ def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: 
     model.save(run / f"{env_id}.zip")
     meta = run / env_id
     meta.mkdir(parents=True, exist_ok=True)
-    config = {"n_timesteps": n_timesteps, "policy": policy if isinstance(policy, str) else policy.__name__,
+    config = {"n_timesteps": n_timesteps, "policy": policy,
               "env_kwargs": env_kwargs, **hp}
     (meta / "config.yml").write_text(yaml.safe_dump(_plain(config), sort_keys=True))
     (meta / "args.yml").write_text(yaml.safe_dump(_plain({"algo": algo, "env": env_id, "seed": seed,
