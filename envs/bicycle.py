@@ -58,6 +58,11 @@ GOAL = (1000.0, 0.0)  # m, the goal's centre: 1 km east of the start, which head
 GOAL_RADIUS = 10.0  # m
 TORQUE_MAX = 2.0  # N·m, |τ| bound
 DISPLACEMENT_MAX = 0.02  # m, |d| bound
+# The bicycle is mirror-symmetric: reflecting the world in the north-south line through the goal
+# negates θ, θ̇, ω, ω̇, ω̈, the heading and the angle to the goal, and the controls (τ, d) -> (−τ, −d)
+# give the reflected ride (same rewards, same falls; the positions up to rounding). In the format of
+# sb3_adelta.symmetry.Mirror.
+MIRROR = {"observation": {"sign": [-1.0] * 6}, "action": {"sign": [-1.0, -1.0]}}
 
 
 class BicycleState(NamedTuple):
@@ -460,7 +465,7 @@ class BicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     * v0: initial version (thesis §5.2 settings).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "mirror": MIRROR}
 
     def __init__(
         self,
@@ -526,7 +531,8 @@ class BicycleVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArr
     rows restarted by autoreset use the start of the last ``reset`` (standard by default).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "autoreset_mode": AutoresetMode.NEXT_STEP,
+                "mirror": MIRROR}
 
     def __init__(
         self,

@@ -42,6 +42,10 @@ POLE_LENGTH = 0.5  # l, m (used as is, not halved)
 ALPHA = 1.0 / (POLE_MASS + CART_MASS)  # α = 1 / (m + M)
 _AML = ALPHA * POLE_MASS * POLE_LENGTH  # α m l
 FALL_ANGLE = math.pi / 2  # |θ| beyond this ends the episode
+# The cart-pole is mirror-symmetric: (θ, θ̇, u) -> (−θ, −θ̇, −u) maps every transition to one with
+# the same reward and termination (θ̈ is odd in (θ, θ̇, u); the noise U(−n, n) is symmetric). In the
+# format of sb3_adelta.symmetry.Mirror; the action front ends derive their mirrors from it.
+MIRROR = {"observation": {"sign": [-1.0, -1.0]}, "action": {"sign": [-1.0]}}
 
 
 def angular_acceleration(theta: NDArray, theta_dot: NDArray, u: NDArray) -> NDArray:
@@ -300,7 +304,7 @@ class PendulumEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     * v0: initial version (thesis §5.1 settings).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50, "mirror": MIRROR}
 
     def __init__(
         self,
@@ -366,7 +370,8 @@ class PendulumVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
     ignores its action, returning its first observation with reward 0.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP,
+                "mirror": MIRROR}
 
     def __init__(
         self,

@@ -15,6 +15,7 @@ if not (_Path(__file__).parent / "envs").is_dir() and (_root / "envs" / "__init_
 
 from .controller import AdaptiveDelta  # noqa: E402
 from .registration import ENV_IDS, register_envs  # noqa: E402
+from .symmetry import Mirror, mirror_of  # noqa: E402
 from .wrappers import (  # noqa: E402
     AdaptiveDeltaVectorWrapper,
     AdaptiveDeltaWrapper,
@@ -26,7 +27,8 @@ __version__ = "0.1.0"
 
 # The learners build on SB3 (and so torch): imported on first use, so that importing the
 # package, the envs and the controller stays fast and torch-free.
-_LAZY = {"LSPI": "lspi", "FQI": "fqi", "LinearQPolicy": "linear_q", "Transitions": "transitions"}
+_LAZY = {"LSPI": "lspi", "FQI": "fqi", "LinearQPolicy": "linear_q", "Transitions": "transitions",
+         "MirroredReplayBuffer": "buffers"}
 
 
 def __getattr__(name: str) -> object:
@@ -44,6 +46,9 @@ __all__ = [
     "FQI",
     "LinearQPolicy",
     "Transitions",
+    "MirroredReplayBuffer",
+    "Mirror",
+    "mirror_of",
     "AdaptiveDelta",
     "AdaptiveDeltaWrapper",
     "AdaptiveDeltaVectorWrapper",

@@ -137,13 +137,18 @@ class AdaptiveDelta:
             )
         self.integer_path = bool(integer_path)
 
+        self._centre = self._top / 2
         if self.integer_path:
             self._level0 = level0.astype(np.int64)
+            self._level_bounds = (0, self._top)
             self._shift_min = int(math.log2(self.delta_min))
             self._shift_max = int(math.log2(self.delta_max))
             self._shift0 = int(math.log2(self.initial_delta))
         else:
-            self._level0 = level0
+            # The float path counts levels from the centre of the grid, so a mirrored row (level
+            # R − 1 − k) is the exact negation of its twin: negation commutes with every step.
+            self._level0 = level0 - self._centre
+            self._level_bounds = (-self._centre, self._centre)
             # K^(e·e_prev) for e·e_prev in {-1, 0, +1}, looked up rather than raised to a power.
             self._k_pow = np.array([1.0 / self.K, 1.0, self.K])
         self.reset(1)
@@ -195,12 +200,21 @@ class AdaptiveDelta:
         self._A[rows] = self._A0
 
     def _level_to_A(self, level: NDArray) -> NDArray[np.float64]:
-        """A = Amin + level · (Amax − Amin)/(R − 1)."""
-        A = level * self._unit
-        A += self.low
-        # level·unit at the top level may overshoot the span by an ulp; A >= Amin already holds.
-        np.minimum(A, self.high, out=A)
-        return A
+        """A = Amin + level · (Amax − Amin)/(R − 1), counted from the nearer bound.
+
+        Levels in the upper half are counted down from Amax (Amax − (R − 1 − level) · unit), so both
+        bounds are hit exactly and the grid is mirror-symmetric to the bit: level R − 1 − k gives
+        Amin + Amax − A(k), which is exactly −A(k) on a symmetric range (floating-point negation is
+        exact). Mirrored transitions of a symmetric plant then reproduce bit for bit.
+        """
+        x = level - self._centre if self.integer_path else level  # levels from the centre
+        below = x + self._centre
+        below *= self._unit
+        below += self.low
+        above = self._centre - x
+        above *= self._unit
+        np.subtract(self.high, above, out=above)
+        return np.where(x <= 0, below, above)
 
     @property
     def n_rows(self) -> int:
@@ -214,8 +228,8 @@ class AdaptiveDelta:
 
     @property
     def level(self) -> NDArray:
-        """Current action as a grid level in [0, R − 1] (read-only view)."""
-        return _read_only(self._level)
+        """Current action as a grid level in [0, R − 1] (read-only)."""
+        return _read_only(self._level if self.integer_path else self._level + self._centre)
 
     @property
     def delta(self) -> NDArray[np.float64]:
@@ -253,7 +267,7 @@ class AdaptiveDelta:
         self._e_prev = e
         e = e * self._delta
         self._level += e
-        _clip(self._level, 0, self._top)
+        _clip(self._level, *self._level_bounds)
         self._A = self._level_to_A(self._level)
         return self.A
 

@@ -152,29 +152,17 @@ class FQI(LinearQAlgorithm):
             self.policy = TreeQPolicy(self.observation_space.shape[0], int(self.action_space.n))  # type: ignore
 
     def _fit(self, prepared: Prepared, callback: BaseCallback | None) -> None:
-        if self.regressor == "linear":
-            def on_iteration(entry: IterationLog, weights: NDArray[np.float64]) -> bool:
-                self.policy.weights = weights  # type: ignore[attr-defined]
-                return self._iteration_done(entry, callback)
-
-            weights, _ = fqi_linear(prepared, self.gamma, self.n_iterations, self.ridge, on_iteration=on_iteration)
+        def on_iteration(entry: IterationLog, weights: NDArray[np.float64]) -> bool:
             self.policy.weights = weights  # type: ignore[attr-defined]
-        else:
-            raise RuntimeError("extra_trees fits from raw transitions; fit() routes it to _fit_trees")
+            return self._iteration_done(entry, callback)
 
-    def fit(self, transitions: Any, callback: BaseCallback | None = None) -> FQI:
+        weights, _ = fqi_linear(prepared, self.gamma, self.n_iterations, self.ridge, on_iteration=on_iteration)
+        self.policy.weights = weights  # type: ignore[attr-defined]
+
+    def _fit_samples(self, transitions: Any, callback: BaseCallback | None) -> None:
         if self.regressor == "linear":
-            return super().fit(transitions, callback)  # type: ignore[return-value]
-        from .linear_q import _as_transitions
-
-        transitions = _as_transitions(transitions)
-        if getattr(self, "_logger", None) is None:
-            from stable_baselines3.common.logger import configure
-
-            self._logger = configure(None, [""])
-        self.training_log = []
-        self._fit_trees(transitions, callback)
-        return self
+            return super()._fit_samples(transitions, callback)
+        self._fit_trees(transitions, callback)  # the trees fit from raw (s, a), not from basis features
 
     def _fit_trees(self, t: Any, callback: BaseCallback | None) -> None:
         """Ernst et al.'s tree-based FQI: Q_{i+1} = regress (s, a) → r + γ max_a' Q_i(s', a')."""

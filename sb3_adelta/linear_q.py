@@ -3,8 +3,9 @@
 ``learn(total_timesteps)`` collects that many transitions with a uniformly random policy from the
 env's own resets (or ``n_episodes=`` whole episodes, as the thesis counts), then fits. Callbacks
 get an ``on_step`` per fitting iteration (so ``EvalCallback`` evaluates the iterates), and
-``progress_bar=True`` shows the collection. ``fit(transitions)`` learns offline. Models save as
-an ``.npz`` archive of arrays plus a JSON config and load without unpickling anything.
+``progress_bar=True`` shows the collection. ``fit(transitions)`` learns offline. With ``symmetry=``
+every sample set is fitted together with its mirror image (:mod:`sb3_adelta.symmetry`). Models save
+as an ``.npz`` archive of arrays plus a JSON config and load without unpickling anything.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from sb3_adelta.envs._validate import require_int
 
 from .basis import Basis, basis_from_config, make_basis
 from .batch import IterationLog, Prepared, prepare
+from .symmetry import Mirror, mirror_of
 from .transitions import Transitions, collect_random
 
 FORMAT = "sb3-adelta-model"
@@ -96,11 +98,16 @@ class LinearQAlgorithm(BaseAlgorithm):
         bicycle ids, as the thesis; none elsewhere).
     :param collection_options: reset options for collection (default: ``{"start": "random"}`` on
         the bicycle ids, LSPI's spread; none elsewhere).
+    :param symmetry: fit on the samples plus their mirror images: ``"mirror"`` (or True) for the
+        mirror the env declares (:func:`~sb3_adelta.symmetry.mirror_of`), a
+        :class:`~sb3_adelta.symmetry.Mirror` or its config dict; None or False for none. Saved
+        resolved (as the mirror's config), so a loaded model needs no env to know it.
     """
 
     policy_aliases: ClassVar[dict[str, type]] = {"LinearQPolicy": LinearQPolicy}  # type: ignore[assignment]
     _hyperparameters: ClassVar[tuple[str, ...]] = (
         "gamma", "ridge", "n_episodes", "collection_envs", "collection_max_episode_steps", "collection_options",
+        "symmetry",
     )
 
     def __init__(
@@ -114,6 +121,7 @@ class LinearQAlgorithm(BaseAlgorithm):
         collection_envs: int = 64,
         collection_max_episode_steps: int | None = None,
         collection_options: dict[str, Any] | None = None,
+        symmetry: bool | str | dict | Mirror | None = None,
         tensorboard_log: str | None = None,
         verbose: int = 0,
         seed: int | None = None,
@@ -131,6 +139,9 @@ class LinearQAlgorithm(BaseAlgorithm):
         require_int("collection_envs", collection_envs)
         if collection_options is not None and not isinstance(collection_options, dict):
             raise ValueError(f"collection_options must be a dict or None, got {collection_options!r}")
+        if not (symmetry in (None, False, True, "mirror") or isinstance(symmetry, (dict, Mirror))):
+            raise ValueError(f"symmetry must be None, False, True, 'mirror', a Mirror or a mirror config dict, "
+                             f"got {symmetry!r}")
         if isinstance(env, str):
             env = gym.make(env)
         action_space = getattr(env, "action_space", None)
@@ -159,6 +170,7 @@ class LinearQAlgorithm(BaseAlgorithm):
         self.collection_max_episode_steps = collection_max_episode_steps
         self.collection_options = collection_options
         self._basis_arg = basis
+        self._symmetry_arg = symmetry
         self.training_log: list[IterationLog] = []
         if _init_setup_model:
             self._setup_model()
@@ -175,8 +187,22 @@ class LinearQAlgorithm(BaseAlgorithm):
                 f"basis expects observations of size {basis.obs_dim}, the env gives {self.observation_space.shape[0]}"
             )
         self._basis = basis
+        self.mirror = self._resolve_mirror(self._symmetry_arg)
+        self.symmetry = None if self.mirror is None else self.mirror.config()  # what is saved
         self.policy = LinearQPolicy(basis, int(self.action_space.n))  # type: ignore[assignment]
         self.set_random_seed(self.seed)
+
+    def _resolve_mirror(self, symmetry: Any) -> Mirror | None:
+        if symmetry is None or symmetry is False:
+            return None
+        if symmetry is True or symmetry == "mirror":
+            if self.env is None:
+                raise ValueError("symmetry='mirror' uses the mirror the env declares; without an env pass a "
+                                 "sb3_adelta.symmetry.Mirror or its config dict")
+            mirror = mirror_of(self.env)
+        else:
+            mirror = Mirror.from_config(symmetry)
+        return mirror.check(self.observation_space, self.action_space)
 
     def _basis_env(self) -> Any:
         """Something with ``spec`` and ``observation_space`` to choose the basis from."""
@@ -225,7 +251,8 @@ class LinearQAlgorithm(BaseAlgorithm):
 
     def fit(self, transitions: Transitions | Any, callback: BaseCallback | None = None) -> LinearQAlgorithm:
         """Learn from a given batch: :class:`Transitions`, a dict or tuple of its arrays
-        (obs, actions, rewards, next_obs, terminated), or an SB3 ``ReplayBuffer``."""
+        (obs, actions, rewards, next_obs, terminated), or an SB3 ``ReplayBuffer``; with ``symmetry``
+        set, from the batch plus its mirror image."""
         transitions = _as_transitions(transitions)
         if transitions.obs.shape[1] != self.basis.obs_dim:
             raise ValueError(f"transitions have observations of size {transitions.obs.shape[1]}, "
@@ -234,9 +261,16 @@ class LinearQAlgorithm(BaseAlgorithm):
             from stable_baselines3.common.logger import configure
 
             self._logger = configure(None, [""])
+        if self.mirror is not None:
+            transitions = transitions.augmented(self.mirror)
+        self.logger.record("train/samples", len(transitions))
         self.training_log = []
-        self._fit(prepare(transitions, self.basis, int(self.action_space.n)), callback)
+        self._fit_samples(transitions, callback)
         return self
+
+    def _fit_samples(self, transitions: Transitions, callback: BaseCallback | None) -> None:
+        """Fit on the (augmented) samples; the linear learners fit from their features."""
+        self._fit(prepare(transitions, self.basis, int(self.action_space.n)), callback)
 
     def learn(
         self,

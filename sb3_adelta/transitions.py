@@ -2,7 +2,8 @@
 
 Batch learners (LSPI, FQI) learn from a fixed sample set gathered in advance with a uniformly
 random policy (thesis §5.1.5). :func:`collect_random` gathers it from a vector env in one batched
-rollout; :meth:`Transitions.from_replay_buffer` takes SB3's buffer for offline use.
+rollout; :meth:`Transitions.from_replay_buffer` takes SB3's buffer for offline use, and
+:meth:`Transitions.augmented` adds the mirror image of every sample (:mod:`sb3_adelta.symmetry`).
 """
 
 from __future__ import annotations
@@ -13,6 +14,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
+
+from .symmetry import Mirror
+
+_ARRAYS = ("obs", "actions", "rewards", "next_obs", "terminated")
 
 
 @dataclass
@@ -49,6 +54,25 @@ class Transitions:
 
     def __len__(self) -> int:
         return len(self.actions)
+
+    def mirrored(self, mirror: Mirror) -> Transitions:
+        """The mirror image of every transition: (m(s), m(a), r, m(s'), terminated).
+
+        For a mirror-symmetric plant (:mod:`sb3_adelta.symmetry`) these are transitions the plant
+        could have produced, with the same rewards and terminations.
+        """
+        if mirror.action_permutation is None:
+            raise ValueError(f"Transitions hold discrete actions; the mirror maps Box actions: {mirror}")
+        return Transitions(
+            mirror.observations(self.obs), mirror.actions(self.actions), self.rewards.copy(),
+            mirror.observations(self.next_obs), self.terminated.copy(), self.episodes,
+        )
+
+    def augmented(self, mirror: Mirror) -> Transitions:
+        """These transitions followed by their mirror images (twice as many, from the same episodes)."""
+        image = self.mirrored(mirror)
+        return Transitions(*(np.concatenate([getattr(self, f), getattr(image, f)]) for f in _ARRAYS),
+                           episodes=self.episodes)
 
     @classmethod
     def from_replay_buffer(cls, buffer: Any) -> Transitions:

@@ -20,6 +20,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import ArrayLike, NDArray
 
 from .controller import AdaptiveDelta
+from .symmetry import AffineMap, Mirror, mirror_of, reflection
 
 __all__ = [
     "AdaptiveDeltaWrapper",
@@ -67,6 +68,7 @@ class _AdaptiveDeltaFrontEnd:
         observe: Sequence[str],
         decision_space: str,
         controller_kwargs: dict[str, Any],
+        mirror_observation: Any = None,
     ) -> None:
         if not isinstance(action_space, spaces.Box):
             raise TypeError(
@@ -102,6 +104,29 @@ class _AdaptiveDeltaFrontEnd:
         low = np.concatenate([observation_space.low] + [bounds[o][0] for o in self.observe]).astype(dtype)
         high = np.concatenate([observation_space.high] + [bounds[o][1] for o in self.observe]).astype(dtype)
         self.observation_space = spaces.Box(low, high, dtype=dtype)
+        self.base_mirror_observation = _base_observation_map(mirror_observation, observation_space)
+
+    def mirror(self, base_env: Any) -> Mirror:
+        """The mirror of the wrapped env, derived from the base env's.
+
+        A reflects to Amin + Amax − A (level k to R − 1 − k), so each decision flips; Δ is unchanged
+        and e_prev flips with its decision. Action variables the base mirror permutes are permuted.
+        """
+        base = _base_mirror(base_env, self.base_mirror_observation)
+        act, n = base.action_map, self.n_vars
+        if act is None or act.size != n:
+            raise ValueError(f"the base env's mirror must map its Box action of {n} variable(s), got {base}")
+        maps = [base.observation]
+        blocks = {"action": act, "delta": AffineMap(np.ones(n), act.index), "e_prev": AffineMap(act.sign, act.index)}
+        maps += [blocks[name] for name in self.observe]
+        observation = _concatenate(maps)
+        if self.decision_space == "multibinary":  # bit 1 = increase: a reflected variable's bit flips
+            mirror = Mirror(observation, AffineMap(act.sign, act.index, np.where(act.sign < 0, 1.0, 0.0)))
+        else:
+            e = decode_decisions(np.arange(1 << n), n, "discrete")  # (2^n, n), row j = decisions of index j
+            bits = (act.sign * e[:, act.index] > 0).astype(np.int64)
+            mirror = Mirror(observation, action_permutation=bits @ (1 << np.arange(n - 1, -1, -1)))
+        return mirror.check(self.observation_space, self.action_space)
 
     def step(self, actions: Any) -> NDArray:
         """Decode a batch of actions, step the controller; the base env's actions (batch, *shape)."""
@@ -146,6 +171,50 @@ def _controller_kwargs(
     )
 
 
+def _base_observation_map(mirror_observation: Any, observation_space: gym.Space) -> AffineMap | None:
+    """A user's map of the base env's observations (a list of signs or an AffineMap config), checked."""
+    if mirror_observation is None:
+        return None
+    obs_map = AffineMap.from_config(mirror_observation, "mirror_observation")
+    if obs_map.size != observation_space.shape[0]:
+        raise ValueError(f"mirror_observation has {obs_map.size} entries, the base observations have "
+                         f"{observation_space.shape[0]}")
+    return obs_map
+
+
+def _base_mirror(base_env: Any, obs_map: AffineMap | None) -> Mirror:
+    """The base env's own mirror, or the user's observation map with every action variable reflected."""
+    if obs_map is None:
+        return mirror_of(base_env)
+    observation_space, action_space = (
+        (base_env.single_observation_space, base_env.single_action_space)
+        if isinstance(base_env, VectorEnv) else (base_env.observation_space, base_env.action_space)
+    )
+    return Mirror(obs_map, reflection(action_space.low, action_space.high)).check(observation_space, action_space)
+
+
+def _concatenate(maps: Sequence[AffineMap]) -> AffineMap:
+    """Maps of consecutive blocks of entries as one map of the whole vector."""
+    starts = np.cumsum([0] + [m.size for m in maps[:-1]])
+    return AffineMap(np.concatenate([m.sign for m in maps]),
+                     np.concatenate([m.index + s for m, s in zip(maps, starts, strict=True)]),
+                     np.concatenate([m.offset for m in maps]))
+
+
+def _table_mirror(table: NDArray, base: Mirror) -> NDArray[np.int64]:
+    """The permutation of a k-action table under the base env's action map (the table must be closed)."""
+    if base.action_map is None:
+        raise ValueError(f"the base env's mirror must map its Box action, got {base}")
+    flat = table.reshape(len(table), -1).astype(np.float64)
+    mirrored = base.action_map(flat)
+    match = np.all(np.isclose(mirrored[:, None, :], flat[None, :, :], rtol=1e-6, atol=1e-12), axis=2)  # (k, k)
+    if not np.all(match.sum(axis=1) == 1):
+        missing = [flat[i].tolist() for i in np.flatnonzero(match.sum(axis=1) != 1)]
+        raise ValueError(f"the action table is not closed under the mirror: the mirror images of {missing} are "
+                         "not (uniquely) in the table")
+    return np.argmax(match, axis=1)
+
+
 class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Control any ``Box``-action env with binary increase/decrease decisions per variable.
 
@@ -170,6 +239,10 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     :param initial_action: A at reset, in the base env's action units (default: mid-range level).
     :param initial_delta: Δ at reset (default ``delta_min``), the fixed Δ when ``mode="constant"``.
     :param mode: ``"adaptive"`` or ``"constant"`` Δ.
+    :param mirror_observation: the mirror map of the base env's observations, for an env that
+        declares none (a list of ±1 signs, or ``{"sign", "index", "offset"}``, see
+        :class:`~sb3_adelta.symmetry.AffineMap`); every action variable then reflects. Our envs
+        declare theirs, and :attr:`mirror` derives the wrapped env's.
     """
 
     def __init__(
@@ -184,16 +257,19 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         initial_action: ArrayLike | None = None,
         initial_delta: float | None = None,
         mode: Literal["adaptive", "constant"] = "adaptive",
+        mirror_observation: Any = None,
     ) -> None:
         gym.utils.RecordConstructorArgs.__init__(
             self, resolution=resolution, K=K, delta_min=delta_min, delta_max=delta_max, observe=observe,
             action_space=action_space, initial_delta=initial_delta, mode=mode,
             initial_action=None if initial_action is None else np.asarray(initial_action).tolist(),
+            mirror_observation=_recorded(mirror_observation),
         )
         gym.Wrapper.__init__(self, env)
         self.front_end = _AdaptiveDeltaFrontEnd(
             env.action_space, env.observation_space, observe, action_space,
             _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode),
+            mirror_observation,
         )
         self.action_space = self.front_end.action_space
         self.observation_space = self.front_end.observation_space
@@ -202,6 +278,11 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def controller(self) -> AdaptiveDelta:
         """The adaptive-delta controller (one row)."""
         return self.front_end.controller
+
+    @property
+    def mirror(self) -> Mirror:
+        """The mirror of this env (:mod:`sb3_adelta.symmetry`): the base env's, with A ↦ Amin + Amax − A."""
+        return self.front_end.mirror(self.env)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[NDArray, dict]:
         obs, info = self.env.reset(seed=seed, options=options)
@@ -241,6 +322,7 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
         initial_action: ArrayLike | None = None,
         initial_delta: float | None = None,
         mode: Literal["adaptive", "constant"] = "adaptive",
+        mirror_observation: Any = None,
     ) -> None:
         super().__init__(env)
         self._autoreset = env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP)
@@ -251,6 +333,7 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
         self.front_end = _AdaptiveDeltaFrontEnd(
             env.single_action_space, env.single_observation_space, observe, action_space,
             _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode),
+            mirror_observation,
         )
         self.controller.reset(self.num_envs)
         self.single_action_space = self.front_end.action_space
@@ -264,6 +347,11 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
     def controller(self) -> AdaptiveDelta:
         """The adaptive-delta controller (one row per sub-env)."""
         return self.front_end.controller
+
+    @property
+    def mirror(self) -> Mirror:
+        """The mirror of each sub-env, as :attr:`AdaptiveDeltaWrapper.mirror`."""
+        return self.front_end.mirror(self.env)
 
     def reset(
         self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
@@ -304,14 +392,26 @@ class DiscreteActionSetWrapper(gym.ActionWrapper, gym.utils.RecordConstructorArg
 
     :param env: env with a ``Box`` action space.
     :param actions: array of shape ``(k, *env.action_space.shape)``, every row inside the box.
+    :param mirror_observation: as for :class:`AdaptiveDeltaWrapper`, for a base env that declares no mirror.
     """
 
-    def __init__(self, env: gym.Env, actions: ArrayLike) -> None:
+    def __init__(self, env: gym.Env, actions: ArrayLike, mirror_observation: Any = None) -> None:
         # recorded as nested lists so the env spec stays comparable and JSON-serialisable
-        gym.utils.RecordConstructorArgs.__init__(self, actions=np.asarray(actions).tolist())
+        gym.utils.RecordConstructorArgs.__init__(
+            self, actions=np.asarray(actions).tolist(), mirror_observation=_recorded(mirror_observation)
+        )
         gym.ActionWrapper.__init__(self, env)
         self.table = _action_table(env.action_space, actions)
         self.action_space = spaces.Discrete(len(self.table))
+        self._mirror_observation = _base_observation_map(mirror_observation, env.observation_space)
+
+    @property
+    def mirror(self) -> Mirror:
+        """The mirror of this env: the base env's observation map and the table's action permutation."""
+        base = _base_mirror(self.env, self._mirror_observation)
+        return Mirror(base.observation, action_permutation=_table_mirror(self.table, base)).check(
+            self.observation_space, self.action_space
+        )
 
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict]:
         applied = self.table[_table_index(action, len(self.table), 1)[0]].copy()  # not a view of the table
@@ -325,17 +425,33 @@ class DiscreteActionSetWrapper(gym.ActionWrapper, gym.utils.RecordConstructorArg
 class DiscreteActionSetVectorWrapper(VectorWrapper):
     """:class:`DiscreteActionSetWrapper` for a vector env (one table lookup per step)."""
 
-    def __init__(self, env: VectorEnv, actions: ArrayLike) -> None:
+    def __init__(self, env: VectorEnv, actions: ArrayLike, mirror_observation: Any = None) -> None:
         super().__init__(env)
         self.table = _action_table(env.single_action_space, actions)
         self.single_action_space = spaces.Discrete(len(self.table))
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._all = np.ones(self.num_envs, dtype=np.bool_)
+        self._mirror_observation = _base_observation_map(mirror_observation, env.single_observation_space)
+
+    @property
+    def mirror(self) -> Mirror:
+        """The mirror of each sub-env, as :attr:`DiscreteActionSetWrapper.mirror`."""
+        base = _base_mirror(self.env, self._mirror_observation)
+        return Mirror(base.observation, action_permutation=_table_mirror(self.table, base)).check(
+            self.single_observation_space, self.single_action_space
+        )
 
     def step(self, actions: Any) -> tuple[NDArray, NDArray, NDArray, NDArray, dict]:
         applied = self.table[_table_index(actions, len(self.table), self.num_envs)]
         obs, rewards, terminations, truncations, info = self.env.step(applied)
         return obs, rewards, terminations, truncations, {**info, "action": applied, "_action": self._all.copy()}
+
+
+def _recorded(mirror_observation: Any) -> Any:
+    """A mirror map as plain data for the env spec (JSON-able and comparable)."""
+    if mirror_observation is None:
+        return None
+    return AffineMap.from_config(mirror_observation, "mirror_observation").config()
 
 
 def _action_table(space: gym.Space, actions: ArrayLike) -> NDArray:

@@ -122,8 +122,35 @@ def make_model(algo: str, env_id: str, hyperparams: dict[str, Any], seed: int | 
 
         policy = LinearDQNPolicy
     env = gym.make(env_id, **env_kwargs)
+    if "replay_buffer_class" in hp:
+        hp["replay_buffer_class"], hp["replay_buffer_kwargs"] = _replay_buffer(
+            hp["replay_buffer_class"], hp.get("replay_buffer_kwargs"), env
+        )
     model = algo_class(algo)(policy, env, seed=seed, tensorboard_log=tensorboard_log, **hp)
     return model, n_timesteps, env_kwargs
+
+
+REPLAY_BUFFERS = ("ReplayBuffer", "MirroredReplayBuffer")
+
+
+def _replay_buffer(name: Any, kwargs: dict[str, Any] | None, env: gym.Env) -> tuple[type, dict[str, Any]]:
+    """A YAML ``replay_buffer_class`` name as the class (looked up, never evaluated), and its kwargs;
+    the mirrored buffer gets the training env's mirror unless the YAML names one."""
+    from stable_baselines3.common.buffers import ReplayBuffer
+
+    from .buffers import MirroredReplayBuffer
+
+    if not isinstance(name, str):
+        return name, dict(kwargs or {})
+    if name not in REPLAY_BUFFERS:
+        raise ValueError(f"unknown replay_buffer_class {name!r}; valid: {', '.join(REPLAY_BUFFERS)}")
+    kwargs = dict(kwargs or {})
+    if name == "MirroredReplayBuffer":
+        from .symmetry import mirror_of
+
+        kwargs.setdefault("mirror", mirror_of(env).config())
+        return MirroredReplayBuffer, kwargs
+    return ReplayBuffer, kwargs
 
 
 def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: int | None = None,

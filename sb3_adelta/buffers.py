@@ -1,0 +1,70 @@
+"""An SB3 replay buffer that stores every transition together with its mirror image.
+
+``DQN(..., replay_buffer_class=MirroredReplayBuffer, replay_buffer_kwargs={"mirror": ...})`` gives
+deep or linear Q-learning with experience replay the same symmetry augmentation that LSPI and FQI
+get from ``symmetry=`` (:mod:`sb3_adelta.symmetry`): minibatches are drawn from the samples and
+their mirror images alike, so the learned Q cannot lean to one side.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import ReplayBuffer
+
+from .symmetry import Mirror, mirror_of
+
+__all__ = ["MirroredReplayBuffer"]
+
+
+class MirroredReplayBuffer(ReplayBuffer):
+    """``ReplayBuffer`` whose ``add`` also stores (m(s), m(a), r, m(s'), done) for each transition.
+
+    Each real transition takes two slots, so a buffer of ``buffer_size`` holds ``buffer_size / 2``
+    of them. Rewards, dones and time-limit truncations are shared by a transition and its image.
+
+    :param mirror: a :class:`~sb3_adelta.symmetry.Mirror`, its config dict, or a registered env id
+        whose declared mirror to use (e.g. ``"AdaptiveDeltaPendulum-v0"``). The ``sb3-adelta`` CLI
+        fills it in from the training env when the YAML leaves it out.
+    Other parameters: as SB3's ``ReplayBuffer`` (``optimize_memory_usage`` is not supported: it
+    stores s' as the next slot's s, which the image would overwrite).
+    """
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        device: th.device | str = "auto",
+        n_envs: int = 1,
+        optimize_memory_usage: bool = False,
+        handle_timeout_termination: bool = True,
+        mirror: Mirror | dict | str | None = None,
+    ) -> None:
+        if mirror is None:
+            raise ValueError("MirroredReplayBuffer needs replay_buffer_kwargs={'mirror': ...}: a Mirror, its config "
+                             "dict or a registered env id")
+        if optimize_memory_usage:
+            raise ValueError("MirroredReplayBuffer does not support optimize_memory_usage=True (each transition's "
+                             "image takes the next slot, where that option keeps s')")
+        self.mirror = (mirror_of(mirror) if isinstance(mirror, str) else Mirror.from_config(mirror)).check(
+            observation_space, action_space
+        )
+        super().__init__(buffer_size, observation_space, action_space, device, n_envs=n_envs,
+                         optimize_memory_usage=False, handle_timeout_termination=handle_timeout_termination)
+
+    def add(
+        self,
+        obs: np.ndarray,
+        next_obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        done: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        super().add(obs, next_obs, action, reward, done, infos)
+        m = self.mirror
+        super().add(m.observations(obs), m.observations(next_obs), m.actions(action), reward, done, infos)
