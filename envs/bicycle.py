@@ -62,6 +62,7 @@ DISPLACEMENT_MAX = 0.02  # m, |d| bound
 # negates θ, θ̇, ω, ω̇, ω̈, the heading and the angle to the goal, and the controls (τ, d) -> (−τ, −d)
 # give the reflected ride (same rewards, same falls; the positions up to rounding). In the format of
 # sb3_adelta.symmetry.Mirror.
+ANGLE_INDEX = 2  # the observation entry of the angle from upright (the lean ω): evaluations report its mean
 MIRROR = {"observation": {"sign": [-1.0] * 6}, "action": {"sign": [-1.0, -1.0]}}
 
 
@@ -465,7 +466,7 @@ class BicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     * v0: initial version (thesis §5.2 settings).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "mirror": MIRROR}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "mirror": MIRROR, "angle_index": ANGLE_INDEX}
 
     def __init__(
         self,
@@ -532,7 +533,7 @@ class BicycleVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArr
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "autoreset_mode": AutoresetMode.NEXT_STEP,
-                "mirror": MIRROR}
+                "mirror": MIRROR, "angle_index": ANGLE_INDEX}
 
     def __init__(
         self,

@@ -45,6 +45,7 @@ FALL_ANGLE = math.pi / 2  # |θ| beyond this ends the episode
 # The cart-pole is mirror-symmetric: (θ, θ̇, u) -> (−θ, −θ̇, −u) maps every transition to one with
 # the same reward and termination (θ̈ is odd in (θ, θ̇, u); the noise U(−n, n) is symmetric). In the
 # format of sb3_adelta.symmetry.Mirror; the action front ends derive their mirrors from it.
+ANGLE_INDEX = 0  # the observation entry of the angle from upright (θ): evaluations report its mean
 MIRROR = {"observation": {"sign": [-1.0, -1.0]}, "action": {"sign": [-1.0]}}
 
 
@@ -304,7 +305,7 @@ class PendulumEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     * v0: initial version (thesis §5.1 settings).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50, "mirror": MIRROR}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50, "mirror": MIRROR, "angle_index": ANGLE_INDEX}
 
     def __init__(
         self,
@@ -371,7 +372,7 @@ class PendulumVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP,
-                "mirror": MIRROR}
+                "mirror": MIRROR, "angle_index": ANGLE_INDEX}
 
     def __init__(
         self,

@@ -1,8 +1,10 @@
 """An SB3 callback that evaluates with :func:`~sb3_adelta.evaluation.evaluate_episodes` and logs the
 same tags for every algorithm, so one TensorBoard compares 3-action, adaptive-delta and
 continuous agents: ``eval/success_rate``, ``eval/balancing_steps``, ``eval/mean_abs_action``,
-``eval/action_tv``, ``eval/switch_rate``, ``eval/caps_smoothness``, ``eval/discounted_return``
-(plus ``eval/steps_to_goal`` and ``eval/closest_distance`` on the bicycle) and the histograms
+``eval/action_tv``, ``eval/switch_rate``, ``eval/caps_smoothness``, ``eval/discounted_return``,
+the bias of the controller (``eval/mean_action``, signed, and ``eval/mean_angle``, the signed mean
+angle of the plant: its lean), plus ``eval/steps_to_goal`` and ``eval/closest_distance`` on the
+bicycle, and the histograms
 ``eval/action_values`` and ``eval/delta`` (log2 Δ, adaptive-delta envs only).
 """
 
@@ -59,8 +61,9 @@ class EpisodeMetricsCallback(BaseCallback):
         results = evaluate_episodes(self.model, self.eval_env, seed=self.seed, horizon=self.horizon)
         self.last_results, self._evaluated_at = results, self.n_calls
         summary = results.summary()
-        for key in ("success_rate", "balancing_steps", "mean_abs_action", "action_tv", "switch_rate",
-                    "caps_smoothness", "discounted_return", "crash_rate", "steps_to_goal", "closest_distance"):
+        for key in ("success_rate", "balancing_steps", "mean_abs_action", "mean_action", "mean_angle", "action_tv",
+                    "switch_rate", "caps_smoothness", "discounted_return", "crash_rate", "steps_to_goal",
+                    "closest_distance"):
             if key in summary and np.isfinite(summary[key]):
                 self.logger.record(f"eval/{key}", summary[key])
         self.logger.record("eval/action_values", _samples(results.action_histogram, results.action_bin_edges))

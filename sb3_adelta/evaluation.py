@@ -2,8 +2,11 @@
 
 Per episode it measures what the thesis reports (balancing steps, success, crash, mean |action|,
 the histograms of the applied action and of Δ; on the bicycle steps to the goal and closest
-distance) and how smooth the control is (total variation, switch rate, squared action rate,
-a CAPS-style score). :meth:`EpisodeResults.summary` gives means with 95 % confidence intervals.
+distance), how smooth the control is (total variation, switch rate, squared action rate, a
+CAPS-style score) and how biased it is: the mean signed action and the mean signed angle of the
+plant (the pendulum's θ, the bicycle's lean ω, for envs that name it in ``metadata["angle_index"]``)
+— a controller that holds the plant off-centre, as the thesis saw Q-learning do, shows a lean
+there. :meth:`EpisodeResults.summary` gives means with 95 % confidence intervals.
 
 Definitions, for an episode of T steps, applied actions A_1 … A_T (per variable, physical units),
 A_0 the action at reset when the env reports it (else A_1), increments d_t = A_t − A_{t−1}, control
@@ -60,6 +63,7 @@ class EpisodeResults:
     crashed: NDArray[np.bool_]  # ended by termination (the plant failed)
     success: NDArray[np.bool_]  # ran the full horizon without failing (bicycle: reached the goal)
     mean_abs_action: NDArray[np.float64]  # (n, n_vars), the thesis's "mean force magnitude"
+    mean_action: NDArray[np.float64]  # (n, n_vars), signed: a bias to one side
     episode_return: NDArray[np.float64]
     discounted_return: NDArray[np.float64]
     action_tv_per_second: NDArray[np.float64]  # (n, n_vars)
@@ -71,13 +75,15 @@ class EpisodeResults:
     delta_histogram: NDArray[np.int64] | None  # (n, n_vars, DELTA_BINS) counts of log2 Δ
     steps_to_goal: NDArray[np.int64] | None = None  # first step in the goal, −1 if never (bicycle)
     closest_distance: NDArray[np.float64] | None = None  # m (bicycle)
+    mean_angle: NDArray[np.float64] | None = None  # (n,) signed mean angle, rad: the lean
     extra: dict[str, Any] = field(default_factory=dict)
 
     def summary(self, confidence: float = 0.95) -> dict[str, float]:
         """Means over episodes; ``<name>_ci`` is the half-width of the confidence interval."""
         columns: dict[str, NDArray] = {
             "success_rate": self.success, "crash_rate": self.crashed, "balancing_steps": self.balancing_steps,
-            "mean_abs_action": self.mean_abs_action.mean(axis=1), "episode_return": self.episode_return,
+            "mean_abs_action": self.mean_abs_action.mean(axis=1), "mean_action": self.mean_action.mean(axis=1),
+            "episode_return": self.episode_return,
             "discounted_return": self.discounted_return, "action_tv": self.action_tv_per_second.mean(axis=1),
             "switch_rate": self.switch_rate.mean(axis=1),
             "mean_squared_action_rate": self.mean_squared_action_rate.mean(axis=1),
@@ -88,6 +94,8 @@ class EpisodeResults:
             columns["steps_to_goal"] = reached if len(reached) else np.array([np.nan])
         if self.closest_distance is not None:
             columns["closest_distance"] = self.closest_distance
+        if self.mean_angle is not None:
+            columns["mean_angle"] = self.mean_angle
         out: dict[str, float] = {"episodes": float(len(self.balancing_steps))}
         for name, values in columns.items():
             out[name], out[f"{name}_ci"] = mean_ci(values, confidence)
@@ -133,8 +141,10 @@ def evaluate_episodes(
     steps = np.zeros(n, dtype=np.int64)
     crashed = np.zeros(n, dtype=np.bool_)
     returns, discounted = np.zeros(n), np.zeros(n)
-    abs_sum, tv, sq, switches = (np.zeros((n, n_vars)) for _ in range(4))
+    abs_sum, signed_sum, tv, sq, switches = (np.zeros((n, n_vars)) for _ in range(5))
     caps = np.zeros(n)
+    angle_index = env.metadata.get("angle_index")
+    angle_sum = None if angle_index is None else np.zeros(n)
     last_sign = np.zeros((n, n_vars))
     action_hist = np.zeros((n, n_vars, action_bins), dtype=np.int64)
     delta_hist = np.zeros((n, n_vars, DELTA_BINS), dtype=np.int64) if "delta" in info else None
@@ -151,6 +161,9 @@ def evaluate_episodes(
         d = applied - prev
         prev = applied
         abs_sum += np.abs(applied) * live
+        signed_sum += applied * live
+        if angle_sum is not None:
+            angle_sum += np.where(alive, np.asarray(obs)[:, angle_index].astype(np.float64), 0.0)
         abs_d, sq_d, caps_d, switched, last_sign = increment_terms(d, width, dt, last_sign)
         tv += abs_d * live
         sq += sq_d * live
@@ -186,6 +199,7 @@ def evaluate_episodes(
         crashed=crashed,
         success=success,
         mean_abs_action=abs_sum / per_step,
+        mean_action=signed_sum / per_step,
         episode_return=returns,
         discounted_return=discounted,
         action_tv_per_second=tv / (per_step * dt),
@@ -197,6 +211,7 @@ def evaluate_episodes(
         delta_histogram=delta_hist,
         steps_to_goal=steps_to_goal,
         closest_distance=closest,
+        mean_angle=None if angle_sum is None else angle_sum / per_step[:, 0],
     )
 
 

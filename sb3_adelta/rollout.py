@@ -97,6 +97,10 @@ class _PendulumPlant:
         obs[:, 0], obs[:, 1] = self.theta, self.theta_dot
         return obs
 
+    def angle(self) -> NDArray[np.float64]:
+        """θ as the env observes it (float32), for the mean signed angle."""
+        return self.theta.astype(np.float32).astype(np.float64)
+
     def step(self, base_action: NDArray, streams: RowStreams) -> tuple[NDArray, NDArray, NDArray]:
         """Returns reward, terminated, crashed."""
         cfg, n = self.cfg, len(self.theta)
@@ -123,6 +127,10 @@ class _BicyclePlant:
 
     def observation(self) -> NDArray[np.float32]:
         return self.rider.observation()
+
+    def angle(self) -> NDArray[np.float64]:
+        """The lean ω as the env observes it (float32), for the mean signed angle."""
+        return self.rider.state.omega.astype(np.float32).astype(np.float64)
 
     def step(self, base_action: NDArray, streams: RowStreams) -> tuple[NDArray, NDArray, NDArray]:
         cfg, n = self.cfg, self.rider.n
@@ -192,6 +200,8 @@ class PolicyResults:
     crashed: NDArray[np.bool_]
     success: NDArray[np.bool_]  # full horizon without failing (bicycle: reached the goal)
     mean_abs_action: NDArray[np.float64]  # (P, E, n_vars)
+    mean_action: NDArray[np.float64]  # (P, E, n_vars), signed
+    mean_angle: NDArray[np.float64]  # (P, E), signed mean of θ (pendulum) or ω (bicycle), rad
     episode_return: NDArray[np.float64]
     discounted_return: NDArray[np.float64]
     action_tv_per_second: NDArray[np.float64]  # (P, E, n_vars)
@@ -297,13 +307,13 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, ba
     # per-row state, compacted as rows finish; `ids` maps a live row to its (policy, episode) cell
     ids = np.arange(n)
     w_rows, b_rows = np.repeat(w, n_episodes, axis=0), np.repeat(b, n_episodes, axis=0)
-    acc = {name: np.zeros((n, n_vars)) for name in ("abs", "tv", "sq", "switches", "last_sign")}
-    acc["returns"], acc["discounted"], acc["caps"] = np.zeros(n), np.zeros(n), np.zeros(n)
+    acc = {name: np.zeros((n, n_vars)) for name in ("abs", "signed", "tv", "sq", "switches", "last_sign")}
+    acc["returns"], acc["discounted"], acc["caps"], acc["angle"] = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     prev = front.initial
     out = {
         "balancing_steps": np.zeros(n, dtype=np.int64), "crashed": np.zeros(n, dtype=np.bool_),
-        **{name: np.zeros((n, n_vars)) for name in ("abs", "tv", "sq", "switches")},
-        **{name: np.zeros(n) for name in ("returns", "discounted", "caps")},
+        **{name: np.zeros((n, n_vars)) for name in ("abs", "signed", "tv", "sq", "switches")},
+        **{name: np.zeros(n) for name in ("returns", "discounted", "caps", "angle")},
     }
     if bicycle:
         out["steps_to_goal"], out["closest"] = np.zeros(n, dtype=np.int64), np.zeros(n)
@@ -319,6 +329,8 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, ba
         d = applied - (applied if prev is None else prev)
         prev = applied
         acc["abs"] += np.abs(applied)
+        acc["signed"] += applied
+        acc["angle"] += plant.angle()
         abs_d, sq_d, caps_d, switched, acc["last_sign"] = increment_terms(d, width, dt, acc["last_sign"])
         acc["tv"] += abs_d
         acc["sq"] += sq_d
@@ -331,7 +343,7 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, ba
             cells = ids[done]
             out["balancing_steps"][cells] = t + 1
             out["crashed"][cells] = crashed[done]
-            for name in ("abs", "tv", "sq", "switches", "returns", "discounted", "caps"):
+            for name in ("abs", "signed", "tv", "sq", "switches", "returns", "discounted", "caps", "angle"):
                 out[name][cells] = acc[name][done]
             if bicycle:
                 out["steps_to_goal"][cells] = plant.rider.success_step[done]
@@ -360,6 +372,8 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, ba
         crashed=shaped(out["crashed"]),
         success=shaped(success),
         mean_abs_action=shaped(out["abs"] / per_step),
+        mean_action=shaped(out["signed"] / per_step),
+        mean_angle=shaped(out["angle"] / per_step[:, 0]),
         episode_return=shaped(out["returns"]),
         discounted_return=shaped(out["discounted"]),
         action_tv_per_second=shaped(out["tv"] / (per_step * dt)),

@@ -9,7 +9,7 @@ from sb3_adelta import LSPI
 from sb3_adelta.callbacks import EpisodeMetricsCallback
 
 COMMON = {"eval/success_rate", "eval/balancing_steps", "eval/mean_abs_action", "eval/action_tv", "eval/switch_rate",
-          "eval/caps_smoothness"}
+          "eval/caps_smoothness", "eval/mean_action", "eval/mean_angle"}
 
 
 def _tags(log_dir):
@@ -40,6 +40,7 @@ def test_every_algorithm_logs_the_same_eval_tags(make_model, env_id, steps, tmp_
     assert "eval/action_values" in histograms
     assert ("eval/delta" in histograms) == env_id.startswith("AdaptiveDelta")
     assert acc.Scalars("eval/balancing_steps")[-1].value == pytest.approx(callback.last_results.balancing_steps.mean())
+    assert acc.Scalars("eval/mean_angle")[-1].value == pytest.approx(callback.last_results.mean_angle.mean(), abs=1e-7)
 
 
 def test_bad_arguments():

@@ -19,7 +19,8 @@ def reference(env_id, policy, seed, horizon, gamma, bins, **kwargs):
     dt = env.unwrapped.dt
     prev = np.asarray(info["action"], float)
     steps, ret, disc, crashed = 0, 0.0, 0.0, False
-    abs_sum = tv = sq = switches = np.zeros(len(low))
+    abs_sum = signed = tv = sq = switches = np.zeros(len(low))
+    angle = 0.0
     caps, last_sign = 0.0, np.zeros(len(low))
     hist = np.zeros((len(low), bins), int)
     dhist = np.zeros((len(low), DELTA_BINS), int)
@@ -30,6 +31,8 @@ def reference(env_id, policy, seed, horizon, gamma, bins, **kwargs):
         d = a - prev
         prev = a
         abs_sum = abs_sum + np.abs(a)
+        signed = signed + a
+        angle += float(obs[0])
         tv = tv + np.abs(d)
         sq = sq + (d / dt) ** 2
         caps += math.sqrt(float(((d / (high - low)) ** 2).sum()))
@@ -47,7 +50,8 @@ def reference(env_id, policy, seed, horizon, gamma, bins, **kwargs):
         if term or trunc:
             crashed = term
             break
-    return dict(steps=steps, crashed=crashed, ret=ret, disc=disc, mean_abs=abs_sum / steps, tv=tv / (steps * dt),
+    return dict(steps=steps, crashed=crashed, ret=ret, disc=disc, mean_abs=abs_sum / steps, mean=signed / steps,
+                angle=angle / steps, tv=tv / (steps * dt),
                 sq=sq / steps, switch=switches / steps, caps=caps / steps, hist=hist, dhist=dhist)
 
 
@@ -61,6 +65,8 @@ def test_metrics_match_their_definitions(kwargs):
     np.testing.assert_allclose(res.episode_return[0], ref["ret"], rtol=1e-12)
     np.testing.assert_allclose(res.discounted_return[0], ref["disc"], rtol=1e-12)
     np.testing.assert_allclose(res.mean_abs_action[0], ref["mean_abs"], rtol=1e-9)
+    np.testing.assert_allclose(res.mean_action[0], ref["mean"], rtol=1e-9)
+    np.testing.assert_allclose(res.mean_angle[0], ref["angle"], rtol=1e-9)
     np.testing.assert_allclose(res.action_tv_per_second[0], ref["tv"], rtol=1e-9)
     np.testing.assert_allclose(res.mean_squared_action_rate[0], ref["sq"], rtol=1e-9)
     np.testing.assert_allclose(res.switch_rate[0], ref["switch"], rtol=1e-12)
@@ -68,6 +74,32 @@ def test_metrics_match_their_definitions(kwargs):
     np.testing.assert_array_equal(res.action_histogram[0], ref["hist"])
     np.testing.assert_array_equal(res.delta_histogram[0], ref["dhist"])
     assert res.action_histogram[0].sum() == 400 and res.action_bin_edges.shape == (1, 12)
+
+
+class BiasedPD(DeltaPDPolicy):
+    """The PD rule aiming ``bias`` newtons off its target: it holds the pole off-centre."""
+
+    def __init__(self, bias):
+        super().__init__(kp=150.0, kd=30.0)
+        self.bias = bias
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(observation, dtype=np.float64)
+        return (self.kp * obs[..., 0] + self.kd * obs[..., 1] + self.bias > obs[..., 2]).astype(np.int64), None
+
+
+def test_a_biased_controller_shows_its_lean_and_a_fair_one_does_not():
+    # the held force balances gravity, F ≈ (g/α)·θ = 98θ, and the rule holds F ≈ 150θ + bias:
+    # θ ≈ −bias/52 rad, F ≈ −1.9·bias N
+    results = {}
+    for bias in (-10.0, 0.0, 10.0):
+        env = gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=8, noise=0.0)
+        results[bias] = evaluate_episodes(BiasedPD(bias), env, seed=0, horizon=2000).summary()
+    assert results[10.0]["mean_angle"] == pytest.approx(-10.0 / 52, rel=0.1)
+    assert results[-10.0]["mean_angle"] == pytest.approx(10.0 / 52, rel=0.1)
+    assert results[10.0]["mean_action"] == pytest.approx(-19.0, rel=0.1)
+    assert abs(results[0.0]["mean_angle"]) < 0.01 and abs(results[0.0]["mean_action"]) < 1.0
+    assert all(r["success_rate"] == 1.0 for r in results.values())
 
 
 def test_alternating_decisions_switch_every_step_and_falls_count_as_crashes():

@@ -11,8 +11,8 @@ from sb3_adelta.evaluation import evaluate_episodes
 from sb3_adelta.linear_q import LinearQPolicy
 from sb3_adelta.rollout import RowStreams, episode_keys, evaluate_linear_policies, linear_weights
 
-FIELDS = ["balancing_steps", "crashed", "success", "mean_abs_action", "episode_return", "discounted_return",
-          "action_tv_per_second", "switch_rate", "mean_squared_action_rate", "caps_smoothness"]
+FIELDS = ["balancing_steps", "crashed", "success", "mean_abs_action", "mean_action", "mean_angle", "episode_return",
+          "discounted_return", "action_tv_per_second", "switch_rate", "mean_squared_action_rate", "caps_smoothness"]
 BICYCLE_FIELDS = [*FIELDS, "steps_to_goal", "closest_distance"]
 
 
