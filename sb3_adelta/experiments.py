@@ -9,7 +9,6 @@ the same random episodes) and evaluates all of their policies together in one ba
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,10 +20,13 @@ from numpy.typing import NDArray
 SWEEP_ALGOS = ("lspi", "fqi", "dqn")
 COMPARISON = "pendulum-comparison"
 
-# Q-learning/ER (thesis §5.1.6) on a fixed set of random episodes: SB3 DQN's gradient steps on a
-# replay buffer holding exactly those samples, with the linear Q of LinearDQNPolicy.
+# Q-learning/ER (thesis §5.1.6) on a fixed set of random episodes: SB3 DQN's gradient steps
+# (Huber loss, Adam, gradient clipping, a target copy every interval) on a replay buffer holding
+# exactly those samples — and, with symmetry, their mirror images — with the linear Q of
+# LinearDQNPolicy on the thesis basis.
 QER_DEFAULTS: dict[str, Any] = {
     "learning_rate": 0.001, "batch_size": 32, "n_updates": 10000, "target_update_interval": 250, "gamma": 0.95,
+    "symmetry": "mirror",
 }
 
 
@@ -35,8 +37,9 @@ def sweep_config(algo: str, env_id: str, eval_episodes: int, horizon: int | None
     """The JSON-able description of a sweep (stored with its results; a resume must match it).
 
     Training hyperparameters and env kwargs start from the shipped ``hyperparams/<algo>.yml``
-    entry (``dqn``: the Q-learning/ER defaults) and ``hyperparams``/``env_kwargs`` override them;
-    ``eval_env_kwargs`` change the test env only (the noise and transfer experiments).
+    entry (``dqn``: the Q-learning/ER defaults, with the LSPI entry's env kwargs) and
+    ``hyperparams``/``env_kwargs`` override them; ``eval_env_kwargs`` and ``eval_options`` change the
+    test env and its starts only (the noise and transfer experiments).
     """
     from . import zoo
 
@@ -54,7 +57,7 @@ def sweep_config(algo: str, env_id: str, eval_episodes: int, horizon: int | None
         if unknown:
             raise ValueError(f"unknown dqn sweep hyperparameters {sorted(unknown)}; valid: {', '.join(QER_DEFAULTS)}")
         hp = {**QER_DEFAULTS, **(hyperparams or {})}
-        base_kwargs = zoo.resolve("lspi", env_id)["env_kwargs"] if "Pendulum" in env_id else {}
+        base_kwargs = zoo.resolve("lspi", env_id)["env_kwargs"]
     else:
         hp = zoo.resolve(algo, env_id, params=hyperparams)
         base_kwargs = hp.pop("env_kwargs")
@@ -69,60 +72,70 @@ def sweep_config(algo: str, env_id: str, eval_episodes: int, horizon: int | None
     }
 
 
-def train_unit(config: dict[str, Any], size: int, seed: int) -> tuple[Any, NDArray, NDArray]:
-    """One policy from ``size`` random episodes: (basis, weights (A, k), bias (A,))."""
+def train_units(config: dict[str, Any], units: list[Any]) -> list[tuple[Any, NDArray, NDArray]]:
+    """One policy per unit, each from ``unit.size`` random episodes drawn with ``unit.seed``:
+    (basis, weights (A, k), bias (A,)) per unit, as a unit trained alone would give."""
     from .rollout import linear_weights
 
     algo, env_id, hp = config["algo"], config["env_id"], dict(config["hyperparams"])
     env = gym.make(env_id, **config["env_kwargs"])
-    if algo in ("lspi", "fqi"):
-        from .fqi import FQI
-        from .lspi import LSPI
+    if algo == "dqn":
+        return _q_learning_er(env, config, units, hp)
+    from .fqi import FQI
+    from .lspi import LSPI
 
-        model = (LSPI if algo == "lspi" else FQI)("LinearQPolicy", env, seed=seed, **hp)
-        model.learn(0, n_episodes=size)
-        return linear_weights(model)
-    return linear_weights(_q_learning_er(env, env_id, config["env_kwargs"], size, seed, hp))
+    trained = []
+    for u in units:  # a fit is whole-matrix work already; one sample set at a time
+        model = (LSPI if algo == "lspi" else FQI)("LinearQPolicy", env, seed=u.seed, **hp)
+        model.learn(0, n_episodes=u.size)
+        trained.append(linear_weights(model))
+    return trained
 
 
-def _q_learning_er(env: gym.Env, env_id: str, env_kwargs: dict[str, Any], size: int, seed: int,
-                   hp: dict[str, Any]) -> Any:
-    """Linear Q-learning with experience replay on ``size`` random episodes (thesis §5.1.6)."""
-    import torch as th
-    from stable_baselines3 import DQN
-    from stable_baselines3.common.logger import configure
+def train_unit(config: dict[str, Any], size: int, seed: int) -> tuple[Any, NDArray, NDArray]:
+    """One policy from ``size`` random episodes: (basis, weights (A, k), bias (A,))."""
+    from .sweep import Unit
 
-    from .dqn_linear import LinearDQNPolicy
+    return train_units(config, [Unit(size, 0, seed)])[0]
+
+
+def _q_learning_er(env: gym.Env, config: dict[str, Any], units: list[Any],
+                   hp: dict[str, Any]) -> list[tuple[Any, NDArray, NDArray]]:
+    """Linear Q-learning/ER (thesis §5.1.6) on each unit's random episodes, all units at once.
+
+    The samples are those LSPI collects for the same unit (same vector env, same seed); with
+    ``symmetry`` each set is augmented with its mirror image, as :class:`~sb3_adelta.buffers.MirroredReplayBuffer`
+    augments SB3's buffer.
+    """
+    from .basis import make_basis
+    from .qlearning import linear_q_learning
+    from .symmetry import Mirror, mirror_of
     from .transitions import collect_random
 
-    th.manual_seed(seed)
-    collect = gym.make_vec(env_id, num_envs=64, vectorization_mode="vector_entry_point", **env_kwargs)
-    samples = collect_random(collect, n_episodes=size, seed=seed)
+    symmetry = hp.get("symmetry")
+    mirror = None if symmetry in (None, False) else mirror_of(env) if symmetry in (True, "mirror") else (
+        Mirror.from_config(symmetry).check(env.observation_space, env.action_space))
+    collect = gym.make_vec(config["env_id"], num_envs=64, vectorization_mode="vector_entry_point",
+                           **config["env_kwargs"])
+    samples = []
+    for u in units:
+        t = collect_random(collect, n_episodes=u.size, seed=u.seed)
+        samples.append(t if mirror is None else t.augmented(mirror))
     collect.close()
-    n = len(samples)
-    model = DQN(LinearDQNPolicy, env, seed=seed, learning_rate=hp["learning_rate"], buffer_size=max(n, 2),
-                batch_size=hp["batch_size"], gamma=hp["gamma"], learning_starts=0, device="cpu")
-    buffer = model.replay_buffer
-    # the samples go into SB3's buffer arrays directly (one write, not one add() per sample)
-    buffer.observations[:n, 0] = samples.obs
-    buffer.next_observations[:n, 0] = samples.next_obs
-    buffer.actions[:n, 0, 0] = samples.actions
-    buffer.rewards[:n, 0] = samples.rewards
-    buffer.dones[:n, 0] = samples.terminated
-    buffer.pos, buffer.full = n % buffer.buffer_size, n >= buffer.buffer_size
-    model.set_logger(configure(None, [""]))
-    interval = int(hp["target_update_interval"])
-    for _ in range(math.ceil(int(hp["n_updates"]) / interval)):
-        model.train(gradient_steps=interval, batch_size=int(hp["batch_size"]))
-        model.q_net_target.load_state_dict(model.q_net.state_dict())
-    return model
+    basis = make_basis(None, env)
+    weights, bias = linear_q_learning(
+        samples, basis, int(env.action_space.n), gamma=float(hp["gamma"]), learning_rate=float(hp["learning_rate"]),
+        batch_size=int(hp["batch_size"]), n_updates=int(hp["n_updates"]),
+        target_update_interval=int(hp["target_update_interval"]), seeds=[u.seed for u in units],
+    )
+    return [(basis, w, b) for w, b in zip(weights, bias, strict=True)]
 
 
 def sweep_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, Any]]:
     """Train every unit of a chunk, then evaluate all their policies in one batched rollout."""
     from .rollout import evaluate_linear_policies
 
-    trained = [train_unit(config, u.size, u.seed) for u in units]
+    trained = train_units(config, units)
     basis = trained[0][0]
     results = evaluate_linear_policies(
         config["env_id"], np.stack([w for _, w, _ in trained]), basis, config["eval_episodes"],

@@ -2,9 +2,10 @@
 
 The thesis's Q-learning/ER (§5.1.6) learns Q(s, ·) = W φ(s) + b from a fixed set of random-policy
 samples by minibatch gradient steps on the TD error, with a target copy of (W, b) refreshed every
-``target_update_interval`` steps. :mod:`sb3_adelta.experiments` runs it as SB3's ``DQN`` with
-:class:`~sb3_adelta.dqn_linear.LinearDQNPolicy`, about a millisecond per gradient step: the thesis's
-protocol (10 sizes × 100 sample sets × 10000 steps) takes hours that way. Here the same
+``target_update_interval`` steps. SB3's ``DQN`` with :class:`~sb3_adelta.dqn_linear.LinearDQNPolicy`
+is that algorithm at about a millisecond per gradient step: the thesis's protocol (10 sizes × 100
+sample sets × 10000 steps) takes hours that way, so the sweeps (:mod:`sb3_adelta.experiments`) use
+this engine instead. Here the same
 algorithm — SB3 ``DQN.train``'s Huber loss, gradient-norm clipping and torch's Adam, in float32 —
 runs P policies in lockstep: every gradient step is a few batched array operations over
 (policy, minibatch), so its cost is shared by all P sample sets.
@@ -57,8 +58,8 @@ def linear_q_learning(
     the mean Huber loss of Q(s, a) − y over a uniform minibatch, the gradient of (W, b) clipped to
     norm ``max_grad_norm``, then an Adam step (torch defaults). Schedule: exactly ``n_updates``
     gradient steps, the target copied from (W, b) after every ``target_update_interval`` of them.
-    (``_q_learning_er`` calls ``DQN.train`` in whole blocks of ``target_update_interval`` steps, so
-    for ``n_updates`` that is not a multiple it runs up to the next multiple; pass that to match.)
+    (Calling ``DQN.train(target_update_interval)`` and copying the target after each call gives the
+    same schedule for ``n_updates`` a multiple of the interval.)
 
     :param samples: P sample sets, possibly of different sizes n_p (terminated rows do not bootstrap).
     :param basis: the fixed state features φ (k per action), evaluated once per sample set in float32.
