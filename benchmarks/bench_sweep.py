@@ -63,7 +63,7 @@ def main() -> None:
     print(f"  ratio                              {batched / sb3:8.0f}x")
 
     if args.protocol:
-        from sb3_adelta.experiments import run_reproduction
+        from sb3_adelta.reproduce import run_reproduction
 
         with tempfile.TemporaryDirectory() as out:
             start = time.perf_counter()

@@ -188,7 +188,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     import json
 
     from . import plots
-    from .experiments import METRIC_LABELS, sweep_config, sweep_work
+    from .experiments import sweep_config, sweep_work
     from .sweep import aggregate, load_records, run_sweep
 
     config = sweep_config(args.algo, args.env, args.eval_episodes, args.horizon, parse_kv(args.params, "-params"),
@@ -198,33 +198,36 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                      workers=args.workers, backend=args.backend, progress=not args.no_progress,
                      ray_address=args.ray_address)
     agg = aggregate(load_records(args.out))
-    metrics = [m for m in METRIC_LABELS if any(m in row for row in agg.values())]
+    metrics = [m for m in plots.METRIC_LABELS if any(m in row for row in agg.values())]
     print(f"{args.algo} on {args.env}: {path}")
     print("  " + f"{'episodes':>9s} " + " ".join(f"{m:>24s}" for m in metrics))
     for size, row in sorted(agg.items()):
         print("  " + f"{size:9d} " + " ".join(f"{row[m]:13.4g} ± {row[m + '_ci']:8.2g}" for m in metrics))
     (Path(args.out) / "summary.json").write_text(json.dumps({str(k): v for k, v in agg.items()}, indent=2) + "\n")
     for m in ("success", "balancing_steps"):
-        plots.plot_sweep(agg, m, Path(args.out) / f"{m}.png", f"{args.algo} on {args.env}", METRIC_LABELS[m])
+        plots.plot_sweep(agg, m, Path(args.out) / f"{m}.png", f"{args.algo} on {args.env}", horizon=config["horizon"]
+                         or gym.spec(args.env).max_episode_steps)
     return 0
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Run named thesis experiments; each writes figures and a report.md beside the thesis's numbers."""
-    from .experiments import COMPARISON, REPRODUCTIONS, run_reproduction
+    from .reproduce import NAMES, REPRODUCTIONS, STUDIES, run_reproduction
 
-    names = [*REPRODUCTIONS, COMPARISON]
+    names = list(NAMES)
     if args.list or not args.names:
         for name in names:
-            title = REPRODUCTIONS[name].title if name in REPRODUCTIONS else "SAC vs 3 actions vs adaptive delta"
-            print(f"  {name:26s} {title}")
+            title = (REPRODUCTIONS[name].title if name in REPRODUCTIONS else STUDIES[name].title if name in STUDIES
+                     else "SAC vs 3 actions vs adaptive delta")
+            print(f"  {name:32s} {title}")
         return 0
     chosen = names if args.names == ["all"] else args.names
     unknown = [n for n in chosen if n not in names]
     if unknown:
         raise ValueError(f"unknown reproduction(s) {', '.join(unknown)}; valid: all, {', '.join(names)}")
     for name in chosen:
-        report = run_reproduction(name, args.quick, args.out, args.workers, args.backend, not args.no_progress)
+        report = run_reproduction(name, args.quick, args.out, args.workers, args.backend, not args.no_progress,
+                                  symmetry=not args.no_symmetry)
         print(f"wrote {report}")
     return 0
 
@@ -308,6 +311,8 @@ def build_parser() -> argparse.ArgumentParser:
     repro.add_argument("--workers", type=POSITIVE, default=None)
     repro.add_argument("--backend", choices=BACKENDS, default="process")
     repro.add_argument("--no-progress", action="store_true")
+    repro.add_argument("--no-symmetry", action="store_true",
+                       help="fit the samples alone, as the thesis did (default: each sample set with its mirror image)")
     repro.set_defaults(func=cmd_reproduce)
 
     quick = sub.add_parser("quickstart", help="LSPI on the adaptive-delta pendulum beside the 3-action baseline")

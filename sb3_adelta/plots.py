@@ -107,26 +107,78 @@ def plot_comparison(traces: list[Trace], path: str | Path) -> Path:
     return _save(fig, Path(path))
 
 
-def plot_sweep(agg: dict[int, dict[str, float]], metric: str, path: str | Path, title: str,
-               ylabel: str) -> Path:
-    """A thesis-style curve: the metric's mean over sample sets per training-set size, 95 % CI band."""
+# Axis labels, with units, and the range each aggregated metric can take (None: the horizon).
+METRIC_LABELS = {
+    "success": "probability of success", "balancing_steps": "balancing steps", "crashed": "probability of crash",
+    "steps_to_goal": "steps to the goal", "closest_distance": "closest distance to the goal (m)",
+    "discounted_return": "discounted reward", "mean_abs_action": "mean |F| (N)",
+}
+METRIC_BOUNDS: dict[str, tuple[float, float | None]] = {
+    "success": (0.0, 1.0), "crashed": (0.0, 1.0), "balancing_steps": (0.0, None), "steps_to_goal": (0.0, None),
+    "closest_distance": (0.0, np.inf), "mean_abs_action": (0.0, np.inf), "discounted_return": (-np.inf, np.inf),
+}
+
+
+@dataclass
+class Curve:
+    """One line of a sweep figure: a value per training-set size and the band around it."""
+
+    label: str
+    sizes: NDArray[np.float64]
+    value: NDArray[np.float64]
+    low: NDArray[np.float64]
+    high: NDArray[np.float64]
+
+
+def sweep_curve(agg: dict[int, dict[str, float]], metric: str, label: str = "mean",
+                bounds: tuple[float, float] = (-np.inf, np.inf)) -> Curve:
+    """The metric's mean per size with its 95 % CI, the band clipped to the values it can take (a
+    success probability stays in [0, 1], balancing steps within the horizon)."""
+    sizes = np.array(sorted(agg), dtype=np.float64)
+    mean = np.array([agg[s].get(metric, np.nan) for s in sorted(agg)], dtype=np.float64)
+    ci = np.nan_to_num(np.array([agg[s].get(f"{metric}_ci", np.nan) for s in sorted(agg)], dtype=np.float64))
+    return Curve(label, sizes, mean, np.clip(mean - ci, *bounds), np.clip(mean + ci, *bounds))
+
+
+def plot_curves(curves: list[Curve], path: str | Path, title: str, ylabel: str, band: str = "95 % CI",
+                ylim: tuple[float, float] | None = None) -> Path:
+    """Curves against training episodes, each with its band; a single size is drawn as points with
+    error bars (a band over one x is invisible)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    sizes = np.array(sorted(agg))
-    mean = np.array([agg[s].get(metric, np.nan) for s in sizes], dtype=np.float64)
-    ci = np.array([agg[s].get(f"{metric}_ci", np.nan) for s in sizes], dtype=np.float64)
     fig, ax = plt.subplots(figsize=(6.5, 4))
-    ax.plot(sizes, mean, marker="o", lw=1.2)
-    ax.fill_between(sizes, mean - np.nan_to_num(ci), mean + np.nan_to_num(ci), alpha=0.25, label="95 % CI")
-    ax.set(xlabel="training episodes", ylabel=ylabel, title=title)
-    if metric in ("success", "crashed"):
-        ax.set_ylim(-0.02, 1.02)
-    ax.legend(loc="best")
+    for c in curves:
+        name = c.label if len(curves) > 1 else None
+        if len(c.sizes) == 1:
+            err = np.array([[c.value[0] - c.low[0]], [c.high[0] - c.value[0]]])
+            ax.errorbar(c.sizes, c.value, yerr=np.nan_to_num(err), fmt="o", capsize=4,
+                        label=f"{name}, {band}" if name else band)
+            ax.set_xticks(c.sizes)
+        else:
+            (line,) = ax.plot(c.sizes, c.value, marker="o", lw=1.2, label=name)
+            ax.fill_between(c.sizes, c.low, c.high, alpha=0.25, color=line.get_color(),
+                            label=band if c is curves[0] else None)
+    ax.set(xlabel="training episodes", ylabel=ylabel)
+    ax.set_title(_wrap(title), fontsize=10)
+    if ylim is not None:
+        ax.set_ylim(*ylim)
+    ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
     return _save(fig, Path(path))
+
+
+def plot_sweep(agg: dict[int, dict[str, float]], metric: str, path: str | Path, title: str,
+               ylabel: str | None = None, horizon: int | None = None) -> Path:
+    """A thesis-style curve: the metric's mean over sample sets per training-set size, 95 % CI band
+    kept within the metric's range (``horizon`` bounds step counts)."""
+    low, high = METRIC_BOUNDS.get(metric, (-np.inf, np.inf))
+    bounds = (low, float(horizon) if high is None and horizon is not None else np.inf if high is None else high)
+    ylim = (-0.02, 1.02) if metric in ("success", "crashed") else None
+    return plot_curves([sweep_curve(agg, metric, bounds=bounds)], path, title, ylabel or METRIC_LABELS[metric],
+                       ylim=ylim)
 
 
 def plot_success_distribution(counts: NDArray, edges: NDArray, path: str | Path, title: str) -> Path:
@@ -135,11 +187,21 @@ def plot_success_distribution(counts: NDArray, edges: NDArray, path: str | Path,
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     fig, ax = plt.subplots(figsize=(6.5, 4))
     ax.bar(edges[:-1], counts, width=np.diff(edges), align="edge", edgecolor="black")
-    ax.set(xlabel="policy success rate", ylabel="policies", title=title)
+    ax.set(xlabel="policy success rate", ylabel="policies")
+    ax.set_title(_wrap(title), fontsize=10)
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # policies come in whole numbers
     return _save(fig, Path(path))
+
+
+def _wrap(title: str, width: int = 70) -> str:
+    """A long title on several lines, so the figure does not cut it off."""
+    import textwrap
+
+    return "\n".join(textwrap.wrap(title, width))
 
 
 def _save(fig: Any, path: Path) -> Path:

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from sb3_adelta.cli import main
-from sb3_adelta.experiments import COMPARISON, REPRODUCTIONS, run_reproduction, sweep_config, sweep_work, train_unit
+from sb3_adelta.experiments import sweep_config, sweep_work, train_unit
+from sb3_adelta.reproduce import COMPARISON, REPRODUCTIONS, STUDIES, run_reproduction
 from sb3_adelta.rollout import evaluate_linear_policies
 from sb3_adelta.sweep import Unit, load_records, make_units
 
@@ -110,7 +111,7 @@ def test_killed_cli_sweep_resumes_losing_and_duplicating_nothing(tmp_path):
 def test_reproduce_list_and_bad_names(capsys):
     assert main(["reproduce", "--list"]) == 0
     listed = capsys.readouterr().out
-    assert all(name in listed for name in [*REPRODUCTIONS, COMPARISON])
+    assert all(name in listed for name in [*REPRODUCTIONS, *STUDIES, COMPARISON])
     assert main(["reproduce", "pendulum-nope"]) == 2
     assert "unknown reproduction(s) pendulum-nope; valid: all" in capsys.readouterr().err
 
@@ -137,15 +138,46 @@ def test_every_reproduction_runs_at_quick_scale(name, tmp_path):
     assert all(len(r["success"]) == scale.eval_episodes for r in records)
 
 
+def test_without_symmetry_a_reproduction_keeps_its_own_folder_and_says_so(tmp_path, capsys):
+    argv = ["reproduce", "pendulum-noise-20", "--quick", "--out", str(tmp_path), "--backend", "serial", "--no-progress"]
+    assert main(argv) == 0 and main([*argv, "--no-symmetry"]) == 0
+    on = (tmp_path / "pendulum-noise-20-quick" / "report.md").read_text()
+    off = (tmp_path / "pendulum-noise-20-nosym-quick" / "report.md").read_text()
+    assert "its mirror image): on" in on and "its mirror image): off" in off and "--no-symmetry --quick" in off
+    stored = [json.loads((tmp_path / f / "sweep.json").read_text())["config"]["hyperparams"]["symmetry"]
+              for f in ("pendulum-noise-20-quick", "pendulum-noise-20-nosym-quick")]
+    assert stored == ["mirror", None]
+    for text in (on, off):  # the distribution over policies, beside the thesis's single number
+        assert "| mean \\|F\\| (N), policies that succeeded in every episode |" in text
+        assert "| lean: mean angle (mrad), policies that succeeded in every episode |" in text
+
+
+def test_the_k_study_compares_its_members(tmp_path):
+    report = run_reproduction("pendulum-k-study", quick=True, out=tmp_path, backend="serial", progress=False)
+    text = report.read_text()
+    assert all(f"K = {k}: success" in text for k in ("1.5", "2", "3"))
+    for member in ("pendulum-lspi-50-k1.5-quick", "pendulum-lspi-50-quick", "pendulum-lspi-50-k3-quick"):
+        assert (tmp_path / member / "results.jsonl").exists()
+    assert (report.parent / "mean_abs_action.png").read_bytes()[:4] == b"\x89PNG"
+    ks = [json.loads((tmp_path / m / "sweep.json").read_text())["config"]["eval_env_kwargs"]["K"]
+          for m in ("pendulum-lspi-50-k1.5-quick", "pendulum-lspi-50-quick", "pendulum-lspi-50-k3-quick")]
+    assert ks == [1.5, 2.0, 3.0]
+
+
 def test_transfer_runs_the_100_newton_policy_at_25600_newtons(tmp_path):
     rep = REPRODUCTIONS["pendulum-transfer-25600"]
     config = rep.config(rep.quick)
     assert config["env_kwargs"]["max_force"] == 100.0 and config["eval_env_kwargs"]["max_force"] == 25600.0
     assert config["eval_env_kwargs"]["resolution"] == 65536
+    assert config["eval_options"] == {"state": [0.0, 0.0]}  # Lagoudakis & Parr's evaluation start
+    assert rep.config(rep.quick, reference=True)["eval_env_kwargs"]["max_force"] == 100.0  # the yardstick
     records = sweep_work(config, [Unit(600, 0, 5)])
     # a controller that balances uses a tiny part of the ±25600 N range, as in the thesis
     if all(records[0]["success"]):
         assert np.mean(records[0]["mean_abs_action"]) < 100
+    report = run_reproduction("pendulum-transfer-25600", quick=True, out=tmp_path, backend="serial", progress=False)
+    assert "## The same policies on the training env" in report.read_text()
+    assert (report.parent / "reference" / "results.jsonl").exists()
 
 
 def test_comparison_at_quick_scale(tmp_path):

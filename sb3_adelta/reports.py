@@ -1,0 +1,202 @@
+"""Write-ups of sweeps: how the per-policy results spread, the tables of ``report.md``, the |F| curves.
+
+The thesis shows one controller per experiment; these tables show the whole population of policies
+at a training-set size — mean, median, quartiles, best and worst of the success rate, and of the
+mean |F|, the lean (mean signed angle) and the mean signed force of the policies that succeeded in
+every test episode — beside the per-size means with confidence intervals.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class Spread:
+    """How one per-policy number spreads over the policies (``best`` by the metric's own sense)."""
+
+    n: int
+    mean: float
+    median: float
+    q1: float
+    q3: float
+    best: float
+    worst: float
+
+    @classmethod
+    def of(cls, values: Any, lower_is_better: bool = True, key: Any = None) -> Spread | None:
+        x = np.asarray(values, dtype=np.float64)
+        if len(x) == 0:
+            return None
+        rank = x if key is None else key(x)
+        order = np.argsort(rank if lower_is_better else -rank, kind="stable")
+        q1, median, q3 = np.percentile(x, [25, 50, 75])
+        return cls(len(x), float(x.mean()), float(median), float(q1), float(q3), float(x[order[0]]),
+                   float(x[order[-1]]))
+
+
+def _episode_means(records: list[dict[str, Any]], name: str) -> np.ndarray:
+    """Each record's mean over its episodes (and action variables) of a per-episode metric."""
+    return np.array([float(np.mean(r[name])) for r in records])
+
+
+def policy_spreads(records: list[dict[str, Any]], size: int) -> dict[str, Spread | None]:
+    """At one training-set size: the per-policy success rate over all policies, and — over the
+    policies that succeeded in every test episode — mean |action|, the lean (mean signed angle,
+    mrad) and the mean signed action."""
+    recs = [r for r in records if r["size"] == size]
+    ok = [r for r in recs if all(r["success"])]
+    out: dict[str, Spread | None] = {"success": Spread.of(_episode_means(recs, "success"), lower_is_better=False)}
+    if any("crashed" in r for r in recs):
+        out["crashed"] = Spread.of(_episode_means(recs, "crashed"))
+    out["mean_abs_action"] = Spread.of(_episode_means(ok, "mean_abs_action"))
+    if ok and "mean_angle" in ok[0]:  # results written before the lean was measured lack it
+        out["mean_angle"] = Spread.of(1000 * _episode_means(ok, "mean_angle"), key=np.abs)
+        out["mean_action"] = Spread.of(_episode_means(ok, "mean_action"), key=np.abs)
+    return out
+
+
+SPREAD_LABELS = {
+    "success": "success rate (all policies)", "crashed": "crash rate (all policies)",
+    "mean_abs_action": "mean \\|F\\| (N)", "mean_angle": "lean: mean angle (mrad)",
+    "mean_action": "mean signed F (N)",
+}
+
+
+def _spread_table(spreads: dict[str, Spread | None], balancing: int, total: int, bicycle: bool) -> list[str]:
+    lines = ["| per policy | policies | mean | median | quartiles | best | worst |", "|---|---|---|---|---|---|---|"]
+    for name, s in spreads.items():
+        if s is None:
+            continue
+        label = SPREAD_LABELS[name]
+        if bicycle:
+            label = label.replace("\\|F\\| (N)", "\\|action\\|").replace("signed F (N)", "signed action").replace(
+                "angle", "lean ω")
+        if name in ("mean_abs_action", "mean_angle", "mean_action"):
+            label += ", policies that succeeded in every episode"
+        lines.append(f"| {label} | {s.n} | {s.mean:.4g} | {s.median:.4g} | {s.q1:.4g} – {s.q3:.4g} | {s.best:.4g} | "
+                     f"{s.worst:.4g} |")
+    lines += ["", f"{balancing} of {total} policies succeeded in every test episode. Best: the highest success, "
+              "the lowest \\|F\\|, the lean and signed force closest to 0.", ""]
+    return lines
+
+
+def our_numbers(reproduction: Any, records: list[dict[str, Any]], agg: dict[int, dict[str, float]],
+                confidence: float = 0.95) -> dict[str, tuple[str, str]]:
+    """Per thesis metric: (our number as text, how it was measured)."""
+    from .evaluation import mean_ci
+
+    largest = max(agg)
+    out: dict[str, tuple[str, str]] = {}
+    for metric in reproduction.thesis:
+        if metric == "mean_abs_action":
+            # the thesis shows one successful controller; ours: every policy at the largest size that
+            # succeeded in all its test episodes — their median, quartiles and best, and their mean ± CI
+            rows = [r for r in records if r["size"] == largest and all(r["success"])]
+            values = _episode_means(rows, "mean_abs_action")
+            if len(values):
+                m, ci = mean_ci(values, confidence)
+                s = Spread.of(values)
+                out[metric] = (f"median {s.median:.4f} (quartiles {s.q1:.4f} – {s.q3:.4f}, best {s.best:.4f}); "
+                               f"mean {m:.4f} ± {ci:.4f}",
+                               f"{len(values)} always-successful policies at {largest} episodes")
+            else:
+                out[metric] = ("n/a", f"no policy at {largest} episodes succeeded in every test episode")
+        elif metric == "success_size":
+            reached = [s for s in sorted(agg) if agg[s]["success"] >= 0.95]
+            out[metric] = (str(reached[0]) if reached else f"> {largest}",
+                           "smallest size with mean success ≥ 95 %")
+        else:
+            key = {"success_rate": "success", "crash_rate": "crashed"}.get(metric, metric)
+            size = 15000 if 15000 in agg else largest
+            m, ci = agg[size][key], agg[size][f"{key}_ci"]
+            out[metric] = (f"{m:.4f} ± {ci:.4f}", f"at {size} episodes")
+    return out
+
+
+def _per_size_table(records: list[dict[str, Any]], agg: dict[int, dict[str, float]], bicycle: bool) -> list[str]:
+    from . import plots
+
+    # mean |F| over all policies mixes the falling ones in: the |F| columns are over those that succeed
+    metrics = [m for m in plots.METRIC_LABELS if m != "mean_abs_action" and any(m in row for row in agg.values())]
+    header = ["episodes", "units", *metrics, "succeeded every episode"]
+    if not bicycle:
+        header += ["median \\|F\\| of those (N)", "median \\|lean\\| of those (mrad)"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for size in sorted(agg):
+        row = agg[size]
+        cells = [str(size), str(int(row["units"]))]
+        for m in metrics:
+            cells.append(f"{row[m]:.4g} ± {row[m + '_ci']:.2g}" if m in row else "n/a")
+        spreads = policy_spreads(records, size)
+        ok = spreads["mean_abs_action"]
+        cells.append(str(ok.n if ok else 0))
+        if not bicycle:
+            lean = spreads.get("mean_angle")
+            cells += [f"{ok.median:.4g}" if ok else "n/a",
+                      f"{float(np.median(np.abs(_lean_values(records, size)))):.3g}" if lean else "n/a"]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "Means over sample sets with 95 % confidence half-widths (Student t); the last columns are over "
+              "the policies that succeeded in every test episode.", ""]
+    return lines
+
+
+def force_curve(records: list[dict[str, Any]], label: str = "median") -> Any:
+    """Per size, the median mean |F| of the policies that succeeded in every test episode, with quartiles."""
+    from .plots import Curve
+
+    sizes = sorted({r["size"] for r in records})
+    spreads = [(s, policy_spreads(records, s)["mean_abs_action"]) for s in sizes]
+    spreads = [(s, sp) for s, sp in spreads if sp is not None]
+    return Curve(label, np.array([s for s, _ in spreads], dtype=np.float64),
+                 *(np.array([getattr(sp, a) for _, sp in spreads]) for a in ("median", "q1", "q3")))
+
+
+def _lean_values(records: list[dict[str, Any]], size: int) -> np.ndarray:
+    ok = [r for r in records if r["size"] == size and all(r["success"])]
+    return 1000 * _episode_means(ok, "mean_angle")
+
+
+def write_report(rep: Any, scale: Any, quick: bool, symmetry: bool, records: list[dict[str, Any]],
+                 agg: dict[int, dict[str, float]], ours: dict[str, tuple[str, str]], figures: list[Path],
+                 elapsed: float, reference: list[dict[str, Any]] | None) -> str:
+    """The text of a reproduction's ``report.md`` (``rep``: a :class:`~sb3_adelta.reproduce.Reproduction`)."""
+    bicycle = "Bicycle" in rep.env_id
+    horizon = scale.horizon or (72000 if bicycle else 15000)
+    flags = ("" if symmetry else " --no-symmetry") + (" --quick" if quick else "")
+    tested = ", tested with " + str(rep.eval_env_kwargs) if rep.eval_env_kwargs else ""
+    starts = f" from {rep.eval_options}" if rep.eval_options else ""
+    lines = [
+        f"# {rep.name}: {rep.title}", "",
+        f"`sb3-adelta reproduce {rep.name}{flags}` — {rep.algo} on `{rep.env_id}` {rep.env_kwargs or ''}{tested}"
+        f"{starts}; symmetry (each sample set fitted with its mirror image): {'on' if symmetry else 'off'}; sizes "
+        f"{list(scale.sizes)} episodes × {scale.repeats} sample sets × {scale.eval_episodes} test episodes of up to "
+        f"{horizon} steps; {elapsed:.0f} s for the units run in this call.", "",
+    ]
+    if quick:
+        lines += ["*Quick scale: far fewer sample sets and test episodes than the thesis; the numbers are "
+                  "indicative only.*", ""]
+    if rep.thesis:
+        lines += ["| metric | ours | thesis | how ours is measured |", "|---|---|---|---|"]
+        for metric, (value, where) in rep.thesis.items():
+            lines.append(f"| {metric} | {ours[metric][0]} | {value} ({where}) | {ours[metric][1]} |")
+        lines.append("")
+    largest = max(agg)
+    total = sum(r["size"] == largest for r in records)
+
+    def section(title: str, recs: list[dict[str, Any]]) -> list[str]:
+        spreads = policy_spreads(recs, largest)
+        ok = spreads["mean_abs_action"]
+        return [f"## {title}", "", *_spread_table(spreads, ok.n if ok else 0, total, bicycle)]
+
+    lines += section(f"The {total} policies at {largest} episodes", records)
+    if reference is not None:
+        lines += section(f"The same policies on the training env {rep.env_kwargs} (the yardstick of the transfer)",
+                         reference)
+    lines += ["## Per training-set size", "", *_per_size_table(records, agg, bicycle)]
+    lines += [f"![{p.stem}]({p.name})" for p in figures]
+    return "\n".join(lines) + "\n"

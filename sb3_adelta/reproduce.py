@@ -1,0 +1,311 @@
+"""The thesis's experiments by name: ``sb3-adelta reproduce NAME`` runs a sweep at the thesis's scale
+(or ``--quick``), then writes figures and a ``report.md`` with our numbers beside the thesis's.
+
+Every reproduction fits each sample set together with its mirror image (:mod:`sb3_adelta.symmetry`)
+unless asked not to (``symmetry=False``, ``--no-symmetry``: the thesis's own protocol), and reports
+the distribution over policies — median, quartiles, best — of success, mean |F| and lean, not only
+means, because the thesis shows one controller and a mean hides how its peers spread. A *study*
+runs several reproductions and compares them (the K study: K ∈ {1.5, 2, 3} at ±50 N).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+from .experiments import sweep_config, sweep_work
+from .reports import force_curve, our_numbers, policy_spreads, write_report
+
+COMPARISON = "pendulum-comparison"
+
+
+@dataclass(frozen=True)
+class Scale:
+    sizes: tuple[int, ...]
+    repeats: int
+    eval_episodes: int
+    horizon: int | None = None  # None: the env's limit (15000 pendulum, 72000 bicycle)
+
+
+@dataclass(frozen=True)
+class Reproduction:
+    """One thesis experiment: what to train, how to test, and what the thesis reported."""
+
+    name: str
+    title: str
+    algo: str
+    env_id: str
+    full: Scale
+    quick: Scale
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    eval_env_kwargs: dict[str, Any] = field(default_factory=dict)
+    eval_options: dict[str, Any] = field(default_factory=dict)  # e.g. every test episode from (0, 0)
+    hyperparams: dict[str, Any] = field(default_factory=dict)
+    thesis: dict[str, Any] = field(default_factory=dict)  # metric → the thesis's number (and where)
+    reference: bool = False  # also test the same policies on the training env (the transfer's yardstick)
+
+    def config(self, scale: Scale, symmetry: bool = True, reference: bool = False) -> dict[str, Any]:
+        """The sweep config; ``reference``: tested on the training env instead of ``eval_env_kwargs``."""
+        hyperparams = {**self.hyperparams, "symmetry": "mirror" if symmetry else None}
+        return sweep_config(self.algo, self.env_id, scale.eval_episodes, scale.horizon, hyperparams,
+                            self.env_kwargs, {} if reference else self.eval_env_kwargs, self.eval_options or None)
+
+
+@dataclass(frozen=True)
+class Study:
+    """Several reproductions compared side by side (one curve each)."""
+
+    name: str
+    title: str
+    members: tuple[tuple[str, str], ...]  # (label, reproduction name)
+
+
+PENDULUM_SIZES = (50, 100, 150, 200, 250, 300, 400, 600, 800, 1000)
+_PQ = Scale((100, 800), repeats=3, eval_episodes=10, horizon=3000)
+_AD100 = {"max_force": 100.0}
+_TRANSFER = {"max_force": 25600.0, "resolution": 65536}
+_ONE = Scale((1000,), 3, 10, 3000)
+
+
+def _pendulum(name: str, title: str, algo: str, thesis: dict[str, Any], env_id: str = "AdaptiveDeltaPendulum-v0",
+              sizes: tuple[int, ...] = PENDULUM_SIZES, quick: Scale = _PQ, **kwargs: Any) -> Reproduction:
+    return Reproduction(name, title, algo, env_id, Scale(sizes, 100, 100), quick, thesis=thesis, **kwargs)
+
+
+REPRODUCTIONS: dict[str, Reproduction] = {r.name: r for r in [
+    _pendulum("pendulum-lspi-50", "LSPI, adaptive delta, ±50 N (Figs 5.8–5.10, 5.23–5.24)", "lspi",
+              {"mean_abs_action": (2.6562, "Fig. 5.10"), "success_size": (800, "§5.1.5")}),
+    _pendulum("pendulum-lspi-100", "LSPI, adaptive delta, ±100 N (Figs 5.11–5.13, 5.25–5.26)", "lspi",
+              {"mean_abs_action": (3.2352, "Fig. 5.13"), "success_size": (800, "§5.1.5")}, env_kwargs=_AD100),
+    _pendulum("pendulum-fqi-50", "Fitted Q iteration (N = 20), adaptive delta, ±50 N (§5.1.7)", "fqi",
+              {"mean_abs_action": (4.4526, "Fig. 5.34"), "success_size": (350, "§5.1.7")}),
+    _pendulum("pendulum-fqi-100", "Fitted Q iteration (N = 20), adaptive delta, ±100 N (§5.1.7)", "fqi",
+              {"mean_abs_action": (4.8124, "Fig. 5.37"), "success_size": (150, "§5.1.7")}, env_kwargs=_AD100),
+    _pendulum("pendulum-qer-50", "Q-learning/ER, adaptive delta, ±50 N (§5.1.6)", "dqn", {}),
+    _pendulum("pendulum-qer-100", "Q-learning/ER, adaptive delta, ±100 N (Figs 5.27–5.31)", "dqn",
+              {"mean_abs_action": (3.2352, "Fig. 5.29")}, env_kwargs=_AD100),
+    _pendulum("pendulum-3action-50", "LSPI, the 3-action controller, ±50 N (Figs 5.45–5.47)", "lspi",
+              {"mean_abs_action": (8.44, "Fig. 5.47")}, env_id="DiscretePendulum-v0"),
+    _pendulum("pendulum-3action-100", "LSPI, the 3-action controller, ±100 N (Figs 5.48–5.50)", "lspi",
+              {"mean_abs_action": (51.0133, "Fig. 5.50")}, env_id="DiscretePendulum-v0", env_kwargs=_AD100),
+    _pendulum("pendulum-transfer-25600", "LSPI trained at ±100 N / 2^8, run at ±25600 N / 2^16 from (0, 0) "
+              "(Figs 5.14–5.16)", "lspi", {"mean_abs_action": (3.1367, "Fig. 5.16")}, sizes=(1000,), quick=_ONE,
+              env_kwargs=_AD100, eval_env_kwargs=_TRANSFER, eval_options={"state": [0.0, 0.0]}, reference=True),
+    _pendulum("pendulum-transfer-25600-random", "LSPI trained at ±100 N / 2^8, run at ±25600 N / 2^16 from random "
+              "starts", "lspi", {"mean_abs_action": (3.1367, "Fig. 5.16")}, sizes=(1000,), quick=_ONE,
+              env_kwargs=_AD100, eval_env_kwargs=_TRANSFER, reference=True),
+    *[_pendulum(f"pendulum-noise-{noise}", f"LSPI ±100 N controller under noise ±{noise} N (Figs 5.17–5.22)", "lspi",
+                {"mean_abs_action": (value, fig)}, sizes=(1000,), quick=_ONE,
+                env_kwargs=_AD100, eval_env_kwargs={"noise": float(noise)})
+      for noise, value, fig in ((20, 6.0767, "Fig. 5.18"), (50, 14.6652, "Fig. 5.20"), (100, 31.0365, "Fig. 5.22"))],
+    *[_pendulum(f"pendulum-lspi-50-k{k:g}", f"LSPI, adaptive delta, ±50 N, K = {k:g} (§5.1: K ≈ 1.5 did slightly "
+                "better than 2)", "lspi", {"mean_abs_action": (2.6562, "Fig. 5.10, K = 2")}, env_kwargs={"K": k})
+      for k in (1.5, 3.0)],
+    Reproduction("bicycle-lspi", "LSPI, adaptive delta bicycle (Figs 5.51–5.57)", "lspi", "AdaptiveDeltaBicycle-v0",
+                 Scale((1000, 3000, 6000, 9000, 12000, 15000), 100, 100), Scale((15000,), 2, 4),
+                 thesis={"success_rate": (0.9756, "§5.2.1, 15000 episodes"),
+                         "crash_rate": (0.0138, "§5.2.1, 15000 episodes"),
+                         "balancing_steps": (71231, "§5.2.1, 15000 episodes")}),
+    Reproduction("bicycle-fqi", "Fitted Q iteration (N = 50), adaptive delta bicycle (Figs 5.58–5.63)", "fqi",
+                 "AdaptiveDeltaBicycle-v0", Scale((1000, 3000, 6000, 9000, 12000, 15000), 100, 100),
+                 Scale((15000,), 2, 4), thesis={}),
+]}
+
+STUDIES: dict[str, Study] = {s.name: s for s in [
+    Study("pendulum-k-study", "LSPI at ±50 N with K = 1.5, 2 and 3 (symmetry on)",
+          (("K = 1.5", "pendulum-lspi-50-k1.5"), ("K = 2", "pendulum-lspi-50"), ("K = 3", "pendulum-lspi-50-k3"))),
+]}
+NAMES = (*REPRODUCTIONS, *STUDIES, COMPARISON)
+
+
+def scale_of(reproduction: Reproduction, quick: bool) -> Scale:
+    return reproduction.quick if quick else reproduction.full
+
+
+def _get(name: str) -> Reproduction:
+    if name not in REPRODUCTIONS:
+        raise ValueError(f"unknown reproduction {name!r}; valid: {', '.join(NAMES)}")
+    return REPRODUCTIONS[name]
+
+
+def folder_of(name: str, quick: bool, symmetry: bool, out: str | Path) -> Path:
+    """Where a reproduction keeps its sweep: ``out/NAME[-nosym][-quick]``."""
+    return Path(out) / (name + ("" if symmetry else "-nosym") + ("-quick" if quick else ""))
+
+
+# ---------------------------------------------------------------------------- reproductions
+def _sweep(rep: Reproduction, scale: Scale, folder: Path, symmetry: bool, reference: bool, workers: int | None,
+           backend: str, progress: bool, base_seed: int) -> list[dict[str, Any]]:
+    from .sweep import load_records, run_sweep
+
+    run_sweep(sweep_work, rep.config(scale, symmetry, reference), scale.sizes, scale.repeats, folder,
+              base_seed=base_seed, workers=workers, backend=backend, progress=progress)
+    return load_records(folder)
+
+
+def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproductions", workers: int | None = None,
+                     backend: str = "process", progress: bool = True, base_seed: int = 0,
+                     symmetry: bool = True) -> Path:
+    """Run (or resume) one named reproduction or study; write figures and ``report.md``; return the report.
+
+    :param symmetry: fit each sample set with its mirror image (False: the thesis's protocol); the
+        results go to ``out/NAME`` or ``out/NAME-nosym`` (``-quick`` appended at quick scale).
+    """
+    from . import plots
+    from .sweep import aggregate, success_distribution
+
+    if name == COMPARISON:
+        return run_comparison(quick, out, progress)
+    if name in STUDIES:
+        return run_study(STUDIES[name], quick, out, workers, backend, progress, base_seed)
+    rep = _get(name)
+    scale = scale_of(rep, quick)
+    folder = folder_of(name, quick, symmetry, out)
+    started = time.perf_counter()
+    records = _sweep(rep, scale, folder, symmetry, False, workers, backend, progress, base_seed)
+    reference = (_sweep(rep, scale, folder / "reference", symmetry, True, workers, backend, progress, base_seed)
+                 if rep.reference else None)
+    elapsed = time.perf_counter() - started
+    agg = aggregate(records)
+    bicycle = "Bicycle" in rep.env_id
+    horizon = scale.horizon or (72000 if bicycle else 15000)
+    metrics = (["success", "crashed", "balancing_steps", "steps_to_goal", "closest_distance", "discounted_return"]
+               if bicycle else ["success", "balancing_steps"])
+    title = f"{rep.title}{'' if symmetry else ', no symmetry'}"
+    figures = [plots.plot_sweep(agg, m, folder / f"{m}.png", title, horizon=horizon) for m in metrics]
+    if not bicycle:
+        figures.append(plots.plot_curves([force_curve(records)], folder / "mean_abs_action.png", title,
+                                         "mean |F| (N) of the policies that succeeded in every episode",
+                                         band="quartiles over policies"))
+    near = 6000 if bicycle else 250  # the sizes of the thesis's Figs 5.42–5.44 and 5.57
+    size = min(agg, key=lambda s: abs(s - near))
+    counts, edges = success_distribution(records, size)
+    figures.append(plots.plot_success_distribution(counts, edges, folder / "success_distribution.png",
+                                                   f"{title}: policy success rate at {size} episodes"))
+    ours = our_numbers(rep, records, agg)
+    largest = max(agg)
+    spreads = policy_spreads(records, largest)
+    summary = {"aggregate": {str(k): v for k, v in agg.items()}, "ours": ours, "elapsed_s": elapsed,
+               "symmetry": symmetry, "policies": {k: vars(v) for k, v in spreads.items() if v is not None}}
+    if reference is not None:
+        summary["reference"] = {k: vars(v) for k, v in policy_spreads(reference, largest).items() if v is not None}
+    (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    report = folder / "report.md"
+    report.write_text(write_report(rep, scale, quick, symmetry, records, agg, ours, figures, elapsed, reference))
+    return report
+
+
+# ---------------------------------------------------------------------------- studies
+def run_study(study: Study, quick: bool = False, out: str | Any = "reproductions", workers: int | None = None,
+              backend: str = "process", progress: bool = True, base_seed: int = 0) -> Path:
+    """Run every member reproduction (reusing their folders), then compare them in one report."""
+    from . import plots
+    from .sweep import aggregate, load_records
+
+    started = time.perf_counter()
+    members = []
+    for label, name in study.members:
+        run_reproduction(name, quick, out, workers, backend, progress, base_seed)
+        records = load_records(folder_of(name, quick, True, out))
+        members.append((label, name, records, aggregate(records)))
+    elapsed = time.perf_counter() - started
+    folder = Path(out) / (study.name + ("-quick" if quick else ""))
+    folder.mkdir(parents=True, exist_ok=True)
+    success = [plots.sweep_curve(agg, "success", label, (0.0, 1.0)) for label, _, _, agg in members]
+    forces = [force_curve(records, label) for label, _, records, _ in members]
+    figures = [
+        plots.plot_curves(success, folder / "success.png", f"{study.title}: probability of success",
+                          plots.METRIC_LABELS["success"], ylim=(-0.02, 1.02)),
+        plots.plot_curves(forces, folder / "mean_abs_action.png",
+                          f"{study.title}: mean |F| of the policies that succeeded in every episode",
+                          "mean |F| (N), median", band="quartiles"),
+    ]
+    lines = [f"# {study.name}: {study.title}", "",
+             f"`sb3-adelta reproduce {study.name}{' --quick' if quick else ''}` runs "
+             f"{', '.join(f'`{n}`' for _, n, _, _ in members)} (each resumable on its own) and compares them; "
+             f"{elapsed:.0f} s for the units run in this call.", "",
+             "| episodes | " + " | ".join(f"{label}: success | {label}: median \\|F\\| (N)" for label, *_ in members)
+             + " |", "|---|" + "---|---|" * len(members)]
+    for size in sorted(members[0][3]):
+        cells = [str(size)]
+        for _, _, records, agg in members:
+            ok = policy_spreads(records, size)["mean_abs_action"] if size in agg else None
+            cells += [f"{agg[size]['success']:.4g} ± {agg[size]['success_ci']:.2g}" if size in agg else "n/a",
+                      f"{ok.median:.4g}" if ok else "n/a"]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "Success: mean over sample sets ± 95 % CI; \\|F\\|: median over the policies that succeeded in every "
+              "test episode.", "", *[f"![{p.stem}]({p.name})" for p in figures]]
+    report = folder / "report.md"
+    report.write_text("\n".join(lines) + "\n")
+    return report
+
+
+# ---------------------------------------------------------------------------- 3 front ends compared
+COMPARED = (  # (label, algo, env id): one ±50 N pendulum, three front ends
+    ("adaptive delta (LSPI)", "lspi", "AdaptiveDeltaPendulum-v0"),
+    ("3 actions (LSPI)", "lspi", "DiscretePendulum-v0"),
+    ("continuous (SAC)", "sac", "ContinuousPendulum-v0"),
+)
+SMOOTHNESS = ("mean_abs_action", "action_tv", "switch_rate", "caps_smoothness")
+
+
+def run_comparison(quick: bool = False, out: str | Any = "reproductions", progress: bool = True) -> Path:
+    """Adaptive delta vs 3 actions vs continuous SAC on the same pendulum, compared at equal success.
+
+    Each controller is trained from several seeds and tested on the same starts and noise; the
+    smoothness metrics (mean |F|, total variation, switch rate, CAPS) are averaged over the test
+    episodes that balanced for the whole horizon, so every controller is measured doing the same job.
+    """
+    from . import zoo
+    from .evaluation import evaluate_episodes, mean_ci
+
+    seeds, n_test, horizon = (range(2), 10, 3000) if quick else (range(5), 50, 15000)
+    folder = Path(out) / (COMPARISON + ("-quick" if quick else ""))
+    folder.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    rows = []
+    for label, algo, env_id in COMPARED:
+        per_seed: dict[str, list[float]] = {m: [] for m in ("success_rate", *SMOOTHNESS)}
+        for seed in seeds:
+            hp = zoo.resolve(algo, env_id)
+            if quick and algo == "sac":
+                hp["n_timesteps"] = 2000
+            model, n_timesteps, env_kwargs = zoo.make_model(algo, env_id, hp, seed)
+            model.learn(n_timesteps, progress_bar=False)
+            venv = gym.make_vec(env_id, num_envs=n_test, vectorization_mode="vector_entry_point", **env_kwargs)
+            r = evaluate_episodes(model, venv, seed=10_000 + seed, horizon=horizon)
+            newtons = float(venv.unwrapped.config.force_scale)  # SAC acts in [-1, 1]; the others in N
+            per_seed["success_rate"].append(float(r.success.mean()))
+            ok = r.success
+            if ok.any():
+                per_seed["mean_abs_action"].append(float(r.mean_abs_action[ok].mean()) * newtons)
+                per_seed["action_tv"].append(float(r.action_tv_per_second[ok].mean()) * newtons)
+                per_seed["switch_rate"].append(float(r.switch_rate[ok].mean()))
+                per_seed["caps_smoothness"].append(float(r.caps_smoothness[ok].mean()))
+        rows.append((label, env_id, {m: mean_ci(v) if v else (float("nan"), float("nan"))
+                                     for m, v in per_seed.items()}))
+    elapsed = time.perf_counter() - started
+    (folder / "summary.json").write_text(json.dumps({label: v for label, _, v in rows}, indent=2) + "\n")
+    lines = [
+        f"# {COMPARISON}: adaptive delta vs 3 actions vs continuous, at equal success", "",
+        f"`sb3-adelta reproduce {COMPARISON}{' --quick' if quick else ''}` — ±50 N, noise ±10 N; each controller "
+        f"trained from {len(seeds)} seeds (LSPI: hyperparams/lspi.yml; SAC: hyperparams/sac.yml"
+        f"{', 2000 steps at quick scale' if quick else ''}), tested on {n_test} episodes of {horizon} steps. "
+        f"Smoothness is averaged over the episodes that balanced throughout; ± is the 95 % CI over seeds. "
+        f"{elapsed:.0f} s.", "",
+        "| controller | success | mean \\|F\\| (N) | total variation (N/s) | switch rate | CAPS |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, _, v in rows:
+        cells = [f"{v[m][0]:.4g} ± {v[m][1]:.2g}" for m in ("success_rate", *SMOOTHNESS)]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines += ["", "Thesis (single runs): adaptive delta 2.6562 N (Fig. 5.10), 3 actions 8.44 N (Fig. 5.47); the "
+              "thesis has no continuous baseline.", ""]
+    report = folder / "report.md"
+    report.write_text("\n".join(lines))
+    return report

@@ -1,0 +1,56 @@
+"""Report statistics against hand-computed values; plot bands that respect their bounds."""
+
+import numpy as np
+import pytest
+
+from sb3_adelta import plots
+from sb3_adelta.reports import Spread, force_curve, policy_spreads
+
+
+def test_spread_against_hand_computed_values():
+    s = Spread.of([3.0, 1.0, 2.0, 4.0])
+    assert (s.n, s.mean, s.median, s.q1, s.q3, s.best, s.worst) == (4, 2.5, 2.5, 1.75, 3.25, 1.0, 4.0)
+    assert Spread.of([0.2, 1.0, 0.5], lower_is_better=False).best == 1.0
+    lean = Spread.of([-3.0, 1.0, -0.5], key=np.abs)  # best: the one closest to 0, keeping its sign
+    assert lean.best == -0.5 and lean.worst == -3.0
+    assert Spread.of([]) is None
+
+
+def _record(size, success, force, angle, action):
+    n = len(success)
+    return {"size": size, "repeat": 0, "seed": 0, "success": success, "crashed": [not s for s in success],
+            "mean_abs_action": [[force]] * n, "mean_angle": [angle] * n, "mean_action": [[action]] * n}
+
+
+def test_policy_spreads_count_only_policies_that_always_succeed_for_force_and_lean():
+    records = [_record(100, [True, True], 2.0, 0.001, 0.5), _record(100, [True, True], 4.0, -0.003, -1.0),
+               _record(100, [True, False], 40.0, 0.5, 9.0), _record(200, [True, True], 1.0, 0.0, 0.0)]
+    s = policy_spreads(records, 100)
+    assert s["success"].n == 3 and s["success"].mean == pytest.approx(5 / 6) and s["success"].worst == 0.5
+    assert s["crashed"].mean == pytest.approx(1 / 6)
+    assert s["mean_abs_action"].n == 2 and s["mean_abs_action"].median == 3.0 and s["mean_abs_action"].best == 2.0
+    assert s["mean_angle"].best == pytest.approx(1.0) and s["mean_angle"].worst == pytest.approx(-3.0)  # mrad
+    assert s["mean_action"].mean == pytest.approx(-0.25)
+    curve = force_curve(records)
+    np.testing.assert_array_equal(curve.sizes, [100, 200])
+    np.testing.assert_array_equal(curve.value, [3.0, 1.0])
+    np.testing.assert_array_equal(curve.low, [2.5, 1.0])
+    old = [{k: v for k, v in r.items() if k not in ("mean_angle", "mean_action")} for r in records]
+    assert "mean_angle" not in policy_spreads(old, 100)  # results from before the lean was measured
+
+
+def test_bands_stay_within_what_the_metric_can_take(tmp_path):
+    agg = {100: {"success": 0.97, "success_ci": 0.08, "balancing_steps": 14800.0, "balancing_steps_ci": 900.0},
+           800: {"success": 0.02, "success_ci": 0.05, "balancing_steps": 100.0, "balancing_steps_ci": 300.0}}
+    c = plots.sweep_curve(agg, "success", bounds=(0.0, 1.0))
+    np.testing.assert_allclose(c.high, [1.0, 0.07])
+    np.testing.assert_allclose(c.low, [0.89, 0.0])
+    steps = plots.sweep_curve(agg, "balancing_steps", bounds=(0.0, 15000.0))
+    np.testing.assert_allclose(steps.high, [15000.0, 400.0])
+    np.testing.assert_allclose(steps.low, [13900.0, 0.0])
+    for metric in ("success", "balancing_steps"):
+        path = plots.plot_sweep(agg, metric, tmp_path / f"{metric}.png", "t " * 80, horizon=15000)
+        assert path.read_bytes()[:4] == b"\x89PNG"
+    one = plots.plot_sweep({1000: agg[100]}, "success", tmp_path / "one.png", "one size")
+    assert one.read_bytes()[:4] == b"\x89PNG"
+    assert plots._wrap("word " * 40).count("\n") >= 2
