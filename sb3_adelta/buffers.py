@@ -2,8 +2,10 @@
 
 ``DQN(..., replay_buffer_class=MirroredReplayBuffer, replay_buffer_kwargs={"mirror": ...})`` gives
 deep or linear Q-learning with experience replay the same symmetry augmentation that LSPI and FQI
-get from ``symmetry=`` (:mod:`sb3_adelta.symmetry`): minibatches are drawn from the samples and
-their mirror images alike, so the learned Q cannot lean to one side.
+get from ``symmetry=`` (:mod:`sb3_adelta.symmetry`): every minibatch holds each of its transitions
+together with its mirror image, so every gradient step is mirror-symmetric. A linear Q that starts
+symmetric (``LinearDQNPolicy(zero_init=True)``) then stays exactly symmetric and cannot lean to one
+side; drawn from the augmented set without the pairing, minibatch noise alone leaves a lean.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
+from stable_baselines3.common.vec_env import VecNormalize
 
 from .symmetry import Mirror, mirror_of
 
@@ -23,8 +27,10 @@ __all__ = ["MirroredReplayBuffer"]
 class MirroredReplayBuffer(ReplayBuffer):
     """``ReplayBuffer`` whose ``add`` also stores (m(s), m(a), r, m(s'), done) for each transition.
 
-    Each real transition takes two slots, so a buffer of ``buffer_size`` holds ``buffer_size / 2``
-    of them. Rewards, dones and time-limit truncations are shared by a transition and its image.
+    Each real transition takes two slots (2i and its image 2i + 1), so a buffer of ``buffer_size``
+    (even) holds ``buffer_size / 2`` of them, and ``sample(batch_size)`` (even) draws
+    ``batch_size / 2`` transitions and returns them followed by their images. Rewards, dones and
+    time-limit truncations are shared by a transition and its image.
 
     :param mirror: a :class:`~sb3_adelta.symmetry.Mirror`, its config dict, or a registered env id
         whose declared mirror to use (e.g. ``"AdaptiveDeltaPendulum-v0"``). The ``sb3-adelta`` CLI
@@ -55,6 +61,9 @@ class MirroredReplayBuffer(ReplayBuffer):
         )
         super().__init__(buffer_size, observation_space, action_space, device, n_envs=n_envs,
                          optimize_memory_usage=False, handle_timeout_termination=handle_timeout_termination)
+        if self.buffer_size % 2:
+            raise ValueError(f"MirroredReplayBuffer needs an even number of slots per env (pairs), got buffer_size "
+                             f"{buffer_size} for {n_envs} env(s)")
 
     def add(
         self,
@@ -68,3 +77,22 @@ class MirroredReplayBuffer(ReplayBuffer):
         super().add(obs, next_obs, action, reward, done, infos)
         m = self.mirror
         super().add(m.observations(obs), m.observations(next_obs), m.actions(action), reward, done, infos)
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> ReplayBufferSamples:
+        """``batch_size / 2`` stored transitions drawn uniformly, followed by their mirror images."""
+        if batch_size % 2:
+            raise ValueError(f"MirroredReplayBuffer samples pairs of a transition and its image: batch_size must be "
+                             f"even, got {batch_size}")
+        upper = self.buffer_size if self.full else self.pos
+        # numpy's global generator, as SB3's ReplayBuffer draws: the algorithm's seed sets it
+        pairs = 2 * np.random.randint(0, upper // 2, size=batch_size // 2)  # noqa: NPY002
+        envs = np.random.randint(0, high=self.n_envs, size=batch_size // 2)  # noqa: NPY002
+        rows, cols = np.concatenate([pairs, pairs + 1]), np.concatenate([envs, envs])
+        data = (
+            self._normalize_obs(self.observations[rows, cols, :], env),
+            self.actions[rows, cols, :],
+            self._normalize_obs(self.next_observations[rows, cols, :], env),
+            (self.dones[rows, cols] * (1 - self.timeouts[rows, cols])).reshape(-1, 1),  # as ReplayBuffer's
+            self._normalize_reward(self.rewards[rows, cols].reshape(-1, 1), env),
+        )
+        return ReplayBufferSamples(*tuple(map(self.to_torch, data)))

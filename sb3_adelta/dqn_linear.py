@@ -73,11 +73,26 @@ class BasisFeatures(BaseFeaturesExtractor):
 class LinearDQNPolicy(DQNPolicy):
     """DQN policy whose Q-network is linear in the basis features (empty ``net_arch``).
 
-    Pass ``policy_kwargs=dict(basis=...)`` to choose the basis (default: the env's thesis basis).
+    Pass ``policy_kwargs=dict(basis=...)`` to choose the basis (default: the env's thesis basis), and
+    ``zero_init=True`` to start from W = 0, b = 0 (as LSPI starts from w = 0): a mirror-symmetric
+    start, which :class:`~sb3_adelta.buffers.MirroredReplayBuffer`'s paired minibatches keep symmetric.
     """
 
-    def __init__(self, *args: Any, basis: Basis | str | dict | None = None, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, basis: Basis | str | dict | None = None, zero_init: bool = False,
+                 **kwargs: Any) -> None:
         kwargs.setdefault("net_arch", [])
         kwargs["features_extractor_class"] = BasisFeatures
         kwargs["features_extractor_kwargs"] = {**kwargs.get("features_extractor_kwargs", {}), "basis": basis}
+        self.zero_init = bool(zero_init)
         super().__init__(*args, **kwargs)
+
+    def _build(self, lr_schedule: Any) -> None:
+        super()._build(lr_schedule)
+        if self.zero_init:  # before the optimiser's first step; the target copies the online net
+            with th.no_grad():
+                for p in self.q_net.parameters():
+                    p.zero_()
+            self.q_net_target.load_state_dict(self.q_net.state_dict())
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        return {**super()._get_constructor_parameters(), "zero_init": self.zero_init}

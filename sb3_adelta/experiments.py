@@ -22,9 +22,11 @@ SWEEP_ALGOS = ("lspi", "fqi", "dqn")
 # Q-learning/ER (thesis §5.1.6) on a fixed set of random episodes: SB3 DQN's gradient steps
 # (Huber loss, Adam, gradient clipping, a target copy every interval) on a replay buffer holding
 # exactly those samples — and, with symmetry, their mirror images — with the linear Q of
-# LinearDQNPolicy on the thesis basis.
+# LinearDQNPolicy on the thesis basis. Measured (±100 N, 20 sample sets × 20 test episodes of 15000
+# steps, symmetry on): lr 0.01 with a target copy every 1000 steps balanced every set at 250 and 1000
+# episodes with median |F| 3.4 / 3.1 N; lr 0.001 every 250 steps also balanced them, with 17 / 14 N.
 QER_DEFAULTS: dict[str, Any] = {
-    "learning_rate": 0.001, "batch_size": 32, "n_updates": 10000, "target_update_interval": 250, "gamma": 0.95,
+    "learning_rate": 0.01, "batch_size": 32, "n_updates": 10000, "target_update_interval": 1000, "gamma": 0.95,
     "symmetry": "mirror",
 }
 
@@ -102,9 +104,10 @@ def _q_learning_er(env: gym.Env, config: dict[str, Any], units: list[Any],
                    hp: dict[str, Any]) -> list[tuple[Any, NDArray, NDArray]]:
     """Linear Q-learning/ER (thesis §5.1.6) on each unit's random episodes, all units at once.
 
-    The samples are those LSPI collects for the same unit (same vector env, same seed); with
-    ``symmetry`` each set is augmented with its mirror image, as :class:`~sb3_adelta.buffers.MirroredReplayBuffer`
-    augments SB3's buffer.
+    The samples are those LSPI collects for the same unit (same vector env, same seed). Q starts
+    from zero, as LSPI does. With ``symmetry`` each set is augmented with its mirror image and every
+    minibatch pairs its transitions with their images, as :class:`~sb3_adelta.buffers.MirroredReplayBuffer`
+    samples for SB3's DQN: the learned Q is then exactly mirror-symmetric.
     """
     from .basis import make_basis
     from .qlearning import linear_q_learning
@@ -122,10 +125,13 @@ def _q_learning_er(env: gym.Env, config: dict[str, Any], units: list[Any],
         samples.append(t if mirror is None else t.augmented(mirror))
     collect.close()
     basis = make_basis(None, env)
+    n_actions, k = int(env.action_space.n), basis.n_features
     weights, bias = linear_q_learning(
-        samples, basis, int(env.action_space.n), gamma=float(hp["gamma"]), learning_rate=float(hp["learning_rate"]),
+        samples, basis, n_actions, gamma=float(hp["gamma"]), learning_rate=float(hp["learning_rate"]),
         batch_size=int(hp["batch_size"]), n_updates=int(hp["n_updates"]),
         target_update_interval=int(hp["target_update_interval"]), seeds=[u.seed for u in units],
+        initial_weights=np.zeros((len(units), n_actions, k)), initial_bias=np.zeros((len(units), n_actions)),
+        mirror_pairs=mirror is not None,
     )
     return [(basis, w, b) for w, b in zip(weights, bias, strict=True)]
 

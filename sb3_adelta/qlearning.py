@@ -50,6 +50,7 @@ def linear_q_learning(
     seeds: Sequence[int] | None = None,
     initial_weights: ArrayLike | None = None,
     initial_bias: ArrayLike | None = None,
+    mirror_pairs: bool = False,
     batch_indices: Callable[[int, int], ArrayLike] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Train one linear Q-function per sample set with Q-learning/ER; all P of them at once.
@@ -76,6 +77,11 @@ def linear_q_learning(
         None: fresh entropy.
     :param initial_weights: W at the start, (P, A, k); default torch ``nn.Linear``'s U(−1/√k, 1/√k).
     :param initial_bias: b at the start, (P, A); default U(−1/√k, 1/√k).
+    :param mirror_pairs: every sample set is transitions followed by their mirror images in the same
+        order (:meth:`~sb3_adelta.transitions.Transitions.augmented`); each minibatch then draws B/2
+        of the transitions and takes their images too, as
+        :class:`~sb3_adelta.buffers.MirroredReplayBuffer` samples. Every gradient step is then
+        mirror-symmetric, so a symmetric start (zero weights) stays exactly symmetric: no lean.
     :param batch_indices: instead of the seeded draws, ``batch_indices(first_step, n_steps)`` returns
         the minibatches of those steps, (P, n_steps, B) indices into each sample set (called in
         step order, once per piece as above).
@@ -85,6 +91,9 @@ def linear_q_learning(
     batch_size = require_int("batch_size", batch_size)
     n_updates = require_int("n_updates", n_updates)
     interval = require_int("target_update_interval", target_update_interval)
+    if mirror_pairs and batch_size % 2:
+        raise ValueError(f"batch_size must be even with mirror_pairs (pairs of a transition and its image), "
+                         f"got {batch_size}")
     if not (is_real(gamma) and 0.0 <= gamma <= 1.0):
         raise ValueError(f"gamma must be a number in [0, 1], got {gamma!r}")
     if not (is_real(learning_rate) and math.isfinite(learning_rate) and learning_rate > 0):
@@ -119,6 +128,9 @@ def linear_q_learning(
 
     # the fixed basis: φ(s), φ(s') of every sample once, then only gathered
     feats, actions, rewards, discounts, offsets, sizes = _stack(samples, basis, n_actions, float(gamma))
+    if mirror_pairs and np.any(sizes % 2):
+        raise ValueError("with mirror_pairs every sample set must hold transitions and their images "
+                         "(Transitions.augmented), so an even number of samples")
     rngs = [np.random.default_rng(s) for s in batch_streams]
 
     action_ids = np.arange(n_actions)
@@ -126,7 +138,11 @@ def linear_q_learning(
     lr, one_m_b1, one_m_b2 = float(learning_rate), np.float32(1 - _BETA1), np.float32(1 - _BETA2)
     step = 0
     for start, steps, copy_after in _schedule(n_updates, interval):
-        if batch_indices is None:
+        if batch_indices is None and mirror_pairs:  # B/2 transitions, then the same ones' images
+            half = np.stack([rng.integers(0, n // 2, size=(steps, batch_size // 2))
+                             for rng, n in zip(rngs, sizes, strict=True)])
+            local = np.concatenate([half, half + (sizes // 2)[:, None, None]], axis=2)
+        elif batch_indices is None:
             local = np.stack([rng.integers(0, n, size=(steps, batch_size)) for rng, n in zip(rngs, sizes, strict=True)])
         else:
             local = _batch(batch_indices(start, steps), (P, steps, batch_size), sizes)

@@ -89,6 +89,84 @@ def test_matches_sb3_dqn_step_for_step(pendulum_samples, one_torch_thread, n_upd
     np.testing.assert_allclose(b[0], b_sb3, rtol=1e-5, atol=2e-6)
 
 
+def test_mirror_pairs_match_sb3_dqn_with_the_mirrored_buffer(pendulum_samples, one_torch_thread):
+    # SB3 end to end: DQN + MirroredReplayBuffer (filled by its own add, sampled by its own sample) +
+    # LinearDQNPolicy(zero_init=True), against the engine on the augmented set with mirror_pairs
+    from stable_baselines3 import DQN
+    from stable_baselines3.common.logger import configure
+
+    from sb3_adelta.buffers import MirroredReplayBuffer
+    from sb3_adelta.dqn_linear import LinearDQNPolicy
+    from sb3_adelta.symmetry import mirror_of
+
+    samples, n_updates, interval, lr = pendulum_samples[0], 300, 100, 1e-2
+    n = len(samples)
+    model = DQN(LinearDQNPolicy, gym.make(ENV_ID), learning_rate=lr, buffer_size=2 * n, batch_size=32, gamma=GAMMA,
+                learning_starts=0, device="cpu", seed=0, policy_kwargs={"zero_init": True},
+                replay_buffer_class=MirroredReplayBuffer, replay_buffer_kwargs={"mirror": ENV_ID})
+    buffer = model.replay_buffer
+    for i in range(n):
+        buffer.add(samples.obs[i : i + 1], samples.next_obs[i : i + 1], samples.actions[i : i + 1],
+                   samples.rewards[i : i + 1], samples.terminated[i : i + 1], [{}])
+    assert buffer.full and buffer.pos == 0
+    layer = model.q_net.q_net[0]
+    assert not layer.weight.detach().numpy().any() and not model.q_net_target.q_net[0].weight.detach().numpy().any()
+    model.set_logger(configure(None, [""]))
+    np.random.seed(123)  # noqa: NPY002  (the buffer draws pairs with numpy's global generator, as SB3's)
+    for _ in range(n_updates // interval):
+        model.train(gradient_steps=interval, batch_size=32)
+        model.q_net_target.load_state_dict(model.q_net.state_dict())
+    w_sb3, b_sb3 = layer.weight.detach().double().numpy(), layer.bias.detach().double().numpy()
+
+    np.random.seed(123)  # noqa: NPY002
+
+    def same_pairs(first, steps):  # the buffer's draws, in its order: pairs, then env columns
+        rows = []
+        for _ in range(steps):
+            pairs = np.random.randint(0, n, size=16)  # noqa: NPY002
+            np.random.randint(0, high=1, size=16)  # noqa: NPY002
+            rows.append(np.concatenate([pairs, pairs + n]))  # augmented(): image i sits at n + i
+        return np.stack(rows)[None]
+
+    augmented = samples.augmented(mirror_of(ENV_ID))
+    k = basis_for_env(gym.make(ENV_ID)).n_features
+    w, b = train([augmented], learning_rate=lr, n_updates=n_updates, target_update_interval=interval,
+                 mirror_pairs=True, initial_weights=np.zeros((1, 2, k)), initial_bias=np.zeros((1, 2)),
+                 batch_indices=same_pairs)
+    assert np.abs(w_sb3).max() > 0.5
+    np.testing.assert_allclose(w[0], w_sb3, rtol=1e-5, atol=2e-6)
+    np.testing.assert_allclose(b[0], b_sb3, rtol=1e-5, atol=2e-6)
+
+
+def test_mirror_pairs_from_zero_learn_an_exactly_antisymmetric_q(pendulum_samples):
+    from sb3_adelta.symmetry import mirror_of
+
+    m = mirror_of(ENV_ID)
+    augmented = [t.augmented(m) for t in pendulum_samples[:2]]
+    basis = basis_for_env(gym.make(ENV_ID))
+    zeros = dict(initial_weights=np.zeros((2, 2, basis.n_features)), initial_bias=np.zeros((2, 2)))
+    states = np.random.default_rng(0).uniform([-0.5, -2, -50], [0.5, 2, 50], size=(500, 3))
+
+    def asymmetry(w, b):  # Q(m(s), m(a)) − Q(s, a)
+        q = basis.features(states) @ w.T + b
+        q_image = basis.features(m.observations(states)) @ w.T + b
+        return np.abs(q_image[:, ::-1] - q).max()
+
+    w, b = train(augmented, seeds=[0, 1], mirror_pairs=True, n_updates=1000, **zeros)
+    assert max(asymmetry(w[p], b[p]) for p in range(2)) < 1e-5 * np.abs(w).max()
+    w_u, b_u = train(augmented, seeds=[0, 1], n_updates=1000, **zeros)  # the same samples, drawn unpaired
+    assert min(asymmetry(w_u[p], b_u[p]) for p in range(2)) > 1e-3
+    with pytest.raises(ValueError, match="batch_size must be even"):
+        train(augmented, mirror_pairs=True, batch_size=31)
+    with pytest.raises(ValueError, match="even number of samples"):
+        train([_odd(pendulum_samples[0])], mirror_pairs=True)
+
+
+def _odd(t):
+    keep = np.arange(len(t) - (1 - len(t) % 2))
+    return Transitions(t.obs[keep], t.actions[keep], t.rewards[keep], t.next_obs[keep], t.terminated[keep])
+
+
 # ------------------------------------------------------------------ seeds and batching
 def test_a_policy_learns_the_same_alone_or_batched(pendulum_samples):
     # n_updates not a multiple of the interval, pieces shorter than a block: every schedule path

@@ -294,7 +294,8 @@ def test_symmetry_is_saved_in_the_model_file_and_validated(tmp_path):
 
 def test_mirrored_replay_buffer_stores_each_transition_and_its_image():
     model = DQN(LinearDQNPolicy, "AdaptiveDeltaPendulum-v0", replay_buffer_class=MirroredReplayBuffer,
-                replay_buffer_kwargs={"mirror": "AdaptiveDeltaPendulum-v0"}, learning_starts=50, seed=0)
+                replay_buffer_kwargs={"mirror": "AdaptiveDeltaPendulum-v0"}, learning_starts=50, seed=0,
+                policy_kwargs={"zero_init": True})
     model.learn(200)
     b = model.replay_buffer
     assert b.pos == 400
@@ -303,7 +304,16 @@ def test_mirrored_replay_buffer_stores_each_transition_and_its_image():
     np.testing.assert_array_equal(b.actions[1:400:2], 1 - b.actions[0:400:2])
     np.testing.assert_array_equal(b.rewards[1:400:2], b.rewards[0:400:2])
     np.testing.assert_array_equal(b.dones[1:400:2], b.dones[0:400:2])
+    batch = b.sample(64)  # 32 transitions, then their images in the same order
+    np.testing.assert_array_equal(batch.observations[32:].numpy(), -batch.observations[:32].numpy())
+    np.testing.assert_array_equal(batch.actions[32:].numpy(), 1 - batch.actions[:32].numpy())
+    np.testing.assert_array_equal(batch.rewards[32:].numpy(), batch.rewards[:32].numpy())
+    assert len(np.unique(batch.observations[:32].numpy(), axis=0)) > 20  # drawn across the buffer
+    with pytest.raises(ValueError, match="batch_size must be even"):
+        b.sample(33)
     space, actions = model.observation_space, model.action_space
+    with pytest.raises(ValueError, match="even number of slots"):
+        MirroredReplayBuffer(11, space, actions, mirror="AdaptiveDeltaPendulum-v0")
     with pytest.raises(ValueError, match="needs replay_buffer_kwargs"):
         MirroredReplayBuffer(10, space, actions)
     with pytest.raises(ValueError, match="optimize_memory_usage"):
