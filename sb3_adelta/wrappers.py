@@ -201,8 +201,11 @@ def _concatenate(maps: Sequence[AffineMap]) -> AffineMap:
                      np.concatenate([m.offset for m in maps]))
 
 
-def _table_mirror(table: NDArray, base: Mirror) -> NDArray[np.int64]:
-    """The permutation of a k-action table under the base env's action map (the table must be closed)."""
+def _table_mirror(base_env: Any, obs_map: AffineMap | None, table: NDArray, observation_space: gym.Space,
+                  action_space: gym.Space) -> Mirror:
+    """A k-action env's mirror: the base env's observation map, and the permutation of the table under
+    the base env's action map (the table must be closed under it)."""
+    base = _base_mirror(base_env, obs_map)
     if base.action_map is None:
         raise ValueError(f"the base env's mirror must map its Box action, got {base}")
     flat = table.reshape(len(table), -1).astype(np.float64)
@@ -212,7 +215,7 @@ def _table_mirror(table: NDArray, base: Mirror) -> NDArray[np.int64]:
         missing = [flat[i].tolist() for i in np.flatnonzero(match.sum(axis=1) != 1)]
         raise ValueError(f"the action table is not closed under the mirror: the mirror images of {missing} are "
                          "not (uniquely) in the table")
-    return np.argmax(match, axis=1)
+    return Mirror(base.observation, action_permutation=np.argmax(match, axis=1)).check(observation_space, action_space)
 
 
 class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -408,10 +411,8 @@ class DiscreteActionSetWrapper(gym.ActionWrapper, gym.utils.RecordConstructorArg
     @property
     def mirror(self) -> Mirror:
         """The mirror of this env: the base env's observation map and the table's action permutation."""
-        base = _base_mirror(self.env, self._mirror_observation)
-        return Mirror(base.observation, action_permutation=_table_mirror(self.table, base)).check(
-            self.observation_space, self.action_space
-        )
+        return _table_mirror(self.env, self._mirror_observation, self.table, self.observation_space,
+                             self.action_space)
 
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict]:
         applied = self.table[_table_index(action, len(self.table), 1)[0]].copy()  # not a view of the table
@@ -436,10 +437,8 @@ class DiscreteActionSetVectorWrapper(VectorWrapper):
     @property
     def mirror(self) -> Mirror:
         """The mirror of each sub-env, as :attr:`DiscreteActionSetWrapper.mirror`."""
-        base = _base_mirror(self.env, self._mirror_observation)
-        return Mirror(base.observation, action_permutation=_table_mirror(self.table, base)).check(
-            self.single_observation_space, self.single_action_space
-        )
+        return _table_mirror(self.env, self._mirror_observation, self.table, self.single_observation_space,
+                             self.single_action_space)
 
     def step(self, actions: Any) -> tuple[NDArray, NDArray, NDArray, NDArray, dict]:
         applied = self.table[_table_index(actions, len(self.table), self.num_envs)]
