@@ -20,11 +20,12 @@ import gymnasium as gym
 
 import sb3_adelta  # noqa: F401  (registers the ids)
 from sb3_adelta.basis import basis_for_env
+from sb3_adelta.experiments import QER_DEFAULTS
 from sb3_adelta.qlearning import linear_q_learning
 from sb3_adelta.transitions import collect_random
 
 ENV_ID = "AdaptiveDeltaPendulum-v0"
-HP = {"gamma": 0.95, "learning_rate": 0.001, "batch_size": 32, "target_update_interval": 250}  # QER_DEFAULTS
+HP = {k: QER_DEFAULTS[k] for k in ("gamma", "learning_rate", "batch_size", "target_update_interval")}
 
 
 def sb3_step_seconds(samples, steps: int, repeats: int) -> float:
