@@ -111,12 +111,12 @@ def _q_learning_er(env: gym.Env, config: dict[str, Any], units: list[Any],
     """
     from .basis import make_basis
     from .qlearning import linear_q_learning
-    from .symmetry import Mirror, mirror_of
+    from .symmetry import requested_mirror
     from .transitions import collect_random
 
-    symmetry = hp.get("symmetry")
-    mirror = None if symmetry in (None, False) else mirror_of(env) if symmetry in (True, "mirror") else (
-        Mirror.from_config(symmetry).check(env.observation_space, env.action_space))
+    mirror = requested_mirror(hp.get("symmetry"), env)
+    if mirror is not None:
+        mirror.check(env.observation_space, env.action_space)
     collect = gym.make_vec(config["env_id"], num_envs=64, vectorization_mode="vector_entry_point",
                            **config["env_kwargs"])
     samples = []

@@ -31,7 +31,7 @@ from sb3_adelta.envs._validate import require_int
 
 from .basis import Basis, basis_from_config, make_basis
 from .batch import IterationLog, Prepared, prepare
-from .symmetry import Mirror, mirror_of
+from .symmetry import Mirror, requested_mirror
 from .transitions import Transitions, collect_random
 
 FORMAT = "sb3-adelta-model"
@@ -139,9 +139,6 @@ class LinearQAlgorithm(BaseAlgorithm):
         require_int("collection_envs", collection_envs)
         if collection_options is not None and not isinstance(collection_options, dict):
             raise ValueError(f"collection_options must be a dict or None, got {collection_options!r}")
-        if not (symmetry in (None, False, True, "mirror") or isinstance(symmetry, (dict, Mirror))):
-            raise ValueError(f"symmetry must be None, False, True, 'mirror', a Mirror or a mirror config dict, "
-                             f"got {symmetry!r}")
         if isinstance(env, str):
             env = gym.make(env)
         action_space = getattr(env, "action_space", None)
@@ -187,22 +184,12 @@ class LinearQAlgorithm(BaseAlgorithm):
                 f"basis expects observations of size {basis.obs_dim}, the env gives {self.observation_space.shape[0]}"
             )
         self._basis = basis
-        self.mirror = self._resolve_mirror(self._symmetry_arg)
+        self.mirror = requested_mirror(self._symmetry_arg, self.env)
+        if self.mirror is not None:
+            self.mirror.check(self.observation_space, self.action_space)
         self.symmetry = None if self.mirror is None else self.mirror.config()  # what is saved
         self.policy = LinearQPolicy(basis, int(self.action_space.n))  # type: ignore[assignment]
         self.set_random_seed(self.seed)
-
-    def _resolve_mirror(self, symmetry: Any) -> Mirror | None:
-        if symmetry is None or symmetry is False:
-            return None
-        if symmetry is True or symmetry == "mirror":
-            if self.env is None:
-                raise ValueError("symmetry='mirror' uses the mirror the env declares; without an env pass a "
-                                 "sb3_adelta.symmetry.Mirror or its config dict")
-            mirror = mirror_of(self.env)
-        else:
-            mirror = Mirror.from_config(symmetry)
-        return mirror.check(self.observation_space, self.action_space)
 
     def _basis_env(self) -> Any:
         """Something with ``spec`` and ``observation_space`` to choose the basis from."""

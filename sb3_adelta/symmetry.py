@@ -33,7 +33,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["AffineMap", "Mirror", "mirror_of", "reflection"]
+__all__ = ["AffineMap", "Mirror", "mirror_of", "reflection", "requested_mirror"]
 
 
 def _vector(name: str, values: Any, size: int | None = None) -> NDArray[np.float64]:
@@ -270,6 +270,22 @@ def mirror_of(env: Any) -> Mirror:
                              "env, mirror_observation=...) or pass a sb3_adelta.symmetry.Mirror")
         observation_space, action_space = _spaces(node)
         return Mirror.from_config(declared).check(observation_space, action_space)
+
+
+def requested_mirror(symmetry: Any, env: Any = None) -> Mirror | None:
+    """What a learner's ``symmetry=`` asks for: None or False, none; True or ``"mirror"``, the mirror
+    ``env`` declares (:func:`mirror_of`); a :class:`Mirror` or its config dict, that mirror."""
+    if symmetry is None or symmetry is False:
+        return None
+    if symmetry is True or (isinstance(symmetry, str) and symmetry == "mirror"):
+        if env is None:
+            raise ValueError("symmetry='mirror' uses the mirror the env declares; without an env pass a "
+                             "sb3_adelta.symmetry.Mirror or its config dict")
+        return mirror_of(env)
+    if isinstance(symmetry, (dict, Mirror)):
+        return Mirror.from_config(symmetry)
+    raise ValueError(f"symmetry must be None, False, True, 'mirror', a Mirror or a mirror config dict, "
+                     f"got {symmetry!r}")
 
 
 def _spaces(env: Any) -> tuple[gym.Space, gym.Space]:
