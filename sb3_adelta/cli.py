@@ -312,7 +312,8 @@ def build_parser() -> argparse.ArgumentParser:
     repro.add_argument("--backend", choices=BACKENDS, default="process")
     repro.add_argument("--no-progress", action="store_true")
     repro.add_argument("--no-symmetry", action="store_true",
-                       help="fit the samples alone, as the thesis did (default: each sample set with its mirror image)")
+                       help="the thesis's protocol: the samples alone, no ridge, Δ0 = 32 levels (default: each "
+                            "sample set with its mirror image, with the shipped YAML's settings)")
     repro.set_defaults(func=cmd_reproduce)
 
     quick = sub.add_parser("quickstart", help="LSPI on the adaptive-delta pendulum beside the 3-action baseline")

@@ -50,10 +50,31 @@ class Reproduction:
     reference: bool = False  # also test the same policies on the training env (the transfer's yardstick)
 
     def config(self, scale: Scale, symmetry: bool = True, reference: bool = False) -> dict[str, Any]:
-        """The sweep config; ``reference``: tested on the training env instead of ``eval_env_kwargs``."""
-        hyperparams = {**self.hyperparams, "symmetry": "mirror" if symmetry else None}
+        """The sweep config; ``reference``: tested on the training env instead of ``eval_env_kwargs``.
+
+        Without symmetry it is the thesis's protocol: the samples alone, with the settings the shipped
+        YAML tuned for the mirrored fit undone (ridge back to 0, Δ0 back to the registered 32 levels),
+        for those help only with the mirror (measured at ±50 N: median |F| 7.7 N and a 78 mrad lean).
+        """
+        hyperparams, env_kwargs = {**self.hyperparams, "symmetry": "mirror" if symmetry else None}, self.env_kwargs
+        if not symmetry:
+            hyperparams, env_kwargs = _thesis_protocol(self.algo, self.env_id, hyperparams, env_kwargs)
         return sweep_config(self.algo, self.env_id, scale.eval_episodes, scale.horizon, hyperparams,
-                            self.env_kwargs, {} if reference else self.eval_env_kwargs, self.eval_options or None)
+                            env_kwargs, {} if reference else self.eval_env_kwargs, self.eval_options or None)
+
+
+def _thesis_protocol(algo: str, env_id: str, hyperparams: dict[str, Any],
+                     env_kwargs: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Undo what the YAML entry tunes beyond the thesis: a ridge, and a Δ0 other than the registered one."""
+    from .registration import INITIAL_DELTA
+    from .zoo import resolve
+
+    entry = resolve("lspi" if algo == "dqn" else algo, env_id)  # the sweeps' Q-learning/ER takes LSPI's env
+    if algo != "dqn" and entry.get("ridge"):
+        hyperparams = {**hyperparams, "ridge": 0.0}
+    if "initial_delta" in entry["env_kwargs"]:
+        env_kwargs = {**env_kwargs, "initial_delta": INITIAL_DELTA}
+    return hyperparams, env_kwargs
 
 
 @dataclass(frozen=True)
@@ -153,8 +174,9 @@ def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproduct
                      symmetry: bool = True) -> Path:
     """Run (or resume) one named reproduction or study; write figures and ``report.md``; return the report.
 
-    :param symmetry: fit each sample set with its mirror image (False: the thesis's protocol); the
-        results go to ``out/NAME`` or ``out/NAME-nosym`` (``-quick`` appended at quick scale).
+    :param symmetry: fit each sample set with its mirror image (False: the thesis's protocol, see
+        :meth:`Reproduction.config`); the results go to ``out/NAME`` or ``out/NAME-nosym`` (``-quick``
+        appended at quick scale).
     """
     from . import plots
     from .sweep import aggregate, success_distribution

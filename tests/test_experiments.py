@@ -144,9 +144,13 @@ def test_without_symmetry_a_reproduction_keeps_its_own_folder_and_says_so(tmp_pa
     on = (tmp_path / "pendulum-noise-20-quick" / "report.md").read_text()
     off = (tmp_path / "pendulum-noise-20-nosym-quick" / "report.md").read_text()
     assert "its mirror image): on" in on and "its mirror image): off" in off and "--no-symmetry --quick" in off
-    stored = [json.loads((tmp_path / f / "sweep.json").read_text())["config"]["hyperparams"]["symmetry"]
+    stored = [json.loads((tmp_path / f / "sweep.json").read_text())["config"]
               for f in ("pendulum-noise-20-quick", "pendulum-noise-20-nosym-quick")]
-    assert stored == ["mirror", None]
+    assert [c["hyperparams"]["symmetry"] for c in stored] == ["mirror", None]
+    # without the mirror, the thesis's protocol: the YAML's ridge and Δ0 (tuned for the mirror) undone
+    assert stored[0]["hyperparams"]["ridge"] > 0 and stored[1]["hyperparams"]["ridge"] == 0
+    assert stored[0]["env_kwargs"]["initial_delta"] == 16 and stored[1]["env_kwargs"]["initial_delta"] == 32
+    assert stored[1]["env_kwargs"]["max_force"] == 100 and stored[1]["eval_env_kwargs"]["noise"] == 20
     for text in (on, off):  # the distribution over policies, beside the thesis's single number
         assert "| mean \\|F\\| (N), policies that succeeded in every episode |" in text
         assert "| lean: mean angle (mrad), policies that succeeded in every episode |" in text
