@@ -46,8 +46,9 @@ def _episode_means(records: list[dict[str, Any]], name: str) -> np.ndarray:
 
 def policy_spreads(records: list[dict[str, Any]], size: int) -> dict[str, Spread | None]:
     """At one training-set size: the per-policy success rate over all policies, and — over the
-    policies that succeeded in every test episode — mean |action|, the lean (mean signed angle,
-    mrad) and the mean signed action."""
+    policies that succeeded in every test episode — mean |action|, the lean (the mean signed angle
+    over all episodes, mrad: a bias to one side), the mean |lean| of an episode (which also shows a
+    symmetric policy that holds each episode off-centre, to either side) and the mean signed action."""
     recs = [r for r in records if r["size"] == size]
     ok = [r for r in recs if all(r["success"])]
     out: dict[str, Spread | None] = {"success": Spread.of(_episode_means(recs, "success"), lower_is_better=False)}
@@ -56,6 +57,7 @@ def policy_spreads(records: list[dict[str, Any]], size: int) -> dict[str, Spread
     out["mean_abs_action"] = Spread.of(_episode_means(ok, "mean_abs_action"))
     if ok and "mean_angle" in ok[0]:  # results written before the lean was measured lack it
         out["mean_angle"] = Spread.of(1000 * _episode_means(ok, "mean_angle"), key=np.abs)
+        out["episode_lean"] = Spread.of(1000 * np.array([float(np.mean(np.abs(r["mean_angle"]))) for r in ok]))
         out["mean_action"] = Spread.of(_episode_means(ok, "mean_action"), key=np.abs)
     return out
 
@@ -63,7 +65,7 @@ def policy_spreads(records: list[dict[str, Any]], size: int) -> dict[str, Spread
 SPREAD_LABELS = {
     "success": "success rate (all policies)", "crashed": "crash rate (all policies)",
     "mean_abs_action": "mean \\|F\\| (N)", "mean_angle": "lean: mean angle (mrad)",
-    "mean_action": "mean signed F (N)",
+    "episode_lean": "\\|lean\\| of an episode (mrad)", "mean_action": "mean signed F (N)",
 }
 
 
@@ -76,7 +78,7 @@ def _spread_table(spreads: dict[str, Spread | None], balancing: int, total: int,
         if bicycle:
             label = label.replace("\\|F\\| (N)", "\\|action\\|").replace("signed F (N)", "signed action").replace(
                 "angle", "lean ω")
-        if name in ("mean_abs_action", "mean_angle", "mean_action"):
+        if name in ("mean_abs_action", "mean_angle", "episode_lean", "mean_action"):
             label += ", policies that succeeded in every episode"
         lines.append(f"| {label} | {s.n} | {s.mean:.4g} | {s.median:.4g} | {s.q1:.4g} – {s.q3:.4g} | {s.best:.4g} | "
                      f"{s.worst:.4g} |")
@@ -125,7 +127,7 @@ def _per_size_table(records: list[dict[str, Any]], agg: dict[int, dict[str, floa
     metrics = [m for m in plots.METRIC_LABELS if m != "mean_abs_action" and any(m in row for row in agg.values())]
     header = ["episodes", "units", *metrics, "succeeded every episode"]
     if not bicycle:
-        header += ["median \\|F\\| of those (N)", "median \\|lean\\| of those (mrad)"]
+        header += ["median \\|F\\| of those (N)", "median \\|lean\\| of an episode of those (mrad)"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for size in sorted(agg):
         row = agg[size]
@@ -136,9 +138,8 @@ def _per_size_table(records: list[dict[str, Any]], agg: dict[int, dict[str, floa
         ok = spreads["mean_abs_action"]
         cells.append(str(ok.n if ok else 0))
         if not bicycle:
-            lean = spreads.get("mean_angle")
-            cells += [f"{ok.median:.4g}" if ok else "n/a",
-                      f"{float(np.median(np.abs(_lean_values(records, size)))):.3g}" if lean else "n/a"]
+            lean = spreads.get("episode_lean")
+            cells += [f"{ok.median:.4g}" if ok else "n/a", f"{lean.median:.3g}" if lean else "n/a"]
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "Means over sample sets with 95 % confidence half-widths (Student t); the last columns are over "
               "the policies that succeeded in every test episode.", ""]
@@ -154,11 +155,6 @@ def force_curve(records: list[dict[str, Any]], label: str = "median") -> Any:
     spreads = [(s, sp) for s, sp in spreads if sp is not None]
     return Curve(label, np.array([s for s, _ in spreads], dtype=np.float64),
                  *(np.array([getattr(sp, a) for _, sp in spreads]) for a in ("median", "q1", "q3")))
-
-
-def _lean_values(records: list[dict[str, Any]], size: int) -> np.ndarray:
-    ok = [r for r in records if r["size"] == size and all(r["success"])]
-    return 1000 * _episode_means(ok, "mean_angle")
 
 
 def write_report(rep: Any, scale: Any, quick: bool, symmetry: bool, records: list[dict[str, Any]],

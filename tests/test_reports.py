@@ -31,6 +31,11 @@ def test_policy_spreads_count_only_policies_that_always_succeed_for_force_and_le
     assert s["mean_abs_action"].n == 2 and s["mean_abs_action"].median == 3.0 and s["mean_abs_action"].best == 2.0
     assert s["mean_angle"].best == pytest.approx(1.0) and s["mean_angle"].worst == pytest.approx(-3.0)  # mrad
     assert s["mean_action"].mean == pytest.approx(-0.25)
+    assert s["episode_lean"].median == pytest.approx(2.0)  # mean over episodes of |angle|, mrad
+    symmetric = _record(100, [True, True], 2.0, 0.0, 0.0)
+    symmetric["mean_angle"] = [0.004, -0.004]  # each episode held 4 mrad off-centre, to either side
+    both = policy_spreads([symmetric], 100)
+    assert both["mean_angle"].median == 0.0 and both["episode_lean"].median == pytest.approx(4.0)
     curve = force_curve(records)
     np.testing.assert_array_equal(curve.sizes, [100, 200])
     np.testing.assert_array_equal(curve.value, [3.0, 1.0])
