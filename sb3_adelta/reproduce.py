@@ -201,9 +201,9 @@ def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproduct
     title = f"{rep.title}{'' if symmetry else ', no symmetry'}"
     figures = [plots.plot_sweep(agg, m, folder / f"{m}.png", title, horizon=horizon) for m in metrics]
     if not bicycle:
-        figures.append(plots.plot_curves([force_curve(records)], folder / "mean_abs_action.png", title,
-                                         "mean |F| (N) of the policies that succeeded in every episode",
-                                         band="quartiles over policies"))
+        figures.append(plots.plot_curves([force_curve(records)], folder / "mean_abs_action.png",
+                                         f"{title}: median over the policies that succeeded in every episode",
+                                         "mean |F| (N)", band="quartiles over policies"))
     near = 6000 if bicycle else 250  # the sizes of the thesis's Figs 5.42–5.44 and 5.57
     size = min(agg, key=lambda s: abs(s - near))
     counts, edges = success_distribution(records, size)
