@@ -161,7 +161,7 @@ def write_report(rep: Any, scale: Any, quick: bool, symmetry: bool, records: lis
                  agg: dict[int, dict[str, float]], ours: dict[str, tuple[str, str]], figures: list[Path],
                  elapsed: float, reference: list[dict[str, Any]] | None) -> str:
     """The text of a reproduction's ``report.md`` (``rep``: a :class:`~sb3_adelta.reproduce.Reproduction`)."""
-    bicycle = "Bicycle" in rep.env_id
+    bicycle = rep.bicycle
     horizon = scale.horizon or (72000 if bicycle else 15000)
     flags = ("" if symmetry else " --no-symmetry") + (" --quick" if quick else "")
     tested = ", tested with " + str(rep.eval_env_kwargs) if rep.eval_env_kwargs else ""

@@ -49,6 +49,14 @@ class Reproduction:
     thesis: dict[str, Any] = field(default_factory=dict)  # metric → the thesis's number (and where)
     reference: bool = False  # also test the same policies on the training env (the transfer's yardstick)
 
+    @property
+    def bicycle(self) -> bool:
+        """A bicycle experiment (success is reaching the goal; 72000-step episodes)."""
+        from .envs.bicycle import BicycleVectorEnv
+
+        return isinstance(gym.make_vec(self.env_id, num_envs=1, vectorization_mode="vector_entry_point").unwrapped,
+                          BicycleVectorEnv)
+
     def config(self, scale: Scale, symmetry: bool = True, reference: bool = False) -> dict[str, Any]:
         """The sweep config; ``reference``: tested on the training env instead of ``eval_env_kwargs``.
 
@@ -194,7 +202,7 @@ def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproduct
                  if rep.reference else None)
     elapsed = time.perf_counter() - started
     agg = aggregate(records)
-    bicycle = "Bicycle" in rep.env_id
+    bicycle = rep.bicycle
     horizon = scale.horizon or (72000 if bicycle else 15000)
     metrics = (["success", "crashed", "balancing_steps", "steps_to_goal", "closest_distance", "discounted_return"]
                if bicycle else ["success", "balancing_steps"])
