@@ -185,19 +185,20 @@ class PolynomialBasis(Basis):
         return cls(sorted(terms, key=lambda t: (sum(t), [-v for v in t])), scales)
 
     def _variables(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The quantities the monomials are built of, ``(n, exponents.shape[1])``."""
-        return x / np.array(self.scales)
+        """The quantities the monomials are built of, variable-major: ``(exponents.shape[1], n)``."""
+        return x.T / np.array(self.scales)[:, None]
 
     def features(self, obs: ArrayLike) -> NDArray[np.float64]:
-        z = self._variables(self._check(obs))
-        table = np.empty((len(z), len(self._pairs) + 1))
-        table[:, 0] = 1.0
+        # built term-major, (terms, n): each gather then copies whole contiguous rows
+        z = np.ascontiguousarray(self._variables(self._check(obs)))
+        table = np.empty((len(self._pairs) + 1, z.shape[1]))
+        table[0] = 1.0
         for i, (j, p) in enumerate(self._pairs):  # per variable power used, vectorised over samples
-            table[:, i + 1] = z[:, j] if p == 1 else z[:, j] ** p
-        out = table[:, self._factors[:, 0]]
+            table[i + 1] = z[j] if p == 1 else z[j] ** p
+        out = table[self._factors[:, 0]]
         for f in range(1, self._factors.shape[1]):  # per factor slot (≤ 3 for the bicycle)
-            out *= table[:, self._factors[:, f]]
-        return out
+            out *= table[self._factors[:, f]]
+        return np.ascontiguousarray(out.T)
 
     def config(self) -> dict[str, Any]:
         return {"type": "polynomial", "exponents": self.exponents.tolist(), "scales": self.scales}
@@ -212,6 +213,14 @@ _BICYCLE_TERMS_29 = (
 )
 # LSPI's 20-term riding set (Lagoudakis & Parr 2003): the 29 without the τ and v terms.
 _BICYCLE_TERMS_20 = tuple(t for t in _BICYCLE_TERMS_29 if not {"tau", "v"} & {f.split("^")[0] for f in t.split("*")})
+
+
+# Each variable divided by about the spread it has in the thesis's samples (random 15-step episodes
+# from LSPI's start spread, thesis §5.2): raw, the 29 terms span six orders of magnitude (v·ω·ω̇ ~ 1e-6,
+# ψ² ~ 3) and LSTDQ's matrix has a condition number of ~5e13 at 15000 episodes; scaled, ~4e3. A
+# change of scale leaves the fitted Q and its greedy policy as they are wherever the system is
+# solvable; it only stops the solve from becoming a least-squares fallback.
+BICYCLE_SCALES = (0.05, 0.5, 0.005, 0.05, 1.0, 1.0, 1.0, 0.01)  # θ, θ̇, ω, ω̇, ψ, ψ̄, τ, v
 
 
 def _term_exponents(term: str) -> list[int]:
@@ -229,25 +238,33 @@ class BicycleBasis(PolynomialBasis):
 
     :param terms: ``"thesis"`` (29 terms; obs of 8: θ, θ̇, ω, ω̇, ω̈, ψ, τ, v) or ``"lspi"``
         (LSPI's 20 riding terms; obs of 6). ω̈ is ignored, as in the thesis.
+    :param scaled: divide the variables by :data:`BICYCLE_SCALES` (their spread in the thesis's
+        samples) before forming the terms, which keeps LSTDQ's system well conditioned; False gives
+        the raw terms (models saved before scaling existed load that way).
     """
 
-    def __init__(self, terms: str = "thesis") -> None:
+    def __init__(self, terms: str = "thesis", scaled: bool = True) -> None:
         if terms not in ("thesis", "lspi"):
             raise ValueError(f"terms must be 'thesis' (29) or 'lspi' (20), got {terms!r}")
+        if not isinstance(scaled, (bool, np.bool_)):
+            raise ValueError(f"scaled must be a bool, got {scaled!r}")
         names = _BICYCLE_TERMS_29 if terms == "thesis" else _BICYCLE_TERMS_20
-        super().__init__([_term_exponents(t) for t in names])
-        self.terms, self.term_names = terms, names
+        super().__init__([_term_exponents(t) for t in names], BICYCLE_SCALES if scaled else None)
+        self.terms, self.term_names, self.scaled = terms, names, bool(scaled)
         self.obs_dim = 8 if terms == "thesis" else 6
 
     def _variables(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        psi = x[:, 5]
-        psib = np.where(psi > 0, math.pi - psi, np.where(psi < 0, -math.pi - psi, 0.0))
-        zero = np.zeros(len(x))
-        tau, v = (x[:, 6], x[:, 7]) if self.obs_dim == 8 else (zero, zero)
-        return np.stack([x[:, 0], x[:, 1], x[:, 2], x[:, 3], psi, psib, tau, v], axis=1)
+        xt = x.T
+        z = np.zeros((len(_BICYCLE_VARIABLES), len(x)))
+        z[:4], z[4] = xt[:4], xt[5]  # θ, θ̇, ω, ω̇ and ψ (ω̈ is not used)
+        z[5] = np.where(z[4] > 0, math.pi - z[4], np.where(z[4] < 0, -math.pi - z[4], 0.0))  # ψ̄
+        if self.obs_dim == 8:
+            z[6:] = xt[6:]  # τ, v (zero in LSPI's 6 observations)
+        z /= np.array(self.scales)[:, None]
+        return z
 
     def config(self) -> dict[str, Any]:
-        return {"type": "bicycle", "terms": self.terms}
+        return {"type": "bicycle", "terms": self.terms, "scaled": self.scaled}
 
 
 def pendulum_basis(with_force: bool, max_force: float = 50.0) -> RBFBasis:
@@ -369,7 +386,7 @@ def basis_from_config(config: dict[str, Any]) -> Basis:
         if kind == "polynomial":
             return PolynomialBasis(**args)
         if kind == "bicycle":
-            return BicycleBasis(**args)
+            return BicycleBasis(**{"scaled": False, **args})  # files from before scaling hold raw terms
     except TypeError as err:
         raise ValueError(f"malformed basis config {config!r}: {err}") from err
     raise ValueError(f"basis config type must be 'rbf', 'polynomial' or 'bicycle', got {kind!r}")

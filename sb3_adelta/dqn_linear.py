@@ -67,7 +67,7 @@ class BasisFeatures(BaseFeaturesExtractor):
         psib = th.where(psi > 0, math.pi - psi, th.where(psi < 0, -math.pi - psi, th.zeros_like(psi)))
         zero = th.zeros_like(psi)
         tau, v = (x[:, 6], x[:, 7]) if self.basis.obs_dim == 8 else (zero, zero)
-        return th.stack([x[:, 0], x[:, 1], x[:, 2], x[:, 3], psi, psib, tau, v], dim=1)
+        return th.stack([x[:, 0], x[:, 1], x[:, 2], x[:, 3], psi, psib, tau, v], dim=1) / self.scales
 
 
 class LinearDQNPolicy(DQNPolicy):

@@ -18,6 +18,7 @@ from stable_baselines3 import DQN
 import sb3_adelta  # noqa: F401  (registers the ids)
 from sb3_adelta import AdaptiveDeltaWrapper
 from sb3_adelta.basis import (
+    BICYCLE_SCALES,
     BicycleBasis,
     PolynomialBasis,
     RBFBasis,
@@ -133,7 +134,7 @@ def test_rbf_dims_obs_dim_and_no_constant():
 
 # ------------------------------------------------------------------ bicycle (thesis §5.2)
 def test_bicycle_thesis_basis_is_the_29_terms_in_order():
-    b = BicycleBasis("thesis")
+    b = BicycleBasis("thesis", scaled=False)
     obs = bicycle_obs(40, 8)
     expected = np.array([hand_bicycle_29(o) for o in obs])
     assert b.n_features == 29 and b.obs_dim == 8 and expected.shape == (40, 29)
@@ -141,7 +142,7 @@ def test_bicycle_thesis_basis_is_the_29_terms_in_order():
 
 
 def test_bicycle_lspi_basis_is_the_20_terms_without_tau_and_v():
-    b = BicycleBasis("lspi")
+    b = BicycleBasis("lspi", scaled=False)
     obs = bicycle_obs(40, 6)
     expected = np.array([hand_bicycle_20(o) for o in obs])
     assert b.n_features == 20 and b.obs_dim == 6
@@ -159,8 +160,19 @@ def test_bicycle_ignores_omega_ddot(terms, dim):
     np.testing.assert_array_equal(b.features(obs), b.features(other))
 
 
+@pytest.mark.parametrize("terms,dim", [("thesis", 8), ("lspi", 6)])
+def test_scaled_bicycle_terms_are_the_raw_terms_times_a_constant_each(terms, dim):
+    # each monomial of the scaled variables is the raw monomial over the product of its scales, so
+    # a fitted Q (and its greedy policy) is the same up to the solve's conditioning
+    raw, scaled = BicycleBasis(terms, scaled=False), BicycleBasis(terms)
+    factor = np.prod(np.array(BICYCLE_SCALES, dtype=np.float64) ** -raw.exponents, axis=1)
+    obs = bicycle_obs(40, dim)
+    np.testing.assert_allclose(scaled.features(obs), raw.features(obs) * factor, rtol=1e-12, atol=0)
+    assert scaled.config()["scaled"] and not raw.config()["scaled"]
+
+
 def test_bicycle_psi_bar_branches():
-    b = BicycleBasis("thesis")
+    b = BicycleBasis("thesis", scaled=False)
     obs = np.zeros((2, 8))
     obs[:, 0] = 0.5  # θ, so that ψ̄θ is visible
     obs[:, 5] = [1.0, -1.0]
@@ -305,8 +317,10 @@ def test_basis_for_env_picks_the_thesis_basis(env_id, n, kind):
 def test_basis_for_env_thesis_configs():
     assert basis_for_env(gym.make("DiscretePendulum-v0")).config() == pendulum_basis(False).config()
     assert basis_for_env(gym.make("AdaptiveDeltaPendulum-v0")).config() == pendulum_basis(True, 50.0).config()
-    assert basis_for_env(gym.make("AdaptiveDeltaBicycle-v0")).config() == {"type": "bicycle", "terms": "thesis"}
-    assert basis_for_env(gym.make("DiscreteBicycle-v0")).config() == {"type": "bicycle", "terms": "lspi"}
+    assert basis_for_env(gym.make("AdaptiveDeltaBicycle-v0")).config() == {"type": "bicycle", "terms": "thesis",
+                                                                             "scaled": True}
+    assert basis_for_env(gym.make("DiscreteBicycle-v0")).config() == {"type": "bicycle", "terms": "lspi",
+                                                                        "scaled": True}
 
 
 def test_basis_for_env_force_scale_follows_max_force():
@@ -329,6 +343,7 @@ ALL_BASES = {
     "pendulum_3d_100": pendulum_basis(True, 100.0),
     "bicycle": BicycleBasis("thesis"),
     "bicycle_lspi": BicycleBasis("lspi"),
+    "bicycle_raw": BicycleBasis("thesis", scaled=False),
     "rbf_custom": RBFBasis([[0.0, 1.0], [2.0, 3.0, 4.0]], scales=[2.0, 0.5], sigma2=0.3, dims=[2, 0], obs_dim=3,
                            constant=False),
     "polynomial": PolynomialBasis([(0, 0, 0), (2, 1, 0), (0, 0, 3)], scales=[1.5, 2.0, 0.25]),
@@ -363,6 +378,7 @@ def test_config_round_trip_gives_identical_features(name):
     {"type": "polynomial"},
     {"type": "bicycle", "terms": "all"},
     {"type": "bicycle", "terms": "thesis", "extra": True},
+    {"type": "bicycle", "terms": "thesis", "scaled": "yes"},
 ])
 def test_malformed_config_raises_value_error(config):
     with pytest.raises(ValueError):
@@ -417,6 +433,7 @@ TORCH_CASES = {
     "DiscreteBicycle-v0": None,
     "default_rbf": ALL_BASES["default_rbf"],
     "default_poly": ALL_BASES["default_poly"],
+    "bicycle_raw": ALL_BASES["bicycle_raw"],
 }
 
 

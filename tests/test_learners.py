@@ -6,6 +6,7 @@ iteration, step by step. The chain walks are Lagoudakis & Parr's (2003): L/R suc
 """
 
 import json
+import warnings
 import zipfile
 
 import gymnasium as gym
@@ -715,6 +716,17 @@ def test_learner_collects_bicycle_with_its_collection_settings(collected):
     (t,) = seen
     assert len(t) == 150 and not t.terminated.any() and np.std(t.obs[:, 5]) > 0.3
     assert model.num_timesteps == 150
+
+
+def test_lstdq_on_the_bicycle_terms_is_well_conditioned():
+    # the README's bicycle example (at a fifth of its samples): the scaled terms solve exactly, the raw
+    # terms (v·ω·ω̇ ~ 1e-6 beside ψ² ~ 3) fall back to least squares with a warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        LSPI(env="AdaptiveDeltaBicycle-v0", gamma=0.8, seed=0, collection_envs=256).learn(0, n_episodes=3000)
+    with pytest.warns(UserWarning, match="singular or ill-conditioned"):
+        LSPI(env="AdaptiveDeltaBicycle-v0", gamma=0.8, seed=0, collection_envs=256, max_iterations=1,
+             basis={"type": "bicycle", "terms": "thesis", "scaled": False}).learn(0, n_episodes=3000)
 
 
 def test_package_exports():
