@@ -37,6 +37,7 @@ from .wrappers import AdaptiveDeltaVectorWrapper, DiscreteActionSetVectorWrapper
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1, _M2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
 _S30, _S27, _S31, _S11 = (np.uint64(s) for s in (30, 27, 31, 11))
+_MIN_BLOCK = 8  # episodes per policy from which Q is taken per policy block
 
 
 def _mix(z: NDArray[np.uint64]) -> NDArray[np.uint64]:
@@ -304,9 +305,19 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, ba
     dt = float(native.dt)
     n_vars = len(low)
 
-    # per-row state, compacted as rows finish; `ids` maps a live row to its (policy, episode) cell
+    # per-row state, compacted as rows finish; `ids` maps a live row to its (policy, episode) cell.
+    # The rows of a policy stay one contiguous block (compaction keeps their order), so Q is one
+    # BLAS product per policy block with that policy's weights; with few episodes per policy the
+    # blocks are too small for that and each row is contracted with its own copy of the weights.
     ids = np.arange(n)
-    w_rows, b_rows = np.repeat(w, n_episodes, axis=0), np.repeat(b, n_episodes, axis=0)
+    blocks = n_episodes >= _MIN_BLOCK
+    if blocks:
+        w_t = np.ascontiguousarray(w.transpose(0, 2, 1))  # (P, k, A)
+        starts = np.arange(n_policies + 1) * n_episodes  # row bounds of each policy's block
+        w_rows = b_rows = None
+    else:
+        w_rows, b_rows = np.repeat(w, n_episodes, axis=0), np.repeat(b, n_episodes, axis=0)
+    has_bias = bool(np.any(b))
     acc = {name: np.zeros((n, n_vars)) for name in ("abs", "signed", "tv", "sq", "switches", "last_sign")}
     acc["returns"], acc["discounted"], acc["caps"], acc["angle"] = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     prev = front.initial
@@ -321,8 +332,16 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, ba
     obs = front.observation(plant.observation())
     for t in range(limit):
         phi = basis.features(obs)
-        # each row against its own policy's weights: a row-wise contraction, independent of the batch
-        q = np.einsum("rf,raf->ra", phi, w_rows) + b_rows
+        # each row against its own policy's weights, independent of the other policies' rows
+        if blocks:
+            q = np.empty((len(ids), n_actions))
+            for p in np.flatnonzero(starts[1:] > starts[:-1]):  # per policy with live rows
+                lo, hi = starts[p], starts[p + 1]
+                np.matmul(phi[lo:hi], w_t[p], out=q[lo:hi])
+                if has_bias:
+                    q[lo:hi] += b[p]
+        else:
+            q = np.einsum("rf,raf->ra", phi, w_rows) + b_rows
         applied_raw = front.step(np.argmax(q, axis=1))
         reward, terminated, crashed = plant.step(applied_raw, streams)
         applied = np.asarray(applied_raw, dtype=np.float64).reshape(len(ids), n_vars)
@@ -351,7 +370,11 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, ba
             keep = np.flatnonzero(~done)
             if len(keep) == 0:
                 break
-            ids, w_rows, b_rows, prev = ids[keep], w_rows[keep], b_rows[keep], prev[keep]
+            ids, prev = ids[keep], prev[keep]
+            if blocks:
+                starts = np.searchsorted(ids, np.arange(n_policies + 1) * n_episodes)
+            else:
+                w_rows, b_rows = w_rows[keep], b_rows[keep]
             acc = {name: value[keep] for name, value in acc.items()}
             plant.keep_rows(keep)
             front.keep_rows(keep)

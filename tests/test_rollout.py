@@ -38,8 +38,21 @@ def pendulum_models():
     return {env_id: _models(env_id, (20, 60, 400)) for env_id in ("AdaptiveDeltaPendulum-v0", "DiscretePendulum-v0")}
 
 
+@pytest.fixture(scope="module")
+def bicycle_models():
+    return {env_id: _models(env_id, (300, 3000), gamma=0.8) for env_id in ("AdaptiveDeltaBicycle-v0",
+                                                                         "DiscreteBicycle-v0")}
+
+
+@pytest.fixture(params=["per-policy blocks", "per-row weights"])
+def q_path(request, monkeypatch):
+    """Both ways the rollout takes Q: a BLAS product per policy block, or each row with its own weights."""
+    monkeypatch.setattr(rollout, "_MIN_BLOCK", 1 if request.param == "per-policy blocks" else 10**9)
+    return request.param
+
+
 @pytest.mark.parametrize("env_id", ["AdaptiveDeltaPendulum-v0", "DiscretePendulum-v0"])
-def test_matches_evaluate_episodes_on_the_gym_env(env_id, pendulum_models):
+def test_matches_evaluate_episodes_on_the_gym_env(env_id, pendulum_models, q_path):
     # noise off and the same starts: the gym vector env and the batched rollout must agree to the bit
     policies = _with_a_random_policy(pendulum_models[env_id])
     w, basis = np.stack([p.weights for p in policies]), policies[0].basis
@@ -58,7 +71,7 @@ def test_matches_evaluate_episodes_on_the_gym_env(env_id, pendulum_models):
 
 
 @pytest.mark.parametrize("env_id", ["AdaptiveDeltaPendulum-v0", "DiscretePendulum-v0"])
-def test_each_policy_alone_gives_the_same_episodes(env_id, pendulum_models):
+def test_each_policy_alone_gives_the_same_episodes(env_id, pendulum_models, q_path):
     w, basis = _stack(pendulum_models[env_id])
     seeds = [11, 12, 13]
     together = evaluate_linear_policies(env_id, w, basis, 5, seed=seeds, horizon=1000)
@@ -79,8 +92,9 @@ def test_one_seed_is_common_random_numbers(pendulum_models):
     assert len(np.unique(r.mean_abs_action[0])) == 4  # episodes differ among themselves
 
 
-def test_finished_rows_drop_out(pendulum_models, monkeypatch):
-    w, basis = _stack(pendulum_models["AdaptiveDeltaPendulum-v0"])
+def test_finished_rows_drop_out(pendulum_models, monkeypatch, q_path):
+    policies = _with_a_random_policy(pendulum_models["AdaptiveDeltaPendulum-v0"])
+    w, basis = np.stack([p.weights for p in policies]), policies[0].basis
     sizes = []
     real = rollout.pendulum_transition
 
@@ -91,16 +105,16 @@ def test_finished_rows_drop_out(pendulum_models, monkeypatch):
     monkeypatch.setattr(rollout, "pendulum_transition", recording)
     r = evaluate_linear_policies("AdaptiveDeltaPendulum-v0", w, basis, 4, seed=0, horizon=600)
     sizes = np.array(sizes)
-    assert sizes[0] == 12 and np.all(np.diff(sizes) <= 0)
+    assert sizes[0] == 16 and np.all(np.diff(sizes) <= 0)
     # the batch at step t is exactly the episodes still running
     alive = (r.balancing_steps.reshape(-1)[None, :] > np.arange(len(sizes))[:, None]).sum(axis=1)
     np.testing.assert_array_equal(sizes, alive)
-    assert sizes[-1] < 12
+    assert sizes[-1] < 16
 
 
 @pytest.mark.parametrize("env_id", ["AdaptiveDeltaBicycle-v0", "DiscreteBicycle-v0"])
-def test_bicycle_matches_evaluate_episodes_and_alone(env_id):
-    models = _models(env_id, (300, 3000), gamma=0.8)
+def test_bicycle_matches_evaluate_episodes_and_alone(env_id, q_path, bicycle_models):
+    models = bicycle_models[env_id]
     w, basis = _stack(models)
     batched = evaluate_linear_policies(env_id, w, basis, 2, horizon=700, env_kwargs={"noise": 0.0})
     ends = []
