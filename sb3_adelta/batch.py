@@ -90,13 +90,18 @@ class LSTDQ:
         p = prepared
         self.H = [p.F[lo:hi].T @ p.F_next[lo:hi] for lo, hi in zip(p.bounds[:-1], p.bounds[1:], strict=True)]
 
-    def evaluate(self, next_actions: NDArray[np.int64]) -> NDArray[np.float64]:
-        """Weights of Q^π for the policy that takes ``next_actions`` at the samples' s'."""
+    def evaluate(self, next_actions: NDArray[np.int64] | None) -> NDArray[np.float64]:
+        """Weights of Q^π for the policy that takes ``next_actions`` at the samples' s'
+        (None: the uniformly random policy, which takes each action with probability 1/A)."""
         p, k, n_act = self.p, self.p.k, self.p.n_actions
         # Φᵀ Φ' has block (a, a') = Σ over samples with action a and π(s') = a' of φ(s) φ(s')ᵀ.
         # Within action a's rows: pick the samples with π(s') = a' and take one k×k product; the
         # last block is the precomputed Σ φ(s) φ(s')ᵀ minus the others.
         C = np.zeros((k * n_act, k * n_act))
+        if next_actions is None:  # E[φ(s', a')] over a uniform a': every block is Σ φ(s) φ(s')ᵀ / A
+            for a in range(n_act):
+                C[a * k : (a + 1) * k] = np.tile(self.H[a] / n_act, (1, n_act))
+            return self._solve(C)
         for a in range(n_act):  # per action block (A² − A small products per iteration)
             lo, hi = p.bounds[a], p.bounds[a + 1]
             rows = slice(a * k, (a + 1) * k)
@@ -108,6 +113,9 @@ class LSTDQ:
                 C[rows, a_next * k : (a_next + 1) * k] = block
                 rest -= block
             C[rows, (n_act - 1) * k :] = rest
+        return self._solve(C)
+
+    def _solve(self, C: NDArray[np.float64]) -> NDArray[np.float64]:
         A = self.G - self.gamma * C
         if self.ridge:
             A[np.diag_indices_from(A)] += self.ridge
@@ -134,18 +142,28 @@ def lspi(
 ) -> tuple[NDArray[np.float64], list[IterationLog], bool]:
     """Policy iteration with LSTDQ (thesis Fig. 2.3): until ‖w − w'‖ < ε or ``max_iterations``.
 
+    Without ``w0`` the first policy evaluated is the uniformly random one (the policy that
+    collected the samples, and what w = 0 means with its ties broken at random). Breaking them
+    towards action 0 instead starts from "always action 0", which a mirror maps to another action:
+    on the bicycle that start kept policy iteration oscillating for 60 iterations and the fit of
+    mirrored samples far from antisymmetric, while from the uniform policy it converges within a
+    few iterations. Where policy iteration converges to the same policy either way (the pendulum
+    fits we checked), the weights are the same to the bit.
+
     ``on_iteration(entry, weights)`` is told each step; returning False stops early. Returns the
-    weights, the per-iteration log and whether it converged.
+    weights, the per-iteration log (the first entry counts every sample's greedy action as changed
+    when it starts from the uniform policy) and whether it converged.
     """
     K = prepared.k * prepared.n_actions
     w = np.zeros(K) if w0 is None else np.asarray(w0, dtype=np.float64).copy()
     solver = LSTDQ(prepared, gamma, ridge)
     log: list[IterationLog] = []
-    policy = greedy(prepared.F_next, w, prepared.n_actions)
+    policy = None if w0 is None else greedy(prepared.F_next, w, prepared.n_actions)
     for it in range(1, max_iterations + 1):
         w_new = solver.evaluate(policy)
         new_policy = greedy(prepared.F_next, w_new, prepared.n_actions)
-        entry = IterationLog(it, float(np.linalg.norm(w_new - w)), int((new_policy != policy).sum()))
+        changes = len(new_policy) if policy is None else int((new_policy != policy).sum())
+        entry = IterationLog(it, float(np.linalg.norm(w_new - w)), changes)
         log.append(entry)
         w, policy = w_new, new_policy
         stop = on_iteration is not None and on_iteration(entry, w) is False

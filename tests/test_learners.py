@@ -135,6 +135,25 @@ def test_lstdq_is_exact_q_pi_on_an_exact_sample_set(falls, policy):
     np.testing.assert_allclose(as_table(w, 4), exact_q_pi(P, r, T, policy, GAMMA), rtol=0, atol=1e-8)
 
 
+@pytest.mark.parametrize("falls", [False, True])
+def test_lstdq_of_the_uniform_policy_is_exact(falls):
+    # next_actions=None evaluates the policy that picks each action with probability 1/2: Q = R + γ P V
+    # with V(s') the mean of Q(s', ·)
+    P, r, T = chain(4, rewarded=(1, 2), falls=falls)
+    t = exact_samples(P, r, T)
+    w = LSTDQ(prepare(t, OneHot(4), 2), GAMMA).evaluate(None)
+    n = P.shape[0]
+    P_u = np.zeros((2 * n, 2 * n))
+    for s in range(n):
+        for a in range(2):
+            for s2 in range(n):
+                P_u[s * 2 + a, s2 * 2 : s2 * 2 + 2] += P[s, a, s2] / 2
+    exact = np.linalg.solve(np.eye(2 * n) - GAMMA * P_u, expected_reward(P, r, T).reshape(-1)).reshape(n, 2)
+    np.testing.assert_allclose(as_table(w, 4), exact, rtol=0, atol=1e-8)
+    first_policy = LSTDQ(prepare(t, OneHot(4), 2), GAMMA).evaluate(np.zeros(len(t), dtype=np.int64))
+    assert np.abs(first_policy - w).max() > 0.1  # not the policy "always action 0"
+
+
 def test_lstdq_terminal_transitions_do_not_bootstrap():
     P, r, T = chain(4, rewarded=(1, 2), falls=True)
     t = exact_samples(P, r, T)

@@ -256,6 +256,9 @@ def _antisymmetry_violations(model, mirror, states, tie=1e-9):
     (LSPI, "DiscretePendulum-v0", 300),
     (FQI, "AdaptiveDeltaPendulum-v0", 300),
     (FQI, "DiscretePendulum-v0", 300),
+    (LSPI, "AdaptiveDeltaBicycle-v0", 1000),
+    (LSPI, "DiscreteBicycle-v0", 1000),
+    (FQI, "AdaptiveDeltaBicycle-v0", 1000),
 ])
 def test_a_policy_fitted_on_augmented_samples_is_exactly_antisymmetric(cls, env_id, episodes):
     env = gym.make(env_id)
@@ -263,6 +266,8 @@ def test_a_policy_fitted_on_augmented_samples_is_exactly_antisymmetric(cls, env_
     states = _states(env.observation_space, 2000, np.random.default_rng(3)).astype(np.float64)
     if "Pendulum" in env_id:  # near the upright, where the policy matters
         states[:, :2] *= np.array([0.5 / math.pi, 0.5])
+    else:  # the bicycle: about the spread of its samples (all ψ, small θ, ω and rates)
+        states[:, :4] *= np.array([0.05, 0.25, 0.02, 0.025])
     plain = cls(env=env_id, seed=0).learn(0, n_episodes=episodes)
     symmetric = cls(env=env_id, seed=0, symmetry="mirror").learn(0, n_episodes=episodes)
     wrong, clear = _antisymmetry_violations(symmetric, mirror, states)
