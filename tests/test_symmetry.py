@@ -148,6 +148,52 @@ def test_a_mirrored_bicycle_step_is_a_real_step():
                                -angle_to_goal(after.xf, after.yf, after.xb, after.yb), rtol=0, atol=1e-9)
 
 
+@pytest.mark.parametrize("env_id, kwargs", [
+    ("AdaptiveDeltaBicycle-v0", {}),
+    ("AdaptiveDeltaBicycle-v0", {"action_space": "multibinary"}),
+    ("DiscreteBicycle-v0", {}),
+    ("DiscreteBicycle-v0", {"actions": "grid9"}),
+    ("ContinuousBicycle-v0", {}),
+])
+def test_a_mirrored_bicycle_run_is_a_real_run(env_id, kwargs):
+    # the twin rides in the world reflected in the line x = 1000 through the goal, with the mirrored
+    # decisions and noise; the observations are the mirror's image (the balance state and the controls
+    # exactly, the angle to the goal up to the rounding of the reflected positions)
+    rng = np.random.default_rng(11)
+    falls = 0
+    for _ in range(3):
+        env = gym.make(env_id, **kwargs)
+        m = mirror_of(env)
+        start = rng.uniform(-1, 1, 4) * np.array([0.05, 0.2, 0.01, 0.05])
+        obs, info = env.reset(seed=0, options={"state": start})
+        twin_kwargs = dict(kwargs)
+        if env_id.startswith("AdaptiveDelta"):  # start the twin's controller at the mirrored levels
+            twin_kwargs["initial_action"] = -env.get_wrapper_attr("controller").A[0]
+        twin = gym.make(env_id, **twin_kwargs)
+        twin.reset(seed=0, options={"state": -start})
+        rider, twin_rider = env.unwrapped.rider, twin.unwrapped.rider
+        s = rider.state
+        twin_rider.state = twin_rider.state._replace(xf=2 * GOAL[0] - s.xf, xb=2 * GOAL[0] - s.xb, psi=-s.psi)
+        twin_rider.distance, twin_rider.closest = rider.distance.copy(), rider.closest.copy()
+        np.testing.assert_allclose(twin_rider.observation()[0], m.observations(obs)[:6], rtol=0, atol=1e-12)
+        noise = rng.uniform(-0.02, 0.02, size=400)
+        env.unwrapped._np_random, twin.unwrapped._np_random = ScriptedNoise(noise), ScriptedNoise(-noise)
+        env.action_space.seed(int(rng.integers(1000)))
+        for t in range(400):
+            action = env.action_space.sample()
+            obs, r, term, _, info = env.step(action)
+            twin_obs, twin_r, twin_term, _, twin_info = twin.step(m.actions(np.asarray(action)))
+            np.testing.assert_array_equal(twin_obs[:5], m.observations(obs)[:5], err_msg=f"step {t}")
+            np.testing.assert_array_equal(twin_obs[6:], m.observations(obs)[6:], err_msg=f"step {t}")
+            np.testing.assert_allclose(twin_obs[5], -obs[5], rtol=0, atol=1e-6, err_msg=f"step {t}")
+            np.testing.assert_allclose(twin_r, r, rtol=1e-9, atol=1e-9)
+            assert twin_term == term and twin_info["distance"] == pytest.approx(info["distance"], abs=1e-9)
+            if term:
+                falls += 1
+                break
+    assert falls > 0  # random decisions: the runs include falls, and the twins fall with them
+
+
 def test_a_users_observation_map_on_gymnasium_pendulum():
     # Pendulum-v1 observes (cos θ, sin θ, θ̇) and takes a torque in [−2, 2]: θ ↦ −θ keeps cos θ
     env = AdaptiveDeltaWrapper(gym.make("Pendulum-v1"), mirror_observation=[1, -1, -1])
