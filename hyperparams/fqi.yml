@@ -27,6 +27,7 @@ AdaptiveDeltaBicycle-v0:    # thesis §5.2.2: N = 50
   n_episodes: 15000
   gamma: 0.8
   n_iterations: 50
+  collection_envs: 1024
   collection_max_episode_steps: 15
   collection_options: {start: random}
 DiscreteBicycle-v0:

@@ -29,11 +29,16 @@ DiscretePendulum-v0:        # the 3-action baseline (Lagoudakis & Parr), basis 1
   env_kwargs:
     max_force: 50.0
 AdaptiveDeltaBicycle-v0:    # thesis §5.2.1: 15000 random 15-step episodes, 29-term basis
+  # Measured, 8 sample sets × 10 test episodes of 72000 steps at 15000 episodes: with the mirror every
+  # policy reaches the goal in every episode (6000 episodes: 3 of 3 sets); the samples alone 70 % success.
+  # 1024 collection rows only make the collection faster (4 s instead of 8 s at 15000 episodes).
   n_timesteps: 0
   policy: LinearQPolicy
   n_episodes: 15000
   gamma: 0.8
   max_iterations: 20
+  symmetry: mirror
+  collection_envs: 1024
   collection_max_episode_steps: 15
   collection_options: {start: random}
 DiscreteBicycle-v0:         # LSPI's 5-action bicycle, 20-term basis
