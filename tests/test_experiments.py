@@ -116,7 +116,14 @@ def test_reproduce_list_and_bad_names(capsys):
     assert "unknown reproduction(s) pendulum-nope; valid: all" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("name", sorted(REPRODUCTIONS))
+# One of each kind in the default run (learner, force range, transfer, noise, bicycle; the K study and the
+# tests below run more of them); the others differ from these only in their numbers and run with -m slow.
+_QUICK_DEFAULT = ("pendulum-lspi-100", "pendulum-fqi-50", "pendulum-qer-100", "pendulum-3action-50",
+                  "pendulum-transfer-25600-random", "pendulum-noise-50", "bicycle-lspi")
+
+
+@pytest.mark.parametrize("name", [n if n in _QUICK_DEFAULT else pytest.param(n, marks=pytest.mark.slow)
+                                  for n in sorted(REPRODUCTIONS)])
 def test_every_reproduction_runs_at_quick_scale(name, tmp_path):
     report = run_reproduction(name, quick=True, out=tmp_path, backend="serial", progress=False)
     text = report.read_text()
