@@ -22,11 +22,14 @@ DiscretePendulum-v0:
   n_iterations: 20
   symmetry: mirror
 AdaptiveDeltaBicycle-v0:    # thesis §5.2.2: N = 50
+  # Measured, 8 sample sets × 10 test episodes of 72000 steps at 15000 episodes: with the mirror every
+  # policy reaches the goal in every episode; the samples alone 62.5 % (the thesis: "not satisfactory").
   n_timesteps: 0
   policy: LinearQPolicy
   n_episodes: 15000
   gamma: 0.8
   n_iterations: 50
+  symmetry: mirror
   collection_envs: 1024
   collection_max_episode_steps: 15
   collection_options: {start: random}
