@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -49,7 +50,7 @@ class Reproduction:
     thesis: dict[str, Any] = field(default_factory=dict)  # metric → the thesis's number (and where)
     reference: bool = False  # also test the same policies on the training env (the transfer's yardstick)
 
-    @property
+    @cached_property
     def bicycle(self) -> bool:
         """A bicycle experiment (success is reaching the goal; 72000-step episodes)."""
         from .envs.bicycle import BicycleVectorEnv

@@ -314,6 +314,7 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, ba
     if blocks:
         w_t = np.ascontiguousarray(w.transpose(0, 2, 1))  # (P, k, A)
         starts = np.arange(n_policies + 1) * n_episodes  # row bounds of each policy's block
+        live = np.arange(n_policies)  # the policies with live rows
         w_rows = b_rows = None
     else:
         w_rows, b_rows = np.repeat(w, n_episodes, axis=0), np.repeat(b, n_episodes, axis=0)
@@ -335,7 +336,7 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, ba
         # each row against its own policy's weights, independent of the other policies' rows
         if blocks:
             q = np.empty((len(ids), n_actions))
-            for p in np.flatnonzero(starts[1:] > starts[:-1]):  # per policy with live rows
+            for p in live:  # per policy with live rows
                 lo, hi = starts[p], starts[p + 1]
                 np.matmul(phi[lo:hi], w_t[p], out=q[lo:hi])
                 if has_bias:
@@ -373,6 +374,7 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, ba
             ids, prev = ids[keep], prev[keep]
             if blocks:
                 starts = np.searchsorted(ids, np.arange(n_policies + 1) * n_episodes)
+                live = np.flatnonzero(starts[1:] > starts[:-1])
             else:
                 w_rows, b_rows = w_rows[keep], b_rows[keep]
             acc = {name: value[keep] for name, value in acc.items()}
