@@ -91,12 +91,14 @@ def bicycle_step(
     # Inverse turning radii of front tyre, back tyre and centre of mass (the original divides by
     # the radii; inverses avoid 1/0). At θ = 0 the original uses "a large number" for all three
     # radii, which we keep: it moves the tyres by ~1e-9 rad per step.
-    straight = theta == 0.0
     tan_theta = np.abs(np.tan(theta))
-    inv_rf = np.where(straight, 1.0 / LARGE_RADIUS, np.abs(np.sin(theta)) / L)
-    inv_rb = np.where(straight, 1.0 / LARGE_RADIUS, tan_theta / L)
+    inv_rf = np.abs(np.sin(theta)) / L
+    inv_rb = tan_theta / L
     # 1/r_CM = 1/sqrt((l − c)² + l²/tan²θ) = |tan θ| / sqrt((l − c)² tan²θ + l²)
-    inv_rcm = np.where(straight, 1.0 / LARGE_RADIUS, tan_theta / np.sqrt((L - C) ** 2 * tan_theta**2 + L**2))
+    inv_rcm = tan_theta / np.sqrt((L - C) ** 2 * tan_theta**2 + L**2)
+    straight = theta == 0.0
+    if straight.any():  # rare once moving: skip three selects on every other step
+        inv_rf[straight] = inv_rb[straight] = inv_rcm[straight] = 1.0 / LARGE_RADIUS
 
     # Main physics equations.
     phi = omega + np.arctan(displacement / H)  # total lean including the rider's displacement
@@ -112,14 +114,16 @@ def bicycle_step(
     omega = omega + omega_dot * dt
     theta_dot = theta_dot + theta_d_dot * dt
     theta = theta + theta_dot * dt
-    theta = np.where(np.abs(theta) > HANDLEBAR_LIMIT, np.sign(theta) * HANDLEBAR_LIMIT, theta)
+    np.maximum(theta, -HANDLEBAR_LIMIT, out=theta)  # the handlebar stops at ±80°
+    np.minimum(theta, HANDLEBAR_LIMIT, out=theta)
 
     # New tyre positions: each advances v·dt along its heading plus half the chord's turn.
     psi = s.psi
     step = V * dt
-    turn_f = _half_chord_angle((0.5 * step) * inv_rf, psi + theta)
-    xf = s.xf - step * np.sin(psi + theta + turn_f)
-    yf = s.yf + step * np.cos(psi + theta + turn_f)
+    front = psi + theta  # the front tyre's heading
+    front += _half_chord_angle((0.5 * step) * inv_rf, front)
+    xf = s.xf - step * np.sin(front)
+    yf = s.yf + step * np.cos(front)
     turn_b = _half_chord_angle((0.5 * step) * inv_rb, psi)
     xb = s.xb - step * np.sin(psi + turn_b)
     yb = s.yb + step * np.cos(psi + turn_b)

@@ -215,6 +215,14 @@ def test_straight_handlebar_uses_the_large_radius():
     turn = math.asin(V * DT / (2 * 9999999.0))
     assert float(got.xb[0]) == pytest.approx(1.0 - V * DT * math.sin(0.5 + turn), rel=1e-15, abs=1e-15)
     assert float(got.xb[0]) != pytest.approx(1.0 - V * DT * math.sin(0.5), rel=1e-15, abs=1e-15)
+    # in a batch, the straight rows get the large radius and the others their own, row by row
+    rows = [straight, state, straight]
+    both = batch(*rows)
+    got, omega_dd = bicycle_step(both, np.array([0.0, 0.7, 0.0]), np.array([0.0, 0.01, 0.0]))
+    for i, (r, tq, d) in enumerate(zip(rows, (0.0, 0.7, 0.0), (0.0, 0.01, 0.0), strict=True)):
+        alone, alone_dd = bicycle_step(batch(r), np.array([tq]), np.array([d]))
+        assert all(float(a[i]) == float(b[0]) for a, b in zip(got, alone, strict=True))
+        assert float(omega_dd[i]) == float(alone_dd[0])
 
 
 @pytest.mark.parametrize("side", [1.0, -1.0])
