@@ -177,6 +177,9 @@ class PolynomialBasis(Basis):
         for t, term in enumerate(e):
             cols = [column[(j, int(p))] for j, p in enumerate(term) if p > 0]
             self._factors[t, : len(cols)] = cols
+        # per factor slot after the first, the terms that have a factor there (the others would be
+        # multiplied by the constant column's 1, which changes no bit)
+        self._slot_terms = [np.flatnonzero(self._factors[:, f] > 0) for f in range(1, width)]
 
     @classmethod
     def full(cls, obs_dim: int, degree: int = 2, scales: Sequence[float] | None = None) -> PolynomialBasis:
@@ -196,8 +199,11 @@ class PolynomialBasis(Basis):
         for i, (j, p) in enumerate(self._pairs):  # per variable power used, vectorised over samples
             table[i + 1] = z[j] if p == 1 else z[j] ** p
         out = table[self._factors[:, 0]]
-        for f in range(1, self._factors.shape[1]):  # per factor slot (≤ 3 for the bicycle)
-            out *= table[self._factors[:, f]]
+        for f, terms in enumerate(self._slot_terms, start=1):  # per factor slot (≤ 3 for the bicycle)
+            if len(terms) == len(out):
+                out *= table[self._factors[:, f]]
+            elif len(terms):
+                out[terms] *= table[self._factors[terms, f]]
         return np.ascontiguousarray(out.T)
 
     def config(self) -> dict[str, Any]:
@@ -252,15 +258,23 @@ class BicycleBasis(PolynomialBasis):
         super().__init__([_term_exponents(t) for t in names], BICYCLE_SCALES if scaled else None)
         self.terms, self.term_names, self.scaled = terms, names, bool(scaled)
         self.obs_dim = 8 if terms == "thesis" else 6
+        # dividing by 1 changes no bit: only the other rows are divided
+        scales = np.array(self.scales)
+        self._scaled_rows = np.flatnonzero(scales != 1.0)
+        self._row_scales = scales[self._scaled_rows, None]
 
     def _variables(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         xt = x.T
-        z = np.zeros((len(_BICYCLE_VARIABLES), len(x)))
+        z = np.empty((len(_BICYCLE_VARIABLES), len(x)))
         z[:4], z[4] = xt[:4], xt[5]  # θ, θ̇, ω, ω̇ and ψ (ω̈ is not used)
-        z[5] = np.where(z[4] > 0, math.pi - z[4], np.where(z[4] < 0, -math.pi - z[4], 0.0))  # ψ̄
+        np.subtract(np.sign(z[4]) * math.pi, z[4], out=z[5])  # ψ̄: π − ψ for ψ > 0, −π − ψ for ψ < 0, 0 at 0
         if self.obs_dim == 8:
-            z[6:] = xt[6:]  # τ, v (zero in LSPI's 6 observations)
-        z /= np.array(self.scales)[:, None]
+            z[6:] = xt[6:]  # τ, v
+        else:
+            z[6:] = 0.0  # zero in LSPI's 6 observations
+        scaled = self._scaled_rows
+        if len(scaled):
+            z[scaled] /= self._row_scales
         return z
 
     def config(self) -> dict[str, Any]:

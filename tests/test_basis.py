@@ -180,6 +180,9 @@ def test_bicycle_psi_bar_branches():
     np.testing.assert_allclose(f[:, 26], [math.pi - 1.0, -math.pi + 1.0])
     np.testing.assert_allclose(f[:, 27], [(math.pi - 1.0) ** 2, (math.pi - 1.0) ** 2])
     np.testing.assert_allclose(f[:, 28], [0.5 * (math.pi - 1.0), 0.5 * (-math.pi + 1.0)])
+    obs[:, 5] = [0.0, -0.0]  # facing the goal: ψ̄ is 0, not ±π
+    f = b.features(obs)
+    assert f[:, 26].tolist() == [0.0, 0.0] and f[:, 28].tolist() == [0.0, 0.0]
 
 
 # ------------------------------------------------------------------ polynomial
