@@ -208,13 +208,17 @@ class AdaptiveDelta:
         exact). Mirrored transitions of a symmetric plant then reproduce bit for bit.
         """
         x = level - self._centre if self.integer_path else level  # levels from the centre
-        below = x + self._centre
-        below *= self._unit
-        below += self.low
-        above = self._centre - x
-        above *= self._unit
-        np.subtract(self.high, above, out=above)
-        return np.where(x <= 0, below, above)
+        A = np.empty(x.shape)
+        for j in range(x.shape[1]):  # per variable: (rows, 1–2) arrays broadcast slowly against (n_vars,)
+            xj, unit = x[:, j], self._unit[j]
+            below = xj + self._centre
+            below *= unit
+            below += self.low[j]
+            above = self._centre - xj
+            above *= unit
+            np.subtract(self.high[j], above, out=above)
+            A[:, j] = np.where(xj <= 0, below, above)
+        return A
 
     @property
     def n_rows(self) -> int:

@@ -222,7 +222,11 @@ def increment_terms(
     |d|, (d/dt)², the CAPS term ‖d/R‖₂, whether the sign switched, and the updated last sign."""
     sign = np.sign(d)
     switched = (sign != 0) & (last_sign != 0) & (sign != last_sign)
-    caps = np.sqrt(((d / width) ** 2).sum(axis=1))
+    # ‖d/R‖² summed variable by variable: on (rows, 1–2) arrays numpy's inner loop would run per row
+    caps = (d[:, 0] / width[0]) ** 2
+    for j in range(1, d.shape[1]):
+        caps += (d[:, j] / width[j]) ** 2
+    np.sqrt(caps, out=caps)
     return np.abs(d), (d / dt) ** 2, caps, switched, np.where(sign != 0, sign, last_sign)
 
 

@@ -52,7 +52,9 @@ def decode_decisions(actions: NDArray, n_vars: int, action_space: str) -> NDArra
     elif n_vars == 1:
         bits = a.reshape(-1, 1)
     else:
-        bits = (a.reshape(-1, 1) >> np.arange(n_vars - 1, -1, -1)) & 1
+        # as (n_vars, batch), so the shifts broadcast along the batch (numpy's inner loop), then
+        # rows × variables in C order like the controller's own arrays (mixed orders iterate slowly)
+        bits = np.ascontiguousarray(((a.reshape(1, -1) >> np.arange(n_vars - 1, -1, -1)[:, None]) & 1).T)
     e = bits * 2  # a fresh array: the controller keeps it as e_prev
     e -= 1
     return e
