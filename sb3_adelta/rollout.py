@@ -28,6 +28,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._memory import retain_freed_memory
 from .basis import Basis
 from .envs.bicycle import BicycleVectorEnv, _parse_options, _Rider
 from .envs.pendulum import PendulumVectorEnv, pendulum_transition
@@ -254,6 +255,7 @@ def evaluate_linear_policies(
     :param bias: optional per-action offsets, shape (P, n_actions) (a DQN linear layer's bias).
     :param options: reset options, e.g. ``{"state": ...}`` or the bicycle's ``{"start": "random"}``.
     """
+    retain_freed_memory()  # a step's temporaries are reused, not page-faulted in again (see _memory)
     venv = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point", **(env_kwargs or {}))
     native = venv.unwrapped
     if not isinstance(native, (PendulumVectorEnv, BicycleVectorEnv)):
@@ -343,7 +345,7 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, ba
                     q[lo:hi] += b[p]
         else:
             q = np.einsum("rf,raf->ra", phi, w_rows) + b_rows
-        applied_raw = front.step(np.argmax(q, axis=1))
+        applied_raw = front.step(q.argmax(axis=1))  # the method: np.argmax's wrapper costs 3 % of a step
         reward, terminated, crashed = plant.step(applied_raw, streams)
         applied = np.asarray(applied_raw, dtype=np.float64).reshape(len(ids), n_vars)
         d = applied - (applied if prev is None else prev)

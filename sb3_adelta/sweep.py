@@ -349,9 +349,13 @@ def _run_chunk(work: WorkFn, config: dict, units: list[Unit]) -> list[dict]:
 
 
 def _limit_threads(n: int | None) -> None:
-    """Worker initializer: one BLAS/OpenMP/torch thread per worker, else 2 workers × all cores
-    oversubscribe the machine. Env vars cover libraries imported later (torch reads them at import),
-    threadpoolctl the BLAS that numpy already loaded."""
+    """Worker initializer: keep freed memory for reuse (see ``_memory``) and one BLAS/OpenMP/torch
+    thread per worker, else 2 workers × all cores oversubscribe the machine. Env vars cover
+    libraries imported later (torch reads them at import), threadpoolctl the BLAS that numpy
+    already loaded."""
+    from ._memory import retain_freed_memory
+
+    retain_freed_memory()
     if n is None:
         return
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
