@@ -212,13 +212,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Run named thesis experiments; each writes figures and a report.md beside the thesis's numbers."""
-    from .reproduce import NAMES, REPRODUCTIONS, STUDIES, run_reproduction
+    from .reproduce import COMPARISONS, NAMES, REPRODUCTIONS, STUDIES, run_reproduction
 
     names = list(NAMES)
     if args.list or not args.names:
         for name in names:
             title = (REPRODUCTIONS[name].title if name in REPRODUCTIONS else STUDIES[name].title if name in STUDIES
-                     else "SAC vs 3 actions vs adaptive delta")
+                     else COMPARISONS[name].title)
             print(f"  {name:32s} {title}")
         return 0
     chosen = names if args.names == ["all"] else args.names

@@ -18,11 +18,10 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 from .experiments import sweep_config, sweep_work
 from .reports import force_curve, our_numbers, policy_spreads, write_report
-
-COMPARISON = "pendulum-comparison"
 
 
 @dataclass(frozen=True)
@@ -150,7 +149,6 @@ STUDIES: dict[str, Study] = {s.name: s for s in [
     Study("pendulum-k-study", "LSPI at ±50 N with K = 1.5, 2 and 3 (symmetry on)",
           (("K = 1.5", "pendulum-lspi-50-k1.5"), ("K = 2", "pendulum-lspi-50"), ("K = 3", "pendulum-lspi-50-k3"))),
 ]}
-NAMES = (*REPRODUCTIONS, *STUDIES, COMPARISON)
 
 
 def scale_of(reproduction: Reproduction, quick: bool) -> Scale:
@@ -190,8 +188,8 @@ def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproduct
     from . import plots
     from .sweep import aggregate, success_distribution
 
-    if name == COMPARISON:
-        return run_comparison(quick, out, progress)
+    if name in COMPARISONS:
+        return run_comparison(quick, out, progress, name)
     if name in STUDIES:
         return run_study(STUDIES[name], quick, out, workers, backend, progress, base_seed)
     rep = _get(name)
@@ -276,67 +274,113 @@ def run_study(study: Study, quick: bool = False, out: str | Any = "reproductions
     return report
 
 
-# ---------------------------------------------------------------------------- 3 front ends compared
-COMPARED = (  # (label, algo, env id): one ±50 N pendulum, three front ends
-    ("adaptive delta (LSPI)", "lspi", "AdaptiveDeltaPendulum-v0"),
-    ("3 actions (LSPI)", "lspi", "DiscretePendulum-v0"),
-    ("continuous (SAC)", "sac", "ContinuousPendulum-v0"),
-)
-SMOOTHNESS = ("mean_abs_action", "action_tv", "switch_rate", "caps_smoothness")
+# ---------------------------------------------------------------------------- front ends compared
+@dataclass(frozen=True)
+class Comparison:
+    """Several controllers of one plant, each trained from a few seeds and tested on the same starts."""
+
+    name: str
+    title: str
+    controllers: tuple[tuple[str, str, str], ...]  # (label, algo, env id)
+    variables: tuple[tuple[str, str, str], ...]  # per action variable: (key, label, unit)
+    quick: tuple[int, int, int]  # seeds, test episodes, horizon
+    full: tuple[int, int, int]
+    quick_timesteps: dict[str, int]  # per algo, at quick scale (default: the YAML's n_timesteps)
+    notes: str
 
 
-def run_comparison(quick: bool = False, out: str | Any = "reproductions", progress: bool = True) -> Path:
-    """Adaptive delta vs 3 actions vs continuous SAC on the same pendulum, compared at equal success.
+COMPARISONS: dict[str, Comparison] = {c.name: c for c in [
+    Comparison(
+        "pendulum-comparison", "adaptive delta vs 3 actions vs continuous, at equal success",
+        (("adaptive delta (LSPI)", "lspi", "AdaptiveDeltaPendulum-v0"),
+         ("3 actions (LSPI)", "lspi", "DiscretePendulum-v0"),
+         ("continuous (SAC)", "sac", "ContinuousPendulum-v0")),
+        (("", "F", "N"),), (2, 10, 3000), (5, 50, 15000), {"sac": 2000},
+        "±50 N, noise ±10 N. Thesis (single runs): adaptive delta 2.6562 N (Fig. 5.10), 3 actions 8.44 N "
+        "(Fig. 5.47); the thesis has no continuous baseline."),
+    Comparison(
+        "bicycle-comparison", "adaptive delta vs 5 actions vs continuous on the bicycle",
+        (("adaptive delta (LSPI)", "lspi", "AdaptiveDeltaBicycle-v0"),
+         ("5 actions (LSPI)", "lspi", "DiscreteBicycle-v0"),
+         ("continuous (SAC)", "sac", "ContinuousBicycle-v0"),
+         ("adaptive delta (DQN)", "dqn", "AdaptiveDeltaBicycle-v0")),
+        (("tau", "τ", "N·m"), ("d", "d", "m")), (2, 4, 3000), (5, 50, 72000), {"sac": 2000, "dqn": 2000},
+        "Noise ±0.02 m on d, starts upright heading north, the goal 1 km east. Success is reaching the "
+        "goal; the thesis compares no baselines on the bicycle."),
+]}
+COMPARISON = "pendulum-comparison"  # the first comparison, kept under its old constant
+NAMES = (*REPRODUCTIONS, *STUDIES, *COMPARISONS)
+SMOOTHNESS = ("mean_abs_action", "action_tv", "switch_rate")  # per action variable, then CAPS
+
+
+def _physical_scale(venv: gym.vector.VectorEnv) -> np.ndarray:
+    """Physical units per unit of the base env's action (SAC acts in [-1, 1]; the others physically)."""
+    cfg = venv.unwrapped.config
+    return np.atleast_1d(np.asarray(getattr(cfg, "force_scale", None) or cfg.scale, dtype=np.float64))
+
+
+def run_comparison(quick: bool = False, out: str | Any = "reproductions", progress: bool = True,
+                   name: str = COMPARISON) -> Path:
+    """The controllers of comparison ``name`` on the same plant, compared at equal success.
 
     Each controller is trained from several seeds and tested on the same starts and noise; the
-    smoothness metrics (mean |F|, total variation, switch rate, CAPS) are averaged over the test
-    episodes that balanced for the whole horizon, so every controller is measured doing the same job.
+    smoothness metrics (mean |action| per variable, its total variation and switch rate, CAPS) are
+    averaged over the test episodes that stayed up for the whole horizon, so every controller is
+    measured doing the same job.
     """
     from . import zoo
     from .evaluation import evaluate_episodes, mean_ci
 
-    seeds, n_test, horizon = (range(2), 10, 3000) if quick else (range(5), 50, 15000)
-    folder = Path(out) / (COMPARISON + ("-quick" if quick else ""))
+    comp = COMPARISONS[name]
+    n_seeds, n_test, horizon = comp.quick if quick else comp.full
+    folder = Path(out) / (comp.name + ("-quick" if quick else ""))
     folder.mkdir(parents=True, exist_ok=True)
+    columns = [f"{m}{'_' + key if key else ''}" for key, _, _ in comp.variables for m in SMOOTHNESS]
     started = time.perf_counter()
     rows = []
-    for label, algo, env_id in COMPARED:
-        per_seed: dict[str, list[float]] = {m: [] for m in ("success_rate", *SMOOTHNESS)}
-        for seed in seeds:
+    for label, algo, env_id in comp.controllers:
+        per_seed: dict[str, list[float]] = {m: [] for m in ("success_rate", "crash_rate", *columns, "caps_smoothness")}
+        for seed in range(n_seeds):
             hp = zoo.resolve(algo, env_id)
-            if quick and algo == "sac":
-                hp["n_timesteps"] = 2000
+            if quick and algo in comp.quick_timesteps:
+                hp["n_timesteps"] = comp.quick_timesteps[algo]
             model, n_timesteps, env_kwargs = zoo.make_model(algo, env_id, hp, seed)
             model.learn(n_timesteps, progress_bar=False)
             venv = gym.make_vec(env_id, num_envs=n_test, vectorization_mode="vector_entry_point", **env_kwargs)
             r = evaluate_episodes(model, venv, seed=10_000 + seed, horizon=horizon)
-            newtons = float(venv.unwrapped.config.force_scale)  # SAC acts in [-1, 1]; the others in N
+            scale = _physical_scale(venv)
             per_seed["success_rate"].append(float(r.success.mean()))
-            ok = r.success
-            if ok.any():
-                per_seed["mean_abs_action"].append(float(r.mean_abs_action[ok].mean()) * newtons)
-                per_seed["action_tv"].append(float(r.action_tv_per_second[ok].mean()) * newtons)
-                per_seed["switch_rate"].append(float(r.switch_rate[ok].mean()))
-                per_seed["caps_smoothness"].append(float(r.caps_smoothness[ok].mean()))
+            per_seed["crash_rate"].append(float(r.crashed.mean()))
+            up = ~r.crashed & (r.balancing_steps >= horizon)  # stayed up for the whole horizon
+            if up.any():
+                for j, (key, _, _) in enumerate(comp.variables):
+                    suffix = "_" + key if key else ""
+                    per_seed[f"mean_abs_action{suffix}"].append(float(r.mean_abs_action[up, j].mean()) * scale[j])
+                    per_seed[f"action_tv{suffix}"].append(float(r.action_tv_per_second[up, j].mean()) * scale[j])
+                    per_seed[f"switch_rate{suffix}"].append(float(r.switch_rate[up, j].mean()))
+                per_seed["caps_smoothness"].append(float(r.caps_smoothness[up].mean()))
+            venv.close()
         rows.append((label, env_id, {m: mean_ci(v) if v else (float("nan"), float("nan"))
                                      for m, v in per_seed.items()}))
     elapsed = time.perf_counter() - started
     (folder / "summary.json").write_text(json.dumps({label: v for label, _, v in rows}, indent=2) + "\n")
+    header = ["controller", "success", "crash"]
+    for _, var, unit in comp.variables:
+        header += [f"mean \\|{var}\\| ({unit})", f"total variation of {var} ({unit}/s)", f"switch rate of {var}"]
+    header.append("CAPS")
     lines = [
-        f"# {COMPARISON}: adaptive delta vs 3 actions vs continuous, at equal success", "",
-        f"`sb3-adelta reproduce {COMPARISON}{' --quick' if quick else ''}` — ±50 N, noise ±10 N; each controller "
-        f"trained from {len(seeds)} seeds (LSPI: hyperparams/lspi.yml; SAC: hyperparams/sac.yml"
-        f"{', 2000 steps at quick scale' if quick else ''}), tested on {n_test} episodes of {horizon} steps. "
-        f"Smoothness is averaged over the episodes that balanced throughout; ± is the 95 % CI over seeds. "
-        f"{elapsed:.0f} s.", "",
-        "| controller | success | mean \\|F\\| (N) | total variation (N/s) | switch rate | CAPS |",
-        "|---|---|---|---|---|---|",
+        f"# {comp.name}: {comp.title}", "",
+        f"`sb3-adelta reproduce {comp.name}{' --quick' if quick else ''}` — each controller trained from "
+        f"{n_seeds} seeds with the shipped hyperparams/<algo>.yml"
+        + "".join(f", {algo} {steps} steps" for algo, steps in comp.quick_timesteps.items() if quick)
+        + f", tested on {n_test} episodes of {horizon} steps. Smoothness is averaged over the episodes that stayed "
+        f"up for the whole horizon; ± is the 95 % CI over seeds. {elapsed:.0f} s.", "",
+        "| " + " | ".join(header) + " |", "|" + "---|" * len(header),
     ]
     for label, _, v in rows:
-        cells = [f"{v[m][0]:.4g} ± {v[m][1]:.2g}" for m in ("success_rate", *SMOOTHNESS)]
+        cells = [f"{v[m][0]:.4g} ± {v[m][1]:.2g}" for m in ("success_rate", "crash_rate", *columns, "caps_smoothness")]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    lines += ["", "Thesis (single runs): adaptive delta 2.6562 N (Fig. 5.10), 3 actions 8.44 N (Fig. 5.47); the "
-              "thesis has no continuous baseline.", ""]
+    lines += ["", comp.notes, ""]
     report = folder / "report.md"
     report.write_text("\n".join(lines))
     return report

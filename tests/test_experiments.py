@@ -208,6 +208,22 @@ def test_comparison_at_quick_scale(tmp_path):
     assert ad["action_tv"][0] < three["action_tv"][0]
 
 
+@pytest.mark.slow
+def test_bicycle_comparison_at_quick_scale(tmp_path):
+    report = run_reproduction("bicycle-comparison", quick=True, out=tmp_path, progress=False)
+    text = report.read_text()
+    for label in ("adaptive delta (LSPI)", "5 actions (LSPI)", "continuous (SAC)", "adaptive delta (DQN)"):
+        assert label in text
+    assert "mean \\|τ\\| (N·m)" in text and "switch rate of d" in text
+    summary = json.loads((report.parent / "summary.json").read_text())
+    ad = summary["adaptive delta (LSPI)"]
+    assert ad["crash_rate"][0] < 0.5  # LSPI with the mirror rides the 3000 steps
+    assert 0 < ad["mean_abs_action_tau"][0] < 2 and 0 < ad["mean_abs_action_d"][0] < 0.02  # physical units
+    five = summary["5 actions (LSPI)"]
+    if not np.isnan(five["action_tv_tau"][0]):  # when the 5-action rider stays up, it jerks the handlebar more
+        assert ad["action_tv_tau"][0] < five["action_tv_tau"][0]
+
+
 def test_episode_lists_on_the_command_line(capsys):
     import argparse
 
