@@ -41,7 +41,12 @@ AdaptiveDeltaBicycle-v0:    # thesis §5.2.1: 15000 random 15-step episodes, 29-
   collection_envs: 1024
   collection_max_episode_steps: 15
   collection_options: {start: random}
-DiscreteBicycle-v0:         # LSPI's 5-action bicycle, 20-term basis
+DiscreteBicycle-v0:         # LSPI's 5-action bicycle, 20-term basis, Lagoudakis & Parr's reward
+  # measured (sweep, 15000 episodes, 8 sample sets x 10 test episodes of 72000 steps): with the
+  # thesis's reward the policies fall within ~700 steps; with reward lspi 43.8 % reach the goal
+  # (58.8 % crash), and with the mirror too 100 % (0 % crash, ~40240 steps to the goal)
+  env_kwargs: {reward: lspi}
+  symmetry: mirror
   n_timesteps: 0
   policy: LinearQPolicy
   n_episodes: 15000

@@ -220,8 +220,8 @@ def test_bicycle_comparison_at_quick_scale(tmp_path):
     assert ad["crash_rate"][0] < 0.5  # LSPI with the mirror rides the 3000 steps
     assert 0 < ad["mean_abs_action_tau"][0] < 2 and 0 < ad["mean_abs_action_d"][0] < 0.02  # physical units
     five = summary["5 actions (LSPI)"]
-    if not np.isnan(five["action_tv_tau"][0]):  # when the 5-action rider stays up, it jerks the handlebar more
-        assert ad["action_tv_tau"][0] < five["action_tv_tau"][0]
+    assert five["crash_rate"][0] < 0.5  # with Lagoudakis & Parr's reward and the mirror it stays up too
+    assert five["mean_abs_action_tau"][0] < ad["mean_abs_action_tau"][0]  # it steers by d: τ is 0 or ±2, mostly 0
 
 
 def test_episode_lists_on_the_command_line(capsys):
