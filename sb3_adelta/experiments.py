@@ -75,9 +75,10 @@ def sweep_config(algo: str, env_id: str, eval_episodes: int, horizon: int | None
     }
 
 
-def train_units(config: dict[str, Any], units: list[Any]) -> list[tuple[Any, NDArray, NDArray]]:
+def train_units(config: dict[str, Any], units: list[Any]) -> list[Any]:
     """One policy per unit, each from ``unit.size`` random episodes drawn with ``unit.seed``:
-    (basis, weights (A, k), bias (A,)) per unit, as a unit trained alone would give."""
+    (basis, weights (A, k), bias (A,)) per unit, as a unit trained alone would give — or, for
+    FQI with Extra-Trees, the fitted :class:`~sb3_adelta.fqi.TreeQPolicy`."""
     from .rollout import linear_weights
 
     algo, env_id, hp = config["algo"], config["env_id"], dict(config["hyperparams"])
@@ -91,12 +92,12 @@ def train_units(config: dict[str, Any], units: list[Any]) -> list[tuple[Any, NDA
     for u in units:  # a fit is whole-matrix work already; one sample set at a time
         model = (LSPI if algo == "lspi" else FQI)("LinearQPolicy", env, seed=u.seed, **hp)
         model.learn(0, n_episodes=u.size)
-        trained.append(linear_weights(model))
+        trained.append(model.policy if getattr(model, "regressor", "linear") != "linear" else linear_weights(model))
     return trained
 
 
-def train_unit(config: dict[str, Any], size: int, seed: int) -> tuple[Any, NDArray, NDArray]:
-    """One policy from ``size`` random episodes: (basis, weights (A, k), bias (A,))."""
+def train_unit(config: dict[str, Any], size: int, seed: int) -> Any:
+    """One policy from ``size`` random episodes, as :func:`train_units` gives it."""
     from .sweep import Unit
 
     return train_units(config, [Unit(size, 0, seed)])[0]
@@ -140,16 +141,16 @@ def _q_learning_er(env: gym.Env, config: dict[str, Any], units: list[Any],
 
 def sweep_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, Any]]:
     """Train every unit of a chunk, then evaluate all their policies in one batched rollout."""
-    from .rollout import evaluate_linear_policies
+    from .rollout import evaluate_linear_policies, evaluate_q_policies
 
     trained = train_units(config, units)
-    basis = trained[0][0]
-    results = evaluate_linear_policies(
-        config["env_id"], np.stack([w for _, w, _ in trained]), basis, config["eval_episodes"],
-        seed=[u.seed for u in units], horizon=config["horizon"], gamma=config["gamma"],
-        bias=np.stack([b for _, _, b in trained]), env_kwargs=config["eval_env_kwargs"],
-        options=config["eval_options"] or None,
-    )
+    run = {"seed": [u.seed for u in units], "horizon": config["horizon"], "gamma": config["gamma"],
+           "env_kwargs": config["eval_env_kwargs"], "options": config["eval_options"] or None}
+    if isinstance(trained[0], tuple):
+        results = evaluate_linear_policies(config["env_id"], np.stack([w for _, w, _ in trained]), trained[0][0],
+                                           config["eval_episodes"], bias=np.stack([b for _, _, b in trained]), **run)
+    else:  # tree-based FQI: each policy's ensemble gives its Q-values
+        results = evaluate_q_policies(config["env_id"], [p.q_values for p in trained], config["eval_episodes"], **run)
     records = []
     for i, u in enumerate(units):
         per_episode = results.policy(i)

@@ -100,8 +100,10 @@ class TreeQPolicy:
         return np.zeros(len(X))
 
     def q_values(self, obs: NDArray) -> NDArray[np.float64]:
+        """Q(s, a) for every row and action, (n, n_actions): one ensemble call over all (s, a) pairs."""
         obs = np.asarray(obs, dtype=np.float64).reshape(-1, self.obs_dim)
-        return np.stack([self._predict(_with_action(obs, a)) for a in range(self.n_actions)], axis=1)
+        actions = np.repeat(np.arange(self.n_actions), len(obs))
+        return self._predict(_with_action(np.tile(obs, (self.n_actions, 1)), actions)).reshape(self.n_actions, -1).T
 
     def predict(self, observation: NDArray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[NDArray[np.int64], None]:

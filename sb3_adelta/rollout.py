@@ -255,25 +255,70 @@ def evaluate_linear_policies(
     :param bias: optional per-action offsets, shape (P, n_actions) (a DQN linear layer's bias).
     :param options: reset options, e.g. ``{"state": ...}`` or the bicycle's ``{"start": "random"}``.
     """
-    retain_freed_memory()  # a step's temporaries are reused, not page-faulted in again (see _memory)
-    venv = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point", **(env_kwargs or {}))
-    native = venv.unwrapped
-    if not isinstance(native, (PendulumVectorEnv, BicycleVectorEnv)):
-        raise ValueError(f"env_id must be one of our pendulum or bicycle ids, got {env_id!r}")
+    venv, native, n_actions = _batched_env(env_id, env_kwargs)
     k = basis.n_features
     w = np.asarray(weights, dtype=np.float64)
     if w.ndim == 2 and w.shape[1] % k == 0:
         w = w.reshape(len(w), -1, k)
     n_policies = len(w)
-    probe = _FrontEnd(venv, 1)
-    if w.ndim != 3 or w.shape[1:] != (probe.n_actions, k) or n_policies == 0:
-        raise ValueError(f"weights must have shape (P, {probe.n_actions * k}) or (P, {probe.n_actions}, {k}) "
+    if w.ndim != 3 or w.shape[1:] != (n_actions, k) or n_policies == 0:
+        raise ValueError(f"weights must have shape (P, {n_actions * k}) or (P, {n_actions}, {k}) "
                          f"for {env_id} with this basis, got {np.shape(weights)}")
     if not np.all(np.isfinite(w)):
         raise ValueError("weights must be finite")
-    b = np.zeros((n_policies, probe.n_actions)) if bias is None else np.asarray(bias, dtype=np.float64)
-    if b.shape != (n_policies, probe.n_actions):
-        raise ValueError(f"bias must have shape ({n_policies}, {probe.n_actions}), got {np.shape(bias)}")
+    b = np.zeros((n_policies, n_actions)) if bias is None else np.asarray(bias, dtype=np.float64)
+    if b.shape != (n_policies, n_actions):
+        raise ValueError(f"bias must have shape ({n_policies}, {n_actions}), got {np.shape(bias)}")
+    seeds, limit = _check_run(native, n_policies, n_episodes, seed, horizon, gamma)
+    return _rollout(venv, native, _LinearQ(w, b, basis, int(n_episodes)), n_policies, int(n_episodes), seeds,
+                    limit, float(gamma), options)
+
+
+def evaluate_q_policies(
+    env_id: str,
+    q_functions: Sequence[Any],
+    n_episodes: int,
+    seed: int | Sequence[int] = 0,
+    horizon: int | None = None,
+    gamma: float = 0.95,
+    env_kwargs: dict[str, Any] | None = None,
+    options: dict[str, Any] | None = None,
+) -> PolicyResults:
+    """:func:`evaluate_linear_policies` for P greedy policies of any Q: ``q_functions[p](obs)`` maps
+    a batch of observations (m, obs_dim) to Q-values (m, n_actions), e.g. the ``q_values`` of a
+    tree-based FQI policy. Each policy is called once per step on its live rows.
+    """
+    venv, native, n_actions = _batched_env(env_id, env_kwargs)
+    if len(q_functions) == 0 or not all(callable(f) for f in q_functions):
+        raise ValueError("q_functions must be a non-empty sequence of callables obs -> Q-values")
+    seeds, limit = _check_run(native, len(q_functions), n_episodes, seed, horizon, gamma)
+
+    def checked(f: Any) -> Any:
+        def q_values(obs: NDArray) -> NDArray[np.float64]:
+            q = np.asarray(f(obs), dtype=np.float64)
+            if q.shape != (len(obs), n_actions):
+                raise ValueError(f"a Q function returned shape {q.shape} for {len(obs)} observations; "
+                                 f"expected ({len(obs)}, {n_actions})")
+            return q
+        return q_values
+
+    return _rollout(venv, native, _PolicyQ([checked(f) for f in q_functions], n_actions), len(q_functions),
+                    int(n_episodes), seeds, limit, float(gamma), options)
+
+
+def _batched_env(env_id: str, env_kwargs: dict[str, Any] | None) -> tuple[gym.vector.VectorEnv, Any, int]:
+    """The native vector env of one of our ids and its number of actions."""
+    retain_freed_memory()  # a step's temporaries are reused, not page-faulted in again (see _memory)
+    venv = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point", **(env_kwargs or {}))
+    native = venv.unwrapped
+    if not isinstance(native, (PendulumVectorEnv, BicycleVectorEnv)):
+        raise ValueError(f"env_id must be one of our pendulum or bicycle ids, got {env_id!r}")
+    return venv, native, _FrontEnd(venv, 1).n_actions
+
+
+def _check_run(native: Any, n_policies: int, n_episodes: Any, seed: Any, horizon: Any,
+               gamma: float) -> tuple[NDArray, int]:
+    """Validated per-policy seeds and the steps per episode."""
     if isinstance(n_episodes, bool) or not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1:
         raise ValueError(f"n_episodes must be an integer >= 1, got {n_episodes!r}")
     seeds = np.broadcast_to(np.asarray(seed), (n_policies,)) if np.ndim(seed) == 0 else np.asarray(seed)
@@ -284,12 +329,62 @@ def evaluate_linear_policies(
         raise ValueError(f"horizon must be an integer >= 1, got {horizon!r}")
     if not 0.0 <= gamma <= 1.0:
         raise ValueError(f"gamma must be a number in [0, 1], got {gamma!r}")
-    return _rollout(venv, native, w, b, basis, int(n_episodes), seeds, int(limit), float(gamma), options)
+    return seeds, int(limit)
 
 
-def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, basis: Basis, n_episodes: int,
+class _LinearQ:
+    """Q(s, a) = φ(s)·w_a + b_a of P linear policies, each over its own block of rows.
+
+    The rows of a policy stay one contiguous block (compaction keeps their order), so Q is one
+    BLAS product per policy block with that policy's weights; with few episodes per policy the
+    blocks are too small for that and each row is contracted with its own copy of the weights.
+    """
+
+    def __init__(self, w: NDArray, b: NDArray, basis: Basis, n_episodes: int) -> None:
+        self.basis, self.b, self.n_actions = basis, b, w.shape[1]
+        self.blocks = n_episodes >= _MIN_BLOCK
+        self.has_bias = bool(np.any(b))
+        if self.blocks:
+            self.w_t = np.ascontiguousarray(w.transpose(0, 2, 1))  # (P, k, A)
+        else:
+            self.w_rows, self.b_rows = np.repeat(w, n_episodes, axis=0), np.repeat(b, n_episodes, axis=0)
+
+    def __call__(self, obs: NDArray, starts: NDArray, live: NDArray) -> NDArray[np.float64]:
+        phi = self.basis.features(obs)
+        if not self.blocks:
+            return np.einsum("rf,raf->ra", phi, self.w_rows) + self.b_rows
+        q = np.empty((len(obs), self.n_actions))
+        for p in live:  # per policy with live rows
+            lo, hi = starts[p], starts[p + 1]
+            np.matmul(phi[lo:hi], self.w_t[p], out=q[lo:hi])
+            if self.has_bias:
+                q[lo:hi] += self.b[p]
+        return q
+
+    def keep_rows(self, keep: NDArray) -> None:
+        if not self.blocks:
+            self.w_rows, self.b_rows = self.w_rows[keep], self.b_rows[keep]
+
+
+class _PolicyQ:
+    """Q(s, ·) of P policies given as functions of a batch of observations, one call per policy block."""
+
+    def __init__(self, q_functions: Sequence[Any], n_actions: int) -> None:
+        self.q_functions, self.n_actions = q_functions, n_actions
+
+    def __call__(self, obs: NDArray, starts: NDArray, live: NDArray) -> NDArray[np.float64]:
+        q = np.empty((len(obs), self.n_actions))
+        for p in live:  # per policy with live rows
+            lo, hi = starts[p], starts[p + 1]
+            q[lo:hi] = self.q_functions[p](obs[lo:hi])
+        return q
+
+    def keep_rows(self, keep: NDArray) -> None:
+        pass
+
+
+def _rollout(venv: gym.vector.VectorEnv, native: Any, q_of: _LinearQ | _PolicyQ, n_policies: int, n_episodes: int,
              seeds: NDArray, limit: int, gamma: float, options: dict | None) -> PolicyResults:
-    n_policies, n_actions, _ = w.shape
     n = n_policies * n_episodes
     if options and "state" in options and np.ndim(options["state"]) == 2:
         # one start per episode index, the same for every policy
@@ -307,20 +402,11 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, ba
     dt = float(native.dt)
     n_vars = len(low)
 
-    # per-row state, compacted as rows finish; `ids` maps a live row to its (policy, episode) cell.
-    # The rows of a policy stay one contiguous block (compaction keeps their order), so Q is one
-    # BLAS product per policy block with that policy's weights; with few episodes per policy the
-    # blocks are too small for that and each row is contracted with its own copy of the weights.
+    # per-row state, compacted as rows finish; `ids` maps a live row to its (policy, episode) cell,
+    # and a policy's rows are the block starts[p]:starts[p + 1]
     ids = np.arange(n)
-    blocks = n_episodes >= _MIN_BLOCK
-    if blocks:
-        w_t = np.ascontiguousarray(w.transpose(0, 2, 1))  # (P, k, A)
-        starts = np.arange(n_policies + 1) * n_episodes  # row bounds of each policy's block
-        live = np.arange(n_policies)  # the policies with live rows
-        w_rows = b_rows = None
-    else:
-        w_rows, b_rows = np.repeat(w, n_episodes, axis=0), np.repeat(b, n_episodes, axis=0)
-    has_bias = bool(np.any(b))
+    starts = np.arange(n_policies + 1) * n_episodes
+    live = np.arange(n_policies)  # the policies with live rows
     acc = {name: np.zeros((n, n_vars)) for name in ("abs", "signed", "tv", "sq", "switches", "last_sign")}
     acc["returns"], acc["discounted"], acc["caps"], acc["angle"] = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     prev = front.initial
@@ -334,17 +420,7 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, ba
 
     obs = front.observation(plant.observation())
     for t in range(limit):
-        phi = basis.features(obs)
-        # each row against its own policy's weights, independent of the other policies' rows
-        if blocks:
-            q = np.empty((len(ids), n_actions))
-            for p in live:  # per policy with live rows
-                lo, hi = starts[p], starts[p + 1]
-                np.matmul(phi[lo:hi], w_t[p], out=q[lo:hi])
-                if has_bias:
-                    q[lo:hi] += b[p]
-        else:
-            q = np.einsum("rf,raf->ra", phi, w_rows) + b_rows
+        q = q_of(obs, starts, live)  # each row against its own policy, independent of the other policies' rows
         applied_raw = front.step(q.argmax(axis=1))  # the method: np.argmax's wrapper costs 3 % of a step
         reward, terminated, crashed = plant.step(applied_raw, streams)
         applied = np.asarray(applied_raw, dtype=np.float64).reshape(len(ids), n_vars)
@@ -374,11 +450,9 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, w: NDArray, b: NDArray, ba
             if len(keep) == 0:
                 break
             ids, prev = ids[keep], prev[keep]
-            if blocks:
-                starts = np.searchsorted(ids, np.arange(n_policies + 1) * n_episodes)
-                live = np.flatnonzero(starts[1:] > starts[:-1])
-            else:
-                w_rows, b_rows = w_rows[keep], b_rows[keep]
+            starts = np.searchsorted(ids, np.arange(n_policies + 1) * n_episodes)
+            live = np.flatnonzero(starts[1:] > starts[:-1])
+            q_of.keep_rows(keep)
             acc = {name: value[keep] for name, value in acc.items()}
             plant.keep_rows(keep)
             front.keep_rows(keep)

@@ -35,6 +35,21 @@ def test_sweep_work_is_per_unit_and_independent_of_chunking():
     assert together[1]["size"] == 40 and together[1]["repeat"] == 1 and together[1]["seed"] == units[1].seed
 
 
+def test_tree_fqi_units_are_evaluated_by_their_trees():
+    config = sweep_config("fqi", "AdaptiveDeltaPendulum-v0", 3, 300,
+                          hyperparams={"regressor": "extra_trees", "n_estimators": 4, "n_iterations": 5})
+    units = make_units([30, 60], 1, base_seed=2)
+    records = sweep_work(config, units)
+    assert records == [r for u in units for r in sweep_work(config, [u])]
+    from sb3_adelta.rollout import evaluate_q_policies
+
+    policy = train_unit(config, units[1].size, units[1].seed)
+    alone = evaluate_q_policies("AdaptiveDeltaPendulum-v0", [policy.q_values], 3, seed=units[1].seed, horizon=300,
+                                env_kwargs=config["eval_env_kwargs"])
+    assert records[1]["balancing_steps"] == alone.balancing_steps[0].tolist()
+    assert records[1]["mean_abs_action"] == alone.mean_abs_action[0].tolist()
+
+
 def test_more_training_episodes_give_better_policies():
     config = sweep_config("lspi", "AdaptiveDeltaPendulum-v0", 5, 1500)
     small = sweep_work(config, make_units([30], 4))

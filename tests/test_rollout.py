@@ -8,8 +8,9 @@ from scipy import stats
 import sb3_adelta.rollout as rollout
 from sb3_adelta import LSPI
 from sb3_adelta.evaluation import evaluate_episodes
+from sb3_adelta.fqi import FQI
 from sb3_adelta.linear_q import LinearQPolicy
-from sb3_adelta.rollout import RowStreams, episode_keys, evaluate_linear_policies, linear_weights
+from sb3_adelta.rollout import RowStreams, episode_keys, evaluate_linear_policies, evaluate_q_policies, linear_weights
 
 FIELDS = ["balancing_steps", "crashed", "success", "mean_abs_action", "mean_action", "mean_angle", "episode_return",
           "discounted_return", "action_tv_per_second", "switch_rate", "mean_squared_action_rate", "caps_smoothness"]
@@ -128,6 +129,58 @@ def test_bicycle_matches_evaluate_episodes_and_alone(env_id, q_path, bicycle_mod
     alone = evaluate_linear_policies(env_id, w[1:], basis, 3, seed=5, horizon=400, options={"start": "random"})
     for name, value in together.policy(1).items():
         np.testing.assert_array_equal(value, alone.policy(0)[name], err_msg=name)
+
+
+@pytest.fixture(scope="module")
+def tree_models():
+    """Tree-based FQI policies on the pendulum: from 20 episodes (falls soon) and 200 (balances longer)."""
+    return [FQI(env="AdaptiveDeltaPendulum-v0", regressor="extra_trees", n_estimators=5, n_iterations=8, seed=s,
+                symmetry="mirror").learn(0, n_episodes=n) for s, n in enumerate((20, 200))]
+
+
+def test_tree_policies_match_evaluate_episodes_and_alone(tree_models):
+    env_id = "AdaptiveDeltaPendulum-v0"
+    q = [m.policy.q_values for m in tree_models]
+    starts = np.random.default_rng(3).uniform(-0.2, 0.2, size=(5, 2))
+    batched = evaluate_q_policies(env_id, q, 5, horizon=600, env_kwargs={"noise": 0.0}, options={"state": starts})
+    ends = []
+    for p, model in enumerate(tree_models):
+        single = evaluate_episodes(model.policy, gym.make_vec(env_id, num_envs=5, noise=0.0), horizon=600,
+                                   options={"state": starts})
+        for name in FIELDS:
+            np.testing.assert_array_equal(batched.policy(p)[name], getattr(single, name), err_msg=name)
+        ends.append(single.balancing_steps)
+    ends = np.concatenate(ends)
+    assert (ends < 600).any() and len(np.unique(ends)) > 1, "the check must cover rows that drop out"
+    together = evaluate_q_policies(env_id, q, 3, seed=[4, 5], horizon=300)
+    alone = evaluate_q_policies(env_id, q[1:], 3, seed=5, horizon=300)
+    for name, value in together.policy(1).items():
+        np.testing.assert_array_equal(value, alone.policy(0)[name], err_msg=name)
+
+
+def test_a_linear_q_function_gives_the_linear_rollout(pendulum_models):
+    # the same greedy policies through either entry point: the same episodes
+    models = pendulum_models["AdaptiveDeltaPendulum-v0"]
+    w, basis = _stack(models)
+    linear = evaluate_linear_policies("AdaptiveDeltaPendulum-v0", w, basis, 4, seed=2, horizon=500)
+    general = evaluate_q_policies("AdaptiveDeltaPendulum-v0", [m.policy.q_values for m in models], 4, seed=2,
+                                  horizon=500)
+    for name, value in linear.policy(2).items():
+        np.testing.assert_array_equal(value, general.policy(2)[name], err_msg=name)
+    assert linear.balancing_steps.min() < 500
+
+
+@pytest.mark.parametrize(
+    "q_functions, message",
+    [
+        ([], "non-empty sequence of callables"),
+        ([np.zeros(3)], "non-empty sequence of callables"),
+        ([lambda obs: np.zeros((len(obs), 3))], r"returned shape \(3, 3\) for 3 observations; expected \(3, 2\)"),
+    ],
+)
+def test_bad_q_functions_are_refused(q_functions, message):
+    with pytest.raises(ValueError, match=message):
+        evaluate_q_policies("AdaptiveDeltaPendulum-v0", q_functions, 3, horizon=10)
 
 
 def test_row_streams_are_uniform_and_independent():
