@@ -197,16 +197,28 @@ def fqi_linear(
     w = np.zeros(k * A)
     log: list[IterationLog] = []
     terminal = p.terminated
+    rows = [slice(p.bounds[a], p.bounds[a + 1]) for a in range(A)]
     policy = np.zeros(len(p.rewards), dtype=np.int64)
+    q_next = np.zeros((A, len(p.rewards)))  # Q_i(s', ·) as (A, n), so the max and argmax run along rows
     for it in range(1, n_iterations + 1):
-        q_next_max = (w.reshape(A, k) @ p.F_next.T).max(axis=0)  # (A, n): the max runs along rows
-        target = p.rewards + gamma * np.where(terminal, 0.0, q_next_max)
-        rows = [slice(p.bounds[a], p.bounds[a + 1]) for a in range(A)]
+        target = p.rewards + gamma * np.where(terminal, 0.0, q_next.max(axis=0))
         w_new = np.concatenate([inverses[a] @ (p.F[rows[a]].T @ target[rows[a]]) for a in range(A)])
-        new_policy = np.argmax(p.F_next @ w_new.reshape(A, k).T, axis=1)
+        q_next = w_new.reshape(A, k) @ p.F_next.T  # used by the log now and by the next target
+        new_policy = _argmax_rows(q_next)
         entry = IterationLog(it, float(np.linalg.norm(w_new - w)), int((new_policy != policy).sum()))
         log.append(entry)
         w, policy = w_new, new_policy
         if on_iteration is not None and on_iteration(entry, w) is False:
             break
     return w, log
+
+
+def _argmax_rows(q: NDArray[np.float64]) -> NDArray[np.int64]:
+    """np.argmax(q, axis=0) for a few rows of many columns (ties to the lowest row), one comparison
+    per row: numpy's strided argmax along axis 0 is several times slower."""
+    best, arg = q[0].copy(), np.zeros(q.shape[1], dtype=np.int64)
+    for a in range(1, len(q)):  # per action
+        better = q[a] > best
+        arg[better] = a
+        np.maximum(best, q[a], out=best)
+    return arg

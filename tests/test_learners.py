@@ -207,6 +207,27 @@ def test_linear_fqi_with_tabular_features_is_value_iteration(falls):
     assert log[0].weight_change == pytest.approx(np.linalg.norm(vi[0]))
 
 
+def test_fqi_logs_the_greedy_changes_of_each_iterate():
+    # the log counts the samples whose greedy action at s' changed, ties going to the lowest action
+    P, r, T = chain(5, rewarded=(2,))
+    p = prepare(exact_samples(P, r, T), OneHot(5), 2)
+    iterates = []
+    _, log = fqi_linear(p, GAMMA, n_iterations=6, on_iteration=lambda entry, w: iterates.append(np.array(w)))
+    previous = np.zeros(len(p.rewards), dtype=np.int64)
+    for entry, w in zip(log, iterates, strict=True):
+        greedy = np.argmax(p.F_next @ w.reshape(2, -1).T, axis=1)
+        assert entry.policy_changes == int((greedy != previous).sum())
+        previous = greedy
+    assert sum(e.policy_changes for e in log) > 0
+
+
+def test_argmax_over_rows_is_numpys_with_ties_to_the_lowest():
+    from sb3_adelta.batch import _argmax_rows
+
+    q = np.random.default_rng(0).integers(0, 3, size=(4, 1000)).astype(float)  # many ties
+    np.testing.assert_array_equal(_argmax_rows(q), np.argmax(q, axis=0))
+
+
 def test_lspi_callback_can_stop_early():
     P, r, T = chain(4, rewarded=(1, 2))
     w, log, converged = lspi(prepare(exact_samples(P, r, T), OneHot(4), 2), GAMMA, on_iteration=lambda e, w: False)
