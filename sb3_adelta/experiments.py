@@ -33,6 +33,9 @@ QER_DEFAULTS: dict[str, Any] = {
 }
 
 
+_COLLECTION = ("collection_envs", "collection_max_episode_steps", "collection_options")
+
+
 def sweep_config(algo: str, env_id: str, eval_episodes: int, horizon: int | None = None,
                  hyperparams: dict[str, Any] | None = None, env_kwargs: dict[str, Any] | None = None,
                  eval_env_kwargs: dict[str, Any] | None = None, eval_options: dict[str, Any] | None = None,
@@ -56,11 +59,13 @@ def sweep_config(algo: str, env_id: str, eval_episodes: int, horizon: int | None
     if horizon is not None and (isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1):
         raise ValueError(f"horizon must be an integer >= 1, got {horizon!r}")
     if algo == "dqn":
-        unknown = set(hyperparams or {}) - set(QER_DEFAULTS)
+        unknown = set(hyperparams or {}) - set(QER_DEFAULTS) - set(_COLLECTION)
         if unknown:
-            raise ValueError(f"unknown dqn sweep hyperparameters {sorted(unknown)}; valid: {', '.join(QER_DEFAULTS)}")
-        hp = {**QER_DEFAULTS, **(hyperparams or {})}
-        base_kwargs = zoo.resolve("lspi", env_id)["env_kwargs"]
+            raise ValueError(f"unknown dqn sweep hyperparameters {sorted(unknown)}; "
+                             f"valid: {', '.join((*QER_DEFAULTS, *_COLLECTION))}")
+        lspi = zoo.resolve("lspi", env_id)  # the samples are those LSPI collects: its env and collection
+        hp = {**QER_DEFAULTS, **{k: lspi[k] for k in _COLLECTION if k in lspi}, **(hyperparams or {})}
+        base_kwargs = lspi["env_kwargs"]
     else:
         hp = zoo.resolve(algo, env_id, params=hyperparams)
         base_kwargs = hp.pop("env_kwargs")
@@ -107,26 +112,25 @@ def _q_learning_er(env: gym.Env, config: dict[str, Any], units: list[Any],
                    hp: dict[str, Any]) -> list[tuple[Any, NDArray, NDArray]]:
     """Linear Q-learning/ER (thesis §5.1.6) on each unit's random episodes, all units at once.
 
-    The samples are those LSPI collects for the same unit (same vector env, same seed). Q starts
+    The samples are those LSPI collects for the same unit (its collection env and settings, the
+    unit's seed): on the bicycle, 15-step episodes from random starts. Q starts
     from zero, as LSPI does. With ``symmetry`` each set is augmented with its mirror image and every
     minibatch pairs its transitions with their images, as :class:`~sb3_adelta.buffers.MirroredReplayBuffer`
     samples for SB3's DQN: the learned Q is then exactly mirror-symmetric.
     """
     from .basis import make_basis
+    from .lspi import LSPI
     from .qlearning import linear_q_learning
     from .symmetry import requested_mirror
-    from .transitions import collect_random
 
     mirror = requested_mirror(hp.get("symmetry"), env)
     if mirror is not None:
         mirror.check(env.observation_space, env.action_space)
-    collect = gym.make_vec(config["env_id"], num_envs=64, vectorization_mode="vector_entry_point",
-                           **config["env_kwargs"])
+    collection = {k: hp[k] for k in _COLLECTION if k in hp}
     samples = []
     for u in units:
-        t = collect_random(collect, n_episodes=u.size, seed=u.seed)
+        t = LSPI("LinearQPolicy", env, seed=u.seed, **collection).collect(n_episodes=u.size)
         samples.append(t if mirror is None else t.augmented(mirror))
-    collect.close()
     basis = make_basis(None, env)
     n_actions, k = int(env.action_space.n), basis.n_features
     weights, bias = linear_q_learning(

@@ -274,13 +274,7 @@ class LinearQAlgorithm(BaseAlgorithm):
         total_timesteps, callback = self._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name)
         callback.on_training_start(locals(), globals())
         bar = _CollectionProgress(n_episodes or total_timesteps) if progress_bar else None
-        env = self._collection_env()
-        seed = None if self.seed is None else self.seed + self.num_timesteps
-        transitions = collect_random(
-            env, n_transitions=None if n_episodes else total_timesteps, n_episodes=n_episodes,
-            options=self.collection_options, seed=seed,
-        )
-        env.close()
+        transitions = self.collect(n_episodes=n_episodes, total_timesteps=None if n_episodes else total_timesteps)
         if bar is not None:
             bar.advance(n_episodes or len(transitions))
             bar.close()
@@ -293,6 +287,18 @@ class LinearQAlgorithm(BaseAlgorithm):
         callback.on_rollout_end()
         callback.on_training_end()
         return self
+
+    def collect(self, n_episodes: int | None = None, total_timesteps: int | None = None) -> Transitions:
+        """The random samples ``learn`` would fit on now: ``n_episodes`` episodes (or
+        ``total_timesteps`` transitions) of uniformly random actions on the collection env
+        (``collection_*`` parameters), seeded from the model's seed and its timestep count."""
+        env = self._collection_env()
+        seed = None if self.seed is None else self.seed + self.num_timesteps
+        try:
+            return collect_random(env, n_transitions=total_timesteps, n_episodes=n_episodes,
+                                  options=self.collection_options, seed=seed)
+        finally:
+            env.close()
 
     def _collection_env(self) -> gym.vector.VectorEnv:
         """A vector env of the training env, native where the id has one, capped as configured."""

@@ -50,6 +50,26 @@ def test_tree_fqi_units_are_evaluated_by_their_trees():
     assert records[1]["mean_abs_action"] == alone.mean_abs_action[0].tolist()
 
 
+def test_q_learning_er_units_learn_from_the_samples_lspi_collects(monkeypatch):
+    # on the bicycle that is 15-step episodes from random starts, not falls from the standard start
+    import sb3_adelta.qlearning as qlearning
+    from sb3_adelta import LSPI
+
+    config = sweep_config("dqn", "AdaptiveDeltaBicycle-v0", 2, 50, hyperparams={"n_updates": 20})
+    assert config["hyperparams"]["collection_max_episode_steps"] == 15
+    seen = []
+    real = qlearning.linear_q_learning
+    monkeypatch.setattr(qlearning, "linear_q_learning", lambda samples, *a, **k: seen.extend(samples) or real(
+        samples, *a, **k))
+    unit = make_units([40], 1, base_seed=1)[0]
+    sweep_work(config, [unit])
+    lspi = LSPI(env="AdaptiveDeltaBicycle-v0", seed=unit.seed, symmetry="mirror", collection_envs=1024)
+    expected = lspi.collect(n_episodes=40).augmented(lspi.mirror)
+    assert len(seen) == 1 and len(seen[0]) == len(expected) == 2 * 40 * 15
+    np.testing.assert_array_equal(seen[0].obs, expected.obs)
+    np.testing.assert_array_equal(seen[0].actions, expected.actions)
+
+
 def test_more_training_episodes_give_better_policies():
     config = sweep_config("lspi", "AdaptiveDeltaPendulum-v0", 5, 1500)
     small = sweep_work(config, make_units([30], 4))
