@@ -334,6 +334,18 @@ def test_learn_collects_exactly_n_episodes(collected):
     assert cap.values("collect/episodes") == [50]
 
 
+def test_collect_gives_the_samples_learn_fits_on(collected):
+    kwargs = {"env": "AdaptiveDeltaBicycle-v0", "seed": 4, "collection_envs": 16}
+    samples = LSPI(**kwargs).collect(n_episodes=30)
+    LSPI(**kwargs).learn(0, n_episodes=30)
+    (fitted,) = collected[1:]
+    assert len(samples) == 30 * 15  # the bicycle's 15-step random-start episodes
+    for name in ("obs", "actions", "rewards", "next_obs", "terminated"):
+        np.testing.assert_array_equal(getattr(samples, name), getattr(fitted, name), err_msg=name)
+    other = LSPI(**{**kwargs, "seed": 5}).collect(n_episodes=30)
+    assert not np.array_equal(other.obs, samples.obs)
+
+
 # ------------------------------------------------------------------ predict / evaluation / callbacks / logging
 def test_predict_batched_and_single(pendulum_lspi):
     model, _ = pendulum_lspi
