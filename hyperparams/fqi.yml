@@ -24,6 +24,8 @@ DiscretePendulum-v0:
 AdaptiveDeltaBicycle-v0:    # thesis §5.2.2: N = 50
   # Measured, 8 sample sets × 10 test episodes of 72000 steps at 15000 episodes: with the mirror every
   # policy reaches the goal in every episode; the samples alone 62.5 % (the thesis: "not satisfactory").
+  # At full scale (reproduce bicycle-fqi, 100 sets × 100 episodes) with the mirror: 100 % at 12000 and
+  # 15000 episodes, 99.4 % at 9000.
   n_timesteps: 0
   policy: LinearQPolicy
   n_episodes: 15000
