@@ -5,7 +5,8 @@ many episodes. :func:`sweep_work` is the unit of work :func:`sb3_adelta.sweep.ru
 it trains every unit of a chunk — LSPI or FQI one sample set at a time, linear Q-learning with
 experience replay for all the chunk's sample sets at once (:func:`sb3_adelta.qlearning.linear_q_learning`)
 — on the same random episodes, and evaluates all their policies together in one batched rollout
-(:func:`sb3_adelta.rollout.evaluate_linear_policies`). The named reproductions built on these sweeps
+(:func:`sb3_adelta.rollout.evaluate_linear_policies`; tree-based FQI through
+:func:`~sb3_adelta.rollout.evaluate_q_policies`). The named reproductions built on these sweeps
 are in :mod:`sb3_adelta.reproduce`.
 """
 

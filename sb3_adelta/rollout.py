@@ -1,6 +1,7 @@
-"""Many linear policies × many episodes in one vectorised rollout (the scale of thesis §5.1.5).
+"""Many policies × many episodes in one vectorised rollout (the scale of thesis §5.1.5).
 
-:func:`evaluate_linear_policies` stacks the weight vectors of P greedy linear-Q policies and runs E
+:func:`evaluate_linear_policies` stacks the weight vectors of P greedy linear-Q policies
+(:func:`evaluate_q_policies`: P greedy policies of any Q function, such as tree-based FQI's) and runs E
 first episodes of each, P·E rows stepped together on the same batched physics as our native vector
 envs (``envs.pendulum.pendulum_transition``, ``envs.bicycle._Rider``) behind the same front ends
 (the adaptive-delta controller or the k-action table). One step is: features of every live row,
