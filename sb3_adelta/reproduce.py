@@ -10,6 +10,7 @@ runs several reproductions and compares them (the K study: K ∈ {1.5, 2, 3} at 
 
 from __future__ import annotations
 
+import copy
 import json
 import time
 from dataclasses import dataclass, field
@@ -189,7 +190,7 @@ def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproduct
     from .sweep import aggregate, success_distribution
 
     if name in COMPARISONS:
-        return run_comparison(quick, out, progress, name)
+        return run_comparison(quick, out, progress, name, workers, backend)
     if name in STUDIES:
         return run_study(STUDIES[name], quick, out, workers, backend, progress, base_seed)
     rep = _get(name)
@@ -319,50 +320,86 @@ def _physical_scale(venv: gym.vector.VectorEnv) -> np.ndarray:
     return np.atleast_1d(np.asarray(getattr(cfg, "force_scale", None) or cfg.scale, dtype=np.float64))
 
 
+def comparison_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, Any]]:
+    """Train and test one controller per unit: ``unit.size`` numbers the controller (from 1) and
+    ``unit.repeat`` is its training seed (test seed ``10000 + repeat``, the same starts for every
+    controller). The smoothness metrics are means over the test episodes that stayed up for the
+    whole horizon (None when none did)."""
+    from . import zoo
+    from .evaluation import evaluate_episodes
+
+    records = []
+    for u in units:
+        label, algo, env_id = config["controllers"][u.size - 1]
+        started = time.perf_counter()
+        # a deep copy: SB3 writes into policy_kwargs, and the config is shared by the units of a chunk
+        hyperparams = copy.deepcopy(config["hyperparams"][u.size - 1])
+        model, n_timesteps, env_kwargs = zoo.make_model(algo, env_id, hyperparams, u.repeat)
+        model.learn(n_timesteps, progress_bar=False)
+        venv = gym.make_vec(env_id, num_envs=config["n_test"], vectorization_mode="vector_entry_point", **env_kwargs)
+        try:
+            r = evaluate_episodes(model, venv, seed=10_000 + u.repeat, horizon=config["horizon"])
+            scale = _physical_scale(venv)
+        finally:
+            venv.close()
+        up = ~r.crashed & (r.balancing_steps >= config["horizon"])  # stayed up for the whole horizon
+        rec: dict[str, Any] = {"size": u.size, "repeat": u.repeat, "seed": u.seed, "controller": label,
+                               "success_rate": float(r.success.mean()), "crash_rate": float(r.crashed.mean())}
+        for j, key in enumerate(config["variables"]):
+            suffix = "_" + key if key else ""
+            for metric, values in (("mean_abs_action", r.mean_abs_action), ("action_tv", r.action_tv_per_second)):
+                rec[metric + suffix] = float(values[up, j].mean()) * scale[j] if up.any() else None
+            rec["switch_rate" + suffix] = float(r.switch_rate[up, j].mean()) if up.any() else None
+        rec["caps_smoothness"] = float(r.caps_smoothness[up].mean()) if up.any() else None
+        rec["seconds"] = time.perf_counter() - started
+        records.append(rec)
+    return records
+
+
+def comparison_config(comp: Comparison, quick: bool) -> dict[str, Any]:
+    """The sweep config of a comparison: its controllers with their resolved hyperparameters, so a
+    resumed comparison refuses to mix results of changed YAML entries."""
+    from . import zoo
+
+    _, n_test, horizon = comp.quick if quick else comp.full
+    hyperparams = []
+    for _, algo, env_id in comp.controllers:
+        hp = zoo.resolve(algo, env_id)
+        if quick and algo in comp.quick_timesteps:
+            hp["n_timesteps"] = comp.quick_timesteps[algo]
+        hyperparams.append(hp)
+    return {"comparison": comp.name, "controllers": [list(c) for c in comp.controllers], "hyperparams": hyperparams,
+            "variables": [key for key, _, _ in comp.variables], "n_test": n_test, "horizon": horizon}
+
+
 def run_comparison(quick: bool = False, out: str | Any = "reproductions", progress: bool = True,
-                   name: str = COMPARISON) -> Path:
+                   name: str = COMPARISON, workers: int | None = None, backend: str = "process") -> Path:
     """The controllers of comparison ``name`` on the same plant, compared at equal success.
 
     Each controller is trained from several seeds and tested on the same starts and noise; the
     smoothness metrics (mean |action| per variable, its total variation and switch rate, CAPS) are
     averaged over the test episodes that stayed up for the whole horizon, so every controller is
-    measured doing the same job.
+    measured doing the same job. The (controller, seed) pairs run as the units of a sweep
+    (:func:`sb3_adelta.sweep.run_sweep`): on every core, and a killed comparison resumes.
     """
-    from . import zoo
-    from .evaluation import evaluate_episodes, mean_ci
+    from .evaluation import mean_ci
+    from .sweep import load_records, run_sweep
 
     comp = COMPARISONS[name]
     n_seeds, n_test, horizon = comp.quick if quick else comp.full
     folder = Path(out) / (comp.name + ("-quick" if quick else ""))
-    folder.mkdir(parents=True, exist_ok=True)
     columns = [f"{m}{'_' + key if key else ''}" for key, _, _ in comp.variables for m in SMOOTHNESS]
+    metrics = ("success_rate", "crash_rate", *columns, "caps_smoothness")
     started = time.perf_counter()
-    rows = []
-    for label, algo, env_id in comp.controllers:
-        per_seed: dict[str, list[float]] = {m: [] for m in ("success_rate", "crash_rate", *columns, "caps_smoothness")}
-        for seed in range(n_seeds):
-            hp = zoo.resolve(algo, env_id)
-            if quick and algo in comp.quick_timesteps:
-                hp["n_timesteps"] = comp.quick_timesteps[algo]
-            model, n_timesteps, env_kwargs = zoo.make_model(algo, env_id, hp, seed)
-            model.learn(n_timesteps, progress_bar=False)
-            venv = gym.make_vec(env_id, num_envs=n_test, vectorization_mode="vector_entry_point", **env_kwargs)
-            r = evaluate_episodes(model, venv, seed=10_000 + seed, horizon=horizon)
-            scale = _physical_scale(venv)
-            per_seed["success_rate"].append(float(r.success.mean()))
-            per_seed["crash_rate"].append(float(r.crashed.mean()))
-            up = ~r.crashed & (r.balancing_steps >= horizon)  # stayed up for the whole horizon
-            if up.any():
-                for j, (key, _, _) in enumerate(comp.variables):
-                    suffix = "_" + key if key else ""
-                    per_seed[f"mean_abs_action{suffix}"].append(float(r.mean_abs_action[up, j].mean()) * scale[j])
-                    per_seed[f"action_tv{suffix}"].append(float(r.action_tv_per_second[up, j].mean()) * scale[j])
-                    per_seed[f"switch_rate{suffix}"].append(float(r.switch_rate[up, j].mean()))
-                per_seed["caps_smoothness"].append(float(r.caps_smoothness[up].mean()))
-            venv.close()
-        rows.append((label, env_id, {m: mean_ci(v) if v else (float("nan"), float("nan"))
-                                     for m, v in per_seed.items()}))
+    run_sweep(comparison_work, comparison_config(comp, quick), list(range(1, len(comp.controllers) + 1)), n_seeds,
+              folder, workers=workers, backend=backend, chunk_size=1, progress=progress)
     elapsed = time.perf_counter() - started
+    records = load_records(folder)
+    rows = []
+    for i, (label, _, env_id) in enumerate(comp.controllers, 1):
+        mine = [r for r in records if r["size"] == i and r["repeat"] < n_seeds]
+        values = {m: [r[m] for r in mine if r[m] is not None] for m in metrics}
+        rows.append((label, env_id, {m: mean_ci(v) if v else (float("nan"), float("nan")) for m, v in values.items()}))
     (folder / "summary.json").write_text(json.dumps({label: v for label, _, v in rows}, indent=2) + "\n")
     header = ["controller", "success", "crash"]
     for _, var, unit in comp.variables:
@@ -374,11 +411,12 @@ def run_comparison(quick: bool = False, out: str | Any = "reproductions", progre
         f"{n_seeds} seeds with the shipped hyperparams/<algo>.yml"
         + "".join(f", {algo} {steps} steps" for algo, steps in comp.quick_timesteps.items() if quick)
         + f", tested on {n_test} episodes of {horizon} steps. Smoothness is averaged over the episodes that stayed "
-        f"up for the whole horizon; ± is the 95 % CI over seeds. {elapsed:.0f} s.", "",
+        f"up for the whole horizon; ± is the 95 % CI over seeds. {elapsed:.0f} s for the units run in this call.",
+        "",
         "| " + " | ".join(header) + " |", "|" + "---|" * len(header),
     ]
     for label, _, v in rows:
-        cells = [f"{v[m][0]:.4g} ± {v[m][1]:.2g}" for m in ("success_rate", "crash_rate", *columns, "caps_smoothness")]
+        cells = [f"{v[m][0]:.4g} ± {v[m][1]:.2g}" for m in metrics]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines += ["", comp.notes, ""]
     report = folder / "report.md"

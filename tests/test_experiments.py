@@ -230,7 +230,7 @@ def test_transfer_runs_the_100_newton_policy_at_25600_newtons(tmp_path):
     assert (report.parent / "reference" / "results.jsonl").exists()
 
 
-def test_comparison_at_quick_scale(tmp_path):
+def test_comparison_at_quick_scale(tmp_path, monkeypatch):
     report = run_reproduction(COMPARISON, quick=True, out=tmp_path, progress=False)
     text = report.read_text()
     for label in ("adaptive delta (LSPI)", "3 actions (LSPI)", "continuous (SAC)"):
@@ -241,6 +241,24 @@ def test_comparison_at_quick_scale(tmp_path):
     # the point of the thesis: the adaptive-delta controller uses far less force, far more smoothly
     assert ad["mean_abs_action"][0] < three["mean_abs_action"][0]
     assert ad["action_tv"][0] < three["action_tv"][0]
+
+    # the (controller, seed) pairs are sweep units: a killed comparison reruns only what is missing
+    results = report.parent / "results.jsonl"
+    lines = results.read_text().splitlines(keepends=True)
+    assert len(lines) == 3 * 2  # 3 controllers × 2 seeds at quick scale
+    kept = [line for line in lines if json.loads(line)["size"] != 1 or json.loads(line)["repeat"] != 1]
+    results.write_text("".join(kept))
+    run_reproduction(COMPARISON, quick=True, out=tmp_path, backend="serial", progress=False)
+    assert json.loads((report.parent / "summary.json").read_text()) == summary
+    assert len(results.read_text().splitlines()) == 6
+
+    # a resumed comparison refuses to mix in results of changed hyperparameters
+    from sb3_adelta import zoo
+
+    resolve = zoo.resolve
+    monkeypatch.setattr(zoo, "resolve", lambda algo, env_id: {**resolve(algo, env_id), "gamma": 0.9})
+    with pytest.raises(ValueError, match="belongs to a different sweep"):
+        run_reproduction(COMPARISON, quick=True, out=tmp_path, backend="serial", progress=False)
 
 
 @pytest.mark.slow
