@@ -11,8 +11,9 @@ ContinuousPendulum-v0:       # measured: 20000 steps → 10 of 10 test episodes 
   train_freq: 1
   gradient_steps: 1
   policy_kwargs: {net_arch: [64, 64]}
-ContinuousBicycle-v0:        # measured: 20000 steps (~5 min on 2 cores) → stays up 1407 steps (14 s) on average, then falls; a start, not a solution
+ContinuousBicycle-v0:        # measured: 20000 steps (~6 CPU min) → 10 of 10 stay up all 72000 steps, none reach the goal (without the mirrored buffer: fell after 1407 steps)
   n_timesteps: 20000
+  replay_buffer_class: MirroredReplayBuffer  # each transition with its mirror image (the mirror of the training env)
   policy: MlpPolicy
   learning_rate: 0.0003
   buffer_size: 100000
