@@ -320,6 +320,11 @@ def _physical_scale(venv: gym.vector.VectorEnv) -> np.ndarray:
     return np.atleast_1d(np.asarray(getattr(cfg, "force_scale", None) or cfg.scale, dtype=np.float64))
 
 
+def _column(metric: str, key: str) -> str:
+    """A smoothness metric's record key for one action variable (no suffix for a single variable)."""
+    return f"{metric}_{key}" if key else metric
+
+
 def comparison_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, Any]]:
     """Train and test one controller per unit: ``unit.size`` numbers the controller (from 1) and
     ``unit.repeat`` is its training seed (test seed ``10000 + repeat``, the same starts for every
@@ -345,12 +350,13 @@ def comparison_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, 
         up = ~r.crashed & (r.balancing_steps >= config["horizon"])  # stayed up for the whole horizon
         rec: dict[str, Any] = {"size": u.size, "repeat": u.repeat, "seed": u.seed, "controller": label,
                                "success_rate": float(r.success.mean()), "crash_rate": float(r.crashed.mean())}
+        any_up = bool(up.any())
         for j, key in enumerate(config["variables"]):
-            suffix = "_" + key if key else ""
-            for metric, values in (("mean_abs_action", r.mean_abs_action), ("action_tv", r.action_tv_per_second)):
-                rec[metric + suffix] = float(values[up, j].mean()) * scale[j] if up.any() else None
-            rec["switch_rate" + suffix] = float(r.switch_rate[up, j].mean()) if up.any() else None
-        rec["caps_smoothness"] = float(r.caps_smoothness[up].mean()) if up.any() else None
+            for metric, values, unit in (("mean_abs_action", r.mean_abs_action, scale[j]),
+                                         ("action_tv", r.action_tv_per_second, scale[j]),
+                                         ("switch_rate", r.switch_rate, 1.0)):
+                rec[_column(metric, key)] = float(values[up, j].mean()) * unit if any_up else None
+        rec["caps_smoothness"] = float(r.caps_smoothness[up].mean()) if any_up else None
         rec["seconds"] = time.perf_counter() - started
         records.append(rec)
     return records
@@ -388,7 +394,7 @@ def run_comparison(quick: bool = False, out: str | Any = "reproductions", progre
     comp = COMPARISONS[name]
     n_seeds, n_test, horizon = comp.quick if quick else comp.full
     folder = Path(out) / (comp.name + ("-quick" if quick else ""))
-    columns = [f"{m}{'_' + key if key else ''}" for key, _, _ in comp.variables for m in SMOOTHNESS]
+    columns = [_column(m, key) for key, _, _ in comp.variables for m in SMOOTHNESS]
     metrics = ("success_rate", "crash_rate", *columns, "caps_smoothness")
     started = time.perf_counter()
     run_sweep(comparison_work, comparison_config(comp, quick), list(range(1, len(comp.controllers) + 1)), n_seeds,
