@@ -20,6 +20,7 @@ from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "MAX_FEATURES",
     "Basis",
     "RBFBasis",
     "PolynomialBasis",
@@ -31,6 +32,9 @@ __all__ = [
     "basis_from_config",
     "make_basis",
 ]
+
+
+MAX_FEATURES = 100_000  # features per action; also bounds what a (possibly hostile) model file may ask for
 
 
 class Basis:
@@ -95,6 +99,12 @@ class RBFBasis(Basis):
     ) -> None:
         if len(centers) == 0 or any(len(c) == 0 for c in centers):
             raise ValueError(f"centers must list at least one value per dimension, got {centers!r}")
+        grid_size = math.prod(len(c) for c in centers)  # before the grid is built: a config may come from a file
+        if grid_size > MAX_FEATURES:
+            raise ValueError(f"centers describe a grid of {grid_size} Gaussians, more than {MAX_FEATURES = }")
+        numbers = (int, float, np.integer, np.floating)
+        if not all(isinstance(v, numbers) and math.isfinite(v) for c in centers for v in c):
+            raise ValueError("centers must be finite numbers")
         scales = [1.0] * len(centers) if scales is None else list(scales)
         if len(scales) != len(centers) or not all(math.isfinite(s) and s > 0 for s in scales):
             raise ValueError(f"scales must be {len(centers)} finite numbers > 0, got {scales!r}")
@@ -161,6 +171,8 @@ class PolynomialBasis(Basis):
         e = raw.astype(np.int64)
         if e.ndim != 2 or len(e) == 0 or np.any(e < 0):
             raise ValueError(f"exponents must be a non-empty list of tuples of integers >= 0, got {exponents!r}")
+        if len(e) > MAX_FEATURES:
+            raise ValueError(f"exponents list {len(e)} terms, more than {MAX_FEATURES = }")
         self.obs_dim = e.shape[1]
         scales = [1.0] * self.obs_dim if scales is None else [float(s) for s in scales]
         if len(scales) != self.obs_dim or not all(math.isfinite(s) and s > 0 for s in scales):

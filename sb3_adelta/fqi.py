@@ -19,6 +19,7 @@ from sb3_adelta.envs._validate import require_int
 
 from .batch import IterationLog, Prepared, fqi_linear
 from .linear_q import LinearQAlgorithm, LinearQPolicy
+from .modelfile import ArraySpec
 
 _TREE_ARRAYS = ("tree_left", "tree_right", "tree_feature", "tree_threshold", "tree_value", "tree_roots")
 
@@ -32,7 +33,8 @@ class TreeEnsemble:
     """
 
     def __init__(
-        self, left: NDArray, right: NDArray, feature: NDArray, threshold: NDArray, value: NDArray, roots: NDArray
+        self, left: NDArray, right: NDArray, feature: NDArray, threshold: NDArray, value: NDArray, roots: NDArray,
+        n_inputs: int | None = None,
     ) -> None:
         n = len(left)
         arrays = (left, right, feature, threshold, value)
@@ -41,14 +43,28 @@ class TreeEnsemble:
         self.left, self.right = np.asarray(left, np.int64), np.asarray(right, np.int64)
         self.feature, self.threshold = np.asarray(feature, np.int64), np.asarray(threshold, np.float64)
         self.value, self.roots = np.asarray(value, np.float64), np.asarray(roots, np.int64)
-        inner = self.left >= 0
-        if (
-            np.any((self.left >= n) | (self.right >= n))
-            or np.any((self.roots < 0) | (self.roots >= n))
-            or np.any(inner != (self.right >= 0))
-            or np.any(self.feature[inner] < 0)
-        ):
-            raise ValueError("tree arrays do not describe valid trees")
+        self._check_structure(n_inputs)
+
+    def _check_structure(self, n_inputs: int | None) -> None:
+        """Refuse anything but a forest: predict() walks down from the roots until every sample is
+        at a leaf, so a cycle would never end and an index out of range would crash deep in numpy."""
+        n, inner = len(self.left), self.left >= 0
+        idx = np.flatnonzero(inner)
+        if np.any(inner != (self.right >= 0)) or np.any(self.left[~inner] != -1) or np.any(self.right[~inner] != -1):
+            raise ValueError("tree nodes must have two children or none (-1 for both)")
+        # children after their parent (as scikit-learn numbers them) makes every path finite
+        if np.any(self.left[idx] <= idx) or np.any(self.right[idx] <= idx) or np.any(self.left[idx] >= n) \
+                or np.any(self.right[idx] >= n) or np.any((self.roots < 0) | (self.roots >= n)):
+            raise ValueError("tree links must point forward, to nodes that exist")
+        # every node is a root or the child of exactly one node: reachable once, no shared subtrees
+        links = np.bincount(np.concatenate([self.left[idx], self.right[idx], self.roots]), minlength=n)
+        if np.any(links != 1):
+            raise ValueError("every tree node must be reachable exactly once from one root")
+        limit = np.iinfo(np.int64).max if n_inputs is None else n_inputs
+        if np.any((self.feature[idx] < 0) | (self.feature[idx] >= limit)):
+            raise ValueError(f"tree split features must be input indices in [0, {limit})")
+        if not (np.all(np.isfinite(self.threshold[idx])) and np.all(np.isfinite(self.value))):
+            raise ValueError("tree thresholds and values must be finite")
 
     @classmethod
     def from_sklearn(cls, forest: Any) -> TreeEnsemble:
@@ -62,7 +78,7 @@ class TreeEnsemble:
             roots.append(offset)
             offset += t.node_count
         left, right, feature, threshold, value = (np.concatenate(p) for p in zip(*parts, strict=True))
-        return cls(left, right, feature, threshold, value, np.array(roots))
+        return cls(left, right, feature, threshold, value, np.array(roots), forest.n_features_in_)
 
     def predict(self, X: NDArray) -> NDArray[np.float64]:
         """Mean over trees of each tree's leaf value, for a batch X (n, d)."""
@@ -199,10 +215,20 @@ class FQI(LinearQAlgorithm):
             return policy.ensemble.arrays()  # type: ignore[attr-defined]
         raise ValueError("an extra-trees FQI model has nothing to save before it is fitted")
 
+    @classmethod
+    def _array_specs(cls, config: dict[str, Any], basis: Any, n_actions: int) -> dict[str, ArraySpec]:
+        if config["hyperparameters"].get("regressor", "linear") == "linear":
+            return super()._array_specs(config, basis, n_actions)
+        # node arrays of any length (checked against the byte bound before reading), then the structure
+        return {k: ArraySpec("f" if k in ("tree_threshold", "tree_value") else "i", (None,), 1) for k in _TREE_ARRAYS}
+
     def _set_arrays(self, arrays: dict[str, NDArray]) -> None:
         if self.regressor == "linear":
             return super()._set_arrays(arrays)
-        self.policy.ensemble = TreeEnsemble(*(arrays[k] for k in _TREE_ARRAYS))  # type: ignore[attr-defined]
+        n_inputs = self.observation_space.shape[0] + 1  # (s, a)
+        self.policy.ensemble = TreeEnsemble(  # type: ignore[attr-defined]
+            *(arrays[k] for k in _TREE_ARRAYS), n_inputs=n_inputs
+        )
 
 
 __all__ = ["FQI", "TreeEnsemble", "TreeQPolicy", "LinearQPolicy"]

@@ -12,10 +12,8 @@ from __future__ import annotations
 
 import dataclasses
 import io
-import json
 import os
 import warnings
-import zipfile
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -31,12 +29,15 @@ from sb3_adelta.envs._validate import require_int
 
 from .basis import Basis, basis_from_config, make_basis
 from .batch import IterationLog, Prepared, prepare
+from .modelfile import ArraySpec, ModelArchive, ModelFileError, save_archive
 from .symmetry import Mirror, requested_mirror
 from .transitions import Transitions, collect_random
 
 FORMAT = "sb3-adelta-model"
 _BICYCLE_IDS = ("AdaptiveDeltaBicycle-v0", "DiscreteBicycle-v0")
 FORMAT_VERSION = 1
+MAX_OBS_DIM = 10_000  # a saved model's observation size, checked before anything is allocated
+MAX_ACTIONS = 1 << 20  # a saved model's Discrete(n); Q-values are evaluated for every action at once
 
 
 class LinearQPolicy:
@@ -336,24 +337,22 @@ class LinearQAlgorithm(BaseAlgorithm):
     def _arrays(self) -> dict[str, NDArray]:
         return {"weights": self.weights}
 
+    @classmethod
+    def _array_specs(cls, config: dict[str, Any], basis: Basis, n_actions: int) -> dict[str, ArraySpec]:
+        """The arrays a file of this config holds, with the dtypes and shapes it allows."""
+        return {"weights": ArraySpec("f", (basis.n_features * n_actions,))}
+
     def _set_arrays(self, arrays: dict[str, NDArray]) -> None:
         weights = arrays["weights"]
         if weights.shape != self.weights.shape or weights.dtype.kind != "f":
             raise ValueError(f"weights must be {self.weights.shape} floats, got {weights.shape} {weights.dtype}")
+        if not np.all(np.isfinite(weights)):
+            raise ValueError("weights must be finite (NaN or inf would make every Q-value NaN)")
         self.policy.weights = weights.astype(np.float64)  # type: ignore[attr-defined]
 
     def save(self, path: str | os.PathLike | io.BufferedIOBase, exclude: Any = None, include: Any = None) -> None:
         """Save weights and config to ``path`` (".zip" appended if it has no suffix, as SB3 does)."""
-        arrays = {**self._arrays(), "config": np.array(json.dumps(self._config()))}
-        if isinstance(path, (str, os.PathLike)):
-            path = os.fspath(path)
-            if not os.path.splitext(path)[1]:
-                path += ".zip"
-            os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-            with open(path, "wb") as f:
-                np.savez(f, **arrays)
-        else:
-            np.savez(path, **arrays)
+        save_archive(path, self._config(), self._arrays())
 
     @classmethod
     def load(  # type: ignore[override]
@@ -366,34 +365,18 @@ class LinearQAlgorithm(BaseAlgorithm):
         force_reset: bool = True,
         **kwargs: Any,
     ) -> LinearQAlgorithm:
-        """Load a saved model; nothing is unpickled. A foreign, truncated or tampered file, or an
-        env whose spaces do not match the model's, raises ``ValueError``."""
+        """Load a saved model; nothing is unpickled, and every size the file declares is checked
+        against its config and a bound before anything is allocated
+        (:mod:`sb3_adelta.modelfile`). A foreign, truncated or tampered file, or an env whose
+        spaces do not match the model's, raises ``ValueError`` naming the file and the field."""
         if isinstance(path, (str, os.PathLike)) and not os.path.exists(path):
             if os.path.exists(os.fspath(path) + ".zip"):  # saved without a suffix, as SB3 does
                 path = os.fspath(path) + ".zip"
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                arrays = {k: data[k] for k in data.files}
-            config = json.loads(str(arrays.pop("config")))
-        except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError, json.JSONDecodeError) as err:
-            raise ValueError(f"{path!s} is not a readable sb3-adelta model file: {err}") from err
-        if not isinstance(config, dict) or config.get("format") != FORMAT:
-            found = config.get("format") if isinstance(config, dict) else type(config).__name__
-            raise ValueError(f"{path!s} is not an sb3-adelta model file (format {found!r})")
-        if config.get("format_version") != FORMAT_VERSION:
-            raise ValueError(f"{path!s} has format version {config.get('format_version')}, "
-                             f"this sb3-adelta reads version {FORMAT_VERSION}")
-        if config.get("algorithm") != cls.__name__:
-            raise ValueError(f"{path!s} holds a {config.get('algorithm')} model, not {cls.__name__}")
-        try:
-            basis = basis_from_config(config["basis"])
-            obs_shape, n_actions = tuple(int(d) for d in config["observation_shape"]), int(config["n_actions"])
-            hyper = dict(config["hyperparameters"])
-        except (KeyError, TypeError, ValueError, AttributeError) as err:
-            raise ValueError(f"{path!s} has a malformed config: {err}") from err
-        unknown = set(hyper) - set(cls._hyperparameters)
-        if unknown:
-            raise ValueError(f"{path!s} has unknown hyperparameters {sorted(unknown)} for {cls.__name__}")
+        with ModelArchive(path) as archive:
+            config = archive.config()
+            name = archive.name
+            basis, obs_shape, n_actions, hyper = cls._check_config(name, config)
+            arrays = archive.arrays(cls._array_specs(config, basis, n_actions))
         observation_space = spaces.Box(-np.inf, np.inf, shape=obs_shape, dtype=np.float32)
         if env is not None:
             model_env = env if isinstance(env, VecEnv) else None
@@ -403,16 +386,54 @@ class LinearQAlgorithm(BaseAlgorithm):
                 raise ValueError(f"env spaces {o_space}, {a_space} do not match the model's "
                                  f"(observations {obs_shape}, Discrete({n_actions}))")
             observation_space = o_space
-        model = cls(env=env, basis=basis, _init_setup_model=False, **{**hyper, **kwargs})
+        try:
+            model = cls(env=env, basis=basis, _init_setup_model=False, **{**hyper, **kwargs})
+        except (TypeError, ValueError) as err:
+            raise ModelFileError(f"{name} has bad hyperparameters: {err}") from err
         if env is None:
             model.observation_space, model.action_space = observation_space, spaces.Discrete(n_actions)
         model._setup_model()
         try:
             model._set_arrays(arrays)
         except (KeyError, ValueError) as err:
-            raise ValueError(f"{path!s} has malformed arrays: {err}") from err
+            raise ModelFileError(f"{name} has malformed arrays: {err}") from err
         model.num_timesteps = int(config.get("num_timesteps", 0))
         return model
+
+    @classmethod
+    def _check_config(cls, name: str, config: dict[str, Any]) -> tuple[Basis, tuple[int], int, dict[str, Any]]:
+        """The basis, observation shape, action count and hyperparameters of a file's config, each
+        checked (format, version, algorithm, sizes within :data:`MAX_OBS_DIM` / :data:`MAX_ACTIONS`)."""
+        if config.get("format") != FORMAT:
+            raise ModelFileError(f"{name} is not an sb3-adelta model file (format {config.get('format')!r})")
+        if config.get("format_version") != FORMAT_VERSION:
+            raise ModelFileError(f"{name} has format version {config.get('format_version')!r}, "
+                                 f"this sb3-adelta reads version {FORMAT_VERSION}")
+        if config.get("algorithm") != cls.__name__:
+            raise ModelFileError(f"{name} holds a {config.get('algorithm')} model, not {cls.__name__}")
+        shape, n_actions = config.get("observation_shape"), config.get("n_actions")
+        hyper = config.get("hyperparameters")
+        if not (isinstance(shape, list) and len(shape) == 1 and _is_int(shape[0]) and 1 <= shape[0] <= MAX_OBS_DIM):
+            raise ModelFileError(f"{name}: observation_shape must be [d] with 1 <= d <= {MAX_OBS_DIM}, got {shape!r}")
+        if not (_is_int(n_actions) and 1 <= n_actions <= MAX_ACTIONS):
+            raise ModelFileError(f"{name}: n_actions must be an integer in [1, {MAX_ACTIONS}], got {n_actions!r}")
+        if not isinstance(hyper, dict):
+            raise ModelFileError(f"{name}: hyperparameters must be an object, got {type(hyper).__name__}")
+        unknown = set(hyper) - set(cls._hyperparameters)
+        if unknown:
+            raise ModelFileError(f"{name} has unknown hyperparameters {sorted(unknown)} for {cls.__name__}")
+        try:
+            basis = basis_from_config(config.get("basis"))
+        except (TypeError, ValueError) as err:
+            raise ModelFileError(f"{name}: basis is malformed: {err}") from err
+        if basis.obs_dim != shape[0]:
+            raise ModelFileError(f"{name}: basis expects observations of size {basis.obs_dim}, "
+                                 f"observation_shape is {shape}")
+        return basis, (int(shape[0]),), int(n_actions), dict(hyper)
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
 
 
 def _as_transitions(data: Any) -> Transitions:
