@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
@@ -45,3 +46,10 @@ def init_vector_env(env: Any, num_envs: int, max_episode_steps: int, config: Any
     env.observation_space = batch_space(config.observation_space, num_envs)
     env.prev_done = np.zeros(num_envs, dtype=np.bool_)  # rows the next step resets
     env._all = np.ones(num_envs, dtype=np.bool_)
+    env.needs_reset = True  # as gymnasium's envs: step() before the first reset() is an error
+
+
+def check_reset(env: Any) -> None:
+    """Raise gymnasium's ``ResetNeeded`` if ``env`` has not been reset yet."""
+    if env.needs_reset:
+        raise gym.error.ResetNeeded("Call reset() before step().")

@@ -25,3 +25,13 @@ def require_choice(name: str, value: Any, choices: Any, allow_none: bool = False
         return
     allowed = f"None or one of {list(choices)}" if allow_none else f"one of {tuple(choices)}"
     raise ValueError(f"{name} must be {allowed}, got {value!r}")
+
+
+MAX_ANGULAR_SPEED = 100.0  # rad/s: a bound on the angular velocities of a reset state (16 turns a second)
+
+
+def require_speeds(name: str, values: Any) -> None:
+    """A ValueError unless every angular velocity in ``values`` lies within ±MAX_ANGULAR_SPEED."""
+    if np.any(np.abs(values) > MAX_ANGULAR_SPEED):
+        raise ValueError(f"{name} must lie in [-{MAX_ANGULAR_SPEED:g}, {MAX_ANGULAR_SPEED:g}] rad/s, got "
+                         f"{np.asarray(values).tolist()}")

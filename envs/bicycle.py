@@ -18,9 +18,9 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from numpy.typing import NDArray
 
-from ._autoreset import init_vector_env, live_noise, split_rows
+from ._autoreset import check_reset, init_vector_env, live_noise, split_rows
 from ._render import Canvas
-from ._validate import is_real, require_choice, require_int
+from ._validate import is_real, require_choice, require_int, require_speeds
 
 __all__ = [
     "BicycleState",
@@ -216,6 +216,9 @@ class _BicycleConfig:
         require_choice("render_mode", render_mode, render_modes, allow_none=True)
         self.noise = float(noise)
         self.reward = reward
+        # each reward's value for a fall from the fall angle, standing still
+        self.fall_reward = {"thesis": -(240.0 / math.pi) * FALL_ANGLE, "lspi": -((15.0 * FALL_ANGLE / math.pi) ** 2),
+                            "randlov": -1.0}[reward]
         self.terminate_at_goal = bool(terminate_at_goal)
         self.action_units = action_units
         self.bound = np.array([TORQUE_MAX, DISPLACEMENT_MAX])
@@ -274,6 +277,7 @@ def _parse_options(options: dict[str, Any] | None) -> tuple[str, NDArray | None]
             raise ValueError(f"options['state'] must be finite (theta, theta_dot, omega, omega_dot), got {state!r}")
         if np.any(np.abs(state[..., 0]) > HANDLEBAR_LIMIT) or np.any(np.abs(state[..., 2]) > FALL_ANGLE):
             raise ValueError("options['state'] needs |theta| <= 1.3963 and |omega| <= π/15 (not fallen)")
+        require_speeds("options['state'] theta_dot and omega_dot", state[..., [1, 3]])
         if start != "standard":
             raise ValueError("options['state'] sets the standard start; it cannot be combined with start='random'")
     return start, state
@@ -329,11 +333,13 @@ class _Rider:
         self.distance = distance_to_goal(self.state.xf, self.state.yf)
         np.minimum(self.closest, self.distance, out=self.closest)
         self.steps += 1
-        fallen = np.abs(self.state.omega) > FALL_ANGLE
+        fallen = ~(np.abs(self.state.omega) <= FALL_ANGLE)  # a state that stops being finite (NaN) falls too
         at_goal = self.distance == 0.0
         first = at_goal & (self.success_step < 0)
         self.success_step[first] = self.steps[first]
         reward = self.config.reward_fn(self.state, omega_prev, last_distance, self.distance, fallen)
+        if not np.all(np.isfinite(reward)):  # a state that stopped being finite: it fell, as from the fall angle
+            reward[~np.isfinite(reward)] = self.config.fall_reward
         return reward, fallen, at_goal
 
     def observation(self) -> NDArray[np.float32]:
@@ -569,11 +575,13 @@ class BicycleVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArr
         self._start = (kind, None)  # autoresets restart from the kind, not a per-row state
         self.rider.start(self.np_random, np.arange(self.num_envs), kind, state)
         self.prev_done[:] = False
+        self.needs_reset = False
         return self.rider.observation(), self._info(np.zeros(self.num_envs, dtype=np.bool_), self._all)
 
     def step(
         self, actions: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        check_reset(self)
         n, cfg = self.num_envs, self.config
         torque, displacement = cfg.controls(actions, n)
         resetting, live = split_rows(self.prev_done, self._all)

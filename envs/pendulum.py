@@ -17,9 +17,9 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from numpy.typing import NDArray
 
-from ._autoreset import init_vector_env, live_noise, split_rows
+from ._autoreset import check_reset, init_vector_env, live_noise, split_rows
 from ._render import Canvas
-from ._validate import is_real, require_choice, require_int
+from ._validate import is_real, require_choice, require_int, require_speeds
 
 __all__ = [
     "GRAVITY",
@@ -115,7 +115,8 @@ def pendulum_transition(
     """
     theta, theta_dot = rk4_step(theta, theta_dot, u, dt, substeps)
     r = np.abs(theta)
-    terminated = r > FALL_ANGLE
+    terminated = ~(r <= FALL_ANGLE)  # written so that a state that stops being finite (NaN) ends too
+    terminated |= ~np.isfinite(theta_dot)
     if reward == "thesis":
         r *= -2.0 / math.pi
     else:
@@ -193,6 +194,9 @@ class _PendulumConfig:
     @staticmethod
     def parse_state(options: dict[str, Any] | None, n: int) -> NDArray[np.float64] | None:
         """``options={"state": (θ, θ̇)}`` (or one row per env) as an (n, 2) array, or None."""
+        unknown = set(options or {}) - {"state"}
+        if unknown:
+            raise ValueError(f"options may hold 'state', got {sorted(unknown)}")
         if not options or "state" not in options:
             return None
         state = np.asarray(options["state"], dtype=np.float64)
@@ -202,6 +206,7 @@ class _PendulumConfig:
             raise ValueError(f"options['state'] must be finite (theta, theta_dot) or shape ({n}, 2), got {state!r}")
         if np.any(np.abs(state[:, 0]) > FALL_ANGLE):
             raise ValueError(f"options['state'] theta must lie in [-π/2, π/2], got {state[:, 0]}")
+        require_speeds("options['state'] theta_dot", state[:, 1])
         return state.copy()
 
 
@@ -414,12 +419,14 @@ class PendulumVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self.theta, self.theta_dot = state[:, 0].copy(), state[:, 1].copy()
         self.steps[:] = 0
         self.prev_done[:] = False
+        self.needs_reset = False
         self._last_force[:] = 0.0
         return self._obs(), {}
 
     def step(
         self, actions: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        check_reset(self)
         n, cfg = self.num_envs, self.config
         force = cfg.forces(actions, n)
         resetting, live = split_rows(self.prev_done, self._all)

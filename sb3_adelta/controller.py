@@ -27,7 +27,10 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["AdaptiveDelta"]
+__all__ = ["AdaptiveDelta", "MAX_RESOLUTION"]
+
+# R up to 2^32: level indices stay exact in float64 (< 2^53) and the integer path's shifts in int64
+MAX_RESOLUTION = 2**32
 
 
 def _is_power_of_two(x: float) -> bool:
@@ -72,12 +75,18 @@ class AdaptiveDelta:
                 f"low and high must be scalars or 1-D arrays of the same shape, got shapes "
                 f"{low_arr.shape} and {high_arr.shape}"
             )
-        if not (np.all(np.isfinite(low_arr)) and np.all(np.isfinite(high_arr))):
-            raise ValueError(f"low and high must be finite, got low={low_arr}, high={high_arr}")
+        if low_arr.size == 0:
+            raise ValueError("low and high must describe at least one action variable, got empty arrays")
+        with np.errstate(over="ignore", invalid="ignore"):
+            span = high_arr - low_arr
+        if not (np.all(np.isfinite(low_arr)) and np.all(np.isfinite(high_arr)) and np.all(np.isfinite(span))):
+            raise ValueError(f"low, high and high − low must be finite, got low={low_arr}, high={high_arr}")
         if not np.all(low_arr < high_arr):
             raise ValueError(f"low must be < high for every variable, got low={low_arr}, high={high_arr}")
-        if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or resolution < 2:
-            raise ValueError(f"resolution must be an integer >= 2, got {resolution!r}")
+        if (isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer))
+                or not 2 <= resolution <= MAX_RESOLUTION):
+            raise ValueError(f"resolution must be an integer in [2, 2**32], got {resolution!r} (beyond 2**32 "
+                             "levels neither the integer nor the float path stays exact)")
         if not isinstance(K, (int, float, np.number)) or not math.isfinite(K) or K <= 1:
             raise ValueError(f"K must be a finite number > 1, got {K!r}")
         if mode not in ("adaptive", "constant"):
@@ -113,7 +122,11 @@ class AdaptiveDelta:
         if initial_action is None:
             level0 = np.full(self.n_vars, float(self.resolution // 2))
         else:
-            a0 = np.broadcast_to(np.asarray(initial_action, dtype=np.float64), self.low.shape)
+            try:
+                a0 = np.broadcast_to(np.asarray(initial_action, dtype=np.float64), self.low.shape)
+            except (TypeError, ValueError) as err:
+                raise ValueError(f"initial_action must be a number or {self.n_vars} numbers (one per action "
+                                 f"variable), got {initial_action!r}") from err
             if not (np.all(np.isfinite(a0)) and np.all((a0 >= self.low) & (a0 <= self.high))):
                 raise ValueError(
                     f"initial_action must lie in [low, high] = [{self.low}, {self.high}], got {initial_action!r}"

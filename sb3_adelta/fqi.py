@@ -18,7 +18,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from sb3_adelta.envs._validate import require_int
 
 from .batch import IterationLog, Prepared, fqi_linear
-from .linear_q import LinearQAlgorithm, LinearQPolicy
+from .linear_q import LinearQAlgorithm, LinearQPolicy, observation_batch
 from .modelfile import ArraySpec
 
 _TREE_ARRAYS = ("tree_left", "tree_right", "tree_feature", "tree_threshold", "tree_value", "tree_roots")
@@ -117,15 +117,14 @@ class TreeQPolicy:
 
     def q_values(self, obs: NDArray) -> NDArray[np.float64]:
         """Q(s, a) for every row and action, (n, n_actions): one ensemble call over all (s, a) pairs."""
-        obs = np.asarray(obs, dtype=np.float64).reshape(-1, self.obs_dim)
+        obs = observation_batch(obs, self.obs_dim)
         actions = np.repeat(np.arange(self.n_actions), len(obs))
         return self._predict(_with_action(np.tile(obs, (self.n_actions, 1)), actions)).reshape(self.n_actions, -1).T
 
     def predict(self, observation: NDArray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[NDArray[np.int64], None]:
-        obs = np.asarray(observation, dtype=np.float64)
-        actions = np.argmax(self.q_values(obs), axis=1)
-        return (actions[0] if obs.ndim == 1 else actions), None
+        actions = np.argmax(self.q_values(observation), axis=1)
+        return (actions[0] if np.ndim(observation) == 1 else actions), None
 
 
 def _with_action(obs: NDArray, a: int | NDArray) -> NDArray[np.float64]:

@@ -40,6 +40,15 @@ MAX_OBS_DIM = 10_000  # a saved model's observation size, checked before anythin
 MAX_ACTIONS = 1 << 20  # a saved model's Discrete(n); Q-values are evaluated for every action at once
 
 
+def observation_batch(observation: Any, obs_dim: int) -> NDArray[np.float64]:
+    """One observation ``(d,)`` or a batch ``(n, d)`` as ``(n, d)``; anything else is refused (a
+    reshape would silently read an observation of the wrong size as several observations)."""
+    obs = np.asarray(observation, dtype=np.float64)
+    if obs.ndim not in (1, 2) or obs.shape[-1] != obs_dim:
+        raise ValueError(f"observation must have shape ({obs_dim},) or (n, {obs_dim}), got {obs.shape}")
+    return obs.reshape(-1, obs_dim)
+
+
 class LinearQPolicy:
     """Greedy policy of a linear Q: a = argmax_a φ(s)·w_a (no torch)."""
 
@@ -53,10 +62,9 @@ class LinearQPolicy:
     def predict(
         self, observation: NDArray, state: Any = None, episode_start: Any = None, deterministic: bool = True
     ) -> tuple[NDArray[np.int64], None]:
-        obs = np.asarray(observation, dtype=np.float64)
-        single = obs.ndim == 1
-        actions = np.argmax(self.q_values(obs.reshape(-1, self.basis.obs_dim)), axis=1)
-        return (actions[0] if single else actions), None
+        obs = observation_batch(observation, self.basis.obs_dim)
+        actions = np.argmax(self.q_values(obs), axis=1)
+        return (actions[0] if np.ndim(observation) == 1 else actions), None
 
 
 class _CollectionProgress(BaseCallback):
@@ -245,6 +253,10 @@ class LinearQAlgorithm(BaseAlgorithm):
         if transitions.obs.shape[1] != self.basis.obs_dim:
             raise ValueError(f"transitions have observations of size {transitions.obs.shape[1]}, "
                              f"the basis expects {self.basis.obs_dim}")
+        n_actions = int(self.action_space.n)
+        if len(transitions) and transitions.actions.max() >= n_actions:  # every regressor, not only the basis's
+            raise ValueError(f"transitions hold actions up to {transitions.actions.max()}, the action space is "
+                             f"Discrete({n_actions})")
         if getattr(self, "_logger", None) is None:  # fit() before any learn(): log nowhere
             from stable_baselines3.common.logger import configure
 

@@ -47,6 +47,9 @@ class Transitions:
         if self.actions.dtype.kind not in "iu" or (n and self.actions.min() < 0):
             raise ValueError(f"actions must be integers >= 0, got dtype {self.actions.dtype}")
         self.actions = self.actions.astype(np.int64)
+        # flags are bools or 0/1 numbers: astype(bool) would make every non-empty string True
+        if self.terminated.dtype.kind not in "biuf" or not np.all((self.terminated == 0) | (self.terminated == 1)):
+            raise ValueError(f"terminated must be booleans (or 0/1), got dtype {self.terminated.dtype}")
         self.terminated = self.terminated.astype(np.bool_)
         finite = np.isfinite(self.obs).all() and np.isfinite(self.next_obs).all() and np.isfinite(self.rewards).all()
         if not finite:

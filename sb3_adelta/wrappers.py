@@ -60,6 +60,9 @@ def decode_decisions(actions: NDArray, n_vars: int, action_space: str) -> NDArra
     return e
 
 
+MAX_JOINT_VARIABLES = 16  # Discrete(2**16) joint decisions; beyond, MultiBinary(n)
+
+
 class _AdaptiveDeltaFrontEnd:
     """What the single and the vector wrapper share: validation, spaces, decoding, observation."""
 
@@ -86,9 +89,16 @@ class _AdaptiveDeltaFrontEnd:
             raise ValueError(f"observe must be a sequence of distinct names from {_OBSERVABLE}, got {observe!r}")
         if decision_space not in ("discrete", "multibinary"):
             raise ValueError(f"action_space must be 'discrete' or 'multibinary', got {decision_space!r}")
+        if action_space.dtype.kind != "f":
+            raise TypeError(f"AdaptiveDeltaWrapper needs a float Box action space, got dtype {action_space.dtype}: "
+                            "the grid's levels between low and high are not integers")
         self.base_shape = action_space.shape
         self.base_dtype = action_space.dtype
         low, high = action_space.low.reshape(-1), action_space.high.reshape(-1)
+        if decision_space == "discrete" and low.size > MAX_JOINT_VARIABLES:
+            raise ValueError(f"action_space='discrete' enumerates all 2**n joint decisions; the base env has "
+                             f"n = {low.size} action variables (at most {MAX_JOINT_VARIABLES} allowed): use "
+                             "action_space='multibinary'")
         self.controller = AdaptiveDelta(low, high, **controller_kwargs)
         n = self.n_vars = self.controller.n_vars
         self.observe = tuple(o for o in _OBSERVABLE if o in observe)  # fixed order: A, Δ, e_prev
