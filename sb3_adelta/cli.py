@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import gymnasium as gym
 import yaml
@@ -22,7 +22,7 @@ def load_hyperparams(algo: str, env_id: str) -> dict[str, Any]:
 
     table = load_table(algo)
     if env_id not in table:
-        raise SystemExit(f"hyperparams/{algo}.yml has no entry for {env_id!r}; it has: {', '.join(table)}")
+        raise ValueError(f"hyperparams/{algo}.yml has no entry for {env_id!r}; it has: {', '.join(table)}")
     return dict(table[env_id])
 
 
@@ -32,8 +32,12 @@ def parse_kv(pairs: list[str], option: str) -> dict[str, Any]:
     for pair in pairs:
         key, sep, value = pair.partition(":")
         if not sep or not key:
-            raise SystemExit(f"{option} expects key:value pairs, got {pair!r}")
-        out[key] = yaml.safe_load(value)
+            raise ValueError(f"{option} expects key:value pairs, got {pair!r}")
+        try:
+            out[key] = yaml.safe_load(value)
+        except yaml.YAMLError as err:  # e.g. a !!python tag: safe_load refuses it, as it should
+            raise ValueError(f"{option} {key}: {value!r} is not a plain YAML value ({' '.join(str(err).split())})") \
+                from None
     return out
 
 
@@ -128,7 +132,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     for spec in specs:
         algo, env_id, exp_id = parse_run_spec(spec)
         run = zoo.find_run(args.log_folder, algo, env_id, exp_id)
-        config = yaml.safe_load((run / env_id / "config.yml").read_text()) or {}
+        config = zoo.run_config(run, env_id)
         model = zoo.algo_class(algo).load(run / f"{env_id}.zip")
         label = f"{algo} {env_id.removesuffix('-v0')}"
         traces.append(plots.record(model, env_id, config.get("env_kwargs"), args.horizon, args.seed, label))
@@ -164,6 +168,9 @@ def cmd_quickstart(args: argparse.Namespace) -> int:
     return 0
 
 
+MAX_SIZES = 10_000  # training sizes of one sweep: far more than any figure plots
+
+
 def parse_sizes(text: str) -> list[int]:
     """``50,100,...,1000`` (an arithmetic run written with ``...``) or an explicit list like ``100,800``."""
     parts = [p.strip() for p in text.split(",") if p.strip()]
@@ -176,6 +183,9 @@ def parse_sizes(text: str) -> list[int]:
             step = second - first
             if step <= 0 or (last - first) % step:
                 raise ValueError
+            if (last - first) // step + 1 > MAX_SIZES:
+                raise argparse.ArgumentTypeError(f"{text!r} gives {(last - first) // step + 1} sizes; at most "
+                                                 f"{MAX_SIZES} are allowed")
             return [int(p) for p in parts[: i - 2]] + list(range(first, last + 1, step))
         return [int(p) for p in parts]
     except ValueError:
@@ -232,11 +242,19 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with its errors on one line (the usage is one ``--help`` away)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="sb3-adelta", description=__doc__)
+    parser = _Parser(prog="sb3-adelta", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="balance the pendulum with the delta-modulated PD rule (no learning)")
-    demo.add_argument("--env", default="AdaptiveDeltaPendulum-v0", choices=[e for e in ENV_IDS if "AdaptiveDelta" in e])
+    demo.add_argument("--env", default="AdaptiveDeltaPendulum-v0", choices=_pd_envs(),
+                      help="an env with a PD entry in hyperparams/pd.yml")
     demo.add_argument("-n", "--n-episodes", type=POSITIVE, default=None, help="episodes, run side by side")
     demo.add_argument("--horizon", type=POSITIVE, default=None, help="steps per episode (default: the env's 15000)")
     demo.add_argument("--seed", type=NON_NEGATIVE, default=0)
@@ -274,7 +292,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     plot = sub.add_parser("plot", help="the thesis's Appendix A figures of a run, or a comparison of runs")
     plot.add_argument("--algo", choices=ALGOS, default=None)
-    plot.add_argument("--env", choices=ENV_IDS, default=None)
+    plot.add_argument("--env", choices=[e for e in ENV_IDS if e.endswith("Pendulum-v0")], default=None,
+                      help="a pendulum id (the figures are the pendulum's)")
     plot.add_argument("-f", "--log-folder", default="logs")
     plot.add_argument("--exp-id", type=NON_NEGATIVE, default=0)
     plot.add_argument("--compare", nargs="+", default=None, metavar="algo:env[:exp_id]")
@@ -327,14 +346,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _pd_envs() -> list[str]:
+    from .zoo import load_table
+
+    return [e for e in load_table("pd") if e in ENV_IDS]
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command. A user error (a bad option, hyperparameter, file or folder) prints one line
+    to stderr and exits with 2; a traceback means a bug."""
+    from .modelfile import ModelFileError
+    from .sweep import SweepBusyError, SweepWorkError
+
     args = build_parser().parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)  # recorded with each run
     try:
         return args.func(args)
-    except ValueError as err:  # bad kwargs reach us as ValueError naming the parameter
-        print(f"sb3-adelta: error: {err}", file=sys.stderr)
+    except (ValueError, ModelFileError, SweepBusyError, SweepWorkError, OSError) as err:
+        # bad kwargs reach us as ValueError naming the parameter; files and folders as OSError
+        print(f"sb3-adelta: error: {' '.join(str(err).split())}", file=sys.stderr)
         return 2
+
 
 
 if __name__ == "__main__":

@@ -73,12 +73,48 @@ def sweep_config(algo: str, env_id: str, eval_episodes: int, horizon: int | None
         for key in ("n_timesteps", "policy", "n_episodes"):
             hp.pop(key, None)
     train_kwargs = {**base_kwargs, **(env_kwargs or {})}
-    gamma = float(hp["gamma"]) if gamma_eval is None else float(gamma_eval)
-    return {
+    config = {
         "algo": algo, "env_id": env_id, "hyperparams": hp, "env_kwargs": train_kwargs,
         "eval_env_kwargs": {**train_kwargs, **(eval_env_kwargs or {})}, "eval_options": eval_options or {},
-        "eval_episodes": int(eval_episodes), "horizon": horizon, "gamma": gamma,
+        "eval_episodes": int(eval_episodes), "horizon": horizon, "gamma": gamma_eval,
     }
+    _check_sweep(config)
+    config["gamma"] = float(hp["gamma"]) if gamma_eval is None else float(gamma_eval)
+    return config
+
+
+def _check_sweep(config: dict[str, Any]) -> None:
+    """Build once what every unit builds (the envs, the learner), so a bad hyperparameter or env
+    kwarg is reported before any worker starts, naming it, instead of by every worker."""
+    from . import zoo
+    from .fqi import FQI
+    from .lspi import LSPI
+    from .qlearning import check_q_learning
+
+    env_id, hp = config["env_id"], config["hyperparams"]
+    zoo.check_env_kwargs(env_id, config["env_kwargs"])
+    zoo.check_env_kwargs(env_id, config["eval_env_kwargs"])
+    env = gym.make(env_id, **config["eval_env_kwargs"])
+    try:
+        env.reset(seed=0, options=config["eval_options"] or None)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"eval_options {config['eval_options']}: {err}") from err
+    finally:
+        env.close()
+    gamma = config["gamma"]
+    if gamma is not None and not (isinstance(gamma, (int, float)) and 0.0 <= gamma <= 1.0):
+        raise ValueError(f"gamma_eval must be a number in [0, 1], got {gamma!r}")
+    env = gym.make(env_id, **config["env_kwargs"])
+    try:
+        if config["algo"] == "dqn":
+            check_q_learning(**{k: hp[k] for k in ("gamma", "learning_rate", "batch_size", "n_updates",
+                                                   "target_update_interval")},
+                             mirror_pairs=hp.get("symmetry") not in (None, False))
+            LSPI("LinearQPolicy", env, symmetry=hp.get("symmetry"), **{k: hp[k] for k in _COLLECTION if k in hp})
+        else:
+            (LSPI if config["algo"] == "lspi" else FQI)("LinearQPolicy", env, **hp)
+    finally:
+        env.close()
 
 
 def train_units(config: dict[str, Any], units: list[Any]) -> list[Any]:

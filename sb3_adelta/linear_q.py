@@ -283,7 +283,7 @@ class LinearQAlgorithm(BaseAlgorithm):
         n_episodes: int | None = None,
     ) -> LinearQAlgorithm:
         """Collect ``total_timesteps`` random transitions (or ``n_episodes`` episodes) and fit."""
-        n_episodes = self.n_episodes if n_episodes is None else n_episodes
+        n_episodes = self.n_episodes if n_episodes is None else require_int("n_episodes", n_episodes)
         total_timesteps, callback = self._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name)
         callback.on_training_start(locals(), globals())
         bar = _CollectionProgress(n_episodes or total_timesteps) if progress_bar else None

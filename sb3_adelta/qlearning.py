@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterator, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -34,6 +35,24 @@ _BETA1, _BETA2, _EPS, _NORM_EPS = 0.9, 0.999, 1e-8, 1e-6
 # Minibatch indices are drawn for at most this many gradient steps at a time, to bound memory. A
 # fixed constant, so that how a policy's random stream is consumed never depends on P.
 _CHUNK = 500
+
+
+def check_q_learning(*, gamma: Any, learning_rate: Any, batch_size: Any, n_updates: Any,
+                     target_update_interval: Any, max_grad_norm: Any = 10.0, mirror_pairs: bool = False) -> None:
+    """The checks of :func:`linear_q_learning`'s hyperparameters, on their own (a sweep checks them
+    before it starts its workers)."""
+    batch_size = require_int("batch_size", batch_size)
+    require_int("n_updates", n_updates)
+    require_int("target_update_interval", target_update_interval)
+    if mirror_pairs and batch_size % 2:
+        raise ValueError(f"batch_size must be even with mirror_pairs (pairs of a transition and its image), "
+                         f"got {batch_size}")
+    if not (is_real(gamma) and 0.0 <= gamma <= 1.0):
+        raise ValueError(f"gamma must be a number in [0, 1], got {gamma!r}")
+    if not (is_real(learning_rate) and math.isfinite(learning_rate) and learning_rate > 0):
+        raise ValueError(f"learning_rate must be a finite number > 0, got {learning_rate!r}")
+    if not (is_real(max_grad_norm) and max_grad_norm > 0):
+        raise ValueError(f"max_grad_norm must be a number > 0, got {max_grad_norm!r}")
 
 
 def linear_q_learning(
@@ -88,18 +107,10 @@ def linear_q_learning(
     :return: the learned weights W (P, A, k) and bias b (P, A), float64.
     """
     n_actions = require_int("n_actions", n_actions)
-    batch_size = require_int("batch_size", batch_size)
-    n_updates = require_int("n_updates", n_updates)
-    interval = require_int("target_update_interval", target_update_interval)
-    if mirror_pairs and batch_size % 2:
-        raise ValueError(f"batch_size must be even with mirror_pairs (pairs of a transition and its image), "
-                         f"got {batch_size}")
-    if not (is_real(gamma) and 0.0 <= gamma <= 1.0):
-        raise ValueError(f"gamma must be a number in [0, 1], got {gamma!r}")
-    if not (is_real(learning_rate) and math.isfinite(learning_rate) and learning_rate > 0):
-        raise ValueError(f"learning_rate must be a finite number > 0, got {learning_rate!r}")
-    if not (is_real(max_grad_norm) and max_grad_norm > 0):
-        raise ValueError(f"max_grad_norm must be a number > 0, got {max_grad_norm!r}")
+    check_q_learning(gamma=gamma, learning_rate=learning_rate, batch_size=batch_size, n_updates=n_updates,
+                     target_update_interval=target_update_interval, max_grad_norm=max_grad_norm,
+                     mirror_pairs=mirror_pairs)
+    batch_size, n_updates, interval = int(batch_size), int(n_updates), int(target_update_interval)
     if isinstance(samples, Transitions) or len(samples) == 0:
         raise ValueError("samples must be a non-empty sequence of Transitions (one per policy)")
     P, k = len(samples), basis.n_features

@@ -22,8 +22,9 @@ import math
 import multiprocessing
 import os
 import pickle
+import sys
 import tempfile
-from collections import deque
+from collections import Counter, deque
 from collections.abc import Callable, Hashable, Iterator, Mapping, Sequence
 from concurrent import futures
 from contextlib import contextmanager
@@ -60,6 +61,7 @@ DEFAULT_METRICS = (
 SWEEP_FILE = "sweep.json"
 RESULTS_FILE = "results.jsonl"
 LOCK_FILE = ".sweep.lock"
+MAX_UNITS = 1_000_000  # sizes × repeats: each unit is a training run; far beyond, a typo in a size range
 _KEY_FIELDS = ("size", "repeat", "seed")
 
 
@@ -77,6 +79,10 @@ class Unit:
 
 
 WorkFn = Callable[[dict, list[Unit]], list[dict]]
+
+
+class SweepBusyError(RuntimeError):
+    """Another sweep holds the output folder's lock."""
 
 
 class SweepWorkError(RuntimeError):
@@ -107,7 +113,9 @@ def _check_sizes(sizes: Sequence[int]) -> list[int]:
     if bad:
         raise ValueError(f"sizes must be positive ints, got {bad!r} in {sizes!r}")
     sizes = [int(s) for s in sizes]
-    dups = sorted({s for s in sizes if sizes.count(s) > 1})
+    if len(sizes) > MAX_UNITS:
+        raise ValueError(f"sizes lists {len(sizes)} training sizes, more than the {MAX_UNITS} units a sweep may hold")
+    dups = sorted(s for s, count in Counter(sizes).items() if count > 1)
     if dups:
         raise ValueError(f"sizes must not repeat, got {dups!r} more than once in {sizes!r}")
     return sizes
@@ -128,6 +136,9 @@ def make_units(sizes: Sequence[int], repeats: int, base_seed: int = 0) -> list[U
     repeats = _check_positive("repeats", repeats)
     if not _is_int(base_seed) or base_seed < 0:
         raise ValueError(f"base_seed must be a non-negative int, got {base_seed!r}")
+    if len(sizes) * repeats > MAX_UNITS:
+        raise ValueError(f"{len(sizes)} sizes × {repeats} repeats = {len(sizes) * repeats} units, more than the "
+                         f"{MAX_UNITS} a sweep may hold")
     return [Unit(s, r, unit_seed(base_seed, s, r)) for s in sizes for r in range(repeats)]
 
 
@@ -284,7 +295,8 @@ def _update_manifest(out: Path, config: Any, sizes: list[int], repeats: int, bas
                 + ". Use another out directory (only sizes and repeats may grow)."
             )
         old_sizes = list(stored["sizes"])
-        grid_sizes = old_sizes + [s for s in sizes if s not in old_sizes]
+        known = set(old_sizes)
+        grid_sizes = old_sizes + [s for s in sizes if s not in known]
         grid_repeats = max(int(stored["repeats"]), repeats)
         if grid_sizes == old_sizes and grid_repeats == stored["repeats"]:
             return
@@ -308,7 +320,8 @@ def _exclusive(out: Path) -> Iterator[None]:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise RuntimeError(f"another sweep is running in {out} (it holds {out / LOCK_FILE})") from None
+            raise SweepBusyError(f"another sweep is running in {out} (it holds {out / LOCK_FILE}); wait for it "
+                                 "to finish, or stop it, then re-run to resume") from None
         yield
     finally:
         os.close(fd)
@@ -548,6 +561,8 @@ def run_sweep(
     stored_config = _json_roundtrip(config, "config")
 
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out must be a folder (new or a sweep's), but {out} is a file")
     out.mkdir(parents=True, exist_ok=True)
     results = ResultsFile(out / RESULTS_FILE)
     with _exclusive(out):
@@ -559,6 +574,8 @@ def run_sweep(
                                  f"not the seed of base_seed={base_seed}; the file belongs to another sweep")
         pending = [u for u in units if u.key not in done]
         if not pending:
+            if progress:
+                print(f"sweep in {out} is complete: all {len(units)} units are done, nothing to run", file=sys.stderr)
             return results.path
         workers = _default_workers(backend, workers)
         runner: Any = _Ray(work, config, workers, ray_address) if backend == "ray" else None

@@ -83,17 +83,38 @@ def resolve(algo: str, env_id: str, conf: Any = None, params: dict[str, Any] | N
         raise ValueError(f"the {algo} hyperparameters have no entry for {env_id!r}; they have: {', '.join(table)}")
     hp = dict(table[env_id])
     hp.update(params or {})
+    for key in ("env_kwargs", "policy_kwargs", "replay_buffer_kwargs"):
+        if not isinstance(hp.get(key) or {}, dict):
+            raise ValueError(f"{key} must be a mapping of names to values, got {hp[key]!r}")
     hp["env_kwargs"] = {**(hp.get("env_kwargs") or {}), **(env_kwargs or {})}
     if n_timesteps is not None:
         hp["n_timesteps"] = n_timesteps
     hp.setdefault("n_timesteps", 0)
-    valid = set(inspect.signature(algo_class(algo).__init__).parameters) - {"self", "env", "args", "kwargs"}
-    if algo in ("lspi", "fqi"):
-        valid |= _learner_parameters(algo)
+    valid = hyperparameter_names(algo)
     unknown = set(hp) - valid - {"n_timesteps", "env_kwargs", "policy"}
     if unknown:
         raise ValueError(f"unknown {algo} hyperparameters {sorted(unknown)}; valid: {', '.join(sorted(valid))}")
+    check_env_kwargs(env_id, hp["env_kwargs"])
     return hp
+
+
+def hyperparameter_names(algo: str) -> set[str]:
+    """What a YAML entry of ``algo`` may set: the constructor's keyword parameters, without those
+    the CLI sets itself (env, seed, tensorboard_log) and Python's own (self, args, kwargs)."""
+    cls = algo_class(algo)
+    names = set(inspect.signature(cls.__init__).parameters)
+    if algo in ("lspi", "fqi"):
+        names |= _learner_parameters(algo)
+    return names - {"self", "env", "args", "kwargs", "_init_setup_model", "seed", "tensorboard_log", "policy"}
+
+
+def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any]) -> None:
+    """Build the env once, so a misspelt or bad env kwarg is reported now, naming it, and not by a
+    traceback from deep inside training (or from every worker of a sweep)."""
+    try:
+        gym.make(env_id, **env_kwargs).close()
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"env_kwargs {env_kwargs} for {env_id}: {_one_line(err)}") from err
 
 
 def _learner_parameters(algo: str) -> set[str]:
@@ -202,14 +223,32 @@ def find_run(log_folder: str | os.PathLike, algo: str, env_id: str, exp_id: int 
     raise ValueError(f"no run {env_id}_{exp_id} under {folder}; there are: {', '.join(str(n) for n, _ in runs)}")
 
 
+def run_config(run: Path, env_id: str) -> dict[str, Any]:
+    """The resolved ``config.yml`` a run was trained with, checked (its ``env_kwargs`` a mapping)."""
+    path = run / env_id / "config.yml"
+    try:
+        config = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ValueError(f"{run} is not a complete run: it has no {path.relative_to(run)}") from None
+    except yaml.YAMLError as err:
+        raise ValueError(f"{path} is not valid YAML: {_one_line(err)}") from err
+    config = config or {}
+    if not isinstance(config, dict) or not isinstance(config.get("env_kwargs") or {}, dict):
+        raise ValueError(f"{path} must be a mapping whose env_kwargs is a mapping")
+    return {**config, "env_kwargs": config.get("env_kwargs") or {}}
+
+
+def _one_line(err: Exception) -> str:
+    return " ".join(str(err).split())
+
+
 def evaluate(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", exp_id: int = 0,
              n_episodes: int = 20, horizon: int | None = None, seed: int = 0) -> tuple[Path, dict[str, float]]:
     """Evaluate a saved run on ``n_episodes`` side by side; writes ``metrics.json`` into the run."""
     from .evaluation import evaluate_episodes
 
     run = find_run(log_folder, algo, env_id, exp_id)
-    config = yaml.safe_load((run / env_id / "config.yml").read_text()) or {}
-    env_kwargs = config.get("env_kwargs") or {}
+    env_kwargs = run_config(run, env_id)["env_kwargs"]
     model = algo_class(algo).load(run / f"{env_id}.zip")
     venv = gym.make_vec(env_id, num_envs=n_episodes, **env_kwargs)
     results = evaluate_episodes(model, venv, seed=seed, horizon=horizon)

@@ -1,6 +1,7 @@
 """sb3-adelta train / evaluate end to end in a temp dir, and every bad input."""
 
 import json
+import os
 
 import pytest
 import yaml
@@ -72,6 +73,67 @@ def test_bad_numbers_are_refused_by_argparse_naming_the_option(argv, message, ca
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert message in err and "expected an integer >=" in err
+
+
+SWEEP = ["sweep", "--algo", "lspi", "--env", "DiscretePendulum-v0", "--episodes", "10", "--repeats", "1",
+         "--eval-episodes", "1", "--horizon", "10", "--no-progress", "--workers", "1"]
+TRAIN = ["train", "--algo", "lspi", "--env", "AdaptiveDeltaPendulum-v0", "-f", "runs"]
+USER_ERRORS = {
+    "resolution not a number": (TRAIN + ["--env-kwargs", "resolution:abc"], "resolution"),
+    "env_kwargs a list": (TRAIN + ["-conf", "list.yml"], "env_kwargs must be a mapping"),
+    "env_kwargs unknown key": (TRAIN + ["-conf", "unknown.yml"], "foo"),
+    "policy_kwargs a string": (["train", "--algo", "dqn", "--env", "AdaptiveDeltaPendulum-v0", "-params",
+                                "policy_kwargs:abc"], "policy_kwargs must be a mapping"),
+    "a YAML tag": (TRAIN + ["-params", "gamma:!!python/object/apply:os.system [ls]"], "not a plain YAML value"),
+    "an unknown hyperparameter": (TRAIN + ["-params", "gama:0.9"], "valid: basis, collection_envs"),
+    "no episodes": (TRAIN + ["-params", "n_episodes:0"], "n_episodes"),
+    "an env kwarg pair without a colon": (TRAIN + ["--env-kwargs", "foo"], "key:value"),
+    "a run without config.yml": (["evaluate", "--algo", "lspi", "--env", "AdaptiveDeltaPendulum-v0", "-f",
+                                  "noconf"], "not a complete run"),
+    "a tampered model file": (["evaluate", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-f", "tampered"],
+                              "not a readable sb3-adelta model file"),
+    "sweep into a file": (SWEEP + ["--out", "afile"], "is a file"),
+    "sweep with gamma 2": (SWEEP + ["--out", "s1", "-params", "gamma:2"], "gamma"),
+    "sweep with a negative force": (SWEEP + ["--out", "s2", "--env-kwargs", "max_force:-1"], "max_force"),
+    "sweep of 10^8 sizes": (SWEEP + ["--out", "s3", "--episodes", "1,2,...,100000000"], "at most 10000"),
+    "sweep into a busy folder": (SWEEP + ["--out", "busy"], "another sweep is running"),
+    "a missing option": (["sweep", "--algo", "lspi"], "required"),
+    "plot a bicycle": (["plot", "--algo", "lspi", "--env", "AdaptiveDeltaBicycle-v0"], "invalid choice"),
+    "demo a bicycle": (["demo", "--env", "AdaptiveDeltaBicycle-v0"], "invalid choice"),
+    "an unknown reproduction": (["reproduce", "nope"], "unknown reproduction"),
+}
+
+
+@pytest.mark.parametrize("case", list(USER_ERRORS))
+def test_every_user_error_is_one_line_on_stderr(case, tmp_path, capsys, monkeypatch):
+    import fcntl
+
+    from sb3_adelta.sweep import LOCK_FILE
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "list.yml").write_text("AdaptiveDeltaPendulum-v0:\n  n_episodes: 10\n  env_kwargs: [1, 2]\n")
+    (tmp_path / "unknown.yml").write_text("AdaptiveDeltaPendulum-v0:\n  n_episodes: 10\n  env_kwargs: {foo: 1}\n")
+    (tmp_path / "afile").write_text("x")
+    (tmp_path / "noconf/lspi/AdaptiveDeltaPendulum-v0_1/AdaptiveDeltaPendulum-v0").mkdir(parents=True)
+    tampered = tmp_path / "tampered/lspi/DiscretePendulum-v0_1"
+    (tampered / "DiscretePendulum-v0").mkdir(parents=True)
+    (tampered / "DiscretePendulum-v0" / "config.yml").write_text("env_kwargs: {}\n")
+    (tampered / "DiscretePendulum-v0.zip").write_bytes(b"PK\x03\x04 not really a zip")
+    (tmp_path / "busy").mkdir()
+    lock = os.open(tmp_path / "busy" / LOCK_FILE, os.O_RDWR | os.O_CREAT)
+    fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # a sweep that is still running
+    argv, message = USER_ERRORS[case]
+    try:
+        try:
+            code = main(argv)
+        except SystemExit as exc:  # argparse's own errors
+            code = exc.code
+    finally:
+        os.close(lock)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert len(err.strip().splitlines()) == 1 and message in err, err
+    assert "kwargs, self" not in err and "Traceback" not in err
 
 
 def test_malformed_or_missing_config_file(tmp_path, capsys):

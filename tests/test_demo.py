@@ -67,7 +67,7 @@ def test_cli_demo_prints_metrics(capsys):
 def test_cli_rejects_bad_input(capsys):
     assert main(["demo", "-n", "1", "--env-kwargs", "max_force:-5"]) == 2
     assert "max_force" in capsys.readouterr().err
-    with pytest.raises(SystemExit, match="key:value"):
-        main(["demo", "--env-kwargs", "max_force"])
+    assert main(["demo", "--env-kwargs", "max_force"]) == 2
+    assert "key:value" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["demo", "--env", "CartPole-v1"])

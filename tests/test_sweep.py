@@ -179,6 +179,38 @@ def test_kill_and_resume_loses_and_duplicates_nothing(tmp_path, work_mod):
     assert load_records(out) == ref
 
 
+def test_a_second_sweep_on_the_same_folder_is_refused(tmp_path, work_mod):
+    import fcntl
+
+    from sb3_adelta.sweep import LOCK_FILE, SweepBusyError
+
+    out = tmp_path / "busy"
+    run_sweep(work_mod.work, {}, [5], 1, out, backend="serial", progress=False)
+    fd = os.open(out / LOCK_FILE, os.O_RDWR)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # as a running sweep holds it
+        with pytest.raises(SweepBusyError, match="another sweep is running"):
+            run_sweep(work_mod.work, {}, [5, 10], 1, out, backend="serial", progress=False)
+    finally:
+        os.close(fd)
+
+
+def test_a_finished_sweep_says_it_is_complete(tmp_path, work_mod, capsys):
+    run_sweep(work_mod.work, {}, [5], 2, tmp_path / "done", backend="serial", progress=False)
+    run_sweep(work_mod.work, {}, [5], 2, tmp_path / "done", backend="serial", progress=True)
+    assert "complete: all 2 units are done" in capsys.readouterr().err
+
+
+def test_sweep_refuses_a_file_as_its_folder_and_absurd_grids(tmp_path, work_mod):
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(ValueError, match="is a file"):
+        run_sweep(work_mod.work, {}, [5], 1, tmp_path / "file", backend="serial", progress=False)
+    with pytest.raises(ValueError, match="units"):
+        make_units(list(range(1, 1001)), 10_000)
+    with pytest.raises(ValueError, match="more than"):
+        make_units(range(1, 2_000_001), 1)  # refused at once, not after an O(n²) duplicate check
+
+
 def test_results_file_drops_and_truncates_a_partial_line(tmp_path):
     rf = ResultsFile(tmp_path / "r.jsonl")
     assert rf.load() == {}
