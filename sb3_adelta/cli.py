@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -352,21 +354,34 @@ def _pd_envs() -> list[str]:
     return [e for e in load_table("pd") if e in ENV_IDS]
 
 
+def _terminate(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt  # SIGTERM ends a command as Ctrl-C does: workers stopped, results kept
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one command. A user error (a bad option, hyperparameter, file or folder) prints one line
-    to stderr and exits with 2; a traceback means a bug."""
+    to stderr and exits with 2; Ctrl-C or SIGTERM exits with 130; a traceback means a bug."""
     from .modelfile import ModelFileError
     from .sweep import SweepBusyError, SweepWorkError
 
     args = build_parser().parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)  # recorded with each run
+    previous = signal.signal(signal.SIGTERM, _terminate) if threading.current_thread() is threading.main_thread() \
+        else None
     try:
         return args.func(args)
     except (ValueError, ModelFileError, SweepBusyError, SweepWorkError, OSError) as err:
         # bad kwargs reach us as ValueError naming the parameter; files and folders as OSError
         print(f"sb3-adelta: error: {' '.join(str(err).split())}", file=sys.stderr)
         return 2
-
+    except KeyboardInterrupt:
+        resumable = args.command in ("sweep", "reproduce")
+        print("sb3-adelta: interrupted" + ("; re-run the same command to resume" if resumable else ""),
+              file=sys.stderr)
+        return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

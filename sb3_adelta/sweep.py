@@ -20,10 +20,13 @@ from __future__ import annotations
 import json
 import math
 import multiprocessing
+import multiprocessing.connection
 import os
 import pickle
+import signal
 import sys
 import tempfile
+import threading
 from collections import Counter, deque
 from collections.abc import Callable, Hashable, Iterator, Mapping, Sequence
 from concurrent import futures
@@ -361,6 +364,20 @@ def _run_chunk(work: WorkFn, config: dict, units: list[Unit]) -> list[dict]:
     return work(config, units)
 
 
+def _exit_with_parent() -> None:
+    """In a worker: exit as soon as the sweep's main process is gone, however it ended (a SIGKILL
+    gives it no chance to stop us), instead of computing on, re-parented to PID 1, for nobody."""
+    parent = multiprocessing.parent_process()
+    if parent is None:
+        return
+
+    def watch() -> None:
+        multiprocessing.connection.wait([parent.sentinel])  # readable once the parent has died
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="exit-with-parent").start()
+
+
 def _limit_threads(n: int | None) -> None:
     """Worker initializer: keep freed memory for reuse (see ``_memory``) and one BLAS/OpenMP/torch
     thread per worker, else 2 workers × all cores oversubscribe the machine. Env vars cover
@@ -369,6 +386,10 @@ def _limit_threads(n: int | None) -> None:
     from ._memory import retain_freed_memory
 
     retain_freed_memory()
+    _exit_with_parent()
+    # Ctrl-C reaches the whole process group: the main process stops the workers, and a worker's
+    # own KeyboardInterrupt would only add its traceback to the one-line message
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     if n is None:
         return
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
@@ -465,6 +486,12 @@ class _Process:
         return [h for h in handles if h.cancel()]  # chunks not started yet; running ones finish and are kept
 
     def close(self) -> None:
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def abort(self) -> None:
+        """Stop now (Ctrl-C, SIGTERM): the running chunks are lost, the completed ones are on disk."""
+        for process in list((getattr(self.pool, "_processes", None) or {}).values()):
+            process.terminate()
         self.pool.shutdown(wait=True, cancel_futures=True)
 
 
@@ -636,9 +663,12 @@ def _drive(runner: Any, chunks: list[list[Unit]], results: ResultsFile, total: i
                     continue
                 results.append(records)
                 bar.update(len(chunk))
-    finally:
+    except BaseException:  # Ctrl-C, SIGTERM (the CLI raises KeyboardInterrupt): don't wait for running chunks
         bar.close()
-        runner.close()
+        getattr(runner, "abort", runner.close)()
+        raise
+    bar.close()
+    runner.close()
     if failure is not None:
         raise failure
 

@@ -136,6 +136,27 @@ def test_every_user_error_is_one_line_on_stderr(case, tmp_path, capsys, monkeypa
     assert "kwargs, self" not in err and "Traceback" not in err
 
 
+def test_ctrl_c_says_how_to_resume(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    argv = [sys.executable, "-m", "sb3_adelta.cli", *SWEEP[:-2], "--workers", "1", "--out", str(tmp_path / "s")]
+    argv[argv.index("--horizon") + 1] = "15000"
+    argv[argv.index("--eval-episodes") + 1] = "50"
+    argv[argv.index("--repeats") + 1] = "50"
+    proc = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "s" / "sweep.json").exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(1.0)
+    os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C in a terminal: the main process and its workers
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert err.strip() == "sb3-adelta: interrupted; re-run the same command to resume"
+
+
 def test_malformed_or_missing_config_file(tmp_path, capsys):
     bad = tmp_path / "bad.yml"
     bad.write_text("DiscretePendulum-v0: [1, 2\n")

@@ -179,6 +179,61 @@ def test_kill_and_resume_loses_and_duplicates_nothing(tmp_path, work_mod):
     assert load_records(out) == ref
 
 
+def _children(pid):
+    """PIDs of ``pid``'s children (Linux /proc)."""
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as f:
+            return [int(c) for c in f.read().split()]
+    except FileNotFoundError:
+        return []
+
+
+def _alive(pid):
+    """Running and not a zombie (PID 1 of a container may never reap an orphan)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="reads child PIDs from Linux /proc")
+@pytest.mark.parametrize("how", ["SIGKILL", "SIGTERM"])
+def test_killing_the_main_process_leaves_no_worker_behind(how, tmp_path, work_mod):
+    out = tmp_path / "killed"
+    code = textwrap.dedent(f"""
+        import signal, sweep_work_mod
+        from sb3_adelta.cli import _terminate
+        from sb3_adelta.sweep import run_sweep
+        signal.signal(signal.SIGTERM, _terminate)  # as the command line does
+        run_sweep(sweep_work_mod.work, {{}}, [5, 10], 4, {str(out)!r}, backend="process", workers=2, chunk_size=1,
+                  progress=False)
+    """)
+    env = dict(os.environ, SWEEP_WORK_SLEEP="30")  # every unit outlives the test by far
+    with open(tmp_path / "stderr.txt", "wb") as err:
+        proc = subprocess.Popen([sys.executable, "-c", code], env=env, stderr=err)  # only the main gets the signal
+        try:
+            deadline = time.monotonic() + 60
+            while len(_children(proc.pid)) < 3:  # the resource tracker and two workers
+                assert proc.poll() is None, (tmp_path / "stderr.txt").read_text()
+                assert time.monotonic() < deadline, "the pool did not start in 60 s"
+                time.sleep(0.05)
+            time.sleep(1.0)  # the workers are inside their first unit
+            children = _children(proc.pid)
+            proc.send_signal(getattr(signal, how))
+            proc.wait(timeout=30)
+            deadline = time.monotonic() + 15
+            while any(_alive(c) for c in children) and time.monotonic() < deadline:
+                time.sleep(0.1)
+            assert not [c for c in children if _alive(c)], f"alive after {how} of the main process"
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    stderr = (tmp_path / "stderr.txt").read_text()
+    if how == "SIGTERM":
+        assert proc.returncode != -signal.SIGTERM and "leaked semaphore" not in stderr, stderr
+
+
 def test_a_second_sweep_on_the_same_folder_is_refused(tmp_path, work_mod):
     import fcntl
 
