@@ -134,10 +134,27 @@ def _split(algo: str, hyperparams: dict[str, Any]) -> tuple[int, dict[str, Any],
     return n_timesteps, env_kwargs, policy, hp
 
 
+def limit_torch_threads() -> int:
+    """One torch thread (or ``OMP_NUM_THREADS``) for the small networks DQN and SAC train here: a
+    batch of 256 through 256×256 layers is too little work to share, and all cores each spinning on
+    it made SAC 3000 steps take 128 s instead of 14 s on two cores. Returns the count set."""
+    import torch
+
+    try:
+        n = max(1, int(os.environ.get("OMP_NUM_THREADS", "1")))
+    except ValueError:
+        n = 1
+    if torch.get_num_threads() != n:
+        torch.set_num_threads(n)
+    return n
+
+
 def make_model(algo: str, env_id: str, hyperparams: dict[str, Any], seed: int | None = None,
                tensorboard_log: str | None = None) -> tuple[Any, int, dict[str, Any]]:
     """The algorithm built from a resolved entry: (model, n_timesteps, env_kwargs)."""
     n_timesteps, env_kwargs, policy, hp = _split(algo, hyperparams)
+    if algo in ("dqn", "sac"):
+        limit_torch_threads()
     if policy == "LinearDQNPolicy":
         from .dqn_linear import LinearDQNPolicy
 

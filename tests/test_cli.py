@@ -237,3 +237,21 @@ def test_linear_dqn_from_the_shipped_file_by_rl_zoo_spelling(tmp_path, monkeypat
     model = DQN.load(tmp_path / "logs" / "dqn" / "AdaptiveDeltaPendulum-v0_1" / "AdaptiveDeltaPendulum-v0.zip")
     assert isinstance(model.q_net.features_extractor, BasisFeatures)
     assert main(["train", "--algo", "dqn", "--env", "AdaptiveDeltaPendulum-v0", "-conf", "hyperparams/nope.yml"]) == 2
+
+
+def test_dqn_and_sac_train_their_small_networks_on_one_torch_thread(monkeypatch):
+    import torch
+
+    from sb3_adelta import zoo
+
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        zoo.make_model("sac", "ContinuousPendulum-v0", zoo.resolve("sac", "ContinuousPendulum-v0"), seed=0)
+        assert torch.get_num_threads() == 1
+        monkeypatch.setenv("OMP_NUM_THREADS", "2")  # the user's choice wins
+        zoo.make_model("dqn", "AdaptiveDeltaPendulum-v0", zoo.resolve("dqn", "AdaptiveDeltaPendulum-v0"), seed=0)
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
