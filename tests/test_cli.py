@@ -3,6 +3,7 @@
 import json
 import os
 
+import numpy as np
 import pytest
 import yaml
 
@@ -255,3 +256,21 @@ def test_dqn_and_sac_train_their_small_networks_on_one_torch_thread(monkeypatch)
         assert torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(before)
+
+
+def test_the_continuous_pendulum_is_recorded_and_plotted(tmp_path):
+    from sb3_adelta import plots, zoo
+
+    model, _, _ = zoo.make_model("sac", "ContinuousPendulum-v0", zoo.resolve("sac", "ContinuousPendulum-v0"), seed=0)
+    trace = plots.record(model, "ContinuousPendulum-v0", horizon=30, label="sac")
+    action, _ = model.predict(gym_reset_obs(), deterministic=True)
+    assert np.all(np.isfinite(trace.force)) and np.all(np.abs(trace.force) <= 50.0)
+    assert trace.force[0] == pytest.approx(float(action[0]) * 50.0, rel=1e-6)  # normalised action × 50 N
+    assert all(p.exists() for p in plots.plot_run(trace, tmp_path / "one"))
+    assert plots.plot_comparison([trace, trace], tmp_path / "both.png").exists()
+
+
+def gym_reset_obs():
+    import gymnasium as gym
+
+    return gym.make("ContinuousPendulum-v0").reset(seed=0)[0]
