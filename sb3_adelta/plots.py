@@ -69,7 +69,7 @@ def plot_run(trace: Trace, out_dir: str | Path) -> list[Path]:
 
     fig, ax = plt.subplots(figsize=(8, 3))
     ax.plot(steps, trace.theta, lw=0.8)
-    ax.set(xlabel="step (0.02 s)" if trace.dt == 0.02 else f"step ({trace.dt} s)", ylabel="angle θ (rad)",
+    ax.set(xlabel=f"step ({trace.dt:g} s)", ylabel="angle θ (rad)",
            title=f"{trace.label}: angle over time")
     paths.append(_save(fig, out / "angle.png"))
 
@@ -77,13 +77,13 @@ def plot_run(trace: Trace, out_dir: str | Path) -> list[Path]:
     axes[0].plot(steps, trace.theta_dot, lw=0.8)
     axes[0].set(ylabel="θ̇ (rad/s)", title=f"{trace.label}: angular velocity and acceleration")
     axes[1].plot(steps, trace.theta_ddot, lw=0.8, color="tab:orange")
-    axes[1].set(xlabel="step", ylabel="θ̈ (rad/s²)")
+    axes[1].set(xlabel=f"step ({trace.dt:g} s)", ylabel="θ̈ (rad/s²)")
     paths.append(_save(fig, out / "velocity_acceleration.png"))
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
     axes[0].hist(trace.force, bins=51)
     axes[0].set(xlabel="applied force (N)", ylabel="steps",
-                title=f"mean force magnitude: {np.nanmean(np.abs(trace.force)):.4f}")
+                title=f"mean force magnitude: {np.nanmean(np.abs(trace.force)):.4f} N")
     if np.all(np.isfinite(trace.delta)):
         values, counts = np.unique(trace.delta, return_counts=True)
         axes[1].bar([str(int(v)) for v in values], counts)
@@ -104,9 +104,10 @@ def plot_comparison(traces: list[Trace], path: str | Path) -> Path:
     fig, axes = plt.subplots(2, len(traces), figsize=(4.5 * len(traces), 6), squeeze=False)
     for col, trace in enumerate(traces):
         axes[0, col].plot(trace.theta, lw=0.8)
-        axes[0, col].set(title=trace.label, xlabel="step", ylabel="θ (rad)" if col == 0 else None)
+        axes[0, col].set(title=trace.label, xlabel=f"step ({trace.dt:g} s)", ylabel="θ (rad)" if col == 0 else None)
         axes[1, col].hist(trace.force, bins=51)
-        axes[1, col].set(xlabel="force (N)", title=f"mean |F| {np.nanmean(np.abs(trace.force)):.3f}")
+        axes[1, col].set(xlabel="force (N)", ylabel="steps" if col == 0 else None,
+                         title=f"mean |F| {np.nanmean(np.abs(trace.force)):.3f} N")
     return _save(fig, Path(path))
 
 
