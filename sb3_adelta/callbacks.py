@@ -21,11 +21,12 @@ from .evaluation import EpisodeResults, evaluate_episodes
 
 class EpisodeMetricsCallback(BaseCallback):
     """Every ``eval_freq`` calls of ``on_step`` (and at the end of training), run ``num_envs``
-    evaluation episodes on ``eval_env`` (a vector env) and record the metrics.
+    evaluation episodes on ``eval_env`` (a vector env) and record the metrics; every evaluation's
+    summary is kept in :attr:`evaluations` as ``(num_timesteps, summary)``.
 
     :param eval_env: a vector env, e.g. ``gym.make_vec(id, num_envs=20)``; its rows are the episodes.
     :param eval_freq: evaluate every this many callback steps (SB3 algorithms: env steps;
-        LSPI/FQI: fitting iterations).
+        LSPI/FQI: fitting iterations); None: only at the end of training.
     :param horizon: steps per evaluation episode (default: the env's limit).
     :param seed: seed of the evaluation resets (fixed, so evaluations compare).
     """
@@ -41,14 +42,15 @@ class EpisodeMetricsCallback(BaseCallback):
         super().__init__(verbose)
         if not isinstance(eval_env, gym.vector.VectorEnv):
             raise TypeError(f"eval_env must be a gymnasium VectorEnv (gym.make_vec(...)), got {type(eval_env)}")
-        if isinstance(eval_freq, bool) or not isinstance(eval_freq, int) or eval_freq < 1:
-            raise ValueError(f"eval_freq must be an integer >= 1, got {eval_freq!r}")
+        if eval_freq is not None and (isinstance(eval_freq, bool) or not isinstance(eval_freq, int) or eval_freq < 1):
+            raise ValueError(f"eval_freq must be an integer >= 1 or None (at the end only), got {eval_freq!r}")
         self.eval_env, self.eval_freq, self.horizon, self.seed = eval_env, eval_freq, horizon, seed
         self.last_results: EpisodeResults | None = None
+        self.evaluations: list[tuple[int, dict[str, Any]]] = []
         self._evaluated_at = -1
 
     def _on_step(self) -> bool:
-        if self.n_calls % self.eval_freq == 0:
+        if self.eval_freq is not None and self.n_calls % self.eval_freq == 0:
             self.evaluate()
         return True
 
@@ -70,6 +72,7 @@ class EpisodeMetricsCallback(BaseCallback):
         if results.delta_histogram is not None:
             self.logger.record("eval/delta", _samples(results.delta_histogram, None))
         self.logger.dump(step=self.num_timesteps)
+        self.evaluations.append((int(self.num_timesteps), summary))
         if self.verbose:
             print(f"eval at {self.num_timesteps}: success {summary['success_rate']:.2f}, "
                   f"mean |action| {summary['mean_abs_action']:.4g}")

@@ -103,10 +103,21 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     hp = zoo.resolve(args.algo, args.env, args.conf, parse_kv(args.params, "-params"),
                      parse_kv(args.env_kwargs, "--env-kwargs"), args.n_timesteps)
-    run = zoo.train(args.algo, args.env, args.log_folder, args.seed, args.tensorboard_log, args.eval_freq,
-                    args.progress, hp, argv=["sb3-adelta", *args.argv])
+    eval_freq = 0 if args.no_eval else args.eval_freq if args.eval_freq is not None else EVAL_FREQ.get(args.algo, 0)
+    run = zoo.train(args.algo, args.env, args.log_folder, args.seed, args.tensorboard_log, eval_freq,
+                    not args.no_progress, hp, argv=["sb3-adelta", *args.argv], eval_at_end=not args.no_eval)
     print(f"saved {run / (args.env + '.zip')}")
+    if not args.no_eval:
+        last = json.loads((run / "evaluations.json").read_text())[-1]
+        print(f"evaluated at the end ({int(last['episodes'])} episodes, logged as eval/*): success rate "
+              f"{last['success_rate']:.2f}, balancing steps {last['balancing_steps']:.0f}, mean |action| "
+              f"{last['mean_abs_action']:.4g}")
     return 0
+
+
+# rl-zoo evaluates step-based learners periodically (its default: every 25000 steps); LSPI and FQI
+# fit in a few iterations, and are evaluated at the end
+EVAL_FREQ = {"dqn": 25_000, "sac": 25_000}
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
@@ -278,8 +289,13 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--seed", type=NON_NEGATIVE, default=0)
     train.add_argument("-tb", "--tensorboard-log", default=None)
     train.add_argument("-f", "--log-folder", default="logs")
-    train.add_argument("--eval-freq", type=NON_NEGATIVE, default=0, help="evaluate every N callback steps (0: off)")
-    train.add_argument("--progress", action="store_true", help="show a progress bar")
+    train.add_argument("--eval-freq", type=NON_NEGATIVE, default=None,
+                       help="also evaluate every N callback steps: env steps (DQN, SAC; default 25000) or fitting "
+                            "iterations (LSPI, FQI; default 0: at the end only)")
+    train.add_argument("--no-eval", action="store_true", help="no evaluation (default: 10 episodes at the end, "
+                                                             "logged as eval/* and printed)")
+    train.add_argument("--progress", action="store_true", help=argparse.SUPPRESS)  # the default now; kept working
+    train.add_argument("--no-progress", action="store_true", help="no progress bar")
     train.set_defaults(func=cmd_train)
 
     evaluate = sub.add_parser("evaluate", help="evaluate a saved run and write metrics.json")

@@ -114,6 +114,7 @@ class LinearQAlgorithm(BaseAlgorithm):
     """
 
     policy_aliases: ClassVar[dict[str, type]] = {"LinearQPolicy": LinearQPolicy}  # type: ignore[assignment]
+    _learning = False  # inside learn(): fit() leaves num_timesteps to learn() to restore
     _hyperparameters: ClassVar[tuple[str, ...]] = (
         "gamma", "ridge", "n_episodes", "collection_envs", "collection_max_episode_steps", "collection_options",
         "symmetry",
@@ -239,6 +240,10 @@ class LinearQAlgorithm(BaseAlgorithm):
     def _iteration_done(self, entry: IterationLog, callback: BaseCallback | None) -> bool:
         """Log one fitting iteration and give the callbacks their step; False stops fitting."""
         self.training_log.append(entry)
+        # TensorBoard's x axis while fitting is the iteration, for train/*, collect/* and every eval/*
+        # point (ours and SB3's EvalCallback log at num_timesteps), so the curves are readable beside
+        # DQN's and SAC's; learn() and fit() restore the sample count afterwards
+        self.num_timesteps = entry.iteration
         self.logger.record("train/iteration", entry.iteration)
         self.logger.record("train/weight_change", entry.weight_change)
         self.logger.record("train/policy_changes", entry.policy_changes)
@@ -265,7 +270,12 @@ class LinearQAlgorithm(BaseAlgorithm):
             transitions = transitions.augmented(self.mirror)
         self.logger.record("train/samples", len(transitions))
         self.training_log = []
-        self._fit_samples(transitions, callback)
+        samples = self.num_timesteps
+        try:
+            self._fit_samples(transitions, callback)
+        finally:
+            if not self._learning:  # learn() restores it after its callbacks' training end
+                self.num_timesteps = samples
         return self
 
     def _fit_samples(self, transitions: Transitions, callback: BaseCallback | None) -> None:
@@ -296,9 +306,13 @@ class LinearQAlgorithm(BaseAlgorithm):
         if n_episodes:
             self.logger.record("collect/episodes", transitions.episodes)
         callback.on_rollout_start()
-        self.fit(transitions, callback)
-        callback.on_rollout_end()
-        callback.on_training_end()
+        samples, self._learning = self.num_timesteps, True
+        try:
+            self.fit(transitions, callback)
+            callback.on_rollout_end()
+            callback.on_training_end()  # an evaluation at the end lands on the last iteration too
+        finally:
+            self.num_timesteps, self._learning = samples, False
         return self
 
     def collect(self, n_episodes: int | None = None, total_timesteps: int | None = None) -> Transitions:

@@ -12,6 +12,7 @@ import json
 import os
 import shlex
 import sys
+import warnings
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -193,19 +194,29 @@ def _replay_buffer(name: Any, kwargs: dict[str, Any] | None, env: gym.Env) -> tu
 
 def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: int | None = None,
           tensorboard_log: str | None = None, eval_freq: int = 0, progress: bool = False,
-          hyperparams: dict[str, Any] | None = None, argv: list[str] | None = None) -> Path:
-    """Train one run and save it; returns the run folder."""
+          hyperparams: dict[str, Any] | None = None, argv: list[str] | None = None,
+          eval_at_end: bool = False) -> Path:
+    """Train one run and save it; returns the run folder.
+
+    With ``eval_freq`` (callback steps: env steps for DQN/SAC, fitting iterations for LSPI/FQI)
+    or ``eval_at_end``, :class:`~sb3_adelta.callbacks.EpisodeMetricsCallback` evaluates 10 episodes
+    then (and at the end), logs ``eval/*`` and the run keeps them in ``evaluations.json``."""
     from .callbacks import EpisodeMetricsCallback
 
     hp = dict(hyperparams if hyperparams is not None else resolve(algo, env_id))
     model, n_timesteps, env_kwargs = make_model(algo, env_id, hp, seed, tensorboard_log)
     _, _, policy, hp = _split(algo, hp)
     callback = None
-    if eval_freq:
-        callback = EpisodeMetricsCallback(gym.make_vec(env_id, num_envs=10, **env_kwargs), eval_freq=eval_freq)
-    model.learn(n_timesteps, callback=callback, progress_bar=progress, tb_log_name=f"{env_id}_{algo}")
+    if eval_freq or eval_at_end:
+        callback = EpisodeMetricsCallback(gym.make_vec(env_id, num_envs=10, **env_kwargs), eval_freq=eval_freq or None)
+    with warnings.catch_warnings():  # SB3's progress bar uses tqdm.rich, which warns that it is experimental
+        warnings.filterwarnings("ignore", message="rich is experimental")
+        model.learn(n_timesteps, callback=callback, progress_bar=progress, tb_log_name=f"{env_id}_{algo}")
     run = _next_run(Path(log_folder) / algo, env_id)
     model.save(run / f"{env_id}.zip")
+    if callback is not None:
+        (run / "evaluations.json").write_text(json.dumps(
+            [{"step": step, **summary} for step, summary in callback.evaluations], indent=1) + "\n")
     meta = run / env_id
     meta.mkdir(parents=True, exist_ok=True)
     config = {"n_timesteps": n_timesteps, "policy": policy,

@@ -48,3 +48,24 @@ def test_bad_arguments():
         EpisodeMetricsCallback(gym.make("AdaptiveDeltaPendulum-v0"))
     with pytest.raises(ValueError, match="eval_freq"):
         EpisodeMetricsCallback(gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=1), eval_freq=0)
+
+
+@pytest.mark.parametrize("algo, env_id, extra", [
+    ("lspi", "DiscretePendulum-v0", ["-params", "n_episodes:300"]),
+    ("dqn", "DiscretePendulum-v0", ["-n", "600", "-params", "learning_starts:100", "--eval-freq", "300"]),
+])
+def test_train_evaluates_by_default_and_logs_distinct_points(algo, env_id, extra, tmp_path, capsys):
+    from sb3_adelta.cli import main
+
+    assert main(["train", "--algo", algo, "--env", env_id, "-f", str(tmp_path / "logs"), "-tb", str(tmp_path / "tb"),
+                 "--env-kwargs", "max_episode_steps:200", "--no-progress", *extra]) == 0
+    out = capsys.readouterr().out
+    assert "evaluated at the end (10 episodes, logged as eval/*): success rate" in out
+    _, _, acc = _tags(tmp_path / "tb")
+    steps = [e.step for e in acc.Scalars("eval/success_rate")]
+    assert len(steps) == len(set(steps)) >= 1
+    if algo == "lspi":  # every eval/ and train/ point on the fitting iteration
+        iterations = [e.step for e in acc.Scalars("train/weight_change")]
+        assert steps == [iterations[-1]] and iterations == list(range(1, len(iterations) + 1))
+    else:  # every 300 env steps, then at the end
+        assert steps == [300, 600]

@@ -379,7 +379,9 @@ def test_eval_callback_runs_once_per_iteration(tmp_path):
         results, timesteps = data["results"], data["timesteps"]
         ep_lengths = data["ep_lengths"]
     assert results.shape == (len(model.training_log), 2) and len(model.training_log) >= 2
-    assert np.all(timesteps == model.num_timesteps)
+    # one TensorBoard x per iterate (the iteration), not every point on the sample count
+    assert timesteps.tolist() == list(range(1, len(model.training_log) + 1))
+    assert model.num_timesteps > 300  # the sample count again after learning
     assert np.all(results <= 0) and np.all(ep_lengths[-1] == 50)  # the final iterate balances
     best = LSPI.load(tmp_path / "best_model.zip")
     assert best.weights.shape == model.weights.shape
