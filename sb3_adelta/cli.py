@@ -158,6 +158,21 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_hyperparams(args: argparse.Namespace) -> int:
+    """Print where the shipped YAML files are, for rl_zoo3's ``-conf`` from any directory."""
+    from importlib import resources
+
+    from .zoo import load_table
+
+    folder = resources.files("sb3_adelta.hyperparams")
+    if args.algo is None:
+        print(folder)
+        return 0
+    load_table(args.algo)  # a clear error for a name without a file
+    print(folder.joinpath(f"{args.algo}.yml"))
+    return 0
+
+
 def cmd_quickstart(args: argparse.Namespace) -> int:
     """Train LSPI with the thesis defaults on the adaptive-delta pendulum and the 3-action
     baseline, evaluate both over the full 5-minute horizon and print them side by side."""
@@ -352,6 +367,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help="the thesis's protocol: the samples alone, no ridge, Δ0 = 32 levels (default: each "
                             "sample set with its mirror image, with the shipped YAML's settings)")
     repro.set_defaults(func=cmd_reproduce)
+
+    hyper = sub.add_parser("hyperparams", help="print the path of the shipped YAML (for rl_zoo3's -conf)")
+    hyper.add_argument("algo", nargs="?", choices=(*ALGOS, "dqn_linear", "pd"), default=None,
+                       help="the file of this algorithm (default: print the folder)")
+    hyper.set_defaults(func=cmd_hyperparams)
 
     quick = sub.add_parser("quickstart", help="LSPI on the adaptive-delta pendulum beside the 3-action baseline")
     quick.add_argument("--n-training-episodes", type=POSITIVE, default=1000)

@@ -170,6 +170,10 @@ def make_model(algo: str, env_id: str, hyperparams: dict[str, Any], seed: int | 
 
 
 REPLAY_BUFFERS = ("ReplayBuffer", "MirroredReplayBuffer")
+# the same buffers under the dotted names rl-zoo's YAML uses (it imports them; we only look them up)
+_DOTTED_BUFFERS = {"stable_baselines3.common.buffers.ReplayBuffer": "ReplayBuffer",
+                   "sb3_adelta.buffers.MirroredReplayBuffer": "MirroredReplayBuffer",
+                   "sb3_adelta.MirroredReplayBuffer": "MirroredReplayBuffer"}
 
 
 def _replay_buffer(name: Any, kwargs: dict[str, Any] | None, env: gym.Env) -> tuple[type, dict[str, Any]]:
@@ -181,8 +185,10 @@ def _replay_buffer(name: Any, kwargs: dict[str, Any] | None, env: gym.Env) -> tu
 
     if not isinstance(name, str):
         return name, dict(kwargs or {})
+    name = _DOTTED_BUFFERS.get(name, name)
     if name not in REPLAY_BUFFERS:
-        raise ValueError(f"unknown replay_buffer_class {name!r}; valid: {', '.join(REPLAY_BUFFERS)}")
+        raise ValueError(f"unknown replay_buffer_class {name!r}; valid: {', '.join(REPLAY_BUFFERS)} "
+                         f"(or {', '.join(_DOTTED_BUFFERS)})")
     kwargs = dict(kwargs or {})
     if name == "MirroredReplayBuffer":
         from .symmetry import mirror_of

@@ -274,3 +274,13 @@ def gym_reset_obs():
     import gymnasium as gym
 
     return gym.make("ContinuousPendulum-v0").reset(seed=0)[0]
+
+
+def test_hyperparams_prints_the_shipped_files(capsys):
+    from pathlib import Path
+
+    assert main(["hyperparams", "dqn"]) == 0
+    path = Path(capsys.readouterr().out.strip())
+    assert path.name == "dqn.yml" and "AdaptiveDeltaBicycle-v0" in yaml.safe_load(path.read_text())
+    assert main(["hyperparams"]) == 0
+    assert (Path(capsys.readouterr().out.strip()) / "lspi.yml").is_file()
