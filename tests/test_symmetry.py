@@ -384,6 +384,9 @@ def test_yaml_names_the_mirrored_buffer_and_the_cli_fills_in_the_mirror():
     model, _, _ = zoo.make_model("dqn", "DiscretePendulum-v0", hp, seed=0)
     assert isinstance(model.replay_buffer, MirroredReplayBuffer)
     assert model.replay_buffer.mirror == mirror_of("DiscretePendulum-v0")
+    dotted = {**hp, "replay_buffer_class": "sb3_adelta.buffers.MirroredReplayBuffer"}  # rl-zoo's spelling
+    assert isinstance(zoo.make_model("dqn", "DiscretePendulum-v0", dotted, seed=0)[0].replay_buffer,
+                      MirroredReplayBuffer)
     with pytest.raises(ValueError, match="unknown replay_buffer_class 'os.system'"):
         zoo.make_model("dqn", "DiscretePendulum-v0", {**hp, "replay_buffer_class": "os.system"}, seed=0)
 
