@@ -1,4 +1,4 @@
-"""The ``sb3-adelta`` command line."""
+"""The sb3-adelta command line: train, evaluate, plot, sweep and reproduce the thesis's experiments."""
 
 from __future__ import annotations
 
@@ -285,9 +285,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="an env with a PD entry in hyperparams/pd.yml")
     demo.add_argument("-n", "--n-episodes", type=POSITIVE, default=None, help="episodes, run side by side")
     demo.add_argument("--horizon", type=POSITIVE, default=None, help="steps per episode (default: the env's 15000)")
-    demo.add_argument("--seed", type=NON_NEGATIVE, default=0)
-    demo.add_argument("--kp", type=float, default=None)
-    demo.add_argument("--kd", type=float, default=None)
+    demo.add_argument("--seed", type=NON_NEGATIVE, default=0, help="seed of the starts and the noise")
+    demo.add_argument("--kp", type=float, default=None, help="proportional gain (default: hyperparams/pd.yml)")
+    demo.add_argument("--kd", type=float, default=None, help="derivative gain (default: hyperparams/pd.yml)")
     demo.add_argument("--env-kwargs", nargs="*", default=[], metavar="k:v", help="e.g. max_force:100 noise:20")
     demo.add_argument("--json", action="store_true", help="also print the summary as JSON")
     demo.set_defaults(func=cmd_demo)
@@ -295,15 +295,17 @@ def build_parser() -> argparse.ArgumentParser:
     from .zoo import ALGOS
 
     train = sub.add_parser("train", help="train an agent from rl-zoo-style YAML hyperparameters")
-    train.add_argument("--algo", required=True, choices=ALGOS)
-    train.add_argument("--env", required=True, choices=ENV_IDS)
+    train.add_argument("--algo", required=True, choices=ALGOS, help="the learner")
+    train.add_argument("--env", required=True, choices=ENV_IDS, help="a registered id")
     train.add_argument("-conf", "--conf-file", dest="conf", default=None, help="YAML file (default: the shipped one)")
-    train.add_argument("-params", "--hyperparams", dest="params", nargs="*", default=[], metavar="k:v")
-    train.add_argument("--env-kwargs", nargs="*", default=[], metavar="k:v")
-    train.add_argument("-n", "--n-timesteps", type=NON_NEGATIVE, default=None)
-    train.add_argument("--seed", type=NON_NEGATIVE, default=0)
-    train.add_argument("-tb", "--tensorboard-log", default=None)
-    train.add_argument("-f", "--log-folder", default="logs")
+    train.add_argument("-params", "--hyperparams", dest="params", nargs="*", default=[], metavar="k:v",
+                       help="override the YAML entry, e.g. gamma:0.9 n_episodes:500")
+    train.add_argument("--env-kwargs", nargs="*", default=[], metavar="k:v", help="gym.make kwargs, e.g. noise:5")
+    train.add_argument("-n", "--n-timesteps", type=NON_NEGATIVE, default=None,
+                       help="env steps to train (LSPI/FQI: samples; default: the YAML's)")
+    train.add_argument("--seed", type=NON_NEGATIVE, default=0, help="the learner's seed")
+    train.add_argument("-tb", "--tensorboard-log", default=None, help="TensorBoard folder (default: none)")
+    train.add_argument("-f", "--log-folder", default="logs", help="where runs are saved (<folder>/<algo>/<env>_<n>)")
     train.add_argument("--eval-freq", type=NON_NEGATIVE, default=None,
                        help="also evaluate every N callback steps: env steps (DQN, SAC; default 25000) or fitting "
                             "iterations (LSPI, FQI; default 0: at the end only)")
@@ -314,55 +316,59 @@ def build_parser() -> argparse.ArgumentParser:
     train.set_defaults(func=cmd_train)
 
     evaluate = sub.add_parser("evaluate", help="evaluate a saved run and write metrics.json")
-    evaluate.add_argument("--algo", required=True, choices=ALGOS)
-    evaluate.add_argument("--env", required=True, choices=ENV_IDS)
-    evaluate.add_argument("-f", "--log-folder", default="logs")
+    evaluate.add_argument("--algo", required=True, choices=ALGOS, help="the learner of the run")
+    evaluate.add_argument("--env", required=True, choices=ENV_IDS, help="the id of the run")
+    evaluate.add_argument("-f", "--log-folder", default="logs", help="where the runs are")
     evaluate.add_argument("--exp-id", type=NON_NEGATIVE, default=0, help="run number (0: the latest)")
-    evaluate.add_argument("--n-episodes", type=POSITIVE, default=20)
-    evaluate.add_argument("--horizon", type=POSITIVE, default=None)
-    evaluate.add_argument("--seed", type=NON_NEGATIVE, default=0)
+    evaluate.add_argument("--n-episodes", type=POSITIVE, default=20, help="test episodes, run side by side")
+    evaluate.add_argument("--horizon", type=POSITIVE, default=None, help="steps per episode (default: the env's)")
+    evaluate.add_argument("--seed", type=NON_NEGATIVE, default=0, help="seed of the starts and the noise")
     evaluate.set_defaults(func=cmd_evaluate)
 
     plot = sub.add_parser("plot", help="the thesis's Appendix A figures of a run, or a comparison of runs")
-    plot.add_argument("--algo", choices=ALGOS, default=None)
+    plot.add_argument("--algo", choices=ALGOS, default=None, help="the learner of the run")
     plot.add_argument("--env", choices=[e for e in ENV_IDS if e.endswith("Pendulum-v0")], default=None,
                       help="a pendulum id (the figures are the pendulum's)")
-    plot.add_argument("-f", "--log-folder", default="logs")
-    plot.add_argument("--exp-id", type=NON_NEGATIVE, default=0)
-    plot.add_argument("--compare", nargs="+", default=None, metavar="algo:env[:exp_id]")
-    plot.add_argument("--horizon", type=POSITIVE, default=3000)
-    plot.add_argument("--seed", type=NON_NEGATIVE, default=0)
+    plot.add_argument("-f", "--log-folder", default="logs", help="where the runs are")
+    plot.add_argument("--exp-id", type=NON_NEGATIVE, default=0, help="run number (0: the latest)")
+    plot.add_argument("--compare", nargs="+", default=None, metavar="algo:env[:exp_id]",
+                      help="several runs side by side")
+    plot.add_argument("--horizon", type=POSITIVE, default=3000, help="steps of the plotted episode")
+    plot.add_argument("--seed", type=NON_NEGATIVE, default=0, help="seed of the start and the noise")
     plot.add_argument("--out", default=None, help="folder (one run) or PNG file (comparison)")
     plot.set_defaults(func=cmd_plot)
 
     from .sweep import BACKENDS
 
     sweep = sub.add_parser("sweep", help="train and evaluate over training-set sizes × sample sets (resumable)")
-    sweep.add_argument("--algo", required=True, choices=("lspi", "fqi", "dqn"))
-    sweep.add_argument("--env", required=True, choices=[e for e in ENV_IDS if not e.startswith("Continuous")])
+    sweep.add_argument("--algo", required=True, choices=("lspi", "fqi", "dqn"),
+                       help="the learner (dqn: the thesis's linear Q-learning/ER)")
+    sweep.add_argument("--env", required=True, choices=[e for e in ENV_IDS if not e.startswith("Continuous")],
+                       help="a discrete-action id")
     sweep.add_argument("--episodes", required=True, type=parse_sizes, help="training sizes, e.g. 50,100,...,1000")
     sweep.add_argument("--repeats", type=POSITIVE, default=100, help="independent sample sets per size")
     sweep.add_argument("--eval-episodes", type=POSITIVE, default=100, help="test episodes per policy")
     sweep.add_argument("--horizon", type=POSITIVE, default=None, help="steps per test episode (default: the env's)")
     sweep.add_argument("--out", required=True, help="folder of results.jsonl (re-run to resume)")
     sweep.add_argument("--workers", type=POSITIVE, default=None, help="default: every core")
-    sweep.add_argument("--backend", choices=BACKENDS, default="process")
+    sweep.add_argument("--backend", choices=BACKENDS, default="process", help="where units run")
     sweep.add_argument("--ray-address", default=None, help="an existing Ray cluster (default: start a local one)")
     sweep.add_argument("--seed", type=NON_NEGATIVE, default=0, help="base seed of the per-unit seeds")
-    sweep.add_argument("-params", "--hyperparams", dest="params", nargs="*", default=[], metavar="k:v")
+    sweep.add_argument("-params", "--hyperparams", dest="params", nargs="*", default=[], metavar="k:v",
+                       help="override the YAML entry, e.g. gamma:0.9")
     sweep.add_argument("--env-kwargs", nargs="*", default=[], metavar="k:v", help="training (and test) env")
     sweep.add_argument("--eval-env-kwargs", nargs="*", default=[], metavar="k:v", help="test env only")
-    sweep.add_argument("--no-progress", action="store_true")
+    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     sweep.set_defaults(func=cmd_sweep)
 
     repro = sub.add_parser("reproduce", help="the thesis's experiments: figures and a report beside its numbers")
     repro.add_argument("names", nargs="*", help="names (see --list) or all")
-    repro.add_argument("--list", action="store_true")
+    repro.add_argument("--list", action="store_true", help="list the names")
     repro.add_argument("--quick", action="store_true", help="a few sample sets and sizes: minutes, not hours")
-    repro.add_argument("--out", default="reproductions")
-    repro.add_argument("--workers", type=POSITIVE, default=None)
-    repro.add_argument("--backend", choices=BACKENDS, default="process")
-    repro.add_argument("--no-progress", action="store_true")
+    repro.add_argument("--out", default="reproductions", help="folder of the results (re-run to resume)")
+    repro.add_argument("--workers", type=POSITIVE, default=None, help="default: every core")
+    repro.add_argument("--backend", choices=BACKENDS, default="process", help="where units run")
+    repro.add_argument("--no-progress", action="store_true", help="no progress bar")
     repro.add_argument("--no-symmetry", action="store_true",
                        help="the thesis's protocol: the samples alone, no ridge, Δ0 = 32 levels (default: each "
                             "sample set with its mirror image, with the shipped YAML's settings)")
@@ -374,12 +380,12 @@ def build_parser() -> argparse.ArgumentParser:
     hyper.set_defaults(func=cmd_hyperparams)
 
     quick = sub.add_parser("quickstart", help="LSPI on the adaptive-delta pendulum beside the 3-action baseline")
-    quick.add_argument("--n-training-episodes", type=POSITIVE, default=1000)
+    quick.add_argument("--n-training-episodes", type=POSITIVE, default=1000, help="random episodes LSPI learns from")
     quick.add_argument("--n-episodes", type=POSITIVE, default=20, help="test episodes, run side by side")
     quick.add_argument("--horizon", type=POSITIVE, default=None, help="steps per test episode (default: 15000)")
-    quick.add_argument("--seed", type=NON_NEGATIVE, default=0)
-    quick.add_argument("-f", "--log-folder", default="logs")
-    quick.add_argument("-tb", "--tensorboard-log", default=None)
+    quick.add_argument("--seed", type=NON_NEGATIVE, default=0, help="seed of training and test")
+    quick.add_argument("-f", "--log-folder", default="logs", help="where the two runs are saved")
+    quick.add_argument("-tb", "--tensorboard-log", default=None, help="TensorBoard folder (default: none)")
     quick.set_defaults(func=cmd_quickstart)
     return parser
 

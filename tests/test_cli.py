@@ -284,3 +284,16 @@ def test_hyperparams_prints_the_shipped_files(capsys):
     assert path.name == "dqn.yml" and "AdaptiveDeltaBicycle-v0" in yaml.safe_load(path.read_text())
     assert main(["hyperparams"]) == 0
     assert (Path(capsys.readouterr().out.strip()) / "lspi.yml").is_file()
+
+
+def test_every_option_has_help_and_no_markup():
+    import argparse
+
+    from sb3_adelta.cli import build_parser
+
+    parser = build_parser()
+    assert "``" not in parser.description
+    (subparsers,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    missing = [f"{name} {a.option_strings or a.dest}" for name, sub in subparsers.choices.items()
+               for a in sub._actions if a.help is None and not isinstance(a, argparse._HelpAction)]
+    assert not missing
