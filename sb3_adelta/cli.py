@@ -238,7 +238,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     agg = aggregate(load_records(args.out))
     metrics = [m for m in plots.METRIC_LABELS if any(m in row for row in agg.values())]
     print(f"{args.algo} on {args.env}: {path}")
-    print("  " + f"{'episodes':>9s} " + " ".join(f"{m:>24s}" for m in metrics))
+    print("  " + f"{'episodes':>9s} " + " ".join(f"{plots.metric_label(m, args.env)[:24]:>24s}" for m in metrics))
     for size, row in sorted(agg.items()):
         print("  " + f"{size:9d} " + " ".join(f"{row[m]:13.4g} ± {row[m + '_ci']:8.2g}" for m in metrics))
     (Path(args.out) / "summary.json").write_text(json.dumps({str(k): v for k, v in agg.items()}, indent=2) + "\n")

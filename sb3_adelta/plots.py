@@ -117,6 +117,14 @@ METRIC_LABELS = {
     "steps_to_goal": "steps to the goal", "closest_distance": "closest distance to the goal (m)",
     "discounted_return": "discounted reward", "mean_abs_action": "mean |F| (N)",
 }
+def metric_label(metric: str, env_id: str = "") -> str:
+    """The label of an aggregated metric, with its unit (on the bicycle, the mean |action| averages
+    τ in N·m and d in m)."""
+    if metric == "mean_abs_action" and "Bicycle" in env_id:
+        return "mean |action| (τ N·m, d m)"
+    return METRIC_LABELS.get(metric, metric)
+
+
 METRIC_BOUNDS: dict[str, tuple[float, float | None]] = {
     "success": (0.0, 1.0), "crashed": (0.0, 1.0), "balancing_steps": (0.0, None), "steps_to_goal": (0.0, None),
     "closest_distance": (0.0, np.inf), "mean_abs_action": (0.0, np.inf), "discounted_return": (-np.inf, np.inf),
