@@ -252,7 +252,8 @@ class LinearQAlgorithm(BaseAlgorithm):
 
     def fit(self, transitions: Transitions | Any, callback: BaseCallback | None = None) -> LinearQAlgorithm:
         """Learn from a given batch: :class:`Transitions`, a dict or tuple of its arrays
-        (obs, actions, rewards, next_obs, terminated), or an SB3 ``ReplayBuffer``; with ``symmetry``
+        (obs, actions, rewards, next_obs, terminated), an SB3 ``ReplayBuffer`` or a Minari dataset
+        (:mod:`sb3_adelta.offline`); with ``symmetry``
         set, from the batch plus its mirror image."""
         transitions = _as_transitions(transitions)
         if transitions.obs.shape[1] != self.basis.obs_dim:
@@ -471,7 +472,12 @@ def _as_transitions(data: Any) -> Transitions:
         return Transitions(*data)
     if hasattr(data, "observations") and hasattr(data, "buffer_size"):
         return Transitions.from_replay_buffer(data)
-    raise TypeError(f"fit() takes Transitions, a dict or tuple of arrays, or an SB3 ReplayBuffer, got {type(data)}")
+    from .offline import from_minari, is_minari_dataset
+
+    if is_minari_dataset(data):
+        return from_minari(data)
+    raise TypeError(f"fit() takes Transitions, a dict or tuple of arrays, an SB3 ReplayBuffer or a MinariDataset, "
+                    f"got {type(data)}")
 
 
 class _SpaceHolder:

@@ -30,6 +30,8 @@ class Transitions:
     next_obs: NDArray[np.float64]  # (n, d)
     terminated: NDArray[np.bool_]  # (n,)
     episodes: int = 0  # how many episodes they came from (0 = unknown)
+    # per row, the episode it belongs to (0..E-1; rows of an episode in time order), where known
+    episode_ids: NDArray[np.int64] | None = None
 
     def __post_init__(self) -> None:
         self.obs = np.asarray(self.obs, dtype=np.float64)
@@ -51,6 +53,11 @@ class Transitions:
         if self.terminated.dtype.kind not in "biuf" or not np.all((self.terminated == 0) | (self.terminated == 1)):
             raise ValueError(f"terminated must be booleans (or 0/1), got dtype {self.terminated.dtype}")
         self.terminated = self.terminated.astype(np.bool_)
+        if self.episode_ids is not None:
+            self.episode_ids = np.asarray(self.episode_ids).reshape(-1)
+            if self.episode_ids.shape != (n,) or self.episode_ids.dtype.kind not in "iu":
+                raise ValueError(f"episode_ids must be {n} integers, got {self.episode_ids.shape}")
+            self.episode_ids = self.episode_ids.astype(np.int64)
         finite = np.isfinite(self.obs).all() and np.isfinite(self.next_obs).all() and np.isfinite(self.rewards).all()
         if not finite:
             raise ValueError("transitions must be finite (obs, next_obs and rewards)")
@@ -130,6 +137,7 @@ def collect_random(
     obs, _ = env.reset(seed=int(rng.integers(2**31)), options=options)
     k_actions = int(env.single_action_space.n)
     chunks: list[tuple[NDArray, ...]] = []
+    episode = np.arange(n)  # the episode each row is in (renumbered in order of first sample at the end)
     started = min(n, target) if n_episodes is not None else n  # episodes under way or done
     active = np.zeros(n, dtype=np.bool_)
     active[:started] = True  # rows still collecting
@@ -141,7 +149,7 @@ def collect_random(
         keep = active & ~resetting
         if n_transitions is not None and count + keep.sum() > n_transitions:
             keep[np.flatnonzero(keep)[n_transitions - count :]] = False
-        chunks.append((obs[keep], actions[keep], rewards[keep], next_obs[keep], terminated[keep]))
+        chunks.append((obs[keep], actions[keep], rewards[keep], next_obs[keep], terminated[keep], episode[keep]))
         count += int(keep.sum())
         if n_transitions is not None and count >= n_transitions:
             break
@@ -152,6 +160,12 @@ def collect_random(
             active[rows[more:]] = False  # over budget: this row is done
             started += min(more, len(rows))
         resetting = ended
+        if ended.any():  # these rows start new episodes on their next kept step
+            episode = episode.copy()
+            episode[ended] = episode.max() + 1 + np.arange(int(ended.sum()))
         obs = next_obs
-    parts = [np.concatenate(c) for c in zip(*chunks, strict=True)]
-    return Transitions(*parts, episodes=started if n_episodes is not None else 0)
+    *parts, ids = [np.concatenate(c) for c in zip(*chunks, strict=True)]
+    _, first = np.unique(ids, return_index=True)
+    order = np.argsort(np.argsort(first))  # episodes numbered by when their first sample was taken
+    ids = order[np.searchsorted(np.unique(ids), ids)]
+    return Transitions(*parts, episodes=started if n_episodes is not None else 0, episode_ids=ids)

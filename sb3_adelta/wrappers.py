@@ -275,7 +275,8 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         mirror_observation: Any = None,
     ) -> None:
         gym.utils.RecordConstructorArgs.__init__(
-            self, resolution=resolution, K=K, delta_min=delta_min, delta_max=delta_max, observe=observe,
+            self, resolution=resolution, K=K, delta_min=delta_min, delta_max=delta_max,
+            observe=observe if isinstance(observe, str) else list(observe),  # as JSON gives it back (Minari)
             action_space=action_space, initial_delta=initial_delta, mode=mode,
             initial_action=None if initial_action is None else np.asarray(initial_action).tolist(),
             mirror_observation=_recorded(mirror_observation),
