@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
 from collections.abc import Callable
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
+from tqdm.auto import tqdm
 
 import sb3_adelta  # noqa: F401  (registers the ids)
 
@@ -33,6 +35,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=2000, help="vector steps per repeat (native envs)")
     parser.add_argument("--sync-steps", type=int, default=20, help="vector steps per repeat (SyncVectorEnv)")
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args()
     n, rng = args.num_envs, np.random.default_rng(0)
     boxes = rng.uniform(-1, 1, size=(args.steps, n, 1)).astype(np.float32)
@@ -73,9 +76,12 @@ def main() -> None:
         env.step(cases[name][1][0])  # warm-up
     # Round-robin repeats: every case sees the same machine conditions; medians per case.
     samples: dict[str, list[float]] = {name: [] for name in cases}
-    for _ in range(args.repeats):
-        for name, env in envs.items():
-            samples[name].append(time_block(env, cases[name][1]))
+    with tqdm(total=args.repeats * len(envs), desc="timing", unit="case", disable=args.no_progress,
+              file=sys.stderr) as bar:  # on stderr: the numbers on stdout stay clean
+        for _ in range(args.repeats):
+            for name, env in envs.items():
+                samples[name].append(time_block(env, cases[name][1]))
+                bar.update()
     rates = {name: statistics.median(v) for name, v in samples.items()}
     print(f"num_envs={n}, median of {args.repeats} round-robin repeats")
     for name, rate in rates.items():
