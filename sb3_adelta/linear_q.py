@@ -298,9 +298,9 @@ class LinearQAlgorithm(BaseAlgorithm):
         total_timesteps, callback = self._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name)
         callback.on_training_start(locals(), globals())
         bar = _CollectionProgress(n_episodes or total_timesteps) if progress_bar else None
-        transitions = self.collect(n_episodes=n_episodes, total_timesteps=None if n_episodes else total_timesteps)
+        transitions = self.collect(n_episodes=n_episodes, total_timesteps=None if n_episodes else total_timesteps,
+                                   progress=None if bar is None else bar.advance)
         if bar is not None:
-            bar.advance(n_episodes or len(transitions))
             bar.close()
         self.num_timesteps += len(transitions)
         self.logger.record("collect/samples", len(transitions))
@@ -316,7 +316,8 @@ class LinearQAlgorithm(BaseAlgorithm):
             self.num_timesteps, self._learning = samples, False
         return self
 
-    def collect(self, n_episodes: int | None = None, total_timesteps: int | None = None) -> Transitions:
+    def collect(self, n_episodes: int | None = None, total_timesteps: int | None = None,
+                progress: Any = None) -> Transitions:
         """The random samples ``learn`` would fit on now: ``n_episodes`` episodes (or
         ``total_timesteps`` transitions) of uniformly random actions on the collection env
         (``collection_*`` parameters), seeded from the model's seed and its timestep count."""
@@ -324,7 +325,7 @@ class LinearQAlgorithm(BaseAlgorithm):
         seed = None if self.seed is None else self.seed + self.num_timesteps
         try:
             return collect_random(env, n_transitions=total_timesteps, n_episodes=n_episodes,
-                                  options=self.collection_options, seed=seed)
+                                  options=self.collection_options, seed=seed, progress=progress)
         finally:
             env.close()
 

@@ -8,6 +8,7 @@ rollout; :meth:`Transitions.from_replay_buffer` takes SB3's buffer for offline u
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -111,6 +112,7 @@ def collect_random(
     n_episodes: int | None = None,
     options: dict[str, Any] | None = None,
     seed: int | None = None,
+    progress: Callable[[int], Any] | None = None,
 ) -> Transitions:
     """Uniformly random actions on a vector env with next-step autoreset, until enough samples.
 
@@ -119,7 +121,8 @@ def collect_random(
     them: cap their length with the env's ``max_episode_steps`` (the bicycle's 15-step episodes),
     which makes the cut a truncation that bootstraps. ``options`` go to the first reset (e.g.
     the bicycle's ``{"start": "random"}``, which its autoresets then keep). The step on which a
-    row autoresets is not a transition and is dropped.
+    row autoresets is not a transition and is dropped. ``progress(k)`` is called as k more samples
+    (or, with ``n_episodes``, episodes) are done.
     """
     if (n_transitions is None) == (n_episodes is None):
         raise ValueError("give exactly one of n_transitions or n_episodes")
@@ -151,9 +154,13 @@ def collect_random(
             keep[np.flatnonzero(keep)[n_transitions - count :]] = False
         chunks.append((obs[keep], actions[keep], rewards[keep], next_obs[keep], terminated[keep], episode[keep]))
         count += int(keep.sum())
+        if progress is not None and n_transitions is not None:
+            progress(int(keep.sum()))
         if n_transitions is not None and count >= n_transitions:
             break
         ended = (terminated | truncated) & keep
+        if progress is not None and n_episodes is not None and ended.any():
+            progress(int(ended.sum()))
         if n_episodes is not None and ended.any():
             rows = np.flatnonzero(ended)
             more = max(0, n_episodes - started)

@@ -388,11 +388,18 @@ def test_eval_callback_runs_once_per_iteration(tmp_path):
 
 
 def test_progress_bar():
-    pytest.importorskip("tqdm")
-    pytest.importorskip("rich")
     model = LSPI(env="DiscretePendulum-v0", seed=0, ridge=1e-3)
     model.learn(500, progress_bar=True)
     assert model.num_timesteps == 500
+
+
+def test_collection_reports_progress_as_it_goes():
+    counts = []
+    LSPI(env="DiscretePendulum-v0", seed=0).collect(n_episodes=40, progress=counts.append)
+    assert sum(counts) == 40 and len(counts) > 1  # in steps, not all at the end
+    counts.clear()
+    LSPI(env="DiscretePendulum-v0", seed=0).collect(total_timesteps=777, progress=counts.append)
+    assert sum(counts) == 777 and len(counts) > 1
 
 
 def test_logger_records_weight_change_and_convergence(pendulum_lspi):
