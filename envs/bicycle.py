@@ -263,6 +263,8 @@ class _BicycleConfig:
 
 def _parse_options(options: dict[str, Any] | None) -> tuple[str, NDArray | None]:
     """``{"start": "standard"|"random"}`` and ``{"state": (θ, θ̇, ω, ω̇)}``."""
+    if options is not None and not isinstance(options, dict):
+        raise ValueError(f"options must be a dict (e.g. {{'start': 'random'}}), got {options!r}")
     options = options or {}
     unknown = set(options) - {"start", "state"}
     if unknown:

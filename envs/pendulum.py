@@ -194,6 +194,8 @@ class _PendulumConfig:
     @staticmethod
     def parse_state(options: dict[str, Any] | None, n: int) -> NDArray[np.float64] | None:
         """``options={"state": (θ, θ̇)}`` (or one row per env) as an (n, 2) array, or None."""
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"options must be a dict (e.g. {{'state': (0.1, 0.0)}}), got {options!r}")
         unknown = set(options or {}) - {"state"}
         if unknown:
             raise ValueError(f"options may hold 'state', got {sorted(unknown)}")

@@ -85,8 +85,9 @@ class AdaptiveDelta:
             raise ValueError(f"low must be < high for every variable, got low={low_arr}, high={high_arr}")
         if (isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer))
                 or not 2 <= resolution <= MAX_RESOLUTION):
-            raise ValueError(f"resolution must be an integer in [2, 2**32], got {resolution!r} (beyond 2**32 "
-                             "levels neither the integer nor the float path stays exact)")
+            why = " (beyond 2**32 levels neither the integer nor the float path stays exact)" if isinstance(
+                resolution, (int, np.integer)) and resolution > MAX_RESOLUTION else ""
+            raise ValueError(f"resolution must be an integer in [2, 2**32], got {resolution!r}{why}")
         if not isinstance(K, (int, float, np.number)) or not math.isfinite(K) or K <= 1:
             raise ValueError(f"K must be a finite number > 1, got {K!r}")
         if mode not in ("adaptive", "constant"):

@@ -43,7 +43,11 @@ MAX_ACTIONS = 1 << 20  # a saved model's Discrete(n); Q-values are evaluated for
 def observation_batch(observation: Any, obs_dim: int) -> NDArray[np.float64]:
     """One observation ``(d,)`` or a batch ``(n, d)`` as ``(n, d)``; anything else is refused (a
     reshape would silently read an observation of the wrong size as several observations)."""
-    obs = np.asarray(observation, dtype=np.float64)
+    try:
+        obs = np.asarray(observation, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"observation must be numbers of shape ({obs_dim},) or (n, {obs_dim}), "
+                         f"got {observation!r}") from None
     if obs.ndim not in (1, 2) or obs.shape[-1] != obs_dim:
         raise ValueError(f"observation must have shape ({obs_dim},) or (n, {obs_dim}), got {obs.shape}")
     return obs.reshape(-1, obs_dim)
@@ -467,10 +471,14 @@ def _is_int(x: Any) -> bool:
 def _as_transitions(data: Any) -> Transitions:
     if isinstance(data, Transitions):
         return data
-    if isinstance(data, dict):
-        return Transitions(**data)
-    if isinstance(data, (tuple, list)):
-        return Transitions(*data)
+    try:
+        if isinstance(data, dict):
+            return Transitions(**data)
+        if isinstance(data, (tuple, list)):
+            return Transitions(*data)
+    except TypeError as err:  # missing or unknown fields
+        raise ValueError(f"fit() needs obs, actions, rewards, next_obs and terminated (as a dict or in that "
+                         f"order): {err}") from None
     if hasattr(data, "observations") and hasattr(data, "buffer_size"):
         return Transitions.from_replay_buffer(data)
     from .offline import from_minari, is_minari_dataset

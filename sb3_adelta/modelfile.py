@@ -50,7 +50,7 @@ class ModelArchive:
         self.name = _describe(path)
         try:
             self._zip = zipfile.ZipFile(path)
-        except (OSError, zipfile.BadZipFile, EOFError, ValueError) as err:
+        except (OSError, zipfile.BadZipFile, EOFError, ValueError, TypeError, AttributeError) as err:
             raise ModelFileError(f"{self.name} is not a readable sb3-adelta model file "
                                  f"(not an .npz archive: {err})") from err
         self._members = {info.filename: info for info in self._zip.infolist()}

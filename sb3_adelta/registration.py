@@ -14,6 +14,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from sb3_adelta.envs._validate import is_real
 from sb3_adelta.envs.bicycle import DISPLACEMENT_MAX, TORQUE_MAX, BicycleEnv, BicycleVectorEnv
 from sb3_adelta.envs.pendulum import PendulumEnv, PendulumVectorEnv
 
@@ -60,7 +61,9 @@ def _pendulum_actions(n_actions: int, max_force: float) -> np.ndarray:
 def _adaptive_front(kwargs: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
     """Controller kwargs with adaptive Δ starting at 32 levels (within Δ's bounds), physics kwargs."""
     front, physics = _split(kwargs)
-    if front.get("mode", "adaptive") == "adaptive" and front.get("initial_delta") is None:
+    numbers = [front.get(k, 1) for k in ("resolution", "delta_min", "delta_max")]
+    if front.get("mode", "adaptive") == "adaptive" and front.get("initial_delta") is None \
+            and all(v is None or is_real(v) for v in numbers):  # else the controller names the bad one
         top = front.get("delta_max") or float(front.get("resolution", 256))
         front["initial_delta"] = max(float(front.get("delta_min", 1.0)), min(INITIAL_DELTA, float(top)))
     return front, physics

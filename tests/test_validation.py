@@ -127,3 +127,20 @@ def test_predict_refuses_observations_of_the_wrong_size(regressor):
         with pytest.raises(ValueError, match="shape"):
             model.predict(bad)
     assert model.predict(np.zeros(2))[0].shape == () and model.predict(np.zeros((5, 2)))[0].shape == (5,)
+
+
+# ------------------------------------------------------------------ errors that name the parameter
+@pytest.mark.parametrize("call, name", [
+    (lambda: gym.make("AdaptiveDeltaPendulum-v0", resolution="abc"), "resolution"),
+    (lambda: gym.make("AdaptiveDeltaBicycle-v0", delta_max="x"), "delta_max"),
+    (lambda: gym.make("DiscretePendulum-v0").reset(options=[1]), "options must be a dict"),
+    (lambda: gym.make("DiscreteBicycle-v0").reset(options="random"), "options must be a dict"),
+    (lambda: LSPI(env="DiscretePendulum-v0").predict("abc"), "observation"),
+    (lambda: FQI(env="DiscretePendulum-v0").fit({"obs": np.zeros((2, 2))}), "fit() needs obs, actions"),
+    (lambda: LSPI.load(None), "not a readable sb3-adelta model file"),
+    (lambda: LSPI(env="DiscretePendulum-v0").learn(0, n_episodes=0), "n_episodes"),
+])
+def test_errors_name_the_parameter(call, name):
+    with pytest.raises(ValueError) as info:
+        call()
+    assert name in str(info.value)
