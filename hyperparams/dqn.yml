@@ -40,7 +40,7 @@ DiscreteBicycle-v0:         # measured: 100000 steps (~100 s) → 10 of 10 stay 
   exploration_fraction: 0.2
   exploration_final_eps: 0.02
   policy_kwargs: {net_arch: [64, 64]}
-AdaptiveDeltaBicycle-v0:    # measured: 100000 steps (~10 CPU min) → 10 of 10 stay up all 72000 steps, none reach the goal (without the mirrored buffer: fell after 1694 steps)
+AdaptiveDeltaBicycle-v0:    # measured (reproduce bicycle-comparison, 5 seeds × 50 rides of 72000 steps): goal from 3 of 5 seeds, 59.6 % of rides; crash 40 % (without the mirrored buffer: fell after 1694 steps)
   n_timesteps: 100000
   replay_buffer_class: MirroredReplayBuffer  # each transition with its mirror image (the mirror of the training env)
   policy: MlpPolicy

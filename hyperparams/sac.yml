@@ -11,7 +11,7 @@ ContinuousPendulum-v0:       # measured: 20000 steps → 10 of 10 test episodes 
   train_freq: 1
   gradient_steps: 1
   policy_kwargs: {net_arch: [64, 64]}
-ContinuousBicycle-v0:        # measured: 20000 steps (~6 CPU min) → 10 of 10 stay up all 72000 steps, none reach the goal (without the mirrored buffer: fell after 1407 steps)
+ContinuousBicycle-v0:        # measured (reproduce bicycle-comparison, 5 seeds × 50 rides of 72000 steps): stays up from 1 of 5 seeds, never at the goal; crash 80 % (without the mirrored buffer: fell after 1407 steps)
   n_timesteps: 20000
   replay_buffer_class: MirroredReplayBuffer  # each transition with its mirror image (the mirror of the training env)
   policy: MlpPolicy
