@@ -144,14 +144,16 @@ def test_ctrl_c_says_how_to_resume(tmp_path):
     import time
 
     argv = [sys.executable, "-m", "sb3_adelta.cli", *SWEEP[:-2], "--workers", "1", "--out", str(tmp_path / "s")]
-    argv[argv.index("--horizon") + 1] = "15000"
-    argv[argv.index("--eval-episodes") + 1] = "50"
-    argv[argv.index("--repeats") + 1] = "50"
+    # policies from 1000 episodes balance, so each unit rides 50 × 15000 steps: far longer than the test waits
+    for option, value in (("--horizon", "15000"), ("--eval-episodes", "50"), ("--repeats", "50"),
+                          ("--episodes", "1000")):
+        argv[argv.index(option) + 1] = value
     proc = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True, start_new_session=True)
     deadline = time.monotonic() + 60
     while not (tmp_path / "s" / "sweep.json").exists() and time.monotonic() < deadline:
         time.sleep(0.1)
     time.sleep(1.0)
+    assert proc.poll() is None, "the sweep ended before it could be interrupted"
     os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C in a terminal: the main process and its workers
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130
