@@ -148,7 +148,10 @@ def test_ctrl_c_says_how_to_resume(tmp_path):
     for option, value in (("--horizon", "15000"), ("--eval-episodes", "50"), ("--repeats", "50"),
                           ("--episodes", "1000")):
         argv[argv.index(option) + 1] = value
-    proc = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    # a shell that starts a job in the background makes it ignore SIGINT, and Python keeps that: give the
+    # command the default a terminal gives it, whatever runs these tests
+    proc = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 60
     while not (tmp_path / "s" / "sweep.json").exists() and time.monotonic() < deadline:
         time.sleep(0.1)
