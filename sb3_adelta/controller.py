@@ -6,7 +6,7 @@ Each step the policy only decides, per action variable, *increase* (e = +1) or *
     Δ_n = clip(Δ_{n-1} · K^(e_n · e_{n-1}), Δmin, Δmax)
     A_n = clip(A_{n-1} + e_n · Δ_n · (Amax − Amin) / (R − 1), Amin, Amax)
 
-Conventions (DESIGN §3):
+Conventions (also in docs/architecture.md, "Conventions"):
 
 - A is held as a *level* on the grid of R levels, ``A = Amin + level · (Amax − Amin)/(R − 1)``,
   and Δ is measured in levels. Working in level units keeps the arithmetic exact (the float path

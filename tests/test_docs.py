@@ -25,3 +25,22 @@ def test_readme_images_exist_and_are_png():
         path = root / image
         assert path.is_file(), image
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", image
+
+
+def test_architecture_names_only_files_and_functions_that_exist():
+    import importlib
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "docs" / "architecture.md").read_text()
+    files = set(re.findall(r"`((?:envs|sb3_adelta)/[\w/]+\.py)`", text))
+    modules = set(re.findall(r"`(\w+\.py)`", text))
+    assert files and modules
+    for f in files:
+        assert (root / f).is_file(), f
+    for m in modules:
+        assert (root / "sb3_adelta" / m).is_file() or (root / "envs" / m).is_file(), m
+    # dotted names such as `batch.lspi` or `sweep.run_sweep` must resolve in the package
+    for module, name in set(re.findall(r"`(\w+)\.(\w+)`", text)):
+        if name != "py" and (root / "sb3_adelta" / f"{module}.py").is_file():
+            assert hasattr(importlib.import_module(f"sb3_adelta.{module}"), name), f"{module}.{name}"
+    assert "docs/architecture.md" in (root / "README.md").read_text()
