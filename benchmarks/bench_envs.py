@@ -52,7 +52,7 @@ def main() -> None:
             boxes[: args.sync_steps],
         ),
         "native vector pendulum (newtons)": (
-            lambda: sb3_adelta.envs.PendulumVectorEnv(n, action_units="newtons"), newtons
+            lambda: sb3_adelta.envs.PendulumVectorEnv(n, action_units="physical"), newtons
         ),
         "native vector AdaptiveDeltaPendulum": (
             lambda: gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=n), decisions

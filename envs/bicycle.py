@@ -495,9 +495,13 @@ class BicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.observation_space = self.config.observation_space
         self.render_mode = render_mode
         self.rider = _Rider(self.config, 1)
-        self.dt = DT
         self._path: list[tuple[float, float]] = []
         self._started = False
+
+    @property
+    def dt(self) -> float:
+        """Control period, s."""
+        return DT
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -564,8 +568,12 @@ class BicycleVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArr
         )
         init_vector_env(self, num_envs, max_episode_steps, self.config, render_mode)
         self.rider = _Rider(self.config, self.num_envs)
-        self.dt = DT
         self._start: tuple[str, NDArray | None] = ("standard", None)
+
+    @property
+    def dt(self) -> float:
+        """Control period, s."""
+        return DT
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

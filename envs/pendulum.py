@@ -9,6 +9,7 @@ The physics is written once, as batched numpy functions of state arrays; the sin
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any, Literal
 
 import gymnasium as gym
@@ -125,7 +126,7 @@ def pendulum_transition(
     return theta, theta_dot, r, terminated
 
 
-_ACTION_UNITS = ("normalized", "newtons")
+_ACTION_UNITS = ("normalized", "physical")
 _REWARDS = ("thesis", "lspi")
 
 
@@ -153,6 +154,10 @@ class _PendulumConfig:
             raise ValueError(f"init_range must be a number in [0, π/2), got {init_range!r}")
         require_int("substeps", substeps)
         require_choice("reward", reward, _REWARDS)
+        if action_units == "newtons":  # the pendulum's old name for what the bicycle calls "physical"
+            warnings.warn('action_units="newtons" is deprecated; use "physical" (the same, in newtons)',
+                          DeprecationWarning, stacklevel=4)
+            action_units = "physical"
         require_choice("action_units", action_units, _ACTION_UNITS)
         require_choice("render_mode", render_mode, render_modes, allow_none=True)
         self.max_force = float(max_force)
@@ -252,7 +257,7 @@ class PendulumEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ## Action Space
 
     `Box(-1, 1, (1,), float32)`, scaled to ±`max_force` newtons (SAC's convention), or with
-    `action_units="newtons"` `Box(-max_force, max_force, (1,))` in newtons. Actions outside the
+    `action_units="physical"` `Box(-max_force, max_force, (1,))` in newtons. Actions outside the
     box raise `ValueError` (they are not clipped).
 
     ## Observation Space
@@ -287,7 +292,7 @@ class PendulumEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | `substeps`     | int   | `1`            | RK4 steps per control period                       |
     | `reward`       | str   | `"thesis"`     | `"thesis"` (−\\|2θ/π\\|) or `"lspi"` (0)           |
     | `init_range`   | float | `0.2`          | half-width of the random start of θ and θ̇         |
-    | `action_units` | str   | `"normalized"` | `"normalized"` ([−1, 1]) or `"newtons"`            |
+    | `action_units` | str   | `"normalized"` | `"normalized"` ([−1, 1]) or `"physical"` (N)       |
     | `render_mode`  | str   | `None`         | `"rgb_array"` draws cart, pole and force           |
 
     `info["force"]` is the force actually applied (commanded + noise), N.
@@ -322,7 +327,7 @@ class PendulumEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         reward: Literal["thesis", "lspi"] = "thesis",
         init_range: float = 0.2,
         substeps: int = 1,
-        action_units: Literal["normalized", "newtons"] = "normalized",
+        action_units: Literal["normalized", "physical"] = "normalized",
         render_mode: str | None = None,
     ) -> None:
         self.config = _PendulumConfig(
@@ -391,7 +396,7 @@ class PendulumVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         reward: Literal["thesis", "lspi"] = "thesis",
         init_range: float = 0.2,
         substeps: int = 1,
-        action_units: Literal["normalized", "newtons"] = "normalized",
+        action_units: Literal["normalized", "physical"] = "normalized",
         render_mode: str | None = None,
     ) -> None:
         num_envs = require_int("num_envs", num_envs)

@@ -72,18 +72,18 @@ def _adaptive_front(kwargs: dict[str, Any]) -> tuple[dict[str, Any], dict[str, A
 def make_adaptive_delta_pendulum(**kwargs: Any) -> gym.Env:
     """``AdaptiveDeltaPendulum-v0``: Discrete(2) increase/decrease of F, obs (θ, θ̇, F); Δ starts at 32."""
     front, physics = _adaptive_front(kwargs)
-    return AdaptiveDeltaWrapper(PendulumEnv(action_units="newtons", **physics), **front)
+    return AdaptiveDeltaWrapper(PendulumEnv(action_units="physical", **physics), **front)
 
 
 def make_adaptive_delta_pendulum_vector(num_envs: int = 1, **kwargs: Any) -> gym.vector.VectorEnv:
     """Native vector version of ``AdaptiveDeltaPendulum-v0``."""
     front, physics = _adaptive_front(kwargs)
-    return AdaptiveDeltaVectorWrapper(PendulumVectorEnv(num_envs, action_units="newtons", **physics), **front)
+    return AdaptiveDeltaVectorWrapper(PendulumVectorEnv(num_envs, action_units="physical", **physics), **front)
 
 
 def make_discrete_pendulum(n_actions: int = 3, max_force: float = 50.0, **kwargs: Any) -> gym.Env:
     """``DiscretePendulum-v0``: the classic actions −F, 0, +F (``n_actions`` evenly spaced)."""
-    env = PendulumEnv(max_force=max_force, action_units="newtons", **kwargs)
+    env = PendulumEnv(max_force=max_force, action_units="physical", **kwargs)
     return DiscreteActionSetWrapper(env, _pendulum_actions(n_actions, max_force))
 
 
@@ -91,7 +91,7 @@ def make_discrete_pendulum_vector(
     num_envs: int = 1, n_actions: int = 3, max_force: float = 50.0, **kwargs: Any
 ) -> gym.vector.VectorEnv:
     """Native vector version of ``DiscretePendulum-v0``."""
-    env = PendulumVectorEnv(num_envs, max_force=max_force, action_units="newtons", **kwargs)
+    env = PendulumVectorEnv(num_envs, max_force=max_force, action_units="physical", **kwargs)
     return DiscreteActionSetVectorWrapper(env, _pendulum_actions(n_actions, max_force))
 
 

@@ -92,7 +92,7 @@ def test_first_step_hand_computed_rk4(dt):
     assert got_th[0] == pytest.approx(want_th, rel=0, abs=1e-13)
     assert got_w[0] == pytest.approx(want_w, rel=0, abs=1e-13)
 
-    env = PendulumEnv(noise=0.0, dt=dt, action_units="newtons")
+    env = PendulumEnv(noise=0.0, dt=dt, action_units="physical")
     obs, _ = env.reset(options={"state": (th, w)})
     obs, reward, terminated, truncated, info = env.step(np.array([force], dtype=np.float32))
     assert obs.dtype == np.float32 and obs.shape == (2,)
@@ -104,7 +104,7 @@ def test_first_step_hand_computed_rk4(dt):
 
 
 def test_env_substeps_use_rk4_substeps():
-    env = PendulumEnv(noise=0.0, substeps=8, action_units="newtons")
+    env = PendulumEnv(noise=0.0, substeps=8, action_units="physical")
     env.reset(options={"state": (0.3, -0.7)})
     env.step(np.array([20.0], dtype=np.float32))
     th, w = 0.3, -0.7
@@ -236,7 +236,7 @@ def test_small_force_linear_response():
         angular_acceleration(th, np.zeros(4), u), (G * th - A * u) / DEN0, rtol=1e-6, atol=1e-12
     )
     # the trajectory under a small constant force: θ(t) = (β u / λ²)(1 − cosh λt)
-    env = PendulumEnv(noise=0.0, action_units="newtons")
+    env = PendulumEnv(noise=0.0, action_units="physical")
     env.reset(options={"state": (0.0, 0.0)})
     force = 1 / 64  # exact in float32; θ stays ~5e-3, where the linear model holds to ~1e-5
     for _ in range(50):
@@ -321,7 +321,7 @@ def test_noise_is_uniform_on_the_noise_range():
 
 
 def test_noise_is_added_to_the_commanded_force():
-    env = PendulumEnv(noise=10.0, action_units="newtons")
+    env = PendulumEnv(noise=10.0, action_units="physical")
     env.reset(seed=12)
     diffs = []
     for _ in range(500):
@@ -539,7 +539,7 @@ def test_random_start_within_init_range():
 
 
 def test_newtons_and_normalized_units_give_the_same_physics():
-    newtons = PendulumEnv(action_units="newtons", max_force=50.0)
+    newtons = PendulumEnv(action_units="physical", max_force=50.0)
     normalized = PendulumEnv(action_units="normalized", max_force=50.0)
     assert (newtons.action_space.low[0], newtons.action_space.high[0]) == (-50.0, 50.0)
     assert (normalized.action_space.low[0], normalized.action_space.high[0]) == (-1.0, 1.0)
@@ -556,7 +556,7 @@ def test_newtons_and_normalized_units_give_the_same_physics():
             newtons.reset()
             normalized.reset()
     for env, action in ((PendulumEnv(noise=0.0, max_force=100.0), 1.0),
-                        (PendulumEnv(noise=0.0, max_force=100.0, action_units="newtons"), 100.0)):
+                        (PendulumEnv(noise=0.0, max_force=100.0, action_units="physical"), 100.0)):
         env.reset(seed=0)
         assert env.step(np.array([action], dtype=np.float32))[4]["force"] == 100.0
 
@@ -600,8 +600,8 @@ def test_bad_vector_kwargs_raise(kwargs, name):
 
 @pytest.mark.parametrize(
     "units, action",
-    [("normalized", 1.0001), ("normalized", -1.5), ("normalized", float("nan")), ("newtons", 50.5),
-     ("newtons", float("-inf"))],
+    [("normalized", 1.0001), ("normalized", -1.5), ("normalized", float("nan")), ("physical", 50.5),
+     ("physical", float("-inf"))],
 )
 def test_out_of_range_actions_raise(units, action):
     env = PendulumEnv(action_units=units, noise=0.0)
@@ -688,3 +688,9 @@ def test_render_rgb_array():
     assert len(frames) == 2
     np.testing.assert_array_equal(frames[0], right)
     np.testing.assert_array_equal(frames[1], left)
+
+
+def test_newtons_is_the_deprecated_name_of_physical_units():
+    with pytest.warns(DeprecationWarning, match="physical"):
+        env = PendulumEnv(action_units="newtons")
+    assert env.config.action_units == "physical" and env.action_space.high[0] == 50.0

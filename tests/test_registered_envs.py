@@ -226,7 +226,7 @@ def test_kwargs_pass_through_continuous():
     _, r, _, _, info = env.step(np.array([1.0], dtype=np.float32))
     assert info["force"] == 100.0 and r == 0.0
     venv = gym.make_vec("ContinuousPendulum-v0", num_envs=4, vectorization_mode="vector_entry_point",
-                        max_force=100.0, noise=0.0, action_units="newtons")
+                        max_force=100.0, noise=0.0, action_units="physical")
     assert venv.single_action_space.high[0] == 100.0
     venv.reset(seed=0)
     _, _, _, _, info = venv.step(np.array([[100.0], [-30.0], [0.0], [1.0]], dtype=np.float32))
