@@ -12,9 +12,14 @@ def is_real(x: Any) -> bool:
     return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
 
 
+def is_int(x: Any) -> bool:
+    """An integer, Python's or numpy's (bools excluded)."""
+    return isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
+
+
 def require_int(name: str, value: Any, minimum: int = 1) -> int:
     """``value`` as an int, if it is an integer >= ``minimum``; else a ValueError naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+    if not is_int(value) or value < minimum:
         raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
     return int(value)
 

@@ -37,6 +37,19 @@ __all__ = [
 MAX_FEATURES = 100_000  # features per action; also bounds what a (possibly hostile) model file may ask for
 
 
+def observation_batch(observation: Any, obs_dim: int) -> NDArray[np.float64]:
+    """One observation ``(d,)`` or a batch ``(n, d)`` as ``(n, d)``; anything else is refused (a
+    reshape would silently read an observation of the wrong size as several observations)."""
+    try:
+        obs = np.asarray(observation, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"observation must be numbers of shape ({obs_dim},) or (n, {obs_dim}), "
+                         f"got {observation!r}") from None
+    if obs.ndim not in (1, 2) or obs.shape[-1] != obs_dim:
+        raise ValueError(f"observation must have shape ({obs_dim},) or (n, {obs_dim}), got {obs.shape}")
+    return obs.reshape(-1, obs_dim)
+
+
 class Basis:
     """Base class: subclasses implement :meth:`features` and :meth:`config`."""
 
@@ -52,12 +65,7 @@ class Basis:
         raise NotImplementedError
 
     def _check(self, obs: ArrayLike) -> NDArray[np.float64]:
-        x = np.asarray(obs, dtype=np.float64)
-        if x.ndim == 1:
-            x = x[None]
-        if x.ndim != 2 or x.shape[1] != self.obs_dim:
-            raise ValueError(f"observations must have shape (n, {self.obs_dim}), got {np.shape(obs)}")
-        return x
+        return observation_batch(obs, self.obs_dim)
 
     def phi(self, obs: ArrayLike, actions: ArrayLike, n_actions: int) -> NDArray[np.float64]:
         """Block features φ(s, a), shape ``(n, k · n_actions)``: φ(s) in block a, zeros elsewhere."""

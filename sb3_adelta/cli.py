@@ -127,6 +127,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     run, summary = zoo.evaluate(args.algo, args.env, args.log_folder, args.exp_id, args.n_episodes, args.horizon,
                                 args.seed)
     print(f"{args.algo} on {args.env} ({run}), {int(summary['episodes'])} episodes (± 95 % CI):")
+    from .plots import metric_units
+
     units = metric_units(args.env)
     for key, value in summary.items():
         if key != "episodes" and not key.endswith("_ci"):
@@ -134,16 +136,6 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             print(f"  {label:38s} {value:12.4f} ± {summary[key + '_ci']:.4f}")
     print(f"wrote {run / 'metrics.json'}")
     return 0
-
-
-def metric_units(env_id: str) -> dict[str, str]:
-    """The unit of each per-episode metric on ``env_id`` (the bicycle's actions are τ in N·m and d in m;
-    its action metrics average both variables)."""
-    a = "τ N·m, d m" if "Bicycle" in env_id else "N"
-    rate = "τ N·m/s, d m/s" if "Bicycle" in env_id else "N/s"
-    return {"balancing_steps": "steps", "mean_abs_action": a, "mean_action": a, "action_tv": rate,
-            "mean_squared_action_rate": f"({rate})²", "mean_angle": "rad", "steps_to_goal": "steps",
-            "closest_distance": "m", "switch_rate": "per step"}
 
 
 def cmd_plot(args: argparse.Namespace) -> int:

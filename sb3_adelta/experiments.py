@@ -92,9 +92,7 @@ def _check_sweep(config: dict[str, Any]) -> None:
     from .qlearning import check_q_learning
 
     env_id, hp = config["env_id"], config["hyperparams"]
-    zoo.check_env_kwargs(env_id, config["env_kwargs"])
-    zoo.check_env_kwargs(env_id, config["eval_env_kwargs"])
-    env = gym.make(env_id, **config["eval_env_kwargs"])
+    env = zoo.make_checked_env(env_id, config["eval_env_kwargs"])
     try:
         env.reset(seed=0, options=config["eval_options"] or None)
     except (TypeError, ValueError) as err:
@@ -104,7 +102,7 @@ def _check_sweep(config: dict[str, Any]) -> None:
     gamma = config["gamma"]
     if gamma is not None and not (isinstance(gamma, (int, float)) and 0.0 <= gamma <= 1.0):
         raise ValueError(f"gamma_eval must be a number in [0, 1], got {gamma!r}")
-    env = gym.make(env_id, **config["env_kwargs"])
+    env = zoo.make_checked_env(env_id, config["env_kwargs"])
     try:
         if config["algo"] == "dqn":
             check_q_learning(**{k: hp[k] for k in ("gamma", "learning_rate", "batch_size", "n_updates",

@@ -17,8 +17,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_adelta.envs._validate import require_int
 
+from .basis import observation_batch
 from .batch import IterationLog, Prepared, fqi_linear
-from .linear_q import LinearQAlgorithm, LinearQPolicy, observation_batch
+from .linear_q import LinearQAlgorithm, LinearQPolicy
 from .modelfile import ArraySpec
 
 _TREE_ARRAYS = ("tree_left", "tree_right", "tree_feature", "tree_threshold", "tree_value", "tree_roots")

@@ -25,7 +25,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_adelta.envs._validate import require_int
+from sb3_adelta.envs._validate import is_int, require_int
 
 from .basis import Basis, basis_from_config, make_basis
 from .batch import IterationLog, Prepared, prepare
@@ -38,19 +38,6 @@ _BICYCLE_IDS = ("AdaptiveDeltaBicycle-v0", "DiscreteBicycle-v0")
 FORMAT_VERSION = 1
 MAX_OBS_DIM = 10_000  # a saved model's observation size, checked before anything is allocated
 MAX_ACTIONS = 1 << 20  # a saved model's Discrete(n); Q-values are evaluated for every action at once
-
-
-def observation_batch(observation: Any, obs_dim: int) -> NDArray[np.float64]:
-    """One observation ``(d,)`` or a batch ``(n, d)`` as ``(n, d)``; anything else is refused (a
-    reshape would silently read an observation of the wrong size as several observations)."""
-    try:
-        obs = np.asarray(observation, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"observation must be numbers of shape ({obs_dim},) or (n, {obs_dim}), "
-                         f"got {observation!r}") from None
-    if obs.ndim not in (1, 2) or obs.shape[-1] != obs_dim:
-        raise ValueError(f"observation must have shape ({obs_dim},) or (n, {obs_dim}), got {obs.shape}")
-    return obs.reshape(-1, obs_dim)
 
 
 class LinearQPolicy:
@@ -66,8 +53,7 @@ class LinearQPolicy:
     def predict(
         self, observation: NDArray, state: Any = None, episode_start: Any = None, deterministic: bool = True
     ) -> tuple[NDArray[np.int64], None]:
-        obs = observation_batch(observation, self.basis.obs_dim)
-        actions = np.argmax(self.q_values(obs), axis=1)
+        actions = np.argmax(self.q_values(observation), axis=1)  # the basis checks the shape
         return (actions[0] if np.ndim(observation) == 1 else actions), None
 
 
@@ -445,9 +431,9 @@ class LinearQAlgorithm(BaseAlgorithm):
             raise ModelFileError(f"{name} holds a {config.get('algorithm')} model, not {cls.__name__}")
         shape, n_actions = config.get("observation_shape"), config.get("n_actions")
         hyper = config.get("hyperparameters")
-        if not (isinstance(shape, list) and len(shape) == 1 and _is_int(shape[0]) and 1 <= shape[0] <= MAX_OBS_DIM):
+        if not (isinstance(shape, list) and len(shape) == 1 and is_int(shape[0]) and 1 <= shape[0] <= MAX_OBS_DIM):
             raise ModelFileError(f"{name}: observation_shape must be [d] with 1 <= d <= {MAX_OBS_DIM}, got {shape!r}")
-        if not (_is_int(n_actions) and 1 <= n_actions <= MAX_ACTIONS):
+        if not (is_int(n_actions) and 1 <= n_actions <= MAX_ACTIONS):
             raise ModelFileError(f"{name}: n_actions must be an integer in [1, {MAX_ACTIONS}], got {n_actions!r}")
         if not isinstance(hyper, dict):
             raise ModelFileError(f"{name}: hyperparameters must be an object, got {type(hyper).__name__}")
@@ -462,10 +448,6 @@ class LinearQAlgorithm(BaseAlgorithm):
             raise ModelFileError(f"{name}: basis expects observations of size {basis.obs_dim}, "
                                  f"observation_shape is {shape}")
         return basis, (int(shape[0]),), int(n_actions), dict(hyper)
-
-
-def _is_int(x: Any) -> bool:
-    return isinstance(x, int) and not isinstance(x, bool)
 
 
 def _as_transitions(data: Any) -> Transitions:

@@ -117,11 +117,20 @@ METRIC_LABELS = {
     "steps_to_goal": "steps to the goal", "closest_distance": "closest distance to the goal (m)",
     "discounted_return": "discounted reward", "mean_abs_action": "mean |F| (N)",
 }
+def metric_units(env_id: str) -> dict[str, str]:
+    """The unit of each per-episode metric on ``env_id`` (the bicycle's actions are τ in N·m and d in m;
+    its action metrics average both variables)."""
+    bicycle = "Bicycle" in env_id
+    a, rate = ("τ N·m, d m", "τ N·m/s, d m/s") if bicycle else ("N", "N/s")
+    return {"balancing_steps": "steps", "mean_abs_action": a, "mean_action": a, "action_tv": rate,
+            "mean_squared_action_rate": f"({rate})²", "mean_angle": "rad", "steps_to_goal": "steps",
+            "closest_distance": "m", "switch_rate": "per step"}
+
+
 def metric_label(metric: str, env_id: str = "") -> str:
-    """The label of an aggregated metric, with its unit (on the bicycle, the mean |action| averages
-    τ in N·m and d in m)."""
+    """The label of an aggregated metric, with its unit."""
     if metric == "mean_abs_action" and "Bicycle" in env_id:
-        return "mean |action| (τ N·m, d m)"
+        return f"mean |action| ({metric_units(env_id)[metric]})"
     return METRIC_LABELS.get(metric, metric)
 
 

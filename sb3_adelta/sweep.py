@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from sb3_adelta.envs._validate import is_int
 from sb3_adelta.evaluation import mean_ci
 
 __all__ = [
@@ -102,17 +103,13 @@ def unit_seed(base_seed: int, size: int, repeat: int) -> int:
     return int(np.random.SeedSequence([int(base_seed), int(size), int(repeat)]).generate_state(1, np.uint32)[0])
 
 
-def _is_int(x: Any) -> bool:
-    return isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
-
-
 def _check_sizes(sizes: Sequence[int]) -> list[int]:
     if isinstance(sizes, (str, bytes)) or not isinstance(sizes, Sequence | np.ndarray):
         raise ValueError(f"sizes must be a non-empty sequence of positive ints, got {sizes!r}")
     sizes = list(sizes)
     if not sizes:
         raise ValueError("sizes must be a non-empty sequence of positive ints, got an empty one")
-    bad = [s for s in sizes if not _is_int(s) or s < 1]
+    bad = [s for s in sizes if not is_int(s) or s < 1]
     if bad:
         raise ValueError(f"sizes must be positive ints, got {bad!r} in {sizes!r}")
     sizes = [int(s) for s in sizes]
@@ -127,7 +124,7 @@ def _check_sizes(sizes: Sequence[int]) -> list[int]:
 def _check_positive(name: str, value: Any, allow_none: bool = False) -> int | None:
     if value is None and allow_none:
         return None
-    if not _is_int(value) or value < 1:
+    if not is_int(value) or value < 1:
         allowed = "a positive int or None" if allow_none else "a positive int"
         raise ValueError(f"{name} must be {allowed} (≥ 1), got {value!r}")
     return int(value)
@@ -137,7 +134,7 @@ def make_units(sizes: Sequence[int], repeats: int, base_seed: int = 0) -> list[U
     """All units of the grid, size by size (in the order given), repeats 0..repeats-1 within a size."""
     sizes = _check_sizes(sizes)
     repeats = _check_positive("repeats", repeats)
-    if not _is_int(base_seed) or base_seed < 0:
+    if not is_int(base_seed) or base_seed < 0:
         raise ValueError(f"base_seed must be a non-negative int, got {base_seed!r}")
     if len(sizes) * repeats > MAX_UNITS:
         raise ValueError(f"{len(sizes)} sizes × {repeats} repeats = {len(sizes) * repeats} units, more than the "
@@ -172,7 +169,7 @@ def to_jsonable(obj: Any, _where: str = "record") -> Any:
 
 
 def _record_key(rec: Any, where: str) -> tuple[int, int]:
-    if not isinstance(rec, dict) or any(not _is_int(rec.get(f)) for f in _KEY_FIELDS):
+    if not isinstance(rec, dict) or any(not is_int(rec.get(f)) for f in _KEY_FIELDS):
         raise ValueError(f"{where}: a record needs int fields {_KEY_FIELDS}, got {str(rec)[:200]}")
     return rec["size"], rec["repeat"]
 

@@ -141,6 +141,7 @@ def collect_random(
     k_actions = int(env.single_action_space.n)
     chunks: list[tuple[NDArray, ...]] = []
     episode = np.arange(n)  # the episode each row is in (renumbered in order of first sample at the end)
+    next_episode = n
     started = min(n, target) if n_episodes is not None else n  # episodes under way or done
     active = np.zeros(n, dtype=np.bool_)
     active[:started] = True  # rows still collecting
@@ -167,12 +168,12 @@ def collect_random(
             active[rows[more:]] = False  # over budget: this row is done
             started += min(more, len(rows))
         resetting = ended
-        if ended.any():  # these rows start new episodes on their next kept step
-            episode = episode.copy()
-            episode[ended] = episode.max() + 1 + np.arange(int(ended.sum()))
+        if ended.any():  # these rows start new episodes on their next kept step (chunks hold copies)
+            k = int(ended.sum())
+            episode[ended] = next_episode + np.arange(k)
+            next_episode += k
         obs = next_obs
     *parts, ids = [np.concatenate(c) for c in zip(*chunks, strict=True)]
-    _, first = np.unique(ids, return_index=True)
-    order = np.argsort(np.argsort(first))  # episodes numbered by when their first sample was taken
-    ids = order[np.searchsorted(np.unique(ids), ids)]
+    _, first, inverse = np.unique(ids, return_index=True, return_inverse=True)
+    ids = np.argsort(np.argsort(first))[inverse]  # episodes numbered by when their first sample was taken
     return Transitions(*parts, episodes=started if n_episodes is not None else 0, episode_ids=ids)

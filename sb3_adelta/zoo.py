@@ -109,13 +109,18 @@ def hyperparameter_names(algo: str) -> set[str]:
     return names - {"self", "env", "args", "kwargs", "_init_setup_model", "seed", "tensorboard_log", "policy"}
 
 
-def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any]) -> None:
-    """Build the env once, so a misspelt or bad env kwarg is reported now, naming it, and not by a
-    traceback from deep inside training (or from every worker of a sweep)."""
+def make_checked_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
+    """``gym.make(env_id, **env_kwargs)``, with a misspelt or bad env kwarg reported now, naming it, and
+    not by a traceback from deep inside training (or from every worker of a sweep)."""
     try:
-        gym.make(env_id, **env_kwargs).close()
+        return gym.make(env_id, **env_kwargs)
     except (TypeError, ValueError) as err:
         raise ValueError(f"env_kwargs {env_kwargs} for {env_id}: {_one_line(err)}") from err
+
+
+def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any]) -> None:
+    """:func:`make_checked_env`, for the check alone."""
+    make_checked_env(env_id, env_kwargs).close()
 
 
 def _learner_parameters(algo: str) -> set[str]:
