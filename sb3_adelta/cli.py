@@ -14,7 +14,7 @@ import gymnasium as gym
 import yaml
 
 from .evaluation import evaluate_episodes
-from .policies import DeltaPDPolicy
+from .pd_rule import DeltaPDPolicy
 from .registration import ENV_IDS
 
 

@@ -8,7 +8,7 @@ import pytest
 
 from sb3_adelta.cli import main
 from sb3_adelta.evaluation import evaluate_episodes
-from sb3_adelta.policies import DeltaPDPolicy
+from sb3_adelta.pd_rule import DeltaPDPolicy
 
 
 def test_pd_rule_balances_full_horizon_with_small_force():
@@ -71,3 +71,13 @@ def test_cli_rejects_bad_input(capsys):
     assert "key:value" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["demo", "--env", "CartPole-v1"])
+
+
+def test_the_pd_rule_moved_and_its_old_name_warns_and_works():
+    import sb3_adelta
+    from sb3_adelta import policies
+
+    with pytest.warns(DeprecationWarning, match="sb3_adelta.pd_rule.DeltaPDPolicy"):
+        old = policies.DeltaPDPolicy
+    assert old is DeltaPDPolicy and sb3_adelta.DeltaPDPolicy is DeltaPDPolicy
+    assert old(kp=150.0, kd=30.0).predict(np.array([0.1, 0.0, 0.0]))[0] == 1

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sb3_adelta.evaluation import DELTA_BINS, evaluate_episodes, mean_ci
-from sb3_adelta.policies import DeltaPDPolicy
+from sb3_adelta.pd_rule import DeltaPDPolicy
 
 
 def reference(env_id, policy, seed, horizon, gamma, bins, **kwargs):
