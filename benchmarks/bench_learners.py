@@ -16,7 +16,9 @@ import gymnasium as gym
 
 import sb3_adelta  # noqa: F401  (registers the ids)
 from sb3_adelta.basis import basis_for_env
-from sb3_adelta.batch import fqi_linear, lspi, prepare
+from sb3_adelta.features import prepare
+from sb3_adelta.fqi import fqi_linear
+from sb3_adelta.lspi import lspi
 from sb3_adelta.transitions import collect_random
 
 

@@ -1,4 +1,5 @@
-"""Fitted Q Iteration (Ernst, Geurts & Wehenkel 2005; thesis §2.6) with SB3's interface.
+"""Fitted Q Iteration (Ernst, Geurts & Wehenkel 2005; thesis §2.6): linear FQI on a prepared sample
+set (:mod:`sb3_adelta.features`) and :class:`FQI` with SB3's interface.
 
 ``regressor="linear"`` is the thesis's variant: least squares on the same basis as LSPI.
 ``regressor="extra_trees"`` regresses Q(s, a) on (s, a) with scikit-learn's
@@ -9,6 +10,7 @@ and evaluated by :class:`TreeEnsemble` in numpy, so loading never unpickles anyt
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
@@ -18,11 +20,50 @@ from stable_baselines3.common.callbacks import BaseCallback
 from sb3_adelta.envs._validate import require_int
 
 from .basis import observation_batch
-from .batch import IterationLog, Prepared, fqi_linear
+from .features import IterationLog, Prepared, argmax_rows, block_gram
 from .linear_q import LinearQAlgorithm, LinearQPolicy
 from .modelfile import ArraySpec
 
 _TREE_ARRAYS = ("tree_left", "tree_right", "tree_feature", "tree_threshold", "tree_value", "tree_roots")
+
+
+def fqi_linear(
+    prepared: Prepared,
+    gamma: float,
+    n_iterations: int = 20,
+    ridge: float = 0.0,
+    on_iteration: Callable[[IterationLog, NDArray[np.float64]], bool | None] | None = None,
+) -> tuple[NDArray[np.float64], list[IterationLog]]:
+    """Fitted Q Iteration (thesis Fig. 2.1) with least-squares regression on the basis.
+
+    Q_{i+1} = argmin_w ‖Φw − (r + γ max_a' Q_i(s', a'))‖²; terminal samples have no max term.
+    ΦᵀΦ is block-diagonal, so each action's block is factorised once and reused.
+    """
+    p = prepared
+    k, A = p.k, p.n_actions
+    G, _ = block_gram(p)
+    # the inverse of each block, computed once (pseudo-inverse where it is singular)
+    inverses = []
+    for a in range(A):  # one k×k factorisation per action
+        blk = G[a * k : (a + 1) * k, a * k : (a + 1) * k] + ridge * np.eye(k)
+        inverses.append(np.linalg.pinv(blk, hermitian=True))
+    w = np.zeros(k * A)
+    log: list[IterationLog] = []
+    terminal = p.terminated
+    rows = [slice(p.bounds[a], p.bounds[a + 1]) for a in range(A)]
+    policy = np.zeros(len(p.rewards), dtype=np.int64)
+    q_next = np.zeros((A, len(p.rewards)))  # Q_i(s', ·) as (A, n), so the max and argmax run along rows
+    for it in range(1, n_iterations + 1):
+        target = p.rewards + gamma * np.where(terminal, 0.0, q_next.max(axis=0))
+        w_new = np.concatenate([inverses[a] @ (p.F[rows[a]].T @ target[rows[a]]) for a in range(A)])
+        q_next = w_new.reshape(A, k) @ p.F_next.T  # used by the log now and by the next target
+        new_policy = argmax_rows(q_next)
+        entry = IterationLog(it, float(np.linalg.norm(w_new - w)), int((new_policy != policy).sum()))
+        log.append(entry)
+        w, policy = w_new, new_policy
+        if on_iteration is not None and on_iteration(entry, w) is False:
+            break
+    return w, log
 
 
 class TreeEnsemble:
@@ -231,4 +272,4 @@ class FQI(LinearQAlgorithm):
         )
 
 
-__all__ = ["FQI", "TreeEnsemble", "TreeQPolicy", "LinearQPolicy"]
+__all__ = ["FQI", "fqi_linear", "TreeEnsemble", "TreeQPolicy", "LinearQPolicy"]

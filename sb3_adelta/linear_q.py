@@ -28,7 +28,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from sb3_adelta.envs._validate import is_int, require_int
 
 from .basis import Basis, basis_from_config, make_basis
-from .batch import IterationLog, Prepared, prepare
+from .features import IterationLog, Prepared, prepare
 from .modelfile import ArraySpec, ModelArchive, ModelFileError, save_archive
 from .symmetry import Mirror, requested_mirror
 from .transitions import Transitions, collect_random

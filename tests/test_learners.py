@@ -5,6 +5,7 @@ proportion to its probability, LSTDQ must return Q^π exactly and linear FQI mus
 iteration, step by step. The chain walks are Lagoudakis & Parr's (2003): L/R succeed w.p. 0.9.
 """
 
+import importlib
 import json
 import warnings
 import zipfile
@@ -22,9 +23,10 @@ import sb3_adelta
 from sb3_adelta import FQI, LSPI, Transitions
 from sb3_adelta import linear_q as linear_q_module
 from sb3_adelta.basis import Basis, PolynomialBasis, basis_for_env
-from sb3_adelta.batch import LSTDQ, fqi_linear, lspi, prepare
 from sb3_adelta.evaluation import evaluate_episodes
-from sb3_adelta.fqi import TreeEnsemble
+from sb3_adelta.features import prepare
+from sb3_adelta.fqi import TreeEnsemble, fqi_linear
+from sb3_adelta.lspi import LSTDQ, lspi
 from sb3_adelta.transitions import collect_random
 
 GAMMA = 0.9
@@ -222,10 +224,10 @@ def test_fqi_logs_the_greedy_changes_of_each_iterate():
 
 
 def test_argmax_over_rows_is_numpys_with_ties_to_the_lowest():
-    from sb3_adelta.batch import _argmax_rows
+    from sb3_adelta.features import argmax_rows
 
     q = np.random.default_rng(0).integers(0, 3, size=(4, 1000)).astype(float)  # many ties
-    np.testing.assert_array_equal(_argmax_rows(q), np.argmax(q, axis=0))
+    np.testing.assert_array_equal(argmax_rows(q), np.argmax(q, axis=0))
 
 
 def test_lspi_callback_can_stop_early():
@@ -419,7 +421,7 @@ def test_lspi_stops_at_max_iterations():
     assert cap.values("train/converged") == [0]
 
 
-def test_fit_transitions_matches_batch_lspi():
+def test_fit_transitions_matches_the_lspi_function():
     env = gym.make_vec("DiscretePendulum-v0", num_envs=4)
     t = collect_random(env, n_transitions=3000, seed=0)
     model = LSPI(env="DiscretePendulum-v0", gamma=0.9, ridge=1e-3).fit(t)
@@ -788,6 +790,27 @@ def test_lstdq_on_the_bicycle_terms_is_well_conditioned():
     with pytest.warns(UserWarning, match="singular or ill-conditioned"):
         LSPI(env="AdaptiveDeltaBicycle-v0", gamma=0.8, seed=0, collection_envs=256, max_iterations=1,
              basis={"type": "bicycle", "terms": "thesis", "scaled": False}).learn(0, n_episodes=3000)
+
+
+@pytest.mark.parametrize("name,home", [("LSTDQ", "lspi"), ("lspi", "lspi"), ("fqi_linear", "fqi"),
+                                       ("prepare", "features"), ("Prepared", "features"), ("greedy", "features"),
+                                       ("IterationLog", "features")])
+def test_the_old_batch_module_warns_and_forwards(name, home):
+    batch = importlib.import_module("sb3_adelta.batch")
+    with pytest.warns(DeprecationWarning, match=f"sb3_adelta.{home}.{name}"):
+        old = getattr(batch, name)
+    assert old is getattr(importlib.import_module(f"sb3_adelta.{home}"), name)
+    with pytest.raises(AttributeError):
+        batch.no_such_name  # noqa: B018
+
+
+def test_the_old_batch_functions_still_fit():
+    batch = importlib.import_module("sb3_adelta.batch")
+    t = collect_random(gym.make_vec("DiscretePendulum-v0", num_envs=4), n_episodes=20, seed=0)
+    basis = basis_for_env(gym.make("DiscretePendulum-v0"))
+    with pytest.warns(DeprecationWarning):
+        w_old, _, _ = batch.lspi(batch.prepare(t, basis, 3), 0.9, ridge=1e-3)
+    assert np.array_equal(w_old, lspi(prepare(t, basis, 3), 0.9, ridge=1e-3)[0])
 
 
 def test_package_exports():
