@@ -27,8 +27,8 @@ __version__ = "0.1.0"
 
 # The learners build on SB3 (and so torch): imported on first use, so that importing the
 # package, the envs and the controller stays fast and torch-free.
-_LAZY = {"LSPI": "lspi", "FQI": "fqi", "LinearQPolicy": "linear_q", "DeltaPDPolicy": "pd_rule",
-         "Transitions": "transitions", "MirroredReplayBuffer": "buffers"}
+_LAZY = {"LSPI": "lspi", "FQI": "fqi", "LinearQPolicy": "policies", "LinearQ": "qfunctions", "TreeQ": "qfunctions",
+         "DeltaPDPolicy": "pd_rule", "Transitions": "transitions", "MirroredReplayBuffer": "buffers"}
 
 
 def __getattr__(name: str) -> object:
@@ -45,6 +45,8 @@ __all__ = [
     "LSPI",
     "FQI",
     "LinearQPolicy",
+    "LinearQ",
+    "TreeQ",
     "DeltaPDPolicy",
     "Transitions",
     "MirroredReplayBuffer",

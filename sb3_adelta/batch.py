@@ -2,7 +2,8 @@
 DeprecationWarning that says where it lives now.
 
 The prepared features are in :mod:`sb3_adelta.features`, LSTDQ and the policy-iteration loop in
-:mod:`sb3_adelta.lspi`, and linear FQI in :mod:`sb3_adelta.fqi`.
+:mod:`sb3_adelta.lspi`, linear FQI in :mod:`sb3_adelta.fqi` and ``IterationLog`` in
+:mod:`sb3_adelta.qfunctions`.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ _MOVED = {
     "Prepared": "features", "prepare": "features", "greedy": "features",
     "LSTDQ": "lspi", "lspi": "lspi",
     "fqi_linear": "fqi",
-    "IterationLog": "features",
+    "IterationLog": "qfunctions",
 }
 
 __all__ = sorted(_MOVED)

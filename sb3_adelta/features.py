@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from .basis import Basis
 from .transitions import Transitions
 
-__all__ = ["Prepared", "prepare", "greedy", "block_gram", "argmax_rows", "IterationLog"]
+__all__ = ["Prepared", "prepare", "greedy", "block_gram", "argmax_rows"]
 
 
 @dataclass
@@ -33,15 +33,6 @@ class Prepared:
     @property
     def k(self) -> int:
         return self.F.shape[1]
-
-
-@dataclass
-class IterationLog:
-    """What one policy-iteration step changed."""
-
-    iteration: int
-    weight_change: float  # ‖w' − w‖
-    policy_changes: int  # samples whose greedy action at s' changed
 
 
 def prepare(transitions: Transitions, basis: Basis, n_actions: int) -> Prepared:

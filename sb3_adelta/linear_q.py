@@ -6,6 +6,10 @@ get an ``on_step`` per fitting iteration (so ``EvalCallback`` evaluates the iter
 ``progress_bar=True`` shows the collection. ``fit(transitions)`` learns offline. With ``symmetry=``
 every sample set is fitted together with its mirror image (:mod:`sb3_adelta.symmetry`). Models save
 as an ``.npz`` archive of arrays plus a JSON config and load without unpickling anything.
+
+The fitted Q is a Q-function object (:mod:`sb3_adelta.qfunctions`) held by the greedy policy
+(:mod:`sb3_adelta.policies`): the base asks a subclass only which Q-function class it fits
+(``_q_class``) and how it fits one (``_fit``); saving and loading go through the Q-function's arrays.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import dataclasses
 import io
 import os
 import warnings
+from abc import abstractmethod
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -28,8 +33,9 @@ from stable_baselines3.common.vec_env import VecEnv
 from sb3_adelta.envs._validate import is_int, require_int
 
 from .basis import Basis, basis_from_config, make_basis
-from .features import IterationLog, Prepared, prepare
 from .modelfile import ArraySpec, ModelArchive, ModelFileError, save_archive
+from .policies import LinearQPolicy, unfitted_policy
+from .qfunctions import IterationLog, LinearQ, TreeQ
 from .symmetry import Mirror, requested_mirror
 from .transitions import Transitions, collect_random
 
@@ -38,23 +44,6 @@ _BICYCLE_IDS = ("AdaptiveDeltaBicycle-v0", "DiscreteBicycle-v0")
 FORMAT_VERSION = 1
 MAX_OBS_DIM = 10_000  # a saved model's observation size, checked before anything is allocated
 MAX_ACTIONS = 1 << 20  # a saved model's Discrete(n); Q-values are evaluated for every action at once
-
-
-class LinearQPolicy:
-    """Greedy policy of a linear Q: a = argmax_a φ(s)·w_a (no torch)."""
-
-    def __init__(self, basis: Basis, n_actions: int, weights: NDArray[np.float64] | None = None) -> None:
-        self.basis, self.n_actions = basis, n_actions
-        self.weights = np.zeros(basis.n_features * n_actions) if weights is None else np.asarray(weights, float)
-
-    def q_values(self, obs: NDArray) -> NDArray[np.float64]:
-        return self.basis.q_values(obs, self.weights)
-
-    def predict(
-        self, observation: NDArray, state: Any = None, episode_start: Any = None, deterministic: bool = True
-    ) -> tuple[NDArray[np.int64], None]:
-        actions = np.argmax(self.q_values(observation), axis=1)  # the basis checks the shape
-        return (actions[0] if np.ndim(observation) == 1 else actions), None
 
 
 class _CollectionProgress(BaseCallback):
@@ -158,19 +147,24 @@ class LinearQAlgorithm(BaseAlgorithm):
         )
         self.gamma, self.ridge, self.n_episodes = float(gamma), float(ridge), n_episodes
         self.collection_envs = int(collection_envs)
-        # The thesis's collection protocol for the bicycle: 15-step episodes from random starts.
-        bicycle = self.env is not None and getattr(self.env.get_attr("spec")[0], "id", "") in _BICYCLE_IDS
-        if collection_max_episode_steps is None and bicycle:
-            collection_max_episode_steps = 15
-        if collection_options is None and bicycle:
-            collection_options = {"start": "random"}
-        self.collection_max_episode_steps = collection_max_episode_steps
-        self.collection_options = collection_options
+        self.collection_max_episode_steps, self.collection_options = self._collection_defaults(
+            collection_max_episode_steps, collection_options)
         self._basis_arg = basis
         self._symmetry_arg = symmetry
         self.training_log: list[IterationLog] = []
         if _init_setup_model:
             self._setup_model()
+
+    def _collection_defaults(self, max_episode_steps: int | None,
+                             options: dict[str, Any] | None) -> tuple[int | None, dict[str, Any] | None]:
+        """The collection settings, with the thesis's protocol for the bicycle where they are not
+        given: 15-step episodes from random starts (the only place the learners know an id)."""
+        bicycle = self.env is not None and getattr(self.env.get_attr("spec")[0], "id", "") in _BICYCLE_IDS
+        if max_episode_steps is None and bicycle:
+            max_episode_steps = 15
+        if options is None and bicycle:
+            options = {"start": "random"}
+        return max_episode_steps, options
 
     # ------------------------------------------------------------------ model
     def _setup_model(self) -> None:
@@ -188,7 +182,8 @@ class LinearQAlgorithm(BaseAlgorithm):
         if self.mirror is not None:
             self.mirror.check(self.observation_space, self.action_space)
         self.symmetry = None if self.mirror is None else self.mirror.config()  # what is saved
-        self.policy = LinearQPolicy(basis, int(self.action_space.n))  # type: ignore[assignment]
+        q_class = self._q_class({name: getattr(self, name) for name in self._hyperparameters})
+        self.policy = unfitted_policy(q_class, basis, int(self.action_space.n))  # type: ignore[assignment]
         self.set_random_seed(self.seed)
 
     def _basis_env(self) -> Any:
@@ -223,9 +218,14 @@ class LinearQAlgorithm(BaseAlgorithm):
         return self.policy.q_values(observation)  # type: ignore[attr-defined]
 
     # ------------------------------------------------------------------ learning
-    def _fit(self, prepared: Prepared, callback: BaseCallback) -> None:
-        """Subclasses fit ``self.policy.weights`` from the prepared samples."""
-        raise NotImplementedError
+    @classmethod
+    def _q_class(cls, hyperparameters: dict[str, Any]) -> type[LinearQ] | type[TreeQ]:
+        """The Q-function class a model of these hyperparameters fits (ValueError if there is none)."""
+        return LinearQ
+
+    @abstractmethod
+    def _fit(self, transitions: Transitions, callback: BaseCallback | None) -> None:
+        """Fit ``self.policy.q`` to the (augmented) samples, calling :meth:`_iteration_done` per iteration."""
 
     def _iteration_done(self, entry: IterationLog, callback: BaseCallback | None) -> bool:
         """Log one fitting iteration and give the callbacks their step; False stops fitting."""
@@ -263,15 +263,11 @@ class LinearQAlgorithm(BaseAlgorithm):
         self.training_log = []
         samples = self.num_timesteps
         try:
-            self._fit_samples(transitions, callback)
+            self._fit(transitions, callback)
         finally:
             if not self._learning:  # learn() restores it after its callbacks' training end
                 self.num_timesteps = samples
         return self
-
-    def _fit_samples(self, transitions: Transitions, callback: BaseCallback | None) -> None:
-        """Fit on the (augmented) samples; the linear learners fit from their features."""
-        self._fit(prepare(transitions, self.basis, int(self.action_space.n)), callback)
 
     def learn(
         self,
@@ -353,20 +349,16 @@ class LinearQAlgorithm(BaseAlgorithm):
         }
 
     def _arrays(self) -> dict[str, NDArray]:
-        return {"weights": self.weights}
+        return self.policy.q.arrays()  # type: ignore[attr-defined]
 
     @classmethod
     def _array_specs(cls, config: dict[str, Any], basis: Basis, n_actions: int) -> dict[str, ArraySpec]:
         """The arrays a file of this config holds, with the dtypes and shapes it allows."""
-        return {"weights": ArraySpec("f", (basis.n_features * n_actions,))}
+        return cls._q_class(config["hyperparameters"]).array_specs(basis, n_actions)
 
     def _set_arrays(self, arrays: dict[str, NDArray]) -> None:
-        weights = arrays["weights"]
-        if weights.shape != self.weights.shape or weights.dtype.kind != "f":
-            raise ValueError(f"weights must be {self.weights.shape} floats, got {weights.shape} {weights.dtype}")
-        if not np.all(np.isfinite(weights)):
-            raise ValueError("weights must be finite (NaN or inf would make every Q-value NaN)")
-        self.policy.weights = weights.astype(np.float64)  # type: ignore[attr-defined]
+        q_class = type(self.policy.q)  # type: ignore[attr-defined]
+        self.policy.q = q_class.from_arrays(arrays, self.basis, int(self.action_space.n))  # type: ignore
 
     def save(self, path: str | os.PathLike | io.BufferedIOBase, exclude: Any = None, include: Any = None) -> None:
         """Save weights and config to ``path`` (".zip" appended if it has no suffix, as SB3 does)."""
@@ -394,7 +386,11 @@ class LinearQAlgorithm(BaseAlgorithm):
             config = archive.config()
             name = archive.name
             basis, obs_shape, n_actions, hyper = cls._check_config(name, config)
-            arrays = archive.arrays(cls._array_specs(config, basis, n_actions))
+            try:
+                specs = cls._array_specs(config, basis, n_actions)
+            except ValueError as err:  # a hyperparameter that names no Q-function (FQI's regressor)
+                raise ModelFileError(f"{name} has bad hyperparameters: {err}") from err
+            arrays = archive.arrays(specs)
         observation_space = spaces.Box(-np.inf, np.inf, shape=obs_shape, dtype=np.float32)
         if env is not None:
             model_env = env if isinstance(env, VecEnv) else None

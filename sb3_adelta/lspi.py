@@ -13,8 +13,10 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_adelta.envs._validate import require_int
 
-from .features import IterationLog, Prepared, block_gram, greedy
+from .features import Prepared, block_gram, greedy, prepare
 from .linear_q import LinearQAlgorithm
+from .qfunctions import IterationLog
+from .transitions import Transitions
 
 __all__ = ["LSPI", "LSTDQ", "lspi"]
 
@@ -142,11 +144,12 @@ class LSPI(LinearQAlgorithm):
         self.converged = False
         super().__init__(*args, **kwargs)
 
-    def _fit(self, prepared: Prepared, callback: BaseCallback | None) -> None:
+    def _fit(self, transitions: Transitions, callback: BaseCallback | None) -> None:
         def on_iteration(entry: IterationLog, weights: NDArray[np.float64]) -> bool:
             self.policy.weights = weights  # type: ignore[attr-defined]  # callbacks see the iterate
             return self._iteration_done(entry, callback)
 
+        prepared = prepare(transitions, self.basis, int(self.action_space.n))
         weights, _, self.converged = lspi(
             prepared, self.gamma, self.epsilon, self.max_iterations, self.ridge, on_iteration=on_iteration
         )

@@ -794,7 +794,7 @@ def test_lstdq_on_the_bicycle_terms_is_well_conditioned():
 
 @pytest.mark.parametrize("name,home", [("LSTDQ", "lspi"), ("lspi", "lspi"), ("fqi_linear", "fqi"),
                                        ("prepare", "features"), ("Prepared", "features"), ("greedy", "features"),
-                                       ("IterationLog", "features")])
+                                       ("IterationLog", "qfunctions")])
 def test_the_old_batch_module_warns_and_forwards(name, home):
     batch = importlib.import_module("sb3_adelta.batch")
     with pytest.warns(DeprecationWarning, match=f"sb3_adelta.{home}.{name}"):
