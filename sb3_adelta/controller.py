@@ -21,6 +21,7 @@ Only numpy is imported here: the controller must start fast and run without torc
 
 from __future__ import annotations
 
+import copy
 import math
 from typing import Literal
 
@@ -165,6 +166,14 @@ class AdaptiveDelta:
             self._level_bounds = (-self._centre, self._centre)
             # K^(e·e_prev) for e·e_prev in {-1, 0, +1}, looked up rather than raised to a power.
             self._k_pow = np.array([1.0 / self.K, 1.0, self.K])
+        # The Δ rule is fixed for the controller's life: pick it once, not on every step.
+        # (Stored unbound, so a shallow copy made by :meth:`fresh` steps its own arrays.)
+        if self.mode == "constant":
+            self._delta_rule = AdaptiveDelta._keep_delta
+        elif self.integer_path:
+            self._delta_rule = AdaptiveDelta._shift_delta
+        else:
+            self._delta_rule = AdaptiveDelta._scale_delta
         self.reset(1)
 
     # ------------------------------------------------------------------ state
@@ -185,7 +194,8 @@ class AdaptiveDelta:
         return self.A
 
     def reset_rows(self, rows: ArrayLike) -> None:
-        """Reset only some rows: ``rows`` is a boolean mask of length ``n_rows`` or row indices."""
+        """Reset only some rows (e.g. the sub-envs that autoreset): ``rows`` is a boolean mask of
+        length ``n_rows`` or row indices."""
         rows = np.asarray(rows)
         if rows.dtype == np.bool_:
             if rows.shape != (self.n_rows,):
@@ -193,6 +203,12 @@ class AdaptiveDelta:
         elif not np.issubdtype(rows.dtype, np.integer) or np.any((rows < -self.n_rows) | (rows >= self.n_rows)):
             raise ValueError(f"rows must be a boolean mask or indices in [0, {self.n_rows}), got {rows!r}")
         self._reset_rows(rows)
+
+    def fresh(self, n_rows: int) -> AdaptiveDelta:
+        """A controller with these settings and ``n_rows`` rows just reset; this one is unchanged."""
+        new = copy.copy(self)  # the settings are shared (never written); reset gives it its own state arrays
+        new.reset(n_rows)
+        return new
 
     def keep_rows(self, rows: NDArray) -> None:
         """Keep only ``rows`` (indices, in the given order): batched rollouts drop finished rows."""
@@ -251,7 +267,7 @@ class AdaptiveDelta:
 
     @property
     def delta(self) -> NDArray[np.float64]:
-        """Current Δ in levels, shape ``(n_rows, n_vars)``."""
+        """Current Δ in levels, shape ``(n_rows, n_vars)`` (a float64 copy)."""
         return self._delta.astype(np.float64)
 
     @property
@@ -260,8 +276,15 @@ class AdaptiveDelta:
         return _read_only(self._e_prev)
 
     # ------------------------------------------------------------------ step
-    def step(self, e: ArrayLike) -> NDArray[np.float64]:
-        """Apply decisions ``e`` (shape ``(n_rows, n_vars)``, values ±1); return the new A."""
+    def step(self, e: ArrayLike, validate: bool = True) -> NDArray[np.float64]:
+        """Apply decisions ``e`` (shape ``(n_rows, n_vars)``, values ±1); return the new A (read-only).
+
+        The controller keeps its own copy of ``e`` as e_prev, so the caller may reuse its array.
+        ``validate=False`` skips the checks of ``e``, for callers that made it themselves as ±1
+        integers of the right shape (the front ends' :func:`~sb3_adelta.wrappers.decode_decisions`).
+        """
+        if not validate:
+            return self._step(np.array(e, dtype=np.int64))  # np.array copies: e_prev is ours
         e = np.asarray(e)
         if e.shape != self._level.shape:
             raise ValueError(f"e must have shape (n_rows, n_vars) = {self._level.shape}, got {e.shape}")
@@ -269,25 +292,34 @@ class AdaptiveDelta:
             raise ValueError(f"e must hold numbers -1 or +1, got dtype {e.dtype}")
         if not np.all((e == 1) | (e == -1)):
             raise ValueError(f"e must contain only -1 (decrease) or +1 (increase), got {np.unique(e)}")
-        return self._step(e.astype(np.int64))
+        return self._step(e.astype(np.int64))  # astype copies: e_prev is ours
 
     def _step(self, e: NDArray[np.int64]) -> NDArray[np.float64]:
-        """Step with decisions already known to be ±1 int64 (front ends validate the action)."""
-        if self.mode == "adaptive":
-            if self.integer_path:
-                # §4.3: with K = 2, Δ = 2^shift, and Δ·K^(e·e_prev) is shift + e·e_prev.
-                self._shift += e * self._e_prev
-                _clip(self._shift, self._shift_min, self._shift_max)
-                np.left_shift(1, self._shift, out=self._delta)
-            else:
-                self._delta *= self._k_pow[e * self._e_prev + 1]
-                _clip(self._delta, self.delta_min, self.delta_max)
-        self._e_prev = e
+        """Thesis Fig. 4.4 on every row and variable at once; ``e`` is a ±1 int64 array we own."""
+        # e_n ← π(s): the decisions were made by the policy (and decoded by the front end).
+        # Δ_n ← Δ_{n−1} K^(e_n × e_{n−1}), then clipped to [Δmin, Δmax] (constant mode: Δ_n ← Δ_{n−1}).
+        self._delta_rule(self, e)
+        self._e_prev = e  # e_{n−1} of the next step (Fig. 4.4 returns it; we keep it "static")
+        # A_n ← A_{n−1} + e_n × Δ_n × (Amax − Amin)/(A_res − 1): in level units the last factor is 1 level.
         e = e * self._delta
         self._level += e
-        _clip(self._level, *self._level_bounds)
-        self._A = self._level_to_A(self._level)
+        _clip(self._level, *self._level_bounds)  # A_n clipped to [Amin, Amax] (levels [0, R − 1])
+        self._A = self._level_to_A(self._level)  # A_n in physical units; Δ_n and e_n stay as state
         return self.A
+
+    def _keep_delta(self, e: NDArray[np.int64]) -> None:
+        """Constant mode (the thesis's non-adaptive scheme): Δ_n = Δ_{n−1} = ``initial_delta``."""
+
+    def _shift_delta(self, e: NDArray[np.int64]) -> None:
+        """Δ_n on the integer path (§4.3): with K = 2, Δ = 2^shift and Δ·K^(e·e_prev) is shift + e·e_prev."""
+        self._shift += e * self._e_prev
+        _clip(self._shift, self._shift_min, self._shift_max)  # Δmin ≤ Δ_n ≤ Δmax as exponents
+        np.left_shift(1, self._shift, out=self._delta)
+
+    def _scale_delta(self, e: NDArray[np.int64]) -> None:
+        """Δ_n on the float path: K^(e·e_prev) looked up for e·e_prev in {−1, 0, +1}, then clipped."""
+        self._delta *= self._k_pow[e * self._e_prev + 1]
+        _clip(self._delta, self.delta_min, self.delta_max)
 
     def __repr__(self) -> str:
         return (

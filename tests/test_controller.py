@@ -169,6 +169,38 @@ def test_state_is_read_only():
     assert ctrl.e_prev[0, 0] == 1
 
 
+def test_unchecked_step_keeps_its_own_copy_and_matches_the_checked_step():
+    rng = np.random.default_rng(2)
+    for kwargs in (dict(), dict(integer_path=False), dict(mode="constant", initial_delta=4.0)):
+        checked, unchecked = AdaptiveDelta(-1.0, 1.0, **kwargs), AdaptiveDelta(-1.0, 1.0, **kwargs)
+        checked.reset(4)
+        unchecked.reset(4)
+        e = np.empty((4, 1), dtype=np.int64)
+        for _ in range(300):
+            e[:] = rng.choice([-1, 1], size=(4, 1))  # one array, rewritten in place every step
+            np.testing.assert_array_equal(checked.step(e), unchecked.step(e, validate=False))
+            np.testing.assert_array_equal(unchecked.e_prev, e)
+            assert not np.shares_memory(unchecked.e_prev, e)
+        np.testing.assert_array_equal(checked.delta, unchecked.delta)
+
+
+def test_fresh_copy_has_the_settings_and_its_own_rows():
+    ctrl = AdaptiveDelta(-2.0, 2.0, resolution=64, K=1.5, mode="adaptive")
+    ctrl.reset(2)
+    for _ in range(4):
+        ctrl.step(np.ones((2, 1)))
+    before = ctrl.A.copy(), ctrl.delta
+    new = ctrl.fresh(3)
+    assert new.n_rows == 3 and repr(new) == repr(ctrl)
+    np.testing.assert_array_equal(new.A, np.broadcast_to(AdaptiveDelta(-2.0, 2.0, resolution=64).A, (3, 1)))
+    assert np.all(new.delta == new.delta_min) and np.all(new.e_prev == 0)
+    for _ in range(3):
+        new.step(-np.ones((3, 1)))
+    np.testing.assert_array_equal(ctrl.A, before[0])  # stepping the copy leaves the original alone
+    np.testing.assert_array_equal(ctrl.delta, before[1])
+    assert ctrl.n_rows == 2
+
+
 @pytest.mark.parametrize(
     "kwargs, name",
     [
