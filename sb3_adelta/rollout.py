@@ -20,7 +20,6 @@ definitions (histograms aside).
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any
@@ -34,7 +33,7 @@ from .basis import Basis
 from .envs.bicycle import BicycleVectorEnv, _parse_options, _Rider
 from .envs.pendulum import PendulumVectorEnv, pendulum_transition
 from .evaluation import increment_terms, mean_ci
-from .wrappers import AdaptiveDeltaVectorWrapper, DiscreteActionSetVectorWrapper
+from .wrappers import ActionTableFrontEnd, AdaptiveDeltaFrontEnd
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1, _M2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
@@ -147,32 +146,18 @@ class _BicyclePlant:
         self.rider.keep_rows(rows)
 
 
-class _FrontEnd:
-    """Greedy action indices → the base env's actions: the adaptive-delta controller or a table."""
+def _front_end(venv: gym.vector.VectorEnv, n: int) -> AdaptiveDeltaFrontEnd | ActionTableFrontEnd:
+    """A fresh n-row copy of the front end of one of our discrete ids (the adaptive-delta
+    controller or the k-action table): ``step(actions)``, ``observation(obs)``, ``keep_rows(rows)``,
+    ``initial`` (the action before the first step, or None) and ``n_actions``."""
+    front = getattr(venv, "front_end", None)
+    if not isinstance(front, (AdaptiveDeltaFrontEnd, ActionTableFrontEnd)):
+        raise ValueError(f"env_id must have a Discrete front end (an adaptive-delta or k-action id) for greedy "
+                         f"linear policies, got {venv.spec.id if venv.spec else venv}")
+    return front.fresh(n)
 
-    def __init__(self, venv: gym.vector.VectorEnv, n: int) -> None:
-        if isinstance(venv, AdaptiveDeltaVectorWrapper):
-            self.ad = copy.deepcopy(venv.front_end)
-            self.ad.controller.reset(n)
-            self.table = None
-            self.initial: NDArray | None = self.ad.base_action().reshape(n, -1).astype(np.float64)
-            self.n_actions = int(self.ad.action_space.n)
-        elif isinstance(venv, DiscreteActionSetVectorWrapper):
-            self.ad, self.table, self.initial = None, venv.table, None
-            self.n_actions = len(venv.table)
-        else:
-            raise ValueError(f"env_id must have a Discrete front end (an adaptive-delta or k-action id) for greedy "
-                             f"linear policies, got {venv.spec.id if venv.spec else venv}")
 
-    def step(self, actions: NDArray[np.int64]) -> NDArray:
-        return self.ad.step(actions) if self.ad is not None else self.table[actions]
-
-    def observation(self, obs: NDArray) -> NDArray:
-        return self.ad.observation(obs) if self.ad is not None else obs
-
-    def keep_rows(self, rows: NDArray) -> None:
-        if self.ad is not None:
-            self.ad.controller.keep_rows(rows)
+_FrontEnd = _front_end  # the call shape ``_FrontEnd(venv, n)`` of the rollout loop
 
 
 def linear_weights(model: Any) -> tuple[Basis, NDArray[np.float64], NDArray[np.float64]]:
@@ -314,7 +299,7 @@ def _batched_env(env_id: str, env_kwargs: dict[str, Any] | None) -> tuple[gym.ve
     native = venv.unwrapped
     if not isinstance(native, (PendulumVectorEnv, BicycleVectorEnv)):
         raise ValueError(f"env_id must be one of our pendulum or bicycle ids, got {env_id!r}")
-    return venv, native, _FrontEnd(venv, 1).n_actions
+    return venv, native, _front_end(venv, 1).n_actions
 
 
 def _check_run(native: Any, n_policies: int, n_episodes: Any, seed: Any, horizon: Any,

@@ -1,14 +1,18 @@
-"""Action front ends: adaptive delta (thesis Ch. 4) and a fixed k-action set, single and vector.
+"""Action front ends, and the wrappers that put them in front of a ``Box``-action env.
 
-:class:`AdaptiveDeltaWrapper` turns any env with a ``Box`` action space into one a
-discrete-action learner can drive: each step it decides increase/decrease per action variable
-and :class:`~sb3_adelta.controller.AdaptiveDelta` turns the decisions into the continuous action.
-:class:`AdaptiveDeltaVectorWrapper` does the same for a whole vector env in one batched call;
-both share :class:`_AdaptiveDeltaFrontEnd` (spaces, decoding, observation) and the controller.
+A *front end* is the action interface between a policy's discrete decisions and the plant's Box
+action: :class:`AdaptiveDeltaFrontEnd` (binary increase/decrease decisions per action variable,
+turned into the continuous action by :class:`~sb3_adelta.controller.AdaptiveDelta`, thesis Ch. 4)
+or :class:`ActionTableFrontEnd` (a ``Discrete(k)`` index into a table of k fixed actions). Each is
+batched over rows, and the same object serves the single wrapper, the vector wrapper (one row per
+sub-env) and the batched rollout of :mod:`sb3_adelta.rollout` (``front_end.fresh(n)``). The
+wrappers (:class:`AdaptiveDeltaWrapper`, :class:`DiscreteActionSetWrapper` and their vector
+versions) hold theirs as ``front_end``.
 """
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from typing import Any, Literal
 
@@ -23,6 +27,8 @@ from .controller import AdaptiveDelta
 from .symmetry import AffineMap, Mirror, mirror_of, reflection
 
 __all__ = [
+    "AdaptiveDeltaFrontEnd",
+    "ActionTableFrontEnd",
     "AdaptiveDeltaWrapper",
     "AdaptiveDeltaVectorWrapper",
     "DiscreteActionSetWrapper",
@@ -63,8 +69,21 @@ def decode_decisions(actions: NDArray, n_vars: int, action_space: str) -> NDArra
 MAX_JOINT_VARIABLES = 16  # Discrete(2**16) joint decisions; beyond, MultiBinary(n)
 
 
-class _AdaptiveDeltaFrontEnd:
-    """What the single and the vector wrapper share: validation, spaces, decoding, observation."""
+class AdaptiveDeltaFrontEnd:
+    """The adaptive-delta front end on a batch of rows: decisions → controller → Box actions.
+
+    It checks the base env's spaces, builds the decision space (``Discrete(2**n)`` or
+    ``MultiBinary(n)``) and the observation space (base observation + the observed controller
+    state), decodes a batch of decisions, steps the controller and appends its state to a batch of
+    observations. The wrappers and the batched rollout use it as it is.
+
+    :param action_space: the base env's (single) ``Box`` action space.
+    :param observation_space: the base env's (single) flat ``Box`` observation space.
+    :param observe: which controller state to append: any of ``"action"``, ``"delta"``, ``"e_prev"``.
+    :param decision_space: ``"discrete"`` or ``"multibinary"``.
+    :param controller_kwargs: the :class:`~sb3_adelta.controller.AdaptiveDelta` kwargs besides low/high.
+    :param mirror_observation: the base env's observation mirror map, if it declares none.
+    """
 
     def __init__(
         self,
@@ -145,12 +164,41 @@ class _AdaptiveDeltaFrontEnd:
         e = decode_decisions(actions, self.n_vars, self.decision_space)
         if len(e) != self.controller.n_rows:
             raise ValueError(f"expected {self.controller.n_rows} action(s), got {np.shape(actions)}")
-        self.controller._step(e)
+        self.controller.step(e, validate=False)  # decode_decisions made e: ±1 int64, one row per action
         return self.base_action()
 
     def base_action(self) -> NDArray:
         """The controller's A as a batch of base-env actions."""
-        return self.controller._A.reshape((-1, *self.base_shape)).astype(self.base_dtype)
+        return self.controller.A.reshape((-1, *self.base_shape)).astype(self.base_dtype)
+
+    @property
+    def n_actions(self) -> int:
+        """Number of joint decisions (``Discrete``) or of decision bits (``MultiBinary``)."""
+        return int(self.action_space.n)
+
+    @property
+    def n_rows(self) -> int:
+        """Number of rows (sub-envs, or rollout episodes) the controller steps."""
+        return self.controller.n_rows
+
+    @property
+    def initial(self) -> NDArray[np.float64]:
+        """The current A of every row as float64 ``(n_rows, n_vars)``: the action before the first step."""
+        return self.base_action().reshape(self.n_rows, -1).astype(np.float64)
+
+    def fresh(self, n_rows: int) -> AdaptiveDeltaFrontEnd:
+        """This front end with a controller of ``n_rows`` rows just reset; this one is unchanged."""
+        new = copy.copy(self)  # spaces and settings are shared: neither is written after __init__
+        new.controller = self.controller.fresh(n_rows)
+        return new
+
+    def reset_rows(self, rows: ArrayLike) -> None:
+        """Restart the controller of ``rows`` (a mask or indices): their envs were reset."""
+        self.controller.reset_rows(rows)
+
+    def keep_rows(self, rows: NDArray) -> None:
+        """Keep only ``rows`` (indices): the batched rollout drops the rows whose episode ended."""
+        self.controller.keep_rows(rows)
 
     def observation(self, obs: NDArray) -> NDArray:
         """Base observations (batch, d) followed by the observed controller state."""
@@ -158,7 +206,7 @@ class _AdaptiveDeltaFrontEnd:
         out = np.empty((obs.shape[0], d + k * len(self.observe)), dtype=obs.dtype)
         for j in range(d):  # per feature column: numpy copies a narrow 2-D block row by row, slowly
             out[:, j] = obs[:, j]
-        state = {"action": c._A, "delta": c._delta, "e_prev": c._e_prev}
+        state = {"action": c.A, "delta": c.delta, "e_prev": c.e_prev}
         for i, name in enumerate(self.observe):
             out[:, d + i * k : d + (i + 1) * k] = state[name]
         return out
@@ -282,7 +330,7 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             mirror_observation=_recorded(mirror_observation),
         )
         gym.Wrapper.__init__(self, env)
-        self.front_end = _AdaptiveDeltaFrontEnd(
+        self.front_end = AdaptiveDeltaFrontEnd(
             env.action_space, env.observation_space, observe, action_space,
             _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode),
             mirror_observation,
@@ -346,7 +394,7 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
             raise ValueError(
                 f"AdaptiveDeltaVectorWrapper supports autoreset_mode NEXT_STEP or DISABLED, got {self._autoreset}"
             )
-        self.front_end = _AdaptiveDeltaFrontEnd(
+        self.front_end = AdaptiveDeltaFrontEnd(
             env.single_action_space, env.single_observation_space, observe, action_space,
             _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode),
             mirror_observation,
@@ -388,13 +436,52 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
         obs, rewards, terminations, truncations, info = self.env.step(base_actions)
         if self._autoreset == AutoresetMode.NEXT_STEP and self._prev_done.any():
             # These rows were reset by the env this step (their action was ignored): restart them too.
-            self.controller._reset_rows(np.flatnonzero(self._prev_done))
+            self.front_end.reset_rows(np.flatnonzero(self._prev_done))
         self._prev_done = np.logical_or(terminations, truncations)
         return self.front_end.observation(obs), rewards, terminations, truncations, {**info, **self._info(base_actions)}
 
     def _info(self, base_actions: NDArray) -> dict[str, NDArray]:
         info = self.front_end.info(base_actions)
         return {**info, **{f"_{k}": self._all.copy() for k in info}}
+
+
+class ActionTableFrontEnd:
+    """The k-action front end on a batch of rows: ``Discrete(k)`` indices → rows of a table of actions.
+
+    :param action_space: the base env's (single) ``Box`` action space.
+    :param actions: array of shape ``(k, *action_space.shape)``, every row inside the box.
+    :param n_rows: how many indices each :meth:`step` takes (sub-envs, or rollout episodes).
+    """
+
+    initial = None  # no action before the first step: a table has no state
+
+    def __init__(self, action_space: gym.Space, actions: ArrayLike, n_rows: int = 1) -> None:
+        self.table = _action_table(action_space, actions)
+        self.action_space = spaces.Discrete(len(self.table))
+        self.n_rows = n_rows
+
+    @property
+    def n_actions(self) -> int:
+        """k, the number of actions in the table."""
+        return len(self.table)
+
+    def fresh(self, n_rows: int) -> ActionTableFrontEnd:
+        """This table for ``n_rows`` rows (the table is shared: it is never written)."""
+        new = copy.copy(self)
+        new.n_rows = n_rows
+        return new
+
+    def step(self, actions: Any) -> NDArray:
+        """The table's rows for a batch of ``n_rows`` indices, shape ``(n_rows, *shape)`` (a new array)."""
+        return self.table[_table_index(actions, len(self.table), self.n_rows)]
+
+    def observation(self, obs: NDArray) -> NDArray:
+        """The base observations, unchanged: a table has no state to show."""
+        return obs
+
+    def keep_rows(self, rows: NDArray) -> None:
+        """Keep only ``rows`` (indices): the batched rollout drops the rows whose episode ended."""
+        self.n_rows = len(rows)
 
 
 class DiscreteActionSetWrapper(gym.ActionWrapper, gym.utils.RecordConstructorArgs):
@@ -417,9 +504,14 @@ class DiscreteActionSetWrapper(gym.ActionWrapper, gym.utils.RecordConstructorArg
             self, actions=np.asarray(actions).tolist(), mirror_observation=_recorded(mirror_observation)
         )
         gym.ActionWrapper.__init__(self, env)
-        self.table = _action_table(env.action_space, actions)
-        self.action_space = spaces.Discrete(len(self.table))
+        self.front_end = ActionTableFrontEnd(env.action_space, actions)
+        self.action_space = self.front_end.action_space
         self._mirror_observation = _base_observation_map(mirror_observation, env.observation_space)
+
+    @property
+    def table(self) -> NDArray:
+        """The k actions, shape ``(k, *env.action_space.shape)``."""
+        return self.front_end.table
 
     @property
     def mirror(self) -> Mirror:
@@ -428,12 +520,12 @@ class DiscreteActionSetWrapper(gym.ActionWrapper, gym.utils.RecordConstructorArg
                              self.action_space)
 
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict]:
-        applied = self.table[_table_index(action, len(self.table), 1)[0]].copy()  # not a view of the table
+        applied = self.front_end.step(action)[0]  # a new array, not a view of the table
         obs, reward, terminated, truncated, info = self.env.step(applied)
         return obs, reward, terminated, truncated, {**info, "action": applied}
 
     def action(self, action: Any) -> NDArray:
-        return self.table[_table_index(action, len(self.table), 1)[0]]
+        return self.front_end.step(action)[0]
 
 
 class DiscreteActionSetVectorWrapper(VectorWrapper):
@@ -441,11 +533,16 @@ class DiscreteActionSetVectorWrapper(VectorWrapper):
 
     def __init__(self, env: VectorEnv, actions: ArrayLike, mirror_observation: Any = None) -> None:
         super().__init__(env)
-        self.table = _action_table(env.single_action_space, actions)
-        self.single_action_space = spaces.Discrete(len(self.table))
+        self.front_end = ActionTableFrontEnd(env.single_action_space, actions, self.num_envs)
+        self.single_action_space = self.front_end.action_space
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._all = np.ones(self.num_envs, dtype=np.bool_)
         self._mirror_observation = _base_observation_map(mirror_observation, env.single_observation_space)
+
+    @property
+    def table(self) -> NDArray:
+        """The k actions, shape ``(k, *env.single_action_space.shape)``."""
+        return self.front_end.table
 
     @property
     def mirror(self) -> Mirror:
@@ -454,7 +551,7 @@ class DiscreteActionSetVectorWrapper(VectorWrapper):
                              self.single_action_space)
 
     def step(self, actions: Any) -> tuple[NDArray, NDArray, NDArray, NDArray, dict]:
-        applied = self.table[_table_index(actions, len(self.table), self.num_envs)]
+        applied = self.front_end.step(actions)
         obs, rewards, terminations, truncations, info = self.env.step(applied)
         return obs, rewards, terminations, truncations, {**info, "action": applied, "_action": self._all.copy()}
 

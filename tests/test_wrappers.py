@@ -191,3 +191,36 @@ def test_discrete_action_set_looks_up_given_actions():
     vec.reset()
     *_, info = vec.step(np.array([1, 2]))
     np.testing.assert_array_equal(info["action"], [table[1], table[2]])
+
+
+def test_front_ends_are_public_and_make_fresh_n_row_copies():
+    from sb3_adelta.wrappers import ActionTableFrontEnd, AdaptiveDeltaFrontEnd
+
+    env = AdaptiveDeltaWrapper(RecorderEnv(), resolution=16, observe=("action", "delta", "e_prev"))
+    front = env.front_end
+    assert isinstance(front, AdaptiveDeltaFrontEnd) and front.n_actions == 4 and front.n_rows == 1
+    env.reset(seed=0)
+    env.step(3)
+    rows = front.fresh(3)
+    assert rows.n_rows == 3 and front.n_rows == 1 and rows.controller is not front.controller
+    np.testing.assert_array_equal(rows.initial, np.repeat(AdaptiveDeltaWrapper(RecorderEnv(), resolution=16)
+                                                          .front_end.initial, 3, axis=0))
+    before = front.controller.A.copy()
+    applied = rows.step(np.array([3, 0, 1]))
+    assert applied.shape == (3, 2) and applied.dtype == np.float32
+    np.testing.assert_array_equal(front.controller.A, before)  # the wrapper's row is left alone
+    obs = rows.observation(np.zeros((3, 1), np.float32))
+    np.testing.assert_array_equal(obs[:, 1:3], applied)  # A, then Δ and e_prev of every row
+    np.testing.assert_array_equal(obs[:, 5:7], [[1, 1], [-1, -1], [-1, 1]])
+    rows.keep_rows(np.array([2]))
+    assert rows.n_rows == 1 and rows.initial.shape == (1, 2)
+    with pytest.raises(ValueError, match="expected 1 action"):
+        rows.step(np.array([0, 0]))
+
+    table = DiscreteActionSetWrapper(RecorderEnv(), [[-2.0, 0.0], [2.0, 10.0]]).front_end
+    assert isinstance(table, ActionTableFrontEnd) and table.n_actions == 2 and table.initial is None
+    three = table.fresh(3)
+    np.testing.assert_array_equal(three.step(np.array([1, 0, 1])), table.table[[1, 0, 1]])
+    three.keep_rows(np.array([0, 2]))
+    with pytest.raises(ValueError, match="2 integer"):
+        three.step(np.array([0, 1, 1]))
