@@ -164,6 +164,11 @@ class RBFBasis(Basis):
             "dims": self.dims, "obs_dim": self.obs_dim, "constant": self.constant,
         }
 
+    @property
+    def grid(self) -> NDArray[np.float64]:
+        """μ of every Gaussian, each dimension divided by its scale, shape ``(m, len(dims))`` (a copy)."""
+        return self._mu.copy()
+
 
 class PolynomialBasis(Basis):
     """Monomials of the (optionally normalised) observation: each term is a tuple of exponents.
@@ -228,6 +233,16 @@ class PolynomialBasis(Basis):
 
     def config(self) -> dict[str, Any]:
         return {"type": "polynomial", "exponents": self.exponents.tolist(), "scales": self.scales}
+
+    @property
+    def pairs(self) -> NDArray[np.int64]:
+        """The (variable j, power p) pairs the terms use, shape ``(n_pairs, 2)``: row i is table column i + 1."""
+        return np.array(self._pairs, dtype=np.int64).reshape(-1, 2)
+
+    @property
+    def factors(self) -> NDArray[np.int64]:
+        """Each term's table columns (0 = the constant 1), shape ``(n_features, width)`` (a copy)."""
+        return self._factors.copy()
 
 
 # The thesis's bicycle basis (§5.2) over the variables below; θ = t, ω = w, v = displacement.
@@ -424,3 +439,4 @@ def basis_from_config(config: dict[str, Any]) -> Basis:
     except TypeError as err:
         raise ValueError(f"malformed basis config {config!r}: {err}") from err
     raise ValueError(f"basis config type must be 'rbf', 'polynomial' or 'bicycle', got {kind!r}")
+

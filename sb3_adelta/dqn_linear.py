@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
@@ -34,12 +33,12 @@ class BasisFeatures(BaseFeaturesExtractor):
         super().__init__(observation_space, features_dim=resolved.n_features)
         self.basis = resolved
         if isinstance(resolved, RBFBasis):
-            self.register_buffer("mu", th.as_tensor(resolved._mu, dtype=th.float32))
+            self.register_buffer("mu", th.as_tensor(resolved.grid, dtype=th.float32))
             self.register_buffer("scales", th.as_tensor(resolved.scales, dtype=th.float32))
             self.register_buffer("dims", th.as_tensor(resolved.dims, dtype=th.long))
         elif isinstance(resolved, PolynomialBasis):
-            self.register_buffer("pairs", th.as_tensor(np.array(resolved._pairs).reshape(-1, 2), dtype=th.long))
-            self.register_buffer("factors", th.as_tensor(resolved._factors, dtype=th.long))
+            self.register_buffer("pairs", th.as_tensor(resolved.pairs, dtype=th.long))
+            self.register_buffer("factors", th.as_tensor(resolved.factors, dtype=th.long))
             self.register_buffer("scales", th.as_tensor(resolved.scales, dtype=th.float32))
         else:
             raise TypeError(f"no torch version of {type(resolved).__name__}")
