@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import copy
 import math
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -69,75 +69,20 @@ class AdaptiveDelta:
         mode: Literal["adaptive", "constant"] = "adaptive",
         integer_path: bool | None = None,
     ) -> None:
-        low_arr = np.asarray(low, dtype=np.float64)
-        high_arr = np.asarray(high, dtype=np.float64)
-        if low_arr.shape != high_arr.shape or low_arr.ndim > 1:
-            raise ValueError(
-                f"low and high must be scalars or 1-D arrays of the same shape, got shapes "
-                f"{low_arr.shape} and {high_arr.shape}"
-            )
-        if low_arr.size == 0:
-            raise ValueError("low and high must describe at least one action variable, got empty arrays")
-        with np.errstate(over="ignore", invalid="ignore"):
-            span = high_arr - low_arr
-        if not (np.all(np.isfinite(low_arr)) and np.all(np.isfinite(high_arr)) and np.all(np.isfinite(span))):
-            raise ValueError(f"low, high and high − low must be finite, got low={low_arr}, high={high_arr}")
-        if not np.all(low_arr < high_arr):
-            raise ValueError(f"low must be < high for every variable, got low={low_arr}, high={high_arr}")
-        if (isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer))
-                or not 2 <= resolution <= MAX_RESOLUTION):
-            why = " (beyond 2**32 levels neither the integer nor the float path stays exact)" if isinstance(
-                resolution, (int, np.integer)) and resolution > MAX_RESOLUTION else ""
-            raise ValueError(f"resolution must be an integer in [2, 2**32], got {resolution!r}{why}")
+        self.low, self.high = _check_range(low, high)
+        self.n_vars = self.low.size
+        self.resolution = _check_resolution(resolution)
         if not isinstance(K, (int, float, np.number)) or not math.isfinite(K) or K <= 1:
             raise ValueError(f"K must be a finite number > 1, got {K!r}")
         if mode not in ("adaptive", "constant"):
             raise ValueError(f"mode must be 'adaptive' or 'constant', got {mode!r}")
-        delta_max = float(resolution) if delta_max is None else delta_max
-        for name, value in (("delta_min", delta_min), ("delta_max", delta_max)):
-            if not isinstance(value, (int, float, np.number)) or not math.isfinite(value) or value <= 0:
-                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        if delta_min > delta_max:
-            raise ValueError(f"delta_min must be <= delta_max, got {delta_min} > {delta_max}")
-        initial_delta = float(delta_min) if initial_delta is None else initial_delta
-        if (
-            not isinstance(initial_delta, (int, float, np.number))
-            or not delta_min <= initial_delta <= delta_max
-        ):
-            raise ValueError(
-                f"initial_delta must lie in [delta_min, delta_max] = [{delta_min}, {delta_max}], "
-                f"got {initial_delta!r}"
-            )
-
-        self.low = low_arr.reshape(-1)
-        self.high = high_arr.reshape(-1)
-        self.n_vars = self.low.size
-        self.resolution = int(resolution)
         self.K = float(K)
-        self.delta_min = float(delta_min)
-        self.delta_max = float(delta_max)
-        self.initial_delta = float(initial_delta)
+        self.delta_min, self.delta_max, self.initial_delta = _check_deltas(delta_min, delta_max, initial_delta,
+                                                                           resolution)
         self.mode = mode
         self._unit = (self.high - self.low) / (self.resolution - 1)  # one level, physical units
         self._top = self.resolution - 1  # highest level index
-
-        if initial_action is None:
-            level0 = np.full(self.n_vars, float(self.resolution // 2))
-        else:
-            try:
-                a0 = np.broadcast_to(np.asarray(initial_action, dtype=np.float64), self.low.shape)
-            except (TypeError, ValueError) as err:
-                raise ValueError(f"initial_action must be a number or {self.n_vars} numbers (one per action "
-                                 f"variable), got {initial_action!r}") from err
-            if not (np.all(np.isfinite(a0)) and np.all((a0 >= self.low) & (a0 <= self.high))):
-                raise ValueError(
-                    f"initial_action must lie in [low, high] = [{self.low}, {self.high}], got {initial_action!r}"
-                )
-            level0 = (a0 - self.low) * self._top / (self.high - self.low)
-            # Snap values within rounding of a level onto it, so A = level exactly round-trips.
-            nearest = np.rint(level0)
-            level0 = np.where(np.abs(level0 - nearest) < 1e-9, nearest, level0)
-
+        level0 = self._initial_level(initial_action)
         exact = (
             self.K == 2.0
             and all(_is_power_of_two(d) for d in (self.delta_min, self.delta_max, self.initial_delta))
@@ -151,7 +96,29 @@ class AdaptiveDelta:
                 "(>= 1) and an initial_action on the grid"
             )
         self.integer_path = bool(integer_path)
+        self._set_up_path(level0)
+        self.reset(1)
 
+    def _initial_level(self, initial_action: ArrayLike | None) -> NDArray[np.float64]:
+        """The grid level of A after reset, per variable (default R // 2)."""
+        if initial_action is None:
+            return np.full(self.n_vars, float(self.resolution // 2))
+        try:
+            a0 = np.broadcast_to(np.asarray(initial_action, dtype=np.float64), self.low.shape)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"initial_action must be a number or {self.n_vars} numbers (one per action "
+                             f"variable), got {initial_action!r}") from err
+        if not (np.all(np.isfinite(a0)) and np.all((a0 >= self.low) & (a0 <= self.high))):
+            raise ValueError(
+                f"initial_action must lie in [low, high] = [{self.low}, {self.high}], got {initial_action!r}"
+            )
+        level0 = (a0 - self.low) * self._top / (self.high - self.low)
+        # Snap values within rounding of a level onto it, so A = level exactly round-trips.
+        nearest = np.rint(level0)
+        return np.where(np.abs(level0 - nearest) < 1e-9, nearest, level0)
+
+    def _set_up_path(self, level0: NDArray[np.float64]) -> None:
+        """The constants of the integer or float path, and the Δ rule of the mode."""
         self._centre = self._top / 2
         if self.integer_path:
             self._level0 = level0.astype(np.int64)
@@ -174,7 +141,6 @@ class AdaptiveDelta:
             self._delta_rule = AdaptiveDelta._shift_delta
         else:
             self._delta_rule = AdaptiveDelta._scale_delta
-        self.reset(1)
 
     # ------------------------------------------------------------------ state
     def reset(self, n_rows: int = 1) -> NDArray[np.float64]:
@@ -327,6 +293,56 @@ class AdaptiveDelta:
             f"delta=[{self.delta_min}, {self.delta_max}], mode={self.mode!r}, "
             f"integer_path={self.integer_path})"
         )
+
+
+def _check_range(low: ArrayLike, high: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Amin and Amax as 1-D float64 arrays, checked: same shape, finite, low < high."""
+    low_arr = np.asarray(low, dtype=np.float64)
+    high_arr = np.asarray(high, dtype=np.float64)
+    if low_arr.shape != high_arr.shape or low_arr.ndim > 1:
+        raise ValueError(
+            f"low and high must be scalars or 1-D arrays of the same shape, got shapes "
+            f"{low_arr.shape} and {high_arr.shape}"
+        )
+    if low_arr.size == 0:
+        raise ValueError("low and high must describe at least one action variable, got empty arrays")
+    with np.errstate(over="ignore", invalid="ignore"):
+        span = high_arr - low_arr
+    if not (np.all(np.isfinite(low_arr)) and np.all(np.isfinite(high_arr)) and np.all(np.isfinite(span))):
+        raise ValueError(f"low, high and high − low must be finite, got low={low_arr}, high={high_arr}")
+    if not np.all(low_arr < high_arr):
+        raise ValueError(f"low must be < high for every variable, got low={low_arr}, high={high_arr}")
+    return low_arr.reshape(-1), high_arr.reshape(-1)
+
+
+def _check_resolution(resolution: Any) -> int:
+    """R, an integer in [2, MAX_RESOLUTION]."""
+    if (isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer))
+            or not 2 <= resolution <= MAX_RESOLUTION):
+        why = " (beyond 2**32 levels neither the integer nor the float path stays exact)" if isinstance(
+            resolution, (int, np.integer)) and resolution > MAX_RESOLUTION else ""
+        raise ValueError(f"resolution must be an integer in [2, 2**32], got {resolution!r}{why}")
+    return int(resolution)
+
+
+def _check_deltas(delta_min: Any, delta_max: Any, initial_delta: Any, resolution: int) -> tuple[float, float, float]:
+    """Δmin, Δmax (default R) and the initial Δ (default Δmin), checked: 0 < Δmin <= Δ0 <= Δmax."""
+    delta_max = float(resolution) if delta_max is None else delta_max
+    for name, value in (("delta_min", delta_min), ("delta_max", delta_max)):
+        if not isinstance(value, (int, float, np.number)) or not math.isfinite(value) or value <= 0:
+            raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    if delta_min > delta_max:
+        raise ValueError(f"delta_min must be <= delta_max, got {delta_min} > {delta_max}")
+    initial_delta = float(delta_min) if initial_delta is None else initial_delta
+    if (
+        not isinstance(initial_delta, (int, float, np.number))
+        or not delta_min <= initial_delta <= delta_max
+    ):
+        raise ValueError(
+            f"initial_delta must lie in [delta_min, delta_max] = [{delta_min}, {delta_max}], "
+            f"got {initial_delta!r}"
+        )
+    return float(delta_min), float(delta_max), float(initial_delta)
 
 
 def _clip(a: np.ndarray, lo: float, hi: float) -> None:
