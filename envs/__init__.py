@@ -1,6 +1,6 @@
 """Gymnasium environments of sb3-adelta (installed as ``sb3_adelta.envs``; numpy + gymnasium only)."""
 
-from .bicycle import BicycleEnv, BicycleVectorEnv
-from .pendulum import PendulumEnv, PendulumVectorEnv
+from .bicycle import BicycleEnv, BicyclePlant, BicycleVectorEnv
+from .pendulum import PendulumEnv, PendulumPlant, PendulumVectorEnv
 
-__all__ = ["BicycleEnv", "BicycleVectorEnv", "PendulumEnv", "PendulumVectorEnv"]
+__all__ = ["BicycleEnv", "BicyclePlant", "BicycleVectorEnv", "PendulumEnv", "PendulumPlant", "PendulumVectorEnv"]

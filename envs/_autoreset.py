@@ -1,4 +1,12 @@
-"""What the native vector envs share: their set-up and next-step autoreset bookkeeping."""
+"""Next-step autoreset, written once for both native vector envs, on a batched plant.
+
+A *plant* (``PendulumPlant``, ``BicyclePlant``) holds the physical state of n rows and steps them:
+``parse_options(options, n)`` checks reset options and returns a start, ``start(rng, rows, start)``
+(re)starts rows, ``step(actions, rng, live)`` advances every row and returns reward, terminated and
+crashed, ``observation()`` gives the rows' observations and ``steps`` counts each row's steps.
+:class:`NextStepAutoresetVectorEnv` is a Gymnasium vector env on one plant: the step after a row
+ends restarts it and ignores its action, returning its first observation with reward 0.
+"""
 
 from __future__ import annotations
 
@@ -7,49 +15,88 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.vector import VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 
-def split_rows(prev_done: NDArray[np.bool_], all_rows: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray]:
-    """Rows the env resets this step (indices; few per step) and the mask of rows that really step.
-
-    ``all_rows`` (all True) is returned as the mask when nothing resets, to avoid a copy.
-    """
-    resetting = np.flatnonzero(prev_done)
-    if not len(resetting):
-        return resetting, all_rows
-    live = all_rows.copy()
-    live[resetting] = False
-    return resetting, live
-
-
 def live_noise(
-    draw: Callable[[np.random.Generator, int], NDArray[np.float64] | float],
-    rng: np.random.Generator,
-    resetting: NDArray[np.int64],
-    live: NDArray[np.bool_],
+    draw: Callable[[Any, int], NDArray[np.float64] | float],
+    rng: Any,
+    n: int,
+    live: NDArray[np.bool_] | None,
 ) -> NDArray[np.float64] | float:
-    """Noise drawn only for the rows that really step, so one row reproduces the single env's stream."""
-    if not len(resetting):
-        return draw(rng, len(live))
-    noise = np.zeros(len(live))
-    noise[live] = draw(rng, len(live) - len(resetting))
+    """Noise for n rows, drawn only for the ``live`` rows (None: all), so that one row of a vector
+    env reproduces the single env's stream: a row that autoresets this step draws nothing."""
+    if live is None:
+        return draw(rng, n)
+    noise = np.zeros(n)
+    noise[live] = draw(rng, int(live.sum()))
     return noise
 
 
-def init_vector_env(env: Any, num_envs: int, max_episode_steps: int, config: Any, render_mode: str | None) -> None:
-    """The attributes every native vector env sets: sizes, batched spaces, autoreset state."""
-    env.num_envs, env.max_episode_steps, env.render_mode = num_envs, max_episode_steps, render_mode
-    env.single_action_space, env.single_observation_space = config.action_space, config.observation_space
-    env.action_space = batch_space(config.action_space, num_envs)
-    env.observation_space = batch_space(config.observation_space, num_envs)
-    env.prev_done = np.zeros(num_envs, dtype=np.bool_)  # rows the next step resets
-    env._all = np.ones(num_envs, dtype=np.bool_)
-    env.needs_reset = True  # as gymnasium's envs: step() before the first reset() is an error
+class NextStepAutoresetVectorEnv(VectorEnv):
+    """A native vector env of ``num_envs`` rows of one plant, with next-step autoreset.
 
+    A subclass builds its plant and calls :meth:`_setup`; it may override :meth:`_restart` (the
+    start of autoreset rows, given the start of the last ``reset``), :meth:`_step_info` and
+    :meth:`_reset_info`.
+    """
 
-def check_reset(env: Any) -> None:
-    """Raise gymnasium's ``ResetNeeded`` if ``env`` has not been reset yet."""
-    if env.needs_reset:
-        raise gym.error.ResetNeeded("Call reset() before step().")
+    plant: Any
+
+    def _setup(self, plant: Any, num_envs: int, max_episode_steps: int, config: Any, render_mode: str | None) -> None:
+        """The attributes every native vector env sets: plant, sizes, batched spaces, autoreset state."""
+        self.plant = plant
+        self.num_envs, self.max_episode_steps, self.render_mode = num_envs, max_episode_steps, render_mode
+        self.single_action_space, self.single_observation_space = config.action_space, config.observation_space
+        self.action_space = batch_space(config.action_space, num_envs)
+        self.observation_space = batch_space(config.observation_space, num_envs)
+        self.prev_done = np.zeros(num_envs, dtype=np.bool_)  # rows the next step resets
+        self._all = np.ones(num_envs, dtype=np.bool_)
+        self._rows = np.arange(num_envs)
+        self._autostart: Any = None
+        self.needs_reset = True  # as gymnasium's envs: step() before the first reset() is an error
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        super().reset(seed=seed)
+        start = self.plant.parse_options(options, self.num_envs)
+        self._autostart = self._restart(start)
+        self.plant.start(self.np_random, self._rows, start)
+        self.prev_done[:] = False
+        self.needs_reset = False
+        return self.plant.observation(), self._reset_info()
+
+    def step(
+        self, actions: NDArray[np.float32]
+    ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        if self.needs_reset:
+            raise gym.error.ResetNeeded("Call reset() before step().")
+        resetting = np.flatnonzero(self.prev_done)  # few per step: indices, not a mask
+        live = None
+        if len(resetting):
+            live = self._all.copy()
+            live[resetting] = False
+        reward, terminated, crashed = self.plant.step(actions, self.np_random, live)
+        if len(resetting):  # these rows ended last step: restart them, their action was ignored
+            self.plant.start(self.np_random, resetting, self._autostart)
+            reward[resetting] = 0.0
+            terminated[resetting] = crashed[resetting] = False
+        truncated = self.plant.steps >= self.max_episode_steps
+        self.prev_done = terminated | truncated
+        return self.plant.observation(), reward, terminated, truncated, self._step_info(
+            crashed, self._all.copy() if live is None else live)
+
+    def _restart(self, start: Any) -> Any:
+        """The start of rows restarted by autoreset, given the last ``reset``'s (default: its own)."""
+        return start
+
+    def _step_info(self, crashed: NDArray[np.bool_], live: NDArray[np.bool_]) -> dict[str, Any]:
+        """``info`` of a step; ``live`` (a fresh array) marks the rows that really stepped."""
+        return {}
+
+    def _reset_info(self) -> dict[str, Any]:
+        """``info`` of a reset."""
+        return {}

@@ -1,24 +1,28 @@
 """Bicycle balancing and riding (Randløv & Alstrøm 1998), as used by LSPI and the thesis §5.2.
 
 Physics transcribed from Randløv & Alstrøm's original C simulator (``bike()``), in its order of
-operations, as batched numpy functions shared by :class:`BicycleEnv` and
-:class:`BicycleVectorEnv`. The adaptive-delta and k-action front ends registered by
-``sb3_adelta`` wrap these envs. Differences from the original: float64 throughout (the original
+operations, as batched numpy functions (:func:`bicycle_step`), and :class:`BicyclePlant`, which holds
+n rows of bicycles on them with each row's episode bookkeeping (start rows, step controls, observe,
+keep rows). The single env (:class:`BicycleEnv`, one row), the native vector env
+(:class:`BicycleVectorEnv`, next-step autoreset) and ``sb3_adelta.rollout`` all step a
+``BicyclePlant``. The adaptive-delta and k-action front ends registered by ``sb3_adelta`` wrap
+these envs. Differences from the original: float64 throughout (the original
 mixes float and double) and π to full precision.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any, Literal, NamedTuple
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
-from ._autoreset import check_reset, init_vector_env, live_noise, split_rows
+from ._autoreset import NextStepAutoresetVectorEnv, live_noise
 from ._render import Canvas
 from ._validate import is_real, require_choice, require_int, require_speeds
 
@@ -29,6 +33,8 @@ __all__ = [
     "distance_to_goal",
     "angle_to_goal",
     "randlov_angle_to_goal",
+    "BicycleConfig",
+    "BicyclePlant",
     "BicycleEnv",
     "BicycleVectorEnv",
 ]
@@ -193,7 +199,7 @@ _ACTION_UNITS = ("normalized", "physical")
 _STARTS = ("standard", "random")
 
 
-class _BicycleConfig:
+class BicycleConfig:
     """Validated kwargs and the pieces of a step shared by the single and vector env."""
 
     dt = DT  # control period, s
@@ -241,7 +247,7 @@ class _BicycleConfig:
             raise ValueError(f"action must lie in [-{self._box}, {self._box}] ({self.action_units}), got {a}")
         return a[:, 0] * self.scale[0], a[:, 1] * self.scale[1]  # contiguous columns for the physics
 
-    def draw_noise(self, rng: np.random.Generator, n: int) -> NDArray[np.float64] | float:
+    def draw_noise(self, rng: Any, n: int) -> NDArray[np.float64] | float:
         """Uniform displacement noise in [−noise, noise] (no draw when off)."""
         return 0.0 if self.noise == 0.0 else rng.uniform(-self.noise, self.noise, size=n)
 
@@ -261,8 +267,11 @@ class _BicycleConfig:
         return np.where(fallen, -1.0, r)
 
 
-def _parse_options(options: dict[str, Any] | None) -> tuple[str, NDArray | None]:
-    """``{"start": "standard"|"random"}`` and ``{"state": (θ, θ̇, ω, ω̇)}``."""
+Start = tuple[str, "NDArray | None"]  # ("standard" | "random", (θ, θ̇, ω, ω̇) per row or None)
+
+
+def _parse_options(options: dict[str, Any] | None, n: int) -> Start:
+    """``{"start": "standard"|"random"}`` and ``{"state": (θ, θ̇, ω, ω̇)}`` (or one state per row, n rows)."""
     if options is not None and not isinstance(options, dict):
         raise ValueError(f"options must be a dict (e.g. {{'start': 'random'}}), got {options!r}")
     options = options or {}
@@ -277,6 +286,8 @@ def _parse_options(options: dict[str, Any] | None) -> tuple[str, NDArray | None]
         state = np.asarray(state, dtype=np.float64)
         if state.shape[-1:] != (4,) or state.ndim > 2 or not np.all(np.isfinite(state)):
             raise ValueError(f"options['state'] must be finite (theta, theta_dot, omega, omega_dot), got {state!r}")
+        if state.ndim == 2 and state.shape[0] != n:
+            raise ValueError(f"options['state'] must be (4,) or ({n}, 4), got {state.shape}")
         if np.any(np.abs(state[..., 0]) > HANDLEBAR_LIMIT) or np.any(np.abs(state[..., 2]) > FALL_ANGLE):
             raise ValueError("options['state'] needs |theta| <= 1.3963 and |omega| <= π/15 (not fallen)")
         require_speeds("options['state'] theta_dot and omega_dot", state[..., [1, 3]])
@@ -285,10 +296,19 @@ def _parse_options(options: dict[str, Any] | None) -> tuple[str, NDArray | None]
     return start, state
 
 
-class _Rider:
-    """Batched episode bookkeeping and the step itself, shared by the single and vector env."""
+class BicyclePlant:
+    """n bicycles: the batched state, each row's episode bookkeeping and the step itself.
 
-    def __init__(self, config: _BicycleConfig, n: int) -> None:
+    Per row: ``state`` (:class:`BicycleState`), ω̈, the ``distance`` to the goal and the
+    ``closest`` so far (m), ``success_step`` (the step the goal was first reached, −1 = not yet)
+    and ``steps``. ``rng`` is anything with numpy's ``uniform(low, high, size)``: a
+    ``np.random.Generator``, or the rollout's per-row streams.
+
+    :param config: the env's validated settings.
+    :param n: number of rows.
+    """
+
+    def __init__(self, config: BicycleConfig, n: int) -> None:
         self.config, self.n = config, n
         self.state = standard_start(n)
         self.omega_d_dot = np.zeros(n)
@@ -297,8 +317,13 @@ class _Rider:
         self.success_step = np.full(n, -1, dtype=np.int64)
         self.steps = np.zeros(n, dtype=np.int64)
 
-    def start(self, rng: np.random.Generator, rows: NDArray, kind: str, state: NDArray | None) -> None:
-        """(Re)start ``rows`` (indices) from the standard or a random start."""
+    def parse_options(self, options: dict[str, Any] | None, n: int | None = None) -> Start:
+        """The start that ``reset(options=...)`` asks for n rows (a kind and an optional state)."""
+        return _parse_options(options, self.n if n is None else n)
+
+    def start(self, rng: Any, rows: NDArray, start: Start = ("standard", None)) -> None:
+        """(Re)start ``rows`` (indices) from the standard or a random start (a :meth:`parse_options` result)."""
+        kind, state = start
         k = len(rows)
         s = standard_start(k)
         if kind == "random":
@@ -328,8 +353,21 @@ class _Rider:
         self.success_step, self.steps = self.success_step[rows], self.steps[rows]
         self.n = len(self.steps)
 
-    def step(self, torque: NDArray, displacement: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-        """Advance every row; returns reward, fallen, at_goal."""
+    def step(
+        self, actions: Any, rng: Any, live: NDArray[np.bool_] | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
+        """Apply a batch of actions (n, 2) to every row; returns reward, terminated and crashed (fallen).
+        Displacement noise is drawn for the ``live`` rows only (None: all)."""
+        cfg = self.config
+        torque, displacement = cfg.controls(actions, self.n)
+        if cfg.noise > 0.0:
+            displacement = displacement + live_noise(cfg.draw_noise, rng, self.n, live)
+        reward, fallen, at_goal = self.advance(torque, displacement)
+        return reward, fallen | (at_goal & cfg.terminate_at_goal), fallen
+
+    def advance(self, torque: NDArray, displacement: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        """Advance every row by the given torque and displacement (noise included); returns reward,
+        fallen, at_goal."""
         omega_prev, last_distance = self.state.omega, self.distance
         self.state, self.omega_d_dot = bicycle_step(self.state, torque, displacement)
         self.distance = distance_to_goal(self.state.xf, self.state.yf)
@@ -345,12 +383,30 @@ class _Rider:
         return reward, fallen, at_goal
 
     def observation(self) -> NDArray[np.float32]:
+        """(θ, θ̇, ω, ω̇, ω̈, angle to the goal) of every row, float32 (n, 6)."""
         s = self.state
         obs = np.empty((self.n, 6), dtype=np.float32)
         obs[:, 0], obs[:, 1], obs[:, 2], obs[:, 3] = s.theta, s.theta_dot, s.omega, s.omega_dot
         obs[:, 4] = self.omega_d_dot
         obs[:, 5] = angle_to_goal(s.xf, s.yf, s.xb, s.yb)
         return obs
+
+    def angle(self) -> NDArray[np.float64]:
+        """The lean ω as the env observes it (float32), for the mean signed angle."""
+        return self.state.omega.astype(np.float32).astype(np.float64)
+
+    def info(self, fallen: NDArray[np.bool_]) -> dict[str, NDArray]:
+        """The per-row ``info`` arrays of the envs (copies)."""
+        s = self.state
+        return {
+            "distance": self.distance.copy(),
+            "closest_distance": self.closest.copy(),
+            "front_tyre": np.stack([s.xf, s.yf], axis=1),
+            "back_tyre": np.stack([s.xb, s.yb], axis=1),
+            "is_success": self.success_step >= 0,
+            "success_step": self.success_step.copy(),
+            "fell": fallen,
+        }
 
 
 def _draw_frame(path: NDArray, omega: float) -> NDArray[np.uint8]:
@@ -396,9 +452,10 @@ class BicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     tyres' contact points advanced and the wheelbase held at l = 1.11 m. It starts heading north
     with the goal (radius 10 m) 1 km to the east, i.e. at 90° to it.
 
-    This class is the continuous front end (`ContinuousBicycle-v0`). `AdaptiveDeltaBicycle-v0`
+    This class is `ContinuousBicycle-v0` (Box actions, no front end). `AdaptiveDeltaBicycle-v0`
     (Discrete(4) joint increase/decrease of (τ, d), 256 levels each) and `DiscreteBicycle-v0`
-    (LSPI's 5 actions, or Randløv's 3×3 grid) are the same physics behind `sb3_adelta`'s wrappers.
+    (LSPI's 5 actions, or Randløv's 3×3 grid) are the same physics behind `sb3_adelta`'s action
+    front ends. Its state and episode bookkeeping are one row of a :class:`BicyclePlant` (``env.plant``).
 
     ## Action Space
 
@@ -488,15 +545,17 @@ class BicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         action_units: Literal["normalized", "physical"] = "normalized",
         render_mode: str | None = None,
     ) -> None:
-        self.config = _BicycleConfig(
+        self.config = BicycleConfig(
             noise, reward, terminate_at_goal, action_units, render_mode, self.metadata["render_modes"]
         )
         self.action_space = self.config.action_space
         self.observation_space = self.config.observation_space
         self.render_mode = render_mode
-        self.rider = _Rider(self.config, 1)
+        self.plant = BicyclePlant(self.config, 1)
         self._path: list[tuple[float, float]] = []
         self._started = False
+
+    rider = property(lambda self: _deprecated_rider(self), doc="Deprecated name of :attr:`plant`.")
 
     @property
     def dt(self) -> float:
@@ -507,42 +566,32 @@ class BicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
-        kind, state = _parse_options(options)
-        self.rider.start(self.np_random, np.arange(1), kind, state)
+        self.plant.start(self.np_random, np.arange(1), self.plant.parse_options(options))
         self._started = True
-        self._path = [(float(self.rider.state.xf[0]), float(self.rider.state.yf[0]))]
-        return self.rider.observation()[0], self._info(np.zeros(1, dtype=np.bool_))
+        self._path = [(float(self.plant.state.xf[0]), float(self.plant.state.yf[0]))]
+        return self.plant.observation()[0], self._info(np.zeros(1, dtype=np.bool_))
 
     def step(self, action: NDArray[np.float32]) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         if not self._started:
             raise gym.error.ResetNeeded("Call reset() before step().")
-        torque, displacement = self.config.controls(action, 1)
-        reward, fallen, at_goal = self.rider.step(torque, displacement + self.config.draw_noise(self.np_random, 1))
+        reward, terminated, fallen = self.plant.step(action, self.np_random)
         if self.render_mode is not None:
-            self._path.append((float(self.rider.state.xf[0]), float(self.rider.state.yf[0])))
-        terminated = bool(fallen[0] or (self.config.terminate_at_goal and at_goal[0]))
-        return self.rider.observation()[0], float(reward[0]), terminated, False, self._info(fallen)
+            self._path.append((float(self.plant.state.xf[0]), float(self.plant.state.yf[0])))
+        return self.plant.observation()[0], float(reward[0]), bool(terminated[0]), False, self._info(fallen)
 
     def _info(self, fallen: NDArray[np.bool_]) -> dict[str, Any]:
-        r, s = self.rider, self.rider.state
-        return {
-            "distance": float(r.distance[0]),
-            "closest_distance": float(r.closest[0]),
-            "front_tyre": np.array([s.xf[0], s.yf[0]]),
-            "back_tyre": np.array([s.xb[0], s.yb[0]]),
-            "is_success": bool(r.success_step[0] >= 0),
-            "success_step": int(r.success_step[0]),
-            "fell": bool(fallen[0]),
-        }
+        """The plant's info of the one row, as Python scalars (the positions as arrays)."""
+        scalar = {"distance": float, "closest_distance": float, "is_success": bool, "success_step": int, "fell": bool}
+        return {k: scalar[k](v[0]) if k in scalar else v[0] for k, v in self.plant.info(fallen).items()}
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
             gym.logger.warn('Call gym.make(..., render_mode="rgb_array") to render.')
             return None
-        return _draw_frame(np.array(self._path).reshape(-1, 2), float(self.rider.state.omega[0]))
+        return _draw_frame(np.array(self._path).reshape(-1, 2), float(self.plant.state.omega[0]))
 
 
-class BicycleVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray]):
+class BicycleVectorEnv(NextStepAutoresetVectorEnv):
     """Native numpy vector version of :class:`BicycleEnv` (same kwargs plus ``num_envs`` and
     ``max_episode_steps``), next-step autoreset. ``reset(options=...)`` applies to every row;
     rows restarted by autoreset use the start of the last ``reset`` (standard by default).
@@ -563,67 +612,39 @@ class BicycleVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArr
     ) -> None:
         num_envs = require_int("num_envs", num_envs)
         max_episode_steps = require_int("max_episode_steps", max_episode_steps)
-        self.config = _BicycleConfig(
+        self.config = BicycleConfig(
             noise, reward, terminate_at_goal, action_units, render_mode, self.metadata["render_modes"]
         )
-        init_vector_env(self, num_envs, max_episode_steps, self.config, render_mode)
-        self.rider = _Rider(self.config, self.num_envs)
-        self._start: tuple[str, NDArray | None] = ("standard", None)
+        self._setup(BicyclePlant(self.config, num_envs), num_envs, max_episode_steps, self.config, render_mode)
+
+    rider = property(lambda self: _deprecated_rider(self), doc="Deprecated name of :attr:`plant`.")
 
     @property
     def dt(self) -> float:
         """Control period, s."""
         return DT
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        super().reset(seed=seed)
-        kind, state = _parse_options(options)
-        if state is not None and state.ndim == 2 and state.shape[0] != self.num_envs:
-            raise ValueError(f"options['state'] must be (4,) or ({self.num_envs}, 4), got {state.shape}")
-        self._start = (kind, None)  # autoresets restart from the kind, not a per-row state
-        self.rider.start(self.np_random, np.arange(self.num_envs), kind, state)
-        self.prev_done[:] = False
-        self.needs_reset = False
-        return self.rider.observation(), self._info(np.zeros(self.num_envs, dtype=np.bool_), self._all)
+    def _restart(self, start: Start) -> Start:
+        """Autoreset rows restart from the last reset's kind of start, not a per-row state."""
+        return start[0], None
 
-    def step(
-        self, actions: NDArray[np.float32]
-    ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
-        check_reset(self)
-        n, cfg = self.num_envs, self.config
-        torque, displacement = cfg.controls(actions, n)
-        resetting, live = split_rows(self.prev_done, self._all)
-        if cfg.noise > 0.0:
-            displacement = displacement + live_noise(cfg.draw_noise, self.np_random, resetting, live)
-        reward, fallen, at_goal = self.rider.step(torque, displacement)
-        terminated = fallen | (at_goal & cfg.terminate_at_goal)
-        if len(resetting):
-            self.rider.start(self.np_random, resetting, *self._start)
-            reward[resetting] = 0.0
-            terminated[resetting] = fallen[resetting] = False
-        truncated = self.rider.steps >= self.max_episode_steps
-        self.prev_done = terminated | truncated
-        return self.rider.observation(), reward, terminated, truncated, self._info(fallen, live)
+    def _step_info(self, crashed: NDArray[np.bool_], live: NDArray[np.bool_]) -> dict[str, Any]:
+        info = self.plant.info(crashed)
+        return {**info, **{f"_{k}": live for k in list(info)}}
 
-    def _info(self, fallen: NDArray[np.bool_], live: NDArray[np.bool_]) -> dict[str, Any]:
-        r, s = self.rider, self.rider.state
-        info = {
-            "distance": r.distance.copy(),
-            "closest_distance": r.closest.copy(),
-            "front_tyre": np.stack([s.xf, s.yf], axis=1),
-            "back_tyre": np.stack([s.xb, s.yb], axis=1),
-            "is_success": r.success_step >= 0,
-            "success_step": r.success_step.copy(),
-            "fell": fallen,
-        }
-        mask = live.copy()
-        return {**info, **{f"_{k}": mask for k in list(info)}}
+    def _reset_info(self) -> dict[str, Any]:
+        return self._step_info(np.zeros(self.num_envs, dtype=np.bool_), self._all.copy())
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         if self.render_mode is None:
             gym.logger.warn('Call gym.make_vec(..., render_mode="rgb_array") to render.')
             return None
-        s = self.rider.state
+        s = self.plant.state
         return tuple(_draw_frame(np.array([[x, y]]), float(w)) for x, y, w in zip(s.xf, s.yf, s.omega, strict=True))
+
+
+def _deprecated_rider(env: Any) -> BicyclePlant:
+    """``env.rider``, the old name of ``env.plant``: still works, with a DeprecationWarning."""
+    warnings.warn("BicycleEnv.rider and BicycleVectorEnv.rider are deprecated; use .plant (a BicyclePlant)",
+                  DeprecationWarning, stacklevel=3)
+    return env.plant

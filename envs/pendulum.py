@@ -1,9 +1,11 @@
 """Inverted pendulum on a cart (Wang, Tanaka & Griffin 1996), as used by LSPI and the thesis §5.1.
 
-The physics is written once, as batched numpy functions of state arrays; the single env
-(:class:`PendulumEnv`) and the native vector env (:class:`PendulumVectorEnv`) both call
-:func:`pendulum_transition`. The adaptive-delta and 3-action front ends registered by
-``sb3_adelta`` are wrappers around these envs (same physics, different action front end).
+The physics is written once, as batched numpy functions of state arrays (:func:`pendulum_transition`),
+and :class:`PendulumPlant` holds n rows of the cart-pole on them (start rows, step forces, observe,
+keep rows). The single env (:class:`PendulumEnv`, one row), the native vector env
+(:class:`PendulumVectorEnv`, next-step autoreset) and ``sb3_adelta.rollout`` all step a
+``PendulumPlant``. The adaptive-delta and 3-action front ends registered by ``sb3_adelta`` are
+wrappers around these envs (same physics, different action front end).
 """
 
 from __future__ import annotations
@@ -15,10 +17,10 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.vector import AutoresetMode, VectorEnv
-from numpy.typing import NDArray
+from gymnasium.vector import AutoresetMode
+from numpy.typing import ArrayLike, NDArray
 
-from ._autoreset import check_reset, init_vector_env, live_noise, split_rows
+from ._autoreset import NextStepAutoresetVectorEnv, live_noise
 from ._render import Canvas
 from ._validate import is_real, require_choice, require_int, require_speeds
 
@@ -31,6 +33,8 @@ __all__ = [
     "angular_acceleration",
     "rk4_step",
     "pendulum_transition",
+    "PendulumConfig",
+    "PendulumPlant",
     "PendulumEnv",
     "PendulumVectorEnv",
 ]
@@ -130,7 +134,7 @@ _ACTION_UNITS = ("normalized", "physical")
 _REWARDS = ("thesis", "lspi")
 
 
-class _PendulumConfig:
+class PendulumConfig:
     """Validated kwargs shared by the single and vector env."""
 
     def __init__(
@@ -186,13 +190,13 @@ class _PendulumConfig:
             raise ValueError(f"action must lie in [{-bound}, {bound}] ({self.action_units}), got {a[:, 0]}")
         return a[:, 0] * self.force_scale
 
-    def draw_noise(self, rng: np.random.Generator, n: int) -> NDArray[np.float64] | float:
+    def draw_noise(self, rng: Any, n: int) -> NDArray[np.float64] | float:
         """Uniform force noise in [−noise, noise] for n rows (no draw at all when noise is off)."""
         if self.noise == 0.0:
             return 0.0
         return rng.uniform(-self.noise, self.noise, size=n)
 
-    def draw_start(self, rng: np.random.Generator, n: int) -> NDArray[np.float64]:
+    def draw_start(self, rng: Any, n: int) -> NDArray[np.float64]:
         """Random starts, (θ, θ̇) ~ U(−init_range, init_range), shape (n, 2)."""
         return rng.uniform(-self.init_range, self.init_range, size=(n, 2))
 
@@ -215,6 +219,71 @@ class _PendulumConfig:
             raise ValueError(f"options['state'] theta must lie in [-π/2, π/2], got {state[:, 0]}")
         require_speeds("options['state'] theta_dot", state[:, 1])
         return state.copy()
+
+
+class PendulumPlant:
+    """The cart-pole on n rows: (θ, θ̇) per row, started, stepped and compacted as whole arrays.
+
+    ``rng`` is anything with numpy's ``uniform(low, high, size)``: a ``np.random.Generator``, or
+    the rollout's per-row streams.
+
+    :param config: the env's validated settings.
+    :param n: number of rows.
+    """
+
+    def __init__(self, config: PendulumConfig, n: int) -> None:
+        self.config = config
+        self.theta, self.theta_dot = np.zeros(n), np.zeros(n)
+        self.steps = np.zeros(n, dtype=np.int64)  # steps since each row's start
+        self.force = np.zeros(n)  # the force last applied (commanded + noise), N; 0 after a start
+
+    @property
+    def n(self) -> int:
+        """Number of rows."""
+        return len(self.theta)
+
+    def parse_options(self, options: dict[str, Any] | None, n: int | None = None) -> NDArray[np.float64] | None:
+        """The start that ``reset(options=...)`` asks for n rows: given states (n, 2), or None (random)."""
+        return self.config.parse_state(options, self.n if n is None else n)
+
+    def start(self, rng: Any, rows: NDArray[np.int64], state: NDArray[np.float64] | None = None) -> None:
+        """(Re)start ``rows`` (indices) at ``state`` (one row per index), or from random starts drawn from rng."""
+        if state is None:
+            state = self.config.draw_start(rng, len(rows))
+        self.theta[rows], self.theta_dot[rows] = state[:, 0], state[:, 1]
+        self.steps[rows] = 0
+        self.force[rows] = 0.0
+
+    def step(
+        self, actions: Any, rng: Any, live: NDArray[np.bool_] | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
+        """Apply a batch of actions (n, 1) to every row; returns reward, terminated and crashed (the pole
+        fell: the same array as terminated). Noise is drawn for the ``live`` rows only (None: all)."""
+        cfg = self.config
+        force = cfg.forces(actions, self.n)
+        if cfg.noise > 0.0:
+            force += live_noise(cfg.draw_noise, rng, self.n, live)
+        self.theta, self.theta_dot, reward, terminated = pendulum_transition(
+            self.theta, self.theta_dot, force, cfg.dt, cfg.substeps, cfg.reward
+        )
+        self.steps += 1
+        self.force = force
+        return reward, terminated, terminated
+
+    def observation(self) -> NDArray[np.float32]:
+        """(θ, θ̇) of every row, float32 (n, 2)."""
+        obs = np.empty((self.n, 2), dtype=np.float32)
+        obs[:, 0], obs[:, 1] = self.theta, self.theta_dot
+        return obs
+
+    def angle(self) -> NDArray[np.float64]:
+        """θ as the env observes it (float32), for the mean signed angle."""
+        return self.theta.astype(np.float32).astype(np.float64)
+
+    def keep_rows(self, rows: NDArray[np.int64]) -> None:
+        """Keep only ``rows`` (indices): batched rollouts drop the rows whose episode ended."""
+        self.theta, self.theta_dot = self.theta[rows], self.theta_dot[rows]
+        self.steps, self.force = self.steps[rows], self.force[rows]
 
 
 def _draw_frame(theta: float, force: float, max_force: float) -> NDArray[np.uint8]:
@@ -250,9 +319,10 @@ class PendulumEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     constant over each step; one step integrates dt = 0.02 s with ``substeps`` classical RK4
     steps (default 1: RK4's error at this step size is ~1e-9 rad).
 
-    This class is the continuous front end (`ContinuousPendulum-v0`). `AdaptiveDeltaPendulum-v0`
+    This class is `ContinuousPendulum-v0` (Box actions, no front end). `AdaptiveDeltaPendulum-v0`
     (Discrete(2) increase/decrease, obs (θ, θ̇, F)) and `DiscretePendulum-v0` (−F, 0, +F) are the
-    same physics behind `sb3_adelta`'s action wrappers.
+    same physics behind `sb3_adelta`'s action front ends. Its state is one row of a
+    :class:`PendulumPlant` (``env.plant``).
 
     ## Action Space
 
@@ -330,54 +400,58 @@ class PendulumEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         action_units: Literal["normalized", "physical"] = "normalized",
         render_mode: str | None = None,
     ) -> None:
-        self.config = _PendulumConfig(
+        self.config = PendulumConfig(
             max_force, noise, dt, reward, init_range, substeps, action_units, render_mode,
             self.metadata["render_modes"],
         )
         self.action_space = self.config.action_space
         self.observation_space = self.config.observation_space
         self.render_mode = render_mode
-        self.state: NDArray[np.float64] | None = None  # (θ, θ̇)
-        self._last_force = 0.0
+        self.plant = PendulumPlant(self.config, 1)
+        self._started = False
 
     @property
     def dt(self) -> float:
         """Control period, s."""
         return self.config.dt
 
+    @property
+    def state(self) -> NDArray[np.float64] | None:
+        """(θ, θ̇) as a new array, None before the first reset; assign to set the plant's state."""
+        if not self._started:
+            return None
+        return np.concatenate([self.plant.theta, self.plant.theta_dot])
+
+    @state.setter
+    def state(self, value: ArrayLike) -> None:
+        self.plant.theta[0], self.plant.theta_dot[0] = np.asarray(value, dtype=np.float64)
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
-        state = self.config.parse_state(options, 1)
-        if state is None:
-            state = self.config.draw_start(self.np_random, 1)
-        self.state = state[0]
-        self._last_force = 0.0
-        return self.state.astype(np.float32), {}
+        self.plant.start(self.np_random, np.arange(1), self.plant.parse_options(options))
+        self._started = True
+        return self.plant.observation()[0], {}
 
     def step(
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
-        if self.state is None:
+        if not self._started:
             raise gym.error.ResetNeeded("Call reset() before step().")
-        force = self.config.forces(action, 1) + self.config.draw_noise(self.np_random, 1)
-        theta, theta_dot, reward, terminated = pendulum_transition(
-            self.state[:1], self.state[1:], force, self.config.dt, self.config.substeps, self.config.reward
-        )
-        self.state = np.concatenate([theta, theta_dot])
-        self._last_force = float(force[0])
-        return self.state.astype(np.float32), float(reward[0]), bool(terminated[0]), False, {"force": self._last_force}
+        reward, terminated, _ = self.plant.step(action, self.np_random)
+        return (self.plant.observation()[0], float(reward[0]), bool(terminated[0]), False,
+                {"force": float(self.plant.force[0])})
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
             gym.logger.warn('Call gym.make(..., render_mode="rgb_array") to render.')
             return None
-        theta = 0.0 if self.state is None else float(self.state[0])
-        return _draw_frame(theta, self._last_force, self.config.max_force)
+        theta = float(self.plant.theta[0]) if self._started else 0.0
+        return _draw_frame(theta, float(self.plant.force[0]), self.config.max_force)
 
 
-class PendulumVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray]):
+class PendulumVectorEnv(NextStepAutoresetVectorEnv):
     """Native numpy vector version of :class:`PendulumEnv` (same kwargs, plus ``num_envs`` and
     ``max_episode_steps``), with next-step autoreset: the step after a row ends resets it and
     ignores its action, returning its first observation with reward 0.
@@ -401,70 +475,42 @@ class PendulumVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
     ) -> None:
         num_envs = require_int("num_envs", num_envs)
         max_episode_steps = require_int("max_episode_steps", max_episode_steps)
-        self.config = _PendulumConfig(
+        self.config = PendulumConfig(
             max_force, noise, dt, reward, init_range, substeps, action_units, render_mode,
             self.metadata["render_modes"],
         )
-        init_vector_env(self, num_envs, max_episode_steps, self.config, render_mode)
-        self.theta = np.zeros(self.num_envs)
-        self.theta_dot = np.zeros(self.num_envs)
-        self.steps = np.zeros(self.num_envs, dtype=np.int64)
-        self._last_force = np.zeros(self.num_envs)
+        self._setup(PendulumPlant(self.config, num_envs), num_envs, max_episode_steps, self.config, render_mode)
 
     @property
     def dt(self) -> float:
         """Control period, s."""
         return self.config.dt
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        super().reset(seed=seed)
-        state = self.config.parse_state(options, self.num_envs)
-        if state is None:
-            state = self.config.draw_start(self.np_random, self.num_envs)
-        self.theta, self.theta_dot = state[:, 0].copy(), state[:, 1].copy()
-        self.steps[:] = 0
-        self.prev_done[:] = False
-        self.needs_reset = False
-        self._last_force[:] = 0.0
-        return self._obs(), {}
+    @property
+    def theta(self) -> NDArray[np.float64]:
+        """θ of every row (the plant's array)."""
+        return self.plant.theta
 
-    def step(
-        self, actions: NDArray[np.float32]
-    ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
-        check_reset(self)
-        n, cfg = self.num_envs, self.config
-        force = cfg.forces(actions, n)
-        resetting, live = split_rows(self.prev_done, self._all)
-        if cfg.noise > 0.0:
-            force += live_noise(cfg.draw_noise, self.np_random, resetting, live)
-        theta, theta_dot, reward, terminated = pendulum_transition(
-            self.theta, self.theta_dot, force, cfg.dt, cfg.substeps, cfg.reward
-        )
-        self.steps += 1
-        if len(resetting):
-            start = cfg.draw_start(self.np_random, len(resetting))
-            theta[resetting], theta_dot[resetting] = start[:, 0], start[:, 1]
-            reward[resetting] = 0.0
-            terminated[resetting] = False
-            self.steps[resetting] = 0
-            force[resetting] = 0.0
-        truncated = self.steps >= self.max_episode_steps
-        self.theta, self.theta_dot = theta, theta_dot
-        self.prev_done = terminated | truncated
-        self._last_force = force
-        mask = live if len(resetting) else live.copy()  # never hand out the shared all-True mask
-        return self._obs(), reward, terminated, truncated, {"force": force, "_force": mask}
+    @property
+    def theta_dot(self) -> NDArray[np.float64]:
+        """θ̇ of every row (the plant's array)."""
+        return self.plant.theta_dot
 
-    def _obs(self) -> NDArray[np.float32]:
-        obs = np.empty((self.num_envs, 2), dtype=np.float32)
-        obs[:, 0], obs[:, 1] = self.theta, self.theta_dot
-        return obs
+    @property
+    def steps(self) -> NDArray[np.int64]:
+        """Steps since each row's start."""
+        return self.plant.steps
+
+    def _restart(self, start: NDArray[np.float64] | None) -> None:
+        """Autoreset rows start at random, whatever the last reset's state."""
+        return None
+
+    def _step_info(self, crashed: NDArray[np.bool_], live: NDArray[np.bool_]) -> dict[str, Any]:
+        return {"force": self.plant.force, "_force": live}
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         if self.render_mode is None:
             gym.logger.warn('Call gym.make_vec(..., render_mode="rgb_array") to render.')
             return None
-        rows = zip(self.theta, self._last_force, strict=True)
+        rows = zip(self.plant.theta, self.plant.force, strict=True)
         return tuple(_draw_frame(float(t), float(f), self.config.max_force) for t, f in rows)

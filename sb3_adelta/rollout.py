@@ -3,7 +3,7 @@
 :func:`evaluate_linear_policies` stacks the weight vectors of P greedy linear-Q policies
 (:func:`evaluate_q_policies`: P greedy policies of any Q function, such as tree-based FQI's) and runs E
 first episodes of each, P·E rows stepped together on the same batched physics as our native vector
-envs (``envs.pendulum.pendulum_transition``, ``envs.bicycle._Rider``) behind the same front ends
+envs (``envs.pendulum.PendulumPlant``, ``envs.bicycle.BicyclePlant``) behind the same front ends
 (the adaptive-delta controller or the k-action table). One step is: features of every live row,
 Q(s, ·) from each row's own policy, the greedy decisions, one physics step. Rows whose episode
 ends drop out (every array is compacted), so the cost follows the live rows.
@@ -30,8 +30,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._memory import retain_freed_memory
 from .basis import Basis
-from .envs.bicycle import BicycleVectorEnv, _parse_options, _Rider
-from .envs.pendulum import PendulumVectorEnv, pendulum_transition
+from .envs.bicycle import BicyclePlant, BicycleVectorEnv
+from .envs.pendulum import PendulumPlant, PendulumVectorEnv
 from .evaluation import increment_terms, mean_ci
 from .wrappers import ActionTableFrontEnd, AdaptiveDeltaFrontEnd
 
@@ -84,66 +84,17 @@ class RowStreams:
         return (low + (high - low) * u).reshape(shape)
 
 
-class _PendulumPlant:
-    """The cart-pole of ``envs.pendulum`` on compactable arrays."""
-
-    def __init__(self, native: PendulumVectorEnv, n: int, streams: RowStreams, options: dict | None) -> None:
-        self.cfg = cfg = native.config
-        state = cfg.parse_state(options, n)
-        if state is None:
-            state = cfg.draw_start(streams, n)
-        self.theta, self.theta_dot = state[:, 0].copy(), state[:, 1].copy()
-
-    def observation(self) -> NDArray[np.float32]:
-        obs = np.empty((len(self.theta), 2), dtype=np.float32)
-        obs[:, 0], obs[:, 1] = self.theta, self.theta_dot
-        return obs
-
-    def angle(self) -> NDArray[np.float64]:
-        """θ as the env observes it (float32), for the mean signed angle."""
-        return self.theta.astype(np.float32).astype(np.float64)
-
-    def step(self, base_action: NDArray, streams: RowStreams) -> tuple[NDArray, NDArray, NDArray]:
-        """Returns reward, terminated, crashed."""
-        cfg, n = self.cfg, len(self.theta)
-        force = cfg.forces(base_action, n)
-        if cfg.noise > 0.0:
-            force = force + cfg.draw_noise(streams, n)
-        self.theta, self.theta_dot, reward, terminated = pendulum_transition(
-            self.theta, self.theta_dot, force, cfg.dt, cfg.substeps, cfg.reward
-        )
-        return reward, terminated, terminated
-
-    def keep_rows(self, rows: NDArray) -> None:
-        self.theta, self.theta_dot = self.theta[rows], self.theta_dot[rows]
+def _plant(native: PendulumVectorEnv | BicycleVectorEnv, n: int, streams: RowStreams,
+           options: dict | None) -> PendulumPlant | BicyclePlant:
+    """n rows of the native env's plant (its settings), each started as ``native.reset(options=options)``
+    starts a row, drawing from its own stream: ``observation()``, ``angle()``, ``step(actions, streams)``,
+    ``keep_rows(rows)``, and for the bicycle ``success_step`` and ``closest``."""
+    plant = type(native.plant)(native.config, n)
+    plant.start(streams, np.arange(n), plant.parse_options(options))
+    return plant
 
 
-class _BicyclePlant:
-    """Randløv & Alstrøm's bicycle of ``envs.bicycle`` (its ``_Rider``) on compactable arrays."""
-
-    def __init__(self, native: BicycleVectorEnv, n: int, streams: RowStreams, options: dict | None) -> None:
-        self.cfg = native.config
-        kind, state = _parse_options(options)
-        self.rider = _Rider(self.cfg, n)
-        self.rider.start(streams, np.arange(n), kind, state)
-
-    def observation(self) -> NDArray[np.float32]:
-        return self.rider.observation()
-
-    def angle(self) -> NDArray[np.float64]:
-        """The lean ω as the env observes it (float32), for the mean signed angle."""
-        return self.rider.state.omega.astype(np.float32).astype(np.float64)
-
-    def step(self, base_action: NDArray, streams: RowStreams) -> tuple[NDArray, NDArray, NDArray]:
-        cfg, n = self.cfg, self.rider.n
-        torque, displacement = cfg.controls(base_action, n)
-        if cfg.noise > 0.0:
-            displacement = displacement + cfg.draw_noise(streams, n)
-        reward, fallen, at_goal = self.rider.step(torque, displacement)
-        return reward, fallen | (at_goal & cfg.terminate_at_goal), fallen
-
-    def keep_rows(self, rows: NDArray) -> None:
-        self.rider.keep_rows(rows)
+_PendulumPlant = _BicyclePlant = _plant  # the call shape ``Plant(native, n, streams, options)`` of the rollout loop
 
 
 def _front_end(venv: gym.vector.VectorEnv, n: int) -> AdaptiveDeltaFrontEnd | ActionTableFrontEnd:
@@ -430,8 +381,8 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, q_of: _LinearQ | _PolicyQ,
             for name in ("abs", "signed", "tv", "sq", "switches", "returns", "discounted", "caps", "angle"):
                 out[name][cells] = acc[name][done]
             if bicycle:
-                out["steps_to_goal"][cells] = plant.rider.success_step[done]
-                out["closest"][cells] = plant.rider.closest[done]
+                out["steps_to_goal"][cells] = plant.success_step[done]
+                out["closest"][cells] = plant.closest[done]
             keep = np.flatnonzero(~done)
             if len(keep) == 0:
                 break

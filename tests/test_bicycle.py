@@ -186,7 +186,7 @@ def test_env_step_matches_hand_computation_from_standard_start():
     expected = [want["theta"], want["theta_dot"], want["omega"], want["omega_dot"], want_dd,
                 hand_angle_to_goal(want["xf"], want["yf"], want["xb"], want["yb"])]
     np.testing.assert_allclose(obs, np.float32(expected), rtol=1e-6, atol=1e-7)
-    assert_state_close(env.unwrapped.rider.state, 0, want)
+    assert_state_close(env.unwrapped.plant.state, 0, want)
     np.testing.assert_allclose(info["front_tyre"], [want["xf"], want["yf"]], rtol=1e-13, atol=1e-14)
     np.testing.assert_allclose(info["back_tyre"], [want["xb"], want["yb"]], rtol=1e-13, atol=1e-14)
     dist = hand_distance(want["xf"], want["yf"])
@@ -256,7 +256,7 @@ def test_mirror_symmetry():
     for steps in range(1, 400):  # noqa: B007
         a = np.float32([rng.uniform(-2, 2) * 0.3 + 0.5, rng.uniform(-0.02, 0.02)])
         obs, r, term, trunc, info = venv.step(np.stack([a, -a]))
-        s = venv.rider.state
+        s = venv.plant.state
         for f in ("theta", "theta_dot", "omega", "omega_dot", "xf", "xb", "psi"):
             v = getattr(s, f)
             np.testing.assert_allclose(v[1], -v[0], rtol=0, atol=1e-12 * max(1.0, abs(v[0])), err_msg=f)
@@ -303,7 +303,7 @@ def test_small_lean_falls_to_its_side(lean):
     assert term and info["fell"] and not trunc
     assert 100 <= k <= 200  # 1-2 s at dt = 0.01
     assert abs(obs[2]) > FALL and np.sign(obs[2]) == np.sign(lean)
-    assert abs(float(env.unwrapped.rider.state.omega[0])) > FALL
+    assert abs(float(env.unwrapped.plant.state.omega[0])) > FALL
 
 
 @pytest.mark.parametrize("theta", [0.2, -0.35])
@@ -389,12 +389,12 @@ def test_randlov_angle_to_goal_compass_headings():
 
 def _place_near_goal(env, gap):
     """Front tyre ``gap`` m outside the goal circle, on the x-axis, heading east into it."""
-    rider = env.unwrapped.rider
+    plant = env.unwrapped.plant
     xf = GOAL_X - GOAL_R - gap
-    rider.state = rider.state._replace(
+    plant.state = plant.state._replace(
         xf=np.array([xf]), yf=np.array([0.0]), xb=np.array([xf - L]), yb=np.array([0.0]),
         psi=np.array([-math.pi / 2]))
-    rider.distance = distance_to_goal(rider.state.xf, rider.state.yf)
+    plant.distance = distance_to_goal(plant.state.xf, plant.state.yf)
 
 
 def test_reaching_the_goal_marks_success_and_rides_on():
@@ -428,7 +428,7 @@ def test_reaching_the_goal_marks_success_and_rides_on():
 def test_vector_env_goal_termination():
     venv = BicycleVectorEnv(num_envs=2, noise=0.0, terminate_at_goal=True)
     venv.reset(seed=0)
-    r = venv.rider
+    r = venv.plant
     r.state = r.state._replace(xf=np.array([989.95, 0.0]), yf=np.array([0.0, L]), xb=np.array([988.84, 0.0]),
                                yb=np.array([0.0, 0.0]), psi=np.array([-math.pi / 2, 0.0]))
     r.distance = distance_to_goal(r.state.xf, r.state.yf)
@@ -548,11 +548,11 @@ def test_noise_is_added_to_the_commanded_displacement(monkeypatch):
         loud.step(np.float32([0.5, 0.01]))
     disp = [float(d[0]) for _, d in seen]
     assert all(abs(x - float(np.float32(0.01))) <= 0.02 for x in disp) and len(set(disp)) == 5
-    s = quiet.rider.state
+    s = quiet.plant.state
     for x in disp:
         s, _ = bicycle_step(s, np.array([0.5]), np.array([x]))
     for f in FIELDS:
-        assert getattr(s, f)[0] == getattr(loud.rider.state, f)[0]
+        assert getattr(s, f)[0] == getattr(loud.plant.state, f)[0]
 
 
 def test_noise_off_gives_the_commanded_displacement(monkeypatch):
@@ -578,7 +578,7 @@ def test_random_start_spread():
     n = 4000
     venv = BicycleVectorEnv(num_envs=n)
     obs, _ = venv.reset(seed=0, options={"start": "random"})
-    s = venv.rider.state
+    s = venv.plant.state
     for name, bound in (("theta", math.pi / 100), ("theta_dot", 0.1), ("omega", math.pi / 1200),
                         ("omega_dot", 0.05), ("psi", math.pi)):
         v = getattr(s, name)
@@ -608,7 +608,7 @@ def test_state_option_is_exact_and_standard_start_is_default():
     env = BicycleEnv()
     state = (0.123456789, -0.0987654321, 0.0314159, -0.2718281828)
     obs, info = env.reset(seed=0, options={"state": state})
-    s = env.unwrapped.rider.state
+    s = env.unwrapped.plant.state
     assert (s.theta[0], s.theta_dot[0], s.omega[0], s.omega_dot[0]) == state
     assert (s.xf[0], s.yf[0], s.xb[0], s.yb[0], s.psi[0]) == (0.0, L, 0.0, 0.0, 0.0)
     np.testing.assert_array_equal(obs[:4], np.float32(state))
@@ -757,7 +757,7 @@ def test_vector_autoreset_next_step():
 def test_vector_autoreset_after_random_reset_is_random():
     venv = BicycleVectorEnv(num_envs=4, noise=0.0)
     venv.reset(seed=0, options={"start": "random"})
-    venv.rider.state.omega[:] = 0.25  # every row falls on the next step
+    venv.plant.state.omega[:] = 0.25  # every row falls on the next step
     _, _, term, _, _ = venv.step(np.zeros((4, 2), np.float32))
     assert term.all()
     obs, r, term, _, _ = venv.step(np.zeros((4, 2), np.float32))

@@ -97,13 +97,15 @@ def test_finished_rows_drop_out(pendulum_models, monkeypatch, q_path):
     policies = _with_a_random_policy(pendulum_models["AdaptiveDeltaPendulum-v0"])
     w, basis = np.stack([p.weights for p in policies]), policies[0].basis
     sizes = []
-    real = rollout.pendulum_transition
+    from sb3_adelta.envs import pendulum as pendulum_module  # the rollout steps the envs' PendulumPlant
+
+    real = pendulum_module.pendulum_transition
 
     def recording(theta, *args):
         sizes.append(len(theta))
         return real(theta, *args)
 
-    monkeypatch.setattr(rollout, "pendulum_transition", recording)
+    monkeypatch.setattr(pendulum_module, "pendulum_transition", recording)
     r = evaluate_linear_policies("AdaptiveDeltaPendulum-v0", w, basis, 4, seed=0, horizon=600)
     sizes = np.array(sizes)
     assert sizes[0] == 16 and np.all(np.diff(sizes) <= 0)

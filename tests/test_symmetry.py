@@ -171,11 +171,11 @@ def test_a_mirrored_bicycle_run_is_a_real_run(env_id, kwargs):
             twin_kwargs["initial_action"] = -env.get_wrapper_attr("controller").A[0]
         twin = gym.make(env_id, **twin_kwargs)
         twin.reset(seed=0, options={"state": -start})
-        rider, twin_rider = env.unwrapped.rider, twin.unwrapped.rider
-        s = rider.state
-        twin_rider.state = twin_rider.state._replace(xf=2 * GOAL[0] - s.xf, xb=2 * GOAL[0] - s.xb, psi=-s.psi)
-        twin_rider.distance, twin_rider.closest = rider.distance.copy(), rider.closest.copy()
-        np.testing.assert_allclose(twin_rider.observation()[0], m.observations(obs)[:6], rtol=0, atol=1e-12)
+        plant, twin_plant = env.unwrapped.plant, twin.unwrapped.plant
+        s = plant.state
+        twin_plant.state = twin_plant.state._replace(xf=2 * GOAL[0] - s.xf, xb=2 * GOAL[0] - s.xb, psi=-s.psi)
+        twin_plant.distance, twin_plant.closest = plant.distance.copy(), plant.closest.copy()
+        np.testing.assert_allclose(twin_plant.observation()[0], m.observations(obs)[:6], rtol=0, atol=1e-12)
         noise = rng.uniform(-0.02, 0.02, size=400)
         env.unwrapped._np_random, twin.unwrapped._np_random = ScriptedNoise(noise), ScriptedNoise(-noise)
         env.action_space.seed(int(rng.integers(1000)))
