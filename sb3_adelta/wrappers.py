@@ -484,7 +484,29 @@ class ActionTableFrontEnd:
         self.n_rows = len(rows)
 
 
-class DiscreteActionSetWrapper(gym.ActionWrapper, gym.utils.RecordConstructorArgs):
+class _ActionTableWrapper:
+    """What the single and the vector k-action wrapper share: the table and the mirror of an env (a sub-env)."""
+
+    env: Any
+    front_end: ActionTableFrontEnd
+    _mirror_observation: AffineMap | None
+
+    @property
+    def table(self) -> NDArray:
+        """The k actions, shape ``(k, *action shape of the base env)``."""
+        return self.front_end.table
+
+    @property
+    def mirror(self) -> Mirror:
+        """The mirror of this env (of each sub-env): the base env's observation map and the table's
+        action permutation."""
+        vector = isinstance(self, VectorWrapper)
+        observation_space = self.single_observation_space if vector else self.observation_space  # type: ignore[attr-defined]
+        return _table_mirror(self.env, self._mirror_observation, self.table, observation_space,
+                             self.front_end.action_space)
+
+
+class DiscreteActionSetWrapper(_ActionTableWrapper, gym.ActionWrapper, gym.utils.RecordConstructorArgs):
     """A ``Discrete(k)`` front end choosing among k fixed continuous actions (a lookup table).
 
     The k-action baselines (the pendulum's −F, 0, +F; LSPI's 5 bicycle actions) are sets of
@@ -508,17 +530,6 @@ class DiscreteActionSetWrapper(gym.ActionWrapper, gym.utils.RecordConstructorArg
         self.action_space = self.front_end.action_space
         self._mirror_observation = _base_observation_map(mirror_observation, env.observation_space)
 
-    @property
-    def table(self) -> NDArray:
-        """The k actions, shape ``(k, *env.action_space.shape)``."""
-        return self.front_end.table
-
-    @property
-    def mirror(self) -> Mirror:
-        """The mirror of this env: the base env's observation map and the table's action permutation."""
-        return _table_mirror(self.env, self._mirror_observation, self.table, self.observation_space,
-                             self.action_space)
-
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict]:
         applied = self.front_end.step(action)[0]  # a new array, not a view of the table
         obs, reward, terminated, truncated, info = self.env.step(applied)
@@ -528,7 +539,7 @@ class DiscreteActionSetWrapper(gym.ActionWrapper, gym.utils.RecordConstructorArg
         return self.front_end.step(action)[0]
 
 
-class DiscreteActionSetVectorWrapper(VectorWrapper):
+class DiscreteActionSetVectorWrapper(_ActionTableWrapper, VectorWrapper):
     """:class:`DiscreteActionSetWrapper` for a vector env (one table lookup per step)."""
 
     def __init__(self, env: VectorEnv, actions: ArrayLike, mirror_observation: Any = None) -> None:
@@ -538,17 +549,6 @@ class DiscreteActionSetVectorWrapper(VectorWrapper):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._all = np.ones(self.num_envs, dtype=np.bool_)
         self._mirror_observation = _base_observation_map(mirror_observation, env.single_observation_space)
-
-    @property
-    def table(self) -> NDArray:
-        """The k actions, shape ``(k, *env.single_action_space.shape)``."""
-        return self.front_end.table
-
-    @property
-    def mirror(self) -> Mirror:
-        """The mirror of each sub-env, as :attr:`DiscreteActionSetWrapper.mirror`."""
-        return _table_mirror(self.env, self._mirror_observation, self.table, self.single_observation_space,
-                             self.single_action_space)
 
     def step(self, actions: Any) -> tuple[NDArray, NDArray, NDArray, NDArray, dict]:
         applied = self.front_end.step(actions)
