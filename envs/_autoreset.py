@@ -58,6 +58,11 @@ class NextStepAutoresetVectorEnv(VectorEnv):
         self._autostart: Any = None
         self.needs_reset = True  # as gymnasium's envs: step() before the first reset() is an error
 
+    @property
+    def dt(self) -> float:
+        """Control period, s."""
+        return self.plant.config.dt
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:

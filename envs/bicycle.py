@@ -619,11 +619,6 @@ class BicycleVectorEnv(NextStepAutoresetVectorEnv):
 
     rider = property(lambda self: _deprecated_rider(self), doc="Deprecated name of :attr:`plant`.")
 
-    @property
-    def dt(self) -> float:
-        """Control period, s."""
-        return DT
-
     def _restart(self, start: Start) -> Start:
         """Autoreset rows restart from the last reset's kind of start, not a per-row state."""
         return start[0], None

@@ -482,11 +482,6 @@ class PendulumVectorEnv(NextStepAutoresetVectorEnv):
         self._setup(PendulumPlant(self.config, num_envs), num_envs, max_episode_steps, self.config, render_mode)
 
     @property
-    def dt(self) -> float:
-        """Control period, s."""
-        return self.config.dt
-
-    @property
     def theta(self) -> NDArray[np.float64]:
         """θ of every row (the plant's array)."""
         return self.plant.theta
