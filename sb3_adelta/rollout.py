@@ -3,7 +3,7 @@
 :func:`evaluate_linear_policies` stacks the weight vectors of P greedy linear-Q policies
 (:func:`evaluate_q_policies`: P greedy policies of any Q function, such as tree-based FQI's) and runs E
 first episodes of each, P·E rows stepped together on the same batched physics as our native vector
-envs (``envs.pendulum.pendulum_transition``, ``envs.bicycle._Rider``) behind the same front ends
+envs (``envs.pendulum.PendulumPlant``, ``envs.bicycle.BicyclePlant``) behind the same front ends
 (the adaptive-delta controller or the k-action table). One step is: features of every live row,
 Q(s, ·) from each row's own policy, the greedy decisions, one physics step. Rows whose episode
 ends drop out (every array is compacted), so the cost follows the live rows.
@@ -20,7 +20,6 @@ definitions (histograms aside).
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any
@@ -31,10 +30,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._memory import retain_freed_memory
 from .basis import Basis
-from .envs.bicycle import BicycleVectorEnv, _parse_options, _Rider
-from .envs.pendulum import PendulumVectorEnv, pendulum_transition
+from .envs.bicycle import BicyclePlant, BicycleVectorEnv
+from .envs.pendulum import PendulumPlant, PendulumVectorEnv
 from .evaluation import increment_terms, mean_ci
-from .wrappers import AdaptiveDeltaVectorWrapper, DiscreteActionSetVectorWrapper
+from .wrappers import ActionTableFrontEnd, AdaptiveDeltaFrontEnd
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1, _M2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
@@ -85,94 +84,31 @@ class RowStreams:
         return (low + (high - low) * u).reshape(shape)
 
 
-class _PendulumPlant:
-    """The cart-pole of ``envs.pendulum`` on compactable arrays."""
-
-    def __init__(self, native: PendulumVectorEnv, n: int, streams: RowStreams, options: dict | None) -> None:
-        self.cfg = cfg = native.config
-        state = cfg.parse_state(options, n)
-        if state is None:
-            state = cfg.draw_start(streams, n)
-        self.theta, self.theta_dot = state[:, 0].copy(), state[:, 1].copy()
-
-    def observation(self) -> NDArray[np.float32]:
-        obs = np.empty((len(self.theta), 2), dtype=np.float32)
-        obs[:, 0], obs[:, 1] = self.theta, self.theta_dot
-        return obs
-
-    def angle(self) -> NDArray[np.float64]:
-        """θ as the env observes it (float32), for the mean signed angle."""
-        return self.theta.astype(np.float32).astype(np.float64)
-
-    def step(self, base_action: NDArray, streams: RowStreams) -> tuple[NDArray, NDArray, NDArray]:
-        """Returns reward, terminated, crashed."""
-        cfg, n = self.cfg, len(self.theta)
-        force = cfg.forces(base_action, n)
-        if cfg.noise > 0.0:
-            force = force + cfg.draw_noise(streams, n)
-        self.theta, self.theta_dot, reward, terminated = pendulum_transition(
-            self.theta, self.theta_dot, force, cfg.dt, cfg.substeps, cfg.reward
-        )
-        return reward, terminated, terminated
-
-    def keep_rows(self, rows: NDArray) -> None:
-        self.theta, self.theta_dot = self.theta[rows], self.theta_dot[rows]
+def _plant(native: PendulumVectorEnv | BicycleVectorEnv, n: int, streams: RowStreams,
+           options: dict | None) -> PendulumPlant | BicyclePlant:
+    """n rows of the native env's plant (its settings), each started as ``native.reset(options=options)``
+    starts a row, drawing from its own stream: ``observation()``, ``angle()``, ``step(actions, streams)``,
+    ``keep_rows(rows)``, and for the bicycle ``success_step`` and ``closest``."""
+    plant = type(native.plant)(native.config, n)
+    plant.start(streams, np.arange(n), plant.parse_options(options))
+    return plant
 
 
-class _BicyclePlant:
-    """Randløv & Alstrøm's bicycle of ``envs.bicycle`` (its ``_Rider``) on compactable arrays."""
-
-    def __init__(self, native: BicycleVectorEnv, n: int, streams: RowStreams, options: dict | None) -> None:
-        self.cfg = native.config
-        kind, state = _parse_options(options)
-        self.rider = _Rider(self.cfg, n)
-        self.rider.start(streams, np.arange(n), kind, state)
-
-    def observation(self) -> NDArray[np.float32]:
-        return self.rider.observation()
-
-    def angle(self) -> NDArray[np.float64]:
-        """The lean ω as the env observes it (float32), for the mean signed angle."""
-        return self.rider.state.omega.astype(np.float32).astype(np.float64)
-
-    def step(self, base_action: NDArray, streams: RowStreams) -> tuple[NDArray, NDArray, NDArray]:
-        cfg, n = self.cfg, self.rider.n
-        torque, displacement = cfg.controls(base_action, n)
-        if cfg.noise > 0.0:
-            displacement = displacement + cfg.draw_noise(streams, n)
-        reward, fallen, at_goal = self.rider.step(torque, displacement)
-        return reward, fallen | (at_goal & cfg.terminate_at_goal), fallen
-
-    def keep_rows(self, rows: NDArray) -> None:
-        self.rider.keep_rows(rows)
+_PendulumPlant = _BicyclePlant = _plant  # the call shape ``Plant(native, n, streams, options)`` of the rollout loop
 
 
-class _FrontEnd:
-    """Greedy action indices → the base env's actions: the adaptive-delta controller or a table."""
+def _front_end(venv: gym.vector.VectorEnv, n: int) -> AdaptiveDeltaFrontEnd | ActionTableFrontEnd:
+    """A fresh n-row copy of the front end of one of our discrete ids (the adaptive-delta
+    controller or the k-action table): ``step(actions)``, ``observation(obs)``, ``keep_rows(rows)``,
+    ``initial`` (the action before the first step, or None) and ``n_actions``."""
+    front = getattr(venv, "front_end", None)
+    if not isinstance(front, (AdaptiveDeltaFrontEnd, ActionTableFrontEnd)):
+        raise ValueError(f"env_id must have a Discrete front end (an adaptive-delta or k-action id) for greedy "
+                         f"linear policies, got {venv.spec.id if venv.spec else venv}")
+    return front.fresh(n)
 
-    def __init__(self, venv: gym.vector.VectorEnv, n: int) -> None:
-        if isinstance(venv, AdaptiveDeltaVectorWrapper):
-            self.ad = copy.deepcopy(venv.front_end)
-            self.ad.controller.reset(n)
-            self.table = None
-            self.initial: NDArray | None = self.ad.base_action().reshape(n, -1).astype(np.float64)
-            self.n_actions = int(self.ad.action_space.n)
-        elif isinstance(venv, DiscreteActionSetVectorWrapper):
-            self.ad, self.table, self.initial = None, venv.table, None
-            self.n_actions = len(venv.table)
-        else:
-            raise ValueError(f"env_id must have a Discrete front end (an adaptive-delta or k-action id) for greedy "
-                             f"linear policies, got {venv.spec.id if venv.spec else venv}")
 
-    def step(self, actions: NDArray[np.int64]) -> NDArray:
-        return self.ad.step(actions) if self.ad is not None else self.table[actions]
-
-    def observation(self, obs: NDArray) -> NDArray:
-        return self.ad.observation(obs) if self.ad is not None else obs
-
-    def keep_rows(self, rows: NDArray) -> None:
-        if self.ad is not None:
-            self.ad.controller.keep_rows(rows)
+_FrontEnd = _front_end  # the call shape ``_FrontEnd(venv, n)`` of the rollout loop
 
 
 def linear_weights(model: Any) -> tuple[Basis, NDArray[np.float64], NDArray[np.float64]]:
@@ -314,7 +250,7 @@ def _batched_env(env_id: str, env_kwargs: dict[str, Any] | None) -> tuple[gym.ve
     native = venv.unwrapped
     if not isinstance(native, (PendulumVectorEnv, BicycleVectorEnv)):
         raise ValueError(f"env_id must be one of our pendulum or bicycle ids, got {env_id!r}")
-    return venv, native, _FrontEnd(venv, 1).n_actions
+    return venv, native, _front_end(venv, 1).n_actions
 
 
 def _check_run(native: Any, n_policies: int, n_episodes: Any, seed: Any, horizon: Any,
@@ -445,8 +381,8 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, q_of: _LinearQ | _PolicyQ,
             for name in ("abs", "signed", "tv", "sq", "switches", "returns", "discounted", "caps", "angle"):
                 out[name][cells] = acc[name][done]
             if bicycle:
-                out["steps_to_goal"][cells] = plant.rider.success_step[done]
-                out["closest"][cells] = plant.rider.closest[done]
+                out["steps_to_goal"][cells] = plant.success_step[done]
+                out["closest"][cells] = plant.closest[done]
             keep = np.flatnonzero(~done)
             if len(keep) == 0:
                 break
