@@ -1,7 +1,8 @@
 """An SB3 callback that evaluates with :func:`~sb3_adelta.evaluation.evaluate_episodes` and logs the
 same tags for every algorithm, so one TensorBoard compares 3-action, adaptive-delta and
-continuous agents: ``eval/success_rate``, ``eval/balancing_steps``, ``eval/mean_abs_action``,
-``eval/action_tv``, ``eval/switch_rate``, ``eval/caps_smoothness``, ``eval/discounted_return``,
+continuous agents, each tag named as its metric in the summary: ``eval/success`` (the success fraction),
+``eval/crashed`` (the crash fraction), ``eval/balancing_steps``, ``eval/mean_abs_action``,
+``eval/action_tv_per_second``, ``eval/switch_rate``, ``eval/caps_smoothness``, ``eval/discounted_return``,
 the bias of the controller (``eval/mean_action``, signed, and ``eval/mean_angle``, the signed mean
 angle of the plant: its lean), plus ``eval/steps_to_goal`` and ``eval/closest_distance`` on the
 bicycle, and the histograms
@@ -10,13 +11,11 @@ bicycle, and the histograms
 
 from __future__ import annotations
 
-from typing import Any
-
 import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from .evaluation import EpisodeResults, evaluate_episodes
+from .evaluation import EpisodeResults, Summary, evaluate_episodes
 
 
 class EpisodeMetricsCallback(BaseCallback):
@@ -46,7 +45,7 @@ class EpisodeMetricsCallback(BaseCallback):
             raise ValueError(f"eval_freq must be an integer >= 1 or None (at the end only), got {eval_freq!r}")
         self.eval_env, self.eval_freq, self.horizon, self.seed = eval_env, eval_freq, horizon, seed
         self.last_results: EpisodeResults | None = None
-        self.evaluations: list[tuple[int, dict[str, Any]]] = []
+        self.evaluations: list[tuple[int, Summary]] = []
         self._evaluated_at = -1
 
     def _on_step(self) -> bool:
@@ -58,14 +57,14 @@ class EpisodeMetricsCallback(BaseCallback):
         if self._evaluated_at != self.n_calls:
             self.evaluate()
 
-    def evaluate(self) -> dict[str, Any]:
+    def evaluate(self) -> Summary:
         """Run the evaluation now, record it and return the summary."""
         results = evaluate_episodes(self.model, self.eval_env, seed=self.seed, horizon=self.horizon)
         self.last_results, self._evaluated_at = results, self.n_calls
         summary = results.summary()
-        for key in ("success_rate", "balancing_steps", "mean_abs_action", "mean_action", "mean_angle", "action_tv",
-                    "switch_rate", "caps_smoothness", "discounted_return", "crash_rate", "steps_to_goal",
-                    "closest_distance"):
+        for key in ("success", "balancing_steps", "mean_abs_action", "mean_action", "mean_angle",
+                    "action_tv_per_second", "switch_rate", "caps_smoothness", "discounted_return", "crashed",
+                    "steps_to_goal", "closest_distance"):
             if key in summary and np.isfinite(summary[key]):
                 self.logger.record(f"eval/{key}", summary[key])
         self.logger.record("eval/action_values", _samples(results.action_histogram, results.action_bin_edges))
@@ -74,7 +73,7 @@ class EpisodeMetricsCallback(BaseCallback):
         self.logger.dump(step=self.num_timesteps)
         self.evaluations.append((int(self.num_timesteps), summary))
         if self.verbose:
-            print(f"eval at {self.num_timesteps}: success {summary['success_rate']:.2f}, "
+            print(f"eval at {self.num_timesteps}: success {summary['success']:.2f}, "
                   f"mean |action| {summary['mean_abs_action']:.4g}")
         return summary
 

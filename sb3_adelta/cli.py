@@ -89,7 +89,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     results = evaluate_episodes(policy, env, seed=args.seed, horizon=args.horizon)
     summary = results.summary()
     print(f"{args.env} {env_kwargs}, PD rule kp={policy.kp} kd={policy.kd}, {n} episodes, seed {args.seed}")
-    print(f"  success rate     {summary['success_rate']:.0%}")
+    print(f"  success rate     {summary['success']:.0%}")
     print(f"  balancing steps  mean {summary['balancing_steps']:.0f}, min {results.balancing_steps.min()}")
     print(f"  mean |F|         {summary['mean_abs_action']:.4f} N")
     if args.json:
@@ -110,7 +110,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     if not args.no_eval:
         last = json.loads((run / "evaluations.json").read_text())[-1]
         print(f"evaluated at the end ({int(last['episodes'])} episodes, logged as eval/*): success rate "
-              f"{last['success_rate']:.2f}, balancing steps {last['balancing_steps']:.0f}, mean |action| "
+              f"{last['success']:.2f}, balancing steps {last['balancing_steps']:.0f}, mean |action| "
               f"{last['mean_abs_action']:.4g}")
     return 0
 
@@ -194,7 +194,7 @@ def cmd_quickstart(args: argparse.Namespace) -> int:
           f"of {args.horizon or 15000} steps (±50 N, noise ±10 N):")
     print(f"  {'env':26s} {'success rate':>14s} {'balancing steps':>16s} {'mean |F| (N)':>16s}")
     for env_id, m in rows:
-        print(f"  {env_id:26s} {m['success_rate']:14.2f} {m['balancing_steps']:16.0f} "
+        print(f"  {env_id:26s} {m['success']:14.2f} {m['balancing_steps']:16.0f} "
               f"{m['mean_abs_action']:9.4f} ± {m['mean_abs_action_ci']:.4f}")
     print(f"runs saved under {args.log_folder}/lspi/")
     return 0

@@ -6,7 +6,9 @@ distance), how smooth the control is (total variation, switch rate, squared acti
 CAPS-style score) and how biased it is: the mean signed action and the mean signed angle of the
 plant (the pendulum's θ, the bicycle's lean ω, for envs that name it in ``metadata["angle_index"]``)
 — a controller that holds the plant off-centre, as the thesis saw Q-learning do, shows a lean
-there. :meth:`EpisodeResults.summary` gives means with 95 % confidence intervals.
+there. :meth:`EpisodeResults.summary` gives means with 95 % confidence intervals, under the same
+names as the per-episode fields (``success`` is then the success fraction, ``crashed`` the crash
+fraction, ``action_tv_per_second`` the mean total variation per second): a :class:`Summary`.
 
 Definitions, for an episode of T steps, applied actions A_1 … A_T (per variable, physical units),
 A_0 the action at reset when the env reports it (else A_1), increments d_t = A_t − A_{t−1}, control
@@ -22,6 +24,7 @@ period dt and action range R = high − low:
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -31,6 +34,10 @@ from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
 DELTA_BINS = 21  # histogram of log2 Δ: bins for Δ = 1, 2, 4, … 2^20 levels
+
+# summary keys of the previous release → today's names (the per-episode field names)
+RENAMED_KEYS = {"success_rate": "success", "crash_rate": "crashed", "action_tv": "action_tv_per_second"}
+
 
 
 class Predictor(Protocol):
@@ -53,6 +60,41 @@ def mean_ci(values: ArrayLike, confidence: float = 0.95) -> tuple[float, float]:
     half = stats.t.ppf(0.5 + confidence / 2, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x))
     return float(x.mean()), float(half)
 
+
+def _renamed(key: Any) -> Any:
+    """Today's name of a summary key of the previous release (``success_rate_ci`` too), with a warning."""
+    if not isinstance(key, str):
+        return None
+    base, ci = (key[:-3], "_ci") if key.endswith("_ci") else (key, "")
+    if base not in RENAMED_KEYS:
+        return None
+    new = RENAMED_KEYS[base] + ci
+    warnings.warn(f"summary key {key!r} is now {new!r}", DeprecationWarning, stacklevel=3)
+    return new
+
+
+class Summary(dict):
+    """Means over episodes (``<name>_ci``: the confidence half-width), keyed by the per-episode field
+    names. The keys of the previous release (``success_rate``, ``crash_rate``, ``action_tv``) still
+    read, with a DeprecationWarning; they are not stored, so JSON and iteration show today's names."""
+
+    def __missing__(self, key: Any) -> Any:
+        new = _renamed(key)
+        if new is None:
+            raise KeyError(key)
+        return self[new]
+
+    def get(self, key: Any, default: Any = None) -> Any:
+        if dict.__contains__(self, key):
+            return dict.__getitem__(self, key)
+        new = _renamed(key)
+        return dict.get(self, new, default) if new is not None else default
+
+    def __contains__(self, key: object) -> bool:
+        if dict.__contains__(self, key):
+            return True
+        new = _renamed(key)
+        return new is not None and dict.__contains__(self, new)
 
 
 @dataclass
@@ -78,13 +120,13 @@ class EpisodeResults:
     mean_angle: NDArray[np.float64] | None = None  # (n,) signed mean angle, rad: the lean
     extra: dict[str, Any] = field(default_factory=dict)
 
-    def summary(self, confidence: float = 0.95) -> dict[str, float]:
+    def summary(self, confidence: float = 0.95) -> Summary:
         """Means over episodes; ``<name>_ci`` is the half-width of the confidence interval."""
         columns: dict[str, NDArray] = {
-            "success_rate": self.success, "crash_rate": self.crashed, "balancing_steps": self.balancing_steps,
+            "success": self.success, "crashed": self.crashed, "balancing_steps": self.balancing_steps,
             "mean_abs_action": self.mean_abs_action.mean(axis=1), "mean_action": self.mean_action.mean(axis=1),
-            "episode_return": self.episode_return,
-            "discounted_return": self.discounted_return, "action_tv": self.action_tv_per_second.mean(axis=1),
+            "episode_return": self.episode_return, "discounted_return": self.discounted_return,
+            "action_tv_per_second": self.action_tv_per_second.mean(axis=1),
             "switch_rate": self.switch_rate.mean(axis=1),
             "mean_squared_action_rate": self.mean_squared_action_rate.mean(axis=1),
             "caps_smoothness": self.caps_smoothness,
@@ -96,7 +138,7 @@ class EpisodeResults:
             columns["closest_distance"] = self.closest_distance
         if self.mean_angle is not None:
             columns["mean_angle"] = self.mean_angle
-        out: dict[str, float] = {"episodes": float(len(self.balancing_steps))}
+        out = Summary(episodes=float(len(self.balancing_steps)))
         for name, values in columns.items():
             out[name], out[f"{name}_ci"] = mean_ci(values, confidence)
         return out

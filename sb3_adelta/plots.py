@@ -122,7 +122,7 @@ def metric_units(env_id: str) -> dict[str, str]:
     its action metrics average both variables)."""
     bicycle = "Bicycle" in env_id
     a, rate = ("τ N·m, d m", "τ N·m/s, d m/s") if bicycle else ("N", "N/s")
-    return {"balancing_steps": "steps", "mean_abs_action": a, "mean_action": a, "action_tv": rate,
+    return {"balancing_steps": "steps", "mean_abs_action": a, "mean_action": a, "action_tv_per_second": rate,
             "mean_squared_action_rate": f"({rate})²", "mean_angle": "rad", "steps_to_goal": "steps",
             "closest_distance": "m", "switch_rate": "per step"}
 

@@ -33,7 +33,7 @@ from ._memory import retain_freed_memory
 from .basis import Basis
 from .envs.bicycle import BicycleVectorEnv, _parse_options, _Rider
 from .envs.pendulum import PendulumVectorEnv, pendulum_transition
-from .evaluation import increment_terms, mean_ci
+from .evaluation import Summary, increment_terms, mean_ci
 from .wrappers import AdaptiveDeltaVectorWrapper, DiscreteActionSetVectorWrapper
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -222,9 +222,9 @@ class PolicyResults:
         """Policy p's per-episode arrays (a record for a results file)."""
         return {f.name: getattr(self, f.name)[p] for f in fields(self) if getattr(self, f.name) is not None}
 
-    def summary(self, p: int, confidence: float = 0.95) -> dict[str, float]:
+    def summary(self, p: int, confidence: float = 0.95) -> Summary:
         """Policy p's means over its episodes with confidence half-widths (``<name>_ci``)."""
-        out: dict[str, float] = {"episodes": float(self.balancing_steps.shape[1])}
+        out = Summary(episodes=float(self.balancing_steps.shape[1]))
         for name, values in self.policy(p).items():
             if name == "steps_to_goal":
                 values = values[values >= 0] if (values >= 0).any() else np.array([np.nan])

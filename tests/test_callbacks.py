@@ -8,8 +8,8 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 from sb3_adelta import LSPI
 from sb3_adelta.callbacks import EpisodeMetricsCallback
 
-COMMON = {"eval/success_rate", "eval/balancing_steps", "eval/mean_abs_action", "eval/action_tv", "eval/switch_rate",
-          "eval/caps_smoothness", "eval/mean_action", "eval/mean_angle"}
+COMMON = {"eval/success", "eval/balancing_steps", "eval/mean_abs_action", "eval/action_tv_per_second",
+          "eval/switch_rate", "eval/caps_smoothness", "eval/mean_action", "eval/mean_angle"}
 
 
 def _tags(log_dir):
@@ -62,7 +62,7 @@ def test_train_evaluates_by_default_and_logs_distinct_points(algo, env_id, extra
     out = capsys.readouterr().out
     assert "evaluated at the end (10 episodes, logged as eval/*): success rate" in out
     _, _, acc = _tags(tmp_path / "tb")
-    steps = [e.step for e in acc.Scalars("eval/success_rate")]
+    steps = [e.step for e in acc.Scalars("eval/success")]
     assert len(steps) == len(set(steps)) >= 1
     if algo == "lspi":  # every eval/ and train/ point on the fitting iteration
         iterations = [e.step for e in acc.Scalars("train/weight_change")]

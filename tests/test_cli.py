@@ -31,9 +31,9 @@ def test_train_then_evaluate_lspi(tmp_path, capsys):
     assert main(["evaluate", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-f", str(logs), "--exp-id", "1",
                  "--n-episodes", "4", "--horizon", "200"]) == 0
     out = capsys.readouterr().out
-    assert "success_rate" in out and "mean_abs_action (N)" in out and "action_tv (N/s)" in out
+    assert "success " in out and "mean_abs_action (N)" in out and "action_tv_per_second (N/s)" in out
     metrics = json.loads((run / "metrics.json").read_text())
-    assert metrics["episodes"] == 4 and 0 <= metrics["success_rate"] <= 1 and metrics["balancing_steps"] <= 200
+    assert metrics["episodes"] == 4 and 0 <= metrics["success"] <= 1 and metrics["balancing_steps"] <= 200
 
 
 @pytest.mark.parametrize(

@@ -61,7 +61,7 @@ def test_cli_demo_prints_metrics(capsys):
     out = capsys.readouterr().out
     assert "mean |F|" in out and "'max_force': 100" in out
     summary = json.loads(out.strip().splitlines()[-1])
-    assert summary["episodes"] == 2 and summary["success_rate"] == 1.0 and 0 < summary["mean_abs_action"] < 10
+    assert summary["episodes"] == 2 and summary["success"] == 1.0 and 0 < summary["mean_abs_action"] < 10
 
 
 def test_cli_rejects_bad_input(capsys):

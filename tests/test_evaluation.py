@@ -1,12 +1,13 @@
 """Episode metrics of evaluate_episodes against the same quantities computed by hand."""
 
+import json
 import math
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
-from sb3_adelta.evaluation import DELTA_BINS, evaluate_episodes, mean_ci
+from sb3_adelta.evaluation import DELTA_BINS, Summary, evaluate_episodes, mean_ci
 from sb3_adelta.policies import DeltaPDPolicy
 
 
@@ -99,7 +100,7 @@ def test_a_biased_controller_shows_its_lean_and_a_fair_one_does_not():
     assert results[-10.0]["mean_angle"] == pytest.approx(10.0 / 52, rel=0.1)
     assert results[10.0]["mean_action"] == pytest.approx(-19.0, rel=0.1)
     assert abs(results[0.0]["mean_angle"]) < 0.01 and abs(results[0.0]["mean_action"]) < 1.0
-    assert all(r["success_rate"] == 1.0 for r in results.values())
+    assert all(r["success"] == 1.0 for r in results.values())
 
 
 def test_alternating_decisions_switch_every_step_and_falls_count_as_crashes():
@@ -138,7 +139,7 @@ def test_mean_ci_is_student_t():
     assert mean_ci([5.0]) == (5.0, 0.0)
     summary = evaluate_episodes(DeltaPDPolicy(), gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=4), seed=1,
                                 horizon=100).summary()
-    for key in ("success_rate", "mean_abs_action", "action_tv", "switch_rate", "caps_smoothness"):
+    for key in ("success", "mean_abs_action", "action_tv_per_second", "switch_rate", "caps_smoothness"):
         assert f"{key}_ci" in summary and summary[f"{key}_ci"] >= 0
 
 
@@ -148,3 +149,23 @@ def test_bad_arguments():
         evaluate_episodes(DeltaPDPolicy(), env, horizon=0)
     with pytest.raises(ValueError, match="action_bins"):
         evaluate_episodes(DeltaPDPolicy(), env, action_bins=0)
+
+
+def test_summary_old_keys_warn_and_read_the_new_ones():
+    summary = evaluate_episodes(DeltaPDPolicy(), gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=3), seed=2,
+                                horizon=100).summary()
+    assert isinstance(summary, Summary)
+    assert not {"success_rate", "crash_rate", "action_tv"} & set(summary)  # stored (and written) as the new names
+    for old, new in (("success_rate", "success"), ("crash_rate", "crashed"), ("action_tv", "action_tv_per_second"),
+                     ("success_rate_ci", "success_ci")):
+        with pytest.warns(DeprecationWarning, match=new):
+            assert summary[old] == summary[new]
+        with pytest.warns(DeprecationWarning):
+            assert summary.get(old) == summary[new]
+        with pytest.warns(DeprecationWarning):
+            assert old in summary
+    assert summary.get("no_such_metric", 1.5) == 1.5 and "no_such_metric" not in summary
+    with pytest.raises(KeyError):
+        summary["no_such_metric"]
+    assert json.loads(json.dumps(summary)) == dict(summary)
+

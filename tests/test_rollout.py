@@ -241,3 +241,11 @@ def test_bad_input_is_refused(kwargs, message):
             "n_episodes": 2, **kwargs}
     with pytest.raises(ValueError, match=message):
         evaluate_linear_policies(**args)
+
+
+def test_policy_summaries_name_metrics_as_the_records_and_old_keys_warn(pendulum_models):
+    w, basis = _stack(pendulum_models["DiscretePendulum-v0"])
+    summary = evaluate_linear_policies("DiscretePendulum-v0", w, basis, 3, seed=1, horizon=200).summary(2)
+    assert {"success", "crashed", "action_tv_per_second"} <= set(summary)
+    with pytest.warns(DeprecationWarning, match="crashed"):
+        assert summary["crash_rate"] == summary["crashed"]
