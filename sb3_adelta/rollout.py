@@ -14,15 +14,15 @@ its episode index, never on which other rows share the batch or when they finish
 policy alone with the same seed gives exactly the same per-episode results; with one seed for all
 policies, they meet the same noise (common random numbers, which sharpens comparisons).
 
-The per-episode metrics are those of :func:`sb3_adelta.evaluation.evaluate_episodes`, with the same
-definitions (histograms aside).
+The per-episode metrics are those of :func:`sb3_adelta.evaluation.evaluate_episodes`, accumulated by
+the same :class:`~sb3_adelta.evaluation.EpisodeMetrics` (histograms aside), and the results are an
+:class:`~sb3_adelta.evaluation.EpisodeResults` with a leading policy axis.
 """
 
 from __future__ import annotations
 
 import copy
 from collections.abc import Sequence
-from dataclasses import dataclass, fields
 from typing import Any
 
 import gymnasium as gym
@@ -33,7 +33,7 @@ from ._memory import retain_freed_memory
 from .basis import Basis
 from .envs.bicycle import BicycleVectorEnv, _parse_options, _Rider
 from .envs.pendulum import PendulumVectorEnv, pendulum_transition
-from .evaluation import Summary, increment_terms, mean_ci
+from .evaluation import EpisodeMetrics, EpisodeResults
 from .wrappers import AdaptiveDeltaVectorWrapper, DiscreteActionSetVectorWrapper
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -146,6 +146,16 @@ class _BicyclePlant:
     def keep_rows(self, rows: NDArray) -> None:
         self.rider.keep_rows(rows)
 
+    @property
+    def success_step(self) -> NDArray[np.int64]:
+        """Each row's first step in the goal, −1 if none yet."""
+        return self.rider.success_step
+
+    @property
+    def closest(self) -> NDArray[np.float64]:
+        """Each row's closest distance to the goal so far, m."""
+        return self.rider.closest
+
 
 class _FrontEnd:
     """Greedy action indices → the base env's actions: the adaptive-delta controller or a table."""
@@ -195,45 +205,6 @@ def linear_weights(model: Any) -> tuple[Basis, NDArray[np.float64], NDArray[np.f
                      f"LinearDQNPolicy and net_arch=[]), got {type(model).__name__}")
 
 
-@dataclass
-class PolicyResults:
-    """Per-(policy, episode) results of :func:`evaluate_linear_policies`; first two axes (P, E)."""
-
-    balancing_steps: NDArray[np.int64]
-    crashed: NDArray[np.bool_]
-    success: NDArray[np.bool_]  # full horizon without failing (bicycle: reached the goal)
-    mean_abs_action: NDArray[np.float64]  # (P, E, n_vars)
-    mean_action: NDArray[np.float64]  # (P, E, n_vars), signed
-    mean_angle: NDArray[np.float64]  # (P, E), signed mean of θ (pendulum) or ω (bicycle), rad
-    episode_return: NDArray[np.float64]
-    discounted_return: NDArray[np.float64]
-    action_tv_per_second: NDArray[np.float64]  # (P, E, n_vars)
-    switch_rate: NDArray[np.float64]  # (P, E, n_vars)
-    mean_squared_action_rate: NDArray[np.float64]  # (P, E, n_vars)
-    caps_smoothness: NDArray[np.float64]
-    steps_to_goal: NDArray[np.int64] | None = None  # bicycle: first step in the goal, −1 if never
-    closest_distance: NDArray[np.float64] | None = None  # bicycle, m
-
-    @property
-    def n_policies(self) -> int:
-        return self.balancing_steps.shape[0]
-
-    def policy(self, p: int) -> dict[str, NDArray]:
-        """Policy p's per-episode arrays (a record for a results file)."""
-        return {f.name: getattr(self, f.name)[p] for f in fields(self) if getattr(self, f.name) is not None}
-
-    def summary(self, p: int, confidence: float = 0.95) -> Summary:
-        """Policy p's means over its episodes with confidence half-widths (``<name>_ci``)."""
-        out = Summary(episodes=float(self.balancing_steps.shape[1]))
-        for name, values in self.policy(p).items():
-            if name == "steps_to_goal":
-                values = values[values >= 0] if (values >= 0).any() else np.array([np.nan])
-            if values.ndim == 2:
-                values = values.mean(axis=1)
-            out[name], out[f"{name}_ci"] = mean_ci(values, confidence)
-        return out
-
-
 def evaluate_linear_policies(
     env_id: str,
     weights: ArrayLike,
@@ -245,7 +216,7 @@ def evaluate_linear_policies(
     bias: ArrayLike | None = None,
     env_kwargs: dict[str, Any] | None = None,
     options: dict[str, Any] | None = None,
-) -> PolicyResults:
+) -> EpisodeResults:
     """Run ``n_episodes`` first episodes of each of P greedy policies a = argmax_a φ(s)·w_a (+ b_a).
 
     :param env_id: one of our adaptive-delta or k-action ids (its physics and front end are used).
@@ -284,7 +255,7 @@ def evaluate_q_policies(
     gamma: float = 0.95,
     env_kwargs: dict[str, Any] | None = None,
     options: dict[str, Any] | None = None,
-) -> PolicyResults:
+) -> EpisodeResults:
     """:func:`evaluate_linear_policies` for P greedy policies of any Q: ``q_functions[p](obs)`` maps
     a batch of observations (m, obs_dim) to Q-values (m, n_actions), e.g. the ``q_values`` of a
     tree-based FQI policy. Each policy is called once per step on its live rows.
@@ -385,7 +356,9 @@ class _PolicyQ:
 
 
 def _rollout(venv: gym.vector.VectorEnv, native: Any, q_of: _LinearQ | _PolicyQ, n_policies: int, n_episodes: int,
-             seeds: NDArray, limit: int, gamma: float, options: dict | None) -> PolicyResults:
+             seeds: NDArray, limit: int, gamma: float, options: dict | None) -> EpisodeResults:
+    """P·E first episodes: greedy actions of each row's own policy, stepped on the plant; finished
+    rows are written out by the metrics and dropped from every per-row array."""
     n = n_policies * n_episodes
     if options and "state" in options and np.ndim(options["state"]) == 2:
         # one start per episode index, the same for every policy
@@ -397,91 +370,37 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, q_of: _LinearQ | _PolicyQ,
     bicycle = isinstance(native, BicycleVectorEnv)
     plant = (_BicyclePlant if bicycle else _PendulumPlant)(native, n, streams, options)
     front = _FrontEnd(venv, n)
-    low = native.single_action_space.low.astype(np.float64).reshape(-1)
-    high = native.single_action_space.high.astype(np.float64).reshape(-1)
-    width = np.where(high > low, high - low, 1.0)
-    dt = float(native.dt)
-    n_vars = len(low)
-
-    # per-row state, compacted as rows finish; `ids` maps a live row to its (policy, episode) cell,
-    # and a policy's rows are the block starts[p]:starts[p + 1]
-    ids = np.arange(n)
+    space = native.single_action_space
+    metrics = EpisodeMetrics(n, space.low, space.high, float(native.dt), gamma, initial=front.initial)
+    # a policy's rows are the block starts[p]:starts[p + 1] (compaction keeps their order)
     starts = np.arange(n_policies + 1) * n_episodes
-    live = np.arange(n_policies)  # the policies with live rows
-    acc = {name: np.zeros((n, n_vars)) for name in ("abs", "signed", "tv", "sq", "switches", "last_sign")}
-    acc["returns"], acc["discounted"], acc["caps"], acc["angle"] = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
-    prev = front.initial
-    out = {
-        "balancing_steps": np.zeros(n, dtype=np.int64), "crashed": np.zeros(n, dtype=np.bool_),
-        **{name: np.zeros((n, n_vars)) for name in ("abs", "signed", "tv", "sq", "switches")},
-        **{name: np.zeros(n) for name in ("returns", "discounted", "caps", "angle")},
-    }
-    if bicycle:
-        out["steps_to_goal"], out["closest"] = np.zeros(n, dtype=np.int64), np.zeros(n)
-
+    live = np.arange(n_policies)  # the policies with running rows
     obs = front.observation(plant.observation())
     for t in range(limit):
         q = q_of(obs, starts, live)  # each row against its own policy, independent of the other policies' rows
-        applied_raw = front.step(q.argmax(axis=1))  # the method: np.argmax's wrapper costs 3 % of a step
-        reward, terminated, crashed = plant.step(applied_raw, streams)
-        applied = np.asarray(applied_raw, dtype=np.float64).reshape(len(ids), n_vars)
-        d = applied - (applied if prev is None else prev)
-        prev = applied
-        acc["abs"] += np.abs(applied)
-        acc["signed"] += applied
-        acc["angle"] += plant.angle()
-        abs_d, sq_d, caps_d, switched, acc["last_sign"] = increment_terms(d, width, dt, acc["last_sign"])
-        acc["tv"] += abs_d
-        acc["sq"] += sq_d
-        acc["caps"] += caps_d
-        acc["switches"] += switched
-        acc["returns"] += reward
-        acc["discounted"] += reward * gamma**t  # as evaluate_episodes, to the last bit
-        done = terminated if t + 1 < limit else np.ones(len(ids), dtype=np.bool_)
+        applied = front.step(q.argmax(axis=1))  # the method: np.argmax's wrapper costs 3 % of a step
+        reward, terminated, crashed = plant.step(applied, streams)
+        metrics.update(t, np.asarray(applied, dtype=np.float64).reshape(len(metrics.ids), -1), reward,
+                       angle=plant.angle())
+        done = terminated if t + 1 < limit else np.ones(len(metrics.ids), dtype=np.bool_)
         if done.any():
-            cells = ids[done]
-            out["balancing_steps"][cells] = t + 1
-            out["crashed"][cells] = crashed[done]
-            for name in ("abs", "signed", "tv", "sq", "switches", "returns", "discounted", "caps", "angle"):
-                out[name][cells] = acc[name][done]
-            if bicycle:
-                out["steps_to_goal"][cells] = plant.rider.success_step[done]
-                out["closest"][cells] = plant.rider.closest[done]
-            keep = np.flatnonzero(~done)
+            keep = metrics.end(t, done, crashed, *((plant.success_step, plant.closest) if bicycle else ()))
             if len(keep) == 0:
                 break
-            ids, prev = ids[keep], prev[keep]
-            starts = np.searchsorted(ids, np.arange(n_policies + 1) * n_episodes)
+            starts = np.searchsorted(metrics.ids, np.arange(n_policies + 1) * n_episodes)
             live = np.flatnonzero(starts[1:] > starts[:-1])
-            q_of.keep_rows(keep)
-            acc = {name: value[keep] for name, value in acc.items()}
-            plant.keep_rows(keep)
-            front.keep_rows(keep)
-            streams.keep_rows(keep)
+            for per_row in (q_of, plant, front, streams):
+                per_row.keep_rows(keep)
         obs = front.observation(plant.observation())
+    return metrics.results(limit, n_policies)
 
-    steps = out["balancing_steps"]
-    per_step = np.maximum(steps, 1)[:, None]
-    success = ~out["crashed"] & (steps >= limit)
-    if bicycle:
-        success = out["steps_to_goal"] >= 0
 
-    def shaped(x: NDArray) -> NDArray:
-        return x.reshape(n_policies, n_episodes, *x.shape[1:])
+def __getattr__(name: str) -> Any:
+    """``PolicyResults`` is now :class:`sb3_adelta.evaluation.EpisodeResults` (with a policy axis)."""
+    if name == "PolicyResults":
+        import warnings
 
-    return PolicyResults(
-        balancing_steps=shaped(steps),
-        crashed=shaped(out["crashed"]),
-        success=shaped(success),
-        mean_abs_action=shaped(out["abs"] / per_step),
-        mean_action=shaped(out["signed"] / per_step),
-        mean_angle=shaped(out["angle"] / per_step[:, 0]),
-        episode_return=shaped(out["returns"]),
-        discounted_return=shaped(out["discounted"]),
-        action_tv_per_second=shaped(out["tv"] / (per_step * dt)),
-        switch_rate=shaped(out["switches"] / per_step),
-        mean_squared_action_rate=shaped(out["sq"] / per_step),
-        caps_smoothness=shaped(out["caps"] / per_step[:, 0]),
-        steps_to_goal=shaped(out["steps_to_goal"]) if bicycle else None,
-        closest_distance=shaped(out["closest"]) if bicycle else None,
-    )
+        warnings.warn("sb3_adelta.rollout.PolicyResults is now sb3_adelta.evaluation.EpisodeResults",
+                      DeprecationWarning, stacklevel=2)
+        return EpisodeResults
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

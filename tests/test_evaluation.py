@@ -7,7 +7,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from sb3_adelta.evaluation import DELTA_BINS, Summary, evaluate_episodes, mean_ci
+from sb3_adelta.evaluation import DELTA_BINS, EpisodeMetrics, Summary, evaluate_episodes, mean_ci
 from sb3_adelta.policies import DeltaPDPolicy
 
 
@@ -169,3 +169,42 @@ def test_summary_old_keys_warn_and_read_the_new_ones():
         summary["no_such_metric"]
     assert json.loads(json.dumps(summary)) == dict(summary)
 
+
+def test_metrics_drop_finished_rows_and_write_them_out():
+    # two rows, one action variable: row 1 ends after step 0, row 0 runs two steps
+    metrics = EpisodeMetrics(2, np.array([-1.0]), np.array([1.0]), dt=0.5, gamma=0.5, action_bins=2)
+    metrics.update(0, np.array([[1.0], [-1.0]]), np.array([1.0, 2.0]), angle=np.array([0.1, 0.2]))
+    keep = metrics.end(0, np.array([False, True]), np.array([False, True]))
+    np.testing.assert_array_equal(keep, [0])
+    np.testing.assert_array_equal(metrics.ids, [0])
+    metrics.update(1, np.array([[0.0]]), np.array([3.0]), angle=np.array([0.3]))
+    metrics.end(1, np.array([True]), np.array([False]))
+    r = metrics.results(limit=2)
+    np.testing.assert_array_equal(r.balancing_steps, [2, 1])
+    np.testing.assert_array_equal(r.crashed, [False, True])
+    np.testing.assert_array_equal(r.success, [True, False])
+    np.testing.assert_allclose(r.episode_return, [4.0, 2.0])
+    np.testing.assert_allclose(r.discounted_return, [1.0 + 3.0 * 0.5, 2.0])
+    np.testing.assert_allclose(r.mean_abs_action[:, 0], [0.5, 1.0])
+    np.testing.assert_allclose(r.action_tv_per_second[:, 0], [1.0 / (2 * 0.5), 0.0])  # A_0 = A_1 without initial
+    np.testing.assert_allclose(r.mean_angle, [0.2, 0.2])
+    np.testing.assert_array_equal(r.action_histogram[:, 0], [[0, 2], [1, 0]])  # 0 is in the upper bin
+    assert r.delta_histogram is None and r.steps_to_goal is None and not r.has_policy_axis and r.n_policies == 1
+
+
+def test_results_with_a_policy_axis():
+    metrics = EpisodeMetrics(4, np.array([-1.0]), np.array([1.0]), dt=1.0, gamma=1.0)
+    metrics.update(0, np.array([[1.0], [0.5], [-1.0], [0.0]]), np.arange(4.0))
+    metrics.end(0, np.ones(4, dtype=bool), np.zeros(4, dtype=bool))
+    r = metrics.results(limit=1, n_policies=2)
+    assert r.has_policy_axis and r.n_policies == 2 and r.balancing_steps.shape == (2, 2)
+    np.testing.assert_array_equal(r.policy(1)["episode_return"], [2.0, 3.0])
+    assert r.summary(1)["episode_return"] == 2.5 and r.summary(p=0)["mean_abs_action"] == 0.75
+    with pytest.raises(ValueError, match="p must"):
+        r.summary()
+    one = evaluate_episodes(DeltaPDPolicy(), gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=2), seed=0, horizon=20)
+    assert one.summary(0) == one.summary()
+    with pytest.raises(ValueError, match="p must"):
+        one.policy(1)
+    with pytest.warns(DeprecationWarning, match="confidence"):  # the old signature summary(confidence)
+        assert one.summary(0.9) == one.summary(confidence=0.9)
