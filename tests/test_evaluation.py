@@ -1,12 +1,13 @@
 """Episode metrics of evaluate_episodes against the same quantities computed by hand."""
 
+import json
 import math
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
-from sb3_adelta.evaluation import DELTA_BINS, evaluate_episodes, mean_ci
+from sb3_adelta.evaluation import DELTA_BINS, EpisodeMetrics, Summary, evaluate_episodes, mean_ci
 from sb3_adelta.pd_rule import DeltaPDPolicy
 
 
@@ -99,7 +100,7 @@ def test_a_biased_controller_shows_its_lean_and_a_fair_one_does_not():
     assert results[-10.0]["mean_angle"] == pytest.approx(10.0 / 52, rel=0.1)
     assert results[10.0]["mean_action"] == pytest.approx(-19.0, rel=0.1)
     assert abs(results[0.0]["mean_angle"]) < 0.01 and abs(results[0.0]["mean_action"]) < 1.0
-    assert all(r["success_rate"] == 1.0 for r in results.values())
+    assert all(r["success"] == 1.0 for r in results.values())
 
 
 def test_alternating_decisions_switch_every_step_and_falls_count_as_crashes():
@@ -138,7 +139,7 @@ def test_mean_ci_is_student_t():
     assert mean_ci([5.0]) == (5.0, 0.0)
     summary = evaluate_episodes(DeltaPDPolicy(), gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=4), seed=1,
                                 horizon=100).summary()
-    for key in ("success_rate", "mean_abs_action", "action_tv", "switch_rate", "caps_smoothness"):
+    for key in ("success", "mean_abs_action", "action_tv_per_second", "switch_rate", "caps_smoothness"):
         assert f"{key}_ci" in summary and summary[f"{key}_ci"] >= 0
 
 
@@ -148,3 +149,62 @@ def test_bad_arguments():
         evaluate_episodes(DeltaPDPolicy(), env, horizon=0)
     with pytest.raises(ValueError, match="action_bins"):
         evaluate_episodes(DeltaPDPolicy(), env, action_bins=0)
+
+
+def test_summary_old_keys_warn_and_read_the_new_ones():
+    summary = evaluate_episodes(DeltaPDPolicy(), gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=3), seed=2,
+                                horizon=100).summary()
+    assert isinstance(summary, Summary)
+    assert not {"success_rate", "crash_rate", "action_tv"} & set(summary)  # stored (and written) as the new names
+    for old, new in (("success_rate", "success"), ("crash_rate", "crashed"), ("action_tv", "action_tv_per_second"),
+                     ("success_rate_ci", "success_ci")):
+        with pytest.warns(DeprecationWarning, match=new):
+            assert summary[old] == summary[new]
+        with pytest.warns(DeprecationWarning):
+            assert summary.get(old) == summary[new]
+        with pytest.warns(DeprecationWarning):
+            assert old in summary
+    assert summary.get("no_such_metric", 1.5) == 1.5 and "no_such_metric" not in summary
+    with pytest.raises(KeyError):
+        summary["no_such_metric"]
+    assert json.loads(json.dumps(summary)) == dict(summary)
+
+
+def test_metrics_drop_finished_rows_and_write_them_out():
+    # two rows, one action variable: row 1 ends after step 0, row 0 runs two steps
+    metrics = EpisodeMetrics(2, np.array([-1.0]), np.array([1.0]), dt=0.5, gamma=0.5, action_bins=2)
+    metrics.update(0, np.array([[1.0], [-1.0]]), np.array([1.0, 2.0]), angle=np.array([0.1, 0.2]))
+    keep = metrics.end(0, np.array([False, True]), np.array([False, True]))
+    np.testing.assert_array_equal(keep, [0])
+    np.testing.assert_array_equal(metrics.ids, [0])
+    metrics.update(1, np.array([[0.0]]), np.array([3.0]), angle=np.array([0.3]))
+    metrics.end(1, np.array([True]), np.array([False]))
+    r = metrics.results(limit=2)
+    np.testing.assert_array_equal(r.balancing_steps, [2, 1])
+    np.testing.assert_array_equal(r.crashed, [False, True])
+    np.testing.assert_array_equal(r.success, [True, False])
+    np.testing.assert_allclose(r.episode_return, [4.0, 2.0])
+    np.testing.assert_allclose(r.discounted_return, [1.0 + 3.0 * 0.5, 2.0])
+    np.testing.assert_allclose(r.mean_abs_action[:, 0], [0.5, 1.0])
+    np.testing.assert_allclose(r.action_tv_per_second[:, 0], [1.0 / (2 * 0.5), 0.0])  # A_0 = A_1 without initial
+    np.testing.assert_allclose(r.mean_angle, [0.2, 0.2])
+    np.testing.assert_array_equal(r.action_histogram[:, 0], [[0, 2], [1, 0]])  # 0 is in the upper bin
+    assert r.delta_histogram is None and r.steps_to_goal is None and not r.has_policy_axis and r.n_policies == 1
+
+
+def test_results_with_a_policy_axis():
+    metrics = EpisodeMetrics(4, np.array([-1.0]), np.array([1.0]), dt=1.0, gamma=1.0)
+    metrics.update(0, np.array([[1.0], [0.5], [-1.0], [0.0]]), np.arange(4.0))
+    metrics.end(0, np.ones(4, dtype=bool), np.zeros(4, dtype=bool))
+    r = metrics.results(limit=1, n_policies=2)
+    assert r.has_policy_axis and r.n_policies == 2 and r.balancing_steps.shape == (2, 2)
+    np.testing.assert_array_equal(r.policy(1)["episode_return"], [2.0, 3.0])
+    assert r.summary(1)["episode_return"] == 2.5 and r.summary(p=0)["mean_abs_action"] == 0.75
+    with pytest.raises(ValueError, match="p must"):
+        r.summary()
+    one = evaluate_episodes(DeltaPDPolicy(), gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=2), seed=0, horizon=20)
+    assert one.summary(0) == one.summary()
+    with pytest.raises(ValueError, match="p must"):
+        one.policy(1)
+    with pytest.warns(DeprecationWarning, match="confidence"):  # the old signature summary(confidence)
+        assert one.summary(0.9) == one.summary(confidence=0.9)
