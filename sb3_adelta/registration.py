@@ -1,23 +1,38 @@
-"""Registered env ids and the factories behind them.
+"""Registered env ids: one record per id (:class:`EnvIdSpec`, :data:`ENV_SPECS`) and the factories behind them.
 
 Each domain's physics lives once in ``sb3_adelta.envs``; the adaptive-delta and k-action ids
 are that physics behind an action front end from :mod:`sb3_adelta.wrappers`. All ids have
 native vector versions (``gym.make_vec(id, num_envs=...)``) and pass kwargs through
 ``gym.make``: physics kwargs go to the env, controller kwargs (``resolution``, ``K``,
 ``delta_min``, ...) to the front end.
+
+What the package decides by id (the CLI's choices, the thesis basis, the bicycle's collection
+protocol, horizons, action units) it reads from the id's record: ``env_spec(id)`` for one of our
+ids, ``find_env_spec(env)`` for an env that may be a user's own (None then), ``env_ids(...)`` for
+filtered lists. Registration with gymnasium is generated from the same table.
 """
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
+from gymnasium.envs.registration import EnvSpec
+from numpy.typing import NDArray
 
 from sb3_adelta.envs._validate import is_real
 from sb3_adelta.envs.bicycle import DISPLACEMENT_MAX, TORQUE_MAX, BicycleEnv, BicycleVectorEnv
+from sb3_adelta.envs.bicycle import MIRROR as BICYCLE_MIRROR
+from sb3_adelta.envs.pendulum import MIRROR as PENDULUM_MIRROR
 from sb3_adelta.envs.pendulum import PendulumEnv, PendulumVectorEnv
 
+from .symmetry import Mirror
 from .wrappers import (
     AdaptiveDeltaVectorWrapper,
     AdaptiveDeltaWrapper,
@@ -124,48 +139,227 @@ def make_discrete_bicycle_vector(num_envs: int = 1, actions: str = "lspi5", **kw
     return DiscreteActionSetVectorWrapper(env, _bicycle_actions(actions))
 
 
-_IDS: dict[str, tuple[str, str, int]] = {
-    "AdaptiveDeltaPendulum-v0": (
-        "sb3_adelta.registration:make_adaptive_delta_pendulum",
-        "sb3_adelta.registration:make_adaptive_delta_pendulum_vector",
-        PENDULUM_HORIZON,
-    ),
-    "DiscretePendulum-v0": (
-        "sb3_adelta.registration:make_discrete_pendulum",
-        "sb3_adelta.registration:make_discrete_pendulum_vector",
-        PENDULUM_HORIZON,
-    ),
-    "ContinuousPendulum-v0": (
-        "sb3_adelta.envs.pendulum:PendulumEnv",
-        "sb3_adelta.envs.pendulum:PendulumVectorEnv",
-        PENDULUM_HORIZON,
-    ),
-    "AdaptiveDeltaBicycle-v0": (
-        "sb3_adelta.registration:make_adaptive_delta_bicycle",
-        "sb3_adelta.registration:make_adaptive_delta_bicycle_vector",
-        BICYCLE_HORIZON,
-    ),
-    "DiscreteBicycle-v0": (
-        "sb3_adelta.registration:make_discrete_bicycle",
-        "sb3_adelta.registration:make_discrete_bicycle_vector",
-        BICYCLE_HORIZON,
-    ),
-    "ContinuousBicycle-v0": (
-        "sb3_adelta.envs.bicycle:BicycleEnv",
-        "sb3_adelta.envs.bicycle:BicycleVectorEnv",
-        BICYCLE_HORIZON,
-    ),
-}
-ENV_IDS = tuple(_IDS)
+# ------------------------------------------------------------------ the table of ids
+# Everything the package decides by id reads these records: the CLI's choices, the thesis basis,
+# the collection defaults, report horizons and units (docs/architecture.md, "Everything about an id").
+PENDULUM, BICYCLE = "pendulum", "bicycle"
+DOMAINS = (PENDULUM, BICYCLE)
+ADAPTIVE_DELTA, K_ACTION, CONTINUOUS = "adaptive-delta", "k-action", "continuous"
+FRONT_ENDS = (ADAPTIVE_DELTA, K_ACTION, CONTINUOUS)
+
+
+@dataclass(frozen=True)
+class ActionVariable:
+    """One action variable of a plant, in physical units: |a| ≤ ``bound`` by default.
+
+    :param name: its key in tables and records (``"F"``, ``"tau"``, ``"d"``).
+    :param symbol: how figures and reports write it (F, τ, d).
+    :param unit: its unit (N, N·m, m).
+    :param bound: the default bound of |a|.
+    :param bound_kwarg: the env kwarg that changes the bound (the pendulum's ``max_force``), None if fixed.
+    """
+
+    name: str
+    symbol: str
+    unit: str
+    bound: float
+    bound_kwarg: str | None = None
+
+
+PENDULUM_ACTION_VARIABLES = (ActionVariable("F", "F", "N", 50.0, "max_force"),)
+BICYCLE_ACTION_VARIABLES = (ActionVariable("tau", "τ", "N·m", TORQUE_MAX),
+                            ActionVariable("d", "d", "m", DISPLACEMENT_MAX))
+_PLANTS: dict[str, type[gym.Env]] = {PENDULUM: PendulumEnv, BICYCLE: BicycleEnv}
+_PLANT_MIRRORS = {PENDULUM: PENDULUM_MIRROR, BICYCLE: BICYCLE_MIRROR}
+
+
+@dataclass(frozen=True)
+class EnvIdSpec:
+    """Everything about one registered id: which plant, which action front end, how it is registered,
+    which thesis basis it learns on and how the thesis collected its training samples.
+
+    :param id: the gymnasium id.
+    :param domain: ``"pendulum"`` or ``"bicycle"``: the plant (``envs/pendulum.py``, ``envs/bicycle.py``).
+    :param front_end: ``"adaptive-delta"`` (binary decisions → the controller), ``"k-action"`` (a table
+        of k actions) or ``"continuous"`` (the plant's own Box action).
+    :param horizon: the time limit in steps (5 minutes of the pendulum, 12 of the bicycle).
+    :param entry_point: what ``gym.make`` calls; ``vector_entry_point``: what ``gym.make_vec`` calls.
+    :param actions: the plant's action variables.
+    :param plant_observation_size: entries of the plant's own observation (the adaptive-delta front end
+        appends A, one entry per action variable).
+    :param thesis_basis: the :func:`~sb3_adelta.basis.make_basis` name of the thesis's basis for this id's
+        observation (None: no thesis basis, the learners use the default one).
+    :param plant_basis: the basis name for the plant's observation alone (adaptive delta with ``observe=()``).
+    :param collection_max_episode_steps: the length of the random training episodes LSPI and FQI collect
+        (the bicycle's 15 steps, thesis §5.2; None: the horizon).
+    :param collection_start: the reset ``start`` option of those episodes (the bicycle's ``"random"``).
+    :param action_units: the plant's ``action_units`` under this id: ``"physical"`` behind a front end,
+        ``"normalized"`` ([-1, 1], SAC's convention) for the continuous ids.
+    """
+
+    id: str
+    domain: str
+    front_end: str
+    horizon: int
+    entry_point: str
+    vector_entry_point: str
+    actions: tuple[ActionVariable, ...]
+    plant_observation_size: int
+    thesis_basis: str | None = None
+    plant_basis: str | None = None
+    collection_max_episode_steps: int | None = None
+    collection_start: str | None = None
+    action_units: str = "physical"
+
+    @property
+    def discrete(self) -> bool:
+        """A Discrete action space (the ids LSPI, FQI and the sweeps take)."""
+        return self.front_end != CONTINUOUS
+
+    @property
+    def observation_size(self) -> int:
+        """Entries of the id's observation with its default kwargs."""
+        return self.plant_observation_size + (len(self.actions) if self.front_end == ADAPTIVE_DELTA else 0)
+
+    @property
+    def collection_options(self) -> dict[str, Any] | None:
+        """The reset options of the training episodes (a new dict each time), None for the plant's default."""
+        return None if self.collection_start is None else {"start": self.collection_start}
+
+    def action_bounds(self, **env_kwargs: Any) -> tuple[float, ...]:
+        """|a| ≤ bound per action variable, in physical units, of the env ``gym.make(id, **env_kwargs)``."""
+        return tuple(float(env_kwargs.get(v.bound_kwarg, v.bound)) if v.bound_kwarg else float(v.bound)
+                     for v in self.actions)
+
+    def action_scales(self, **env_kwargs: Any) -> tuple[float, ...]:
+        """Physical units per unit of the plant's action, per action variable (the bound when normalised)."""
+        normalized = env_kwargs.get("action_units", self.action_units) == "normalized"
+        return tuple(b if normalized else 1.0 for b in self.action_bounds(**env_kwargs))
+
+    @property
+    def plant_mirror(self) -> Mirror:
+        """The plant's mirror (what its env declares in ``metadata["mirror"]``); the front ends derive theirs."""
+        return Mirror.from_config(_PLANT_MIRRORS[self.domain])
+
+    def basis_name(self, observation_space: gym.Space) -> str | None:
+        """The thesis basis for ``observation_space`` if it is this id's observation: the plant's entries
+        alone, or (adaptive delta) followed by A within finite bounds (the fixed bounds equal to the
+        defaults); None for any other space."""
+        if self.thesis_basis is None or not isinstance(observation_space, spaces.Box) \
+                or len(observation_space.shape) != 1:
+            return None
+        high = observation_space.high.astype(np.float64)
+        n = self.plant_observation_size
+        if len(high) < n or not np.allclose(high[:n], _plant_high(self.domain), rtol=1e-6, atol=0.0):
+            return None
+        extra = high[n:]
+        if len(extra) == 0:
+            return self.plant_basis
+        if self.front_end != ADAPTIVE_DELTA or len(extra) != len(self.actions) or not np.all(np.isfinite(extra)):
+            return None
+        fixed = np.array([v.bound_kwarg is None for v in self.actions])
+        bounds = np.array([v.bound for v in self.actions])
+        return self.thesis_basis if np.allclose(extra[fixed], bounds[fixed]) else None
+
+
+@functools.cache
+def _plant_high(domain: str) -> NDArray[np.float64]:
+    """The upper bounds of the plant's observation (from the plant env itself, so never restated here)."""
+    return _PLANTS[domain]().observation_space.high.astype(np.float64)
+
+
+_REGISTRATION = "sb3_adelta.registration"
+_PENDULUM = {"domain": PENDULUM, "horizon": PENDULUM_HORIZON, "actions": PENDULUM_ACTION_VARIABLES,
+             "plant_observation_size": 2}
+_BICYCLE = {"domain": BICYCLE, "horizon": BICYCLE_HORIZON, "actions": BICYCLE_ACTION_VARIABLES,
+            "plant_observation_size": 6}
+# the thesis's collection protocol for the bicycle (§5.2): random 15-step episodes from random starts
+_BICYCLE_COLLECTION = {"collection_max_episode_steps": 15, "collection_start": "random"}
+_SPECS = (
+    EnvIdSpec("AdaptiveDeltaPendulum-v0", front_end=ADAPTIVE_DELTA,
+              entry_point=f"{_REGISTRATION}:make_adaptive_delta_pendulum",
+              vector_entry_point=f"{_REGISTRATION}:make_adaptive_delta_pendulum_vector",
+              thesis_basis="pendulum_3d", plant_basis="pendulum_2d", **_PENDULUM),
+    EnvIdSpec("DiscretePendulum-v0", front_end=K_ACTION,
+              entry_point=f"{_REGISTRATION}:make_discrete_pendulum",
+              vector_entry_point=f"{_REGISTRATION}:make_discrete_pendulum_vector",
+              thesis_basis="pendulum_2d", plant_basis="pendulum_2d", **_PENDULUM),
+    EnvIdSpec("ContinuousPendulum-v0", front_end=CONTINUOUS,
+              entry_point="sb3_adelta.envs.pendulum:PendulumEnv",
+              vector_entry_point="sb3_adelta.envs.pendulum:PendulumVectorEnv", action_units="normalized",
+              **_PENDULUM),
+    EnvIdSpec("AdaptiveDeltaBicycle-v0", front_end=ADAPTIVE_DELTA,
+              entry_point=f"{_REGISTRATION}:make_adaptive_delta_bicycle",
+              vector_entry_point=f"{_REGISTRATION}:make_adaptive_delta_bicycle_vector",
+              thesis_basis="bicycle", plant_basis="bicycle_lspi", **_BICYCLE, **_BICYCLE_COLLECTION),
+    EnvIdSpec("DiscreteBicycle-v0", front_end=K_ACTION,
+              entry_point=f"{_REGISTRATION}:make_discrete_bicycle",
+              vector_entry_point=f"{_REGISTRATION}:make_discrete_bicycle_vector",
+              thesis_basis="bicycle_lspi", plant_basis="bicycle_lspi", **_BICYCLE, **_BICYCLE_COLLECTION),
+    EnvIdSpec("ContinuousBicycle-v0", front_end=CONTINUOUS,
+              entry_point="sb3_adelta.envs.bicycle:BicycleEnv",
+              vector_entry_point="sb3_adelta.envs.bicycle:BicycleVectorEnv", action_units="normalized",
+              **_BICYCLE),
+)
+ENV_SPECS: Mapping[str, EnvIdSpec] = MappingProxyType({spec.id: spec for spec in _SPECS})
+ENV_IDS = tuple(ENV_SPECS)
+
+
+def env_spec(env_id: str) -> EnvIdSpec:
+    """The record of one of our ids.
+
+    :raises ValueError: for an id not in :data:`ENV_SPECS`, listing the valid ones.
+    """
+    if not isinstance(env_id, str) or env_id not in ENV_SPECS:
+        raise ValueError(f"unknown env id {env_id!r}; valid: {', '.join(ENV_IDS)}")
+    return ENV_SPECS[env_id]
+
+
+def find_env_spec(env: Any) -> EnvIdSpec | None:
+    """The record of whatever ``env`` was made from: an id, a gymnasium ``EnvSpec``, an env or vector env
+    (through its wrappers), SB3's ``VecEnv``; None when it is not one of our ids (a user's own id or env)."""
+    if isinstance(env, str):
+        env_id: Any = env
+    elif isinstance(env, EnvSpec):
+        env_id = env.id
+    else:
+        spec = getattr(env, "spec", None) or getattr(getattr(env, "unwrapped", None), "spec", None)
+        if spec is None and callable(getattr(env, "get_attr", None)):  # SB3's VecEnv: every sub-env is the same id
+            spec = env.get_attr("spec")[0]
+        env_id = getattr(spec, "id", None)
+    return ENV_SPECS.get(env_id) if isinstance(env_id, str) else None
+
+
+def env_ids(domain: str | None = None, front_end: str | None = None, discrete: bool | None = None) -> tuple[str, ...]:
+    """Our ids, in table order, filtered by domain, front end and whether the actions are discrete.
+
+    :raises ValueError: for a domain or front end that is not one of :data:`DOMAINS` / :data:`FRONT_ENDS`.
+    """
+    if domain is not None and domain not in DOMAINS:
+        raise ValueError(f"domain must be one of {DOMAINS}, got {domain!r}")
+    if front_end is not None and front_end not in FRONT_ENDS:
+        raise ValueError(f"front_end must be one of {FRONT_ENDS}, got {front_end!r}")
+    return tuple(s.id for s in _SPECS if (domain is None or s.domain == domain)
+                 and (front_end is None or s.front_end == front_end) and (discrete is None or s.discrete == discrete))
+
+
+def thesis_basis_name(observation_space: gym.Space) -> str | None:
+    """The thesis basis of an observation space that is one of our ids' observations, else None
+    (for code that sees a space but no id, as an SB3 policy does)."""
+    for spec in _SPECS:
+        name = spec.basis_name(observation_space)
+        if name is not None:
+            return name
+    return None
 
 
 def register_envs() -> None:
-    """Register every sb3-adelta env id with gymnasium (idempotent)."""
-    for env_id, (entry_point, vector_entry_point, horizon) in _IDS.items():
-        if env_id not in gym.registry:
+    """Register every id of :data:`ENV_SPECS` with gymnasium (idempotent)."""
+    for spec in _SPECS:
+        if spec.id not in gym.registry:
             gym.register(
-                id=env_id,
-                entry_point=entry_point,
-                vector_entry_point=vector_entry_point,
-                max_episode_steps=horizon,
+                id=spec.id,
+                entry_point=spec.entry_point,
+                vector_entry_point=spec.vector_entry_point,
+                max_episode_steps=spec.horizon,
             )

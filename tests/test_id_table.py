@@ -1,0 +1,94 @@
+"""The table of ids (``registration.ENV_SPECS``): one record per id, and everything that decides by id
+reads it."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+import sb3_adelta
+from sb3_adelta import registration
+from sb3_adelta.registration import ENV_IDS, ENV_SPECS, env_ids, env_spec, find_env_spec
+from sb3_adelta.symmetry import Mirror
+
+
+def test_every_registered_id_has_one_record():
+    assert tuple(ENV_SPECS) == ENV_IDS == sb3_adelta.ENV_IDS
+    for env_id, spec in ENV_SPECS.items():
+        assert spec.id == env_id
+        registered = gym.spec(env_id)
+        assert registered.entry_point == spec.entry_point
+        assert registered.vector_entry_point == spec.vector_entry_point
+        assert registered.max_episode_steps == spec.horizon
+
+
+def test_the_public_constants_agree_with_the_table():
+    assert {s.horizon for s in ENV_SPECS.values() if s.domain == "pendulum"} == {registration.PENDULUM_HORIZON}
+    assert {s.horizon for s in ENV_SPECS.values() if s.domain == "bicycle"} == {registration.BICYCLE_HORIZON}
+    assert (registration.PENDULUM_HORIZON, registration.BICYCLE_HORIZON) == (15000, 72000)
+    assert set(registration.BICYCLE_ACTIONS) == {"lspi5", "grid9"} and "resolution" in registration.CONTROLLER_KWARGS
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_a_record_describes_the_env_it_makes(env_id):
+    spec = env_spec(env_id)
+    env = gym.make(env_id)
+    assert env.observation_space.shape == (spec.observation_size,)
+    plant = env.unwrapped
+    assert plant.observation_space.shape == (spec.plant_observation_size,)
+    assert plant.config.action_units == spec.action_units
+    scales = np.array(spec.action_scales())
+    np.testing.assert_allclose(plant.action_space.high * scales, [v.bound for v in spec.actions])  # physical
+    cases = [{}]
+    if spec.front_end == "continuous":
+        cases += [{"action_units": "physical"}, {"action_units": "normalized"}]
+    if spec.domain == "pendulum":
+        cases += [{**kwargs, "max_force": 100.0} for kwargs in cases]
+    for kwargs in cases:
+        made = gym.make(env_id, **kwargs).unwrapped
+        live = np.atleast_1d(getattr(made.config, "force_scale", None) or made.config.scale)  # what it multiplies by
+        np.testing.assert_array_equal(live, spec.action_scales(**kwargs))
+        np.testing.assert_allclose(made.action_space.high * live, spec.action_bounds(**kwargs), rtol=1e-6)
+    assert isinstance(env.action_space, spaces.Discrete) == spec.discrete
+    assert spec.plant_mirror == Mirror.from_config(plant.metadata["mirror"])
+    assert spec.front_end in registration.FRONT_ENDS and spec.domain in registration.DOMAINS
+
+
+def test_the_bicycle_collection_protocol_is_in_the_table():
+    for spec in ENV_SPECS.values():
+        protocol = spec.domain == "bicycle" and spec.discrete
+        assert spec.collection_max_episode_steps == (15 if protocol else None)
+        assert spec.collection_options == ({"start": "random"} if protocol else None)
+    options = env_spec("DiscreteBicycle-v0").collection_options
+    options["start"] = "standard"  # a copy: the record cannot be changed through it
+    assert env_spec("DiscreteBicycle-v0").collection_options == {"start": "random"}
+
+
+def test_env_spec_names_the_valid_ids():
+    for bad in ("CartPole-v1", "AdaptiveDeltaPendulum-v1", None, ["DiscretePendulum-v0"]):
+        with pytest.raises(ValueError, match="unknown env id .*valid: AdaptiveDeltaPendulum-v0"):
+            env_spec(bad)
+
+
+def test_find_env_spec_reads_any_kind_of_env():
+    spec = env_spec("DiscreteBicycle-v0")
+    assert find_env_spec("DiscreteBicycle-v0") is spec
+    assert find_env_spec(gym.spec("DiscreteBicycle-v0")) is spec
+    assert find_env_spec(gym.make("DiscreteBicycle-v0")) is spec
+    assert find_env_spec(gym.make_vec("DiscreteBicycle-v0", num_envs=2)) is spec
+    assert find_env_spec(gym.wrappers.RecordEpisodeStatistics(gym.make("DiscreteBicycle-v0"))) is spec
+    assert find_env_spec(DummyVecEnv([lambda: gym.make("DiscreteBicycle-v0")])) is spec
+    for other in ("CartPole-v1", gym.make("CartPole-v1"), None, 3):
+        assert find_env_spec(other) is None
+
+
+def test_env_ids_filters_the_table():
+    assert env_ids() == ENV_IDS
+    assert env_ids(domain="pendulum") == tuple(e for e in ENV_IDS if e.endswith("Pendulum-v0"))
+    assert env_ids(discrete=True) == tuple(e for e in ENV_IDS if not e.startswith("Continuous"))
+    assert env_ids(domain="bicycle", front_end="adaptive-delta") == ("AdaptiveDeltaBicycle-v0",)
+    with pytest.raises(ValueError, match="domain"):
+        env_ids(domain="cartpole")
+    with pytest.raises(ValueError, match="front_end"):
+        env_ids(front_end="discrete")
