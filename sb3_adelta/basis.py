@@ -19,6 +19,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
+from .registration import find_env_spec, thesis_basis_name
+
 __all__ = [
     "MAX_FEATURES",
     "Basis",
@@ -31,6 +33,7 @@ __all__ = [
     "basis_for_env",
     "basis_from_config",
     "make_basis",
+    "BASIS_NAMES",
 ]
 
 
@@ -343,36 +346,34 @@ def default_basis(observation_space: gym.Space) -> Basis:
 def basis_for_space(space: gym.Space) -> Basis:
     """The thesis's basis for the observation spaces of our envs, else :func:`default_basis`.
 
-    Recognised by shape and bounds: (θ, θ̇) with |θ| ≤ π → the 2-D pendulum set; (θ, θ̇, F) with
-    a finite force bound → the 3-D set normalised by that F; the bicycle's 8 (with τ ≤ 2,
-    d ≤ 0.02) and 6 observations (|θ| ≤ 1.3963) → its 29 and 20 terms.
+    For code that sees a space but no id (an SB3 policy): the space is one of our ids' observations
+    when its bounds are the plant's, alone or followed by A (the id table's
+    :meth:`~sb3_adelta.registration.EnvIdSpec.basis_name`); the 3-D pendulum set is then normalised by
+    the space's force bound.
     """
-    if isinstance(space, spaces.Box) and len(space.shape) == 1:
-        high = space.high.astype(np.float64)
-        n = space.shape[0]
-        if n in (2, 3) and np.isclose(high[0], math.pi) and np.isinf(high[1]):
-            if n == 2:
-                return pendulum_basis(False)
-            if np.isfinite(high[2]):
-                return pendulum_basis(True, float(high[2]))
-        if n in (6, 8) and np.isclose(high[0], 1.3963, atol=1e-6):
-            if n == 6:
-                return BicycleBasis("lspi")
-            if np.allclose(high[6:], [2.0, 0.02]):
-                return BicycleBasis("thesis")
-    return default_basis(space)
-
-
-_OUR_IDS = ("AdaptiveDeltaPendulum-v0", "DiscretePendulum-v0", "AdaptiveDeltaBicycle-v0", "DiscreteBicycle-v0")
+    name = thesis_basis_name(space)
+    return default_basis(space) if name is None else _named_basis(name, space)
 
 
 def basis_for_env(env: gym.Env | gym.vector.VectorEnv) -> Basis:
-    """The thesis's basis for our discrete-action env ids, else :func:`default_basis`."""
-    spec = getattr(env, "spec", None) or getattr(getattr(env, "unwrapped", None), "spec", None)
+    """The thesis's basis of our discrete-action env ids (their record in the id table), else
+    :func:`default_basis` (a user's own id, or an observation the thesis basis does not fit)."""
     space = getattr(env, "single_observation_space", None) or env.observation_space
-    if getattr(spec, "id", None) in _OUR_IDS:
-        return basis_for_space(space)
-    return default_basis(space)
+    spec = find_env_spec(env)
+    name = None if spec is None else spec.basis_name(space)
+    return default_basis(space) if name is None else _named_basis(name, space)
+
+
+BASIS_NAMES = ("pendulum_2d", "pendulum_3d", "bicycle", "bicycle_lspi")  # the thesis's bases, by name
+
+
+def _named_basis(name: str, space: gym.Space | None) -> Basis:
+    """One of :data:`BASIS_NAMES`; the 3-D pendulum set takes F from ``space`` (else 50 N)."""
+    if name == "pendulum_2d":
+        return pendulum_basis(False)
+    if name == "pendulum_3d":
+        return pendulum_basis(True, _max_force(space))
+    return BicycleBasis("thesis" if name == "bicycle" else "lspi")
 
 
 def make_basis(basis: Basis | str | dict | None, env: gym.Env | gym.vector.VectorEnv | None = None) -> Basis:
@@ -381,12 +382,6 @@ def make_basis(basis: Basis | str | dict | None, env: gym.Env | gym.vector.Vecto
         return basis
     if isinstance(basis, dict):
         return basis_from_config(basis)
-    names = {
-        "pendulum_2d": lambda: pendulum_basis(False),
-        "pendulum_3d": lambda: pendulum_basis(True, _env_max_force(env)),  # F from the env, else 50 N
-        "bicycle": lambda: BicycleBasis("thesis"),
-        "bicycle_lspi": lambda: BicycleBasis("lspi"),
-    }
     if basis is None or basis == "auto":
         if env is None:
             raise ValueError("basis=None needs an env to choose the basis for")
@@ -395,14 +390,14 @@ def make_basis(basis: Basis | str | dict | None, env: gym.Env | gym.vector.Vecto
         if env is None:
             raise ValueError("basis='default' needs an env")
         return default_basis(getattr(env, "single_observation_space", None) or env.observation_space)
-    if basis not in names:
-        raise ValueError(f"basis must be a Basis, a config dict, None or one of {['auto', 'default', *names]}, "
+    if not isinstance(basis, str) or basis not in BASIS_NAMES:
+        raise ValueError(f"basis must be a Basis, a config dict, None or one of {['auto', 'default', *BASIS_NAMES]}, "
                          f"got {basis!r}")
-    return names[basis]()
-
-
-def _env_max_force(env: Any) -> float:
     space = None if env is None else getattr(env, "single_observation_space", None) or env.observation_space
+    return _named_basis(basis, space)
+
+
+def _max_force(space: gym.Space | None) -> float:
     if isinstance(space, spaces.Box) and space.shape == (3,) and np.isfinite(space.high[2]):
         return float(space.high[2])
     return 50.0

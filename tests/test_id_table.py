@@ -1,5 +1,5 @@
 """The table of ids (``registration.ENV_SPECS``): one record per id, and everything that decides by id
-reads it."""
+reads it (registration, the thesis basis)."""
 
 import gymnasium as gym
 import numpy as np
@@ -9,7 +9,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 import sb3_adelta
 from sb3_adelta import registration
-from sb3_adelta.registration import ENV_IDS, ENV_SPECS, env_ids, env_spec, find_env_spec
+from sb3_adelta.basis import BASIS_NAMES, basis_for_env, basis_for_space, make_basis
+from sb3_adelta.registration import ENV_IDS, ENV_SPECS, env_ids, env_spec, find_env_spec, thesis_basis_name
 from sb3_adelta.symmetry import Mirror
 
 
@@ -92,3 +93,44 @@ def test_env_ids_filters_the_table():
         env_ids(domain="cartpole")
     with pytest.raises(ValueError, match="front_end"):
         env_ids(front_end="discrete")
+
+
+@pytest.mark.parametrize("env_id,kwargs,name", [
+    ("AdaptiveDeltaPendulum-v0", {}, "pendulum_3d"),
+    ("AdaptiveDeltaPendulum-v0", {"max_force": 100.0}, "pendulum_3d"),
+    ("AdaptiveDeltaPendulum-v0", {"observe": ()}, "pendulum_2d"),
+    ("AdaptiveDeltaPendulum-v0", {"observe": ("action", "delta")}, None),
+    ("DiscretePendulum-v0", {}, "pendulum_2d"),
+    ("AdaptiveDeltaBicycle-v0", {}, "bicycle"),
+    ("AdaptiveDeltaBicycle-v0", {"observe": ()}, "bicycle_lspi"),
+    ("DiscreteBicycle-v0", {}, "bicycle_lspi"),
+    ("ContinuousBicycle-v0", {}, None),
+])
+def test_the_thesis_basis_comes_from_the_table(env_id, kwargs, name):
+    env = gym.make(env_id, **kwargs)
+    assert env_spec(env_id).basis_name(env.observation_space) == name
+    want = make_basis(name or "default", env)
+    assert basis_for_env(env).config() == want.config()
+    if name is not None:  # the space alone is recognised too (an SB3 policy sees no id)
+        assert thesis_basis_name(env.observation_space) == name
+        assert basis_for_space(env.observation_space).config() == want.config()
+
+
+def test_every_basis_the_table_names_exists():
+    for spec in ENV_SPECS.values():
+        for name in (spec.thesis_basis, spec.plant_basis):
+            assert name is None or name in BASIS_NAMES
+        if spec.thesis_basis is not None:
+            assert make_basis(spec.thesis_basis, gym.make(spec.id)).obs_dim == spec.observation_size
+
+
+def test_a_users_own_id_gets_the_default_basis():
+    gym.register("UserPendulum-v0", entry_point="sb3_adelta.registration:make_discrete_pendulum")
+    try:
+        env = gym.make("UserPendulum-v0")
+        assert find_env_spec(env) is None
+        assert basis_for_env(env).config() == make_basis("default", env).config()
+    finally:
+        del gym.registry["UserPendulum-v0"]
+    assert thesis_basis_name(gym.make("CartPole-v1").observation_space) is None
+    assert thesis_basis_name(spaces.Discrete(3)) is None
