@@ -15,7 +15,7 @@ import yaml
 
 from .evaluation import evaluate_episodes
 from .policies import DeltaPDPolicy
-from .registration import ENV_IDS
+from .registration import ENV_IDS, PENDULUM, env_ids
 
 
 def load_hyperparams(algo: str, env_id: str) -> dict[str, Any]:
@@ -70,7 +70,7 @@ def parse_run_spec(spec: str) -> tuple[str, str, int]:
     env_id, _, exp = rest.partition(":")
     if algo not in ALGOS:
         raise ValueError(f"--compare {spec!r}: unknown algorithm {algo!r}; valid: {', '.join(ALGOS)}")
-    pendulums = [e for e in ENV_IDS if e.endswith("Pendulum-v0")]
+    pendulums = env_ids(domain=PENDULUM)
     if env_id not in pendulums:
         raise ValueError(f"--compare {spec!r}: plot draws the pendulum's figures; env must be one of "
                          f"{', '.join(pendulums)}")
@@ -331,7 +331,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     plot = sub.add_parser("plot", help="the thesis's Appendix A figures of a run, or a comparison of runs")
     plot.add_argument("--algo", choices=ALGOS, default=None, help="the learner of the run")
-    plot.add_argument("--env", choices=[e for e in ENV_IDS if e.endswith("Pendulum-v0")], default=None,
+    plot.add_argument("--env", choices=env_ids(domain=PENDULUM), default=None,
                       help="a pendulum id (the figures are the pendulum's)")
     plot.add_argument("-f", "--log-folder", default="logs", help="where the runs are")
     plot.add_argument("--exp-id", type=NON_NEGATIVE, default=0, help="run number (0: the latest)")
@@ -347,7 +347,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep = sub.add_parser("sweep", help="train and evaluate over training-set sizes × sample sets (resumable)")
     sweep.add_argument("--algo", required=True, choices=("lspi", "fqi", "dqn"),
                        help="the learner (dqn: the thesis's linear Q-learning/ER)")
-    sweep.add_argument("--env", required=True, choices=[e for e in ENV_IDS if not e.startswith("Continuous")],
+    sweep.add_argument("--env", required=True, choices=env_ids(discrete=True),
                        help="a discrete-action id")
     sweep.add_argument("--episodes", required=True, type=parse_sizes, help="training sizes, e.g. 50,100,...,1000")
     sweep.add_argument("--repeats", type=POSITIVE, default=100, help="independent sample sets per size")

@@ -15,6 +15,8 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from .registration import PENDULUM_ACTION_VARIABLES, find_env_spec
+
 
 @dataclass
 class Trace:
@@ -117,11 +119,19 @@ METRIC_LABELS = {
     "steps_to_goal": "steps to the goal", "closest_distance": "closest distance to the goal (m)",
     "discounted_return": "discounted reward", "mean_abs_action": "mean |F| (N)",
 }
+
+
 def metric_units(env_id: str) -> dict[str, str]:
-    """The unit of each per-episode metric on ``env_id`` (the bicycle's actions are τ in N·m and d in m;
-    its action metrics average both variables)."""
-    bicycle = "Bicycle" in env_id
-    a, rate = ("τ N·m, d m", "τ N·m/s, d m/s") if bicycle else ("N", "N/s")
+    """The unit of each per-episode metric on ``env_id``, from its action variables in the id table (the
+    bicycle's actions are τ in N·m and d in m; its action metrics average both variables). An id that is
+    not ours gets the pendulum's."""
+    spec = find_env_spec(env_id)
+    variables = PENDULUM_ACTION_VARIABLES if spec is None else spec.actions
+    if len(variables) == 1:
+        a, rate = variables[0].unit, f"{variables[0].unit}/s"
+    else:
+        a = ", ".join(f"{v.symbol} {v.unit}" for v in variables)
+        rate = ", ".join(f"{v.symbol} {v.unit}/s" for v in variables)
     return {"balancing_steps": "steps", "mean_abs_action": a, "mean_action": a, "action_tv": rate,
             "mean_squared_action_rate": f"({rate})²", "mean_angle": "rad", "steps_to_goal": "steps",
             "closest_distance": "m", "switch_rate": "per step"}
@@ -129,7 +139,8 @@ def metric_units(env_id: str) -> dict[str, str]:
 
 def metric_label(metric: str, env_id: str = "") -> str:
     """The label of an aggregated metric, with its unit."""
-    if metric == "mean_abs_action" and "Bicycle" in env_id:
+    spec = find_env_spec(env_id)
+    if metric == "mean_abs_action" and spec is not None and len(spec.actions) > 1:
         return f"mean |action| ({metric_units(env_id)[metric]})"
     return METRIC_LABELS.get(metric, metric)
 

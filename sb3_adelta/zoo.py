@@ -20,7 +20,7 @@ from typing import Any
 import gymnasium as gym
 import yaml
 
-from .registration import ENV_IDS
+from .registration import ENV_IDS, env_spec  # noqa: F401  (ENV_IDS: read as zoo.ENV_IDS)
 
 ALGOS = ("lspi", "fqi", "dqn", "sac")
 
@@ -77,8 +77,7 @@ def resolve(algo: str, env_id: str, conf: Any = None, params: dict[str, Any] | N
     """The entry for ``env_id`` with the overrides applied, every key checked against the algorithm."""
     if algo not in ALGOS:
         raise ValueError(f"unknown algorithm {algo!r}; valid: {', '.join(ALGOS)}")
-    if env_id not in ENV_IDS:
-        raise ValueError(f"unknown env id {env_id!r}; valid: {', '.join(ENV_IDS)}")
+    env_spec(env_id)  # a clear error for an id that is not ours
     table = load_table(algo, conf)
     if env_id not in table:
         raise ValueError(f"the {algo} hyperparameters have no entry for {env_id!r}; they have: {', '.join(table)}")

@@ -1,5 +1,5 @@
 """The table of ids (``registration.ENV_SPECS``): one record per id, and everything that decides by id
-reads it (registration, the thesis basis)."""
+reads it (registration, the thesis basis, the CLI's choices, the units of the metrics)."""
 
 import gymnasium as gym
 import numpy as np
@@ -10,6 +10,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 import sb3_adelta
 from sb3_adelta import registration
 from sb3_adelta.basis import BASIS_NAMES, basis_for_env, basis_for_space, make_basis
+from sb3_adelta.cli import build_parser
+from sb3_adelta.plots import metric_label, metric_units
 from sb3_adelta.registration import ENV_IDS, ENV_SPECS, env_ids, env_spec, find_env_spec, thesis_basis_name
 from sb3_adelta.symmetry import Mirror
 
@@ -134,3 +136,25 @@ def test_a_users_own_id_gets_the_default_basis():
         del gym.registry["UserPendulum-v0"]
     assert thesis_basis_name(gym.make("CartPole-v1").observation_space) is None
     assert thesis_basis_name(spaces.Discrete(3)) is None
+
+
+def test_metric_units_come_from_the_action_variables():
+    bicycle, pendulum = metric_units("AdaptiveDeltaBicycle-v0"), metric_units("DiscretePendulum-v0")
+    assert bicycle["mean_abs_action"] == "τ N·m, d m" and bicycle["action_tv"] == "τ N·m/s, d m/s"
+    assert pendulum["mean_abs_action"] == "N" and pendulum["action_tv"] == "N/s"
+    assert metric_units("SomeoneElses-v0") == pendulum
+    assert metric_label("mean_abs_action", "DiscreteBicycle-v0") == "mean |action| (τ N·m, d m)"
+    assert metric_label("mean_abs_action", "DiscretePendulum-v0") == metric_label("mean_abs_action") == "mean |F| (N)"
+
+
+def _choices(parser, command, option="--env"):
+    sub = next(a for a in parser._actions if a.dest == "command").choices[command]
+    return tuple(next(a for a in sub._actions if option in a.option_strings).choices)
+
+
+def test_cli_choices_come_from_the_table():
+    parser = build_parser()
+    assert _choices(parser, "train") == _choices(parser, "evaluate") == ENV_IDS
+    assert _choices(parser, "sweep") == env_ids(discrete=True)
+    assert _choices(parser, "plot") == env_ids(domain="pendulum")
+    assert set(_choices(parser, "demo")) <= set(ENV_IDS)
