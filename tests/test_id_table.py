@@ -140,9 +140,10 @@ def test_a_users_own_id_gets_the_default_basis():
 
 def test_metric_units_come_from_the_action_variables():
     bicycle, pendulum = metric_units("AdaptiveDeltaBicycle-v0"), metric_units("DiscretePendulum-v0")
-    assert bicycle["mean_abs_action"] == "τ N·m, d m" and bicycle["action_tv"] == "τ N·m/s, d m/s"
-    assert pendulum["mean_abs_action"] == "N" and pendulum["action_tv"] == "N/s"
+    assert bicycle["mean_abs_action"] == "τ N·m, d m" and bicycle["action_tv_per_second"] == "τ N·m/s, d m/s"
+    assert pendulum["mean_abs_action"] == "N" and pendulum["action_tv_per_second"] == "N/s"
     assert metric_units("SomeoneElses-v0") == pendulum
+    assert bicycle["action_tv"] == bicycle["action_tv_per_second"]  # the old key, for one release
     assert metric_label("mean_abs_action", "DiscreteBicycle-v0") == "mean |action| (τ N·m, d m)"
     assert metric_label("mean_abs_action", "DiscretePendulum-v0") == metric_label("mean_abs_action") == "mean |F| (N)"
 
