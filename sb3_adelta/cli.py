@@ -15,7 +15,7 @@ import yaml
 
 from .evaluation import evaluate_episodes
 from .pd_rule import DeltaPDPolicy
-from .registration import ENV_IDS, PENDULUM, env_ids
+from .registration import ENV_IDS, PENDULUM, PENDULUM_HORIZON, env_ids, env_spec
 
 
 def load_hyperparams(algo: str, env_id: str) -> dict[str, Any]:
@@ -183,7 +183,7 @@ def cmd_quickstart(args: argparse.Namespace) -> int:
     from . import zoo
 
     rows = []
-    for env_id in ("AdaptiveDeltaPendulum-v0", "DiscretePendulum-v0"):
+    for env_id in env_ids(domain=PENDULUM, discrete=True):
         hp = zoo.resolve("lspi", env_id, params={"n_episodes": args.n_training_episodes})
         run = zoo.train("lspi", env_id, args.log_folder, args.seed, args.tensorboard_log, hyperparams=hp,
                         argv=["sb3-adelta", *args.argv])
@@ -191,7 +191,7 @@ def cmd_quickstart(args: argparse.Namespace) -> int:
                                   args.n_episodes, args.horizon, args.seed)
         rows.append((env_id, summary))
     print(f"LSPI from {args.n_training_episodes} random episodes, {args.n_episodes} test episodes "
-          f"of {args.horizon or 15000} steps (±50 N, noise ±10 N):")
+          f"of {args.horizon or PENDULUM_HORIZON} steps (±50 N, noise ±10 N):")
     print(f"  {'env':26s} {'success rate':>14s} {'balancing steps':>16s} {'mean |F| (N)':>16s}")
     for env_id, m in rows:
         print(f"  {env_id:26s} {m['success']:14.2f} {m['balancing_steps']:16.0f} "
@@ -248,7 +248,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     (Path(args.out) / "summary.json").write_text(json.dumps({str(k): v for k, v in agg.items()}, indent=2) + "\n")
     for m in ("success", "balancing_steps"):
         plots.plot_sweep(agg, m, Path(args.out) / f"{m}.png", f"{args.algo} on {args.env}", horizon=config["horizon"]
-                         or gym.spec(args.env).max_episode_steps)
+                         or env_spec(args.env).horizon)
     return 0
 
 
@@ -288,7 +288,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--env", default="AdaptiveDeltaPendulum-v0", choices=_pd_envs(),
                       help="an env with a PD entry in hyperparams/pd.yml")
     demo.add_argument("-n", "--n-episodes", type=POSITIVE, default=None, help="episodes, run side by side")
-    demo.add_argument("--horizon", type=POSITIVE, default=None, help="steps per episode (default: the env's 15000)")
+    demo.add_argument("--horizon", type=POSITIVE, default=None,
+                      help=f"steps per episode (default: the env's {PENDULUM_HORIZON})")
     demo.add_argument("--seed", type=NON_NEGATIVE, default=0, help="seed of the starts and the noise")
     demo.add_argument("--kp", type=float, default=None, help="proportional gain (default: hyperparams/pd.yml)")
     demo.add_argument("--kd", type=float, default=None, help="derivative gain (default: hyperparams/pd.yml)")
@@ -386,7 +387,8 @@ def build_parser() -> argparse.ArgumentParser:
     quick = sub.add_parser("quickstart", help="LSPI on the adaptive-delta pendulum beside the 3-action baseline")
     quick.add_argument("--n-training-episodes", type=POSITIVE, default=1000, help="random episodes LSPI learns from")
     quick.add_argument("--n-episodes", type=POSITIVE, default=20, help="test episodes, run side by side")
-    quick.add_argument("--horizon", type=POSITIVE, default=None, help="steps per test episode (default: 15000)")
+    quick.add_argument("--horizon", type=POSITIVE, default=None,
+                       help=f"steps per test episode (default: {PENDULUM_HORIZON})")
     quick.add_argument("--seed", type=NON_NEGATIVE, default=0, help="seed of training and test")
     quick.add_argument("-f", "--log-folder", default="logs", help="where the two runs are saved")
     quick.add_argument("-tb", "--tensorboard-log", default=None, help="TensorBoard folder (default: none)")

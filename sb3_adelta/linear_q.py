@@ -36,11 +36,11 @@ from .basis import Basis, basis_from_config, make_basis
 from .modelfile import ArraySpec, ModelArchive, ModelFileError, save_archive
 from .policies import LinearQPolicy, unfitted_policy
 from .qfunctions import IterationLog, LinearQ, TreeQ
+from .registration import find_env_spec
 from .symmetry import Mirror, requested_mirror
 from .transitions import Transitions, collect_random
 
 FORMAT = "sb3-adelta-model"
-_BICYCLE_IDS = ("AdaptiveDeltaBicycle-v0", "DiscreteBicycle-v0")
 FORMAT_VERSION = 1
 MAX_OBS_DIM = 10_000  # a saved model's observation size, checked before anything is allocated
 MAX_ACTIONS = 1 << 20  # a saved model's Discrete(n); Q-values are evaluated for every action at once
@@ -157,13 +157,13 @@ class LinearQAlgorithm(BaseAlgorithm):
 
     def _collection_defaults(self, max_episode_steps: int | None,
                              options: dict[str, Any] | None) -> tuple[int | None, dict[str, Any] | None]:
-        """The collection settings, with the thesis's protocol for the bicycle where they are not
-        given: 15-step episodes from random starts (the only place the learners know an id)."""
-        bicycle = self.env is not None and getattr(self.env.get_attr("spec")[0], "id", "") in _BICYCLE_IDS
-        if max_episode_steps is None and bicycle:
-            max_episode_steps = 15
-        if options is None and bicycle:
-            options = {"start": "random"}
+        """The collection settings, with the id's own protocol where they are not given (the
+        bicycle's: 15-step episodes from random starts; see ``registration.EnvIdSpec``)."""
+        spec = None if self.env is None else find_env_spec(self.env)
+        if max_episode_steps is None and spec is not None:
+            max_episode_steps = spec.collection_max_episode_steps
+        if options is None and spec is not None:
+            options = spec.collection_options
         return max_episode_steps, options
 
     # ------------------------------------------------------------------ model
