@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from .envs._validate import is_int
 from .evaluation import EpisodeResults, Summary, evaluate_episodes
 
 
@@ -41,7 +42,7 @@ class EpisodeMetricsCallback(BaseCallback):
         super().__init__(verbose)
         if not isinstance(eval_env, gym.vector.VectorEnv):
             raise TypeError(f"eval_env must be a gymnasium VectorEnv (gym.make_vec(...)), got {type(eval_env)}")
-        if eval_freq is not None and (isinstance(eval_freq, bool) or not isinstance(eval_freq, int) or eval_freq < 1):
+        if eval_freq is not None and (not is_int(eval_freq) or eval_freq < 1):
             raise ValueError(f"eval_freq must be an integer >= 1 or None (at the end only), got {eval_freq!r}")
         self.eval_env, self.eval_freq, self.horizon, self.seed = eval_env, eval_freq, horizon, seed
         self.last_results: EpisodeResults | None = None

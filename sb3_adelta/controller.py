@@ -28,6 +28,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .envs._validate import is_int, require_int
+
 __all__ = ["AdaptiveDelta", "MAX_RESOLUTION"]
 
 # R up to 2^32: level indices stay exact in float64 (< 2^53) and the integer path's shifts in int64
@@ -145,8 +147,7 @@ class AdaptiveDelta:
     # ------------------------------------------------------------------ state
     def reset(self, n_rows: int = 1) -> NDArray[np.float64]:
         """Start ``n_rows`` fresh rows (e_prev = 0, Δ and A at their initial values); return A."""
-        if isinstance(n_rows, bool) or not isinstance(n_rows, (int, np.integer)) or n_rows < 1:
-            raise ValueError(f"n_rows must be an integer >= 1, got {n_rows!r}")
+        require_int("n_rows", n_rows)
         shape = (int(n_rows), self.n_vars)
         self._level = np.broadcast_to(self._level0, shape).copy()
         if self.integer_path:
@@ -317,8 +318,7 @@ def _check_range(low: ArrayLike, high: ArrayLike) -> tuple[NDArray[np.float64], 
 
 def _check_resolution(resolution: Any) -> int:
     """R, an integer in [2, MAX_RESOLUTION]."""
-    if (isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer))
-            or not 2 <= resolution <= MAX_RESOLUTION):
+    if not is_int(resolution) or not 2 <= resolution <= MAX_RESOLUTION:
         why = " (beyond 2**32 levels neither the integer nor the float path stays exact)" if isinstance(
             resolution, (int, np.integer)) and resolution > MAX_RESOLUTION else ""
         raise ValueError(f"resolution must be an integer in [2, 2**32], got {resolution!r}{why}")

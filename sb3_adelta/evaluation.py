@@ -40,6 +40,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
+from .envs._validate import is_int, require_int
+
 DELTA_BINS = 21  # histogram of log2 Δ: bins for Δ = 1, 2, 4, … 2^20 levels
 
 # summary keys of the previous release → today's names (the per-episode field names)
@@ -329,10 +331,9 @@ def evaluate_episodes(
     """
     n = env.num_envs
     limit = horizon if horizon is not None else _horizon(env)
-    if limit is None or isinstance(limit, bool) or not isinstance(limit, (int, np.integer)) or limit < 1:
+    if not is_int(limit) or limit < 1:
         raise ValueError(f"horizon must be an integer >= 1 (the env has no time limit), got {horizon!r}")
-    if isinstance(action_bins, bool) or not isinstance(action_bins, int) or action_bins < 1:
-        raise ValueError(f"action_bins must be an integer >= 1, got {action_bins!r}")
+    require_int("action_bins", action_bins)
     dt = float(getattr(env.unwrapped, "dt", 1.0))
     obs, info = env.reset(seed=seed, options=options)
     low, high = _action_range(env)

@@ -26,7 +26,7 @@ from gymnasium import spaces
 from gymnasium.envs.registration import EnvSpec
 from numpy.typing import NDArray
 
-from sb3_adelta.envs._validate import is_real
+from sb3_adelta.envs._validate import is_real, require_int
 from sb3_adelta.envs.bicycle import DISPLACEMENT_MAX, TORQUE_MAX, BicycleEnv, BicycleVectorEnv
 from sb3_adelta.envs.bicycle import MIRROR as BICYCLE_MIRROR
 from sb3_adelta.envs.pendulum import MIRROR as PENDULUM_MIRROR
@@ -68,8 +68,7 @@ def _split(kwargs: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
 
 
 def _pendulum_actions(n_actions: int, max_force: float) -> np.ndarray:
-    if isinstance(n_actions, bool) or not isinstance(n_actions, (int, np.integer)) or n_actions < 2:
-        raise ValueError(f"n_actions must be an integer >= 2, got {n_actions!r}")
+    require_int("n_actions", n_actions, minimum=2)
     return np.linspace(-max_force, max_force, n_actions)
 
 

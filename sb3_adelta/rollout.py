@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._memory import retain_freed_memory
 from .basis import Basis
+from .envs._validate import is_int, require_int
 from .envs.bicycle import BicyclePlant, BicycleVectorEnv
 from .envs.pendulum import PendulumPlant, PendulumVectorEnv
 from .evaluation import EpisodeMetrics, EpisodeResults
@@ -211,13 +212,12 @@ def _batched_env(env_id: str, env_kwargs: dict[str, Any] | None) -> tuple[gym.ve
 def _check_run(native: Any, n_policies: int, n_episodes: Any, seed: Any, horizon: Any,
                gamma: float) -> tuple[NDArray, int]:
     """Validated per-policy seeds and the steps per episode."""
-    if isinstance(n_episodes, bool) or not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1:
-        raise ValueError(f"n_episodes must be an integer >= 1, got {n_episodes!r}")
+    require_int("n_episodes", n_episodes)
     seeds = np.broadcast_to(np.asarray(seed), (n_policies,)) if np.ndim(seed) == 0 else np.asarray(seed)
     if seeds.shape != (n_policies,) or seeds.dtype.kind not in "iu" or np.any(seeds < 0):
         raise ValueError(f"seed must be an integer >= 0 or {n_policies} of them (one per policy), got {seed!r}")
     limit = native.max_episode_steps if horizon is None else horizon
-    if isinstance(limit, bool) or not isinstance(limit, (int, np.integer)) or limit < 1:
+    if not is_int(limit) or limit < 1:
         raise ValueError(f"horizon must be an integer >= 1, got {horizon!r}")
     if not 0.0 <= gamma <= 1.0:
         raise ValueError(f"gamma must be a number in [0, 1], got {gamma!r}")

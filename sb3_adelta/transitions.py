@@ -16,6 +16,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from .envs._validate import is_int
 from .symmetry import Mirror
 
 _ARRAYS = ("obs", "actions", "rewards", "next_obs", "terminated")
@@ -127,7 +128,7 @@ def collect_random(
     if (n_transitions is None) == (n_episodes is None):
         raise ValueError("give exactly one of n_transitions or n_episodes")
     target = n_transitions if n_transitions is not None else n_episodes
-    if isinstance(target, bool) or not isinstance(target, (int, np.integer)) or target < 1:
+    if not is_int(target) or target < 1:
         raise ValueError(f"n_transitions / n_episodes must be an integer >= 1, got {target!r}")
     if not isinstance(env.single_action_space, gym.spaces.Discrete):
         raise TypeError(f"collect_random needs a Discrete action space, got {env.single_action_space}")

@@ -82,7 +82,7 @@ def test_a_state_that_stops_being_finite_ends_the_episode():
     assert terminated.tolist() == [False, True, True] and reward[1:].tolist() == [-1.0, -1.0]
     env = gym.make("DiscreteBicycle-v0")
     env.reset(seed=0)
-    env.unwrapped.rider.state.omega_dot[:] = np.nan
+    env.unwrapped.plant.state.omega_dot[:] = np.nan
     with np.errstate(invalid="ignore"):
         _, reward, terminated, _, _ = env.unwrapped.step(np.zeros(2, dtype=np.float32))
     assert terminated and reward == pytest.approx(-16.0)  # the thesis reward of a fall from π/15
