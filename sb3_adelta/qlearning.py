@@ -121,21 +121,9 @@ def linear_q_learning(
     else:
         roots = [np.random.SeedSequence(require_int(f"seeds[{p}]", s, minimum=0)) for p, s in enumerate(seeds)]
     init_streams, batch_streams = zip(*(root.spawn(2) for root in roots), strict=True)
-
-    # θ = [W | b], (P, A, k + 1): with a constant 1 appended to φ, Q = φ θᵀ and (W, b) is one array
-    # for the gradient, its norm and Adam. Drawn as nn.Linear draws them: W first, then b.
-    bound = 1.0 / math.sqrt(k)
-    draws = np.stack([np.random.default_rng(s).uniform(-bound, bound, n_actions * (k + 1)) for s in init_streams])
-    theta = np.empty((P, n_actions, k + 1))
-    theta[..., :k] = draws[:, : n_actions * k].reshape(P, n_actions, k)
-    theta[..., k] = draws[:, n_actions * k :]
-    if initial_weights is not None:
-        theta[..., :k] = _shaped("initial_weights", initial_weights, (P, n_actions, k))
-    if initial_bias is not None:
-        theta[..., k] = _shaped("initial_bias", initial_bias, (P, n_actions))
-    theta = theta.astype(np.float32)
+    theta = _initial_theta(init_streams, n_actions, k, initial_weights, initial_bias)
     target = theta.copy()
-    m, v = np.zeros_like(theta), np.zeros_like(theta)
+    adam = _Adam(theta, float(learning_rate))
 
     # the fixed basis: φ(s), φ(s') of every sample once, then only gathered
     feats, actions, rewards, discounts, offsets, sizes = _stack(samples, basis, n_actions, float(gamma))
@@ -143,18 +131,11 @@ def linear_q_learning(
         raise ValueError("with mirror_pairs every sample set must hold transitions and their images "
                          "(Transitions.augmented), so an even number of samples")
     rngs = [np.random.default_rng(s) for s in batch_streams]
-
     action_ids = np.arange(n_actions)
     inv_b = np.float32(1.0 / batch_size)
-    lr, one_m_b1, one_m_b2 = float(learning_rate), np.float32(1 - _BETA1), np.float32(1 - _BETA2)
-    step = 0
     for start, steps, copy_after in _schedule(n_updates, interval):
-        if batch_indices is None and mirror_pairs:  # B/2 transitions, then the same ones' images
-            half = np.stack([rng.integers(0, n // 2, size=(steps, batch_size // 2))
-                             for rng, n in zip(rngs, sizes, strict=True)])
-            local = np.concatenate([half, half + (sizes // 2)[:, None, None]], axis=2)
-        elif batch_indices is None:
-            local = np.stack([rng.integers(0, n, size=(steps, batch_size)) for rng, n in zip(rngs, sizes, strict=True)])
+        if batch_indices is None:
+            local = _draw_minibatches(rngs, sizes, steps, batch_size, mirror_pairs)
         else:
             local = _batch(batch_indices(start, steps), (P, steps, batch_size), sizes)
         rows_block = (local + offsets[:, None, None]).transpose(1, 0, 2).copy()  # (steps, P, B), global rows
@@ -173,17 +154,56 @@ def linear_q_learning(
             grad = np.matmul(taken * g[:, None, :], phi)
             norm = np.sqrt(np.square(grad).sum(axis=(1, 2)))
             grad *= np.minimum(max_grad_norm / (norm + _NORM_EPS), 1.0)[:, None, None]  # as clip_grad_norm_
-            # Adam, in torch's order of operations (float32, the Python scalars rounded to float32)
-            step += 1
-            m += one_m_b1 * (grad - m)
-            v *= np.float32(_BETA2)
-            v += one_m_b2 * grad * grad
-            denom = np.sqrt(v) / math.sqrt(1 - _BETA2**step) + np.float32(_EPS)
-            theta += (-lr / (1 - _BETA1**step)) * m / denom
+            adam.step(grad)
         if copy_after:
             target[...] = theta
     theta64 = theta.astype(np.float64)
     return theta64[..., :k].copy(), theta64[..., k].copy()
+
+
+def _initial_theta(init_streams: Sequence[np.random.SeedSequence], n_actions: int, k: int,
+                   initial_weights: ArrayLike | None, initial_bias: ArrayLike | None) -> NDArray[np.float32]:
+    """θ = [W | b], (P, A, k + 1): with a constant 1 appended to φ, Q = φ θᵀ and (W, b) is one array
+    for the gradient, its norm and Adam. Drawn as nn.Linear draws them: W first, then b."""
+    P = len(init_streams)
+    bound = 1.0 / math.sqrt(k)
+    draws = np.stack([np.random.default_rng(s).uniform(-bound, bound, n_actions * (k + 1)) for s in init_streams])
+    theta = np.empty((P, n_actions, k + 1))
+    theta[..., :k] = draws[:, : n_actions * k].reshape(P, n_actions, k)
+    theta[..., k] = draws[:, n_actions * k :]
+    if initial_weights is not None:
+        theta[..., :k] = _shaped("initial_weights", initial_weights, (P, n_actions, k))
+    if initial_bias is not None:
+        theta[..., k] = _shaped("initial_bias", initial_bias, (P, n_actions))
+    return theta.astype(np.float32)
+
+
+def _draw_minibatches(rngs: Sequence[np.random.Generator], sizes: NDArray, steps: int, batch_size: int,
+                      mirror_pairs: bool) -> NDArray[np.int64]:
+    """(P, steps, B) indices into each sample set, each policy from its own stream."""
+    if mirror_pairs:  # B/2 transitions, then the same ones' images
+        half = np.stack([rng.integers(0, n // 2, size=(steps, batch_size // 2))
+                         for rng, n in zip(rngs, sizes, strict=True)])
+        return np.concatenate([half, half + (sizes // 2)[:, None, None]], axis=2)
+    return np.stack([rng.integers(0, n, size=(steps, batch_size)) for rng, n in zip(rngs, sizes, strict=True)])
+
+
+class _Adam:
+    """torch.optim.Adam (defaults) on θ in place, in torch's order of operations (float32, the
+    Python scalars rounded to float32)."""
+
+    def __init__(self, theta: NDArray[np.float32], lr: float) -> None:
+        self.theta, self.lr, self.n = theta, lr, 0
+        self.m, self.v = np.zeros_like(theta), np.zeros_like(theta)
+        self.one_m_b1, self.one_m_b2 = np.float32(1 - _BETA1), np.float32(1 - _BETA2)
+
+    def step(self, grad: NDArray[np.float32]) -> None:
+        self.n += 1
+        self.m += self.one_m_b1 * (grad - self.m)
+        self.v *= np.float32(_BETA2)
+        self.v += self.one_m_b2 * grad * grad
+        denom = np.sqrt(self.v) / math.sqrt(1 - _BETA2**self.n) + np.float32(_EPS)
+        self.theta += (-self.lr / (1 - _BETA1**self.n)) * self.m / denom
 
 
 def _schedule(n_updates: int, interval: int) -> Iterator[tuple[int, int, bool]]:
