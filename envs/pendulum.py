@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._autoreset import NextStepAutoresetVectorEnv, live_noise
 from ._render import Canvas
-from ._validate import is_real, require_choice, require_int, require_speeds
+from .checks import is_real, require_choice, require_int, require_speeds
 
 __all__ = [
     "GRAVITY",

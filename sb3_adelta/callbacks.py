@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from .envs._validate import is_int
+from .envs.checks import is_int
 from .evaluation import EpisodeResults, Summary, evaluate_episodes
 
 

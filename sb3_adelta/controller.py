@@ -28,7 +28,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .envs._validate import is_int, require_int
+from .envs.checks import is_int, require_int
 
 __all__ = ["AdaptiveDelta", "MAX_RESOLUTION"]
 

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 from stable_baselines3.common.callbacks import BaseCallback
 
-from sb3_adelta.envs._validate import require_int
+from sb3_adelta.envs.checks import require_int
 
 from .features import Prepared
 from .linear_q import LinearQAlgorithm

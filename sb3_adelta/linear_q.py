@@ -30,7 +30,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_adelta.envs._validate import is_int, require_int
+from sb3_adelta.envs.checks import is_int, require_int
 
 from .basis import Basis, basis_from_config, make_basis
 from .modelfile import ArraySpec, ModelArchive, ModelFileError, save_archive

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .basis import Basis
-from .envs._validate import is_real, require_int
+from .envs.checks import is_real, require_int
 from .transitions import Transitions
 
 __all__ = ["linear_q_learning"]

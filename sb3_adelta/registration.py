@@ -26,9 +26,9 @@ from gymnasium import spaces
 from gymnasium.envs.registration import EnvSpec
 from numpy.typing import NDArray
 
-from sb3_adelta.envs._validate import is_real, require_int
 from sb3_adelta.envs.bicycle import DISPLACEMENT_MAX, TORQUE_MAX, BicycleEnv, BicycleVectorEnv
 from sb3_adelta.envs.bicycle import MIRROR as BICYCLE_MIRROR
+from sb3_adelta.envs.checks import is_real, require_int
 from sb3_adelta.envs.pendulum import MIRROR as PENDULUM_MIRROR
 from sb3_adelta.envs.pendulum import PendulumEnv, PendulumVectorEnv
 

@@ -30,8 +30,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._memory import retain_freed_memory
 from .basis import Basis
-from .envs._validate import is_int, require_int
 from .envs.bicycle import BicyclePlant, BicycleVectorEnv
+from .envs.checks import is_int, require_int
 from .envs.pendulum import PendulumPlant, PendulumVectorEnv
 from .evaluation import EpisodeMetrics, EpisodeResults
 from .wrappers import ActionTableFrontEnd, AdaptiveDeltaFrontEnd

@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from sb3_adelta.envs._validate import is_int
+from sb3_adelta.envs.checks import is_int
 from sb3_adelta.evaluation import mean_ci
 
 __all__ = [

@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from .envs._validate import is_int
+from .envs.checks import is_int
 from .symmetry import Mirror
 
 _ARRAYS = ("obs", "actions", "rewards", "next_obs", "terminated")

@@ -1,4 +1,6 @@
-"""Argument checks shared by the envs: a clear ValueError naming the parameter, never a coercion."""
+"""Argument checks shared by every layer (the envs, the controller, the learners, the sweeps): a clear
+ValueError naming the parameter, never a coercion. They sit here, at the bottom, so the envs can use
+them and still import only numpy and gymnasium."""
 
 from __future__ import annotations
 
