@@ -39,8 +39,9 @@ def test_architecture_names_only_files_and_functions_that_exist():
         assert (root / f).is_file(), f
     for m in modules:
         assert (root / "sb3_adelta" / m).is_file() or (root / "envs" / m).is_file(), m
-    # dotted names such as `batch.lspi` or `sweep.run_sweep` must resolve in the package
+    # dotted names such as `batch.lspi` or `sweep.run_sweep` must resolve in the package (file names such as
+    # `sweep.json` are not attributes)
     for module, name in set(re.findall(r"`(\w+)\.(\w+)`", text)):
-        if name != "py" and (root / "sb3_adelta" / f"{module}.py").is_file():
+        if name not in ("py", "json") and (root / "sb3_adelta" / f"{module}.py").is_file():
             assert hasattr(importlib.import_module(f"sb3_adelta.{module}"), name), f"{module}.{name}"
     assert "docs/architecture.md" in (root / "README.md").read_text()

@@ -521,3 +521,22 @@ def test_success_distribution():
     assert counts.sum() == 1 and counts[5] == 1
     with pytest.raises(ValueError, match=r"size 30 has no records; sizes present: \[10, 20\]"):
         success_distribution(RECORDS, 30)
+
+
+def test_the_sweep_api_keeps_its_home_and_the_split_modules_hold_the_work():
+    import sb3_adelta.evaluation as evaluation
+    import sb3_adelta.runners as runners
+    import sb3_adelta.stats as stats
+    import sb3_adelta.store as store
+    import sb3_adelta.sweep as sweep
+
+    assert evaluation.mean_ci is stats.mean_ci is mean_ci
+    assert (sweep.aggregate, sweep.success_distribution) == (stats.aggregate, stats.success_distribution)
+    assert (sweep.ResultsFile, sweep.load_records, sweep.to_jsonable, sweep.SweepBusyError) == (
+        store.ResultsFile, store.load_records, store.to_jsonable, store.SweepBusyError)
+    assert (sweep.BACKENDS, sweep.SweepWorkError) == (runners.BACKENDS, runners.SweepWorkError)
+    for name in sweep.__all__:
+        assert hasattr(sweep, name), name
+    # every backend has the shape the scheduler drives
+    for runner in (runners.SerialRunner, runners.ProcessRunner, runners.RayRunner):
+        assert all(callable(getattr(runner, m)) for m in ("submit", "wait", "result", "stop", "close", "abort"))
