@@ -1,7 +1,8 @@
-"""Write-ups of sweeps: how the per-policy results spread, the tables of ``report.md``, the |F| curves.
+"""Write-ups of sweeps: how the per-policy results spread, the ``report.md`` of a reproduction, a study
+and a comparison, and the |F| curves.
 
 The thesis shows one controller per experiment; these tables show the whole population of policies
-at a training-set size — mean, median, quartiles, best and worst of the success rate, and of the
+at a training-set size — mean, median, quartiles, best and worst of the success fraction, and of the
 mean |F|, the lean (mean signed angle) and the mean signed force of the policies that succeeded in
 every test episode — beside the per-size means with confidence intervals.
 """
@@ -90,7 +91,7 @@ def _spread_table(spreads: dict[str, Spread | None], balancing: int, total: int,
 def our_numbers(reproduction: Any, records: list[dict[str, Any]], agg: dict[int, dict[str, float]],
                 confidence: float = 0.95) -> dict[str, tuple[str, str]]:
     """Per thesis metric: (our number as text, how it was measured)."""
-    from .evaluation import mean_ci
+    from .stats import mean_ci
 
     largest = max(agg)
     out: dict[str, tuple[str, str]] = {}
@@ -162,7 +163,7 @@ def write_report(rep: Any, scale: Any, quick: bool, symmetry: bool, records: lis
                  elapsed: float, reference: list[dict[str, Any]] | None) -> str:
     """The text of a reproduction's ``report.md`` (``rep``: a :class:`~sb3_adelta.reproduce.Reproduction`)."""
     bicycle = rep.bicycle
-    horizon = scale.horizon or (72000 if bicycle else 15000)
+    horizon = rep.horizon(scale)
     flags = ("" if symmetry else " --no-symmetry") + (" --quick" if quick else "")
     tested = ", tested with " + str(rep.eval_env_kwargs) if rep.eval_env_kwargs else ""
     starts = f" from {rep.eval_options}" if rep.eval_options else ""
@@ -196,3 +197,56 @@ def write_report(rep: Any, scale: Any, quick: bool, symmetry: bool, records: lis
     lines += ["## Per training-set size", "", *_per_size_table(records, agg, bicycle)]
     lines += [f"![{p.stem}]({p.name})" for p in figures]
     return "\n".join(lines) + "\n"
+
+
+def study_report(study: Any, quick: bool, members: list[tuple[str, str, list[dict[str, Any]], dict[int, dict]]],
+                 figures: list[Path], elapsed: float) -> str:
+    """The text of a study's ``report.md``: per size, each member's success and median |F|.
+
+    ``members``: (label, reproduction name, records, aggregate) per member of the
+    :class:`~sb3_adelta.reproduce.Study`."""
+    lines = [f"# {study.name}: {study.title}", "",
+             f"`sb3-adelta reproduce {study.name}{' --quick' if quick else ''}` runs "
+             f"{', '.join(f'`{n}`' for _, n, _, _ in members)} (each resumable on its own) and compares them; "
+             f"{elapsed:.0f} s for the units run in this call.", "",
+             "| episodes | " + " | ".join(f"{label}: success | {label}: median \\|F\\| (N)" for label, *_ in members)
+             + " |", "|---|" + "---|---|" * len(members)]
+    for size in sorted(members[0][3]):
+        cells = [str(size)]
+        for _, _, records, agg in members:
+            ok = policy_spreads(records, size)["mean_abs_action"] if size in agg else None
+            cells += [f"{agg[size]['success']:.4g} ± {agg[size]['success_ci']:.2g}" if size in agg else "n/a",
+                      f"{ok.median:.4g}" if ok else "n/a"]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "Success: mean over sample sets ± 95 % CI; \\|F\\|: median over the policies that succeeded in "
+              "every test episode.", "", *[f"![{p.stem}]({p.name})" for p in figures]]
+    return "\n".join(lines) + "\n"
+
+
+def comparison_report(comp: Any, quick: bool, rows: dict[str, dict[str, tuple[float, float]]],
+                      elapsed: float) -> str:
+    """The text of a comparison's ``report.md`` (``comp``: a :class:`~sb3_adelta.comparisons.Comparison`,
+    ``rows``: :func:`~sb3_adelta.comparisons.comparison_rows`)."""
+    from .comparisons import comparison_metrics
+
+    scale = comp.quick if quick else comp.full
+    header = ["controller", "success", "crash"]
+    for _, var, unit in comp.variables:
+        header += [f"mean \\|{var}\\| ({unit})", f"total variation of {var} ({unit}/s)", f"switch rate of {var}"]
+    header.append("CAPS")
+    lines = [
+        f"# {comp.name}: {comp.title}", "",
+        f"`sb3-adelta reproduce {comp.name}{' --quick' if quick else ''}` — each controller trained from "
+        f"{scale.seeds} seeds with the shipped hyperparams/<algo>.yml"
+        + "".join(f", {algo} {steps} steps" for algo, steps in comp.quick_timesteps.items() if quick)
+        + f", tested on {scale.test_episodes} episodes of {scale.horizon} steps. Smoothness is averaged over the "
+        f"episodes that stayed up for the whole horizon; ± is the 95 % CI over seeds. {elapsed:.0f} s for the units "
+        "run in this call.",
+        "",
+        "| " + " | ".join(header) + " |", "|" + "---|" * len(header),
+    ]
+    for label, v in rows.items():
+        cells = [f"{v[m][0]:.4g} ± {v[m][1]:.2g}" for m in comparison_metrics(comp)]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines += ["", comp.notes, ""]
+    return "\n".join(lines)

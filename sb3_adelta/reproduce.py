@@ -5,28 +5,45 @@ Every reproduction fits each sample set together with its mirror image (:mod:`sb
 unless asked not to (``symmetry=False``, ``--no-symmetry``: the thesis's own protocol), and reports
 the distribution over policies — median, quartiles, best — of success, mean |F| and lean, not only
 means, because the thesis shows one controller and a mean hides how its peers spread. A *study*
-runs several reproductions and compares them (the K study: K ∈ {1.5, 2, 3} at ±50 N).
+runs several reproductions and compares them (the K study: K ∈ {1.5, 2, 3} at ±50 N); the
+comparisons of controllers at equal success live in :mod:`sb3_adelta.comparisons` and run by name
+here too. Their reports are written by :mod:`sb3_adelta.reports`.
 """
 
 from __future__ import annotations
 
-import copy
 import json
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
-import numpy as np
 
+from .comparisons import (  # the comparisons run by name here: this module stays their entry point
+    COMPARISON,
+    COMPARISONS,
+    SMOOTHNESS,
+    Comparison,
+    comparison_config,
+    comparison_work,
+    run_comparison,
+)
 from .experiments import sweep_config, sweep_work
-from .reports import force_curve, our_numbers, policy_spreads, write_report
+from .reports import force_curve, our_numbers, policy_spreads, study_report, write_report
+
+__all__ = [
+    "COMPARISON", "COMPARISONS", "NAMES", "REPRODUCTIONS", "SMOOTHNESS", "STUDIES", "Comparison", "Member",
+    "Reproduction", "Scale", "Study", "comparison_config", "comparison_work", "folder_of", "run_comparison",
+    "run_reproduction", "run_study", "scale_of",
+]
 
 
 @dataclass(frozen=True)
 class Scale:
+    """How large a reproduction runs: its sweep's grid and its tests."""
+
     sizes: tuple[int, ...]
     repeats: int
     eval_episodes: int
@@ -58,6 +75,10 @@ class Reproduction:
         return isinstance(gym.make_vec(self.env_id, num_envs=1, vectorization_mode="vector_entry_point").unwrapped,
                           BicycleVectorEnv)
 
+    def horizon(self, scale: Scale) -> int:
+        """Steps per test episode at ``scale``: its own, else the registered id's limit."""
+        return scale.horizon or gym.spec(self.env_id).max_episode_steps
+
     def config(self, scale: Scale, symmetry: bool = True, reference: bool = False) -> dict[str, Any]:
         """The sweep config; ``reference``: tested on the training env instead of ``eval_env_kwargs``.
 
@@ -86,70 +107,93 @@ def _thesis_protocol(algo: str, env_id: str, hyperparams: dict[str, Any],
     return hyperparams, env_kwargs
 
 
+class Member(NamedTuple):
+    label: str  # the curve's and the columns' label
+    name: str  # a key of REPRODUCTIONS
+
+
 @dataclass(frozen=True)
 class Study:
-    """Several reproductions compared side by side (one curve each)."""
+    """Several reproductions compared side by side (one curve each): each member runs (and resumes) in
+    its own folder, then one report compares them."""
 
     name: str
     title: str
-    members: tuple[tuple[str, str], ...]  # (label, reproduction name)
+    members: tuple[Member, ...]
 
 
 PENDULUM_SIZES = (50, 100, 150, 200, 250, 300, 400, 600, 800, 1000)
-_PQ = Scale((100, 800), repeats=3, eval_episodes=10, horizon=3000)
+BICYCLE_SIZES = (1000, 3000, 6000, 9000, 12000, 15000)
+_PENDULUM_FULL = Scale(sizes=PENDULUM_SIZES, repeats=100, eval_episodes=100)
+_PENDULUM_QUICK = Scale(sizes=(100, 800), repeats=3, eval_episodes=10, horizon=3000)
+_ONE_SIZE_FULL = Scale(sizes=(1000,), repeats=100, eval_episodes=100)  # one training size: the thesis's 1000
+_ONE_SIZE_QUICK = Scale(sizes=(1000,), repeats=3, eval_episodes=10, horizon=3000)
+_BICYCLE_FULL = Scale(sizes=BICYCLE_SIZES, repeats=100, eval_episodes=100)
+_BICYCLE_QUICK = Scale(sizes=(15000,), repeats=2, eval_episodes=4)
 _AD100 = {"max_force": 100.0}
 _TRANSFER = {"max_force": 25600.0, "resolution": 65536}
-_ONE = Scale((1000,), 3, 10, 3000)
 
 
-def _pendulum(name: str, title: str, algo: str, thesis: dict[str, Any], env_id: str = "AdaptiveDeltaPendulum-v0",
-              sizes: tuple[int, ...] = PENDULUM_SIZES, quick: Scale = _PQ, **kwargs: Any) -> Reproduction:
-    return Reproduction(name, title, algo, env_id, Scale(sizes, 100, 100), quick, thesis=thesis, **kwargs)
+def _pendulum(**fields: Any) -> Reproduction:
+    """A pendulum reproduction: the adaptive-delta id at the thesis's sizes unless ``fields`` say otherwise."""
+    return Reproduction(**{"env_id": "AdaptiveDeltaPendulum-v0", "full": _PENDULUM_FULL, "quick": _PENDULUM_QUICK,
+                           **fields})
+
+
+def _one_size(**fields: Any) -> Reproduction:
+    """A pendulum reproduction of the ±100 N controller at one training size (transfer, noise)."""
+    return _pendulum(full=_ONE_SIZE_FULL, quick=_ONE_SIZE_QUICK, algo="lspi", env_kwargs=_AD100, **fields)
 
 
 REPRODUCTIONS: dict[str, Reproduction] = {r.name: r for r in [
-    _pendulum("pendulum-lspi-50", "LSPI, adaptive delta, ±50 N (Figs 5.8–5.10, 5.23–5.24)", "lspi",
-              {"mean_abs_action": (2.6562, "Fig. 5.10"), "success_size": (800, "§5.1.5")}),
-    _pendulum("pendulum-lspi-100", "LSPI, adaptive delta, ±100 N (Figs 5.11–5.13, 5.25–5.26)", "lspi",
-              {"mean_abs_action": (3.2352, "Fig. 5.13"), "success_size": (800, "§5.1.5")}, env_kwargs=_AD100),
-    _pendulum("pendulum-fqi-50", "Fitted Q iteration (N = 20), adaptive delta, ±50 N (§5.1.7)", "fqi",
-              {"mean_abs_action": (4.4526, "Fig. 5.34"), "success_size": (350, "§5.1.7")}),
-    _pendulum("pendulum-fqi-100", "Fitted Q iteration (N = 20), adaptive delta, ±100 N (§5.1.7)", "fqi",
-              {"mean_abs_action": (4.8124, "Fig. 5.37"), "success_size": (150, "§5.1.7")}, env_kwargs=_AD100),
-    _pendulum("pendulum-qer-50", "Q-learning/ER, adaptive delta, ±50 N (§5.1.6)", "dqn", {}),
-    _pendulum("pendulum-qer-100", "Q-learning/ER, adaptive delta, ±100 N (Figs 5.27–5.31)", "dqn",
-              {"mean_abs_action": (3.2352, "Fig. 5.29")}, env_kwargs=_AD100),
-    _pendulum("pendulum-3action-50", "LSPI, the 3-action controller, ±50 N (Figs 5.45–5.47)", "lspi",
-              {"mean_abs_action": (8.44, "Fig. 5.47")}, env_id="DiscretePendulum-v0"),
-    _pendulum("pendulum-3action-100", "LSPI, the 3-action controller, ±100 N (Figs 5.48–5.50)", "lspi",
-              {"mean_abs_action": (51.0133, "Fig. 5.50")}, env_id="DiscretePendulum-v0", env_kwargs=_AD100),
-    _pendulum("pendulum-transfer-25600", "LSPI trained at ±100 N / 2^8, run at ±25600 N / 2^16 from (0, 0) "
-              "(Figs 5.14–5.16)", "lspi", {"mean_abs_action": (3.1367, "Fig. 5.16")}, sizes=(1000,), quick=_ONE,
-              env_kwargs=_AD100, eval_env_kwargs=_TRANSFER, eval_options={"state": [0.0, 0.0]}, reference=True),
-    _pendulum("pendulum-transfer-25600-random", "LSPI trained at ±100 N / 2^8, run at ±25600 N / 2^16 from random "
-              "starts", "lspi", {"mean_abs_action": (3.1367, "Fig. 5.16")}, sizes=(1000,), quick=_ONE,
-              env_kwargs=_AD100, eval_env_kwargs=_TRANSFER, reference=True),
-    *[_pendulum(f"pendulum-noise-{noise}", f"LSPI ±100 N controller under noise ±{noise} N (Figs 5.17–5.22)", "lspi",
-                {"mean_abs_action": (value, fig)}, sizes=(1000,), quick=_ONE,
-                env_kwargs=_AD100, eval_env_kwargs={"noise": float(noise)})
+    _pendulum(name="pendulum-lspi-50", title="LSPI, adaptive delta, ±50 N (Figs 5.8–5.10, 5.23–5.24)", algo="lspi",
+              thesis={"mean_abs_action": (2.6562, "Fig. 5.10"), "success_size": (800, "§5.1.5")}),
+    _pendulum(name="pendulum-lspi-100", title="LSPI, adaptive delta, ±100 N (Figs 5.11–5.13, 5.25–5.26)",
+              algo="lspi", env_kwargs=_AD100,
+              thesis={"mean_abs_action": (3.2352, "Fig. 5.13"), "success_size": (800, "§5.1.5")}),
+    _pendulum(name="pendulum-fqi-50", title="Fitted Q iteration (N = 20), adaptive delta, ±50 N (§5.1.7)",
+              algo="fqi", thesis={"mean_abs_action": (4.4526, "Fig. 5.34"), "success_size": (350, "§5.1.7")}),
+    _pendulum(name="pendulum-fqi-100", title="Fitted Q iteration (N = 20), adaptive delta, ±100 N (§5.1.7)",
+              algo="fqi", env_kwargs=_AD100,
+              thesis={"mean_abs_action": (4.8124, "Fig. 5.37"), "success_size": (150, "§5.1.7")}),
+    _pendulum(name="pendulum-qer-50", title="Q-learning/ER, adaptive delta, ±50 N (§5.1.6)", algo="dqn", thesis={}),
+    _pendulum(name="pendulum-qer-100", title="Q-learning/ER, adaptive delta, ±100 N (Figs 5.27–5.31)", algo="dqn",
+              env_kwargs=_AD100, thesis={"mean_abs_action": (3.2352, "Fig. 5.29")}),
+    _pendulum(name="pendulum-3action-50", title="LSPI, the 3-action controller, ±50 N (Figs 5.45–5.47)",
+              algo="lspi", env_id="DiscretePendulum-v0", thesis={"mean_abs_action": (8.44, "Fig. 5.47")}),
+    _pendulum(name="pendulum-3action-100", title="LSPI, the 3-action controller, ±100 N (Figs 5.48–5.50)",
+              algo="lspi", env_id="DiscretePendulum-v0", env_kwargs=_AD100,
+              thesis={"mean_abs_action": (51.0133, "Fig. 5.50")}),
+    _one_size(name="pendulum-transfer-25600",
+              title="LSPI trained at ±100 N / 2^8, run at ±25600 N / 2^16 from (0, 0) (Figs 5.14–5.16)",
+              eval_env_kwargs=_TRANSFER, eval_options={"state": [0.0, 0.0]}, reference=True,
+              thesis={"mean_abs_action": (3.1367, "Fig. 5.16")}),
+    _one_size(name="pendulum-transfer-25600-random",
+              title="LSPI trained at ±100 N / 2^8, run at ±25600 N / 2^16 from random starts",
+              eval_env_kwargs=_TRANSFER, reference=True, thesis={"mean_abs_action": (3.1367, "Fig. 5.16")}),
+    *[_one_size(name=f"pendulum-noise-{noise}", title=f"LSPI ±100 N controller under noise ±{noise} N "
+                "(Figs 5.17–5.22)", eval_env_kwargs={"noise": float(noise)}, thesis={"mean_abs_action": (value, fig)})
       for noise, value, fig in ((20, 6.0767, "Fig. 5.18"), (50, 14.6652, "Fig. 5.20"), (100, 31.0365, "Fig. 5.22"))],
-    *[_pendulum(f"pendulum-lspi-50-k{k:g}", f"LSPI, adaptive delta, ±50 N, K = {k:g} (§5.1: K ≈ 1.5 did slightly "
-                "better than 2)", "lspi", {"mean_abs_action": (2.6562, "Fig. 5.10, K = 2")}, env_kwargs={"K": k})
+    *[_pendulum(name=f"pendulum-lspi-50-k{k:g}", title=f"LSPI, adaptive delta, ±50 N, K = {k:g} (§5.1: K ≈ 1.5 did "
+                "slightly better than 2)", algo="lspi", env_kwargs={"K": k},
+                thesis={"mean_abs_action": (2.6562, "Fig. 5.10, K = 2")})
       for k in (1.5, 3.0)],
-    Reproduction("bicycle-lspi", "LSPI, adaptive delta bicycle (Figs 5.51–5.57)", "lspi", "AdaptiveDeltaBicycle-v0",
-                 Scale((1000, 3000, 6000, 9000, 12000, 15000), 100, 100), Scale((15000,), 2, 4),
+    Reproduction(name="bicycle-lspi", title="LSPI, adaptive delta bicycle (Figs 5.51–5.57)", algo="lspi",
+                 env_id="AdaptiveDeltaBicycle-v0", full=_BICYCLE_FULL, quick=_BICYCLE_QUICK,
                  thesis={"success_rate": (0.9756, "§5.2.1, 15000 episodes"),
                          "crash_rate": (0.0138, "§5.2.1, 15000 episodes"),
                          "balancing_steps": (71231, "§5.2.1, 15000 episodes")}),
-    Reproduction("bicycle-fqi", "Fitted Q iteration (N = 50), adaptive delta bicycle (Figs 5.58–5.63)", "fqi",
-                 "AdaptiveDeltaBicycle-v0", Scale((1000, 3000, 6000, 9000, 12000, 15000), 100, 100),
-                 Scale((15000,), 2, 4), thesis={}),
+    Reproduction(name="bicycle-fqi", title="Fitted Q iteration (N = 50), adaptive delta bicycle (Figs 5.58–5.63)",
+                 algo="fqi", env_id="AdaptiveDeltaBicycle-v0", full=_BICYCLE_FULL, quick=_BICYCLE_QUICK, thesis={}),
 ]}
 
 STUDIES: dict[str, Study] = {s.name: s for s in [
-    Study("pendulum-k-study", "LSPI at ±50 N with K = 1.5, 2 and 3 (symmetry on)",
-          (("K = 1.5", "pendulum-lspi-50-k1.5"), ("K = 2", "pendulum-lspi-50"), ("K = 3", "pendulum-lspi-50-k3"))),
+    Study(name="pendulum-k-study", title="LSPI at ±50 N with K = 1.5, 2 and 3 (symmetry on)",
+          members=(Member(label="K = 1.5", name="pendulum-lspi-50-k1.5"),
+                   Member(label="K = 2", name="pendulum-lspi-50"),
+                   Member(label="K = 3", name="pendulum-lspi-50-k3"))),
 ]}
+NAMES = (*REPRODUCTIONS, *STUDIES, *COMPARISONS)
 
 
 def scale_of(reproduction: Reproduction, quick: bool) -> Scale:
@@ -177,6 +221,34 @@ def _sweep(rep: Reproduction, scale: Scale, folder: Path, symmetry: bool, refere
     return load_records(folder)
 
 
+def _figures(rep: Reproduction, scale: Scale, symmetry: bool, folder: Path, records: list[dict[str, Any]],
+             agg: dict[int, dict[str, float]]) -> list[Path]:
+    """The per-size curves, the |F| of the always-successful policies and the success histogram (PNGs)."""
+    from . import plots
+    from .sweep import success_distribution
+
+    bicycle = rep.bicycle
+    metrics = (["success", "crashed", "balancing_steps", "steps_to_goal", "closest_distance", "discounted_return"]
+               if bicycle else ["success", "balancing_steps"])
+    title = f"{rep.title}{'' if symmetry else ', no symmetry'}"
+    figures = [plots.plot_sweep(agg, m, folder / f"{m}.png", title, horizon=rep.horizon(scale)) for m in metrics]
+    if not bicycle:
+        figures.append(plots.plot_curves([force_curve(records)], folder / "mean_abs_action.png",
+                                         f"{title}: median over the policies that succeeded in every episode",
+                                         "mean |F| (N)", band="quartiles over policies"))
+    near = 6000 if bicycle else 250  # the sizes of the thesis's Figs 5.42–5.44 and 5.57
+    size = min(agg, key=lambda s: abs(s - near))
+    counts, edges = success_distribution(records, size)
+    figures.append(plots.plot_success_distribution(counts, edges, folder / "success_distribution.png",
+                                                   f"{title}: policy success rate at {size} episodes"))
+    return figures
+
+
+def _spreads(records: list[dict[str, Any]], size: int) -> dict[str, dict[str, float]]:
+    """The per-policy spreads at ``size`` as JSON-able dicts (those with at least one policy)."""
+    return {k: vars(v) for k, v in policy_spreads(records, size).items() if v is not None}
+
+
 def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproductions", workers: int | None = None,
                      backend: str = "process", progress: bool = True, base_seed: int = 0,
                      symmetry: bool = True) -> Path:
@@ -186,8 +258,7 @@ def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproduct
         :meth:`Reproduction.config`); the results go to ``out/NAME`` or ``out/NAME-nosym`` (``-quick``
         appended at quick scale).
     """
-    from . import plots
-    from .sweep import aggregate, success_distribution
+    from .sweep import aggregate
 
     if name in COMPARISONS:
         return run_comparison(quick, out, progress, name, workers, backend)
@@ -202,28 +273,13 @@ def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproduct
                  if rep.reference else None)
     elapsed = time.perf_counter() - started
     agg = aggregate(records)
-    bicycle = rep.bicycle
-    horizon = scale.horizon or (72000 if bicycle else 15000)
-    metrics = (["success", "crashed", "balancing_steps", "steps_to_goal", "closest_distance", "discounted_return"]
-               if bicycle else ["success", "balancing_steps"])
-    title = f"{rep.title}{'' if symmetry else ', no symmetry'}"
-    figures = [plots.plot_sweep(agg, m, folder / f"{m}.png", title, horizon=horizon) for m in metrics]
-    if not bicycle:
-        figures.append(plots.plot_curves([force_curve(records)], folder / "mean_abs_action.png",
-                                         f"{title}: median over the policies that succeeded in every episode",
-                                         "mean |F| (N)", band="quartiles over policies"))
-    near = 6000 if bicycle else 250  # the sizes of the thesis's Figs 5.42–5.44 and 5.57
-    size = min(agg, key=lambda s: abs(s - near))
-    counts, edges = success_distribution(records, size)
-    figures.append(plots.plot_success_distribution(counts, edges, folder / "success_distribution.png",
-                                                   f"{title}: policy success rate at {size} episodes"))
+    figures = _figures(rep, scale, symmetry, folder, records, agg)
     ours = our_numbers(rep, records, agg)
     largest = max(agg)
-    spreads = policy_spreads(records, largest)
     summary = {"aggregate": {str(k): v for k, v in agg.items()}, "ours": ours, "elapsed_s": elapsed,
-               "symmetry": symmetry, "policies": {k: vars(v) for k, v in spreads.items() if v is not None}}
+               "symmetry": symmetry, "policies": _spreads(records, largest)}
     if reference is not None:
-        summary["reference"] = {k: vars(v) for k, v in policy_spreads(reference, largest).items() if v is not None}
+        summary["reference"] = _spreads(reference, largest)
     (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     report = folder / "report.md"
     report.write_text(write_report(rep, scale, quick, symmetry, records, agg, ours, figures, elapsed, reference))
@@ -255,176 +311,6 @@ def run_study(study: Study, quick: bool = False, out: str | Any = "reproductions
                           f"{study.title}: mean |F| of the policies that succeeded in every episode",
                           "mean |F| (N), median", band="quartiles"),
     ]
-    lines = [f"# {study.name}: {study.title}", "",
-             f"`sb3-adelta reproduce {study.name}{' --quick' if quick else ''}` runs "
-             f"{', '.join(f'`{n}`' for _, n, _, _ in members)} (each resumable on its own) and compares them; "
-             f"{elapsed:.0f} s for the units run in this call.", "",
-             "| episodes | " + " | ".join(f"{label}: success | {label}: median \\|F\\| (N)" for label, *_ in members)
-             + " |", "|---|" + "---|---|" * len(members)]
-    for size in sorted(members[0][3]):
-        cells = [str(size)]
-        for _, _, records, agg in members:
-            ok = policy_spreads(records, size)["mean_abs_action"] if size in agg else None
-            cells += [f"{agg[size]['success']:.4g} ± {agg[size]['success_ci']:.2g}" if size in agg else "n/a",
-                      f"{ok.median:.4g}" if ok else "n/a"]
-        lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "Success: mean over sample sets ± 95 % CI; \\|F\\|: median over the policies that succeeded in every "
-              "test episode.", "", *[f"![{p.stem}]({p.name})" for p in figures]]
     report = folder / "report.md"
-    report.write_text("\n".join(lines) + "\n")
-    return report
-
-
-# ---------------------------------------------------------------------------- front ends compared
-@dataclass(frozen=True)
-class Comparison:
-    """Several controllers of one plant, each trained from a few seeds and tested on the same starts."""
-
-    name: str
-    title: str
-    controllers: tuple[tuple[str, str, str], ...]  # (label, algo, env id)
-    variables: tuple[tuple[str, str, str], ...]  # per action variable: (key, label, unit)
-    quick: tuple[int, int, int]  # seeds, test episodes, horizon
-    full: tuple[int, int, int]
-    quick_timesteps: dict[str, int]  # per algo, at quick scale (default: the YAML's n_timesteps)
-    notes: str
-
-
-COMPARISONS: dict[str, Comparison] = {c.name: c for c in [
-    Comparison(
-        "pendulum-comparison", "adaptive delta vs 3 actions vs continuous, at equal success",
-        (("adaptive delta (LSPI)", "lspi", "AdaptiveDeltaPendulum-v0"),
-         ("3 actions (LSPI)", "lspi", "DiscretePendulum-v0"),
-         ("continuous (SAC)", "sac", "ContinuousPendulum-v0")),
-        (("", "F", "N"),), (2, 10, 3000), (5, 50, 15000), {"sac": 2000},
-        "±50 N, noise ±10 N. Thesis (single runs): adaptive delta 2.6562 N (Fig. 5.10), 3 actions 8.44 N "
-        "(Fig. 5.47); the thesis has no continuous baseline."),
-    Comparison(
-        "bicycle-comparison", "adaptive delta vs 5 actions vs continuous on the bicycle",
-        (("adaptive delta (LSPI)", "lspi", "AdaptiveDeltaBicycle-v0"),
-         ("5 actions (LSPI)", "lspi", "DiscreteBicycle-v0"),
-         ("continuous (SAC)", "sac", "ContinuousBicycle-v0"),
-         ("adaptive delta (DQN)", "dqn", "AdaptiveDeltaBicycle-v0")),
-        (("tau", "τ", "N·m"), ("d", "d", "m")), (2, 4, 3000), (5, 50, 72000), {"sac": 2000, "dqn": 2000},
-        "Noise ±0.02 m on d, starts upright heading north, the goal 1 km east. Success is reaching the "
-        "goal; the thesis compares no baselines on the bicycle."),
-]}
-COMPARISON = "pendulum-comparison"  # the first comparison, kept under its old constant
-NAMES = (*REPRODUCTIONS, *STUDIES, *COMPARISONS)
-SMOOTHNESS = ("mean_abs_action", "action_tv", "switch_rate")  # per action variable, then CAPS
-
-
-def _physical_scale(venv: gym.vector.VectorEnv) -> np.ndarray:
-    """Physical units per unit of the base env's action (SAC acts in [-1, 1]; the others physically)."""
-    cfg = venv.unwrapped.config
-    return np.atleast_1d(np.asarray(getattr(cfg, "force_scale", None) or cfg.scale, dtype=np.float64))
-
-
-def _column(metric: str, key: str) -> str:
-    """A smoothness metric's record key for one action variable (no suffix for a single variable)."""
-    return f"{metric}_{key}" if key else metric
-
-
-def comparison_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, Any]]:
-    """Train and test one controller per unit: ``unit.size`` numbers the controller (from 1) and
-    ``unit.repeat`` is its training seed (test seed ``10000 + repeat``, the same starts for every
-    controller). The smoothness metrics are means over the test episodes that stayed up for the
-    whole horizon (None when none did)."""
-    from . import zoo
-    from .evaluation import evaluate_episodes
-
-    records = []
-    for u in units:
-        label, algo, env_id = config["controllers"][u.size - 1]
-        started = time.perf_counter()
-        # a deep copy: SB3 writes into policy_kwargs, and the config is shared by the units of a chunk
-        hyperparams = copy.deepcopy(config["hyperparams"][u.size - 1])
-        model, n_timesteps, env_kwargs = zoo.make_model(algo, env_id, hyperparams, u.repeat)
-        model.learn(n_timesteps, progress_bar=False)
-        venv = gym.make_vec(env_id, num_envs=config["n_test"], vectorization_mode="vector_entry_point", **env_kwargs)
-        try:
-            r = evaluate_episodes(model, venv, seed=10_000 + u.repeat, horizon=config["horizon"])
-            scale = _physical_scale(venv)
-        finally:
-            venv.close()
-        up = ~r.crashed & (r.balancing_steps >= config["horizon"])  # stayed up for the whole horizon
-        rec: dict[str, Any] = {"size": u.size, "repeat": u.repeat, "seed": u.seed, "controller": label,
-                               "success_rate": float(r.success.mean()), "crash_rate": float(r.crashed.mean())}
-        any_up = bool(up.any())
-        for j, key in enumerate(config["variables"]):
-            for metric, values, unit in (("mean_abs_action", r.mean_abs_action, scale[j]),
-                                         ("action_tv", r.action_tv_per_second, scale[j]),
-                                         ("switch_rate", r.switch_rate, 1.0)):
-                rec[_column(metric, key)] = float(values[up, j].mean()) * unit if any_up else None
-        rec["caps_smoothness"] = float(r.caps_smoothness[up].mean()) if any_up else None
-        rec["seconds"] = time.perf_counter() - started
-        records.append(rec)
-    return records
-
-
-def comparison_config(comp: Comparison, quick: bool) -> dict[str, Any]:
-    """The sweep config of a comparison: its controllers with their resolved hyperparameters, so a
-    resumed comparison refuses to mix results of changed YAML entries."""
-    from . import zoo
-
-    _, n_test, horizon = comp.quick if quick else comp.full
-    hyperparams = []
-    for _, algo, env_id in comp.controllers:
-        hp = zoo.resolve(algo, env_id)
-        if quick and algo in comp.quick_timesteps:
-            hp["n_timesteps"] = comp.quick_timesteps[algo]
-        hyperparams.append(hp)
-    return {"comparison": comp.name, "controllers": [list(c) for c in comp.controllers], "hyperparams": hyperparams,
-            "variables": [key for key, _, _ in comp.variables], "n_test": n_test, "horizon": horizon}
-
-
-def run_comparison(quick: bool = False, out: str | Any = "reproductions", progress: bool = True,
-                   name: str = COMPARISON, workers: int | None = None, backend: str = "process") -> Path:
-    """The controllers of comparison ``name`` on the same plant, compared at equal success.
-
-    Each controller is trained from several seeds and tested on the same starts and noise; the
-    smoothness metrics (mean |action| per variable, its total variation and switch rate, CAPS) are
-    averaged over the test episodes that stayed up for the whole horizon, so every controller is
-    measured doing the same job. The (controller, seed) pairs run as the units of a sweep
-    (:func:`sb3_adelta.sweep.run_sweep`): on every core, and a killed comparison resumes.
-    """
-    from .evaluation import mean_ci
-    from .sweep import load_records, run_sweep
-
-    comp = COMPARISONS[name]
-    n_seeds, n_test, horizon = comp.quick if quick else comp.full
-    folder = Path(out) / (comp.name + ("-quick" if quick else ""))
-    columns = [_column(m, key) for key, _, _ in comp.variables for m in SMOOTHNESS]
-    metrics = ("success_rate", "crash_rate", *columns, "caps_smoothness")
-    started = time.perf_counter()
-    run_sweep(comparison_work, comparison_config(comp, quick), list(range(1, len(comp.controllers) + 1)), n_seeds,
-              folder, workers=workers, backend=backend, chunk_size=1, progress=progress)
-    elapsed = time.perf_counter() - started
-    records = load_records(folder)
-    rows = []
-    for i, (label, _, env_id) in enumerate(comp.controllers, 1):
-        mine = [r for r in records if r["size"] == i and r["repeat"] < n_seeds]
-        values = {m: [r[m] for r in mine if r[m] is not None] for m in metrics}
-        rows.append((label, env_id, {m: mean_ci(v) if v else (float("nan"), float("nan")) for m, v in values.items()}))
-    (folder / "summary.json").write_text(json.dumps({label: v for label, _, v in rows}, indent=2) + "\n")
-    header = ["controller", "success", "crash"]
-    for _, var, unit in comp.variables:
-        header += [f"mean \\|{var}\\| ({unit})", f"total variation of {var} ({unit}/s)", f"switch rate of {var}"]
-    header.append("CAPS")
-    lines = [
-        f"# {comp.name}: {comp.title}", "",
-        f"`sb3-adelta reproduce {comp.name}{' --quick' if quick else ''}` — each controller trained from "
-        f"{n_seeds} seeds with the shipped hyperparams/<algo>.yml"
-        + "".join(f", {algo} {steps} steps" for algo, steps in comp.quick_timesteps.items() if quick)
-        + f", tested on {n_test} episodes of {horizon} steps. Smoothness is averaged over the episodes that stayed "
-        f"up for the whole horizon; ± is the 95 % CI over seeds. {elapsed:.0f} s for the units run in this call.",
-        "",
-        "| " + " | ".join(header) + " |", "|" + "---|" * len(header),
-    ]
-    for label, _, v in rows:
-        cells = [f"{v[m][0]:.4g} ± {v[m][1]:.2g}" for m in metrics]
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    lines += ["", comp.notes, ""]
-    report = folder / "report.md"
-    report.write_text("\n".join(lines))
+    report.write_text(study_report(study, quick, members, figures, elapsed))
     return report

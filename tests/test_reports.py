@@ -59,3 +59,18 @@ def test_bands_stay_within_what_the_metric_can_take(tmp_path):
     one = plots.plot_sweep({1000: agg[100]}, "success", tmp_path / "one.png", "one size")
     assert one.read_bytes()[:4] == b"\x89PNG"
     assert plots._wrap("word " * 40).count("\n") >= 2
+
+
+def test_the_registry_names_its_fields():
+    from sb3_adelta.comparisons import COMPARISONS
+    from sb3_adelta.reproduce import REPRODUCTIONS, STUDIES
+
+    study = STUDIES["pendulum-k-study"]
+    assert [(m.label, m.name) for m in study.members][1] == ("K = 2", "pendulum-lspi-50")
+    assert all(m.name in REPRODUCTIONS for m in study.members)
+    comp = COMPARISONS["bicycle-comparison"]
+    assert comp.controllers[2].algo == "sac" and comp.controllers[2].env_id == "ContinuousBicycle-v0"
+    assert [v.key for v in comp.variables] == ["tau", "d"] and comp.quick.seeds == 2 and comp.full.horizon == 72000
+    rep = REPRODUCTIONS["bicycle-lspi"]
+    assert rep.horizon(rep.quick) == 72000 and REPRODUCTIONS["pendulum-lspi-50"].horizon(rep.full) == 15000
+    assert REPRODUCTIONS["pendulum-noise-20"].quick.horizon == 3000
