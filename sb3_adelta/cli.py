@@ -227,10 +227,9 @@ def parse_sizes(text: str) -> list[int]:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Train and evaluate over sizes × repeats, resumably; print the per-size means with CIs."""
-    import json
-
     from . import plots
     from .experiments import sweep_config, sweep_work
+    from .reports import write_summary
     from .sweep import aggregate, load_records, run_sweep
 
     config = sweep_config(args.algo, args.env, args.eval_episodes, args.horizon, parse_kv(args.params, "-params"),
@@ -245,7 +244,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print("  " + f"{'episodes':>9s} " + " ".join(f"{plots.metric_label(m, args.env)[:24]:>24s}" for m in metrics))
     for size, row in sorted(agg.items()):
         print("  " + f"{size:9d} " + " ".join(f"{row[m]:13.4g} ± {row[m + '_ci']:8.2g}" for m in metrics))
-    (Path(args.out) / "summary.json").write_text(json.dumps({str(k): v for k, v in agg.items()}, indent=2) + "\n")
+    write_summary(args.out, agg)
     for m in ("success", "balancing_steps"):
         plots.plot_sweep(agg, m, Path(args.out) / f"{m}.png", f"{args.algo} on {args.env}", horizon=config["horizon"]
                          or gym.spec(args.env).max_episode_steps)

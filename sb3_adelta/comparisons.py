@@ -11,7 +11,6 @@ written by :func:`sb3_adelta.reports.comparison_report`.
 from __future__ import annotations
 
 import copy
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -181,7 +180,7 @@ def run_comparison(quick: bool = False, out: str | Any = "reproductions", progre
     measured doing the same job. The (controller, seed) pairs run as the units of a sweep
     (:func:`sb3_adelta.sweep.run_sweep`): on every core, and a killed comparison resumes.
     """
-    from .reports import comparison_report
+    from .reports import comparison_report, write_summary
     from .sweep import load_records, run_sweep
 
     comp = COMPARISONS[name]
@@ -192,7 +191,7 @@ def run_comparison(quick: bool = False, out: str | Any = "reproductions", progre
               scale.seeds, folder, workers=workers, backend=backend, chunk_size=1, progress=progress)
     elapsed = time.perf_counter() - started
     rows = comparison_rows(comp, load_records(folder), scale.seeds)
-    (folder / "summary.json").write_text(json.dumps(rows, indent=2) + "\n")
+    write_summary(folder, controllers=rows)
     report = folder / "report.md"
     report.write_text(comparison_report(comp, quick, rows, elapsed))
     return report

@@ -1,14 +1,24 @@
 """Write-ups of sweeps: how the per-policy results spread, the ``report.md`` of a reproduction, a study
-and a comparison, and the |F| curves.
+and a comparison, the |F| curves, and ``summary.json``.
 
 The thesis shows one controller per experiment; these tables show the whole population of policies
 at a training-set size — mean, median, quartiles, best and worst of the success fraction, and of the
 mean |F|, the lean (mean signed angle) and the mean signed force of the policies that succeeded in
 every test episode — beside the per-size means with confidence intervals.
+
+Every command writes ``summary.json`` through :func:`write_summary`, in one layout::
+
+    {"aggregate": {"<size>": {"units": n, "<metric>": mean, "<metric>_ci": half-width, ...}, ...},
+     ...}    # further sections: "ours", "policies", "reference" (reproduce), "controllers" (comparisons)
+
+:func:`read_summary` also reads the layouts written before: ``sweep``'s bare ``{"<size>": row}`` and
+a comparison's bare ``{"<controller>": {...}}``.
 """
 
 from __future__ import annotations
 
+import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -250,3 +260,35 @@ def comparison_report(comp: Any, quick: bool, rows: dict[str, dict[str, tuple[fl
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines += ["", comp.notes, ""]
     return "\n".join(lines)
+
+
+SUMMARY_FILE = "summary.json"
+
+
+def write_summary(folder: str | os.PathLike, agg: dict[int, dict[str, float]] | None = None,
+                  **sections: Any) -> Path:
+    """Write ``folder/summary.json`` (the layout in this module's docstring) and return its path.
+
+    ``agg``: the per-size aggregate (:func:`sb3_adelta.stats.aggregate`), stored under "aggregate"
+    with the sizes as strings; ``sections``: further JSON-able parts, stored under their names."""
+    summary: dict[str, Any] = {} if agg is None else {"aggregate": {str(k): v for k, v in agg.items()}}
+    summary.update(sections)
+    path = Path(folder) / SUMMARY_FILE
+    path.write_text(json.dumps(summary, indent=2) + "\n")
+    return path
+
+
+def read_summary(path: str | os.PathLike) -> dict[str, Any]:
+    """A ``summary.json`` (or its folder) in the layout :func:`write_summary` writes, whichever of the
+    earlier layouts it was written in (a sweep's sizes at the top, a comparison's controllers at the top)."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / SUMMARY_FILE
+    data = json.loads(path.read_text())
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: a summary is a JSON object, got {type(data).__name__}")
+    if "aggregate" in data or "controllers" in data:
+        return data
+    if data and all(k.isdigit() for k in data):  # sweep before one layout: {"<size>": row}
+        return {"aggregate": data}
+    return {"controllers": data}  # a comparison's

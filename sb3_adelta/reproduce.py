@@ -7,12 +7,11 @@ the distribution over policies — median, quartiles, best — of success, mean 
 means, because the thesis shows one controller and a mean hides how its peers spread. A *study*
 runs several reproductions and compares them (the K study: K ∈ {1.5, 2, 3} at ±50 N); the
 comparisons of controllers at equal success live in :mod:`sb3_adelta.comparisons` and run by name
-here too. Their reports are written by :mod:`sb3_adelta.reports`.
+here too. Their reports and ``summary.json`` are written by :mod:`sb3_adelta.reports`.
 """
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -31,7 +30,7 @@ from .comparisons import (  # the comparisons run by name here: this module stay
     run_comparison,
 )
 from .experiments import sweep_config, sweep_work
-from .reports import force_curve, our_numbers, policy_spreads, study_report, write_report
+from .reports import force_curve, our_numbers, policy_spreads, study_report, write_report, write_summary
 
 __all__ = [
     "COMPARISON", "COMPARISONS", "NAMES", "REPRODUCTIONS", "SMOOTHNESS", "STUDIES", "Comparison", "Member",
@@ -276,11 +275,11 @@ def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproduct
     figures = _figures(rep, scale, symmetry, folder, records, agg)
     ours = our_numbers(rep, records, agg)
     largest = max(agg)
-    summary = {"aggregate": {str(k): v for k, v in agg.items()}, "ours": ours, "elapsed_s": elapsed,
-               "symmetry": symmetry, "policies": _spreads(records, largest)}
+    sections: dict[str, Any] = {"ours": ours, "elapsed_s": elapsed, "symmetry": symmetry,
+                                "policies": _spreads(records, largest)}
     if reference is not None:
-        summary["reference"] = _spreads(reference, largest)
-    (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        sections["reference"] = _spreads(reference, largest)
+    write_summary(folder, agg, **sections)
     report = folder / "report.md"
     report.write_text(write_report(rep, scale, quick, symmetry, records, agg, ours, figures, elapsed, reference))
     return report

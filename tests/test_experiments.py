@@ -115,7 +115,7 @@ def test_cli_sweep_resumes_and_extends(tmp_path, capsys):
     assert main(argv) == 0
     records = load_records(out)
     assert sorted((r["size"], r["repeat"]) for r in records) == [(s, r) for s in (60, 120) for r in range(4)]
-    summary = json.loads((out / "summary.json").read_text())
+    summary = json.loads((out / "summary.json").read_text())["aggregate"]  # the layout reproduce writes too
     assert set(summary) == {"60", "120"} and 0 <= summary["120"]["success"] <= 1
     assert (out / "success.png").read_bytes()[:4] == b"\x89PNG"
 
@@ -236,7 +236,7 @@ def test_comparison_at_quick_scale(tmp_path, monkeypatch):
     for label in ("adaptive delta (LSPI)", "3 actions (LSPI)", "continuous (SAC)"):
         assert label in text
     summary = json.loads((report.parent / "summary.json").read_text())
-    ad, three = summary["adaptive delta (LSPI)"], summary["3 actions (LSPI)"]
+    ad, three = summary["controllers"]["adaptive delta (LSPI)"], summary["controllers"]["3 actions (LSPI)"]
     assert ad["success_rate"][0] > 0.5 and three["success_rate"][0] > 0.5
     # the point of the thesis: the adaptive-delta controller uses far less force, far more smoothly
     assert ad["mean_abs_action"][0] < three["mean_abs_action"][0]
@@ -268,7 +268,7 @@ def test_bicycle_comparison_at_quick_scale(tmp_path):
     for label in ("adaptive delta (LSPI)", "5 actions (LSPI)", "continuous (SAC)", "adaptive delta (DQN)"):
         assert label in text
     assert "mean \\|τ\\| (N·m)" in text and "switch rate of d" in text
-    summary = json.loads((report.parent / "summary.json").read_text())
+    summary = json.loads((report.parent / "summary.json").read_text())["controllers"]
     ad = summary["adaptive delta (LSPI)"]
     assert ad["crash_rate"][0] < 0.5  # LSPI with the mirror rides the 3000 steps
     assert 0 < ad["mean_abs_action_tau"][0] < 2 and 0 < ad["mean_abs_action_d"][0] < 0.02  # physical units

@@ -61,6 +61,28 @@ def test_bands_stay_within_what_the_metric_can_take(tmp_path):
     assert plots._wrap("word " * 40).count("\n") >= 2
 
 
+def test_one_summary_layout_is_written_and_the_earlier_ones_are_read(tmp_path):
+    import json
+
+    from sb3_adelta.reports import read_summary, write_summary
+
+    agg = {100: {"units": 3, "success": 0.5, "success_ci": 0.1}}
+    path = write_summary(tmp_path, agg, ours={"success": ["0.5", "at 100 episodes"]})
+    assert json.loads(path.read_text()) == {"aggregate": {"100": agg[100]},
+                                            "ours": {"success": ["0.5", "at 100 episodes"]}}
+    assert read_summary(tmp_path) == read_summary(path) == json.loads(path.read_text())
+    # what `sweep` wrote before: the sizes at the top
+    (tmp_path / "summary.json").write_text(json.dumps({"100": agg[100]}))
+    assert read_summary(tmp_path) == {"aggregate": {"100": agg[100]}}
+    # what a comparison wrote before: the controllers at the top
+    old = {"LSPI": {"success_rate": [1.0, 0.0], "mean_abs_action_tau": [1.5, 0.1]}}
+    (tmp_path / "summary.json").write_text(json.dumps(old))
+    assert read_summary(tmp_path) == {"controllers": old}
+    (tmp_path / "summary.json").write_text("[1, 2]")
+    with pytest.raises(ValueError, match="a summary is a JSON object"):
+        read_summary(tmp_path)
+
+
 def test_the_registry_names_its_fields():
     from sb3_adelta.comparisons import COMPARISONS
     from sb3_adelta.reproduce import REPRODUCTIONS, STUDIES
