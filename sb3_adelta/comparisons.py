@@ -24,7 +24,9 @@ __all__ = [
     "comparison_config", "comparison_rows", "comparison_work", "run_comparison",
 ]
 
-SMOOTHNESS = ("mean_abs_action", "action_tv", "switch_rate")  # per action variable, then CAPS
+SMOOTHNESS = ("mean_abs_action", "action_tv_per_second", "switch_rate")  # per action variable, then CAPS
+# the record keys written before the per-episode names were used everywhere: read as their new names
+OLD_RECORD_KEYS = {"success_rate": "success", "crash_rate": "crashed", "action_tv": "action_tv_per_second"}
 
 
 class Controller(NamedTuple):
@@ -122,11 +124,11 @@ def comparison_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, 
             venv.close()
         up = ~r.crashed & (r.balancing_steps >= config["horizon"])  # stayed up for the whole horizon
         rec: dict[str, Any] = {"size": u.size, "repeat": u.repeat, "seed": u.seed, "controller": label,
-                               "success_rate": float(r.success.mean()), "crash_rate": float(r.crashed.mean())}
+                               "success": float(r.success.mean()), "crashed": float(r.crashed.mean())}
         any_up = bool(up.any())
         for j, key in enumerate(config["variables"]):
             for metric, values, unit in (("mean_abs_action", r.mean_abs_action, scale[j]),
-                                         ("action_tv", r.action_tv_per_second, scale[j]),
+                                         ("action_tv_per_second", r.action_tv_per_second, scale[j]),
                                          ("switch_rate", r.switch_rate, 1.0)):
                 rec[_column(metric, key)] = float(values[up, j].mean()) * unit if any_up else None
         rec["caps_smoothness"] = float(r.caps_smoothness[up].mean()) if any_up else None
@@ -151,10 +153,23 @@ def comparison_config(comp: Comparison, quick: bool) -> dict[str, Any]:
             "variables": [key for key, _, _ in comp.variables], "n_test": n_test, "horizon": horizon}
 
 
+def renamed_record(record: dict[str, Any]) -> dict[str, Any]:
+    """A comparison record under the per-episode metric names (``success_rate`` → ``success``, ...):
+    folders written before the rename resume and report as new ones."""
+    out = {}
+    for key, value in record.items():
+        for old, new in OLD_RECORD_KEYS.items():
+            if key == old or (key.startswith(old + "_") and not key.startswith(new)):  # action_tv_<variable>
+                key = new + key[len(old):]
+                break
+        out[key] = value
+    return out
+
+
 def comparison_metrics(comp: Comparison) -> tuple[str, ...]:
     """The table's columns, in order: success, crash, the smoothness of each action variable, CAPS."""
     columns = [_column(m, key) for key, _, _ in comp.variables for m in SMOOTHNESS]
-    return ("success_rate", "crash_rate", *columns, "caps_smoothness")
+    return ("success", "crashed", *columns, "caps_smoothness")
 
 
 def comparison_rows(comp: Comparison, records: list[dict[str, Any]],
@@ -162,6 +177,7 @@ def comparison_rows(comp: Comparison, records: list[dict[str, Any]],
     """Per controller label, per metric: the mean over its first ``n_seeds`` seeds and the 95 % CI."""
     from .stats import mean_ci
 
+    records = [renamed_record(r) for r in records]
     rows = {}
     for i, (label, _, _) in enumerate(comp.controllers, 1):
         mine = [r for r in records if r["size"] == i and r["repeat"] < n_seeds]

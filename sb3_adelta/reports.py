@@ -12,7 +12,7 @@ Every command writes ``summary.json`` through :func:`write_summary`, in one layo
      ...}    # further sections: "ours", "policies", "reference" (reproduce), "controllers" (comparisons)
 
 :func:`read_summary` also reads the layouts written before: ``sweep``'s bare ``{"<size>": row}`` and
-a comparison's bare ``{"<controller>": {...}}``.
+a comparison's bare ``{"<controller>": {...}}`` with its old metric names.
 """
 
 from __future__ import annotations
@@ -124,9 +124,8 @@ def our_numbers(reproduction: Any, records: list[dict[str, Any]], agg: dict[int,
             out[metric] = (str(reached[0]) if reached else f"> {largest}",
                            "smallest size with mean success ≥ 95 %")
         else:
-            key = {"success_rate": "success", "crash_rate": "crashed"}.get(metric, metric)
             size = 15000 if 15000 in agg else largest
-            m, ci = agg[size][key], agg[size][f"{key}_ci"]
+            m, ci = agg[size][metric], agg[size][f"{metric}_ci"]
             out[metric] = (f"{m:.4f} ± {ci:.4f}", f"at {size} episodes")
     return out
 
@@ -280,7 +279,10 @@ def write_summary(folder: str | os.PathLike, agg: dict[int, dict[str, float]] | 
 
 def read_summary(path: str | os.PathLike) -> dict[str, Any]:
     """A ``summary.json`` (or its folder) in the layout :func:`write_summary` writes, whichever of the
-    earlier layouts it was written in (a sweep's sizes at the top, a comparison's controllers at the top)."""
+    earlier layouts it was written in (a sweep's sizes at the top, a comparison's controllers at the top
+    under their old metric names)."""
+    from .comparisons import renamed_record
+
     path = Path(path)
     if path.is_dir():
         path = path / SUMMARY_FILE
@@ -291,4 +293,4 @@ def read_summary(path: str | os.PathLike) -> dict[str, Any]:
         return data
     if data and all(k.isdigit() for k in data):  # sweep before one layout: {"<size>": row}
         return {"aggregate": data}
-    return {"controllers": data}  # a comparison's
+    return {"controllers": {label: renamed_record(row) for label, row in data.items()}}  # a comparison's

@@ -237,10 +237,10 @@ def test_comparison_at_quick_scale(tmp_path, monkeypatch):
         assert label in text
     summary = json.loads((report.parent / "summary.json").read_text())
     ad, three = summary["controllers"]["adaptive delta (LSPI)"], summary["controllers"]["3 actions (LSPI)"]
-    assert ad["success_rate"][0] > 0.5 and three["success_rate"][0] > 0.5
+    assert ad["success"][0] > 0.5 and three["success"][0] > 0.5
     # the point of the thesis: the adaptive-delta controller uses far less force, far more smoothly
     assert ad["mean_abs_action"][0] < three["mean_abs_action"][0]
-    assert ad["action_tv"][0] < three["action_tv"][0]
+    assert ad["action_tv_per_second"][0] < three["action_tv_per_second"][0]
 
     # the (controller, seed) pairs are sweep units: a killed comparison reruns only what is missing
     results = report.parent / "results.jsonl"
@@ -270,10 +270,10 @@ def test_bicycle_comparison_at_quick_scale(tmp_path):
     assert "mean \\|τ\\| (N·m)" in text and "switch rate of d" in text
     summary = json.loads((report.parent / "summary.json").read_text())["controllers"]
     ad = summary["adaptive delta (LSPI)"]
-    assert ad["crash_rate"][0] < 0.5  # LSPI with the mirror rides the 3000 steps
+    assert ad["crashed"][0] < 0.5  # LSPI with the mirror rides the 3000 steps
     assert 0 < ad["mean_abs_action_tau"][0] < 2 and 0 < ad["mean_abs_action_d"][0] < 0.02  # physical units
     five = summary["5 actions (LSPI)"]
-    assert five["crash_rate"][0] < 0.5  # with Lagoudakis & Parr's reward and the mirror it stays up too
+    assert five["crashed"][0] < 0.5  # with Lagoudakis & Parr's reward and the mirror it stays up too
     assert five["mean_abs_action_tau"][0] < ad["mean_abs_action_tau"][0]  # it steers by d: τ is 0 or ±2, mostly 0
 
 
