@@ -19,14 +19,15 @@ from typing import Any, NamedTuple
 import gymnasium as gym
 import numpy as np
 
+from .evaluation import RENAMED_KEYS
+from .registration import env_spec
+
 __all__ = [
     "COMPARISON", "COMPARISONS", "SMOOTHNESS", "Comparison", "ComparisonScale", "Controller", "Variable",
     "comparison_config", "comparison_rows", "comparison_work", "run_comparison",
 ]
 
 SMOOTHNESS = ("mean_abs_action", "action_tv_per_second", "switch_rate")  # per action variable, then CAPS
-# the record keys written before the per-episode names were used everywhere: read as their new names
-OLD_RECORD_KEYS = {"success_rate": "success", "crash_rate": "crashed", "action_tv": "action_tv_per_second"}
 
 
 class Controller(NamedTuple):
@@ -61,13 +62,19 @@ class Comparison:
     notes: str
 
 
+def _variables(env_id: str) -> tuple[Variable, ...]:
+    """The id's action variables as table columns (no record-key suffix for a single variable)."""
+    actions = env_spec(env_id).actions
+    return tuple(Variable("" if len(actions) == 1 else v.name, v.symbol, v.unit) for v in actions)
+
+
 COMPARISONS: dict[str, Comparison] = {c.name: c for c in [
     Comparison(
         name="pendulum-comparison", title="adaptive delta vs 3 actions vs continuous, at equal success",
         controllers=(Controller("adaptive delta (LSPI)", "lspi", "AdaptiveDeltaPendulum-v0"),
                      Controller("3 actions (LSPI)", "lspi", "DiscretePendulum-v0"),
                      Controller("continuous (SAC)", "sac", "ContinuousPendulum-v0")),
-        variables=(Variable("", "F", "N"),),
+        variables=_variables("AdaptiveDeltaPendulum-v0"),
         quick=ComparisonScale(seeds=2, test_episodes=10, horizon=3000),
         full=ComparisonScale(seeds=5, test_episodes=50, horizon=15000),
         quick_timesteps={"sac": 2000},
@@ -79,7 +86,7 @@ COMPARISONS: dict[str, Comparison] = {c.name: c for c in [
                      Controller("5 actions (LSPI)", "lspi", "DiscreteBicycle-v0"),
                      Controller("continuous (SAC)", "sac", "ContinuousBicycle-v0"),
                      Controller("adaptive delta (DQN)", "dqn", "AdaptiveDeltaBicycle-v0")),
-        variables=(Variable("tau", "τ", "N·m"), Variable("d", "d", "m")),
+        variables=_variables("AdaptiveDeltaBicycle-v0"),
         quick=ComparisonScale(seeds=2, test_episodes=4, horizon=3000),
         full=ComparisonScale(seeds=5, test_episodes=50, horizon=72000),
         quick_timesteps={"sac": 2000, "dqn": 2000},
@@ -87,12 +94,6 @@ COMPARISONS: dict[str, Comparison] = {c.name: c for c in [
               "goal; the thesis compares no baselines on the bicycle."),
 ]}
 COMPARISON = "pendulum-comparison"  # the first comparison, kept under its old constant
-
-
-def _physical_scale(venv: gym.vector.VectorEnv) -> np.ndarray:
-    """Physical units per unit of the base env's action (SAC acts in [-1, 1]; the others physically)."""
-    cfg = venv.unwrapped.config
-    return np.atleast_1d(np.asarray(getattr(cfg, "force_scale", None) or cfg.scale, dtype=np.float64))
 
 
 def _column(metric: str, key: str) -> str:
@@ -119,7 +120,8 @@ def comparison_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, 
         venv = gym.make_vec(env_id, num_envs=config["n_test"], vectorization_mode="vector_entry_point", **env_kwargs)
         try:
             r = evaluate_episodes(model, venv, seed=10_000 + u.repeat, horizon=config["horizon"])
-            scale = _physical_scale(venv)
+            # physical units per unit of the base env's action (SAC acts in [-1, 1]; the others physically)
+            scale = np.array(env_spec(env_id).action_scales(**env_kwargs), dtype=np.float64)
         finally:
             venv.close()
         up = ~r.crashed & (r.balancing_steps >= config["horizon"])  # stayed up for the whole horizon
@@ -158,7 +160,7 @@ def renamed_record(record: dict[str, Any]) -> dict[str, Any]:
     folders written before the rename resume and report as new ones."""
     out = {}
     for key, value in record.items():
-        for old, new in OLD_RECORD_KEYS.items():
+        for old, new in RENAMED_KEYS.items():
             if key == old or (key.startswith(old + "_") and not key.startswith(new)):  # action_tv_<variable>
                 key = new + key[len(old):]
                 break

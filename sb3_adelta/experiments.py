@@ -18,6 +18,9 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from .envs.checks import is_int, require_int
+from .registration import env_ids
+
 SWEEP_ALGOS = ("lspi", "fqi", "dqn")
 
 # Q-learning/ER (thesis §5.1.6) on a fixed set of random episodes: SB3 DQN's gradient steps
@@ -52,12 +55,11 @@ def sweep_config(algo: str, env_id: str, eval_episodes: int, horizon: int | None
 
     if algo not in SWEEP_ALGOS:
         raise ValueError(f"unknown sweep algorithm {algo!r}; valid: {', '.join(SWEEP_ALGOS)}")
-    if env_id not in zoo.ENV_IDS or env_id.startswith("Continuous"):
-        valid = [e for e in zoo.ENV_IDS if not e.startswith("Continuous")]
+    valid = env_ids(discrete=True)
+    if env_id not in valid:
         raise ValueError(f"env must be one of {', '.join(valid)} (a Discrete front end), got {env_id!r}")
-    if isinstance(eval_episodes, bool) or not isinstance(eval_episodes, int) or eval_episodes < 1:
-        raise ValueError(f"eval_episodes must be an integer >= 1, got {eval_episodes!r}")
-    if horizon is not None and (isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1):
+    require_int("eval_episodes", eval_episodes)
+    if horizon is not None and (not is_int(horizon) or horizon < 1):
         raise ValueError(f"horizon must be an integer >= 1, got {horizon!r}")
     if algo == "dqn":
         unknown = set(hyperparams or {}) - set(QER_DEFAULTS) - set(_COLLECTION)

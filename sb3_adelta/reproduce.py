@@ -18,8 +18,6 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any, NamedTuple
 
-import gymnasium as gym
-
 from .comparisons import (  # the comparisons run by name here: this module stays their entry point
     COMPARISON,
     COMPARISONS,
@@ -30,6 +28,7 @@ from .comparisons import (  # the comparisons run by name here: this module stay
     run_comparison,
 )
 from .experiments import sweep_config, sweep_work
+from .registration import BICYCLE, env_spec
 from .reports import force_curve, our_numbers, policy_spreads, study_report, write_report, write_summary
 
 __all__ = [
@@ -69,14 +68,11 @@ class Reproduction:
     @cached_property
     def bicycle(self) -> bool:
         """A bicycle experiment (success is reaching the goal; 72000-step episodes)."""
-        from .envs.bicycle import BicycleVectorEnv
-
-        return isinstance(gym.make_vec(self.env_id, num_envs=1, vectorization_mode="vector_entry_point").unwrapped,
-                          BicycleVectorEnv)
+        return env_spec(self.env_id).domain == BICYCLE
 
     def horizon(self, scale: Scale) -> int:
         """Steps per test episode at ``scale``: its own, else the registered id's limit."""
-        return scale.horizon or gym.spec(self.env_id).max_episode_steps
+        return scale.horizon or env_spec(self.env_id).horizon
 
     def config(self, scale: Scale, symmetry: bool = True, reference: bool = False) -> dict[str, Any]:
         """The sweep config; ``reference``: tested on the training env instead of ``eval_env_kwargs``.
