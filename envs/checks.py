@@ -19,10 +19,14 @@ def is_int(x: Any) -> bool:
     return isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
 
 
-def require_int(name: str, value: Any, minimum: int = 1) -> int:
-    """``value`` as an int, if it is an integer >= ``minimum``; else a ValueError naming ``name``."""
+def require_int(name: str, value: Any, minimum: int = 1, allow_none: bool = False) -> int | None:
+    """``value`` as an int, if it is an integer >= ``minimum`` (or None, if allowed); else a ValueError
+    naming ``name``."""
+    if value is None and allow_none:
+        return None
     if not is_int(value) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+        allowed = f"None or an integer >= {minimum}" if allow_none else f"an integer >= {minimum}"
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
     return int(value)
 
 

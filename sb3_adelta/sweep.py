@@ -24,11 +24,10 @@ from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from sb3_adelta.envs.checks import is_int
+from sb3_adelta.envs.checks import is_int, require_int
 
 from .runners import (
     BACKENDS,
@@ -116,19 +115,10 @@ def _check_sizes(sizes: Sequence[int]) -> list[int]:
     return sizes
 
 
-def _check_positive(name: str, value: Any, allow_none: bool = False) -> int | None:
-    if value is None and allow_none:
-        return None
-    if not is_int(value) or value < 1:
-        allowed = "a positive int or None" if allow_none else "a positive int"
-        raise ValueError(f"{name} must be {allowed} (≥ 1), got {value!r}")
-    return int(value)
-
-
 def make_units(sizes: Sequence[int], repeats: int, base_seed: int = 0) -> list[Unit]:
     """All units of the grid, size by size (in the order given), repeats 0..repeats-1 within a size."""
     sizes = _check_sizes(sizes)
-    repeats = _check_positive("repeats", repeats)
+    repeats = require_int("repeats", repeats)
     if not is_int(base_seed) or base_seed < 0:
         raise ValueError(f"base_seed must be a non-negative int, got {base_seed!r}")
     if len(sizes) * repeats > MAX_UNITS:
@@ -238,11 +228,11 @@ def run_sweep(
     """
     _check_work(work, config)
     sizes = _check_sizes(sizes)
-    repeats = _check_positive("repeats", repeats)
-    workers = _check_positive("workers", workers, allow_none=True)
-    chunk_size = _check_positive("chunk_size", chunk_size, allow_none=True)
+    repeats = require_int("repeats", repeats)
+    workers = require_int("workers", workers, allow_none=True)
+    chunk_size = require_int("chunk_size", chunk_size, allow_none=True)
     _check_backend(backend, start_method)
-    worker_threads = _check_positive("worker_threads", worker_threads, allow_none=True)
+    worker_threads = require_int("worker_threads", worker_threads, allow_none=True)
     units = make_units(sizes, repeats, base_seed)
     stored_config = json_roundtrip(config, "config")
 
