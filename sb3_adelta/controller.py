@@ -28,7 +28,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .envs.checks import is_int, require_int
+from .envs.checks import is_int, is_real, require_int
 
 __all__ = ["AdaptiveDelta", "MAX_RESOLUTION"]
 
@@ -47,7 +47,12 @@ class AdaptiveDelta:
     :param low: Amin per action variable (scalar or 1-D array), physical units.
     :param high: Amax per action variable, same shape as ``low``; every ``low < high``.
     :param resolution: number of levels R of each action (>= 2), e.g. 256 = 2^8.
-    :param K: Δ growth factor (> 1). K = 2 enables the integer path.
+    :param K: Δ growth and decay factor (> 1). K = 2 enables the integer path.
+    :param K_up: Δ·K_up when the decision repeats (default K); > 1.
+    :param K_down: Δ / K_down when it flips (default K); > 1. With both powers of two the integer
+        path stays exact (Δ's exponent moves by log2 K_up or log2 K_down).
+    :param run_length: Δ grows only after this many equal decisions in a row, and decays otherwise,
+        as in continuously variable slope delta modulation (CVSD); 2 (the default) is Fig. 4.4.
     :param delta_min: Δmin in levels (> 0, default 1).
     :param delta_max: Δmax in levels (default R, as in the thesis).
     :param initial_action: A after reset, physical units (default: level R // 2).
@@ -70,15 +75,20 @@ class AdaptiveDelta:
         initial_delta: float | None = None,
         mode: Literal["adaptive", "constant"] = "adaptive",
         integer_path: bool | None = None,
+        K_up: float | None = None,
+        K_down: float | None = None,
+        run_length: int = 2,
     ) -> None:
         self.low, self.high = _check_range(low, high)
         self.n_vars = self.low.size
         self.resolution = _check_resolution(resolution)
-        if not isinstance(K, (int, float, np.number)) or not math.isfinite(K) or K <= 1:
-            raise ValueError(f"K must be a finite number > 1, got {K!r}")
+        _check_factor("K", K)
         if mode not in ("adaptive", "constant"):
             raise ValueError(f"mode must be 'adaptive' or 'constant', got {mode!r}")
         self.K = float(K)
+        self.K_up = self.K if K_up is None else _check_factor("K_up", K_up)
+        self.K_down = self.K if K_down is None else _check_factor("K_down", K_down)
+        self.run_length = require_int("run_length", run_length, minimum=2)
         self.delta_min, self.delta_max, self.initial_delta = _check_deltas(delta_min, delta_max, initial_delta,
                                                                            resolution)
         self.mode = mode
@@ -86,7 +96,7 @@ class AdaptiveDelta:
         self._top = self.resolution - 1  # highest level index
         level0 = self._initial_level(initial_action)
         exact = (
-            self.K == 2.0
+            _is_power_of_two(self.K_up) and _is_power_of_two(self.K_down)
             and all(_is_power_of_two(d) for d in (self.delta_min, self.delta_max, self.initial_delta))
             and bool(np.all(level0 == np.rint(level0)))
         )
@@ -94,8 +104,8 @@ class AdaptiveDelta:
             integer_path = exact
         elif integer_path and not exact:
             raise ValueError(
-                "integer_path=True needs K=2, power-of-two delta_min, delta_max and initial_delta "
-                "(>= 1) and an initial_action on the grid"
+                "integer_path=True needs power-of-two K_up and K_down (K=2), power-of-two delta_min, delta_max "
+                "and initial_delta (>= 1) and an initial_action on the grid"
             )
         self.integer_path = bool(integer_path)
         self._set_up_path(level0)
@@ -128,13 +138,16 @@ class AdaptiveDelta:
             self._shift_min = int(math.log2(self.delta_min))
             self._shift_max = int(math.log2(self.delta_max))
             self._shift0 = int(math.log2(self.initial_delta))
+            # the exponent's move for K^(−1), K^0, K^(+1): −log2 K_down, 0, +log2 K_up
+            self._shift_moves = np.array([-int(math.log2(self.K_down)), 0, int(math.log2(self.K_up))])
+            self._unit_moves = bool(np.array_equal(self._shift_moves, [-1, 0, 1]))
         else:
             # The float path counts levels from the centre of the grid, so a mirrored row (level
             # R − 1 − k) is the exact negation of its twin: negation commutes with every step.
             self._level0 = level0 - self._centre
             self._level_bounds = (-self._centre, self._centre)
             # K^(e·e_prev) for e·e_prev in {-1, 0, +1}, looked up rather than raised to a power.
-            self._k_pow = np.array([1.0 / self.K, 1.0, self.K])
+            self._k_pow = np.array([1.0 / self.K_down, 1.0, self.K_up])
         # The Δ rule is fixed for the controller's life: pick it once, not on every step.
         # (Stored unbound, so a shallow copy made by :meth:`fresh` steps its own arrays.)
         if self.mode == "constant":
@@ -156,6 +169,7 @@ class AdaptiveDelta:
         else:
             self._delta = np.full(shape, self.initial_delta)
         self._e_prev = np.zeros(shape, dtype=np.int64)
+        self._run = np.zeros(shape, dtype=np.int64)  # equal decisions in a row so far (CVSD)
         self._A = self._level_to_A(self._level)
         self._A0 = self._A[0].copy()
         return self.A
@@ -182,8 +196,8 @@ class AdaptiveDelta:
         rows = np.asarray(rows)
         if not np.issubdtype(rows.dtype, np.integer) or np.any((rows < 0) | (rows >= self.n_rows)):
             raise ValueError(f"rows must be indices in [0, {self.n_rows}), got {rows!r}")
-        self._level, self._delta, self._e_prev, self._A = (
-            self._level[rows], self._delta[rows], self._e_prev[rows], self._A[rows]
+        self._level, self._delta, self._e_prev, self._run, self._A = (
+            self._level[rows], self._delta[rows], self._e_prev[rows], self._run[rows], self._A[rows]
         )
         if self.integer_path:
             self._shift = self._shift[rows]
@@ -194,6 +208,7 @@ class AdaptiveDelta:
             self._shift[rows] = self._shift0
         self._delta[rows] = self.initial_delta
         self._e_prev[rows] = 0
+        self._run[rows] = 0
         self._A[rows] = self._A0
 
     def _level_to_A(self, level: NDArray) -> NDArray[np.float64]:
@@ -265,7 +280,8 @@ class AdaptiveDelta:
         """Thesis Fig. 4.4 on every row and variable at once; ``e`` is a ±1 int64 array we own."""
         # e_n ← π(s): the decisions were made by the policy (and decoded by the front end).
         # Δ_n ← Δ_{n−1} K^(e_n × e_{n−1}), then clipped to [Δmin, Δmax] (constant mode: Δ_n ← Δ_{n−1}).
-        self._delta_rule(self, e)
+        # The exponent is e_n × e_{n−1}; with run_length > 2 it is +1 only after that many equal decisions.
+        self._delta_rule(self, e * self._e_prev if self.run_length == 2 else self._run_exponent(e))
         self._e_prev = e  # e_{n−1} of the next step (Fig. 4.4 returns it; we keep it "static")
         # A_n ← A_{n−1} + e_n × Δ_n × (Amax − Amin)/(A_res − 1): in level units the last factor is 1 level.
         e = e * self._delta
@@ -274,18 +290,24 @@ class AdaptiveDelta:
         self._A = self._level_to_A(self._level)  # A_n in physical units; Δ_n and e_n stay as state
         return self.A
 
-    def _keep_delta(self, e: NDArray[np.int64]) -> None:
+    def _run_exponent(self, e: NDArray[np.int64]) -> NDArray[np.int64]:
+        """CVSD's exponent of K: +1 once ``run_length`` equal decisions are in a row, −1 before that,
+        0 on the first decision after a reset (no e_{n−1}, as in Fig. 4.4)."""
+        self._run = np.where(e == self._e_prev, self._run + 1, 1)
+        return np.where(self._e_prev == 0, 0, np.where(self._run >= self.run_length, 1, -1))
+
+    def _keep_delta(self, m: NDArray[np.int64]) -> None:
         """Constant mode (the thesis's non-adaptive scheme): Δ_n = Δ_{n−1} = ``initial_delta``."""
 
-    def _shift_delta(self, e: NDArray[np.int64]) -> None:
-        """Δ_n on the integer path (§4.3): with K = 2, Δ = 2^shift and Δ·K^(e·e_prev) is shift + e·e_prev."""
-        self._shift += e * self._e_prev
+    def _shift_delta(self, m: NDArray[np.int64]) -> None:
+        """Δ_n on the integer path (§4.3): Δ = 2^shift, and Δ·K^m moves shift by m·log2 K (K = 2: by m)."""
+        self._shift += m if self._unit_moves else self._shift_moves[m + 1]
         _clip(self._shift, self._shift_min, self._shift_max)  # Δmin ≤ Δ_n ≤ Δmax as exponents
         np.left_shift(1, self._shift, out=self._delta)
 
-    def _scale_delta(self, e: NDArray[np.int64]) -> None:
-        """Δ_n on the float path: K^(e·e_prev) looked up for e·e_prev in {−1, 0, +1}, then clipped."""
-        self._delta *= self._k_pow[e * self._e_prev + 1]
+    def _scale_delta(self, m: NDArray[np.int64]) -> None:
+        """Δ_n on the float path: K^m looked up for m in {−1, 0, +1} (1/K_down, 1, K_up), then clipped."""
+        self._delta *= self._k_pow[m + 1]
         _clip(self._delta, self.delta_min, self.delta_max)
 
     def __repr__(self) -> str:
@@ -314,6 +336,13 @@ def _check_range(low: ArrayLike, high: ArrayLike) -> tuple[NDArray[np.float64], 
     if not np.all(low_arr < high_arr):
         raise ValueError(f"low must be < high for every variable, got low={low_arr}, high={high_arr}")
     return low_arr.reshape(-1), high_arr.reshape(-1)
+
+
+def _check_factor(name: str, value: Any) -> float:
+    """A growth or decay factor of Δ: a finite number > 1."""
+    if not is_real(value) or not math.isfinite(value) or value <= 1:
+        raise ValueError(f"{name} must be a finite number > 1, got {value!r}")
+    return float(value)
 
 
 def _check_resolution(resolution: Any) -> int:

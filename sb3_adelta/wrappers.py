@@ -224,10 +224,14 @@ def _controller_kwargs(
     initial_action: ArrayLike | None,
     initial_delta: float | None,
     mode: str,
+    K_up: float | None = None,
+    K_down: float | None = None,
+    run_length: int = 2,
 ) -> dict[str, Any]:
     return dict(
         resolution=resolution, K=K, delta_min=delta_min, delta_max=delta_max,
         initial_action=initial_action, initial_delta=initial_delta, mode=mode,
+        K_up=K_up, K_down=K_down, run_length=run_length,
     )
 
 
@@ -302,6 +306,8 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     :param initial_action: A at reset, in the base env's action units (default: mid-range level).
     :param initial_delta: Δ at reset (default ``delta_min``), the fixed Δ when ``mode="constant"``.
     :param mode: ``"adaptive"`` or ``"constant"`` Δ.
+    :param K_up, K_down, run_length: other Δ rules (separate growth and decay factors, CVSD's run
+        length); see :class:`~sb3_adelta.controller.AdaptiveDelta`. The defaults are Fig. 4.4.
     :param mirror_observation: the mirror map of the base env's observations, for an env that
         declares none (a list of ±1 signs, or ``{"sign", "index", "offset"}``, see
         :class:`~sb3_adelta.symmetry.AffineMap`); every action variable then reflects. Our envs
@@ -321,18 +327,23 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         initial_delta: float | None = None,
         mode: Literal["adaptive", "constant"] = "adaptive",
         mirror_observation: Any = None,
+        K_up: float | None = None,
+        K_down: float | None = None,
+        run_length: int = 2,
     ) -> None:
         gym.utils.RecordConstructorArgs.__init__(
             self, resolution=resolution, K=K, delta_min=delta_min, delta_max=delta_max,
             observe=observe if isinstance(observe, str) else list(observe),  # as JSON gives it back (Minari)
             action_space=action_space, initial_delta=initial_delta, mode=mode,
+            K_up=K_up, K_down=K_down, run_length=run_length,
             initial_action=None if initial_action is None else np.asarray(initial_action).tolist(),
             mirror_observation=_recorded(mirror_observation),
         )
         gym.Wrapper.__init__(self, env)
         self.front_end = AdaptiveDeltaFrontEnd(
             env.action_space, env.observation_space, observe, action_space,
-            _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode),
+            _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode,
+                              K_up, K_down, run_length),
             mirror_observation,
         )
         self.action_space = self.front_end.action_space
@@ -387,6 +398,9 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
         initial_delta: float | None = None,
         mode: Literal["adaptive", "constant"] = "adaptive",
         mirror_observation: Any = None,
+        K_up: float | None = None,
+        K_down: float | None = None,
+        run_length: int = 2,
     ) -> None:
         super().__init__(env)
         self._autoreset = env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP)
@@ -396,7 +410,8 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
             )
         self.front_end = AdaptiveDeltaFrontEnd(
             env.single_action_space, env.single_observation_space, observe, action_space,
-            _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode),
+            _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode,
+                              K_up, K_down, run_length),
             mirror_observation,
         )
         self.controller.reset(self.num_envs)

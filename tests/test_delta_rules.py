@@ -1,0 +1,135 @@
+"""Other Δ rules than Fig. 4.4: separate growth and decay factors, and CVSD's run length."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from test_controller import run  # step a 1×1 controller, (A, Δ) after each decision
+
+from sb3_adelta import LSPI, AdaptiveDelta
+from sb3_adelta.evaluation import evaluate_episodes
+from sb3_adelta.rollout import evaluate_linear_policies
+
+RULES = {"K_up": 4.0, "K_down": 2.0, "run_length": 3}
+
+
+def delta_rule(decisions, A0, delta0, K_up, K_down, run_length, delta_min, delta_max, A_res, A_min, A_max):
+    """A literal scalar transcription: Δ·K_up after ``run_length`` equal decisions in a row, Δ / K_down
+    otherwise, unchanged on the first decision (no e_{n−1}); then A moves as in Fig. 4.4."""
+    A, delta, e_prev, run, out = A0, delta0, 0, 0, []
+    for e in decisions:
+        run = run + 1 if e == e_prev else 1
+        if e_prev != 0:
+            delta = delta * K_up if run >= run_length else delta / K_down
+        delta = min(max(delta, delta_min), delta_max)
+        A = min(max(A + e * delta * (A_max - A_min) / (A_res - 1), A_min), A_max)
+        e_prev = e
+        out.append((A, delta))
+    return out
+
+
+@pytest.mark.parametrize("integer_path", [None, False])
+def test_separate_growth_and_decay_by_hand(integer_path):
+    # unit levels: A = level; Δ doubles on a repeat and is divided by 4 on a flip
+    ctrl = AdaptiveDelta(0.0, 255.0, initial_action=128.0, K_up=2.0, K_down=4.0, integer_path=integer_path)
+    expected = [(129, 1), (131, 2), (135, 4), (143, 8), (141, 2), (137, 4), (138, 1)]
+    assert run(ctrl, [+1, +1, +1, +1, -1, -1, +1]) == expected
+    assert ctrl.integer_path == (integer_path is None)  # both factors are powers of two: exact shifts
+
+
+@pytest.mark.parametrize("integer_path", [None, False])
+def test_run_length_three_by_hand(integer_path):
+    # CVSD: Δ grows only on the third equal decision in a row and decays on every other one
+    ctrl = AdaptiveDelta(0.0, 255.0, initial_action=128.0, initial_delta=4.0, run_length=3,
+                         integer_path=integer_path)
+    expected = [(132, 4), (134, 2), (138, 4), (146, 8), (142, 4), (144, 2), (145, 1), (147, 2)]
+    assert run(ctrl, [+1, +1, +1, +1, -1, +1, +1, +1]) == expected
+
+
+@pytest.mark.parametrize("rules", [dict(K_up=1.5, K_down=3.0), dict(run_length=4, K=1.7),
+                                   dict(K_up=2.5, K_down=1.25, run_length=3)])
+def test_matches_the_literal_rule_on_random_streams(rules):
+    rng = np.random.default_rng(7)
+    decisions = rng.choice([-1, 1], size=3000, p=[0.4, 0.6]).tolist()
+    ctrl = AdaptiveDelta(-20.0, 30.0, resolution=64, delta_max=32.0, initial_action=5.0, **rules)
+    K = rules.get("K", 2.0)
+    ref = delta_rule(decisions, 5.0, 1.0, rules.get("K_up", K), rules.get("K_down", K), rules.get("run_length", 2),
+                     1.0, 32.0, 64, -20.0, 30.0)
+    np.testing.assert_allclose(np.array(run(ctrl, decisions)), np.array(ref), rtol=0, atol=1e-9)
+    assert np.array(ref)[:, 1].max() == 32.0  # the stream reaches Δmax, so the clipping is tested too
+
+
+def test_default_rule_is_fig_4_4_to_the_bit():
+    rng = np.random.default_rng(3)
+    default, explicit = AdaptiveDelta(-1.0, 1.0), AdaptiveDelta(-1.0, 1.0, K_up=2.0, K_down=2.0, run_length=2)
+    for ctrl in (default, explicit):
+        ctrl.reset(8)
+    for _ in range(2000):
+        e = rng.choice([-1, 1], size=(8, 1))
+        assert np.array_equal(default.step(e), explicit.step(e))
+        assert np.array_equal(default.delta, explicit.delta)
+
+
+def test_integer_and_float_paths_agree_for_every_rule():
+    rng = np.random.default_rng(0)
+    low, high = np.array([-2.0, 0.0]), np.array([2.0, 10.0])
+    fast = AdaptiveDelta(low, high, delta_max=64.0, **RULES)
+    slow = AdaptiveDelta(low, high, delta_max=64.0, integer_path=False, **RULES)
+    assert fast.integer_path and not slow.integer_path
+    fast.reset(16)
+    slow.reset(16)
+    e = rng.choice([-1, 1], size=(16, 2))
+    for t in range(10000):
+        e = np.where(rng.random((16, 2)) < 0.3, -e, e)
+        assert np.array_equal(fast.step(e), slow.step(e)), t
+        assert np.array_equal(fast.delta, slow.delta), t
+        if t == 5000:  # rows reset and dropped keep the run length of their own
+            fast.reset_rows([3, 7])
+            slow.reset_rows([3, 7])
+
+
+def test_non_power_of_two_factors_take_the_float_path():
+    assert not AdaptiveDelta(-1, 1, K_up=3.0).integer_path
+    with pytest.raises(ValueError, match="K_up and K_down"):
+        AdaptiveDelta(-1, 1, K_down=1.5, integer_path=True)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(K_up=1.0), "K_up"), (dict(K_down=0.5), "K_down"), (dict(K_up=math.inf), "K_up"),
+    (dict(K_down="2"), "K_down"), (dict(run_length=1), "run_length"), (dict(run_length=2.5), "run_length"),
+    (dict(run_length=True), "run_length"),
+])
+def test_bad_rules_are_refused_by_name(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        AdaptiveDelta(-1.0, 1.0, **kwargs)
+    with pytest.raises(ValueError, match=name):
+        gym.make("AdaptiveDeltaPendulum-v0", **kwargs)
+
+
+def test_rules_reach_the_registered_ids_vector_envs_and_copies():
+    env = gym.make("AdaptiveDeltaBicycle-v0", **RULES)
+    venv = gym.make_vec("AdaptiveDeltaBicycle-v0", num_envs=3, vectorization_mode="vector_entry_point", **RULES)
+    for ctrl in (env.get_wrapper_attr("controller"), venv.controller, venv.front_end.fresh(5).controller):
+        assert (ctrl.K_up, ctrl.K_down, ctrl.run_length) == (4.0, 2.0, 3)
+    # the single env and one row of the vector env step the same controller sequence
+    env.reset(seed=1)
+    venv.reset(seed=1)
+    actions = np.random.default_rng(2).integers(0, 4, size=40)
+    for a in actions:
+        _, _, _, _, info = env.step(int(a))
+        _, _, _, _, vinfo = venv.step(np.full(3, a))
+        np.testing.assert_array_equal(info["delta"], vinfo["delta"][0])
+        np.testing.assert_array_equal(info["action"], vinfo["action"][0])
+
+
+def test_batched_rollout_follows_the_env_under_a_run_length_rule():
+    env_id, kwargs = "AdaptiveDeltaPendulum-v0", {"noise": 0.0, "run_length": 3, "K_down": 4.0}
+    model = LSPI(env=gym.make(env_id, **kwargs), seed=0).learn(0, n_episodes=60)
+    starts = np.random.default_rng(3).uniform(-0.2, 0.2, size=(4, 2))
+    batched = evaluate_linear_policies(env_id, model.policy.weights[None], model.policy.basis, 4, horizon=400,
+                                       env_kwargs=kwargs, options={"state": starts})
+    single = evaluate_episodes(model, gym.make_vec(env_id, num_envs=4, **kwargs), horizon=400,
+                               options={"state": starts})
+    for name in ("balancing_steps", "mean_abs_action", "action_tv_per_second", "switch_rate", "episode_return"):
+        np.testing.assert_array_equal(batched.policy(0)[name], getattr(single, name), err_msg=name)
