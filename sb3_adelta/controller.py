@@ -258,13 +258,17 @@ class AdaptiveDelta:
         return _read_only(self._e_prev)
 
     # ------------------------------------------------------------------ step
-    def step(self, e: ArrayLike, validate: bool = True) -> NDArray[np.float64]:
+    def step(self, e: ArrayLike, validate: bool = True, active: ArrayLike | None = None) -> NDArray[np.float64]:
         """Apply decisions ``e`` (shape ``(n_rows, n_vars)``, values ±1); return the new A (read-only).
 
         The controller keeps its own copy of ``e`` as e_prev, so the caller may reuse its array.
         ``validate=False`` skips the checks of ``e``, for callers that made it themselves as ±1
         integers of the right shape (the front ends' :func:`~sb3_adelta.wrappers.decode_decisions`).
+        ``active``: a boolean ``(n_rows, n_vars)`` mask of the variables that decide this step; the
+        others keep A, Δ and e_prev (deciding one variable at a time, thesis §4.4).
         """
+        if active is not None:
+            return self._step_some(e, active, validate)
         if not validate:
             return self._step(np.array(e, dtype=np.int64))  # np.array copies: e_prev is ours
         e = np.asarray(e)
@@ -288,6 +292,21 @@ class AdaptiveDelta:
         self._level += e
         _clip(self._level, *self._level_bounds)  # A_n clipped to [Amin, Amax] (levels [0, R − 1])
         self._A = self._level_to_A(self._level)  # A_n in physical units; Δ_n and e_n stay as state
+        return self.A
+
+    def _step_some(self, e: ArrayLike, active: ArrayLike, validate: bool) -> NDArray[np.float64]:
+        """A step of the ``active`` variables only: the others' state is put back as it was."""
+        keep = ~np.asarray(active, dtype=np.bool_)
+        if keep.shape != self._level.shape:
+            raise ValueError(f"active must be a boolean mask of shape (n_rows, n_vars) = {self._level.shape}, "
+                             f"got {keep.shape}")
+        names = ("_level", "_delta", "_e_prev", "_run") + (("_shift",) if self.integer_path else ())
+        before = {name: getattr(self, name).copy() for name in names}
+        self.step(np.where(keep, 1, e), validate=validate)  # an inactive variable's decision is never kept
+        for name, old in before.items():
+            now = getattr(self, name)
+            now[keep] = old[keep]
+        self._A = self._level_to_A(self._level)
         return self.A
 
     def _run_exponent(self, e: NDArray[np.int64]) -> NDArray[np.int64]:

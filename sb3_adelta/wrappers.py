@@ -34,6 +34,7 @@ __all__ = [
     "DiscreteActionSetWrapper",
     "DiscreteActionSetVectorWrapper",
     "decode_decisions",
+    "decode_one_at_a_time",
 ]
 
 _OBSERVABLE = ("action", "delta", "e_prev")
@@ -66,7 +67,23 @@ def decode_decisions(actions: NDArray, n_vars: int, action_space: str) -> NDArra
     return e
 
 
+def decode_one_at_a_time(actions: NDArray, n_vars: int) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+    """Map a batch of ``Discrete(2n)`` actions to decisions and the variable that makes them: action
+    2j + 1 increases variable j, 2j decreases it. Returns e (batch, n_vars) and the active mask."""
+    a = np.asarray(actions)
+    if a.dtype.kind not in "iub":
+        raise ValueError(f"action must hold integers, got {a!r} of dtype {a.dtype}")
+    a = a.astype(np.int64, copy=False).reshape(-1)
+    if a.size and a.view(np.uint64).max() >= 2 * n_vars:
+        raise ValueError(f"action must be an integer in [0, {2 * n_vars}) per one-at-a-time action, got {a}")
+    variable, up = np.divmod(a, 2)
+    active = variable[:, None] == np.arange(n_vars)
+    e = np.where(active, 2 * up[:, None] - 1, 1)
+    return e, active
+
+
 MAX_JOINT_VARIABLES = 16  # Discrete(2**16) joint decisions; beyond, MultiBinary(n)
+DECISIONS = ("joint", "one-at-a-time")
 
 
 class AdaptiveDeltaFrontEnd:
@@ -83,6 +100,9 @@ class AdaptiveDeltaFrontEnd:
     :param decision_space: ``"discrete"`` or ``"multibinary"``.
     :param controller_kwargs: the :class:`~sb3_adelta.controller.AdaptiveDelta` kwargs besides low/high.
     :param mirror_observation: the base env's observation mirror map, if it declares none.
+    :param decisions: ``"joint"`` (every variable decides every step, Fig. 4.4) or ``"one-at-a-time"``
+        (``Discrete(2n)``: action 2j + 1 increases variable j, 2j decreases it, the others keep A, Δ
+        and e_prev; thesis §4.4).
     """
 
     def __init__(
@@ -93,6 +113,7 @@ class AdaptiveDeltaFrontEnd:
         decision_space: str,
         controller_kwargs: dict[str, Any],
         mirror_observation: Any = None,
+        decisions: str = "joint",
     ) -> None:
         if not isinstance(action_space, spaces.Box):
             raise TypeError(
@@ -108,22 +129,27 @@ class AdaptiveDeltaFrontEnd:
             raise ValueError(f"observe must be a sequence of distinct names from {_OBSERVABLE}, got {observe!r}")
         if decision_space not in ("discrete", "multibinary"):
             raise ValueError(f"action_space must be 'discrete' or 'multibinary', got {decision_space!r}")
+        if decisions not in DECISIONS:
+            raise ValueError(f"decisions must be one of {DECISIONS}, got {decisions!r}")
+        if decisions == "one-at-a-time" and decision_space != "discrete":
+            raise ValueError("decisions='one-at-a-time' is Discrete(2n): it needs action_space='discrete'")
         if action_space.dtype.kind != "f":
             raise TypeError(f"AdaptiveDeltaWrapper needs a float Box action space, got dtype {action_space.dtype}: "
                             "the grid's levels between low and high are not integers")
         self.base_shape = action_space.shape
         self.base_dtype = action_space.dtype
         low, high = action_space.low.reshape(-1), action_space.high.reshape(-1)
-        if decision_space == "discrete" and low.size > MAX_JOINT_VARIABLES:
+        if decision_space == "discrete" and decisions == "joint" and low.size > MAX_JOINT_VARIABLES:
             raise ValueError(f"action_space='discrete' enumerates all 2**n joint decisions; the base env has "
                              f"n = {low.size} action variables (at most {MAX_JOINT_VARIABLES} allowed): use "
                              "action_space='multibinary'")
         self.controller = AdaptiveDelta(low, high, **controller_kwargs)
         n = self.n_vars = self.controller.n_vars
         self.observe = tuple(o for o in _OBSERVABLE if o in observe)  # fixed order: A, Δ, e_prev
-        self.decision_space = decision_space
+        self.decision_space, self.decisions = decision_space, decisions
         self.action_space: gym.Space = (
-            spaces.Discrete(1 << n) if decision_space == "discrete" else spaces.MultiBinary(n)
+            spaces.Discrete(2 * n) if decisions == "one-at-a-time"
+            else spaces.Discrete(1 << n) if decision_space == "discrete" else spaces.MultiBinary(n)
         )
         c = self.controller
         bounds = {
@@ -151,7 +177,11 @@ class AdaptiveDeltaFrontEnd:
         blocks = {"action": act, "delta": AffineMap(np.ones(n), act.index), "e_prev": AffineMap(act.sign, act.index)}
         maps += [blocks[name] for name in self.observe]
         observation = _concatenate(maps)
-        if self.decision_space == "multibinary":  # bit 1 = increase: a reflected variable's bit flips
+        if self.decisions == "one-at-a-time":  # action 2j + s: variable j's image decides s's image
+            j, s = np.divmod(np.arange(2 * n), 2)
+            i = np.argsort(act.index)[j]  # the variable whose image is variable j
+            mirror = Mirror(observation, action_permutation=2 * i + (act.sign[i] * (2 * s - 1) > 0))
+        elif self.decision_space == "multibinary":  # bit 1 = increase: a reflected variable's bit flips
             mirror = Mirror(observation, AffineMap(act.sign, act.index, np.where(act.sign < 0, 1.0, 0.0)))
         else:
             e = decode_decisions(np.arange(1 << n), n, "discrete")  # (2^n, n), row j = decisions of index j
@@ -161,10 +191,13 @@ class AdaptiveDeltaFrontEnd:
 
     def step(self, actions: Any) -> NDArray:
         """Decode a batch of actions, step the controller; the base env's actions (batch, *shape)."""
-        e = decode_decisions(actions, self.n_vars, self.decision_space)
+        if self.decisions == "one-at-a-time":
+            e, active = decode_one_at_a_time(actions, self.n_vars)
+        else:
+            e, active = decode_decisions(actions, self.n_vars, self.decision_space), None
         if len(e) != self.controller.n_rows:
             raise ValueError(f"expected {self.controller.n_rows} action(s), got {np.shape(actions)}")
-        self.controller.step(e, validate=False)  # decode_decisions made e: ±1 int64, one row per action
+        self.controller.step(e, validate=False, active=active)  # ±1 int64, one row per action
         return self.base_action()
 
     def base_action(self) -> NDArray:
@@ -306,6 +339,7 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     :param initial_action: A at reset, in the base env's action units (default: mid-range level).
     :param initial_delta: Δ at reset (default ``delta_min``), the fixed Δ when ``mode="constant"``.
     :param mode: ``"adaptive"`` or ``"constant"`` Δ.
+    :param decisions: ``"joint"`` or ``"one-at-a-time"`` (``Discrete(2n)``, one variable per step).
     :param K_up, K_down, run_length: other Δ rules (separate growth and decay factors, CVSD's run
         length); see :class:`~sb3_adelta.controller.AdaptiveDelta`. The defaults are Fig. 4.4.
     :param mirror_observation: the mirror map of the base env's observations, for an env that
@@ -330,12 +364,13 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         K_up: float | None = None,
         K_down: float | None = None,
         run_length: int = 2,
+        decisions: Literal["joint", "one-at-a-time"] = "joint",
     ) -> None:
         gym.utils.RecordConstructorArgs.__init__(
             self, resolution=resolution, K=K, delta_min=delta_min, delta_max=delta_max,
             observe=observe if isinstance(observe, str) else list(observe),  # as JSON gives it back (Minari)
             action_space=action_space, initial_delta=initial_delta, mode=mode,
-            K_up=K_up, K_down=K_down, run_length=run_length,
+            K_up=K_up, K_down=K_down, run_length=run_length, decisions=decisions,
             initial_action=None if initial_action is None else np.asarray(initial_action).tolist(),
             mirror_observation=_recorded(mirror_observation),
         )
@@ -344,7 +379,7 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             env.action_space, env.observation_space, observe, action_space,
             _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode,
                               K_up, K_down, run_length),
-            mirror_observation,
+            mirror_observation, decisions,
         )
         self.action_space = self.front_end.action_space
         self.observation_space = self.front_end.observation_space
@@ -401,6 +436,7 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
         K_up: float | None = None,
         K_down: float | None = None,
         run_length: int = 2,
+        decisions: Literal["joint", "one-at-a-time"] = "joint",
     ) -> None:
         super().__init__(env)
         self._autoreset = env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP)
@@ -412,7 +448,7 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
             env.single_action_space, env.single_observation_space, observe, action_space,
             _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode,
                               K_up, K_down, run_length),
-            mirror_observation,
+            mirror_observation, decisions,
         )
         self.controller.reset(self.num_envs)
         self.single_action_space = self.front_end.action_space

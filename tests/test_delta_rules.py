@@ -133,3 +133,46 @@ def test_batched_rollout_follows_the_env_under_a_run_length_rule():
                                options={"state": starts})
     for name in ("balancing_steps", "mean_abs_action", "action_tv_per_second", "switch_rate", "episode_return"):
         np.testing.assert_array_equal(batched.policy(0)[name], getattr(single, name), err_msg=name)
+
+
+def test_one_variable_at_a_time_by_hand():
+    # unit levels on two variables; the one that does not decide keeps A, Δ and e_prev
+    ctrl = AdaptiveDelta([0.0, 0.0], [255.0, 255.0], initial_action=128.0)
+    steps = [(0, +1), (0, +1), (1, -1), (0, +1), (1, -1), (0, -1)]
+    expected = [((129, 128), (1, 1)), ((131, 128), (2, 1)), ((131, 127), (2, 1)), ((135, 127), (4, 1)),
+                ((135, 125), (4, 2)), ((133, 125), (2, 2))]
+    for (j, e), (A, delta) in zip(steps, expected, strict=True):
+        active = np.arange(2)[None] == j
+        ctrl.step(np.where(active, e, -e), active=active)  # the inactive variable's decision is ignored
+        assert tuple(ctrl.A[0]) == A and tuple(ctrl.delta[0]) == delta
+    assert tuple(ctrl.e_prev[0]) == (-1, -1)
+
+
+def test_one_at_a_time_front_end_is_four_actions_on_the_bicycle():
+    env = gym.make("AdaptiveDeltaBicycle-v0", decisions="one-at-a-time", noise=0.0)
+    assert env.action_space == gym.spaces.Discrete(4)
+    env.reset(seed=0)
+    ctrl = env.get_wrapper_attr("controller")
+    A0 = ctrl.A[0].astype(np.float32)  # info["action"] is what the plant was given: float32
+    _, _, _, _, info = env.step(1)  # increase τ only
+    assert info["action"][0] > A0[0] and info["action"][1] == A0[1]
+    tau = info["action"][0]
+    _, _, _, _, info = env.step(2)  # decrease d only: τ keeps its A
+    assert info["action"][1] < A0[1] and info["action"][0] == tau
+    with pytest.raises(ValueError, match="action must be an integer in \\[0, 4\\)"):
+        env.step(4)
+    with pytest.raises(ValueError, match="one-at-a-time"):
+        gym.make("AdaptiveDeltaBicycle-v0", decisions="one-at-a-time", action_space="multibinary")
+    with pytest.raises(ValueError, match="decisions"):
+        gym.make("AdaptiveDeltaBicycle-v0", decisions="two")
+
+
+def test_batched_rollout_follows_the_env_one_variable_at_a_time():
+    env_id, kwargs = "AdaptiveDeltaBicycle-v0", {"noise": 0.0, "decisions": "one-at-a-time"}
+    model = LSPI(env=gym.make(env_id, **kwargs), seed=0, gamma=0.8).learn(0, n_episodes=300)
+    batched = evaluate_linear_policies(env_id, model.policy.weights[None], model.policy.basis, 3, horizon=500,
+                                       env_kwargs=kwargs)
+    single = evaluate_episodes(model, gym.make_vec(env_id, num_envs=3, **kwargs), horizon=500)
+    for name in ("balancing_steps", "mean_abs_action", "action_tv_per_second", "switch_rate", "episode_return",
+                 "closest_distance"):
+        np.testing.assert_array_equal(batched.policy(0)[name], getattr(single, name), err_msg=name)

@@ -113,6 +113,7 @@ def _mirrored_run(env_id, steps, rng, **kwargs):
     ("AdaptiveDeltaPendulum-v0", {}),
     ("AdaptiveDeltaPendulum-v0", {"max_force": 100.0, "K": 1.5}),
     ("AdaptiveDeltaPendulum-v0", {"max_force": 25600.0, "resolution": 65536}),
+    ("AdaptiveDeltaPendulum-v0", {"run_length": 3, "K_up": 4.0}),
     ("DiscretePendulum-v0", {}),
     ("ContinuousPendulum-v0", {}),
 ])
@@ -151,6 +152,7 @@ def test_a_mirrored_bicycle_step_is_a_real_step():
 @pytest.mark.parametrize("env_id, kwargs", [
     ("AdaptiveDeltaBicycle-v0", {}),
     ("AdaptiveDeltaBicycle-v0", {"action_space": "multibinary"}),
+    ("AdaptiveDeltaBicycle-v0", {"decisions": "one-at-a-time", "K_down": 1.5}),
     ("DiscreteBicycle-v0", {}),
     ("DiscreteBicycle-v0", {"actions": "grid9"}),
     ("ContinuousBicycle-v0", {}),
