@@ -53,6 +53,9 @@ class AdaptiveDelta:
         path stays exact (Δ's exponent moves by log2 K_up or log2 K_down).
     :param run_length: Δ grows only after this many equal decisions in a row, and decays otherwise,
         as in continuously variable slope delta modulation (CVSD); 2 (the default) is Fig. 4.4.
+    :param magnitudes: the step multipliers a decision may pick, e.g. ``(1, 4, 16)``: A moves by
+        e · magnitude · Δ (thesis §6.2: "two by Δ, two by n × Δ, and so on"); Δ adapts on the sign
+        alone. Default ``(1,)``, Fig. 4.4. Integer magnitudes keep the integer path exact.
     :param delta_min: Δmin in levels (> 0, default 1).
     :param delta_max: Δmax in levels (default R, as in the thesis).
     :param initial_action: A after reset, physical units (default: level R // 2).
@@ -78,6 +81,7 @@ class AdaptiveDelta:
         K_up: float | None = None,
         K_down: float | None = None,
         run_length: int = 2,
+        magnitudes: ArrayLike = (1,),
     ) -> None:
         self.low, self.high = _check_range(low, high)
         self.n_vars = self.low.size
@@ -89,6 +93,7 @@ class AdaptiveDelta:
         self.K_up = self.K if K_up is None else _check_factor("K_up", K_up)
         self.K_down = self.K if K_down is None else _check_factor("K_down", K_down)
         self.run_length = require_int("run_length", run_length, minimum=2)
+        self.magnitudes = _check_magnitudes(magnitudes)
         self.delta_min, self.delta_max, self.initial_delta = _check_deltas(delta_min, delta_max, initial_delta,
                                                                            resolution)
         self.mode = mode
@@ -97,6 +102,7 @@ class AdaptiveDelta:
         level0 = self._initial_level(initial_action)
         exact = (
             _is_power_of_two(self.K_up) and _is_power_of_two(self.K_down)
+            and all(float(m).is_integer() for m in self.magnitudes)
             and all(_is_power_of_two(d) for d in (self.delta_min, self.delta_max, self.initial_delta))
             and bool(np.all(level0 == np.rint(level0)))
         )
@@ -148,6 +154,8 @@ class AdaptiveDelta:
             self._level_bounds = (-self._centre, self._centre)
             # K^(e·e_prev) for e·e_prev in {-1, 0, +1}, looked up rather than raised to a power.
             self._k_pow = np.array([1.0 / self.K_down, 1.0, self.K_up])
+        # the multipliers as the path's number type, looked up by the decision's magnitude index
+        self._multipliers = np.array(self.magnitudes, dtype=np.int64 if self.integer_path else np.float64)
         # The Δ rule is fixed for the controller's life: pick it once, not on every step.
         # (Stored unbound, so a shallow copy made by :meth:`fresh` steps its own arrays.)
         if self.mode == "constant":
@@ -258,7 +266,8 @@ class AdaptiveDelta:
         return _read_only(self._e_prev)
 
     # ------------------------------------------------------------------ step
-    def step(self, e: ArrayLike, validate: bool = True, active: ArrayLike | None = None) -> NDArray[np.float64]:
+    def step(self, e: ArrayLike, validate: bool = True, active: ArrayLike | None = None,
+             magnitude: ArrayLike | None = None) -> NDArray[np.float64]:
         """Apply decisions ``e`` (shape ``(n_rows, n_vars)``, values ±1); return the new A (read-only).
 
         The controller keeps its own copy of ``e`` as e_prev, so the caller may reuse its array.
@@ -266,11 +275,13 @@ class AdaptiveDelta:
         integers of the right shape (the front ends' :func:`~sb3_adelta.wrappers.decode_decisions`).
         ``active``: a boolean ``(n_rows, n_vars)`` mask of the variables that decide this step; the
         others keep A, Δ and e_prev (deciding one variable at a time, thesis §4.4).
+        ``magnitude``: per row and variable, the index of the multiplier in ``magnitudes`` (default 0).
         """
         if active is not None:
-            return self._step_some(e, active, validate)
+            return self._step_some(e, active, validate, magnitude)
+        mult = None if magnitude is None else self._multiplier(magnitude, validate)
         if not validate:
-            return self._step(np.array(e, dtype=np.int64))  # np.array copies: e_prev is ours
+            return self._step(np.array(e, dtype=np.int64), mult)  # np.array copies: e_prev is ours
         e = np.asarray(e)
         if e.shape != self._level.shape:
             raise ValueError(f"e must have shape (n_rows, n_vars) = {self._level.shape}, got {e.shape}")
@@ -278,9 +289,20 @@ class AdaptiveDelta:
             raise ValueError(f"e must hold numbers -1 or +1, got dtype {e.dtype}")
         if not np.all((e == 1) | (e == -1)):
             raise ValueError(f"e must contain only -1 (decrease) or +1 (increase), got {np.unique(e)}")
-        return self._step(e.astype(np.int64))  # astype copies: e_prev is ours
+        return self._step(e.astype(np.int64), mult)  # astype copies: e_prev is ours
 
-    def _step(self, e: NDArray[np.int64]) -> NDArray[np.float64]:
+    def _multiplier(self, magnitude: ArrayLike, validate: bool) -> NDArray | None:
+        """The multipliers of the magnitude indices (None when every decision takes 1)."""
+        m = np.asarray(magnitude)
+        if validate and (m.shape != self._level.shape or m.dtype.kind not in "iu" or m.size and (
+                m.min() < 0 or m.max() >= len(self.magnitudes))):
+            raise ValueError(f"magnitude must be integers in [0, {len(self.magnitudes)}) of shape "
+                             f"{self._level.shape}, got {m!r}")
+        if len(self.magnitudes) == 1 and self.magnitudes[0] == 1:
+            return None
+        return self._multipliers[m]
+
+    def _step(self, e: NDArray[np.int64], mult: NDArray | None = None) -> NDArray[np.float64]:
         """Thesis Fig. 4.4 on every row and variable at once; ``e`` is a ±1 int64 array we own."""
         # e_n ← π(s): the decisions were made by the policy (and decoded by the front end).
         # Δ_n ← Δ_{n−1} K^(e_n × e_{n−1}), then clipped to [Δmin, Δmax] (constant mode: Δ_n ← Δ_{n−1}).
@@ -289,12 +311,15 @@ class AdaptiveDelta:
         self._e_prev = e  # e_{n−1} of the next step (Fig. 4.4 returns it; we keep it "static")
         # A_n ← A_{n−1} + e_n × Δ_n × (Amax − Amin)/(A_res − 1): in level units the last factor is 1 level.
         e = e * self._delta
+        if mult is not None:  # several step magnitudes: e_n × magnitude × Δ_n
+            e *= mult
         self._level += e
         _clip(self._level, *self._level_bounds)  # A_n clipped to [Amin, Amax] (levels [0, R − 1])
         self._A = self._level_to_A(self._level)  # A_n in physical units; Δ_n and e_n stay as state
         return self.A
 
-    def _step_some(self, e: ArrayLike, active: ArrayLike, validate: bool) -> NDArray[np.float64]:
+    def _step_some(self, e: ArrayLike, active: ArrayLike, validate: bool,
+                   magnitude: ArrayLike | None) -> NDArray[np.float64]:
         """A step of the ``active`` variables only: the others' state is put back as it was."""
         keep = ~np.asarray(active, dtype=np.bool_)
         if keep.shape != self._level.shape:
@@ -302,10 +327,9 @@ class AdaptiveDelta:
                              f"got {keep.shape}")
         names = ("_level", "_delta", "_e_prev", "_run") + (("_shift",) if self.integer_path else ())
         before = {name: getattr(self, name).copy() for name in names}
-        self.step(np.where(keep, 1, e), validate=validate)  # an inactive variable's decision is never kept
+        self.step(np.where(keep, 1, e), validate=validate, magnitude=magnitude)  # inactive ones are put back
         for name, old in before.items():
-            now = getattr(self, name)
-            now[keep] = old[keep]
+            np.copyto(getattr(self, name), old, where=keep)
         self._A = self._level_to_A(self._level)
         return self.A
 
@@ -362,6 +386,18 @@ def _check_factor(name: str, value: Any) -> float:
     if not is_real(value) or not math.isfinite(value) or value <= 1:
         raise ValueError(f"{name} must be a finite number > 1, got {value!r}")
     return float(value)
+
+
+def _check_magnitudes(magnitudes: Any) -> tuple[float, ...]:
+    """The step multipliers: a non-empty sequence of distinct finite numbers > 0."""
+    try:
+        m = np.asarray(magnitudes, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"magnitudes must be a sequence of numbers > 0, got {magnitudes!r}") from err
+    if isinstance(magnitudes, (str, bytes)) or np.ndim(magnitudes) != 1 or m.size == 0 or not np.all(
+            np.isfinite(m)) or np.any(m <= 0) or len(set(m.tolist())) != m.size:
+        raise ValueError(f"magnitudes must be a non-empty sequence of distinct finite numbers > 0, got {magnitudes!r}")
+    return tuple(int(v) if v.is_integer() else v for v in m.tolist())
 
 
 def _check_resolution(resolution: Any) -> int:

@@ -34,6 +34,7 @@ __all__ = [
     "DiscreteActionSetWrapper",
     "DiscreteActionSetVectorWrapper",
     "decode_decisions",
+    "decode_magnitudes",
     "decode_one_at_a_time",
 ]
 
@@ -46,14 +47,7 @@ def decode_decisions(actions: NDArray, n_vars: int, action_space: str) -> NDArra
     ``"discrete"``: index of ``Discrete(2**n)``, bits most-significant first, bit 1 = increase
     (n = 2: 0 = (−1, −1), 1 = (−1, +1), 2 = (+1, −1), 3 = (+1, +1)). ``"multibinary"``: 1 = increase.
     """
-    a = np.asarray(actions)
-    if a.dtype.kind not in "iub":
-        raise ValueError(f"action must hold integers, got {a!r} of dtype {a.dtype}")
-    a = a.astype(np.int64, copy=False)
-    # Viewed as unsigned, a negative index becomes huge: one comparison checks both bounds.
-    limit = 1 << n_vars if action_space == "discrete" else 2
-    if a.size and a.view(np.uint64).max() >= limit:
-        raise ValueError(f"action must be an integer in [0, {limit}) per {action_space} action, got {a}")
+    a = _indices(actions, 1 << n_vars if action_space == "discrete" else 2, action_space)
     if action_space == "multibinary":
         bits = a.reshape(-1, n_vars)
     elif n_vars == 1:
@@ -67,19 +61,38 @@ def decode_decisions(actions: NDArray, n_vars: int, action_space: str) -> NDArra
     return e
 
 
-def decode_one_at_a_time(actions: NDArray, n_vars: int) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
-    """Map a batch of ``Discrete(2n)`` actions to decisions and the variable that makes them: action
-    2j + 1 increases variable j, 2j decreases it. Returns e (batch, n_vars) and the active mask."""
+def _indices(actions: Any, limit: int, what: str) -> NDArray[np.int64]:
+    """A batch of action indices as int64, each checked to lie in [0, limit)."""
     a = np.asarray(actions)
     if a.dtype.kind not in "iub":
         raise ValueError(f"action must hold integers, got {a!r} of dtype {a.dtype}")
     a = a.astype(np.int64, copy=False).reshape(-1)
-    if a.size and a.view(np.uint64).max() >= 2 * n_vars:
-        raise ValueError(f"action must be an integer in [0, {2 * n_vars}) per one-at-a-time action, got {a}")
-    variable, up = np.divmod(a, 2)
+    if a.size and a.view(np.uint64).max() >= limit:  # a negative index viewed as unsigned is huge
+        raise ValueError(f"action must be an integer in [0, {limit}) per {what} action, got {a}")
+    return a
+
+
+def decode_one_at_a_time(actions: NDArray, n_vars: int, n_magnitudes: int = 1
+                         ) -> tuple[NDArray[np.int64], NDArray[np.bool_], NDArray[np.int64]]:
+    """Map a batch of ``Discrete(2Mn)`` actions to decisions, the variable that makes them and its
+    magnitude index: action 2M·j + 2m + 1 increases variable j by magnitude m, 2M·j + 2m decreases
+    it. Returns e, the active mask and the magnitude indices, each (batch, n_vars)."""
+    base = 2 * n_magnitudes
+    variable, digit = np.divmod(_indices(actions, base * n_vars, "one-at-a-time"), base)
     active = variable[:, None] == np.arange(n_vars)
+    magnitude, up = np.divmod(digit, 2)
     e = np.where(active, 2 * up[:, None] - 1, 1)
-    return e, active
+    return e, active, np.broadcast_to(magnitude[:, None], e.shape).copy()
+
+
+def decode_magnitudes(actions: NDArray, n_vars: int, n_magnitudes: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Map a batch of ``Discrete((2M)^n)`` joint actions to decisions and magnitude indices: one digit
+    of base 2M per variable, most significant first, digit 2m + 1 = increase by magnitude m."""
+    base = 2 * n_magnitudes
+    a = _indices(actions, base**n_vars, "discrete")
+    digits = (a[:, None] // base ** np.arange(n_vars - 1, -1, -1)) % base
+    magnitude, up = np.divmod(digits, 2)
+    return 2 * up - 1, magnitude
 
 
 MAX_JOINT_VARIABLES = 16  # Discrete(2**16) joint decisions; beyond, MultiBinary(n)
@@ -133,13 +146,17 @@ class AdaptiveDeltaFrontEnd:
             raise ValueError(f"decisions must be one of {DECISIONS}, got {decisions!r}")
         if decisions == "one-at-a-time" and decision_space != "discrete":
             raise ValueError("decisions='one-at-a-time' is Discrete(2n): it needs action_space='discrete'")
+        magnitudes = controller_kwargs.get("magnitudes", (1,))
+        if np.size(magnitudes) > 1 and decision_space != "discrete":
+            raise ValueError("several magnitudes make 2M choices per variable: they need action_space='discrete'")
         if action_space.dtype.kind != "f":
             raise TypeError(f"AdaptiveDeltaWrapper needs a float Box action space, got dtype {action_space.dtype}: "
                             "the grid's levels between low and high are not integers")
         self.base_shape = action_space.shape
         self.base_dtype = action_space.dtype
         low, high = action_space.low.reshape(-1), action_space.high.reshape(-1)
-        if decision_space == "discrete" and decisions == "joint" and low.size > MAX_JOINT_VARIABLES:
+        if decision_space == "discrete" and decisions == "joint" and (
+                (2 * np.size(magnitudes)) ** low.size > 1 << MAX_JOINT_VARIABLES):
             raise ValueError(f"action_space='discrete' enumerates all 2**n joint decisions; the base env has "
                              f"n = {low.size} action variables (at most {MAX_JOINT_VARIABLES} allowed): use "
                              "action_space='multibinary'")
@@ -147,9 +164,10 @@ class AdaptiveDeltaFrontEnd:
         n = self.n_vars = self.controller.n_vars
         self.observe = tuple(o for o in _OBSERVABLE if o in observe)  # fixed order: A, Δ, e_prev
         self.decision_space, self.decisions = decision_space, decisions
+        self.n_magnitudes = M = len(self.controller.magnitudes)
         self.action_space: gym.Space = (
-            spaces.Discrete(2 * n) if decisions == "one-at-a-time"
-            else spaces.Discrete(1 << n) if decision_space == "discrete" else spaces.MultiBinary(n)
+            spaces.Discrete(2 * M * n) if decisions == "one-at-a-time"
+            else spaces.Discrete((2 * M) ** n) if decision_space == "discrete" else spaces.MultiBinary(n)
         )
         c = self.controller
         bounds = {
@@ -177,12 +195,18 @@ class AdaptiveDeltaFrontEnd:
         blocks = {"action": act, "delta": AffineMap(np.ones(n), act.index), "e_prev": AffineMap(act.sign, act.index)}
         maps += [blocks[name] for name in self.observe]
         observation = _concatenate(maps)
-        if self.decisions == "one-at-a-time":  # action 2j + s: variable j's image decides s's image
-            j, s = np.divmod(np.arange(2 * n), 2)
+        base, flips = 2 * self.n_magnitudes, (act.sign < 0).astype(np.int64)
+        if self.decisions == "one-at-a-time":  # action base·j + digit: the image variable, direction flipped
+            j, digit = np.divmod(np.arange(base * n), base)
             i = np.argsort(act.index)[j]  # the variable whose image is variable j
-            mirror = Mirror(observation, action_permutation=2 * i + (act.sign[i] * (2 * s - 1) > 0))
+            mirror = Mirror(observation, action_permutation=base * i + (digit ^ flips[i]))
         elif self.decision_space == "multibinary":  # bit 1 = increase: a reflected variable's bit flips
             mirror = Mirror(observation, AffineMap(act.sign, act.index, np.where(act.sign < 0, 1.0, 0.0)))
+        elif self.n_magnitudes > 1:  # per variable a digit 2m + up: the direction bit flips, m stays
+            e, m = decode_magnitudes(np.arange(base**n), n, self.n_magnitudes)
+            digits = 2 * m + (e > 0)
+            image = digits[:, act.index] ^ flips
+            mirror = Mirror(observation, action_permutation=image @ base ** np.arange(n - 1, -1, -1))
         else:
             e = decode_decisions(np.arange(1 << n), n, "discrete")  # (2^n, n), row j = decisions of index j
             bits = (act.sign * e[:, act.index] > 0).astype(np.int64)
@@ -191,13 +215,17 @@ class AdaptiveDeltaFrontEnd:
 
     def step(self, actions: Any) -> NDArray:
         """Decode a batch of actions, step the controller; the base env's actions (batch, *shape)."""
+        active = magnitude = None
         if self.decisions == "one-at-a-time":
-            e, active = decode_one_at_a_time(actions, self.n_vars)
+            e, active, magnitude = decode_one_at_a_time(actions, self.n_vars, self.n_magnitudes)
+        elif self.n_magnitudes > 1:
+            e, magnitude = decode_magnitudes(actions, self.n_vars, self.n_magnitudes)
         else:
-            e, active = decode_decisions(actions, self.n_vars, self.decision_space), None
+            e = decode_decisions(actions, self.n_vars, self.decision_space)
         if len(e) != self.controller.n_rows:
             raise ValueError(f"expected {self.controller.n_rows} action(s), got {np.shape(actions)}")
-        self.controller.step(e, validate=False, active=active)  # ±1 int64, one row per action
+        # the decoders made e: ±1 int64, one row per action
+        self.controller.step(e, validate=False, active=active, magnitude=magnitude)
         return self.base_action()
 
     def base_action(self) -> NDArray:
@@ -260,11 +288,12 @@ def _controller_kwargs(
     K_up: float | None = None,
     K_down: float | None = None,
     run_length: int = 2,
+    magnitudes: ArrayLike = (1,),
 ) -> dict[str, Any]:
     return dict(
         resolution=resolution, K=K, delta_min=delta_min, delta_max=delta_max,
         initial_action=initial_action, initial_delta=initial_delta, mode=mode,
-        K_up=K_up, K_down=K_down, run_length=run_length,
+        K_up=K_up, K_down=K_down, run_length=run_length, magnitudes=magnitudes,
     )
 
 
@@ -340,6 +369,7 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     :param initial_delta: Δ at reset (default ``delta_min``), the fixed Δ when ``mode="constant"``.
     :param mode: ``"adaptive"`` or ``"constant"`` Δ.
     :param decisions: ``"joint"`` or ``"one-at-a-time"`` (``Discrete(2n)``, one variable per step).
+    :param magnitudes: step multipliers a decision picks from, e.g. ``(1, 4)``: ``Discrete((2M)^n)``.
     :param K_up, K_down, run_length: other Δ rules (separate growth and decay factors, CVSD's run
         length); see :class:`~sb3_adelta.controller.AdaptiveDelta`. The defaults are Fig. 4.4.
     :param mirror_observation: the mirror map of the base env's observations, for an env that
@@ -365,12 +395,14 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         K_down: float | None = None,
         run_length: int = 2,
         decisions: Literal["joint", "one-at-a-time"] = "joint",
+        magnitudes: ArrayLike = (1,),
     ) -> None:
         gym.utils.RecordConstructorArgs.__init__(
             self, resolution=resolution, K=K, delta_min=delta_min, delta_max=delta_max,
             observe=observe if isinstance(observe, str) else list(observe),  # as JSON gives it back (Minari)
             action_space=action_space, initial_delta=initial_delta, mode=mode,
             K_up=K_up, K_down=K_down, run_length=run_length, decisions=decisions,
+            magnitudes=np.asarray(magnitudes).tolist(),
             initial_action=None if initial_action is None else np.asarray(initial_action).tolist(),
             mirror_observation=_recorded(mirror_observation),
         )
@@ -378,7 +410,7 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.front_end = AdaptiveDeltaFrontEnd(
             env.action_space, env.observation_space, observe, action_space,
             _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode,
-                              K_up, K_down, run_length),
+                              K_up, K_down, run_length, magnitudes),
             mirror_observation, decisions,
         )
         self.action_space = self.front_end.action_space
@@ -437,6 +469,7 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
         K_down: float | None = None,
         run_length: int = 2,
         decisions: Literal["joint", "one-at-a-time"] = "joint",
+        magnitudes: ArrayLike = (1,),
     ) -> None:
         super().__init__(env)
         self._autoreset = env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP)
@@ -447,7 +480,7 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
         self.front_end = AdaptiveDeltaFrontEnd(
             env.single_action_space, env.single_observation_space, observe, action_space,
             _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode,
-                              K_up, K_down, run_length),
+                              K_up, K_down, run_length, magnitudes),
             mirror_observation, decisions,
         )
         self.controller.reset(self.num_envs)

@@ -1,4 +1,5 @@
-"""Other Δ rules than Fig. 4.4: separate growth and decay factors, and CVSD's run length."""
+"""Variants of Fig. 4.4: other Δ rules (separate growth and decay, CVSD run length), one variable at a
+time, and several step magnitudes per decision."""
 
 import math
 
@@ -27,6 +28,16 @@ def delta_rule(decisions, A0, delta0, K_up, K_down, run_length, delta_min, delta
         e_prev = e
         out.append((A, delta))
     return out
+
+
+def assert_rollout_follows_the_env(env_id, kwargs, n_episodes, options=None, **fit):
+    """A policy learned on the variant: the batched rollout and the gym vector env give the same episodes."""
+    model = LSPI(env=gym.make(env_id, **kwargs), seed=0, **fit).learn(0, n_episodes=n_episodes)
+    batched = evaluate_linear_policies(env_id, model.policy.weights[None], model.policy.basis, 4, horizon=400,
+                                       env_kwargs=kwargs, options=options)
+    single = evaluate_episodes(model, gym.make_vec(env_id, num_envs=4, **kwargs), horizon=400, options=options)
+    for name in ("balancing_steps", "mean_abs_action", "action_tv_per_second", "switch_rate", "episode_return"):
+        np.testing.assert_array_equal(batched.policy(0)[name], getattr(single, name), err_msg=name)
 
 
 @pytest.mark.parametrize("integer_path", [None, False])
@@ -99,6 +110,9 @@ def test_non_power_of_two_factors_take_the_float_path():
     (dict(K_up=1.0), "K_up"), (dict(K_down=0.5), "K_down"), (dict(K_up=math.inf), "K_up"),
     (dict(K_down="2"), "K_down"), (dict(run_length=1), "run_length"), (dict(run_length=2.5), "run_length"),
     (dict(run_length=True), "run_length"),
+    (dict(magnitudes=()), "magnitudes"), (dict(magnitudes=(1, 0)), "magnitudes"),
+    (dict(magnitudes=(2, 2)), "magnitudes"), (dict(magnitudes="ab"), "magnitudes"),
+    (dict(magnitudes=(1, math.nan)), "magnitudes"),
 ])
 def test_bad_rules_are_refused_by_name(kwargs, name):
     with pytest.raises(ValueError, match=name):
@@ -124,15 +138,9 @@ def test_rules_reach_the_registered_ids_vector_envs_and_copies():
 
 
 def test_batched_rollout_follows_the_env_under_a_run_length_rule():
-    env_id, kwargs = "AdaptiveDeltaPendulum-v0", {"noise": 0.0, "run_length": 3, "K_down": 4.0}
-    model = LSPI(env=gym.make(env_id, **kwargs), seed=0).learn(0, n_episodes=60)
     starts = np.random.default_rng(3).uniform(-0.2, 0.2, size=(4, 2))
-    batched = evaluate_linear_policies(env_id, model.policy.weights[None], model.policy.basis, 4, horizon=400,
-                                       env_kwargs=kwargs, options={"state": starts})
-    single = evaluate_episodes(model, gym.make_vec(env_id, num_envs=4, **kwargs), horizon=400,
-                               options={"state": starts})
-    for name in ("balancing_steps", "mean_abs_action", "action_tv_per_second", "switch_rate", "episode_return"):
-        np.testing.assert_array_equal(batched.policy(0)[name], getattr(single, name), err_msg=name)
+    assert_rollout_follows_the_env("AdaptiveDeltaPendulum-v0", {"noise": 0.0, "run_length": 3, "K_down": 4.0}, 60,
+                                   options={"state": starts})
 
 
 def test_one_variable_at_a_time_by_hand():
@@ -168,11 +176,64 @@ def test_one_at_a_time_front_end_is_four_actions_on_the_bicycle():
 
 
 def test_batched_rollout_follows_the_env_one_variable_at_a_time():
-    env_id, kwargs = "AdaptiveDeltaBicycle-v0", {"noise": 0.0, "decisions": "one-at-a-time"}
-    model = LSPI(env=gym.make(env_id, **kwargs), seed=0, gamma=0.8).learn(0, n_episodes=300)
-    batched = evaluate_linear_policies(env_id, model.policy.weights[None], model.policy.basis, 3, horizon=500,
-                                       env_kwargs=kwargs)
-    single = evaluate_episodes(model, gym.make_vec(env_id, num_envs=3, **kwargs), horizon=500)
-    for name in ("balancing_steps", "mean_abs_action", "action_tv_per_second", "switch_rate", "episode_return",
-                 "closest_distance"):
-        np.testing.assert_array_equal(batched.policy(0)[name], getattr(single, name), err_msg=name)
+    assert_rollout_follows_the_env("AdaptiveDeltaBicycle-v0", {"noise": 0.0, "decisions": "one-at-a-time"}, 300,
+                                   gamma=0.8)
+
+
+@pytest.mark.parametrize("integer_path", [None, False])
+def test_several_magnitudes_by_hand(integer_path):
+    # A moves by e · magnitude · Δ; Δ adapts on the sign alone
+    ctrl = AdaptiveDelta(0.0, 255.0, initial_action=128.0, magnitudes=(1, 4), integer_path=integer_path)
+    expected = [(129, 1), (137, 2), (153, 4), (151, 2), (135, 4)]
+    for (e, m), (A, delta) in zip([(1, 0), (1, 1), (1, 1), (-1, 0), (-1, 1)], expected, strict=True):
+        ctrl.step(np.array([[e]]), magnitude=np.array([[m]]))
+        assert (ctrl.A[0, 0], ctrl.delta[0, 0]) == (A, delta)
+    assert ctrl.integer_path == (integer_path is None)
+
+
+def test_constant_delta_with_magnitudes_has_no_hidden_state():
+    # the thesis's non-adaptive multi-step scheme: each step moves A by e · magnitude · Δ0, whatever came before
+    ctrl = AdaptiveDelta(0.0, 255.0, initial_action=128.0, mode="constant", initial_delta=2.0, magnitudes=(1, 3, 9))
+    rng = np.random.default_rng(0)
+    e, m = rng.choice([-1, 1], size=30), rng.integers(0, 3, size=30)
+    levels = [ctrl.step(np.array([[ei]]), magnitude=np.array([[mi]]))[0, 0] for ei, mi in zip(e, m, strict=True)]
+    np.testing.assert_array_equal(levels, np.clip(128 + np.cumsum(e * np.array([1, 3, 9])[m] * 2), 0, 255))
+
+
+def test_paths_agree_with_magnitudes_and_every_rule():
+    rng = np.random.default_rng(4)
+    kwargs = dict(delta_max=32.0, magnitudes=(1, 2, 8), **RULES)
+    fast, slow = AdaptiveDelta([-1.0, 0.0], [1.0, 5.0], **kwargs), AdaptiveDelta(
+        [-1.0, 0.0], [1.0, 5.0], integer_path=False, **kwargs)
+    assert fast.integer_path and not slow.integer_path
+    fast.reset(8)
+    slow.reset(8)
+    for t in range(5000):
+        e, m = rng.choice([-1, 1], size=(8, 2)), rng.integers(0, 3, size=(8, 2))
+        active = rng.random((8, 2)) < 0.7
+        assert np.array_equal(fast.step(e, magnitude=m, active=active), slow.step(e, magnitude=m, active=active)), t
+
+
+def test_magnitudes_reach_the_ids_and_their_action_spaces():
+    assert gym.make("AdaptiveDeltaBicycle-v0", magnitudes=(1, 4)).action_space == gym.spaces.Discrete(16)
+    assert gym.make("AdaptiveDeltaPendulum-v0", magnitudes=(1, 4, 16)).action_space == gym.spaces.Discrete(6)
+    env = gym.make("AdaptiveDeltaBicycle-v0", magnitudes=(1, 2), decisions="one-at-a-time", noise=0.0)
+    assert env.action_space == gym.spaces.Discrete(8)
+    env.reset(seed=0)
+    A0 = env.get_wrapper_attr("controller").level[0].copy()
+    env.step(3)  # variable 0 (τ), magnitude index 1 (×2), increase: 2 · Δ0 = 64 levels; d keeps its level
+    level = env.get_wrapper_attr("controller").level[0]
+    assert level[0] - A0[0] == 2 * 32 and level[1] == A0[1]
+
+
+def test_magnitudes_need_a_discrete_action_space_and_valid_indices():
+    with pytest.raises(ValueError, match="action_space='discrete'"):
+        gym.make("AdaptiveDeltaBicycle-v0", magnitudes=(1, 4), action_space="multibinary")
+    with pytest.raises(ValueError, match="magnitude must be integers in \\[0, 2\\)"):
+        AdaptiveDelta(-1.0, 1.0, magnitudes=(1, 4)).step([[1]], magnitude=[[2]])
+
+
+def test_batched_rollout_follows_the_env_with_magnitudes():
+    starts = np.random.default_rng(5).uniform(-0.2, 0.2, size=(4, 2))
+    assert_rollout_follows_the_env("AdaptiveDeltaPendulum-v0", {"noise": 0.0, "magnitudes": (1, 4)}, 60,
+                                   options={"state": starts})

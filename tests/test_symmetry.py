@@ -114,6 +114,7 @@ def _mirrored_run(env_id, steps, rng, **kwargs):
     ("AdaptiveDeltaPendulum-v0", {"max_force": 100.0, "K": 1.5}),
     ("AdaptiveDeltaPendulum-v0", {"max_force": 25600.0, "resolution": 65536}),
     ("AdaptiveDeltaPendulum-v0", {"run_length": 3, "K_up": 4.0}),
+    ("AdaptiveDeltaPendulum-v0", {"magnitudes": (1, 4, 16)}),
     ("DiscretePendulum-v0", {}),
     ("ContinuousPendulum-v0", {}),
 ])
@@ -153,6 +154,8 @@ def test_a_mirrored_bicycle_step_is_a_real_step():
     ("AdaptiveDeltaBicycle-v0", {}),
     ("AdaptiveDeltaBicycle-v0", {"action_space": "multibinary"}),
     ("AdaptiveDeltaBicycle-v0", {"decisions": "one-at-a-time", "K_down": 1.5}),
+    ("AdaptiveDeltaBicycle-v0", {"magnitudes": (1, 4)}),
+    ("AdaptiveDeltaBicycle-v0", {"magnitudes": (1, 3), "decisions": "one-at-a-time"}),
     ("DiscreteBicycle-v0", {}),
     ("DiscreteBicycle-v0", {"actions": "grid9"}),
     ("ContinuousBicycle-v0", {}),
