@@ -279,7 +279,7 @@ class AdaptiveDelta:
         """
         if active is not None:
             return self._step_some(e, active, validate, magnitude)
-        mult = None if magnitude is None else self._multiplier(magnitude, validate)
+        mult = self._multiplier(magnitude, validate)
         if not validate:
             return self._step(np.array(e, dtype=np.int64), mult)  # np.array copies: e_prev is ours
         e = np.asarray(e)
@@ -291,8 +291,10 @@ class AdaptiveDelta:
             raise ValueError(f"e must contain only -1 (decrease) or +1 (increase), got {np.unique(e)}")
         return self._step(e.astype(np.int64), mult)  # astype copies: e_prev is ours
 
-    def _multiplier(self, magnitude: ArrayLike, validate: bool) -> NDArray | None:
-        """The multipliers of the magnitude indices (None when every decision takes 1)."""
+    def _multiplier(self, magnitude: ArrayLike | None, validate: bool) -> NDArray | None:
+        """The multipliers of the magnitude indices (None: index 0; None back when it is all 1)."""
+        if magnitude is None:
+            return None if self.magnitudes[0] == 1 else self._multipliers[0]
         m = np.asarray(magnitude)
         if validate and (m.shape != self._level.shape or m.dtype.kind not in "iu" or m.size and (
                 m.min() < 0 or m.max() >= len(self.magnitudes))):

@@ -191,6 +191,11 @@ def test_several_magnitudes_by_hand(integer_path):
     assert ctrl.integer_path == (integer_path is None)
 
 
+def test_without_a_magnitude_index_the_first_multiplier_applies():
+    ctrl = AdaptiveDelta(0.0, 255.0, initial_action=128.0, magnitudes=(2, 8))
+    assert ctrl.step([[1]])[0, 0] == 130 and ctrl.step([[1]], magnitude=[[1]])[0, 0] == 146  # 2·1, then 8·2
+
+
 def test_constant_delta_with_magnitudes_has_no_hidden_state():
     # the thesis's non-adaptive multi-step scheme: each step moves A by e · magnitude · Δ0, whatever came before
     ctrl = AdaptiveDelta(0.0, 255.0, initial_action=128.0, mode="constant", initial_delta=2.0, magnitudes=(1, 3, 9))
