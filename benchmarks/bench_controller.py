@@ -1,9 +1,9 @@
 """Step cost of the controller's Δ rules relative to thesis Fig. 4.4, measured in one run.
 
 Run: ``python benchmarks/bench_controller.py [--rows 1024] [--repeats 7]``. Each rule (and deciding one
-variable at a time, and picking one of three magnitudes) steps the same random decision stream (rows × 2
-action variables, the bicycle's shape) for 2000 steps; the table gives the median time per step over
-round-robin repeats and its ratio to Fig. 4.4 (K = 2, the integer path).
+variable at a time, picking one of three magnitudes, a skewed grid) steps the same random decision
+stream (rows × 2 action variables, the bicycle's shape) for 2000 steps; the table gives the median time
+per step over round-robin repeats and its ratio to Fig. 4.4 (K = 2, the integer path).
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ RULES = {
     "constant Δ": {"mode": "constant", "initial_delta": 4.0},
     "one variable at a time": {},  # Fig. 4.4 on the variable each row picks (the ``active`` mask)
     "magnitudes (1, 4, 16) (integer path)": {"magnitudes": (1, 4, 16)},
+    "skewed grid, mu-law 255 (integer path)": {"skew": ("mu-law", 255.0)},
 }
 
 

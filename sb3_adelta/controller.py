@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .envs.checks import is_int, is_real, require_int
+from .skew import make_skew
 
 __all__ = ["AdaptiveDelta", "MAX_RESOLUTION"]
 
@@ -56,6 +57,9 @@ class AdaptiveDelta:
     :param magnitudes: the step multipliers a decision may pick, e.g. ``(1, 4, 16)``: A moves by
         e · magnitude · Δ (thesis §6.2: "two by Δ, two by n × Δ, and so on"); Δ adapts on the sign
         alone. Default ``(1,)``, Fig. 4.4. Integer magnitudes keep the integer path exact.
+    :param skew: a skewed grid (:mod:`sb3_adelta.skew`): ``("mu-law", μ)``, ``("power", p)`` or a
+        checked callable f, so that level x (normalised to [−1, 1]) means A = mid + f(x) · half. The
+        levels stay uniform (the integer path holds them exactly); default None, the uniform grid.
     :param delta_min: Δmin in levels (> 0, default 1).
     :param delta_max: Δmax in levels (default R, as in the thesis).
     :param initial_action: A after reset, physical units (default: level R // 2).
@@ -82,6 +86,7 @@ class AdaptiveDelta:
         K_down: float | None = None,
         run_length: int = 2,
         magnitudes: ArrayLike = (1,),
+        skew: Any = None,
     ) -> None:
         self.low, self.high = _check_range(low, high)
         self.n_vars = self.low.size
@@ -94,10 +99,12 @@ class AdaptiveDelta:
         self.K_down = self.K if K_down is None else _check_factor("K_down", K_down)
         self.run_length = require_int("run_length", run_length, minimum=2)
         self.magnitudes = _check_magnitudes(magnitudes)
+        self.skew = make_skew(skew)
         self.delta_min, self.delta_max, self.initial_delta = _check_deltas(delta_min, delta_max, initial_delta,
                                                                            resolution)
         self.mode = mode
         self._unit = (self.high - self.low) / (self.resolution - 1)  # one level, physical units
+        self._mid, self._half = (self.low + self.high) / 2, (self.high - self.low) / 2  # for a skewed grid
         self._top = self.resolution - 1  # highest level index
         level0 = self._initial_level(initial_action)
         exact = (
@@ -130,7 +137,10 @@ class AdaptiveDelta:
             raise ValueError(
                 f"initial_action must lie in [low, high] = [{self.low}, {self.high}], got {initial_action!r}"
             )
-        level0 = (a0 - self.low) * self._top / (self.high - self.low)
+        if self.skew is None:
+            level0 = (a0 - self.low) * self._top / (self.high - self.low)
+        else:  # the level whose skewed value is A0
+            level0 = (self.skew.inverse(np.clip((a0 - self._mid) / self._half, -1.0, 1.0)) + 1.0) * self._top / 2
         # Snap values within rounding of a level onto it, so A = level exactly round-trips.
         nearest = np.rint(level0)
         return np.where(np.abs(level0 - nearest) < 1e-9, nearest, level0)
@@ -228,6 +238,8 @@ class AdaptiveDelta:
         exact). Mirrored transitions of a symmetric plant then reproduce bit for bit.
         """
         x = level - self._centre if self.integer_path else level  # levels from the centre
+        if self.skew is not None:
+            return self._skewed(x)
         A = np.empty(x.shape)
         for j in range(x.shape[1]):  # per variable: (rows, 1–2) arrays broadcast slowly against (n_vars,)
             xj, unit = x[:, j], self._unit[j]
@@ -239,6 +251,12 @@ class AdaptiveDelta:
             np.subtract(self.high[j], above, out=above)
             A[:, j] = np.where(xj <= 0, below, above)
         return A
+
+    def _skewed(self, x: NDArray) -> NDArray[np.float64]:
+        """A = mid + f(x / centre) · half, with the bounds hit exactly (f(±1) = ±1); an odd f on a
+        symmetric range gives exactly −A for the mirrored level, as the uniform grid does."""
+        y = self.skew(np.asarray(x, dtype=np.float64) / self._centre)
+        return np.where(y >= 1.0, self.high, np.where(y <= -1.0, self.low, self._mid + y * self._half))
 
     @property
     def n_rows(self) -> int:

@@ -43,7 +43,7 @@ from .wrappers import (
 # kwargs that configure the adaptive-delta front end rather than the physics
 CONTROLLER_KWARGS = (
     "resolution", "K", "delta_min", "delta_max", "observe", "action_space",
-    "initial_action", "initial_delta", "mode", "K_up", "K_down", "run_length", "decisions", "magnitudes",
+    "initial_action", "initial_delta", "mode", "K_up", "K_down", "run_length", "decisions", "magnitudes", "skew",
 )
 PENDULUM_HORIZON = 15000  # 5 minutes at 50 Hz (thesis §5.1.5)
 # Δ at the start of an episode of the registered adaptive-delta ids, in levels. With Δ0 = 32

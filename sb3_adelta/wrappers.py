@@ -187,6 +187,9 @@ class AdaptiveDeltaFrontEnd:
         A reflects to Amin + Amax − A (level k to R − 1 − k), so each decision flips; Δ is unchanged
         and e_prev flips with its decision. Action variables the base mirror permutes are permuted.
         """
+        skew = self.controller.skew
+        if skew is not None and not skew.odd:
+            raise ValueError(f"the skew {skew.spec!r} is not odd (f(-x) != -f(x)), so the grid has no mirror image")
         base = _base_mirror(base_env, self.base_mirror_observation)
         act, n = base.action_map, self.n_vars
         if act is None or act.size != n:
@@ -289,11 +292,12 @@ def _controller_kwargs(
     K_down: float | None = None,
     run_length: int = 2,
     magnitudes: ArrayLike = (1,),
+    skew: Any = None,
 ) -> dict[str, Any]:
     return dict(
         resolution=resolution, K=K, delta_min=delta_min, delta_max=delta_max,
         initial_action=initial_action, initial_delta=initial_delta, mode=mode,
-        K_up=K_up, K_down=K_down, run_length=run_length, magnitudes=magnitudes,
+        K_up=K_up, K_down=K_down, run_length=run_length, magnitudes=magnitudes, skew=skew,
     )
 
 
@@ -370,6 +374,7 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     :param mode: ``"adaptive"`` or ``"constant"`` Δ.
     :param decisions: ``"joint"`` or ``"one-at-a-time"`` (``Discrete(2n)``, one variable per step).
     :param magnitudes: step multipliers a decision picks from, e.g. ``(1, 4)``: ``Discrete((2M)^n)``.
+    :param skew: a skewed grid, e.g. ``("mu-law", 255)`` (:mod:`sb3_adelta.skew`); A stays physical.
     :param K_up, K_down, run_length: other Δ rules (separate growth and decay factors, CVSD's run
         length); see :class:`~sb3_adelta.controller.AdaptiveDelta`. The defaults are Fig. 4.4.
     :param mirror_observation: the mirror map of the base env's observations, for an env that
@@ -396,13 +401,14 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         run_length: int = 2,
         decisions: Literal["joint", "one-at-a-time"] = "joint",
         magnitudes: ArrayLike = (1,),
+        skew: Any = None,
     ) -> None:
         gym.utils.RecordConstructorArgs.__init__(
             self, resolution=resolution, K=K, delta_min=delta_min, delta_max=delta_max,
             observe=observe if isinstance(observe, str) else list(observe),  # as JSON gives it back (Minari)
             action_space=action_space, initial_delta=initial_delta, mode=mode,
             K_up=K_up, K_down=K_down, run_length=run_length, decisions=decisions,
-            magnitudes=np.asarray(magnitudes).tolist(),
+            magnitudes=np.asarray(magnitudes).tolist(), skew=list(skew) if isinstance(skew, tuple) else skew,
             initial_action=None if initial_action is None else np.asarray(initial_action).tolist(),
             mirror_observation=_recorded(mirror_observation),
         )
@@ -410,7 +416,7 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.front_end = AdaptiveDeltaFrontEnd(
             env.action_space, env.observation_space, observe, action_space,
             _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode,
-                              K_up, K_down, run_length, magnitudes),
+                              K_up, K_down, run_length, magnitudes, skew),
             mirror_observation, decisions,
         )
         self.action_space = self.front_end.action_space
@@ -470,6 +476,7 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
         run_length: int = 2,
         decisions: Literal["joint", "one-at-a-time"] = "joint",
         magnitudes: ArrayLike = (1,),
+        skew: Any = None,
     ) -> None:
         super().__init__(env)
         self._autoreset = env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP)
@@ -480,7 +487,7 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
         self.front_end = AdaptiveDeltaFrontEnd(
             env.single_action_space, env.single_observation_space, observe, action_space,
             _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode,
-                              K_up, K_down, run_length, magnitudes),
+                              K_up, K_down, run_length, magnitudes, skew),
             mirror_observation, decisions,
         )
         self.controller.reset(self.num_envs)

@@ -1,5 +1,5 @@
 """Variants of Fig. 4.4: other Δ rules (separate growth and decay, CVSD run length), one variable at a
-time, and several step magnitudes per decision."""
+time, several step magnitudes per decision, and skewed grids."""
 
 import math
 
@@ -11,6 +11,8 @@ from test_controller import run  # step a 1×1 controller, (A, Δ) after each de
 from sb3_adelta import LSPI, AdaptiveDelta
 from sb3_adelta.evaluation import evaluate_episodes
 from sb3_adelta.rollout import evaluate_linear_policies
+from sb3_adelta.skew import make_skew
+from sb3_adelta.symmetry import mirror_of
 
 RULES = {"K_up": 4.0, "K_down": 2.0, "run_length": 3}
 
@@ -241,4 +243,68 @@ def test_magnitudes_need_a_discrete_action_space_and_valid_indices():
 def test_batched_rollout_follows_the_env_with_magnitudes():
     starts = np.random.default_rng(5).uniform(-0.2, 0.2, size=(4, 2))
     assert_rollout_follows_the_env("AdaptiveDeltaPendulum-v0", {"noise": 0.0, "magnitudes": (1, 4)}, 60,
+                                   options={"state": starts})
+
+
+@pytest.mark.parametrize("spec", [("mu-law", 100.0), ("power", 3.0), "mu-law"])
+def test_named_skews_are_odd_increasing_and_invert(spec):
+    f = make_skew(spec)
+    x = np.linspace(-1.0, 1.0, 1001)
+    y = f(x)
+    assert f.odd and np.array_equal(f(-x), -y) and y[0] == -1.0 and y[-1] == 1.0 and np.all(np.diff(y) > 0)
+    np.testing.assert_allclose(f.inverse(y), x, atol=1e-12)
+    assert abs(f(np.array([0.5]))[0]) < 0.5  # finer steps near the centre
+
+
+@pytest.mark.parametrize("integer_path", [None, False])
+def test_a_skewed_grid_means_mid_plus_f_of_the_level(integer_path):
+    # constant Δ of one level from the bottom: every level of R = 16 is visited once
+    ctrl = AdaptiveDelta(-2.0, 6.0, resolution=16, mode="constant", initial_action=-2.0, skew=("power", 2.0),
+                         integer_path=integer_path)
+    seen = [ctrl.A[0, 0]] + [ctrl.step([[1]])[0, 0] for _ in range(15)]
+    x = (np.arange(16) - 7.5) / 7.5
+    np.testing.assert_array_equal(seen, np.where(x >= 1, 6.0, np.where(x <= -1, -2.0, 2.0 + np.sign(x) * x**2 * 4)))
+    assert ctrl.level[0, 0] == 15 and ctrl.integer_path == (integer_path is None)
+
+
+def test_initial_action_is_found_on_the_skewed_grid():
+    ctrl = AdaptiveDelta(-1.0, 1.0, resolution=257, delta_max=256, skew=("power", 2.0), initial_action=0.25)
+    assert ctrl.level[0, 0] == 192 and ctrl.A[0, 0] == 0.25 and ctrl.integer_path
+
+
+def test_integer_and_float_paths_agree_on_a_skewed_grid():
+    rng = np.random.default_rng(9)
+    fast = AdaptiveDelta(-3.0, 3.0, skew=("mu-law", 50.0), **RULES)
+    slow = AdaptiveDelta(-3.0, 3.0, skew=("mu-law", 50.0), integer_path=False, **RULES)
+    fast.reset(8)
+    slow.reset(8)
+    for t in range(3000):
+        e = rng.choice([-1, 1], size=(8, 1))
+        assert np.array_equal(fast.step(e), slow.step(e)), t
+
+
+def test_a_users_skew_is_checked_and_only_an_odd_one_has_a_mirror():
+    cube = make_skew(lambda x: x**3)
+    assert cube.odd and cube.inverse(np.array([0.125]))[0] == pytest.approx(0.5, abs=1e-15)
+    env = gym.make("AdaptiveDeltaPendulum-v0", skew=lambda x: (np.exp(x) - np.exp(-1)) * 2 / (np.e - np.exp(-1)) - 1)
+    env.reset(seed=0)
+    env.step(1)  # a skew that is not odd still controls the plant
+    with pytest.raises(ValueError, match="not odd"):
+        mirror_of(env)
+    mirror_of(gym.make("AdaptiveDeltaPendulum-v0", skew=lambda x: x**3))  # an odd one has its mirror
+
+
+@pytest.mark.parametrize("skew, message", [
+    ("a-law", "skew must be"), (("power", 0.0), "parameter > 0"), (("mu-law", math.inf), "parameter > 0"),
+    (lambda x: -x, "strictly increasing"), (lambda x: 0.5 * x, "map -1 to -1"), (lambda x: x[:3], "same shape"),
+    (lambda x: 1 / 0, "failed"), (("power", 2, 3), "skew must be"),
+])
+def test_bad_skews_are_refused_by_name(skew, message):
+    with pytest.raises(ValueError, match=message):
+        AdaptiveDelta(-1.0, 1.0, skew=skew)
+
+
+def test_batched_rollout_follows_the_env_on_a_skewed_grid():
+    starts = np.random.default_rng(6).uniform(-0.2, 0.2, size=(4, 2))
+    assert_rollout_follows_the_env("AdaptiveDeltaPendulum-v0", {"noise": 0.0, "skew": ("mu-law", 50.0)}, 60,
                                    options={"state": starts})

@@ -115,6 +115,7 @@ def _mirrored_run(env_id, steps, rng, **kwargs):
     ("AdaptiveDeltaPendulum-v0", {"max_force": 25600.0, "resolution": 65536}),
     ("AdaptiveDeltaPendulum-v0", {"run_length": 3, "K_up": 4.0}),
     ("AdaptiveDeltaPendulum-v0", {"magnitudes": (1, 4, 16)}),
+    ("AdaptiveDeltaPendulum-v0", {"skew": ("mu-law", 100.0)}),
     ("DiscretePendulum-v0", {}),
     ("ContinuousPendulum-v0", {}),
 ])
