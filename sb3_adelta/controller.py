@@ -91,10 +91,9 @@ class AdaptiveDelta:
         self.low, self.high = _check_range(low, high)
         self.n_vars = self.low.size
         self.resolution = _check_resolution(resolution)
-        _check_factor("K", K)
+        self.K = _check_factor("K", K)
         if mode not in ("adaptive", "constant"):
             raise ValueError(f"mode must be 'adaptive' or 'constant', got {mode!r}")
-        self.K = float(K)
         self.K_up = self.K if K_up is None else _check_factor("K_up", K_up)
         self.K_down = self.K if K_down is None else _check_factor("K_down", K_down)
         self.run_length = require_int("run_length", run_length, minimum=2)

@@ -73,16 +73,16 @@ def _indices(actions: Any, limit: int, what: str) -> NDArray[np.int64]:
 
 
 def decode_one_at_a_time(actions: NDArray, n_vars: int, n_magnitudes: int = 1
-                         ) -> tuple[NDArray[np.int64], NDArray[np.bool_], NDArray[np.int64]]:
+                         ) -> tuple[NDArray[np.int64], NDArray[np.bool_], NDArray[np.int64] | None]:
     """Map a batch of ``Discrete(2Mn)`` actions to decisions, the variable that makes them and its
     magnitude index: action 2M·j + 2m + 1 increases variable j by magnitude m, 2M·j + 2m decreases
-    it. Returns e, the active mask and the magnitude indices, each (batch, n_vars)."""
+    it. Returns e, the active mask and the magnitude indices, each (batch, n_vars) (None for M = 1)."""
     base = 2 * n_magnitudes
     variable, digit = np.divmod(_indices(actions, base * n_vars, "one-at-a-time"), base)
     active = variable[:, None] == np.arange(n_vars)
     magnitude, up = np.divmod(digit, 2)
     e = np.where(active, 2 * up[:, None] - 1, 1)
-    return e, active, np.broadcast_to(magnitude[:, None], e.shape).copy()
+    return e, active, None if n_magnitudes == 1 else np.broadcast_to(magnitude[:, None], e.shape).copy()
 
 
 def decode_magnitudes(actions: NDArray, n_vars: int, n_magnitudes: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -146,25 +146,23 @@ class AdaptiveDeltaFrontEnd:
             raise ValueError(f"decisions must be one of {DECISIONS}, got {decisions!r}")
         if decisions == "one-at-a-time" and decision_space != "discrete":
             raise ValueError("decisions='one-at-a-time' is Discrete(2n): it needs action_space='discrete'")
-        magnitudes = controller_kwargs.get("magnitudes", (1,))
-        if np.size(magnitudes) > 1 and decision_space != "discrete":
-            raise ValueError("several magnitudes make 2M choices per variable: they need action_space='discrete'")
         if action_space.dtype.kind != "f":
             raise TypeError(f"AdaptiveDeltaWrapper needs a float Box action space, got dtype {action_space.dtype}: "
                             "the grid's levels between low and high are not integers")
         self.base_shape = action_space.shape
         self.base_dtype = action_space.dtype
-        low, high = action_space.low.reshape(-1), action_space.high.reshape(-1)
-        if decision_space == "discrete" and decisions == "joint" and (
-                (2 * np.size(magnitudes)) ** low.size > 1 << MAX_JOINT_VARIABLES):
-            raise ValueError(f"action_space='discrete' enumerates all 2**n joint decisions; the base env has "
-                             f"n = {low.size} action variables (at most {MAX_JOINT_VARIABLES} allowed): use "
-                             "action_space='multibinary'")
-        self.controller = AdaptiveDelta(low, high, **controller_kwargs)
+        self.controller = AdaptiveDelta(action_space.low.reshape(-1), action_space.high.reshape(-1),
+                                        **controller_kwargs)
         n = self.n_vars = self.controller.n_vars
+        M = self.n_magnitudes = len(self.controller.magnitudes)
+        if M > 1 and decision_space != "discrete":
+            raise ValueError("several magnitudes make 2M choices per variable: they need action_space='discrete'")
+        if decision_space == "discrete" and decisions == "joint" and (2 * M) ** n > 1 << MAX_JOINT_VARIABLES:
+            raise ValueError(f"action_space='discrete' enumerates all (2M)**n joint decisions; the base env has "
+                             f"n = {n} action variables and M = {M} magnitudes (at most 2**{MAX_JOINT_VARIABLES} "
+                             "joint decisions allowed): use action_space='multibinary'")
         self.observe = tuple(o for o in _OBSERVABLE if o in observe)  # fixed order: A, Δ, e_prev
         self.decision_space, self.decisions = decision_space, decisions
-        self.n_magnitudes = M = len(self.controller.magnitudes)
         self.action_space: gym.Space = (
             spaces.Discrete(2 * M * n) if decisions == "one-at-a-time"
             else spaces.Discrete((2 * M) ** n) if decision_space == "discrete" else spaces.MultiBinary(n)
