@@ -232,6 +232,99 @@ def study_report(study: Any, quick: bool, members: list[tuple[str, str, list[dic
     return "\n".join(lines) + "\n"
 
 
+VARIANT_METRICS = ("mean_abs_action", "action_tv_per_second", "switch_rate")  # per action variable
+
+
+def variant_metrics(records: list[dict[str, Any]], size: int, confidence: float = 0.95) -> dict[str, Any]:
+    """At one training-set size, each as [mean, CI half-width] over policies: the success fraction of all
+    policies and, over those that succeeded in every test episode (their count under ``"always"``), the
+    per-variable mean |action|, total variation per second and switch rate, and the |lean| of an episode
+    (mrad). A metric is None where no policy succeeded in every episode."""
+    from .stats import mean_ci
+
+    recs = [r for r in records if r["size"] == size]
+    ok = [r for r in recs if all(r["success"])]
+    out: dict[str, Any] = {"policies": len(recs), "always": len(ok),
+                           "success": list(mean_ci(_episode_means(recs, "success"), confidence))}
+    for name in VARIANT_METRICS:  # (policies, variables): each policy's mean over its episodes
+        per = np.array([np.asarray(r[name], dtype=np.float64).reshape(len(r["success"]), -1).mean(axis=0)
+                        for r in ok])
+        out[name] = [list(mean_ci(per[:, j], confidence)) for j in range(per.shape[1])] if ok else None
+    lean = [1000 * float(np.mean(np.abs(r["mean_angle"]))) for r in ok if "mean_angle" in r]
+    out["episode_lean"] = list(mean_ci(lean, confidence)) if lean else None
+    return out
+
+
+def _difference(a: list[float], b: list[float]) -> tuple[float, float]:
+    """a − b and the half-width of its CI, √(h_a² + h_b²): the two samples are independent."""
+    return a[0] - b[0], float(np.hypot(a[1], b[1]))
+
+
+def _variant_cells(m: dict[str, Any], ref: dict[str, Any] | None, n_vars: int) -> list[str]:
+    """One table row's metric cells: the value ± CI, or (``ref``) the difference from it, in bold where
+    its CI excludes 0."""
+    values = [m["success"], *[(m[name] or [None] * n_vars)[j] for name in VARIANT_METRICS for j in range(n_vars)],
+              m["episode_lean"]]
+    refs = [ref["success"], *[(ref[name] or [None] * n_vars)[j] for name in VARIANT_METRICS for j in range(n_vars)],
+            ref["episode_lean"]] if ref is not None else [None] * len(values)
+    cells = []
+    for v, r in zip(values, refs, strict=True):
+        if v is None or (ref is not None and r is None):
+            cells.append("n/a")
+        elif ref is None:
+            cells.append(f"{v[0]:.4g} ± {v[1]:.2g}")
+        else:
+            d, h = _difference(v, r)
+            cell = f"{d:+.3g} ± {h:.2g}"
+            cells.append(f"**{cell}**" if abs(d) > h else cell)
+    return cells
+
+
+def variants_report(study: Any, quick: bool, groups: dict[str, list[tuple[str, str, list[dict[str, Any]], dict]]],
+                    metrics: dict[str, dict[str, dict[str, Any]]], figures: dict[str, list[Path]],
+                    elapsed: float) -> str:
+    """The text of a variants study's ``report.md``: per env, the success curve of every variant, then at
+    the largest size each variant's metrics and its differences from the env's first member."""
+    from .registration import env_spec
+
+    lines = [f"# {study.name}: {study.title}", "",
+             f"`sb3-adelta reproduce {study.name}{' --quick' if quick else ''}` runs each variant as its own "
+             f"reproduction (resumable on its own) at equal training episodes; {elapsed:.0f} s for the units run "
+             "in this call.", ""]
+    if quick:
+        lines += ["*Quick scale: a few sample sets and test episodes; the numbers are indicative only.*", ""]
+    for env_id, group in groups.items():
+        actions = env_spec(env_id).actions
+        size = max(group[0][3])
+        sizes = sorted(group[0][3])
+        lines += [f"## {env_id}", "", "Success (mean over sample sets ± 95 % CI) against training episodes:", "",
+                  "| variant | " + " | ".join(str(s) for s in sizes) + " |", "|---|" + "---|" * len(sizes)]
+        for label, _, _, agg in group:
+            lines.append(f"| {label} | " + " | ".join(
+                f"{agg[s]['success']:.3g} ± {agg[s]['success_ci']:.2g}" if s in agg else "n/a" for s in sizes) + " |")
+        header = ["variant", "success", "always"]
+        for title in ("mean \\|{s}\\| ({u})", "total variation of {s} ({u}/s)", "switch rate of {s}"):
+            header += [title.format(s=a.symbol, u=a.unit) for a in actions]
+        header.append("\\|lean\\| (mrad)")
+        table = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        diffs = list(table)
+        ref = metrics[env_id][group[0][0]]
+        for label, *_ in group:
+            m = metrics[env_id][label]
+            cells = _variant_cells(m, None, len(actions))
+            table.append("| " + " | ".join([label, cells[0], f"{m['always']} / {m['policies']}", *cells[1:]]) + " |")
+            if m is not ref:
+                cells = _variant_cells(m, ref, len(actions))
+                diffs.append("| " + " | ".join([label, cells[0], f"{m['always'] - ref['always']:+d}", *cells[1:]])
+                             + " |")
+        lines += ["", f"At {size} episodes. Success over all policies; the other columns over the policies that "
+                  "succeeded in every test episode (always: how many of all), mean ± 95 % CI over policies:", "",
+                  *table, "", f"The same as differences from {group[0][0]} (bold where the 95 % CI of the difference, "
+                  "√(h₁² + h₂²), excludes 0):", "", *diffs, "", *[f"![{p.stem}]({p.name})" for p in figures[env_id]],
+                  ""]
+    return "\n".join(lines)
+
+
 def comparison_report(comp: Any, quick: bool, rows: dict[str, dict[str, tuple[float, float]]],
                       elapsed: float) -> str:
     """The text of a comparison's ``report.md`` (``comp``: a :class:`~sb3_adelta.comparisons.Comparison`,

@@ -32,9 +32,9 @@ from .registration import BICYCLE, env_spec
 from .reports import force_curve, our_numbers, policy_spreads, study_report, write_report, write_summary
 
 __all__ = [
-    "COMPARISON", "COMPARISONS", "NAMES", "REPRODUCTIONS", "SMOOTHNESS", "STUDIES", "Comparison", "Member",
-    "Reproduction", "Scale", "Study", "comparison_config", "comparison_work", "folder_of", "run_comparison",
-    "run_reproduction", "run_study", "scale_of",
+    "BICYCLE_VARIANTS", "COMPARISON", "COMPARISONS", "NAMES", "PENDULUM_VARIANTS", "REPRODUCTIONS", "SMOOTHNESS",
+    "STUDIES", "Comparison", "Member", "Reproduction", "Scale", "Study", "Variant", "comparison_config",
+    "comparison_work", "folder_of", "run_comparison", "run_reproduction", "run_study", "scale_of",
 ]
 
 
@@ -110,11 +110,25 @@ class Member(NamedTuple):
 @dataclass(frozen=True)
 class Study:
     """Several reproductions compared side by side (one curve each): each member runs (and resumes) in
-    its own folder, then one report compares them."""
+    its own folder, then one report compares them.
+
+    ``variants``: a comparison of controller variants against the first member of each env (Fig. 4.4):
+    per env, the success curves and, at the largest size, each variant's metrics and their differences
+    from that yardstick with 95 % CIs (:func:`~sb3_adelta.reports.variants_report`).
+    """
 
     name: str
     title: str
     members: tuple[Member, ...]
+    variants: bool = False
+
+
+class Variant(NamedTuple):
+    """One controller variant of the thesis's future work (§4.4, §6.2): the env kwargs that make it."""
+
+    key: str  # the reproduction is ``<domain>-variant-<key>``
+    label: str
+    env_kwargs: dict[str, Any]
 
 
 PENDULUM_SIZES = (50, 100, 150, 200, 250, 300, 400, 600, 800, 1000)
@@ -182,11 +196,68 @@ REPRODUCTIONS: dict[str, Reproduction] = {r.name: r for r in [
                  algo="fqi", env_id="AdaptiveDeltaBicycle-v0", full=_BICYCLE_FULL, quick=_BICYCLE_QUICK, thesis={}),
 ]}
 
+# The variants against Fig. 4.4 at equal training episodes, each on the LSPI setting of its domain's
+# reproduction (±50 N pendulum: the shipped YAML's Δ0 = 16 levels and ridge; the bicycle: Δ0 = 32).
+# Constant Δ is the thesis's non-adaptive scheme (Δ = 16 levels: the pendulum's Δ0 held fixed); with
+# magnitudes (1, 4, 16) it steps 1, 4 or 16 levels with no hidden state. The observe= choices change
+# the observation and with it the basis: A, Δ is the 4-D default RBF grid (3^4 + 1), A, Δ, e_prev the
+# degree-2 polynomial, nothing the plant's own.
+_COMMON_VARIANTS = (
+    Variant("fig4.4", "Fig. 4.4", {}),
+    Variant("k-down-4", "K_up 2, K_down 4", {"K_up": 2.0, "K_down": 4.0}),
+    Variant("k-up-4", "K_up 4, K_down 2", {"K_up": 4.0, "K_down": 2.0}),
+    Variant("cvsd-3", "CVSD, run length 3", {"run_length": 3}),
+    Variant("magnitudes-1-4", "magnitudes (1, 4)", {"magnitudes": [1, 4]}),
+    Variant("constant-16", "constant Δ = 16", {"mode": "constant", "initial_delta": 16.0}),
+    Variant("constant-1-4-16", "constant Δ = 1, magnitudes (1, 4, 16)",
+            {"mode": "constant", "initial_delta": 1.0, "magnitudes": [1, 4, 16]}),
+    Variant("mu-law-8", "μ-law grid, μ = 8", {"skew": ["mu-law", 8.0]}),
+    Variant("observe-none", "observe nothing", {"observe": []}),
+)
+PENDULUM_VARIANTS = (
+    *_COMMON_VARIANTS,
+    Variant("observe-delta", "observe A, Δ", {"observe": ["action", "delta"]}),
+    Variant("observe-all", "observe A, Δ, e_prev", {"observe": ["action", "delta", "e_prev"]}),
+)
+BICYCLE_VARIANTS = (
+    *_COMMON_VARIANTS[:1],
+    Variant("one-at-a-time", "one variable at a time", {"decisions": "one-at-a-time"}),
+    *_COMMON_VARIANTS[1:],
+)
+_PENDULUM_VARIANTS_FULL = Scale(sizes=(100, 200, 400, 1000), repeats=100, eval_episodes=100)
+_BICYCLE_VARIANTS_FULL = Scale(sizes=(3000, 15000), repeats=40, eval_episodes=20)
+_BICYCLE_VARIANTS_QUICK = Scale(sizes=(15000,), repeats=2, eval_episodes=2)  # the goal takes ~40000 steps
+
+
+def _variant_reproductions() -> list[Reproduction]:
+    """``pendulum-variant-KEY`` and ``bicycle-variant-KEY`` for each variant."""
+    pendulum = [_pendulum(name=f"pendulum-variant-{v.key}", title=f"LSPI, ±50 N pendulum: {v.label}", algo="lspi",
+                          full=_PENDULUM_VARIANTS_FULL, env_kwargs=v.env_kwargs) for v in PENDULUM_VARIANTS]
+    bicycle = [Reproduction(name=f"bicycle-variant-{v.key}", title=f"LSPI, bicycle: {v.label}", algo="lspi",
+                            env_id="AdaptiveDeltaBicycle-v0", full=_BICYCLE_VARIANTS_FULL,
+                            quick=_BICYCLE_VARIANTS_QUICK, env_kwargs=v.env_kwargs) for v in BICYCLE_VARIANTS]
+    return pendulum + bicycle
+
+
+REPRODUCTIONS.update((r.name, r) for r in _variant_reproductions())
+
+
+def _variant_members(domain: str, variants: tuple[Variant, ...]) -> tuple[Member, ...]:
+    return tuple(Member(v.label, f"{domain}-variant-{v.key}") for v in variants)
+
+
 STUDIES: dict[str, Study] = {s.name: s for s in [
     Study(name="pendulum-k-study", title="LSPI at ±50 N with K = 1.5, 2 and 3 (symmetry on)",
           members=(Member(label="K = 1.5", name="pendulum-lspi-50-k1.5"),
                    Member(label="K = 2", name="pendulum-lspi-50"),
                    Member(label="K = 3", name="pendulum-lspi-50-k3"))),
+    Study(name="pendulum-variants", title="The controller variants against Fig. 4.4: LSPI, ±50 N pendulum",
+          members=_variant_members("pendulum", PENDULUM_VARIANTS), variants=True),
+    Study(name="bicycle-variants", title="The controller variants against Fig. 4.4: LSPI, bicycle",
+          members=_variant_members("bicycle", BICYCLE_VARIANTS), variants=True),
+    Study(name="variants", title="The controller variants against Fig. 4.4: LSPI on the pendulum and the bicycle",
+          members=(*_variant_members("pendulum", PENDULUM_VARIANTS), *_variant_members("bicycle", BICYCLE_VARIANTS)),
+          variants=True),
 ]}
 NAMES = (*REPRODUCTIONS, *STUDIES, *COMPARISONS)
 
@@ -297,6 +368,8 @@ def run_study(study: Study, quick: bool = False, out: str | Any = "reproductions
     elapsed = time.perf_counter() - started
     folder = Path(out) / (study.name + ("-quick" if quick else ""))
     folder.mkdir(parents=True, exist_ok=True)
+    if study.variants:
+        return _variants_report(study, quick, members, folder, elapsed)
     success = [plots.sweep_curve(agg, "success", label, (0.0, 1.0)) for label, _, _, agg in members]
     forces = [force_curve(records, label) for label, _, records, _ in members]
     figures = [
@@ -308,4 +381,35 @@ def run_study(study: Study, quick: bool = False, out: str | Any = "reproductions
     ]
     report = folder / "report.md"
     report.write_text(study_report(study, quick, members, figures, elapsed))
+    return report
+
+
+def _variants_report(study: Study, quick: bool, members: list[tuple[str, str, list[dict[str, Any]], dict]],
+                     folder: Path, elapsed: float) -> Path:
+    """Per env of the members: success (and, one action variable, |F|) curves, the variants' metrics at
+    the largest size against the env's first member, ``summary.json`` and ``report.md``."""
+    from . import plots
+    from .reports import variant_metrics, variants_report
+
+    groups: dict[str, list[tuple[str, str, list[dict[str, Any]], dict]]] = {}
+    for member in members:
+        groups.setdefault(REPRODUCTIONS[member[1]].env_id, []).append(member)
+    figures, metrics = {}, {}
+    for env_id, group in groups.items():
+        spec, stem = env_spec(env_id), env_spec(env_id).domain
+        success = [plots.sweep_curve(agg, "success", label, (0.0, 1.0)) for label, _, _, agg in group]
+        figures[env_id] = [plots.plot_curves(success, folder / f"{stem}_success.png",
+                                             f"{study.title}: probability of success", plots.METRIC_LABELS["success"],
+                                             ylim=(-0.02, 1.02))]
+        if len(spec.actions) == 1:
+            figures[env_id].append(plots.plot_curves(
+                [force_curve(records, label) for label, _, records, _ in group], folder / f"{stem}_mean_abs_action.png",
+                f"{study.title}: mean |F| of the policies that succeeded in every episode", "mean |F| (N), median",
+                band="quartiles"))
+        size = max(group[0][3])
+        metrics[env_id] = {label: variant_metrics(records, size) for label, _, records, _ in group}
+    write_summary(folder, None, variants={e: {"size": max(g[0][3]), "metrics": metrics[e]} for e, g in groups.items()},
+                  elapsed_s=elapsed)
+    report = folder / "report.md"
+    report.write_text(variants_report(study, quick, groups, metrics, figures, elapsed))
     return report

@@ -214,6 +214,49 @@ def test_the_k_study_compares_its_members(tmp_path):
     assert ks == [1.5, 2.0, 3.0]
 
 
+def test_every_variant_is_a_reproduction_against_fig_4_4_at_the_same_sizes():
+    from sb3_adelta.reproduce import BICYCLE_VARIANTS, PENDULUM_VARIANTS
+
+    for domain, variants in (("pendulum", PENDULUM_VARIANTS), ("bicycle", BICYCLE_VARIANTS)):
+        study = STUDIES[f"{domain}-variants"]
+        assert study.variants and study.members[0] == ("Fig. 4.4", f"{domain}-variant-fig4.4")
+        reps = [REPRODUCTIONS[m.name] for m in study.members]
+        assert len({r.full for r in reps}) == 1 and reps[0].env_kwargs == {}  # equal training episodes
+        for v, rep in zip(variants, reps, strict=True):
+            config = rep.config(rep.full)  # checked: each builds its env and its learner
+            assert {k: config["env_kwargs"][k] for k in v.env_kwargs} == v.env_kwargs
+            assert config["eval_env_kwargs"] == config["env_kwargs"] and config["hyperparams"]["symmetry"] == "mirror"
+    assert STUDIES["variants"].members == STUDIES["pendulum-variants"].members + STUDIES["bicycle-variants"].members
+    fig44, lspi50 = REPRODUCTIONS["pendulum-variant-fig4.4"], REPRODUCTIONS["pendulum-lspi-50"]
+    assert fig44.config(fig44.full) == lspi50.config(fig44.full)  # the ±50 N reproduction's setting
+
+
+def test_a_variants_study_reports_each_env_against_its_first_member(tmp_path, monkeypatch):
+    from sb3_adelta.reproduce import Member, Scale, Study, run_study
+
+    members = (Member("Fig. 4.4", "pendulum-variant-fig4.4"), Member("CVSD", "pendulum-variant-cvsd-3"),
+               Member("Fig. 4.4", "bicycle-variant-fig4.4"), Member("one at a time", "bicycle-variant-one-at-a-time"))
+    tiny = Scale(sizes=(50, 100), repeats=2, eval_episodes=2, horizon=200)
+    for m in members:
+        monkeypatch.setitem(REPRODUCTIONS, m.name, dataclasses.replace(REPRODUCTIONS[m.name], quick=tiny))
+    report = run_study(Study("variants", "t", members, variants=True), quick=True, out=tmp_path, backend="serial",
+                       progress=False)
+    text = report.read_text()
+    assert "## AdaptiveDeltaPendulum-v0" in text and "## AdaptiveDeltaBicycle-v0" in text
+    assert text.count("| CVSD | ") == 3 and text.count("| one at a time | ") == 3  # success, values, differences
+    assert "total variation of τ (N·m/s)" in text and "total variation of F (N/s)" in text
+    summary = json.loads((report.parent / "summary.json").read_text())["variants"]
+    assert {e: s["size"] for e, s in summary.items()} == {"AdaptiveDeltaPendulum-v0": 100,
+                                                          "AdaptiveDeltaBicycle-v0": 100}
+    bicycle = summary["AdaptiveDeltaBicycle-v0"]["metrics"]
+    assert list(bicycle) == ["Fig. 4.4", "one at a time"] and bicycle["Fig. 4.4"]["policies"] == 2
+    for name in ("pendulum_success", "pendulum_mean_abs_action", "bicycle_success"):
+        assert (report.parent / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+    assert not (report.parent / "bicycle_mean_abs_action.png").exists()  # |τ| and |d| do not share an axis
+    stored = json.loads((tmp_path / "bicycle-variant-one-at-a-time-quick" / "sweep.json").read_text())["config"]
+    assert stored["env_kwargs"]["decisions"] == stored["eval_env_kwargs"]["decisions"] == "one-at-a-time"
+
+
 def test_transfer_runs_the_100_newton_policy_at_25600_newtons(tmp_path):
     rep = REPRODUCTIONS["pendulum-transfer-25600"]
     config = rep.config(rep.quick)

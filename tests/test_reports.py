@@ -118,3 +118,56 @@ def test_the_registry_names_its_fields():
     assert set(rep.thesis) == {"success", "crashed", "balancing_steps"}  # the per-episode metric names
     assert rep.horizon(rep.quick) == 72000 and REPRODUCTIONS["pendulum-lspi-50"].horizon(rep.full) == 15000
     assert REPRODUCTIONS["pendulum-noise-20"].quick.horizon == 3000
+
+
+def _variant_record(size, success, tv, switch, lean=0.002):
+    """A two-variable record (the bicycle's τ, d): per episode, |action| (1, 0.01), the given TV and switch
+    rate on τ (d: a tenth of them) and a lean alternating in sign."""
+    n = len(success)
+    return {"size": size, "repeat": 0, "seed": 0, "success": success, "mean_abs_action": [[1.0, 0.01]] * n,
+            "action_tv_per_second": [[tv, tv / 10]] * n, "switch_rate": [[switch, switch / 10]] * n,
+            "mean_angle": [lean * (-1) ** i for i in range(n)]}
+
+
+def test_variant_metrics_against_hand_computed_means_and_cis():
+    from scipy import stats
+
+    from sb3_adelta.reports import variant_metrics
+
+    records = [_variant_record(100, [True, True], 10.0, 0.4), _variant_record(100, [True, True], 20.0, 0.6),
+               _variant_record(100, [True, False], 500.0, 0.9), _variant_record(200, [True], 1.0, 0.1)]
+    m = variant_metrics(records, 100)
+    assert (m["policies"], m["always"]) == (3, 2)
+    t = stats.t.ppf(0.975, 2)
+    assert m["success"] == pytest.approx([5 / 6, t * np.std([1, 1, 0.5], ddof=1) / np.sqrt(3)])
+    tv_tau, tv_d = m["action_tv_per_second"]  # over the two policies that always succeeded, per variable
+    half = stats.t.ppf(0.975, 1) * np.std([10.0, 20.0], ddof=1) / np.sqrt(2)
+    assert tv_tau == pytest.approx([15.0, half]) and tv_d == pytest.approx([1.5, half / 10])
+    assert m["switch_rate"][0][0] == pytest.approx(0.5) and m["mean_abs_action"][1] == pytest.approx([0.01, 0.0])
+    assert m["episode_lean"] == pytest.approx([2.0, 0.0])  # |lean| in mrad, whatever its side
+    none = variant_metrics([_variant_record(100, [False], 1.0, 0.1)], 100)
+    assert none["always"] == 0 and none["switch_rate"] is None and none["episode_lean"] is None
+
+
+def test_variants_report_marks_the_differences_whose_ci_excludes_zero():
+    from types import SimpleNamespace
+
+    from sb3_adelta.reports import variant_metrics, variants_report
+
+    def member(label, tvs):
+        records = [_variant_record(100, [True, True], tv, 0.5) for tv in tvs]
+        return label, f"bicycle-variant-{label}", records, {100: {"success": 1.0, "success_ci": 0.0}}
+
+    group = [member("yardstick", [10.0, 11.0, 12.0]), member("rougher", [30.0, 31.0, 32.0]),
+             member("alike", [9.0, 11.0, 14.0])]
+    metrics = {"AdaptiveDeltaBicycle-v0": {label: variant_metrics(r, 100) for label, _, r, _ in group}}
+    study = SimpleNamespace(name="bicycle-variants", title="t")
+    text = variants_report(study, False, {"AdaptiveDeltaBicycle-v0": group}, metrics,
+                           {"AdaptiveDeltaBicycle-v0": []}, 1.0)
+    header = "| variant | success | always | mean \\|τ\\| (N·m) | mean \\|d\\| (m) | total variation of τ (N·m/s) |"
+    assert header in text
+    rows = {line.split(" | ")[0][2:]: line for line in text.splitlines() if line.startswith("| ")}
+    assert "| rougher | 1 ± 0 | 3 / 3 | 1 ± 0 | 0.01 ± 0 | 31 ± 2.5 |" in text  # the values table
+    assert "**+20 ± 3.5**" in rows["rougher"]  # the differences table keeps the last row per label
+    assert "+0.333 ± 6.7" in rows["alike"] and "**" not in rows["alike"].split(" | ")[5]
+    assert text.count("| yardstick |") == 2  # its success and its values; no row of differences from itself
