@@ -162,6 +162,25 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    """Write a saved run's greedy policy and controller as C99 (NAME.h, NAME.c)."""
+    from . import zoo
+    from .export import export_c
+
+    run = zoo.find_run(args.log_folder, args.algo, args.env, args.exp_id)
+    config = zoo.run_config(run, args.env)
+    model = zoo.algo_class(args.algo).load(run / f"{args.env}.zip")
+    env = zoo.make_checked_env(args.env, config["env_kwargs"])
+    try:
+        exported = export_c(model, env, args.out, args.name, args.numeric)
+    finally:
+        env.close()
+    print(f"{args.algo} on {args.env} ({run}): {exported.obs_dim} observation floats in, {exported.n_vars} "
+          f"action(s) out, {exported.n_actions} decisions")
+    print(f"wrote {exported.header}\nwrote {exported.source}")
+    return 0
+
+
 def cmd_hyperparams(args: argparse.Namespace) -> int:
     """Print where the shipped YAML files are, for rl_zoo3's ``-conf`` from any directory."""
     from importlib import resources
@@ -328,6 +347,19 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--horizon", type=POSITIVE, default=None, help="steps per episode (default: the env's)")
     evaluate.add_argument("--seed", type=NON_NEGATIVE, default=0, help="seed of the starts and the noise")
     evaluate.set_defaults(func=cmd_evaluate)
+
+    from .export import EXPORT_ALGOS, NUMERIC_BUILDS
+    from .registration import ADAPTIVE_DELTA
+
+    export = sub.add_parser("export", help="write a saved run's policy and controller as dependency-free C99")
+    export.add_argument("--algo", required=True, choices=EXPORT_ALGOS, help="the learner of the run (linear Q)")
+    export.add_argument("--env", required=True, choices=env_ids(front_end=ADAPTIVE_DELTA), help="the id of the run")
+    export.add_argument("-f", "--log-folder", default="logs", help="where the runs are")
+    export.add_argument("--exp-id", type=NON_NEGATIVE, default=0, help="run number (0: the latest)")
+    export.add_argument("--out", default="export", help="folder of NAME.h and NAME.c")
+    export.add_argument("--name", default="adelta", help="prefix of the C symbols and the files' stem")
+    export.add_argument("--numeric", choices=NUMERIC_BUILDS, default="float32", help="the numeric build")
+    export.set_defaults(func=cmd_export)
 
     plot = sub.add_parser("plot", help="the thesis's Appendix A figures of a run, or a comparison of runs")
     plot.add_argument("--algo", choices=ALGOS, default=None, help="the learner of the run")

@@ -1,0 +1,408 @@
+"""Export a learned controller as dependency-free C99: the features, the greedy decision and the
+adaptive-delta controller of Fig. 4.4 in one ``step(observation) → action`` call.
+
+:func:`export_c` writes ``NAME.h`` and ``NAME.c`` for a linear-Q model (LSPI, linear FQI, SB3 DQN with
+:class:`~sb3_adelta.dqn_linear.LinearDQNPolicy`) on an adaptive-delta env (a registered id or any env
+behind :class:`~sb3_adelta.wrappers.AdaptiveDeltaWrapper`). The C code keeps all state in a struct the
+caller owns, allocates nothing and includes only ``<stdint.h>`` (and ``<math.h>`` for ``expf``)::
+
+    NAME_state s;
+    NAME_reset(&s);                  /* A = A0, Δ = Δ0, e_prev = 0 */
+    for (;;) {
+        read_sensors(obs);           /* the plant's observation, as the env gives it */
+        NAME_step(&s, obs, action);  /* decide, step the controller, A in physical units */
+        actuate(action);
+    }
+
+The ``float32`` build computes the features with ``expf`` and float weights, as the Python policy
+computes them in float64 (their decisions differ only where two Q-values are within float32
+rounding). The controller runs the integer path of thesis §4.3 in both: a level index and the
+exponent of Δ per variable, shifts and adds only, so its levels, Δ and e_prev are those of
+:class:`~sb3_adelta.controller.AdaptiveDelta` bit for bit; A is computed from the level in double
+and rounded to float, the value the Python env puts in the observation.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .basis import Basis, BicycleBasis, PolynomialBasis, RBFBasis
+
+__all__ = ["EXPORT_ALGOS", "NUMERIC_BUILDS", "ExportedC", "export_c", "float32_q_bound"]
+
+NUMERIC_BUILDS = ("float32",)
+EXPORT_ALGOS = ("lspi", "fqi", "dqn")  # the CLI's learners with a linear Q (DQN: LinearDQNPolicy, net_arch=[])
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,30}")
+
+
+@dataclass(frozen=True)
+class ExportedC:
+    """The written files and what a caller must size: ``obs_dim`` floats in, ``n_vars`` out."""
+
+    header: Path
+    source: Path
+    name: str
+    obs_dim: int
+    n_vars: int
+    n_actions: int
+    level_bits: int  # the width of the state's level entries: 32, or 64 for resolutions near 2^31 and beyond
+
+
+def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
+             numeric: str = "float32") -> ExportedC:
+    """Write ``out_dir/NAME.h`` and ``out_dir/NAME.c`` for ``model``'s greedy policy on ``env``.
+
+    :param model: a linear-Q model or policy (:func:`sb3_adelta.rollout.linear_weights` reads it).
+    :param env: the env it was trained on (its adaptive-delta front end gives the controller).
+    :param name: the prefix of every C symbol and the files' stem (a C identifier, ≤ 31 characters).
+    :param numeric: ``"float32"``.
+    """
+    from .rollout import linear_weights
+
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        raise ValueError(f"name must be a C identifier of at most 31 characters, got {name!r}")
+    if numeric not in NUMERIC_BUILDS:
+        raise ValueError(f"numeric must be one of {NUMERIC_BUILDS}, got {numeric!r}")
+    front = _front_end(env)
+    basis, weights, bias = linear_weights(model)
+    n_actions = int(front.action_space.n)
+    if weights.shape[0] != n_actions:
+        raise ValueError(f"the model has {weights.shape[0]} actions, the env's front end {n_actions}")
+    plant_dim = front.observation_space.shape[0] - len(front.observe) * front.n_vars
+    if basis.obs_dim != front.observation_space.shape[0]:
+        raise ValueError(f"the model's basis reads {basis.obs_dim} observation entries, the env gives "
+                         f"{front.observation_space.shape[0]}")
+    if not (np.all(np.isfinite(weights)) and np.all(np.isfinite(bias))):
+        raise ValueError("the model's weights must be finite to be exported")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    spec = _Spec(name, plant_dim, front, basis, weights, bias)
+    header, source = out / f"{name}.h", out / f"{name}.c"
+    header.write_text(_header(spec))
+    source.write_text(_source(spec))
+    return ExportedC(header, source, name, plant_dim, front.n_vars, n_actions, 32 if "32" in _level_type(spec) else 64)
+
+
+def float32_q_bound(basis: Basis, weights: NDArray, bias: NDArray, obs: NDArray) -> NDArray[np.float64]:
+    """Per observation, a bound on how far the float32 build's Q-values can be from float64's: the
+    float32 build may pick another action only where two Q-values are closer than twice this.
+
+    The C code evaluates Q_a − Q_0 with the weight differences w_a − w_0 (taken in float64, then
+    rounded): the greedy action is the same, and rounding scales with how much the actions differ,
+    not with the common part of their values. The bound is (k + 32) · 2^-24 · max_a (Σ_k |φ_k (w_ak −
+    w_0k)| + |b_a − b_0|): the rounding of a k-term dot product (k + 2 units of 2^-24) plus that of the
+    features and of the constants rounded to float32 (expf and the scaled distances, or a monomial's
+    products: a few units each, well within the 30 allowed).
+    """
+    w, b = _differences(weights, bias)
+    magnitude = np.abs(basis.features(obs)) @ np.abs(w).T + np.abs(b)
+    return (basis.n_features + 32) * 2.0**-24 * magnitude.max(axis=1)
+
+
+def _differences(weights: NDArray, bias: NDArray) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Q_a − Q_0's weights and bias, in float64."""
+    w, b = np.asarray(weights, dtype=np.float64), np.asarray(bias, dtype=np.float64)
+    return w - w[0], b - b[0]
+
+
+def _front_end(env: Any) -> Any:
+    """The adaptive-delta front end of ``env`` (a single env), checked for what the C code implements."""
+    from .wrappers import AdaptiveDeltaFrontEnd
+
+    try:
+        front = env.get_wrapper_attr("front_end")
+    except AttributeError:
+        front = None
+    if not isinstance(front, AdaptiveDeltaFrontEnd):
+        raise ValueError("env must be an adaptive-delta env (a registered AdaptiveDelta* id or an env wrapped in "
+                         f"AdaptiveDeltaWrapper), got {env}")
+    c = front.controller
+    if front.decision_space != "discrete":
+        raise ValueError("the export needs the Discrete decision space (action_space='discrete'), got multibinary")
+    if not c.integer_path:
+        raise ValueError("the export runs the controller's integer path (thesis §4.3): it needs power-of-two K_up "
+                         "and K_down, power-of-two delta_min, delta_max and initial_delta, integer magnitudes and "
+                         f"an initial_action on the grid; this controller is {c!r}")
+    if c.skew is not None:
+        raise ValueError(f"the export does not implement skewed grids yet, got skew={c.skew.spec!r}")
+    return front
+
+
+@dataclass
+class _Spec:
+    name: str
+    plant_dim: int
+    front: Any
+    basis: Basis
+    weights: NDArray[np.float64]
+    bias: NDArray[np.float64]
+
+
+# ---------------------------------------------------------------------------- C text
+def _floats(values: Any) -> str:
+    """A C initialiser of floats, each the float32 nearest to the value (repr of float32 round-trips)."""
+    return ", ".join(f"{float(np.float32(v))!r}f" for v in np.asarray(values, dtype=np.float64).reshape(-1))
+
+
+def _doubles(values: Any) -> str:
+    return ", ".join(f"{float(v)!r}" for v in np.asarray(values, dtype=np.float64).reshape(-1))
+
+
+def _ints(values: Any) -> str:
+    return ", ".join(str(int(v)) for v in np.asarray(values).reshape(-1))
+
+
+def _header(s: _Spec) -> str:
+    n, N = s.front.n_vars, s.name.upper()
+    return f"""/* {s.name}.h: a learned adaptive-delta controller, exported by sb3-adelta (float32 build).
+ * One call per control step: {s.name}_step(&state, observation, action). All state is in the
+ * struct, which the caller owns; nothing is allocated. */
+#ifndef {N}_H
+#define {N}_H
+#include <stdint.h>
+
+#define {N}_OBS_DIM {s.plant_dim}   /* floats the plant's observation has */
+#define {N}_N_VARS {n}    /* action variables, physical units */
+#define {N}_N_ACTIONS {int(s.front.action_space.n)} /* decisions the policy chooses among */
+
+typedef struct {{
+    {_level_type(s)} level[{n}];   /* A as a grid level in [0, R - 1] */
+    int32_t shift[{n}];   /* Delta = 2^shift levels */
+    int32_t e_prev[{n}];  /* the last decision, -1 or +1 (0 after a reset) */
+    int32_t run[{n}];     /* equal decisions in a row (the run-length rule) */
+}} {s.name}_state;
+
+void {s.name}_reset({s.name}_state *s);
+/* the greedy decision for the plant's observation and the controller's state */
+int32_t {s.name}_decide(const {s.name}_state *s, const float obs[{N}_OBS_DIM]);
+/* one controller step with decision index a (the env's Discrete action) */
+void {s.name}_apply({s.name}_state *s, int32_t a);
+/* A of every variable, physical units */
+void {s.name}_action(const {s.name}_state *s, float action[{N}_N_VARS]);
+/* decide, apply, and write the new A: one control step */
+void {s.name}_step({s.name}_state *s, const float obs[{N}_OBS_DIM], float action[{N}_N_VARS]);
+
+#endif
+"""
+
+
+def _source(s: _Spec) -> str:
+    return "\n".join([
+        f"/* {s.name}.c: exported by sb3-adelta; see {s.name}.h. */",
+        f'#include "{s.name}.h"', "#include <math.h>", "",
+        _controller_c(s), _features_c(s), _policy_c(s), "",
+    ])
+
+
+def _controller_c(s: _Spec) -> str:
+    """Fig. 4.4 on the integer path: Δ's exponent moves by −log2 K_down, 0 or log2 K_up."""
+    c, f, n, p = s.front.controller, s.front, s.front.n_vars, s.name
+    top = c.resolution - 1
+    moves = [-int(math.log2(c.K_down)), 0, int(math.log2(c.K_up))]
+    adaptive = c.mode == "adaptive"
+    if c.run_length == 2:  # e_n × e_(n−1) without a multiplication (§4.3): 0 after a reset, else ±1
+        exponent = "s->e_prev[j] == 0 ? 0 : (e == s->e_prev[j] ? 1 : -1)"
+    else:
+        exponent = (f"s->e_prev[j] == 0 ? 0 : (s->run[j] >= {c.run_length} ? 1 : -1)")
+    base = 2 * f.n_magnitudes
+    if f.decisions == "one-at-a-time":
+        decode = (f"    int32_t j = a / {base}, digit = a % {base};\n"
+                  f"    control(s, j, (digit & 1) ? 1 : -1, digit >> 1);\n")
+    else:
+        decode = (f"    int32_t j, rest = a;\n"
+                  f"    int32_t digit[{n}];\n"
+                  f"    for (j = {n} - 1; j >= 0; --j) {{ digit[j] = rest % {base}; rest /= {base}; }}\n"
+                  f"    for (j = 0; j < {n}; ++j) control(s, j, (digit[j] & 1) ? 1 : -1, digit[j] >> 1);\n")
+    delta = (f"""    {{
+        int32_t m = {exponent};
+        s->shift[j] += m < 0 ? {moves[0]} : (m > 0 ? {moves[2]} : 0);
+        if (s->shift[j] < SHIFT_MIN) s->shift[j] = SHIFT_MIN;
+        if (s->shift[j] > SHIFT_MAX) s->shift[j] = SHIFT_MAX;
+    }}
+""" if adaptive else "")
+    run = "    s->run[j] = e == s->e_prev[j] ? s->run[j] + 1 : 1;\n" if c.run_length != 2 else ""
+    level_t = _level_type(s)
+    shifts = [int(math.log2(m)) for m in c.magnitudes if float(math.log2(m)).is_integer()]
+    if f.n_magnitudes == 1 and c.magnitudes[0] == 1:
+        multiply, table = "", ""
+    elif len(shifts) == f.n_magnitudes:  # powers of two: the multiplier is a shift too
+        multiply = "    step <<= MAGNITUDE_SHIFT[magnitude];\n"
+        table = f"static const int32_t MAGNITUDE_SHIFT[{f.n_magnitudes}] = {{{_ints(shifts)}}};\n"
+    else:
+        multiply = "    step *= MULTIPLIER[magnitude];\n"
+        table = f"static const int32_t MULTIPLIER[{f.n_magnitudes}] = {{{_ints(c.magnitudes)}}};\n"
+    return f"""static const {level_t} LEVEL0[{n}] = {{{_ints(c._level0)}}};
+{table}static const double LOW[{n}] = {{{_doubles(c.low)}}};
+static const double HIGH[{n}] = {{{_doubles(c.high)}}};
+static const double UNIT[{n}] = {{{_doubles(c._unit)}}};  /* one level, physical units */
+#define TOP (({level_t}){top})  /* the highest level, R - 1 */
+#define SHIFT0 {c._shift0}
+#define SHIFT_MIN {c._shift_min}
+#define SHIFT_MAX {c._shift_max}
+
+void {p}_reset({p}_state *s) {{
+    int32_t j;
+    for (j = 0; j < {n}; ++j) {{
+        s->level[j] = LEVEL0[j];
+        s->shift[j] = SHIFT0;
+        s->e_prev[j] = 0;
+        s->run[j] = 0;
+    }}
+}}
+
+/* Fig. 4.4 for variable j: Delta_n = Delta_(n-1) K^(e_n e_(n-1)) as a shift of the exponent, clipped;
+ * A_n = A_(n-1) + e_n * multiplier * Delta_n levels, clipped to [0, R - 1]. */
+static void control({p}_state *s, int32_t j, int32_t e, int32_t magnitude) {{
+    {level_t} step, level;
+{run}{delta}    s->e_prev[j] = e;
+    step = ({level_t})1 << s->shift[j];
+{multiply}    level = e > 0 ? s->level[j] + step : s->level[j] - step;
+    s->level[j] = level < 0 ? 0 : (level > TOP ? TOP : level);
+    (void)magnitude;
+}}
+
+void {p}_apply({p}_state *s, int32_t a) {{
+{decode}}}
+
+/* A from the level, counted from the nearer bound, so both bounds are exact (as the Python grid) */
+void {p}_action(const {p}_state *s, float action[{n}]) {{
+    int32_t j;
+    for (j = 0; j < {n}; ++j) {{
+        {level_t} k = s->level[j];
+        double a = 2 * k <= TOP ? LOW[j] + (double)k * UNIT[j] : HIGH[j] - (double)(TOP - k) * UNIT[j];
+        action[j] = (float)a;
+    }}
+}}
+"""
+
+
+def _level_type(s: _Spec) -> str:
+    """int32_t unless a level plus the largest step can leave it (resolutions near 2^31 and beyond)."""
+    c = s.front.controller
+    reach = (c.resolution - 1) + max(c.magnitudes) * c.delta_max
+    return "int32_t" if reach < 2**31 else "int64_t"
+
+
+def _features_c(s: _Spec) -> str:
+    """``static void features(const float *x, float *phi)`` for the basis, on the full observation x."""
+    b = s.basis
+    if isinstance(b, RBFBasis):
+        return _rbf_c(b)
+    if isinstance(b, PolynomialBasis):
+        return _polynomial_c(b)
+    raise ValueError(f"the export implements RBFBasis and PolynomialBasis (BicycleBasis), got {type(b).__name__}")
+
+
+def _rbf_c(b: RBFBasis) -> str:
+    """The factorised grid Gaussian: one expf per (dimension, centre), then products in grid order."""
+    sizes = [len(c) for c in b.centers]
+    flat_dims = np.repeat(b.dims, sizes)
+    flat_scales = np.repeat(b.scales, sizes)
+    flat_centres = np.concatenate([np.array(c) / sc for c, sc in zip(b.centers, b.scales, strict=True)])
+    total, grid = sum(sizes), math.prod(sizes)
+    lines = [f"static const int32_t RBF_DIM[{total}] = {{{_ints(flat_dims)}}};",
+             f"static const float RBF_SCALE[{total}] = {{{_floats(flat_scales)}}};",
+             f"static const float RBF_CENTRE[{total}] = {{{_floats(flat_centres)}}};",
+             f"#define N_FEATURES {b.n_features}", "",
+             "static void features(const float *x, float *phi) {",
+             f"    float e[{total}];", f"    float *g = phi + {int(b.constant)};",
+             "    int32_t i, k, n;",
+             f"    for (i = 0; i < {total}; ++i) {{",
+             "        float z = x[RBF_DIM[i]] / RBF_SCALE[i] - RBF_CENTRE[i];",
+             f"        e[i] = expf(z * z * {float(np.float32(-0.5 / b.sigma2))!r}f);", "    }",
+             f"    for (i = 0; i < {sizes[0]}; ++i) g[i] = e[i];", f"    n = {sizes[0]};"]
+    start = sizes[0]
+    for m in sizes[1:]:  # g ← outer(g, e_dim), written back to front so g[i] is read before it is overwritten
+        lines += ["    for (i = n - 1; i >= 0; --i)",
+                  f"        for (k = {m} - 1; k >= 0; --k) g[i * {m} + k] = g[i] * e[{start} + k];", f"    n *= {m};"]
+        start += m
+    lines += ["    (void)n;", *(["    phi[0] = 1.0f;"] if b.constant else []), "}", ""]
+    assert start == total and grid == b.n_features - int(b.constant)
+    return "\n".join(lines)
+
+
+def _polynomial_c(b: PolynomialBasis) -> str:
+    """Monomials of the scaled variables (the bicycle's: θ, θ̇, ω, ω̇, ψ, ψ̄, τ, v), term by term."""
+    n_vars = b.exponents.shape[1]
+    if isinstance(b, BicycleBasis):
+        index = "{0, 1, 2, 3, 5, -1, " + ("6, 7" if b.obs_dim == 8 else "-2, -2") + "}"
+        variables = [
+            f"static const int32_t SOURCE[{n_vars}] = {index};  /* -1: psi-bar, -2: zero */",
+            f"static const float SCALE[{n_vars}] = {{{_floats(b.scales)}}};",
+            "static void variables(const float *x, float *z) {",
+            "    int32_t j;",
+            f"    for (j = 0; j < {n_vars}; ++j) {{",
+            "        float v = SOURCE[j] >= 0 ? x[SOURCE[j]] : 0.0f;",
+            "        if (SOURCE[j] == -1) v = (x[5] > 0.0f ? 3.14159265358979323846f : (x[5] < 0.0f ? "
+            "-3.14159265358979323846f : 0.0f)) - x[5];",
+            "        z[j] = v / SCALE[j];", "    }", "}", ""]
+    else:
+        variables = [
+            f"static const float SCALE[{n_vars}] = {{{_floats(b.scales)}}};",
+            "static void variables(const float *x, float *z) {",
+            "    int32_t j;", f"    for (j = 0; j < {n_vars}; ++j) z[j] = x[j] / SCALE[j];", "}", ""]
+    width = max(1, int((b.exponents > 0).sum(axis=1).max()))
+    factors = np.zeros((b.n_features, width, 2), dtype=np.int64)  # (variable, power); power 0 = unused
+    for t, term in enumerate(b.exponents):
+        used = [(j, int(p)) for j, p in enumerate(term) if p > 0]
+        if used:  # the constant term has none
+            factors[t, : len(used)] = used
+    return "\n".join([
+        *variables,
+        f"#define N_FEATURES {b.n_features}",
+        f"#define WIDTH {width}",
+        f"static const int16_t FACTOR[{b.n_features}][WIDTH][2] = {{{_factor_rows(factors)}}};",
+        "static void features(const float *x, float *phi) {",
+        f"    float z[{n_vars}];", "    int32_t t, f, p;", "    variables(x, z);",
+        "    for (t = 0; t < N_FEATURES; ++t) {",
+        "        float term = 1.0f;",
+        "        for (f = 0; f < WIDTH; ++f)",
+        "            for (p = 0; p < FACTOR[t][f][1]; ++p) term *= z[FACTOR[t][f][0]];",
+        "        phi[t] = term;", "    }", "}", ""])
+
+
+def _factor_rows(factors: NDArray[np.int64]) -> str:
+    return ", ".join("{" + ", ".join("{" + _ints(pair) + "}" for pair in row) + "}" for row in factors)
+
+
+def _policy_c(s: _Spec) -> str:
+    """The observation the policy sees (plant, then A, Δ, e_prev as observed) and the greedy decision."""
+    f, p, n = s.front, s.name, s.front.n_vars
+    n_actions = int(f.action_space.n)
+    observed = []
+    offset = s.plant_dim
+    for name in f.observe:
+        value = {"action": "a[j]", "delta": "(float)((int32_t)1 << s->shift[j])", "e_prev": "(float)s->e_prev[j]"}
+        observed.append(f"    for (j = 0; j < {n}; ++j) x[{offset} + j] = {value[name]};")
+        offset += n
+    w, b = _differences(s.weights, s.bias)
+    rows = ", ".join("{" + _floats(r) + "}" for r in w[1:])
+    return "\n".join([
+        "/* Q_a - Q_0 for a >= 1: each action's weights less action 0's (the same greedy action; rounding",
+        " * scales with how much the actions differ, not with the part of Q they share; Q_0 - Q_0 = 0) */",
+        f"static const float WEIGHT[{n_actions - 1}][N_FEATURES] = {{{rows}}};",
+        f"static const float BIAS[{n_actions - 1}] = {{{_floats(b[1:])}}};", "",
+        f"int32_t {p}_decide(const {p}_state *s, const float obs[{s.plant_dim}]) {{",
+        f"    float x[{offset}], a[{n}], phi[N_FEATURES], best = 0.0f;",
+        "    int32_t j, k, action, choice = 0;",
+        f"    for (j = 0; j < {s.plant_dim}; ++j) x[j] = obs[j];",
+        f"    {p}_action(s, a);",
+        *observed,
+        "    (void)a;",
+        "    features(x, phi);",
+        f"    for (action = 1; action < {n_actions}; ++action) {{  /* ties go to the lowest action, as in Python */",
+        "        float q = BIAS[action - 1];",
+        "        for (k = 0; k < N_FEATURES; ++k) q += phi[k] * WEIGHT[action - 1][k];",
+        "        if (q > best) { best = q; choice = action; }",
+        "    }",
+        "    return choice;", "}", "",
+        f"void {p}_step({p}_state *s, const float obs[{s.plant_dim}], float action[{n}]) {{",
+        f"    {p}_apply(s, {p}_decide(s, obs));",
+        f"    {p}_action(s, action);", "}"])
