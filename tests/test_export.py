@@ -267,3 +267,46 @@ def test_export_command_and_the_example_host_drive_an_episode_through_a_pipe(tmp
     np.testing.assert_array_equal(c, np.array(applied, dtype=np.float32))
     bad = subprocess.run([str(host)], input="0.1\n", capture_output=True, text=True)
     assert bad.returncode == 1 and "expected 2 numbers per line" in bad.stderr
+
+
+def test_a_wrapped_third_party_env_exports_and_decides_as_python(tmp_path):
+    from sb3_adelta import AdaptiveDeltaVectorWrapper, AdaptiveDeltaWrapper
+    from sb3_adelta.export import float32_q_bound
+    from sb3_adelta.rollout import linear_weights
+
+    settings = {"resolution": 256, "initial_delta": 8.0}
+    env = AdaptiveDeltaWrapper(gym.make("Pendulum-v1"), **settings)
+    model = LSPI("LinearQPolicy", env, seed=0, ridge=0.01).learn(0, n_episodes=100)
+    exported = export_c(model, env, tmp_path, "gp")
+    assert (exported.obs_dim, exported.n_vars, exported.n_actions) == (3, 1, 2)
+    lib, State = compile_shared(exported, tmp_path)
+    basis, w, b = linear_weights(model)
+    rows = 100
+    # next-step autoreset: a sub-env's reset step ignores its action and restarts its controller row
+    venv = AdaptiveDeltaVectorWrapper(gym.make_vec("Pendulum-v1", num_envs=rows, vectorization_mode="sync"),
+                                      **settings)
+    obs, _ = venv.reset(seed=0)
+    states = (State * rows)()
+    for s in states:
+        lib.gp_reset(ctypes.byref(s))
+    resetting, seen, same = np.zeros(rows, dtype=bool), 0, 0
+    a = np.zeros(1, dtype=np.float32)
+    while seen < 100_000:
+        q = basis.q_values(obs, w) + b
+        py = q.argmax(axis=1)
+        plant = np.ascontiguousarray(obs[:, :3], dtype=np.float32)
+        for i in range(rows):
+            if resetting[i]:
+                lib.gp_reset(ctypes.byref(states[i]))
+                continue
+            c = lib.gp_decide(ctypes.byref(states[i]), _ptr(plant[i]))
+            seen, same = seen + 1, same + (c == py[i])
+            if c != py[i]:
+                assert abs(q[i, c] - q[i, py[i]]) <= 2 * float32_q_bound(basis, w, b, obs[i : i + 1])[0]
+            lib.gp_apply(ctypes.byref(states[i]), int(py[i]))
+        obs, _, terminated, truncated, info = venv.step(py)
+        for i in np.flatnonzero(~resetting):
+            lib.gp_action(ctypes.byref(states[i]), _ptr(a))
+            assert a[0] == np.float32(info["action"][i, 0])  # the controller's A, bit for bit
+        resetting = terminated | truncated
+    assert seen == 100_000 and same / seen >= 0.999
