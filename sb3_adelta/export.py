@@ -53,6 +53,7 @@ class ExportedC:
     n_vars: int
     n_actions: int
     level_bits: int  # the width of the state's level entries: 32, or 64 for resolutions near 2^31 and beyond
+    operations: dict[str, dict[str, int]]  # per part of a step (features, decision, controller): ops by kind
 
 
 def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
@@ -87,7 +88,8 @@ def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
     header, source = out / f"{name}.h", out / f"{name}.c"
     header.write_text(_header(spec))
     source.write_text(_source(spec))
-    return ExportedC(header, source, name, plant_dim, front.n_vars, n_actions, 32 if "32" in _level_type(spec) else 64)
+    return ExportedC(header, source, name, plant_dim, front.n_vars, n_actions, 32 if "32" in _level_type(spec) else 64,
+                     operations(spec))
 
 
 def float32_q_bound(basis: Basis, weights: NDArray, bias: NDArray, obs: NDArray) -> NDArray[np.float64]:
@@ -281,6 +283,31 @@ void {p}_action(const {p}_state *s, float action[{n}]) {{
     }}
 }}
 """
+
+
+def operations(s: _Spec) -> dict[str, dict[str, int]]:
+    """The arithmetic of one step of the generated code, counted from what it computes: per part, float
+    ``mul``/``add``/``div``/``exp``/``compare`` and ``int`` operations (add, shift, compare)."""
+    b, f = s.basis, s.front
+    n_actions, k = int(f.action_space.n), b.n_features
+    if isinstance(b, RBFBasis):
+        sizes = [len(c) for c in b.centers]
+        pairs = sum(sizes)
+        grid = sum(math.prod(sizes[: i + 1]) for i in range(1, len(sizes)))  # the outer products
+        features = {"div": pairs, "add": pairs, "mul": 2 * pairs + grid, "exp": pairs}
+    else:
+        bicycle = isinstance(b, BicycleBasis)
+        features = {"div": b.exponents.shape[1], "add": int(bicycle), "compare": 2 * int(bicycle),
+                    "mul": int(b.exponents.sum())}
+    decision = {"mul": (n_actions - 1) * k, "add": (n_actions - 1) * (k + 1), "compare": n_actions - 1}
+    # per variable that decides: the exponent (2 compares), Δ's exponent and its clip (1 add, 2 compares),
+    # the step (a shift, and one per magnitude that is not 1), A's level and its clip (1 compare, 1 add,
+    # 2 compares); A from the level in double (1 compare, 1 multiply, 1 add)
+    deciding = 1 if f.decisions == "one-at-a-time" else f.n_vars
+    per_variable = 9 + (0 if f.n_magnitudes == 1 else 1) - (3 if f.controller.mode == "constant" else 0)
+    controller = {"int": deciding * per_variable, "double mul": f.n_vars, "double add": f.n_vars,
+                  "compare": f.n_vars}
+    return {"features": features, "decision": decision, "controller": controller}
 
 
 def _level_type(s: _Spec) -> str:
