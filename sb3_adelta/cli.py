@@ -178,7 +178,26 @@ def cmd_export(args: argparse.Namespace) -> int:
     print(f"{args.algo} on {args.env} ({run}): {exported.obs_dim} observation floats in, {exported.n_vars} "
           f"action(s) out, {exported.n_actions} decisions")
     print(f"wrote {exported.header}\nwrote {exported.source}")
+    if args.verify:
+        _verify_export(model, args.env, config["env_kwargs"], exported)
     return 0
+
+
+def _verify_export(model: Any, env_id: str, env_kwargs: dict[str, Any], exported: Any) -> None:
+    """Compile the export, then compare it with the Python policy: decisions, and the pendulum's closed loop."""
+    from .cverify import closed_loop, compile_library, decision_agreement
+    from .registration import PENDULUM
+
+    library = compile_library(exported)
+    agreement = decision_agreement(model, env_id, env_kwargs, library)
+    print(f"decisions: {agreement.same} of {agreement.states} states of real episodes as Python "
+          f"({100 * agreement.rate:.3f} %); the others within {agreement.worst_gap_over_bound:.3g} of the float32 "
+          "bound (≤ 1 as it must be)")
+    if env_spec(env_id).domain == PENDULUM:
+        loop = closed_loop(model, env_id, env_kwargs, library)
+        print(f"closed loop, {len(loop.c_success)} episodes: C balances {int(loop.c_success.sum())}, Python "
+              f"{int(loop.python_success.sum())}; mean |F| {loop.c_mean_abs_action:.4f} N against "
+              f"{loop.python_mean_abs_action:.4f} N")
 
 
 def cmd_hyperparams(args: argparse.Namespace) -> int:
@@ -359,6 +378,9 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--out", default="export", help="folder of NAME.h and NAME.c")
     export.add_argument("--name", default="adelta", help="prefix of the C symbols and the files' stem")
     export.add_argument("--numeric", choices=NUMERIC_BUILDS, default="float32", help="the numeric build")
+    export.add_argument("--verify", action="store_true",
+                        help="compile it (cc) and compare with the Python policy: decisions on 10^5 states of real "
+                             "episodes, and for the pendulum 20 closed-loop episodes")
     export.set_defaults(func=cmd_export)
 
     plot = sub.add_parser("plot", help="the thesis's Appendix A figures of a run, or a comparison of runs")
