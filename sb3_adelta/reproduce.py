@@ -97,7 +97,7 @@ def _thesis_protocol(algo: str, env_id: str, hyperparams: dict[str, Any],
     entry = resolve("lspi" if algo == "dqn" else algo, env_id)  # the sweeps' Q-learning/ER takes LSPI's env
     if algo != "dqn" and entry.get("ridge"):
         hyperparams = {**hyperparams, "ridge": 0.0}
-    if "initial_delta" in entry["env_kwargs"]:
+    if "initial_delta" in entry["env_kwargs"] and "initial_delta" not in env_kwargs:  # a variant's own Δ stays
         env_kwargs = {**env_kwargs, "initial_delta": INITIAL_DELTA}
     return hyperparams, env_kwargs
 

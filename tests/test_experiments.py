@@ -227,6 +227,10 @@ def test_every_variant_is_a_reproduction_against_fig_4_4_at_the_same_sizes():
             assert {k: config["env_kwargs"][k] for k in v.env_kwargs} == v.env_kwargs
             assert config["eval_env_kwargs"] == config["env_kwargs"] and config["hyperparams"]["symmetry"] == "mirror"
     assert STUDIES["variants"].members == STUDIES["pendulum-variants"].members + STUDIES["bicycle-variants"].members
+    constant = REPRODUCTIONS["pendulum-variant-constant-1-4-16"]  # the thesis's protocol keeps a variant's own Δ
+    assert constant.config(constant.full, symmetry=False)["env_kwargs"]["initial_delta"] == 1.0
+    assert REPRODUCTIONS["pendulum-variant-cvsd-3"].config(constant.full, symmetry=False)["env_kwargs"][
+        "initial_delta"] == 32.0
     fig44, lspi50 = REPRODUCTIONS["pendulum-variant-fig4.4"], REPRODUCTIONS["pendulum-lspi-50"]
     assert fig44.config(fig44.full) == lspi50.config(fig44.full)  # the ±50 N reproduction's setting
 
