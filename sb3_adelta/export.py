@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .basis import Basis, BicycleBasis, PolynomialBasis, RBFBasis
+from .csource import ExportSpec, c_doubles, c_floats, c_ints, controller_core, level_type, weight_differences
 
 __all__ = ["EXPORT_ALGOS", "NUMERIC_BUILDS", "ExportedC", "export_c", "float32_q_bound"]
 
@@ -84,11 +85,11 @@ def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
         raise ValueError("the model's weights must be finite to be exported")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    spec = _Spec(name, plant_dim, front, basis, weights, bias)
+    spec = ExportSpec(name, plant_dim, front, basis, weights, bias)
     header, source = out / f"{name}.h", out / f"{name}.c"
     header.write_text(_header(spec))
     source.write_text(_source(spec))
-    return ExportedC(header, source, name, plant_dim, front.n_vars, n_actions, 32 if "32" in _level_type(spec) else 64,
+    return ExportedC(header, source, name, plant_dim, front.n_vars, n_actions, 32 if "32" in level_type(spec) else 64,
                      operations(spec))
 
 
@@ -103,15 +104,9 @@ def float32_q_bound(basis: Basis, weights: NDArray, bias: NDArray, obs: NDArray)
     features and of the constants rounded to float32 (expf and the scaled distances, or a monomial's
     products: a few units each, well within the 30 allowed).
     """
-    w, b = _differences(weights, bias)
+    w, b = weight_differences(weights, bias)
     magnitude = np.abs(basis.features(obs)) @ np.abs(w).T + np.abs(b)
     return (basis.n_features + 32) * 2.0**-24 * magnitude.max(axis=1)
-
-
-def _differences(weights: NDArray, bias: NDArray) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Q_a − Q_0's weights and bias, in float64."""
-    w, b = np.asarray(weights, dtype=np.float64), np.asarray(bias, dtype=np.float64)
-    return w - w[0], b - b[0]
 
 
 def _front_end(env: Any) -> Any:
@@ -137,31 +132,8 @@ def _front_end(env: Any) -> Any:
     return front
 
 
-@dataclass
-class _Spec:
-    name: str
-    plant_dim: int
-    front: Any
-    basis: Basis
-    weights: NDArray[np.float64]
-    bias: NDArray[np.float64]
-
-
 # ---------------------------------------------------------------------------- C text
-def _floats(values: Any) -> str:
-    """A C initialiser of floats, each the float32 nearest to the value (repr of float32 round-trips)."""
-    return ", ".join(f"{float(np.float32(v))!r}f" for v in np.asarray(values, dtype=np.float64).reshape(-1))
-
-
-def _doubles(values: Any) -> str:
-    return ", ".join(f"{float(v)!r}" for v in np.asarray(values, dtype=np.float64).reshape(-1))
-
-
-def _ints(values: Any) -> str:
-    return ", ".join(str(int(v)) for v in np.asarray(values).reshape(-1))
-
-
-def _header(s: _Spec) -> str:
+def _header(s: ExportSpec) -> str:
     n, N = s.front.n_vars, s.name.upper()
     return f"""/* {s.name}.h: a learned adaptive-delta controller, exported by sb3-adelta (float32 build).
  * One call per control step: {s.name}_step(&state, observation, action). All state is in the
@@ -175,7 +147,7 @@ def _header(s: _Spec) -> str:
 #define {N}_N_ACTIONS {int(s.front.action_space.n)} /* decisions the policy chooses among */
 
 typedef struct {{
-    {_level_type(s)} level[{n}];   /* A as a grid level in [0, R - 1] */
+    {level_type(s)} level[{n}];   /* A as a grid level in [0, R - 1] */
     int32_t shift[{n}];   /* Delta = 2^shift levels */
     int32_t e_prev[{n}];  /* the last decision, -1 or +1 (0 after a reset) */
     int32_t run[{n}];     /* equal decisions in a row (the run-length rule) */
@@ -195,97 +167,15 @@ void {s.name}_step({s.name}_state *s, const float obs[{N}_OBS_DIM], float action
 """
 
 
-def _source(s: _Spec) -> str:
+def _source(s: ExportSpec) -> str:
     return "\n".join([
         f"/* {s.name}.c: exported by sb3-adelta; see {s.name}.h. */",
         f'#include "{s.name}.h"', "#include <math.h>", "",
-        _controller_c(s), _features_c(s), _policy_c(s), "",
+        controller_core(s), _action_c(s), _features_c(s), _policy_c(s), "",
     ])
 
 
-def _controller_c(s: _Spec) -> str:
-    """Fig. 4.4 on the integer path: Δ's exponent moves by −log2 K_down, 0 or log2 K_up."""
-    c, f, n, p = s.front.controller, s.front, s.front.n_vars, s.name
-    top = c.resolution - 1
-    moves = [-int(math.log2(c.K_down)), 0, int(math.log2(c.K_up))]
-    adaptive = c.mode == "adaptive"
-    if c.run_length == 2:  # e_n × e_(n−1) without a multiplication (§4.3): 0 after a reset, else ±1
-        exponent = "s->e_prev[j] == 0 ? 0 : (e == s->e_prev[j] ? 1 : -1)"
-    else:
-        exponent = (f"s->e_prev[j] == 0 ? 0 : (s->run[j] >= {c.run_length} ? 1 : -1)")
-    base = 2 * f.n_magnitudes
-    if f.decisions == "one-at-a-time":
-        decode = (f"    int32_t j = a / {base}, digit = a % {base};\n"
-                  f"    control(s, j, (digit & 1) ? 1 : -1, digit >> 1);\n")
-    else:
-        decode = (f"    int32_t j, rest = a;\n"
-                  f"    int32_t digit[{n}];\n"
-                  f"    for (j = {n} - 1; j >= 0; --j) {{ digit[j] = rest % {base}; rest /= {base}; }}\n"
-                  f"    for (j = 0; j < {n}; ++j) control(s, j, (digit[j] & 1) ? 1 : -1, digit[j] >> 1);\n")
-    delta = (f"""    {{
-        int32_t m = {exponent};
-        s->shift[j] += m < 0 ? {moves[0]} : (m > 0 ? {moves[2]} : 0);
-        if (s->shift[j] < SHIFT_MIN) s->shift[j] = SHIFT_MIN;
-        if (s->shift[j] > SHIFT_MAX) s->shift[j] = SHIFT_MAX;
-    }}
-""" if adaptive else "")
-    run = "    s->run[j] = e == s->e_prev[j] ? s->run[j] + 1 : 1;\n" if c.run_length != 2 else ""
-    level_t = _level_type(s)
-    shifts = [int(math.log2(m)) for m in c.magnitudes if float(math.log2(m)).is_integer()]
-    if f.n_magnitudes == 1 and c.magnitudes[0] == 1:
-        multiply, table = "", ""
-    elif len(shifts) == f.n_magnitudes:  # powers of two: the multiplier is a shift too
-        multiply = "    step <<= MAGNITUDE_SHIFT[magnitude];\n"
-        table = f"static const int32_t MAGNITUDE_SHIFT[{f.n_magnitudes}] = {{{_ints(shifts)}}};\n"
-    else:
-        multiply = "    step *= MULTIPLIER[magnitude];\n"
-        table = f"static const int32_t MULTIPLIER[{f.n_magnitudes}] = {{{_ints(c.magnitudes)}}};\n"
-    return f"""static const {level_t} LEVEL0[{n}] = {{{_ints(c._level0)}}};
-{table}static const double LOW[{n}] = {{{_doubles(c.low)}}};
-static const double HIGH[{n}] = {{{_doubles(c.high)}}};
-static const double UNIT[{n}] = {{{_doubles(c._unit)}}};  /* one level, physical units */
-#define TOP (({level_t}){top})  /* the highest level, R - 1 */
-#define SHIFT0 {c._shift0}
-#define SHIFT_MIN {c._shift_min}
-#define SHIFT_MAX {c._shift_max}
-
-void {p}_reset({p}_state *s) {{
-    int32_t j;
-    for (j = 0; j < {n}; ++j) {{
-        s->level[j] = LEVEL0[j];
-        s->shift[j] = SHIFT0;
-        s->e_prev[j] = 0;
-        s->run[j] = 0;
-    }}
-}}
-
-/* Fig. 4.4 for variable j: Delta_n = Delta_(n-1) K^(e_n e_(n-1)) as a shift of the exponent, clipped;
- * A_n = A_(n-1) + e_n * multiplier * Delta_n levels, clipped to [0, R - 1]. */
-static void control({p}_state *s, int32_t j, int32_t e, int32_t magnitude) {{
-    {level_t} step, level;
-{run}{delta}    s->e_prev[j] = e;
-    step = ({level_t})1 << s->shift[j];
-{multiply}    level = e > 0 ? s->level[j] + step : s->level[j] - step;
-    s->level[j] = level < 0 ? 0 : (level > TOP ? TOP : level);
-    (void)magnitude;
-}}
-
-void {p}_apply({p}_state *s, int32_t a) {{
-{decode}}}
-
-/* A from the level, counted from the nearer bound, so both bounds are exact (as the Python grid) */
-void {p}_action(const {p}_state *s, float action[{n}]) {{
-    int32_t j;
-    for (j = 0; j < {n}; ++j) {{
-        {level_t} k = s->level[j];
-        double a = 2 * k <= TOP ? LOW[j] + (double)k * UNIT[j] : HIGH[j] - (double)(TOP - k) * UNIT[j];
-        action[j] = (float)a;
-    }}
-}}
-"""
-
-
-def operations(s: _Spec) -> dict[str, dict[str, int]]:
+def operations(s: ExportSpec) -> dict[str, dict[str, int]]:
     """The arithmetic of one step of the generated code, counted from what it computes: per part, float
     ``mul``/``add``/``div``/``exp``/``compare`` and ``int`` operations (add, shift, compare)."""
     b, f = s.basis, s.front
@@ -310,14 +200,26 @@ def operations(s: _Spec) -> dict[str, dict[str, int]]:
     return {"features": features, "decision": decision, "controller": controller}
 
 
-def _level_type(s: _Spec) -> str:
-    """int32_t unless a level plus the largest step can leave it (resolutions near 2^31 and beyond)."""
-    c = s.front.controller
-    reach = (c.resolution - 1) + max(c.magnitudes) * c.delta_max
-    return "int32_t" if reach < 2**31 else "int64_t"
+def _action_c(s: ExportSpec) -> str:
+    """A from the level in double, rounded to float: the value the Python env observes."""
+    c, n, p, level_t = s.front.controller, s.front.n_vars, s.name, level_type(s)
+    return f"""static const double LOW[{n}] = {{{c_doubles(c.low)}}};
+static const double HIGH[{n}] = {{{c_doubles(c.high)}}};
+static const double UNIT[{n}] = {{{c_doubles((c.high - c.low) / (c.resolution - 1))}}};  /* one level */
+
+/* A from the level, counted from the nearer bound, so both bounds are exact (as the Python grid) */
+void {p}_action(const {p}_state *s, float action[{n}]) {{
+    int32_t j;
+    for (j = 0; j < {n}; ++j) {{
+        {level_t} k = s->level[j];
+        double a = 2 * k <= TOP ? LOW[j] + (double)k * UNIT[j] : HIGH[j] - (double)(TOP - k) * UNIT[j];
+        action[j] = (float)a;
+    }}
+}}
+"""
 
 
-def _features_c(s: _Spec) -> str:
+def _features_c(s: ExportSpec) -> str:
     """``static void features(const float *x, float *phi)`` for the basis, on the full observation x."""
     b = s.basis
     if isinstance(b, RBFBasis):
@@ -334,9 +236,9 @@ def _rbf_c(b: RBFBasis) -> str:
     flat_scales = np.repeat(b.scales, sizes)
     flat_centres = np.concatenate([np.array(c) / sc for c, sc in zip(b.centers, b.scales, strict=True)])
     total, grid = sum(sizes), math.prod(sizes)
-    lines = [f"static const int32_t RBF_DIM[{total}] = {{{_ints(flat_dims)}}};",
-             f"static const float RBF_SCALE[{total}] = {{{_floats(flat_scales)}}};",
-             f"static const float RBF_CENTRE[{total}] = {{{_floats(flat_centres)}}};",
+    lines = [f"static const int32_t RBF_DIM[{total}] = {{{c_ints(flat_dims)}}};",
+             f"static const float RBF_SCALE[{total}] = {{{c_floats(flat_scales)}}};",
+             f"static const float RBF_CENTRE[{total}] = {{{c_floats(flat_centres)}}};",
              f"#define N_FEATURES {b.n_features}", "",
              "static void features(const float *x, float *phi) {",
              f"    float e[{total}];", f"    float *g = phi + {int(b.constant)};",
@@ -362,7 +264,7 @@ def _polynomial_c(b: PolynomialBasis) -> str:
         index = "{0, 1, 2, 3, 5, -1, " + ("6, 7" if b.obs_dim == 8 else "-2, -2") + "}"
         variables = [
             f"static const int32_t SOURCE[{n_vars}] = {index};  /* -1: psi-bar, -2: zero */",
-            f"static const float SCALE[{n_vars}] = {{{_floats(b.scales)}}};",
+            f"static const float SCALE[{n_vars}] = {{{c_floats(b.scales)}}};",
             "static void variables(const float *x, float *z) {",
             "    int32_t j;",
             f"    for (j = 0; j < {n_vars}; ++j) {{",
@@ -372,7 +274,7 @@ def _polynomial_c(b: PolynomialBasis) -> str:
             "        z[j] = v / SCALE[j];", "    }", "}", ""]
     else:
         variables = [
-            f"static const float SCALE[{n_vars}] = {{{_floats(b.scales)}}};",
+            f"static const float SCALE[{n_vars}] = {{{c_floats(b.scales)}}};",
             "static void variables(const float *x, float *z) {",
             "    int32_t j;", f"    for (j = 0; j < {n_vars}; ++j) z[j] = x[j] / SCALE[j];", "}", ""]
     width = max(1, int((b.exponents > 0).sum(axis=1).max()))
@@ -396,10 +298,10 @@ def _polynomial_c(b: PolynomialBasis) -> str:
 
 
 def _factor_rows(factors: NDArray[np.int64]) -> str:
-    return ", ".join("{" + ", ".join("{" + _ints(pair) + "}" for pair in row) + "}" for row in factors)
+    return ", ".join("{" + ", ".join("{" + c_ints(pair) + "}" for pair in row) + "}" for row in factors)
 
 
-def _policy_c(s: _Spec) -> str:
+def _policy_c(s: ExportSpec) -> str:
     """The observation the policy sees (plant, then A, Δ, e_prev as observed) and the greedy decision."""
     f, p, n = s.front, s.name, s.front.n_vars
     n_actions = int(f.action_space.n)
@@ -409,13 +311,13 @@ def _policy_c(s: _Spec) -> str:
         value = {"action": "a[j]", "delta": "(float)((int32_t)1 << s->shift[j])", "e_prev": "(float)s->e_prev[j]"}
         observed.append(f"    for (j = 0; j < {n}; ++j) x[{offset} + j] = {value[name]};")
         offset += n
-    w, b = _differences(s.weights, s.bias)
-    rows = ", ".join("{" + _floats(r) + "}" for r in w[1:])
+    w, b = weight_differences(s.weights, s.bias)
+    rows = ", ".join("{" + c_floats(r) + "}" for r in w[1:])
     return "\n".join([
         "/* Q_a - Q_0 for a >= 1: each action's weights less action 0's (the same greedy action; rounding",
         " * scales with how much the actions differ, not with the part of Q they share; Q_0 - Q_0 = 0) */",
         f"static const float WEIGHT[{n_actions - 1}][N_FEATURES] = {{{rows}}};",
-        f"static const float BIAS[{n_actions - 1}] = {{{_floats(b[1:])}}};", "",
+        f"static const float BIAS[{n_actions - 1}] = {{{c_floats(b[1:])}}};", "",
         f"int32_t {p}_decide(const {p}_state *s, const float obs[{s.plant_dim}]) {{",
         f"    float x[{offset}], a[{n}], phi[N_FEATURES], best = 0.0f;",
         "    int32_t j, k, action, choice = 0;",

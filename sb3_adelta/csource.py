@@ -1,0 +1,125 @@
+"""C text shared by the numeric builds of :mod:`sb3_adelta.export`: what is exported (:class:`ExportSpec`),
+C initialisers, and the controller of Fig. 4.4 on the integer path (thesis §4.3)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .basis import Basis
+
+__all__ = ["ExportSpec", "c_doubles", "c_floats", "c_ints", "controller_core", "level_type", "weight_differences"]
+
+
+@dataclass
+class ExportSpec:
+    """What one export writes: the C prefix, the plant's observation size, the front end and the policy."""
+
+    name: str
+    plant_dim: int
+    front: Any
+    basis: Basis
+    weights: NDArray[np.float64]
+    bias: NDArray[np.float64]
+
+
+def c_floats(values: Any) -> str:
+    """A C initialiser of floats, each the float32 nearest to the value (repr of float32 round-trips)."""
+    return ", ".join(f"{float(np.float32(v))!r}f" for v in np.asarray(values, dtype=np.float64).reshape(-1))
+
+
+def c_doubles(values: Any) -> str:
+    """A C initialiser of doubles (repr round-trips)."""
+    return ", ".join(f"{float(v)!r}" for v in np.asarray(values, dtype=np.float64).reshape(-1))
+
+
+def c_ints(values: Any) -> str:
+    """A C initialiser of integers."""
+    return ", ".join(str(int(v)) for v in np.asarray(values).reshape(-1))
+
+
+def level_type(s: ExportSpec) -> str:
+    """int32_t unless a level plus the largest step can leave it (resolutions near 2^31 and beyond)."""
+    c = s.front.controller
+    reach = (c.resolution - 1) + max(c.magnitudes) * c.delta_max
+    return "int32_t" if reach < 2**31 else "int64_t"
+
+
+def weight_differences(weights: NDArray, bias: NDArray) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Q_a − Q_0's weights and bias, in float64."""
+    w, b = np.asarray(weights, dtype=np.float64), np.asarray(bias, dtype=np.float64)
+    return w - w[0], b - b[0]
+
+
+def controller_core(s: ExportSpec) -> str:
+    """Fig. 4.4 on the integer path, shared by the numeric builds: the state's reset, one variable's step
+    (Δ's exponent moves by −log2 K_down, 0 or log2 K_up) and the decoding of a decision index."""
+    c, f, n, p = s.front.controller, s.front, s.front.n_vars, s.name
+    top = c.resolution - 1
+    moves = [-int(math.log2(c.K_down)), 0, int(math.log2(c.K_up))]
+    adaptive = c.mode == "adaptive"
+    if c.run_length == 2:  # e_n × e_(n−1) without a multiplication (§4.3): 0 after a reset, else ±1
+        exponent = "s->e_prev[j] == 0 ? 0 : (e == s->e_prev[j] ? 1 : -1)"
+    else:
+        exponent = (f"s->e_prev[j] == 0 ? 0 : (s->run[j] >= {c.run_length} ? 1 : -1)")
+    base = 2 * f.n_magnitudes
+    if f.decisions == "one-at-a-time":
+        decode = (f"    int32_t j = a / {base}, digit = a % {base};\n"
+                  f"    control(s, j, (digit & 1) ? 1 : -1, digit >> 1);\n")
+    else:
+        decode = (f"    int32_t j, rest = a;\n"
+                  f"    int32_t digit[{n}];\n"
+                  f"    for (j = {n} - 1; j >= 0; --j) {{ digit[j] = rest % {base}; rest /= {base}; }}\n"
+                  f"    for (j = 0; j < {n}; ++j) control(s, j, (digit[j] & 1) ? 1 : -1, digit[j] >> 1);\n")
+    delta = (f"""    {{
+        int32_t m = {exponent};
+        s->shift[j] += m < 0 ? {moves[0]} : (m > 0 ? {moves[2]} : 0);
+        if (s->shift[j] < SHIFT_MIN) s->shift[j] = SHIFT_MIN;
+        if (s->shift[j] > SHIFT_MAX) s->shift[j] = SHIFT_MAX;
+    }}
+""" if adaptive else "")
+    run = "    s->run[j] = e == s->e_prev[j] ? s->run[j] + 1 : 1;\n" if c.run_length != 2 else ""
+    level_t = level_type(s)
+    shifts = [int(math.log2(m)) for m in c.magnitudes if float(math.log2(m)).is_integer()]
+    if f.n_magnitudes == 1 and c.magnitudes[0] == 1:
+        multiply, table = "", ""
+    elif len(shifts) == f.n_magnitudes:  # powers of two: the multiplier is a shift too
+        multiply = "    step <<= MAGNITUDE_SHIFT[magnitude];\n"
+        table = f"static const int32_t MAGNITUDE_SHIFT[{f.n_magnitudes}] = {{{c_ints(shifts)}}};\n"
+    else:
+        multiply = "    step *= MULTIPLIER[magnitude];\n"
+        table = f"static const int32_t MULTIPLIER[{f.n_magnitudes}] = {{{c_ints(c.magnitudes)}}};\n"
+    return f"""static const {level_t} LEVEL0[{n}] = {{{c_ints(c.fresh(1).level[0])}}};
+{table}#define TOP (({level_t}){top})  /* the highest level, R - 1 */
+#define SHIFT0 {int(math.log2(c.initial_delta))}
+#define SHIFT_MIN {int(math.log2(c.delta_min))}
+#define SHIFT_MAX {int(math.log2(c.delta_max))}
+
+void {p}_reset({p}_state *s) {{
+    int32_t j;
+    for (j = 0; j < {n}; ++j) {{
+        s->level[j] = LEVEL0[j];
+        s->shift[j] = SHIFT0;
+        s->e_prev[j] = 0;
+        s->run[j] = 0;
+    }}
+}}
+
+/* Fig. 4.4 for variable j: Delta_n = Delta_(n-1) K^(e_n e_(n-1)) as a shift of the exponent, clipped;
+ * A_n = A_(n-1) + e_n * multiplier * Delta_n levels, clipped to [0, R - 1]. */
+static void control({p}_state *s, int32_t j, int32_t e, int32_t magnitude) {{
+    {level_t} step, level;
+{run}{delta}    s->e_prev[j] = e;
+    step = ({level_t})1 << s->shift[j];
+{multiply}    level = e > 0 ? s->level[j] + step : s->level[j] - step;
+    s->level[j] = level < 0 ? 0 : (level > TOP ? TOP : level);
+    (void)magnitude;
+}}
+
+void {p}_apply({p}_state *s, int32_t a) {{
+{decode}}}
+"""
