@@ -2,8 +2,9 @@
 with ctypes, and compare its decisions on states of real episodes and its closed loop on the plant.
 
 ``sb3-adelta export ... --verify`` runs both; the tests assert their thresholds (≥ 99.9 % of the
-decisions the same, and the others only where two Q-values are within the float32 bound of
-:func:`sb3_adelta.export.float32_q_bound`; in closed loop the same success and mean |action|).
+decisions the same — ≥ 99.5 % for the fixed-point build — and the others only where two Q-values are
+within the build's bound, :func:`sb3_adelta.export.float32_q_bound` or
+:func:`sb3_adelta.fixedpoint.fixed_q_bound`; in closed loop the same success and mean |action| within 2 %).
 """
 
 from __future__ import annotations
@@ -40,13 +41,40 @@ class CLibrary:
                         ("run", ctypes.c_int32 * n)]
 
         self.State = State
-        state, floats = ctypes.POINTER(State), ctypes.POINTER(ctypes.c_float)
+        # the float32 build takes and gives floats, the fixed-point build int32 Q formats
+        self.dtype = np.float32 if exported.numeric == "float32" else np.int32
+        state = ctypes.POINTER(State)
+        values = ctypes.POINTER(ctypes.c_float if exported.numeric == "float32" else ctypes.c_int32)
         for fn, args, res in (("reset", [state], None), ("apply", [state, ctypes.c_int32], None),
-                              ("action", [state, floats], None), ("decide", [state, floats], ctypes.c_int32),
-                              ("step", [state, floats, floats], None)):
+                              ("action", [state, values], None), ("decide", [state, values], ctypes.c_int32),
+                              ("step", [state, values, values], None)):
             f = getattr(self._lib, f"{exported.name}_{fn}")
             f.argtypes, f.restype = args, res
             setattr(self, fn, f)
+
+    def observation(self, obs: NDArray) -> NDArray:
+        """Plant observations (rows × entries) as the C calls take them: float32, or each entry rounded to
+        its Q format and saturated to int32 (the fixed-point build's ``OBS_FRAC``)."""
+        if self.dtype == np.float32:
+            return np.ascontiguousarray(obs, dtype=np.float32)
+        frac = np.array(self.exported.formats.obs_frac[: self.exported.obs_dim])
+        q = np.rint(np.asarray(obs, dtype=np.float64) * 2.0**frac)
+        return np.ascontiguousarray(np.clip(q, -(2**31), 2**31 - 1).astype(np.int32))
+
+    def physical(self, action: NDArray) -> NDArray[np.float64]:
+        """What ``action``/``step`` wrote, in physical units (the fixed-point build's Q formats undone)."""
+        if self.dtype == np.float32:
+            return np.asarray(action, dtype=np.float64)
+        return np.asarray(action, dtype=np.float64) / 2.0 ** np.array(self.exported.formats.action_frac)
+
+    def q_bound(self, basis: Any, weights: NDArray, bias: NDArray, obs: NDArray) -> NDArray[np.float64]:
+        """The build's bound on the error of Q_a − Q_0 (:func:`~sb3_adelta.export.float32_q_bound` or
+        :func:`~sb3_adelta.fixedpoint.fixed_q_bound`)."""
+        if self.dtype == np.float32:
+            return float32_q_bound(basis, weights, bias, obs)
+        from .fixedpoint import fixed_q_bound
+
+        return fixed_q_bound(basis, weights, bias, obs, self.exported.formats)
 
     def new_states(self, n: int) -> Any:
         """``n`` controller states, each reset."""
@@ -56,9 +84,9 @@ class CLibrary:
         return states
 
 
-def floats(a: NDArray[np.float32]) -> Any:
-    """A float32 C-contiguous array as the ``const float *`` the C calls take."""
-    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_float))
+def floats(a: NDArray) -> Any:
+    """A C-contiguous float32 (or int32, for the fixed-point build) array as the pointer the C calls take."""
+    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_float if a.dtype == np.float32 else ctypes.c_int32))
 
 
 def compile_library(exported: ExportedC, cc: str | None = None, flags: tuple[str, ...] = CFLAGS) -> CLibrary:
@@ -111,11 +139,12 @@ def decision_agreement(model: Any, env_id: str, env_kwargs: dict[str, Any], libr
         obs = front.observation(plant_obs)
         q = basis.q_values(obs, w) + b
         py = q.argmax(axis=1)
-        c = np.array([library.decide(ctypes.byref(states[i]), floats(plant_obs[i])) for i in range(rows)])
+        given = library.observation(plant_obs)
+        c = np.array([library.decide(ctypes.byref(states[i]), floats(given[i])) for i in range(rows)])
         same += int(np.sum(c == py))
         bad = np.flatnonzero(c != py)
         if len(bad):
-            gap = np.abs(q[bad, py[bad]] - q[bad, c[bad]]) / (2 * float32_q_bound(basis, w, b, obs[bad]))
+            gap = np.abs(q[bad, py[bad]] - q[bad, c[bad]]) / (2 * library.q_bound(basis, w, b, obs[bad]))
             worst = max(worst, float(gap.max()))
         applied = front.step(py)
         for i, a in enumerate(py):
@@ -157,13 +186,14 @@ def closed_loop(model: Any, env_id: str, env_kwargs: dict[str, Any], library: CL
     states = library.new_states(episodes)
     n = library.exported.n_vars
     live, total, steps = np.arange(episodes), np.zeros(episodes), np.zeros(episodes, dtype=np.int64)
-    action = np.zeros((episodes, n), dtype=np.float32)
+    action = np.zeros((episodes, n), dtype=library.dtype)
     for _ in range(horizon):
-        obs = np.ascontiguousarray(plant.observation(), dtype=np.float32)
+        obs = library.observation(plant.observation())
         for row, i in enumerate(live):
             library.step(ctypes.byref(states[i]), floats(obs[row]), floats(action[row]))
-        _, terminated, _ = plant.step(action[: len(live)], streams)
-        total[live] += np.abs(action[: len(live)]).mean(axis=1)
+        applied = library.physical(action[: len(live)]).astype(np.float32)
+        _, terminated, _ = plant.step(applied, streams)
+        total[live] += np.abs(applied).mean(axis=1)
         steps[live] += 1
         if terminated.any():
             keep = np.flatnonzero(~terminated)

@@ -38,7 +38,7 @@ from .csource import ExportSpec, c_doubles, c_floats, c_ints, controller_core, l
 
 __all__ = ["EXPORT_ALGOS", "NUMERIC_BUILDS", "ExportedC", "export_c", "float32_q_bound"]
 
-NUMERIC_BUILDS = ("float32",)
+NUMERIC_BUILDS = ("float32", "fixed")
 EXPORT_ALGOS = ("lspi", "fqi", "dqn")  # the CLI's learners with a linear Q (DQN: LinearDQNPolicy, net_arch=[])
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,30}")
 
@@ -55,6 +55,8 @@ class ExportedC:
     n_actions: int
     level_bits: int  # the width of the state's level entries: 32, or 64 for resolutions near 2^31 and beyond
     operations: dict[str, dict[str, int]]  # per part of a step (features, decision, controller): ops by kind
+    numeric: str = "float32"
+    formats: Any = None  # the fixed-point build's Q formats (:class:`sb3_adelta.fixedpoint.FixedFormats`)
 
 
 def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
@@ -64,7 +66,8 @@ def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
     :param model: a linear-Q model or policy (:func:`sb3_adelta.rollout.linear_weights` reads it).
     :param env: the env it was trained on (its adaptive-delta front end gives the controller).
     :param name: the prefix of every C symbol and the files' stem (a C identifier, ≤ 31 characters).
-    :param numeric: ``"float32"``.
+    :param numeric: ``"float32"`` or ``"fixed"`` (int32 Q formats, no floating point:
+        :mod:`sb3_adelta.fixedpoint`).
     """
     from .rollout import linear_weights
 
@@ -87,10 +90,19 @@ def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
     out.mkdir(parents=True, exist_ok=True)
     spec = ExportSpec(name, plant_dim, front, basis, weights, bias)
     header, source = out / f"{name}.h", out / f"{name}.c"
-    header.write_text(_header(spec))
-    source.write_text(_source(spec))
+    if numeric == "fixed":
+        from .fixedpoint import check_fixed, fixed_formats, fixed_header, fixed_source
+
+        check_fixed(spec)
+        formats = fixed_formats(spec)
+        header.write_text(fixed_header(spec, formats))
+        source.write_text(fixed_source(spec, formats))
+    else:
+        formats = None
+        header.write_text(_header(spec))
+        source.write_text(_source(spec))
     return ExportedC(header, source, name, plant_dim, front.n_vars, n_actions, 32 if "32" in level_type(spec) else 64,
-                     operations(spec))
+                     operations(spec), numeric, formats)
 
 
 def float32_q_bound(basis: Basis, weights: NDArray, bias: NDArray, obs: NDArray) -> NDArray[np.float64]:

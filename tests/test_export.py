@@ -3,6 +3,7 @@ for bit on random decision streams, the greedy decision on states from real epis
 controller balancing the Python pendulum."""
 
 import ctypes
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -15,13 +16,19 @@ import sb3_adelta  # noqa: F401  (registers the ids)
 from sb3_adelta import LSPI
 from sb3_adelta.cverify import CFLAGS, closed_loop, compile_library, decision_agreement, floats
 from sb3_adelta.export import export_c
+from sb3_adelta.fixedpoint import action_q
 
 GCC = shutil.which("gcc")
 pytestmark = pytest.mark.skipif(GCC is None, reason="no C compiler (gcc) on this machine")
 
 
+BUILDS = ("float32", "fixed")
+NO_FLOATS = "-mgeneral-regs-only"  # gcc refuses any floating-point register: the fixed build must have none
+
+
 def compile_shared(exported):
-    return compile_library(exported, GCC)
+    """The export as a shared library; the fixed-point build compiled so that floating point is an error."""
+    return compile_library(exported, GCC, (*CFLAGS, NO_FLOATS) if exported.numeric == "fixed" else CFLAGS)
 
 
 def run_controller_in_c(lib, actions, resets):
@@ -31,8 +38,8 @@ def run_controller_in_c(lib, actions, resets):
     n_vars = lib.exported.n_vars
     states = lib.new_states(streams)
     out = {k: np.zeros((streams, steps, n_vars), dtype=np.int64) for k in ("level", "shift", "e_prev")}
-    out["A"] = np.zeros((streams, steps, n_vars), dtype=np.float32)
-    a = np.zeros(n_vars, dtype=np.float32)
+    out["A"] = np.zeros((streams, steps, n_vars), dtype=lib.dtype)
+    a = np.zeros(n_vars, dtype=lib.dtype)
     for i, s in enumerate(states):
         ref = ctypes.byref(s)
         for t in range(steps):
@@ -86,11 +93,12 @@ CONTROLLERS = [
 ]
 
 
+@pytest.mark.parametrize("numeric", BUILDS)
 @pytest.mark.parametrize(("env_id", "kwargs"), CONTROLLERS,
                          ids=[f"{e[13:-3].lower()}-{'-'.join(k) or 'fig4.4'}" for e, k in CONTROLLERS])
-def test_the_c_controller_is_the_python_controller_bit_for_bit(env_id, kwargs, tmp_path):
+def test_the_c_controller_is_the_python_controller_bit_for_bit(env_id, kwargs, numeric, tmp_path):
     env = gym.make(env_id, **kwargs)
-    exported = export_c(zero_policy(env), env, tmp_path, "ctl")
+    exported = export_c(zero_policy(env), env, tmp_path, "ctl", numeric=numeric)
     lib = compile_shared(exported)
     rng = np.random.default_rng(7)
     streams, steps = 100, 1000  # 10^5 decisions, with runs long enough to reach Δmax and the bounds
@@ -103,8 +111,14 @@ def test_the_c_controller_is_the_python_controller_bit_for_bit(env_id, kwargs, t
     py = run_controller_in_python(env.get_wrapper_attr("front_end"), actions, resets)
     for key in ("level", "shift", "e_prev"):
         np.testing.assert_array_equal(c[key], py[key], err_msg=key)
-    assert c["A"].tobytes() == py["A"].tobytes()
     ctl = env.get_wrapper_attr("front_end").controller
+    if numeric == "float32":
+        assert c["A"].tobytes() == py["A"].tobytes()
+    else:  # A in its Q format: the integer formula's value, within half a unit of the exact A
+        frac = np.array(exported.formats.action_frac)
+        np.testing.assert_array_equal(c["A"], action_q(ctl, py["level"], exported.formats.action_frac))
+        exact = ctl.low + py["level"] * (ctl.high - ctl.low) / (ctl.resolution - 1)
+        assert np.all(np.abs(c["A"] / 2.0**frac - exact) <= 0.5 * 2.0**-frac * (1 + 1e-9))
     assert c["level"].min() == 0 and c["level"].max() == ctl.resolution - 1  # both bounds were reached
 
 
@@ -116,22 +130,24 @@ def fitted(env_id, n_episodes, **kwargs):
     return env, model.learn(0, n_episodes=n_episodes)
 
 
+@pytest.mark.parametrize("numeric", BUILDS)
 @pytest.mark.parametrize(("env_id", "kwargs", "n_episodes"), [
     ("AdaptiveDeltaPendulum-v0", {}, 1000),
     ("AdaptiveDeltaPendulum-v0", {"run_length": 3, "observe": ["action", "delta"]}, 400),
     ("AdaptiveDeltaBicycle-v0", {}, 3000),
 ])
-def test_the_c_policy_decides_as_python_on_states_of_real_episodes(env_id, kwargs, n_episodes, tmp_path):
+def test_the_c_policy_decides_as_python_on_states_of_real_episodes(env_id, kwargs, n_episodes, numeric, tmp_path):
     env, model = fitted(env_id, n_episodes, **kwargs)
-    lib = compile_shared(export_c(model, env, tmp_path, "pol"))
+    lib = compile_shared(export_c(model, env, tmp_path, "pol", numeric=numeric))
     agreement = decision_agreement(model, env_id, kwargs, lib, rows=20, steps=5000)  # 10^5 states
-    assert agreement.states == 100_000 and agreement.rate >= 0.999
-    assert agreement.worst_gap_over_bound <= 1.0  # a different decision only within float32 rounding
+    assert agreement.states == 100_000 and agreement.rate >= (0.999 if numeric == "float32" else 0.995)
+    assert agreement.worst_gap_over_bound <= 1.0  # a different decision only within the build's bound
 
 
-def test_the_c_controller_balances_the_python_pendulum_as_the_python_policy_does(tmp_path):
+@pytest.mark.parametrize("numeric", BUILDS)
+def test_the_c_controller_balances_the_python_pendulum_as_the_python_policy_does(numeric, tmp_path):
     env, model = fitted("AdaptiveDeltaPendulum-v0", 1000)
-    lib = compile_shared(export_c(model, env, tmp_path, "pend"))
+    lib = compile_shared(export_c(model, env, tmp_path, "pend", numeric=numeric))
     result = closed_loop(model, "AdaptiveDeltaPendulum-v0", {}, lib, episodes=20, horizon=15000, seed=11)
     np.testing.assert_array_equal(result.c_success, result.python_success)
     assert result.c_success.all()  # the policy balances: otherwise the comparison of forces says little
@@ -175,15 +191,15 @@ def test_export_command_and_the_example_host_drive_an_episode_through_a_pipe(tmp
     assert bad.returncode == 1 and "expected 2 numbers per line" in bad.stderr
 
 
-def test_a_wrapped_third_party_env_exports_and_decides_as_python(tmp_path):
+@pytest.mark.parametrize("numeric", BUILDS)
+def test_a_wrapped_third_party_env_exports_and_decides_as_python(numeric, tmp_path):
     from sb3_adelta import AdaptiveDeltaVectorWrapper, AdaptiveDeltaWrapper
-    from sb3_adelta.export import float32_q_bound
     from sb3_adelta.rollout import linear_weights
 
     settings = {"resolution": 256, "initial_delta": 8.0}
     env = AdaptiveDeltaWrapper(gym.make("Pendulum-v1"), **settings)
     model = LSPI("LinearQPolicy", env, seed=0, ridge=0.01).learn(0, n_episodes=100)
-    exported = export_c(model, env, tmp_path, "gp")
+    exported = export_c(model, env, tmp_path, "gp", numeric=numeric)
     assert (exported.obs_dim, exported.n_vars, exported.n_actions) == (3, 1, 2)
     lib = compile_shared(exported)
     basis, w, b = linear_weights(model)
@@ -194,11 +210,11 @@ def test_a_wrapped_third_party_env_exports_and_decides_as_python(tmp_path):
     obs, _ = venv.reset(seed=0)
     states = lib.new_states(rows)
     resetting, seen, same = np.zeros(rows, dtype=bool), 0, 0
-    a = np.zeros(1, dtype=np.float32)
+    a = np.zeros(1, dtype=lib.dtype)
     while seen < 100_000:
         q = basis.q_values(obs, w) + b
         py = q.argmax(axis=1)
-        plant = np.ascontiguousarray(obs[:, :3], dtype=np.float32)
+        plant = lib.observation(obs[:, :3])
         for i in range(rows):
             if resetting[i]:
                 lib.reset(ctypes.byref(states[i]))
@@ -206,11 +222,25 @@ def test_a_wrapped_third_party_env_exports_and_decides_as_python(tmp_path):
             c = lib.decide(ctypes.byref(states[i]), floats(plant[i]))
             seen, same = seen + 1, same + (c == py[i])
             if c != py[i]:
-                assert abs(q[i, c] - q[i, py[i]]) <= 2 * float32_q_bound(basis, w, b, obs[i : i + 1])[0]
+                assert abs(q[i, c] - q[i, py[i]]) <= 2 * lib.q_bound(basis, w, b, obs[i : i + 1])[0]
             lib.apply(ctypes.byref(states[i]), int(py[i]))
         obs, _, terminated, truncated, info = venv.step(py)
         for i in np.flatnonzero(~resetting):
             lib.action(ctypes.byref(states[i]), floats(a))
-            assert a[0] == np.float32(info["action"][i, 0])  # the controller's A, bit for bit
+            if numeric == "float32":
+                assert a[0] == np.float32(info["action"][i, 0])  # the controller's A, bit for bit
+            else:
+                near = 2.0 ** -exported.formats.action_frac[0] + 2.0**-23 * abs(info["action"][i, 0])  # float32's A
+                assert abs(lib.physical(a)[0] - info["action"][i, 0]) <= near
         resetting = terminated | truncated
-    assert seen == 100_000 and same / seen >= 0.999
+    assert seen == 100_000 and same / seen >= (0.999 if numeric == "float32" else 0.995)
+
+
+def test_the_fixed_build_has_no_floating_point_and_the_check_would_see_it(tmp_path):
+    env = gym.make("AdaptiveDeltaBicycle-v0")
+    fixed = export_c(zero_policy(env), env, tmp_path / "fixed", "fx", numeric="fixed")
+    code = re.sub(r"/\*.*?\*/", "", fixed.source.read_text() + fixed.header.read_text(), flags=re.S)  # no comments
+    assert not re.search(r"\b(float|double)\b", code) and "math.h" not in code
+    compile_shared(fixed)  # -mgeneral-regs-only: an error if any floating point is left
+    with pytest.raises(RuntimeError, match="could not compile"):  # the float32 build, under the same check
+        compile_library(export_c(zero_policy(env), env, tmp_path / "float", "fl"), GCC, (*CFLAGS, NO_FLOATS))
