@@ -191,8 +191,8 @@ def _verify_export(model: Any, env_id: str, env_kwargs: dict[str, Any], exported
     library = compile_library(exported)
     agreement = decision_agreement(model, env_id, env_kwargs, library)
     print(f"decisions: {agreement.same} of {agreement.states} states of real episodes as Python "
-          f"({100 * agreement.rate:.3f} %); the others within {agreement.worst_gap_over_bound:.3g} of the float32 "
-          "bound (≤ 1 as it must be)")
+          f"({100 * agreement.rate:.3f} %); the largest Q gap of a disagreement is "
+          f"{agreement.worst_gap_over_bound:.3g} of the {exported.numeric} build's bound (≤ 1 as it must be)")
     if env_spec(env_id).domain == PENDULUM:
         loop = closed_loop(model, env_id, env_kwargs, library)
         print(f"closed loop, {len(loop.c_success)} episodes: C balances {int(loop.c_success.sum())}, Python "

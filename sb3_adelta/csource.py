@@ -12,7 +12,8 @@ from numpy.typing import NDArray
 
 from .basis import Basis
 
-__all__ = ["ExportSpec", "c_doubles", "c_floats", "c_ints", "controller_core", "level_type", "weight_differences"]
+__all__ = ["ExportSpec", "c_doubles", "c_floats", "c_ints", "controller_core", "controller_operations", "level_type",
+           "weight_differences"]
 
 
 @dataclass
@@ -53,6 +54,15 @@ def weight_differences(weights: NDArray, bias: NDArray) -> tuple[NDArray[np.floa
     """Q_a − Q_0's weights and bias, in float64."""
     w, b = np.asarray(weights, dtype=np.float64), np.asarray(bias, dtype=np.float64)
     return w - w[0], b - b[0]
+
+
+def controller_operations(s: ExportSpec) -> int:
+    """Integer operations of :func:`controller_core` per step: per variable that decides, the exponent
+    (2 compares), Δ's exponent and its clip (1 add, 2 compares; none with constant Δ), the step (a
+    shift, and one more for magnitudes), A's level and its clip (1 compare, 1 add, 2 compares)."""
+    f = s.front
+    deciding = 1 if f.decisions == "one-at-a-time" else f.n_vars
+    return deciding * (9 + (0 if f.n_magnitudes == 1 else 1) - (3 if f.controller.mode == "constant" else 0))
 
 
 def controller_core(s: ExportSpec) -> str:

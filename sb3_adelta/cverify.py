@@ -23,7 +23,8 @@ from numpy.typing import NDArray
 from .export import ExportedC, float32_q_bound
 from .rollout import RowStreams, episode_keys, evaluate_linear_policies, linear_weights
 
-__all__ = ["CFLAGS", "Agreement", "CLibrary", "ClosedLoop", "closed_loop", "compile_library", "decision_agreement"]
+__all__ = ["CFLAGS", "NO_FLOATING_POINT", "Agreement", "CLibrary", "ClosedLoop", "closed_loop", "compile_library",
+           "decision_agreement"]
 
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-ffp-contract=off")
 
@@ -89,8 +90,14 @@ def floats(a: NDArray) -> Any:
     return a.ctypes.data_as(ctypes.POINTER(ctypes.c_float if a.dtype == np.float32 else ctypes.c_int32))
 
 
-def compile_library(exported: ExportedC, cc: str | None = None, flags: tuple[str, ...] = CFLAGS) -> CLibrary:
-    """Compile the exported source into a shared library beside it and load it."""
+NO_FLOATING_POINT = "-mgeneral-regs-only"  # gcc and clang: any floating-point register use is an error
+
+
+def compile_library(exported: ExportedC, cc: str | None = None, flags: tuple[str, ...] | None = None) -> CLibrary:
+    """Compile the exported source into a shared library beside it and load it; by default with
+    :data:`CFLAGS`, and the fixed-point build also with :data:`NO_FLOATING_POINT`, which proves it has none."""
+    if flags is None:
+        flags = (*CFLAGS, NO_FLOATING_POINT) if exported.numeric == "fixed" else CFLAGS
     compiler = cc or shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
         raise RuntimeError("no C compiler: install gcc (or pass cc=) to compile the exported code")

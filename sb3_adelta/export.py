@@ -34,7 +34,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .basis import Basis, BicycleBasis, PolynomialBasis, RBFBasis
-from .csource import ExportSpec, c_doubles, c_floats, c_ints, controller_core, level_type, weight_differences
+from .csource import (
+    ExportSpec,
+    c_doubles,
+    c_floats,
+    c_ints,
+    controller_core,
+    controller_operations,
+    level_type,
+    weight_differences,
+)
 
 __all__ = ["EXPORT_ALGOS", "NUMERIC_BUILDS", "ExportedC", "export_c", "float32_q_bound"]
 
@@ -102,7 +111,7 @@ def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
         header.write_text(_header(spec))
         source.write_text(_source(spec))
     return ExportedC(header, source, name, plant_dim, front.n_vars, n_actions, 32 if "32" in level_type(spec) else 64,
-                     operations(spec), numeric, formats)
+                     operations(spec, numeric), numeric, formats)
 
 
 def float32_q_bound(basis: Basis, weights: NDArray, bias: NDArray, obs: NDArray) -> NDArray[np.float64]:
@@ -187,9 +196,14 @@ def _source(s: ExportSpec) -> str:
     ])
 
 
-def operations(s: ExportSpec) -> dict[str, dict[str, int]]:
+def operations(s: ExportSpec, numeric: str = "float32") -> dict[str, dict[str, int]]:
     """The arithmetic of one step of the generated code, counted from what it computes: per part, float
-    ``mul``/``add``/``div``/``exp``/``compare`` and ``int`` operations (add, shift, compare)."""
+    ``mul``/``add``/``div``/``exp``/``compare`` and ``int`` operations (add, shift, compare); the
+    fixed-point build's are all integer (:func:`sb3_adelta.fixedpoint.fixed_operations`)."""
+    if numeric == "fixed":
+        from .fixedpoint import fixed_operations
+
+        return fixed_operations(s)
     b, f = s.basis, s.front
     n_actions, k = int(f.action_space.n), b.n_features
     if isinstance(b, RBFBasis):
@@ -202,12 +216,8 @@ def operations(s: ExportSpec) -> dict[str, dict[str, int]]:
         features = {"div": b.exponents.shape[1], "add": int(bicycle), "compare": 2 * int(bicycle),
                     "mul": int(b.exponents.sum())}
     decision = {"mul": (n_actions - 1) * k, "add": (n_actions - 1) * (k + 1), "compare": n_actions - 1}
-    # per variable that decides: the exponent (2 compares), Δ's exponent and its clip (1 add, 2 compares),
-    # the step (a shift, and one per magnitude that is not 1), A's level and its clip (1 compare, 1 add,
-    # 2 compares); A from the level in double (1 compare, 1 multiply, 1 add)
-    deciding = 1 if f.decisions == "one-at-a-time" else f.n_vars
-    per_variable = 9 + (0 if f.n_magnitudes == 1 else 1) - (3 if f.controller.mode == "constant" else 0)
-    controller = {"int": deciding * per_variable, "double mul": f.n_vars, "double add": f.n_vars,
+    # A from the level in double: 1 compare, 1 multiply, 1 add per variable
+    controller = {"int": controller_operations(s), "double mul": f.n_vars, "double add": f.n_vars,
                   "compare": f.n_vars}
     return {"features": features, "decision": decision, "controller": controller}
 

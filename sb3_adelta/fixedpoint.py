@@ -31,10 +31,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .basis import Basis, BicycleBasis, PolynomialBasis, RBFBasis
-from .csource import ExportSpec, c_ints, controller_core, level_type, weight_differences
+from .csource import ExportSpec, c_ints, controller_core, controller_operations, level_type, weight_differences
 
 __all__ = ["MAX_FIXED_RESOLUTION", "FixedFormats", "action_q", "check_fixed", "fixed_formats", "fixed_header",
-           "fixed_q_bound", "fixed_source"]
+           "fixed_operations", "fixed_q_bound", "fixed_source"]
 
 MAX_FIXED_RESOLUTION = 1 << 24  # level · span_q stays within int64
 RBF_FRAC, POLY_FRAC, PHI_RBF, EXP_TABLE_BITS = 24, 16, 30, 7  # z's formats, the RBF features', the table's
@@ -189,6 +189,29 @@ def action_q(controller: Any, levels: NDArray, action_frac: tuple[int, ...]) -> 
     k = np.asarray(levels, dtype=np.int64)
     span = high - low
     return np.where(2 * k <= top, low + (k * span + top // 2) // top, high - ((top - k) * span + top // 2) // top)
+
+
+def fixed_operations(s: ExportSpec) -> dict[str, dict[str, int]]:
+    """The fixed-point step's integer arithmetic (``mul`` are 64-bit products of 32-bit values)."""
+    b, f = s.basis, s.front
+    n_actions, k = int(f.action_space.n), b.n_features
+    if isinstance(b, RBFBasis):
+        sizes = [len(c) for c in b.centers]
+        pairs = sum(sizes)
+        grid = sum(math.prod(sizes[: i + 1]) for i in range(1, len(sizes)))
+        # per (dimension, centre): the scaled distance (1 mul, 1 shift, 1 sub, 2 compares), v (2 mul, 2 shift),
+        # the table (1 compare, 3 shift/mask, 1 sub, 1 mul, 1 shift, 1 sub, 1 shift); per grid product 1 mul,
+        # 1 add, 1 shift
+        features = {"mul": 4 * pairs + grid, "add": 4 * pairs + grid, "shift": 9 * pairs + grid, "compare": 3 * pairs}
+    else:
+        n_vars, mults = b.exponents.shape[1], int(b.exponents.sum())
+        features = {"mul": n_vars + mults, "shift": n_vars + mults, "compare": 2 * (n_vars + mults)}
+    decision = {"mul": (n_actions - 1) * k, "add": (n_actions - 1) * k, "shift": (n_actions - 1) * k,
+                "compare": n_actions - 1}
+    # A from the level: 1 compare, 1 mul, 2 add, 1 division by the constant R − 1 per variable
+    controller = {"int": controller_operations(s), "mul": f.n_vars, "add": 2 * f.n_vars, "div": f.n_vars,
+                  "compare": f.n_vars}
+    return {"features": features, "decision": decision, "controller": controller}
 
 
 def _features_c(s: ExportSpec, f: FixedFormats) -> str:

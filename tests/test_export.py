@@ -14,7 +14,7 @@ import pytest
 
 import sb3_adelta  # noqa: F401  (registers the ids)
 from sb3_adelta import LSPI
-from sb3_adelta.cverify import CFLAGS, closed_loop, compile_library, decision_agreement, floats
+from sb3_adelta.cverify import CFLAGS, NO_FLOATING_POINT, closed_loop, compile_library, decision_agreement, floats
 from sb3_adelta.export import export_c
 from sb3_adelta.fixedpoint import action_q
 
@@ -23,12 +23,11 @@ pytestmark = pytest.mark.skipif(GCC is None, reason="no C compiler (gcc) on this
 
 
 BUILDS = ("float32", "fixed")
-NO_FLOATS = "-mgeneral-regs-only"  # gcc refuses any floating-point register: the fixed build must have none
 
 
 def compile_shared(exported):
     """The export as a shared library; the fixed-point build compiled so that floating point is an error."""
-    return compile_library(exported, GCC, (*CFLAGS, NO_FLOATS) if exported.numeric == "fixed" else CFLAGS)
+    return compile_library(exported, GCC)
 
 
 def run_controller_in_c(lib, actions, resets):
@@ -243,4 +242,4 @@ def test_the_fixed_build_has_no_floating_point_and_the_check_would_see_it(tmp_pa
     assert not re.search(r"\b(float|double)\b", code) and "math.h" not in code
     compile_shared(fixed)  # -mgeneral-regs-only: an error if any floating point is left
     with pytest.raises(RuntimeError, match="could not compile"):  # the float32 build, under the same check
-        compile_library(export_c(zero_policy(env), env, tmp_path / "float", "fl"), GCC, (*CFLAGS, NO_FLOATS))
+        compile_library(export_c(zero_policy(env), env, tmp_path / "float", "fl"), GCC, (*CFLAGS, NO_FLOATING_POINT))
