@@ -1,11 +1,13 @@
-"""What an exported controller costs on a device, and its step time here against the Python step.
+"""What an exported controller costs on a device, how well it agrees with Python, and its step time.
 
 Run: ``python benchmarks/bench_export.py [--repeats 7]`` (needs gcc and size). For the pendulum (RBF
-basis, LSPI on 1000 episodes with the mirror) and the bicycle (polynomial basis, 15000 episodes), it
-exports the float32 build and prints: the object's text/data/bss bytes at -O2 and -Os (``size``), the
-state struct's RAM (``sizeof``), the arithmetic per step counted from the generated code, and the
-median ns per step of the C step (over states of one episode, in a loop in C) against the Python
-step of one env row (front-end observation, Q-values, argmax, controller step), in one run.
+basis, LSPI on 1000 episodes with the mirror) and the bicycle (polynomial basis, 15000 episodes), in
+both numeric builds, it prints: the object's text/data/bss bytes at -O2 and -Os (``size``; the constant
+tables count as text), the state struct's RAM (``sizeof``), the arithmetic per step counted from the
+generated code, the decisions' agreement with Python on 10^5 states of real episodes and, for the
+pendulum, 20 closed-loop episodes of 15000 steps (:mod:`sb3_adelta.cverify`), and the median ns per
+step of the C step (over states of one episode, in a loop in C) against the Python step of one env row
+(front-end observation, Q-values, argmax, controller step), in one run.
 """
 
 from __future__ import annotations
@@ -23,7 +25,8 @@ import numpy as np
 
 import sb3_adelta  # noqa: F401  (registers the ids)
 from sb3_adelta import LSPI
-from sb3_adelta.export import export_c
+from sb3_adelta.cverify import closed_loop, compile_library, decision_agreement
+from sb3_adelta.export import NUMERIC_BUILDS, export_c
 from sb3_adelta.rollout import linear_weights
 
 CASES = {
@@ -38,11 +41,11 @@ TIMER = r"""
 #include <time.h>
 #include "NAME.h"
 /* ns per NAME_step over n observations, the median of `repeats` passes of `loops` sweeps each */
-double NAME_bench(const float *obs, int32_t n, int32_t loops, int32_t repeats, volatile float *sink) {
+double NAME_bench(const OBS_T *obs, int32_t n, int32_t loops, int32_t repeats, volatile OBS_T *sink) {
     double best[64];
     int32_t r, l, i, j;
     NAME_state s;
-    float a[UNAME_N_VARS];
+    OBS_T a[UNAME_N_VARS];
     for (r = 0; r < repeats && r < 64; ++r) {
         struct timespec t0, t1;
         NAME_reset(&s);
@@ -98,38 +101,55 @@ def main() -> None:
     for label, (env_id, n_episodes, hyperparams) in CASES.items():
         env = gym.make(env_id)
         model = LSPI("LinearQPolicy", env, seed=0, symmetry="mirror", **hyperparams).learn(0, n_episodes=n_episodes)
-        ex = export_c(model, env, work, "ctl")
-        sizes = {}
-        for opt in ("-O2", "-Os"):
-            obj = work / f"ctl{opt}.o"
-            subprocess.run([gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", opt, "-c", str(ex.source), "-o", str(obj)],
-                           check=True)
-            sizes[opt] = _size(obj)
-        probe = work / "sizeof.c"
-        probe.write_text('#include <stdio.h>\n#include "ctl.h"\nint main(void) { printf("%zu", sizeof(ctl_state)); '
-                         "return 0; }\n")
-        subprocess.run([gcc, "-std=c99", f"-I{work}", str(probe), "-o", str(work / "sizeof")], check=True)
-        ram = int(subprocess.run([str(work / "sizeof")], check=True, capture_output=True, text=True).stdout)
-        (work / "timer.c").write_text(TIMER.replace("UNAME", "CTL").replace("NAME", "ctl"))
-        lib = work / "libctl.so"
-        subprocess.run([gcc, "-std=c99", "-O2", "-shared", "-fPIC", f"-I{work}", str(work / "timer.c"),
-                        str(ex.source), "-lm", "-o", str(lib)], check=True)
         states, py_times = _episode_states(env, model, args.steps)
-        bench = ctypes.CDLL(str(lib)).ctl_bench
-        bench.restype = ctypes.c_double
-        sink = ctypes.c_float(0)
-        flat = np.ascontiguousarray(states, dtype=np.float32)
-        c_ns = bench(flat.ctypes.data_as(ctypes.POINTER(ctypes.c_float)), len(flat), 20, args.repeats,
-                     ctypes.byref(sink))
         py_ns = float(np.median(py_times)) * 1e9
-        print(f"{label}: {ex.n_actions} decisions, {ex.obs_dim} observation floats")
-        for opt, (text, data, bss) in sizes.items():
-            print(f"  object at {opt}: text {text} B, data {data} B, bss {bss} B")
-        print(f"  state struct: {ram} B of RAM")
-        for part, ops in ex.operations.items():
-            print(f"  {part}: " + ", ".join(f"{n} {kind}" for kind, n in ops.items()))
-        print(f"  step: C {c_ns:.0f} ns, Python {py_ns:.0f} ns (one row; median of {len(py_times)}), "
-              f"ratio {py_ns / c_ns:.0f}×")
+        for numeric in NUMERIC_BUILDS:
+            _one_build(label, env_id, env, model, numeric, work / numeric, gcc, states, py_ns, args.repeats)
+    print("(the Python step is the same for both builds: one row through the front end and the Q-values)")
+
+
+def _one_build(label: str, env_id: str, env: gym.Env, model: LSPI, numeric: str, work: Path, gcc: str,
+               states: np.ndarray, py_ns: float, repeats: int) -> None:
+    ex = export_c(model, env, work, "ctl", numeric=numeric)
+    sizes = {}
+    for opt in ("-O2", "-Os"):
+        obj = work / f"ctl{opt}.o"
+        subprocess.run([gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", opt, "-c", str(ex.source), "-o", str(obj)],
+                       check=True)
+        sizes[opt] = _size(obj)
+    probe = work / "sizeof.c"
+    probe.write_text('#include <stdio.h>\n#include "ctl.h"\nint main(void) { printf("%zu", sizeof(ctl_state)); '
+                     "return 0; }\n")
+    subprocess.run([gcc, "-std=c99", f"-I{work}", str(probe), "-o", str(work / "sizeof")], check=True)
+    ram = int(subprocess.run([str(work / "sizeof")], check=True, capture_output=True, text=True).stdout)
+    library = compile_library(ex, gcc)
+    agreement = decision_agreement(model, env_id, {}, library)
+    obs_t = "float" if numeric == "float32" else "int32_t"
+    (work / "timer.c").write_text(TIMER.replace("UNAME", "CTL").replace("NAME", "ctl").replace("OBS_T", obs_t))
+    lib = work / "libbench.so"
+    subprocess.run([gcc, "-std=c99", "-O2", "-shared", "-fPIC", f"-I{work}", str(work / "timer.c"), str(ex.source),
+                    "-lm", "-o", str(lib)], check=True)
+    bench = ctypes.CDLL(str(lib)).ctl_bench
+    bench.restype = ctypes.c_double
+    flat = library.observation(states)
+    sink = (ctypes.c_float if numeric == "float32" else ctypes.c_int32)(0)
+    pointer = ctypes.POINTER(ctypes.c_float if numeric == "float32" else ctypes.c_int32)
+    c_ns = bench(flat.ctypes.data_as(pointer), len(flat), 20, repeats, ctypes.byref(sink))
+    print(f"{label}, {numeric} build: {ex.n_actions} decisions, {ex.obs_dim} observation entries")
+    for opt, (text, data, bss) in sizes.items():
+        print(f"  object at {opt}: text {text} B, data {data} B, bss {bss} B")
+    print(f"  state struct: {ram} B of RAM")
+    for part, ops in ex.operations.items():
+        print(f"  {part}: " + ", ".join(f"{n} {kind}" for kind, n in ops.items()))
+    print(f"  decisions: {agreement.same} of {agreement.states} as Python ({100 * agreement.rate:.3f} %), "
+          f"largest disagreeing gap {agreement.worst_gap_over_bound:.3g} of the bound")
+    if "Pendulum" in env_id:
+        loop = closed_loop(model, env_id, {}, library)
+        change = 100 * (loop.c_mean_abs_action / loop.python_mean_abs_action - 1)
+        print(f"  closed loop, {len(loop.c_success)} episodes × 15000 steps: C balances {int(loop.c_success.sum())}, "
+              f"Python {int(loop.python_success.sum())}; mean |F| {loop.c_mean_abs_action:.4f} N against "
+              f"{loop.python_mean_abs_action:.4f} N ({change:+.2f} %)")
+    print(f"  step: C {c_ns:.0f} ns, Python {py_ns:.0f} ns (one row), ratio {py_ns / c_ns:.0f}×")
 
 
 if __name__ == "__main__":
