@@ -155,7 +155,8 @@ def test_the_c_controller_balances_the_python_pendulum_as_the_python_policy_does
         closed_loop(model, "AdaptiveDeltaBicycle-v0", {}, lib)
 
 
-def test_export_command_and_the_example_host_drive_an_episode_through_a_pipe(tmp_path, capsys):
+@pytest.mark.parametrize("numeric", BUILDS)
+def test_export_command_and_the_example_host_drive_an_episode_through_a_pipe(numeric, tmp_path, capsys):
     from sb3_adelta import zoo
     from sb3_adelta.cli import main
 
@@ -163,10 +164,11 @@ def test_export_command_and_the_example_host_drive_an_episode_through_a_pipe(tmp
     assert main(["train", "--algo", "lspi", "--env", "AdaptiveDeltaPendulum-v0", "-params", "n_episodes:300",
                  "--no-eval", "--no-progress", "-f", str(logs)]) == 0
     assert main(["export", "--algo", "lspi", "--env", "AdaptiveDeltaPendulum-v0", "-f", str(logs),
-                 "--out", str(out), "--verify"]) == 0
+                 "--out", str(out), "--numeric", numeric, *(["--verify"] if numeric == "float32" else [])]) == 0
     printed = capsys.readouterr().out
     assert f"wrote {out / 'adelta.c'}" in printed
-    assert "of 100000 states of real episodes as Python" in printed and "closed loop, 20 episodes" in printed
+    if numeric == "float32":
+        assert "of 100000 states of real episodes as Python" in printed and "closed loop, 20 episodes" in printed
     host = tmp_path / "controller"
     example = Path(__file__).resolve().parents[1] / "examples" / "c" / "main.c"
     subprocess.run([GCC, *CFLAGS, f"-I{out}", example, str(out / "adelta.c"), "-lm", "-o", str(host)], check=True)
@@ -184,8 +186,11 @@ def test_export_command_and_the_example_host_drive_an_episode_through_a_pipe(tmp
         if terminated or truncated:
             break
     result = subprocess.run([str(host)], input="\n".join(lines) + "\n", capture_output=True, text=True, check=True)
-    c = np.array([float(v) for v in result.stdout.split()], dtype=np.float32)
-    np.testing.assert_array_equal(c, np.array(applied, dtype=np.float32))
+    c = np.array([float(v) for v in result.stdout.split()])
+    if numeric == "float32":
+        np.testing.assert_array_equal(c.astype(np.float32), np.array(applied, dtype=np.float32))
+    else:  # A in Q24 (±50 N), printed to 9 digits, against the env's float32 A
+        np.testing.assert_allclose(c, applied, rtol=2.0**-23, atol=2.0**-24)
     bad = subprocess.run([str(host)], input="0.1\n", capture_output=True, text=True)
     assert bad.returncode == 1 and "expected 2 numbers per line" in bad.stderr
 
