@@ -65,10 +65,37 @@ def controller_operations(s: ExportSpec) -> int:
     return deciding * (9 + (0 if f.n_magnitudes == 1 else 1) - (3 if f.controller.mode == "constant" else 0))
 
 
+def _decode_c(s: ExportSpec) -> str:
+    """The body of ``apply``: a decision index to each deciding variable's direction and magnitude."""
+    f, n = s.front, s.front.n_vars
+    base = 2 * f.n_magnitudes
+    if f.decisions == "one-at-a-time":
+        return (f"    int32_t j = a / {base}, digit = a % {base};\n"
+                f"    control(s, j, (digit & 1) ? 1 : -1, digit >> 1);\n")
+    return (f"    int32_t j, rest = a;\n"
+            f"    int32_t digit[{n}];\n"
+            f"    for (j = {n} - 1; j >= 0; --j) {{ digit[j] = rest % {base}; rest /= {base}; }}\n"
+            f"    for (j = 0; j < {n}; ++j) control(s, j, (digit[j] & 1) ? 1 : -1, digit[j] >> 1);\n")
+
+
+def _magnitude_c(s: ExportSpec) -> tuple[str, str]:
+    """(the statement that scales the step by its magnitude, the table it reads): none for (1,), a shift
+    for powers of two, else a multiply."""
+    c, M = s.front.controller, s.front.n_magnitudes
+    shifts = [int(math.log2(m)) for m in c.magnitudes if float(math.log2(m)).is_integer()]
+    if M == 1 and c.magnitudes[0] == 1:
+        return "", ""
+    if len(shifts) == M:
+        return ("    step <<= MAGNITUDE_SHIFT[magnitude];\n",
+                f"static const int32_t MAGNITUDE_SHIFT[{M}] = {{{c_ints(shifts)}}};\n")
+    return ("    step *= MULTIPLIER[magnitude];\n",
+            f"static const int32_t MULTIPLIER[{M}] = {{{c_ints(c.magnitudes)}}};\n")
+
+
 def controller_core(s: ExportSpec) -> str:
     """Fig. 4.4 on the integer path, shared by the numeric builds: the state's reset, one variable's step
     (Δ's exponent moves by −log2 K_down, 0 or log2 K_up) and the decoding of a decision index."""
-    c, f, n, p = s.front.controller, s.front, s.front.n_vars, s.name
+    c, n, p = s.front.controller, s.front.n_vars, s.name
     top = c.resolution - 1
     moves = [-int(math.log2(c.K_down)), 0, int(math.log2(c.K_up))]
     adaptive = c.mode == "adaptive"
@@ -76,15 +103,7 @@ def controller_core(s: ExportSpec) -> str:
         exponent = "s->e_prev[j] == 0 ? 0 : (e == s->e_prev[j] ? 1 : -1)"
     else:
         exponent = (f"s->e_prev[j] == 0 ? 0 : (s->run[j] >= {c.run_length} ? 1 : -1)")
-    base = 2 * f.n_magnitudes
-    if f.decisions == "one-at-a-time":
-        decode = (f"    int32_t j = a / {base}, digit = a % {base};\n"
-                  f"    control(s, j, (digit & 1) ? 1 : -1, digit >> 1);\n")
-    else:
-        decode = (f"    int32_t j, rest = a;\n"
-                  f"    int32_t digit[{n}];\n"
-                  f"    for (j = {n} - 1; j >= 0; --j) {{ digit[j] = rest % {base}; rest /= {base}; }}\n"
-                  f"    for (j = 0; j < {n}; ++j) control(s, j, (digit[j] & 1) ? 1 : -1, digit[j] >> 1);\n")
+    decode = _decode_c(s)
     delta = (f"""    {{
         int32_t m = {exponent};
         s->shift[j] += m < 0 ? {moves[0]} : (m > 0 ? {moves[2]} : 0);
@@ -94,15 +113,7 @@ def controller_core(s: ExportSpec) -> str:
 """ if adaptive else "")
     run = "    s->run[j] = e == s->e_prev[j] ? s->run[j] + 1 : 1;\n" if c.run_length != 2 else ""
     level_t = level_type(s)
-    shifts = [int(math.log2(m)) for m in c.magnitudes if float(math.log2(m)).is_integer()]
-    if f.n_magnitudes == 1 and c.magnitudes[0] == 1:
-        multiply, table = "", ""
-    elif len(shifts) == f.n_magnitudes:  # powers of two: the multiplier is a shift too
-        multiply = "    step <<= MAGNITUDE_SHIFT[magnitude];\n"
-        table = f"static const int32_t MAGNITUDE_SHIFT[{f.n_magnitudes}] = {{{c_ints(shifts)}}};\n"
-    else:
-        multiply = "    step *= MULTIPLIER[magnitude];\n"
-        table = f"static const int32_t MULTIPLIER[{f.n_magnitudes}] = {{{c_ints(c.magnitudes)}}};\n"
+    multiply, table = _magnitude_c(s)
     return f"""static const {level_t} LEVEL0[{n}] = {{{c_ints(c.fresh(1).level[0])}}};
 {table}#define TOP (({level_t}){top})  /* the highest level, R - 1 */
 #define SHIFT0 {int(math.log2(c.initial_delta))}
