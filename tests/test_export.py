@@ -248,3 +248,29 @@ def test_the_fixed_build_has_no_floating_point_and_the_check_would_see_it(tmp_pa
     compile_shared(fixed)  # -mgeneral-regs-only: an error if any floating point is left
     with pytest.raises(RuntimeError, match="could not compile"):  # the float32 build, under the same check
         compile_library(export_c(zero_policy(env), env, tmp_path / "float", "fl"), GCC, (*CFLAGS, NO_FLOATING_POINT))
+
+
+def test_export_refuses_what_it_cannot_write_naming_why(tmp_path):
+    pendulum = gym.make("AdaptiveDeltaPendulum-v0")
+    policy = zero_policy(pendulum)
+    with pytest.raises(ValueError, match="name must be a C identifier"):
+        export_c(policy, pendulum, tmp_path, "2bad")
+    with pytest.raises(ValueError, match=r"numeric must be one of \('float32', 'fixed'\)"):
+        export_c(policy, pendulum, tmp_path, numeric="float64")
+    with pytest.raises(ValueError, match="must be an adaptive-delta env"):
+        export_c(policy, gym.make("DiscretePendulum-v0"), tmp_path)
+    for kwargs, why in (({"K": 1.5}, "integer path"), ({"skew": ["mu-law", 8.0]}, "skewed grids"),
+                        ({"action_space": "multibinary"}, "Discrete decision space")):
+        env = gym.make("AdaptiveDeltaPendulum-v0", **kwargs)
+        with pytest.raises(ValueError, match=why):
+            export_c(zero_policy(env) if "action_space" not in kwargs else policy, env, tmp_path)
+    fine = gym.make("AdaptiveDeltaPendulum-v0", resolution=2**25, delta_max=2.0**10)
+    with pytest.raises(ValueError, match=r"fixed-point build needs resolution <= 2\*\*24"):
+        export_c(zero_policy(fine), fine, tmp_path, numeric="fixed")
+    export_c(zero_policy(fine), fine, tmp_path)  # the float32 build takes it
+    bicycle = gym.make("AdaptiveDeltaBicycle-v0")
+    with pytest.raises(ValueError, match="the model has 2 actions, the env's front end 4"):
+        export_c(policy, bicycle, tmp_path)
+    policy.weights[0] = np.nan
+    with pytest.raises(ValueError, match="weights must be finite"):
+        export_c(policy, pendulum, tmp_path)
