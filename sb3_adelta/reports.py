@@ -239,25 +239,31 @@ def variant_metrics(records: list[dict[str, Any]], size: int, confidence: float 
     """At one training-set size, each as [mean, CI half-width] over policies: the success fraction of all
     policies and, over those that succeeded in every test episode (their count under ``"always"``), the
     per-variable mean |action|, total variation per second and switch rate, and the |lean| of an episode
-    (mrad). A metric is None where no policy succeeded in every episode."""
+    (mrad). A metric is None where no policy succeeded in every episode, and its CI half-width None where
+    only one did (one policy gives no interval)."""
     from .stats import mean_ci
+
+    def ci(values: Any) -> list[float | None]:
+        m, h = mean_ci(values, confidence)
+        return [m, h if np.size(values) > 1 else None]
 
     recs = [r for r in records if r["size"] == size]
     ok = [r for r in recs if all(r["success"])]
     out: dict[str, Any] = {"policies": len(recs), "always": len(ok),
-                           "success": list(mean_ci(_episode_means(recs, "success"), confidence))}
+                           "success": ci(_episode_means(recs, "success"))}
     for name in VARIANT_METRICS:  # (policies, variables): each policy's mean over its episodes
         per = np.array([np.asarray(r[name], dtype=np.float64).reshape(len(r["success"]), -1).mean(axis=0)
                         for r in ok])
-        out[name] = [list(mean_ci(per[:, j], confidence)) for j in range(per.shape[1])] if ok else None
+        out[name] = [ci(per[:, j]) for j in range(per.shape[1])] if ok else None
     lean = [1000 * float(np.mean(np.abs(r["mean_angle"]))) for r in ok if "mean_angle" in r]
-    out["episode_lean"] = list(mean_ci(lean, confidence)) if lean else None
+    out["episode_lean"] = ci(lean) if lean else None
     return out
 
 
-def _difference(a: list[float], b: list[float]) -> tuple[float, float]:
-    """a − b and the half-width of its CI, √(h_a² + h_b²): the two samples are independent."""
-    return a[0] - b[0], float(np.hypot(a[1], b[1]))
+def _difference(a: list[Any], b: list[Any]) -> tuple[float, float | None]:
+    """a − b and the half-width of its CI, √(h_a² + h_b²) (the two samples are independent; None where
+    either has no CI)."""
+    return a[0] - b[0], None if a[1] is None or b[1] is None else float(np.hypot(a[1], b[1]))
 
 
 def _variant_cells(m: dict[str, Any], ref: dict[str, Any] | None, n_vars: int) -> list[str]:
@@ -272,11 +278,11 @@ def _variant_cells(m: dict[str, Any], ref: dict[str, Any] | None, n_vars: int) -
         if v is None or (ref is not None and r is None):
             cells.append("n/a")
         elif ref is None:
-            cells.append(f"{v[0]:.4g} ± {v[1]:.2g}")
+            cells.append(f"{v[0]:.4g} ± {v[1]:.2g}" if v[1] is not None else f"{v[0]:.4g} (one policy)")
         else:
             d, h = _difference(v, r)
-            cell = f"{d:+.3g} ± {h:.2g}"
-            cells.append(f"**{cell}**" if abs(d) > h else cell)
+            cell = f"{d:+.3g} ± {h:.2g}" if h is not None else f"{d:+.3g} (no CI)"
+            cells.append(f"**{cell}**" if h is not None and abs(d) > h else cell)
     return cells
 
 

@@ -147,6 +147,8 @@ def test_variant_metrics_against_hand_computed_means_and_cis():
     assert m["episode_lean"] == pytest.approx([2.0, 0.0])  # |lean| in mrad, whatever its side
     none = variant_metrics([_variant_record(100, [False], 1.0, 0.1)], 100)
     assert none["always"] == 0 and none["switch_rate"] is None and none["episode_lean"] is None
+    one = variant_metrics([_variant_record(100, [True], 3.0, 0.2), _variant_record(100, [False], 1.0, 0.1)], 100)
+    assert one["always"] == 1 and one["action_tv_per_second"][0] == [3.0, None]  # one policy: no interval
 
 
 def test_variants_report_marks_the_differences_whose_ci_excludes_zero():
@@ -159,7 +161,7 @@ def test_variants_report_marks_the_differences_whose_ci_excludes_zero():
         return label, f"bicycle-variant-{label}", records, {100: {"success": 1.0, "success_ci": 0.0}}
 
     group = [member("yardstick", [10.0, 11.0, 12.0]), member("rougher", [30.0, 31.0, 32.0]),
-             member("alike", [9.0, 11.0, 14.0])]
+             member("alike", [9.0, 11.0, 14.0]), member("alone", [90.0])]
     metrics = {"AdaptiveDeltaBicycle-v0": {label: variant_metrics(r, 100) for label, _, r, _ in group}}
     study = SimpleNamespace(name="bicycle-variants", title="t")
     text = variants_report(study, False, {"AdaptiveDeltaBicycle-v0": group}, metrics,
@@ -171,3 +173,5 @@ def test_variants_report_marks_the_differences_whose_ci_excludes_zero():
     assert "**+20 ± 3.5**" in rows["rougher"]  # the differences table keeps the last row per label
     assert "+0.333 ± 6.7" in rows["alike"] and "**" not in rows["alike"].split(" | ")[5]
     assert text.count("| yardstick |") == 2  # its success and its values; no row of differences from itself
+    assert "| alone | 1 (one policy) | 1 / 1 | 1 (one policy) |" in text  # one policy has no CI: nothing is bold
+    assert "+79 (no CI)" in rows["alone"] and "**" not in rows["alone"]
