@@ -10,6 +10,7 @@ within the build's bound, :func:`sb3_adelta.export.float32_q_bound` or
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import shutil
 import subprocess
 from dataclasses import dataclass
@@ -101,7 +102,10 @@ def compile_library(exported: ExportedC, cc: str | None = None, flags: tuple[str
     compiler = cc or shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
         raise RuntimeError("no C compiler: install gcc (or pass cc=) to compile the exported code")
-    path = exported.source.with_name(f"lib{exported.name}.so")
+    # named after the source's hash: a process cannot load two libraries from one path (dlopen hands back
+    # the first), so an export rewritten in place gets a new file
+    digest = hashlib.sha1(exported.source.read_bytes() + " ".join(flags).encode()).hexdigest()[:12]
+    path = exported.source.with_name(f"lib{exported.name}-{digest}.so")
     result = subprocess.run([compiler, *flags, "-shared", "-fPIC", "-o", str(path), str(exported.source), "-lm"],
                             capture_output=True, text=True)
     if result.returncode != 0:

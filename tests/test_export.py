@@ -250,6 +250,17 @@ def test_the_fixed_build_has_no_floating_point_and_the_check_would_see_it(tmp_pa
         compile_library(export_c(zero_policy(env), env, tmp_path / "float", "fl"), GCC, (*CFLAGS, NO_FLOATING_POINT))
 
 
+def test_two_exports_in_one_folder_load_as_two_libraries(tmp_path):
+    pendulum, bicycle = gym.make("AdaptiveDeltaPendulum-v0"), gym.make("AdaptiveDeltaBicycle-v0")
+    first = compile_shared(export_c(zero_policy(pendulum), pendulum, tmp_path, "ctl"))
+    second = compile_shared(export_c(zero_policy(bicycle), bicycle, tmp_path, "ctl"))  # the same file names
+    a = np.zeros(2, dtype=np.float32)
+    second.action(ctypes.byref(second.new_states(1)[0]), floats(a))
+    assert a[1] == np.float32(bicycle.get_wrapper_attr("front_end").controller.A[0, 1])  # the bicycle's d, not F
+    first.action(ctypes.byref(first.new_states(1)[0]), floats(a[:1]))
+    assert a[0] == np.float32(pendulum.get_wrapper_attr("front_end").controller.A[0, 0])
+
+
 def test_export_refuses_what_it_cannot_write_naming_why(tmp_path):
     pendulum = gym.make("AdaptiveDeltaPendulum-v0")
     policy = zero_policy(pendulum)
