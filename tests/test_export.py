@@ -134,6 +134,7 @@ def fitted(env_id, n_episodes, **kwargs):
     ("AdaptiveDeltaPendulum-v0", {}, 1000),
     ("AdaptiveDeltaPendulum-v0", {"run_length": 3, "observe": ["action", "delta"]}, 400),
     ("AdaptiveDeltaBicycle-v0", {}, 3000),
+    ("AdaptiveDeltaPendulum-v0", {"observe": ["action", "delta", "e_prev"]}, 300),  # the default polynomial
 ])
 def test_the_c_policy_decides_as_python_on_states_of_real_episodes(env_id, kwargs, n_episodes, numeric, tmp_path):
     env, model = fitted(env_id, n_episodes, **kwargs)
@@ -248,6 +249,22 @@ def test_the_fixed_build_has_no_floating_point_and_the_check_would_see_it(tmp_pa
     compile_shared(fixed)  # -mgeneral-regs-only: an error if any floating point is left
     with pytest.raises(RuntimeError, match="could not compile"):  # the float32 build, under the same check
         compile_library(export_c(zero_policy(env), env, tmp_path / "float", "fl"), GCC, (*CFLAGS, NO_FLOATING_POINT))
+
+
+@pytest.mark.parametrize("numeric", BUILDS)
+def test_fqi_and_linear_dqn_models_export_too(numeric, tmp_path):
+    from stable_baselines3 import DQN
+
+    from sb3_adelta import FQI
+    from sb3_adelta.dqn_linear import LinearDQNPolicy
+
+    env = gym.make("AdaptiveDeltaPendulum-v0")
+    fqi = FQI("LinearQPolicy", env, seed=0, n_iterations=5).learn(0, n_episodes=100)
+    dqn = DQN(LinearDQNPolicy, env, buffer_size=1000, learning_starts=10, seed=0).learn(300)
+    for name, model in (("fqi", fqi), ("dqn", dqn)):  # DQN's bias is part of Q: it goes into the sum too
+        lib = compile_shared(export_c(model, env, tmp_path, name, numeric=numeric))
+        agreement = decision_agreement(model, "AdaptiveDeltaPendulum-v0", {}, lib, rows=10, steps=300)
+        assert agreement.rate >= 0.995 and agreement.worst_gap_over_bound <= 1.0, name
 
 
 def test_two_exports_in_one_folder_load_as_two_libraries(tmp_path):
