@@ -12,8 +12,10 @@ from numpy.typing import NDArray
 
 from .basis import Basis
 
-__all__ = ["ExportSpec", "c_doubles", "c_floats", "c_ints", "controller_core", "controller_operations", "level_type",
-           "weight_differences"]
+__all__ = ["MAX_SKEW_TABLE", "ExportSpec", "c_doubles", "c_floats", "c_ints", "controller_core",
+           "controller_operations", "level_type", "skewed_actions", "weight_differences"]
+
+MAX_SKEW_TABLE = 4096  # a skewed grid is exported as a table of A per level: at most this many levels
 
 
 @dataclass
@@ -54,6 +56,17 @@ def weight_differences(weights: NDArray, bias: NDArray) -> tuple[NDArray[np.floa
     """Q_a − Q_0's weights and bias, in float64."""
     w, b = np.asarray(weights, dtype=np.float64), np.asarray(bias, dtype=np.float64)
     return w - w[0], b - b[0]
+
+
+def skewed_actions(controller: Any) -> NDArray[np.float64]:
+    """A of every level of a skewed grid, (n_vars, R), as the Python controller computes it:
+    A = mid + f((level − c) / c) · half with c = (R − 1) / 2, the bounds exactly where f reaches ±1."""
+    top = controller.resolution - 1
+    centre = top / 2
+    x = (np.arange(controller.resolution, dtype=np.float64) - centre)[:, None] / centre
+    y = controller.skew(np.broadcast_to(x, (controller.resolution, controller.n_vars)))
+    mid, half = (controller.low + controller.high) / 2, (controller.high - controller.low) / 2
+    return np.where(y >= 1.0, controller.high, np.where(y <= -1.0, controller.low, mid + y * half)).T
 
 
 def controller_operations(s: ExportSpec) -> int:

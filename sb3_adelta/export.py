@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 
 from .basis import Basis, BicycleBasis, PolynomialBasis, RBFBasis
 from .csource import (
+    MAX_SKEW_TABLE,
     ExportSpec,
     c_doubles,
     c_floats,
@@ -42,6 +43,7 @@ from .csource import (
     controller_core,
     controller_operations,
     level_type,
+    skewed_actions,
     weight_differences,
 )
 
@@ -148,8 +150,9 @@ def _front_end(env: Any) -> Any:
         raise ValueError("the export runs the controller's integer path (thesis §4.3): it needs power-of-two K_up "
                          "and K_down, power-of-two delta_min, delta_max and initial_delta, integer magnitudes and "
                          f"an initial_action on the grid; this controller is {c!r}")
-    if c.skew is not None:
-        raise ValueError(f"the export does not implement skewed grids yet, got skew={c.skew.spec!r}")
+    if c.skew is not None and c.resolution > MAX_SKEW_TABLE:
+        raise ValueError(f"a skewed grid is exported as a table of A per level, so it needs resolution <= "
+                         f"{MAX_SKEW_TABLE}; got {c.resolution}")
     return front
 
 
@@ -223,8 +226,19 @@ def operations(s: ExportSpec, numeric: str = "float32") -> dict[str, dict[str, i
 
 
 def _action_c(s: ExportSpec) -> str:
-    """A from the level in double, rounded to float: the value the Python env observes."""
+    """A from the level in double, rounded to float: the value the Python env observes (a skewed grid:
+    looked up in a table of the float A of every level)."""
     c, n, p, level_t = s.front.controller, s.front.n_vars, s.name, level_type(s)
+    if c.skew is not None:
+        rows = ", ".join("{" + c_floats(row) + "}" for row in skewed_actions(c))
+        return f"""/* A of every level of the skewed grid {c.skew.spec!r} */
+static const float A_TABLE[{n}][{c.resolution}] = {{{rows}}};
+
+void {p}_action(const {p}_state *s, float action[{n}]) {{
+    int32_t j;
+    for (j = 0; j < {n}; ++j) action[j] = A_TABLE[j][s->level[j]];
+}}
+"""
     return f"""static const double LOW[{n}] = {{{c_doubles(c.low)}}};
 static const double HIGH[{n}] = {{{c_doubles(c.high)}}};
 static const double UNIT[{n}] = {{{c_doubles((c.high - c.low) / (c.resolution - 1))}}};  /* one level */

@@ -31,7 +31,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .basis import Basis, BicycleBasis, PolynomialBasis, RBFBasis
-from .csource import ExportSpec, c_ints, controller_core, controller_operations, level_type, weight_differences
+from .csource import (
+    ExportSpec,
+    c_ints,
+    controller_core,
+    controller_operations,
+    level_type,
+    skewed_actions,
+    weight_differences,
+)
 
 __all__ = ["MAX_FIXED_RESOLUTION", "FixedFormats", "action_q", "check_fixed", "fixed_formats", "fixed_header",
            "fixed_operations", "fixed_q_bound", "fixed_source"]
@@ -164,8 +172,20 @@ def _saturate_c() -> str:
 
 
 def _action_c(s: ExportSpec, f: FixedFormats) -> str:
-    """A_q from the level: integers only, rounded to nearest, from the nearer bound."""
+    """A_q from the level: integers only, rounded to nearest, from the nearer bound (a skewed grid: a
+    table of A_q per level)."""
     c, n, p = s.front.controller, s.front.n_vars, s.name
+    if c.skew is not None:
+        table = action_q(c, np.arange(c.resolution)[:, None].repeat(n, axis=1), f.action_frac).T
+        rows = ", ".join("{" + c_ints(row) + "}" for row in table)
+        return f"""/* A_q of every level of the skewed grid {c.skew.spec!r} */
+static const int32_t A_TABLE[{n}][{c.resolution}] = {{{rows}}};
+
+void {p}_action(const {p}_state *s, int32_t action[{n}]) {{
+    int32_t j;
+    for (j = 0; j < {n}; ++j) action[j] = A_TABLE[j][s->level[j]];
+}}
+"""
     low, high = _q(c.low * 2.0 ** np.array(f.action_frac), 0), _q(c.high * 2.0 ** np.array(f.action_frac), 0)
     return f"""static const int64_t LOW_Q[{n}] = {{{c_ints(low)}}};
 static const int64_t HIGH_Q[{n}] = {{{c_ints(high)}}};
@@ -182,11 +202,15 @@ void {p}_action(const {p}_state *s, int32_t action[{n}]) {{
 
 
 def action_q(controller: Any, levels: NDArray, action_frac: tuple[int, ...]) -> NDArray[np.int64]:
-    """The fixed-point build's A for ``levels`` (rows × variables), with Python integers: its reference."""
+    """The fixed-point build's A for ``levels`` (rows × variables), with Python integers: its reference
+    (a skewed grid: the Python controller's A of each level, rounded to its Q format)."""
+    k = np.asarray(levels, dtype=np.int64)
+    if controller.skew is not None:
+        table = np.rint(skewed_actions(controller) * 2.0 ** np.array(action_frac)[:, None]).astype(np.int64)
+        return table[np.arange(controller.n_vars), k]
     top = controller.resolution - 1
     low = np.rint(controller.low * 2.0 ** np.array(action_frac)).astype(np.int64)
     high = np.rint(controller.high * 2.0 ** np.array(action_frac)).astype(np.int64)
-    k = np.asarray(levels, dtype=np.int64)
     span = high - low
     return np.where(2 * k <= top, low + (k * span + top // 2) // top, high - ((top - k) * span + top // 2) // top)
 

@@ -58,12 +58,14 @@ def run_controller_in_python(front, actions, resets):
     c = front.controller
     out = {k: np.zeros((streams, steps, c.n_vars), dtype=np.int64) for k in ("level", "shift", "e_prev")}
     out["A"] = np.zeros((streams, steps, c.n_vars), dtype=np.float32)
+    out["A64"] = np.zeros((streams, steps, c.n_vars))
     for t in range(steps):
         if resets[:, t].any():
             front.reset_rows(resets[:, t])
         front.step(actions[:, t])
         out["level"][:, t], out["shift"][:, t], out["e_prev"][:, t] = c.level, np.log2(c.delta), c.e_prev
         out["A"][:, t] = c.A.astype(np.float32)  # as the env's float32 observation holds it
+        out["A64"][:, t] = c.A
     return out
 
 
@@ -89,6 +91,8 @@ CONTROLLERS = [
     ("AdaptiveDeltaPendulum-v0", {"max_force": 25600.0, "resolution": 65536, "observe": ["action", "delta", "e_prev"]}),
     ("AdaptiveDeltaBicycle-v0", {}),
     ("AdaptiveDeltaBicycle-v0", {"decisions": "one-at-a-time", "K_down": 4.0}),
+    ("AdaptiveDeltaPendulum-v0", {"skew": ["mu-law", 8.0]}),  # a table of A per level
+    ("AdaptiveDeltaBicycle-v0", {"skew": ["power", 2.0], "magnitudes": [1, 2]}),
 ]
 
 
@@ -116,8 +120,7 @@ def test_the_c_controller_is_the_python_controller_bit_for_bit(env_id, kwargs, n
     else:  # A in its Q format: the integer formula's value, within half a unit of the exact A
         frac = np.array(exported.formats.action_frac)
         np.testing.assert_array_equal(c["A"], action_q(ctl, py["level"], exported.formats.action_frac))
-        exact = ctl.low + py["level"] * (ctl.high - ctl.low) / (ctl.resolution - 1)
-        assert np.all(np.abs(c["A"] / 2.0**frac - exact) <= 0.5 * 2.0**-frac * (1 + 1e-9))
+        assert np.all(np.abs(c["A"] / 2.0**frac - py["A64"]) <= 0.5 * 2.0**-frac * (1 + 1e-9))
     assert c["level"].min() == 0 and c["level"].max() == ctl.resolution - 1  # both bounds were reached
 
 
@@ -135,6 +138,7 @@ def fitted(env_id, n_episodes, **kwargs):
     ("AdaptiveDeltaPendulum-v0", {"run_length": 3, "observe": ["action", "delta"]}, 400),
     ("AdaptiveDeltaBicycle-v0", {}, 3000),
     ("AdaptiveDeltaPendulum-v0", {"observe": ["action", "delta", "e_prev"]}, 300),  # the default polynomial
+    ("AdaptiveDeltaPendulum-v0", {"skew": ["mu-law", 8.0]}, 400),
 ])
 def test_the_c_policy_decides_as_python_on_states_of_real_episodes(env_id, kwargs, n_episodes, numeric, tmp_path):
     env, model = fitted(env_id, n_episodes, **kwargs)
@@ -287,7 +291,8 @@ def test_export_refuses_what_it_cannot_write_naming_why(tmp_path):
         export_c(policy, pendulum, tmp_path, numeric="float64")
     with pytest.raises(ValueError, match="must be an adaptive-delta env"):
         export_c(policy, gym.make("DiscretePendulum-v0"), tmp_path)
-    for kwargs, why in (({"K": 1.5}, "integer path"), ({"skew": ["mu-law", 8.0]}, "skewed grids"),
+    for kwargs, why in (({"K": 1.5}, "integer path"), ({"skew": ["mu-law", 8.0], "resolution": 8192},
+                                                        "table of A per level, so it needs resolution <= 4096"),
                         ({"action_space": "multibinary"}, "Discrete decision space")):
         env = gym.make("AdaptiveDeltaPendulum-v0", **kwargs)
         with pytest.raises(ValueError, match=why):
