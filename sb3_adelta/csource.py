@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from .basis import Basis
 
 __all__ = ["MAX_SKEW_TABLE", "ExportSpec", "c_doubles", "c_floats", "c_ints", "controller_core",
-           "controller_operations", "level_type", "skewed_actions", "weight_differences"]
+           "controller_operations", "decode_c", "level_type", "skewed_actions", "weight_differences"]
 
 MAX_SKEW_TABLE = 4096  # a skewed grid is exported as a table of A per level: at most this many levels
 
@@ -78,7 +78,7 @@ def controller_operations(s: ExportSpec) -> int:
     return deciding * (9 + (0 if f.n_magnitudes == 1 else 1) - (3 if f.controller.mode == "constant" else 0))
 
 
-def _decode_c(s: ExportSpec) -> str:
+def decode_c(s: ExportSpec) -> str:
     """The body of ``apply``: a decision index to each deciding variable's direction and magnitude."""
     f, n = s.front, s.front.n_vars
     base = 2 * f.n_magnitudes
@@ -116,7 +116,7 @@ def controller_core(s: ExportSpec) -> str:
         exponent = "s->e_prev[j] == 0 ? 0 : (e == s->e_prev[j] ? 1 : -1)"
     else:
         exponent = (f"s->e_prev[j] == 0 ? 0 : (s->run[j] >= {c.run_length} ? 1 : -1)")
-    decode = _decode_c(s)
+    decode = decode_c(s)
     delta = (f"""    {{
         int32_t m = {exponent};
         s->shift[j] += m < 0 ? {moves[0]} : (m > 0 ? {moves[2]} : 0);

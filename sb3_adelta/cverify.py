@@ -38,9 +38,11 @@ class CLibrary:
         n = exported.n_vars
         level = ctypes.c_int32 if exported.level_bits == 32 else ctypes.c_int64
 
+        first = ([("level", level * n), ("shift", ctypes.c_int32 * n)] if exported.integer_path
+                 else [("level", ctypes.c_double * n), ("delta", ctypes.c_double * n)])
+
         class State(ctypes.Structure):
-            _fields_ = [("level", level * n), ("shift", ctypes.c_int32 * n), ("e_prev", ctypes.c_int32 * n),
-                        ("run", ctypes.c_int32 * n)]
+            _fields_ = [*first, ("e_prev", ctypes.c_int32 * n), ("run", ctypes.c_int32 * n)]
 
         self.State = State
         # the float32 build takes and gives floats, the fixed-point build int32 Q formats

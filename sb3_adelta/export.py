@@ -42,6 +42,7 @@ from .csource import (
     c_ints,
     controller_core,
     controller_operations,
+    decode_c,
     level_type,
     skewed_actions,
     weight_differences,
@@ -65,9 +66,12 @@ class ExportedC:
     n_vars: int
     n_actions: int
     level_bits: int  # the width of the state's level entries: 32, or 64 for resolutions near 2^31 and beyond
+    # (the float path keeps a double level and Δ instead: see ``integer_path``)
     operations: dict[str, dict[str, int]]  # per part of a step (features, decision, controller): ops by kind
     numeric: str = "float32"
     formats: Any = None  # the fixed-point build's Q formats (:class:`sb3_adelta.fixedpoint.FixedFormats`)
+    integer_path: bool = True  # False: the float path (factors that are not powers of two), float32 build only
+    n_levels: int = 256  # R, the controller's resolution
 
 
 def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
@@ -87,6 +91,11 @@ def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
     if numeric not in NUMERIC_BUILDS:
         raise ValueError(f"numeric must be one of {NUMERIC_BUILDS}, got {numeric!r}")
     front = _front_end(env)
+    if numeric == "fixed" and not front.controller.integer_path:
+        raise ValueError("the fixed-point build runs the controller's integer path (thesis §4.3): it needs "
+                         "power-of-two K_up and K_down, power-of-two delta_min, delta_max and initial_delta, integer "
+                         f"magnitudes and an initial_action on the grid; this controller is {front.controller!r} "
+                         "(the float32 build takes it)")
     basis, weights, bias = linear_weights(model)
     n_actions = int(front.action_space.n)
     if weights.shape[0] != n_actions:
@@ -113,7 +122,8 @@ def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
         header.write_text(_header(spec))
         source.write_text(_source(spec))
     return ExportedC(header, source, name, plant_dim, front.n_vars, n_actions, 32 if "32" in level_type(spec) else 64,
-                     operations(spec, numeric), numeric, formats)
+                     operations(spec, numeric), numeric, formats, front.controller.integer_path,
+                     front.controller.resolution)
 
 
 def float32_q_bound(basis: Basis, weights: NDArray, bias: NDArray, obs: NDArray) -> NDArray[np.float64]:
@@ -146,10 +156,9 @@ def _front_end(env: Any) -> Any:
     c = front.controller
     if front.decision_space != "discrete":
         raise ValueError("the export needs the Discrete decision space (action_space='discrete'), got multibinary")
-    if not c.integer_path:
-        raise ValueError("the export runs the controller's integer path (thesis §4.3): it needs power-of-two K_up "
-                         "and K_down, power-of-two delta_min, delta_max and initial_delta, integer magnitudes and "
-                         f"an initial_action on the grid; this controller is {c!r}")
+    if c.skew is not None and not c.integer_path:
+        raise ValueError("a skewed grid is exported as a table of A per level, which needs the integer path "
+                         f"(power-of-two factors and Δ); this controller is {c!r}")
     if c.skew is not None and c.resolution > MAX_SKEW_TABLE:
         raise ValueError(f"a skewed grid is exported as a table of A per level, so it needs resolution <= "
                          f"{MAX_SKEW_TABLE}; got {c.resolution}")
@@ -170,12 +179,7 @@ def _header(s: ExportSpec) -> str:
 #define {N}_N_VARS {n}    /* action variables, physical units */
 #define {N}_N_ACTIONS {int(s.front.action_space.n)} /* decisions the policy chooses among */
 
-typedef struct {{
-    {level_type(s)} level[{n}];   /* A as a grid level in [0, R - 1] */
-    int32_t shift[{n}];   /* Delta = 2^shift levels */
-    int32_t e_prev[{n}];  /* the last decision, -1 or +1 (0 after a reset) */
-    int32_t run[{n}];     /* equal decisions in a row (the run-length rule) */
-}} {s.name}_state;
+{_state_struct(s)}
 
 void {s.name}_reset({s.name}_state *s);
 /* the greedy decision for the plant's observation and the controller's state */
@@ -191,12 +195,82 @@ void {s.name}_step({s.name}_state *s, const float obs[{N}_OBS_DIM], float action
 """
 
 
+def _state_struct(s: ExportSpec) -> str:
+    """The state: the integer path's level and Δ exponent, or the float path's level (counted from the
+    grid's centre) and Δ, as :class:`~sb3_adelta.controller.AdaptiveDelta` keeps them."""
+    n, c = s.front.n_vars, s.front.controller
+    if c.integer_path:
+        first = (f"    {level_type(s)} level[{n}];   /* A as a grid level in [0, R - 1] */\n"
+                 f"    int32_t shift[{n}];   /* Delta = 2^shift levels */")
+    else:
+        first = (f"    double level[{n}];   /* A's level counted from the grid's centre, (R - 1) / 2 */\n"
+                 f"    double delta[{n}];   /* Delta in levels */")
+    return f"""typedef struct {{
+{first}
+    int32_t e_prev[{n}];  /* the last decision, -1 or +1 (0 after a reset) */
+    int32_t run[{n}];     /* equal decisions in a row (the run-length rule) */
+}} {s.name}_state;"""
+
+
 def _source(s: ExportSpec) -> str:
+    core = controller_core(s) if s.front.controller.integer_path else _float_controller_c(s)
     return "\n".join([
         f"/* {s.name}.c: exported by sb3-adelta; see {s.name}.h. */",
         f'#include "{s.name}.h"', "#include <math.h>", "",
-        controller_core(s), _action_c(s), _features_c(s), _policy_c(s), "",
+        core, _action_c(s), _features_c(s), _policy_c(s), "",
     ])
+
+
+def _float_controller_c(s: ExportSpec) -> str:
+    """Fig. 4.4 on the float path (factors that are not powers of two, e.g. K = 1.5), in double, in the
+    Python controller's order of operations, so its levels and Δ are the same to the bit: Δ ← Δ · K^m
+    from the table {1/K_down, 1, K_up}, clipped; the level (from the centre) moves by e · Δ · multiplier,
+    clipped to ±(R − 1)/2."""
+    c, f, n, p = s.front.controller, s.front, s.front.n_vars, s.name
+    centre = (c.resolution - 1) / 2
+    exponent = ("s->e_prev[j] == 0 ? 0 : (e == s->e_prev[j] ? 1 : -1)" if c.run_length == 2 else
+                f"s->e_prev[j] == 0 ? 0 : (s->run[j] >= {c.run_length} ? 1 : -1)")
+    delta = (f"""    {{
+        int32_t m = {exponent};
+        s->delta[j] *= K_POW[m + 1];
+        if (s->delta[j] < DELTA_MIN) s->delta[j] = DELTA_MIN;
+        if (s->delta[j] > DELTA_MAX) s->delta[j] = DELTA_MAX;
+    }}
+""" if c.mode == "adaptive" else "")
+    run = "    s->run[j] = e == s->e_prev[j] ? s->run[j] + 1 : 1;\n" if c.run_length != 2 else ""
+    scaled = not (f.n_magnitudes == 1 and c.magnitudes[0] == 1)
+    return f"""static const double LEVEL0[{n}] = {{{c_doubles(c.fresh(1).level[0] - centre)}}};
+static const double K_POW[3] = {{{c_doubles([1.0 / c.K_down, 1.0, c.K_up])}}};
+static const double MULTIPLIER[{f.n_magnitudes}] = {{{c_doubles(c.magnitudes)}}};
+#define CENTRE {centre!r}
+#define DELTA0 {c.initial_delta!r}
+#define DELTA_MIN {c.delta_min!r}
+#define DELTA_MAX {c.delta_max!r}
+
+void {p}_reset({p}_state *s) {{
+    int32_t j;
+    for (j = 0; j < {n}; ++j) {{
+        s->level[j] = LEVEL0[j];
+        s->delta[j] = DELTA0;
+        s->e_prev[j] = 0;
+        s->run[j] = 0;
+    }}
+}}
+
+static void control({p}_state *s, int32_t j, int32_t e, int32_t magnitude) {{
+    double step;
+{run}{delta}    s->e_prev[j] = e;
+    step = e > 0 ? s->delta[j] : -s->delta[j];
+{"    step *= MULTIPLIER[magnitude];" if scaled else "    (void)MULTIPLIER;"}
+    s->level[j] += step;
+    if (s->level[j] < -CENTRE) s->level[j] = -CENTRE;
+    if (s->level[j] > CENTRE) s->level[j] = CENTRE;
+    (void)magnitude;
+}}
+
+void {p}_apply({p}_state *s, int32_t a) {{
+{decode_c(s)}}}
+"""
 
 
 def operations(s: ExportSpec, numeric: str = "float32") -> dict[str, dict[str, int]]:
@@ -220,8 +294,14 @@ def operations(s: ExportSpec, numeric: str = "float32") -> dict[str, dict[str, i
                     "mul": int(b.exponents.sum())}
     decision = {"mul": (n_actions - 1) * k, "add": (n_actions - 1) * (k + 1), "compare": n_actions - 1}
     # A from the level in double: 1 compare, 1 multiply, 1 add per variable
-    controller = {"int": controller_operations(s), "double mul": f.n_vars, "double add": f.n_vars,
-                  "compare": f.n_vars}
+    if f.controller.integer_path:
+        controller = {"int": controller_operations(s), "double mul": f.n_vars, "double add": f.n_vars,
+                      "compare": f.n_vars}
+    else:  # per deciding variable: Δ · K^m (1 mul, 4 compares), the step (1 mul for magnitudes), the level
+        # (1 add, 3 compares); A (1 compare, 1 mul, 2 add)
+        deciding = 1 if f.decisions == "one-at-a-time" else f.n_vars
+        controller = {"double mul": deciding * (1 + int(f.n_magnitudes > 1)) + f.n_vars,
+                      "double add": deciding + 2 * f.n_vars, "compare": 7 * deciding + f.n_vars}
     return {"features": features, "decision": decision, "controller": controller}
 
 
@@ -237,6 +317,19 @@ static const float A_TABLE[{n}][{c.resolution}] = {{{rows}}};
 void {p}_action(const {p}_state *s, float action[{n}]) {{
     int32_t j;
     for (j = 0; j < {n}; ++j) action[j] = A_TABLE[j][s->level[j]];
+}}
+"""
+    if not c.integer_path:  # the level is counted from the centre: A as the Python float path computes it
+        return f"""static const double LOW[{n}] = {{{c_doubles(c.low)}}};
+static const double HIGH[{n}] = {{{c_doubles(c.high)}}};
+static const double UNIT[{n}] = {{{c_doubles((c.high - c.low) / (c.resolution - 1))}}};  /* one level */
+
+void {p}_action(const {p}_state *s, float action[{n}]) {{
+    int32_t j;
+    for (j = 0; j < {n}; ++j) {{
+        double x = s->level[j];
+        action[j] = (float)(x <= 0 ? (x + CENTRE) * UNIT[j] + LOW[j] : HIGH[j] - (CENTRE - x) * UNIT[j]);
+    }}
 }}
 """
     return f"""static const double LOW[{n}] = {{{c_doubles(c.low)}}};
@@ -344,7 +437,8 @@ def _policy_c(s: ExportSpec) -> str:
     observed = []
     offset = s.plant_dim
     for name in f.observe:
-        value = {"action": "a[j]", "delta": "(float)((int32_t)1 << s->shift[j])", "e_prev": "(float)s->e_prev[j]"}
+        delta = "(float)((int32_t)1 << s->shift[j])" if s.front.controller.integer_path else "(float)s->delta[j]"
+        value = {"action": "a[j]", "delta": delta, "e_prev": "(float)s->e_prev[j]"}
         observed.append(f"    for (j = 0; j < {n}; ++j) x[{offset} + j] = {value[name]};")
         offset += n
     w, b = weight_differences(s.weights, s.bias)

@@ -36,8 +36,10 @@ def run_controller_in_c(lib, actions, resets):
     streams, steps = actions.shape
     n_vars = lib.exported.n_vars
     states = lib.new_states(streams)
-    out = {k: np.zeros((streams, steps, n_vars), dtype=np.int64) for k in ("level", "shift", "e_prev")}
+    out = {k: np.zeros((streams, steps, n_vars)) for k in ("level", "delta", "e_prev")}
     out["A"] = np.zeros((streams, steps, n_vars), dtype=lib.dtype)
+    integer = lib.exported.integer_path
+    centre = 0.0 if integer else (lib.exported.n_levels - 1) / 2  # the float path counts from the centre
     a = np.zeros(n_vars, dtype=lib.dtype)
     for i, s in enumerate(states):
         ref = ctypes.byref(s)
@@ -46,7 +48,8 @@ def run_controller_in_c(lib, actions, resets):
                 lib.reset(ref)
             lib.apply(ref, int(actions[i, t]))
             lib.action(ref, floats(a))
-            out["level"][i, t], out["shift"][i, t], out["e_prev"][i, t] = s.level[:], s.shift[:], s.e_prev[:]
+            out["level"][i, t], out["e_prev"][i, t] = np.array(s.level[:]) + centre, s.e_prev[:]
+            out["delta"][i, t] = np.ldexp(1.0, s.shift[:]) if integer else s.delta[:]
             out["A"][i, t] = a
     return out
 
@@ -56,14 +59,14 @@ def run_controller_in_python(front, actions, resets):
     streams, steps = actions.shape
     front = front.fresh(streams)
     c = front.controller
-    out = {k: np.zeros((streams, steps, c.n_vars), dtype=np.int64) for k in ("level", "shift", "e_prev")}
+    out = {k: np.zeros((streams, steps, c.n_vars)) for k in ("level", "delta", "e_prev")}
     out["A"] = np.zeros((streams, steps, c.n_vars), dtype=np.float32)
     out["A64"] = np.zeros((streams, steps, c.n_vars))
     for t in range(steps):
         if resets[:, t].any():
             front.reset_rows(resets[:, t])
         front.step(actions[:, t])
-        out["level"][:, t], out["shift"][:, t], out["e_prev"][:, t] = c.level, np.log2(c.delta), c.e_prev
+        out["level"][:, t], out["delta"][:, t], out["e_prev"][:, t] = c.level, c.delta, c.e_prev  # level from 0
         out["A"][:, t] = c.A.astype(np.float32)  # as the env's float32 observation holds it
         out["A64"][:, t] = c.A
     return out
@@ -93,6 +96,9 @@ CONTROLLERS = [
     ("AdaptiveDeltaBicycle-v0", {"decisions": "one-at-a-time", "K_down": 4.0}),
     ("AdaptiveDeltaPendulum-v0", {"skew": ["mu-law", 8.0]}),  # a table of A per level
     ("AdaptiveDeltaBicycle-v0", {"skew": ["power", 2.0], "magnitudes": [1, 2]}),
+    ("AdaptiveDeltaPendulum-v0", {"K": 1.5}),  # the float path (float32 build only)
+    ("AdaptiveDeltaBicycle-v0", {"K_up": 1.5, "K_down": 3.0, "run_length": 3, "magnitudes": [1, 2.5],
+                                 "observe": ["action", "delta"]}),
 ]
 
 
@@ -101,6 +107,10 @@ CONTROLLERS = [
                          ids=[f"{e[13:-3].lower()}-{'-'.join(k) or 'fig4.4'}" for e, k in CONTROLLERS])
 def test_the_c_controller_is_the_python_controller_bit_for_bit(env_id, kwargs, numeric, tmp_path):
     env = gym.make(env_id, **kwargs)
+    if numeric == "fixed" and not env.get_wrapper_attr("front_end").controller.integer_path:
+        with pytest.raises(ValueError, match="fixed-point build runs the controller's integer path"):
+            export_c(zero_policy(env), env, tmp_path, "ctl", numeric=numeric)
+        return
     exported = export_c(zero_policy(env), env, tmp_path, "ctl", numeric=numeric)
     lib = compile_shared(exported)
     rng = np.random.default_rng(7)
@@ -112,8 +122,8 @@ def test_the_c_controller_is_the_python_controller_bit_for_bit(env_id, kwargs, n
     resets = rng.random((streams, steps)) < 0.002
     c = run_controller_in_c(lib, actions, resets)
     py = run_controller_in_python(env.get_wrapper_attr("front_end"), actions, resets)
-    for key in ("level", "shift", "e_prev"):
-        np.testing.assert_array_equal(c[key], py[key], err_msg=key)
+    for key in ("level", "delta", "e_prev"):  # float64 to the bit
+        assert c[key].tobytes() == py[key].tobytes(), key
     ctl = env.get_wrapper_attr("front_end").controller
     if numeric == "float32":
         assert c["A"].tobytes() == py["A"].tobytes()
@@ -121,7 +131,8 @@ def test_the_c_controller_is_the_python_controller_bit_for_bit(env_id, kwargs, n
         frac = np.array(exported.formats.action_frac)
         np.testing.assert_array_equal(c["A"], action_q(ctl, py["level"], exported.formats.action_frac))
         assert np.all(np.abs(c["A"] / 2.0**frac - py["A64"]) <= 0.5 * 2.0**-frac * (1 + 1e-9))
-    assert c["level"].min() == 0 and c["level"].max() == ctl.resolution - 1  # both bounds were reached
+    top = ctl.resolution - 1
+    assert np.ptp(c["level"]) == top  # both bounds were reached
 
 
 def fitted(env_id, n_episodes, **kwargs):
@@ -255,6 +266,14 @@ def test_the_fixed_build_has_no_floating_point_and_the_check_would_see_it(tmp_pa
         compile_library(export_c(zero_policy(env), env, tmp_path / "float", "fl"), GCC, (*CFLAGS, NO_FLOATING_POINT))
 
 
+def test_the_float_path_exports_in_the_float32_build(tmp_path):
+    env, model = fitted("AdaptiveDeltaPendulum-v0", 1000, K=1.5)  # the K study's K = 1.5
+    lib = compile_shared(export_c(model, env, tmp_path, "k15"))
+    assert not lib.exported.integer_path
+    agreement = decision_agreement(model, "AdaptiveDeltaPendulum-v0", {"K": 1.5}, lib, rows=20, steps=5000)
+    assert agreement.rate >= 0.999 and agreement.worst_gap_over_bound <= 1.0
+
+
 @pytest.mark.parametrize("numeric", BUILDS)
 def test_fqi_and_linear_dqn_models_export_too(numeric, tmp_path):
     from stable_baselines3 import DQN
@@ -291,7 +310,8 @@ def test_export_refuses_what_it_cannot_write_naming_why(tmp_path):
         export_c(policy, pendulum, tmp_path, numeric="float64")
     with pytest.raises(ValueError, match="must be an adaptive-delta env"):
         export_c(policy, gym.make("DiscretePendulum-v0"), tmp_path)
-    for kwargs, why in (({"K": 1.5}, "integer path"), ({"skew": ["mu-law", 8.0], "resolution": 8192},
+    for kwargs, why in (({"K": 1.5, "skew": ["mu-law", 8.0]}, "needs the integer path"),
+                        ({"skew": ["mu-law", 8.0], "resolution": 8192},
                                                         "table of A per level, so it needs resolution <= 4096"),
                         ({"action_space": "multibinary"}, "Discrete decision space")):
         env = gym.make("AdaptiveDeltaPendulum-v0", **kwargs)
