@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from .basis import Basis
 
 __all__ = ["MAX_SKEW_TABLE", "ExportSpec", "c_doubles", "c_floats", "c_ints", "controller_core",
-           "controller_operations", "decode_c", "level_type", "skewed_actions", "weight_differences"]
+           "controller_operations", "decode_c", "level_type", "reset_c", "skewed_actions", "weight_differences"]
 
 MAX_SKEW_TABLE = 4096  # a skewed grid is exported as a table of A per level: at most this many levels
 
@@ -78,6 +78,21 @@ def controller_operations(s: ExportSpec) -> int:
     return deciding * (9 + (0 if f.n_magnitudes == 1 else 1) - (3 if f.controller.mode == "constant" else 0))
 
 
+def reset_c(s: ExportSpec, step_state: str, initial: str) -> str:
+    """``NAME_reset``: every variable's level to LEVEL0, its Δ state (``shift`` or ``delta``) to
+    ``initial``, e_prev and the run count to 0."""
+    return f"""void {s.name}_reset({s.name}_state *s) {{
+    int32_t j;
+    for (j = 0; j < {s.front.n_vars}; ++j) {{
+        s->level[j] = LEVEL0[j];
+        s->{step_state}[j] = {initial};
+        s->e_prev[j] = 0;
+        s->run[j] = 0;
+    }}
+}}
+"""
+
+
 def decode_c(s: ExportSpec) -> str:
     """The body of ``apply``: a decision index to each deciding variable's direction and magnitude."""
     f, n = s.front, s.front.n_vars
@@ -133,16 +148,7 @@ def controller_core(s: ExportSpec) -> str:
 #define SHIFT_MIN {int(math.log2(c.delta_min))}
 #define SHIFT_MAX {int(math.log2(c.delta_max))}
 
-void {p}_reset({p}_state *s) {{
-    int32_t j;
-    for (j = 0; j < {n}; ++j) {{
-        s->level[j] = LEVEL0[j];
-        s->shift[j] = SHIFT0;
-        s->e_prev[j] = 0;
-        s->run[j] = 0;
-    }}
-}}
-
+{reset_c(s, "shift", "SHIFT0")}
 /* Fig. 4.4 for variable j: Delta_n = Delta_(n-1) K^(e_n e_(n-1)) as a shift of the exponent, clipped;
  * A_n = A_(n-1) + e_n * multiplier * Delta_n levels, clipped to [0, R - 1]. */
 static void control({p}_state *s, int32_t j, int32_t e, int32_t magnitude) {{

@@ -44,6 +44,7 @@ from .csource import (
     controller_operations,
     decode_c,
     level_type,
+    reset_c,
     skewed_actions,
     weight_differences,
 )
@@ -247,16 +248,7 @@ static const double MULTIPLIER[{f.n_magnitudes}] = {{{c_doubles(c.magnitudes)}}}
 #define DELTA_MIN {c.delta_min!r}
 #define DELTA_MAX {c.delta_max!r}
 
-void {p}_reset({p}_state *s) {{
-    int32_t j;
-    for (j = 0; j < {n}; ++j) {{
-        s->level[j] = LEVEL0[j];
-        s->delta[j] = DELTA0;
-        s->e_prev[j] = 0;
-        s->run[j] = 0;
-    }}
-}}
-
+{reset_c(s, "delta", "DELTA0")}
 static void control({p}_state *s, int32_t j, int32_t e, int32_t magnitude) {{
     double step;
 {run}{delta}    s->e_prev[j] = e;
@@ -319,11 +311,12 @@ void {p}_action(const {p}_state *s, float action[{n}]) {{
     for (j = 0; j < {n}; ++j) action[j] = A_TABLE[j][s->level[j]];
 }}
 """
-    if not c.integer_path:  # the level is counted from the centre: A as the Python float path computes it
-        return f"""static const double LOW[{n}] = {{{c_doubles(c.low)}}};
+    tables = f"""static const double LOW[{n}] = {{{c_doubles(c.low)}}};
 static const double HIGH[{n}] = {{{c_doubles(c.high)}}};
 static const double UNIT[{n}] = {{{c_doubles((c.high - c.low) / (c.resolution - 1))}}};  /* one level */
-
+"""
+    if not c.integer_path:  # the level is counted from the centre: A as the Python float path computes it
+        return tables + f"""
 void {p}_action(const {p}_state *s, float action[{n}]) {{
     int32_t j;
     for (j = 0; j < {n}; ++j) {{
@@ -332,10 +325,7 @@ void {p}_action(const {p}_state *s, float action[{n}]) {{
     }}
 }}
 """
-    return f"""static const double LOW[{n}] = {{{c_doubles(c.low)}}};
-static const double HIGH[{n}] = {{{c_doubles(c.high)}}};
-static const double UNIT[{n}] = {{{c_doubles((c.high - c.low) / (c.resolution - 1))}}};  /* one level */
-
+    return tables + f"""
 /* A from the level, counted from the nearer bound, so both bounds are exact (as the Python grid) */
 void {p}_action(const {p}_state *s, float action[{n}]) {{
     int32_t j;
