@@ -16,10 +16,13 @@ caller owns, allocates nothing and includes only ``<stdint.h>`` (and ``<math.h>`
 
 The ``float32`` build computes the features with ``expf`` and float weights, as the Python policy
 computes them in float64 (their decisions differ only where two Q-values are within float32
-rounding). The controller runs the integer path of thesis §4.3 in both: a level index and the
-exponent of Δ per variable, shifts and adds only, so its levels, Δ and e_prev are those of
-:class:`~sb3_adelta.controller.AdaptiveDelta` bit for bit; A is computed from the level in double
-and rounded to float, the value the Python env puts in the observation.
+rounding); the ``fixed`` build (:mod:`sb3_adelta.fixedpoint`) uses int32 Q formats and no floating
+point. The controller runs the integer path of thesis §4.3 (:func:`~sb3_adelta.csource.controller_core`):
+a level index and the exponent of Δ per variable, shifts and adds only, so its levels, Δ and e_prev
+are those of :class:`~sb3_adelta.controller.AdaptiveDelta` bit for bit; in float32, A is computed from
+the level in double and rounded to float, the value the Python env puts in the observation. A skewed
+grid is a table of A per level; factors that are not powers of two take the float path (float32 only),
+in double, in the Python controller's order of operations.
 """
 
 from __future__ import annotations
