@@ -172,6 +172,12 @@ class RBFBasis(Basis):
         """μ of every Gaussian, each dimension divided by its scale, shape ``(m, len(dims))`` (a copy)."""
         return self._mu.copy()
 
+    @property
+    def flat_pairs(self) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+        """Per (dimension, centre) pair, in grid order: the observation entry, its scale and the centre
+        divided by the scale (copies); :meth:`features` takes one exponential per pair."""
+        return np.asarray(self._flat_dims, dtype=np.int64), self._flat_scales.copy(), self._flat_centres.copy()
+
 
 class PolynomialBasis(Basis):
     """Monomials of the (optionally normalised) observation: each term is a tuple of exponents.
@@ -314,6 +320,12 @@ class BicycleBasis(PolynomialBasis):
         if len(scaled):
             z[scaled] /= self._row_scales
         return z
+
+    @property
+    def variable_sources(self) -> tuple[int | None, ...]:
+        """Per variable (θ, θ̇, ω, ω̇, ψ, ψ̄, τ, v), the observation entry it is read from: ψ̄ is derived
+        from ψ's entry 5, ω̈ (entry 4) is not used, and τ, v are None (zero) in LSPI's 6 observations."""
+        return (0, 1, 2, 3, 5, 5, *((6, 7) if self.obs_dim == 8 else (None, None)))
 
     def config(self) -> dict[str, Any]:
         return {"type": "bicycle", "terms": self.terms, "scaled": self.scaled}

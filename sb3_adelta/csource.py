@@ -10,10 +10,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .basis import Basis
+from .basis import Basis, BicycleBasis, PolynomialBasis
 
 __all__ = ["MAX_SKEW_TABLE", "ExportSpec", "c_doubles", "c_floats", "c_ints", "controller_core",
-           "controller_operations", "decode_c", "level_type", "reset_c", "skewed_actions", "weight_differences"]
+           "controller_operations", "decode_c", "factor_table_c", "level_type", "polynomial_sources", "reset_c",
+           "skewed_actions", "weight_differences"]
 
 MAX_SKEW_TABLE = 4096  # a skewed grid is exported as a table of A per level: at most this many levels
 
@@ -56,6 +57,27 @@ def weight_differences(weights: NDArray, bias: NDArray) -> tuple[NDArray[np.floa
     """Q_a − Q_0's weights and bias, in float64."""
     w, b = np.asarray(weights, dtype=np.float64), np.asarray(bias, dtype=np.float64)
     return w - w[0], b - b[0]
+
+
+def polynomial_sources(b: PolynomialBasis) -> list[int]:
+    """Per variable of the polynomial, the observation entry it reads (-1: zero); the bicycle's ψ̄ (variable
+    5) reads ψ's entry, from which the C code derives it."""
+    if isinstance(b, BicycleBasis):
+        return [-1 if v is None else v for v in b.variable_sources]
+    return list(range(b.exponents.shape[1]))
+
+
+def factor_table_c(b: PolynomialBasis) -> str:
+    """``#define WIDTH`` and ``FACTOR[term][slot] = {variable, power}`` (power 0: an unused slot), the
+    terms the C code multiplies out."""
+    width = max(1, int((b.exponents > 0).sum(axis=1).max()))
+    factors = np.zeros((b.n_features, width, 2), dtype=np.int64)
+    for t, term in enumerate(b.exponents):
+        used = [(j, int(p)) for j, p in enumerate(term) if p > 0]
+        if used:  # the constant term has none
+            factors[t, : len(used)] = used
+    rows = ", ".join("{" + ", ".join("{" + c_ints(pair) + "}" for pair in row) + "}" for row in factors)
+    return f"#define WIDTH {width}\nstatic const int16_t FACTOR[{b.n_features}][WIDTH][2] = {{{rows}}};"
 
 
 def skewed_actions(controller: Any) -> NDArray[np.float64]:

@@ -46,7 +46,9 @@ from .csource import (
     controller_core,
     controller_operations,
     decode_c,
+    factor_table_c,
     level_type,
+    polynomial_sources,
     reset_c,
     skewed_actions,
     weight_differences,
@@ -354,9 +356,7 @@ def _features_c(s: ExportSpec) -> str:
 def _rbf_c(b: RBFBasis) -> str:
     """The factorised grid Gaussian: one expf per (dimension, centre), then products in grid order."""
     sizes = [len(c) for c in b.centers]
-    flat_dims = np.repeat(b.dims, sizes)
-    flat_scales = np.repeat(b.scales, sizes)
-    flat_centres = np.concatenate([np.array(c) / sc for c, sc in zip(b.centers, b.scales, strict=True)])
+    flat_dims, flat_scales, flat_centres = b.flat_pairs
     total, grid = sum(sizes), math.prod(sizes)
     lines = [f"static const int32_t RBF_DIM[{total}] = {{{c_ints(flat_dims)}}};",
              f"static const float RBF_SCALE[{total}] = {{{c_floats(flat_scales)}}};",
@@ -383,33 +383,25 @@ def _polynomial_c(b: PolynomialBasis) -> str:
     """Monomials of the scaled variables (the bicycle's: θ, θ̇, ω, ω̇, ψ, ψ̄, τ, v), term by term."""
     n_vars = b.exponents.shape[1]
     if isinstance(b, BicycleBasis):
-        index = "{0, 1, 2, 3, 5, -1, " + ("6, 7" if b.obs_dim == 8 else "-2, -2") + "}"
         variables = [
-            f"static const int32_t SOURCE[{n_vars}] = {index};  /* -1: psi-bar, -2: zero */",
+            f"static const int32_t SOURCE[{n_vars}] = {{{c_ints(polynomial_sources(b))}}};  /* -1: zero */",
             f"static const float SCALE[{n_vars}] = {{{c_floats(b.scales)}}};",
             "static void variables(const float *x, float *z) {",
             "    int32_t j;",
             f"    for (j = 0; j < {n_vars}; ++j) {{",
             "        float v = SOURCE[j] >= 0 ? x[SOURCE[j]] : 0.0f;",
-            "        if (SOURCE[j] == -1) v = (x[5] > 0.0f ? 3.14159265358979323846f : (x[5] < 0.0f ? "
-            "-3.14159265358979323846f : 0.0f)) - x[5];",
+            "        if (j == 5) v = (v > 0.0f ? 3.14159265358979323846f : (v < 0.0f ? "
+            "-3.14159265358979323846f : 0.0f)) - v;  /* psi-bar from psi */",
             "        z[j] = v / SCALE[j];", "    }", "}", ""]
     else:
         variables = [
             f"static const float SCALE[{n_vars}] = {{{c_floats(b.scales)}}};",
             "static void variables(const float *x, float *z) {",
             "    int32_t j;", f"    for (j = 0; j < {n_vars}; ++j) z[j] = x[j] / SCALE[j];", "}", ""]
-    width = max(1, int((b.exponents > 0).sum(axis=1).max()))
-    factors = np.zeros((b.n_features, width, 2), dtype=np.int64)  # (variable, power); power 0 = unused
-    for t, term in enumerate(b.exponents):
-        used = [(j, int(p)) for j, p in enumerate(term) if p > 0]
-        if used:  # the constant term has none
-            factors[t, : len(used)] = used
     return "\n".join([
         *variables,
         f"#define N_FEATURES {b.n_features}",
-        f"#define WIDTH {width}",
-        f"static const int16_t FACTOR[{b.n_features}][WIDTH][2] = {{{_factor_rows(factors)}}};",
+        factor_table_c(b),
         "static void features(const float *x, float *phi) {",
         f"    float z[{n_vars}];", "    int32_t t, f, p;", "    variables(x, z);",
         "    for (t = 0; t < N_FEATURES; ++t) {",
@@ -418,9 +410,6 @@ def _polynomial_c(b: PolynomialBasis) -> str:
         "            for (p = 0; p < FACTOR[t][f][1]; ++p) term *= z[FACTOR[t][f][0]];",
         "        phi[t] = term;", "    }", "}", ""])
 
-
-def _factor_rows(factors: NDArray[np.int64]) -> str:
-    return ", ".join("{" + ", ".join("{" + c_ints(pair) + "}" for pair in row) + "}" for row in factors)
 
 
 def _policy_c(s: ExportSpec) -> str:

@@ -36,7 +36,9 @@ from .csource import (
     c_ints,
     controller_core,
     controller_operations,
+    factor_table_c,
     level_type,
+    polynomial_sources,
     skewed_actions,
     weight_differences,
 )
@@ -69,12 +71,10 @@ def _basis_scales(basis: Basis, d: int) -> NDArray[np.float64]:
     if isinstance(basis, RBFBasis):
         for dim, scale in zip(basis.dims, basis.scales, strict=True):
             out[dim] = scale
-    elif isinstance(basis, BicycleBasis):
-        source = [0, 1, 2, 3, 5, 5, 6, 7]  # θ, θ̇, ω, ω̇, ψ, ψ̄ (from ψ), τ, v
-        for var, dim in enumerate(source[: 6 if basis.obs_dim == 6 else 8]):
-            out[dim] = basis.scales[var] if np.isnan(out[dim]) else min(out[dim], basis.scales[var])
-    elif isinstance(basis, PolynomialBasis):
-        out[: len(basis.scales)] = basis.scales
+    elif isinstance(basis, PolynomialBasis):  # the bicycle's ψ and ψ̄ share an entry: the smaller scale
+        for dim, scale in zip(polynomial_sources(basis), basis.scales, strict=True):
+            if dim >= 0:
+                out[dim] = scale if np.isnan(out[dim]) else min(out[dim], scale)
     return out
 
 
@@ -251,9 +251,7 @@ def _exp_table() -> list[int]:
 
 def _rbf_c(b: RBFBasis, f: FixedFormats) -> str:
     sizes = [len(c) for c in b.centers]
-    dims = np.repeat(b.dims, sizes)
-    scales = np.repeat(b.scales, sizes)
-    centres = np.concatenate([np.array(c) / sc for c, sc in zip(b.centers, b.scales, strict=True)])
+    dims, scales, centres = b.flat_pairs
     mults = [_multiplier(2.0 ** (RBF_FRAC - f.obs_frac[d]) / sc) for d, sc in zip(dims, scales, strict=True)]
     total = sum(sizes)
     k_exp = round(math.log2(math.e) / (2 * b.sigma2) * 2**16)  # v = z² · log2(e) / 2σ², Q16
@@ -292,26 +290,18 @@ def _polynomial_c(b: PolynomialBasis, f: FixedFormats) -> str:
     """The scaled variables in Q16, then each term as saturating Q16 products."""
     n_vars = b.exponents.shape[1]
     bicycle = isinstance(b, BicycleBasis)
-    source = ([0, 1, 2, 3, 5, 5] + ([6, 7] if b.obs_dim == 8 else [-2, -2])) if bicycle else list(range(n_vars))
+    source = polynomial_sources(b)
     mults = [(0, 0) if src < 0 else _multiplier(2.0 ** (POLY_FRAC - f.obs_frac[src]) / sc)
              for src, sc in zip(source, b.scales, strict=True)]
-    width = max(1, int((b.exponents > 0).sum(axis=1).max()))
-    factors = np.zeros((b.n_features, width, 2), dtype=np.int64)
-    for t, term in enumerate(b.exponents):
-        used = [(j, int(p)) for j, p in enumerate(term) if p > 0]
-        if used:
-            factors[t, : len(used)] = used
-    rows = ", ".join("{" + ", ".join("{" + c_ints(pair) + "}" for pair in row) + "}" for row in factors)
     psi_bar = ""
     if bicycle:  # ψ̄ = ±π − ψ, in ψ's format before scaling
         pi_q = int(_q(math.pi, f.obs_frac[5]))
         psi_bar = f"        if (j == 5) v = (x[5] > 0 ? {pi_q} : (x[5] < 0 ? -{pi_q} : 0)) - v;\n"
     return "\n".join([
-        f"static const int32_t SOURCE[{n_vars}] = {{{c_ints(source)}}};  /* -2: zero */",
+        f"static const int32_t SOURCE[{n_vars}] = {{{c_ints(source)}}};  /* -1: zero */",
         f"static const int64_t VAR_MUL[{n_vars}] = {{{c_ints([m for m, _ in mults])}}};",
         f"static const int32_t VAR_SHIFT[{n_vars}] = {{{c_ints([sh for _, sh in mults])}}};",
-        f"#define N_FEATURES {b.n_features}", f"#define WIDTH {width}",
-        f"static const int16_t FACTOR[{b.n_features}][WIDTH][2] = {{{rows}}};", "",
+        f"#define N_FEATURES {b.n_features}", factor_table_c(b), "",
         "static void features(const int32_t *x, int32_t *phi) {",
         f"    int32_t z[{n_vars}];", "    int32_t t, j, p;",
         f"    for (j = 0; j < {n_vars}; ++j) {{",
