@@ -394,9 +394,10 @@ def _variants_report(study: Study, quick: bool, members: list[tuple[str, str, li
     groups: dict[str, list[tuple[str, str, list[dict[str, Any]], dict]]] = {}
     for member in members:
         groups.setdefault(REPRODUCTIONS[member[1]].env_id, []).append(member)
-    figures, metrics = {}, {}
+    figures, metrics, sizes = {}, {}, {}
     for env_id, group in groups.items():
-        spec, stem = env_spec(env_id), env_spec(env_id).domain
+        spec = env_spec(env_id)
+        stem = spec.domain
         success = [plots.sweep_curve(agg, "success", label, (0.0, 1.0)) for label, _, _, agg in group]
         figures[env_id] = [plots.plot_curves(success, folder / f"{stem}_success.png",
                                              f"{study.title}: probability of success", plots.METRIC_LABELS["success"],
@@ -406,9 +407,9 @@ def _variants_report(study: Study, quick: bool, members: list[tuple[str, str, li
                 [force_curve(records, label) for label, _, records, _ in group], folder / f"{stem}_mean_abs_action.png",
                 f"{study.title}: mean |F| of the policies that succeeded in every episode", "mean |F| (N), median",
                 band="quartiles"))
-        size = max(group[0][3])
-        metrics[env_id] = {label: variant_metrics(records, size) for label, _, records, _ in group}
-    write_summary(folder, None, variants={e: {"size": max(g[0][3]), "metrics": metrics[e]} for e, g in groups.items()},
+        sizes[env_id] = max(group[0][3])
+        metrics[env_id] = {label: variant_metrics(records, sizes[env_id]) for label, _, records, _ in group}
+    write_summary(folder, None, variants={e: {"size": sizes[e], "metrics": metrics[e]} for e in groups},
                   elapsed_s=elapsed)
     report = folder / "report.md"
     report.write_text(variants_report(study, quick, groups, metrics, figures, elapsed))
