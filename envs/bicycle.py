@@ -13,7 +13,6 @@ mixes float and double) and π to full precision.
 from __future__ import annotations
 
 import math
-import warnings
 from typing import Any, Literal, NamedTuple
 
 import gymnasium as gym
@@ -555,8 +554,6 @@ class BicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._path: list[tuple[float, float]] = []
         self._started = False
 
-    rider = property(lambda self: _deprecated_rider(self), doc="Deprecated name of :attr:`plant`.")
-
     @property
     def dt(self) -> float:
         """Control period, s."""
@@ -617,8 +614,6 @@ class BicycleVectorEnv(NextStepAutoresetVectorEnv):
         )
         self._setup(BicyclePlant(self.config, num_envs), num_envs, max_episode_steps, self.config, render_mode)
 
-    rider = property(lambda self: _deprecated_rider(self), doc="Deprecated name of :attr:`plant`.")
-
     def _restart(self, start: Start) -> Start:
         """Autoreset rows restart from the last reset's kind of start, not a per-row state."""
         return start[0], None
@@ -637,9 +632,3 @@ class BicycleVectorEnv(NextStepAutoresetVectorEnv):
         s = self.plant.state
         return tuple(_draw_frame(np.array([[x, y]]), float(w)) for x, y, w in zip(s.xf, s.yf, s.omega, strict=True))
 
-
-def _deprecated_rider(env: Any) -> BicyclePlant:
-    """``env.rider``, the old name of ``env.plant``: still works, with a DeprecationWarning."""
-    warnings.warn("BicycleEnv.rider and BicycleVectorEnv.rider are deprecated; use .plant (a BicyclePlant)",
-                  DeprecationWarning, stacklevel=3)
-    return env.plant

@@ -11,7 +11,6 @@ wrappers around these envs (same physics, different action front end).
 from __future__ import annotations
 
 import math
-import warnings
 from typing import Any, Literal
 
 import gymnasium as gym
@@ -158,10 +157,6 @@ class PendulumConfig:
             raise ValueError(f"init_range must be a number in [0, π/2), got {init_range!r}")
         require_int("substeps", substeps)
         require_choice("reward", reward, _REWARDS)
-        if action_units == "newtons":  # the pendulum's old name for what the bicycle calls "physical"
-            warnings.warn('action_units="newtons" is deprecated; use "physical" (the same, in newtons)',
-                          DeprecationWarning, stacklevel=4)
-            action_units = "physical"
         require_choice("action_units", action_units, _ACTION_UNITS)
         require_choice("render_mode", render_mode, render_modes, allow_none=True)
         self.max_force = float(max_force)

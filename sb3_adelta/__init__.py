@@ -4,19 +4,10 @@ Importing the package registers the env ids (``AdaptiveDeltaPendulum-v0``, ...) 
 Nothing here imports torch: the envs, the controller and the wrappers start fast.
 """
 
-from pathlib import Path as _Path
-
-# envs/ and hyperparams/ sit beside this folder in a source checkout and install inside the
-# package. When Python imports this folder straight from a checkout (cwd = repo root), let the
-# subpackages resolve to their top-level folders, as an installed wheel would have them.
-_root = _Path(__file__).resolve().parent.parent
-if not (_Path(__file__).parent / "envs").is_dir() and (_root / "envs" / "__init__.py").is_file():
-    __path__.append(str(_root))  # noqa: F821  (a package's __path__ is defined at import)
-
-from .controller import AdaptiveDelta  # noqa: E402
-from .registration import ENV_IDS, register_envs  # noqa: E402
-from .symmetry import Mirror, mirror_of  # noqa: E402
-from .wrappers import (  # noqa: E402
+from .controller import AdaptiveDelta
+from .registration import ENV_IDS, register_envs
+from .symmetry import Mirror, mirror_of
+from .wrappers import (
     AdaptiveDeltaVectorWrapper,
     AdaptiveDeltaWrapper,
     DiscreteActionSetVectorWrapper,

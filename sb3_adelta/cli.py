@@ -353,7 +353,6 @@ def build_parser() -> argparse.ArgumentParser:
                             "iterations (LSPI, FQI; default 0: at the end only)")
     train.add_argument("--no-eval", action="store_true", help="no evaluation (default: 10 episodes at the end, "
                                                              "logged as eval/* and printed)")
-    train.add_argument("--progress", action="store_true", help=argparse.SUPPRESS)  # the default now; kept working
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
     train.set_defaults(func=cmd_train)
 

@@ -19,11 +19,10 @@ from typing import Any, NamedTuple
 import gymnasium as gym
 import numpy as np
 
-from .evaluation import RENAMED_KEYS
 from .registration import env_spec
 
 __all__ = [
-    "COMPARISON", "COMPARISONS", "SMOOTHNESS", "Comparison", "ComparisonScale", "Controller", "Variable",
+    "COMPARISONS", "SMOOTHNESS", "Comparison", "ComparisonScale", "Controller", "Variable",
     "comparison_config", "comparison_rows", "comparison_work", "run_comparison",
 ]
 
@@ -93,7 +92,6 @@ COMPARISONS: dict[str, Comparison] = {c.name: c for c in [
         notes="Noise ±0.02 m on d, starts upright heading north, the goal 1 km east. Success is reaching the "
               "goal; the thesis compares no baselines on the bicycle."),
 ]}
-COMPARISON = "pendulum-comparison"  # the first comparison, kept under its old constant
 
 
 def _column(metric: str, key: str) -> str:
@@ -155,19 +153,6 @@ def comparison_config(comp: Comparison, quick: bool) -> dict[str, Any]:
             "variables": [key for key, _, _ in comp.variables], "n_test": n_test, "horizon": horizon}
 
 
-def renamed_record(record: dict[str, Any]) -> dict[str, Any]:
-    """A comparison record under the per-episode metric names (``success_rate`` → ``success``, ...):
-    folders written before the rename resume and report as new ones."""
-    out = {}
-    for key, value in record.items():
-        for old, new in RENAMED_KEYS.items():
-            if key == old or (key.startswith(old + "_") and not key.startswith(new)):  # action_tv_<variable>
-                key = new + key[len(old):]
-                break
-        out[key] = value
-    return out
-
-
 def comparison_metrics(comp: Comparison) -> tuple[str, ...]:
     """The table's columns, in order: success, crash, the smoothness of each action variable, CAPS."""
     columns = [_column(m, key) for key, _, _ in comp.variables for m in SMOOTHNESS]
@@ -179,7 +164,6 @@ def comparison_rows(comp: Comparison, records: list[dict[str, Any]],
     """Per controller label, per metric: the mean over its first ``n_seeds`` seeds and the 95 % CI."""
     from .stats import mean_ci
 
-    records = [renamed_record(r) for r in records]
     rows = {}
     for i, (label, _, _) in enumerate(comp.controllers, 1):
         mine = [r for r in records if r["size"] == i and r["repeat"] < n_seeds]
@@ -189,7 +173,7 @@ def comparison_rows(comp: Comparison, records: list[dict[str, Any]],
 
 
 def run_comparison(quick: bool = False, out: str | Any = "reproductions", progress: bool = True,
-                   name: str = COMPARISON, workers: int | None = None, backend: str = "process") -> Path:
+                   name: str = "pendulum-comparison", workers: int | None = None, backend: str = "process") -> Path:
     """The controllers of comparison ``name`` on the same plant, compared at equal success.
 
     Each controller is trained from several seeds and tested on the same starts and noise; the

@@ -31,7 +31,6 @@ period dt and action range R = high − low:
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -41,13 +40,9 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from .envs.checks import is_int, require_int
-from .stats import mean_ci  # its home is stats.py; importable here as before
+from .stats import mean_ci
 
 DELTA_BINS = 21  # histogram of log2 Δ: bins for Δ = 1, 2, 4, … 2^20 levels
-
-# summary keys of the previous release → today's names (the per-episode field names)
-RENAMED_KEYS = {"success_rate": "success", "crash_rate": "crashed", "action_tv": "action_tv_per_second"}
-
 
 class Predictor(Protocol):
     """Anything with SB3's ``predict`` (SB3 models, our learners, hand-written policies)."""
@@ -57,40 +52,8 @@ class Predictor(Protocol):
     ) -> tuple[Any, Any]: ...
 
 
-def _renamed(key: Any) -> Any:
-    """Today's name of a summary key of the previous release (``success_rate_ci`` too), with a warning."""
-    if not isinstance(key, str):
-        return None
-    base, ci = (key[:-3], "_ci") if key.endswith("_ci") else (key, "")
-    if base not in RENAMED_KEYS:
-        return None
-    new = RENAMED_KEYS[base] + ci
-    warnings.warn(f"summary key {key!r} is now {new!r}", DeprecationWarning, stacklevel=3)
-    return new
-
-
 class Summary(dict):
-    """Means over episodes (``<name>_ci``: the confidence half-width), keyed by the per-episode field
-    names. The keys of the previous release (``success_rate``, ``crash_rate``, ``action_tv``) still
-    read, with a DeprecationWarning; they are not stored, so JSON and iteration show today's names."""
-
-    def __missing__(self, key: Any) -> Any:
-        new = _renamed(key)
-        if new is None:
-            raise KeyError(key)
-        return self[new]
-
-    def get(self, key: Any, default: Any = None) -> Any:
-        if dict.__contains__(self, key):
-            return dict.__getitem__(self, key)
-        new = _renamed(key)
-        return dict.get(self, new, default) if new is not None else default
-
-    def __contains__(self, key: object) -> bool:
-        if dict.__contains__(self, key):
-            return True
-        new = _renamed(key)
-        return new is not None and dict.__contains__(self, new)
+    """Means over episodes (``<name>_ci``: the confidence half-width), keyed by the per-episode field names."""
 
 
 # The per-episode fields of a results file record (``EpisodeResults.policy``), in the order they are written.
@@ -144,10 +107,6 @@ class EpisodeResults:
     def summary(self, p: int | None = None, confidence: float = 0.95) -> Summary:
         """Means over policy p's episodes (over all episodes without a policy axis), with confidence
         half-widths as ``<name>_ci``."""
-        if not self.has_policy_axis and isinstance(p, float):
-            warnings.warn("summary(confidence) is now summary(confidence=confidence)", DeprecationWarning,
-                          stacklevel=2)
-            p, confidence = None, p
         if self.has_policy_axis and p is None:
             raise ValueError(f"p must name one of the {self.n_policies} policies, got None")
         record = self.policy(0 if p is None else p)

@@ -198,16 +198,3 @@ def sweep_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, Any]]
         records.append({"size": u.size, "repeat": u.repeat, "seed": u.seed,
                         **{k: v.tolist() for k, v in per_episode.items()}})
     return records
-
-
-def __getattr__(name: str) -> Any:
-    """The reproductions moved to :mod:`sb3_adelta.reproduce`; the old names still work, with a warning."""
-    if name in ("COMPARISON", "REPRODUCTIONS", "Reproduction", "Scale", "run_reproduction", "run_comparison"):
-        import warnings
-
-        from . import reproduce
-
-        warnings.warn(f"sb3_adelta.experiments.{name} moved to sb3_adelta.reproduce.{name}", DeprecationWarning,
-                      stacklevel=2)
-        return getattr(reproduce, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -15,7 +15,6 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from .evaluation import Summary
 from .registration import PENDULUM_ACTION_VARIABLES, find_env_spec
 
 
@@ -125,8 +124,7 @@ METRIC_LABELS = {
 def metric_units(env_id: str) -> dict[str, str]:
     """The unit of each per-episode metric on ``env_id``, from its action variables in the id table (the
     bicycle's actions are τ in N·m and d in m; its action metrics average both variables). An id that is
-    not ours gets the pendulum's. The old key ``action_tv`` still
-    answers, with a deprecation warning, for one release."""
+    not ours gets the pendulum's."""
     spec = find_env_spec(env_id)
     variables = PENDULUM_ACTION_VARIABLES if spec is None else spec.actions
     if len(variables) == 1:
@@ -134,9 +132,9 @@ def metric_units(env_id: str) -> dict[str, str]:
     else:
         a = ", ".join(f"{v.symbol} {v.unit}" for v in variables)
         rate = ", ".join(f"{v.symbol} {v.unit}/s" for v in variables)
-    return Summary({"balancing_steps": "steps", "mean_abs_action": a, "mean_action": a, "action_tv_per_second": rate,
+    return {"balancing_steps": "steps", "mean_abs_action": a, "mean_action": a, "action_tv_per_second": rate,
                     "mean_squared_action_rate": f"({rate})²", "mean_angle": "rad", "steps_to_goal": "steps",
-                    "closest_distance": "m", "switch_rate": "per step"})
+                    "closest_distance": "m", "switch_rate": "per step"}
 
 
 def metric_label(metric: str, env_id: str = "") -> str:

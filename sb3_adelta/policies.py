@@ -7,7 +7,6 @@ The hand-written PD rule is :class:`sb3_adelta.pd_rule.DeltaPDPolicy`; its old n
 
 from __future__ import annotations
 
-import warnings
 from typing import Any
 
 import numpy as np
@@ -101,13 +100,3 @@ def unfitted_policy(q_class: type[LinearQ] | type[TreeQ], basis: Basis, n_action
     if q_class is TreeQ:  # trees regress on the raw (s, a): of the basis only its input size matters
         return TreeQPolicy(basis.obs_dim, n_actions)
     return LinearQPolicy(basis, n_actions)
-
-
-def __getattr__(name: str) -> Any:
-    if name == "DeltaPDPolicy":  # moved to pd_rule.py: the PD rule is not a learner's policy
-        warnings.warn("sb3_adelta.policies.DeltaPDPolicy is deprecated; use sb3_adelta.pd_rule.DeltaPDPolicy",
-                      DeprecationWarning, stacklevel=2)
-        from .pd_rule import DeltaPDPolicy
-
-        return DeltaPDPolicy
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

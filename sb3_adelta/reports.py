@@ -377,19 +377,11 @@ def write_summary(folder: str | os.PathLike, agg: dict[int, dict[str, float]] | 
 
 
 def read_summary(path: str | os.PathLike) -> dict[str, Any]:
-    """A ``summary.json`` (or its folder) in the layout :func:`write_summary` writes, whichever of the
-    earlier layouts it was written in (a sweep's sizes at the top, a comparison's controllers at the top
-    under their old metric names)."""
-    from .comparisons import renamed_record
-
+    """A ``summary.json`` (or its folder) in the layout :func:`write_summary` writes."""
     path = Path(path)
     if path.is_dir():
         path = path / SUMMARY_FILE
     data = json.loads(path.read_text())
     if not isinstance(data, dict):
         raise ValueError(f"{path}: a summary is a JSON object, got {type(data).__name__}")
-    if "aggregate" in data or "controllers" in data:
-        return data
-    if data and all(k.isdigit() for k in data):  # sweep before one layout: {"<size>": row}
-        return {"aggregate": data}
-    return {"controllers": {label: renamed_record(row) for label, row in data.items()}}  # a comparison's
+    return data

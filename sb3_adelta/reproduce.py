@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from .comparisons import (  # the comparisons run by name here: this module stays their entry point
-    COMPARISON,
     COMPARISONS,
     SMOOTHNESS,
     Comparison,
@@ -32,7 +31,7 @@ from .registration import BICYCLE, env_spec
 from .reports import force_curve, our_numbers, policy_spreads, study_report, write_report, write_summary
 
 __all__ = [
-    "BICYCLE_VARIANTS", "COMPARISON", "COMPARISONS", "NAMES", "PENDULUM_VARIANTS", "REPRODUCTIONS", "SMOOTHNESS",
+    "BICYCLE_VARIANTS", "COMPARISONS", "NAMES", "PENDULUM_VARIANTS", "REPRODUCTIONS", "SMOOTHNESS",
     "STUDIES", "Comparison", "Member", "Reproduction", "Scale", "Study", "Variant", "comparison_config",
     "comparison_work", "folder_of", "run_comparison", "run_reproduction", "run_study", "scale_of",
 ]

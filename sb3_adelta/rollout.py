@@ -313,14 +313,3 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, q_of: _LinearQ | _PolicyQ,
                 per_row.keep_rows(keep)
         obs = front.observation(plant.observation())
     return metrics.results(limit, n_policies)
-
-
-def __getattr__(name: str) -> Any:
-    """``PolicyResults`` is now :class:`sb3_adelta.evaluation.EpisodeResults` (with a policy axis)."""
-    if name == "PolicyResults":
-        import warnings
-
-        warnings.warn("sb3_adelta.rollout.PolicyResults is now sb3_adelta.evaluation.EpisodeResults",
-                      DeprecationWarning, stacklevel=2)
-        return EpisodeResults
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

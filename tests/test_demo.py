@@ -73,11 +73,3 @@ def test_cli_rejects_bad_input(capsys):
         main(["demo", "--env", "CartPole-v1"])
 
 
-def test_the_pd_rule_moved_and_its_old_name_warns_and_works():
-    import sb3_adelta
-    from sb3_adelta import policies
-
-    with pytest.warns(DeprecationWarning, match="sb3_adelta.pd_rule.DeltaPDPolicy"):
-        old = policies.DeltaPDPolicy
-    assert old is DeltaPDPolicy and sb3_adelta.DeltaPDPolicy is DeltaPDPolicy
-    assert old(kp=150.0, kd=30.0).predict(np.array([0.1, 0.0, 0.0]))[0] == 1

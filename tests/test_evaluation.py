@@ -151,22 +151,14 @@ def test_bad_arguments():
         evaluate_episodes(DeltaPDPolicy(), env, action_bins=0)
 
 
-def test_summary_old_keys_warn_and_read_the_new_ones():
+def test_summary_keys_are_the_per_episode_field_names():
     summary = evaluate_episodes(DeltaPDPolicy(), gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=3), seed=2,
                                 horizon=100).summary()
     assert isinstance(summary, Summary)
-    assert not {"success_rate", "crash_rate", "action_tv"} & set(summary)  # stored (and written) as the new names
-    for old, new in (("success_rate", "success"), ("crash_rate", "crashed"), ("action_tv", "action_tv_per_second"),
-                     ("success_rate_ci", "success_ci")):
-        with pytest.warns(DeprecationWarning, match=new):
-            assert summary[old] == summary[new]
-        with pytest.warns(DeprecationWarning):
-            assert summary.get(old) == summary[new]
-        with pytest.warns(DeprecationWarning):
-            assert old in summary
-    assert summary.get("no_such_metric", 1.5) == 1.5 and "no_such_metric" not in summary
+    assert {"success", "crashed", "action_tv_per_second", "success_ci"} <= set(summary)
+    assert not {"success_rate", "crash_rate", "action_tv"} & set(summary)
     with pytest.raises(KeyError):
-        summary["no_such_metric"]
+        summary["success_rate"]
     assert json.loads(json.dumps(summary)) == dict(summary)
 
 
@@ -206,5 +198,3 @@ def test_results_with_a_policy_axis():
     assert one.summary(0) == one.summary()
     with pytest.raises(ValueError, match="p must"):
         one.policy(1)
-    with pytest.warns(DeprecationWarning, match="confidence"):  # the old signature summary(confidence)
-        assert one.summary(0.9) == one.summary(confidence=0.9)

@@ -13,7 +13,7 @@ import pytest
 
 from sb3_adelta.cli import main
 from sb3_adelta.experiments import sweep_config, sweep_work, train_unit
-from sb3_adelta.reproduce import COMPARISON, REPRODUCTIONS, STUDIES, run_reproduction
+from sb3_adelta.reproduce import COMPARISONS, REPRODUCTIONS, STUDIES, run_reproduction
 from sb3_adelta.rollout import evaluate_linear_policies
 from sb3_adelta.sweep import Unit, load_records, make_units
 
@@ -147,7 +147,7 @@ def test_killed_cli_sweep_resumes_losing_and_duplicating_nothing(tmp_path):
 def test_reproduce_list_and_bad_names(capsys):
     assert main(["reproduce", "--list"]) == 0
     listed = capsys.readouterr().out
-    assert all(name in listed for name in [*REPRODUCTIONS, *STUDIES, COMPARISON])
+    assert all(name in listed for name in [*REPRODUCTIONS, *STUDIES, *COMPARISONS])
     assert main(["reproduce", "pendulum-nope"]) == 2
     assert "unknown reproduction(s) pendulum-nope; valid: all" in capsys.readouterr().err
 
@@ -278,7 +278,7 @@ def test_transfer_runs_the_100_newton_policy_at_25600_newtons(tmp_path):
 
 
 def test_comparison_at_quick_scale(tmp_path, monkeypatch):
-    report = run_reproduction(COMPARISON, quick=True, out=tmp_path, progress=False)
+    report = run_reproduction("pendulum-comparison", quick=True, out=tmp_path, progress=False)
     text = report.read_text()
     for label in ("adaptive delta (LSPI)", "3 actions (LSPI)", "continuous (SAC)"):
         assert label in text
@@ -295,7 +295,7 @@ def test_comparison_at_quick_scale(tmp_path, monkeypatch):
     assert len(lines) == 3 * 2  # 3 controllers × 2 seeds at quick scale
     kept = [line for line in lines if json.loads(line)["size"] != 1 or json.loads(line)["repeat"] != 1]
     results.write_text("".join(kept))
-    run_reproduction(COMPARISON, quick=True, out=tmp_path, backend="serial", progress=False)
+    run_reproduction("pendulum-comparison", quick=True, out=tmp_path, backend="serial", progress=False)
     assert json.loads((report.parent / "summary.json").read_text()) == summary
     assert len(results.read_text().splitlines()) == 6
 
@@ -305,7 +305,7 @@ def test_comparison_at_quick_scale(tmp_path, monkeypatch):
     resolve = zoo.resolve
     monkeypatch.setattr(zoo, "resolve", lambda algo, env_id: {**resolve(algo, env_id), "gamma": 0.9})
     with pytest.raises(ValueError, match="belongs to a different sweep"):
-        run_reproduction(COMPARISON, quick=True, out=tmp_path, backend="serial", progress=False)
+        run_reproduction("pendulum-comparison", quick=True, out=tmp_path, backend="serial", progress=False)
 
 
 @pytest.mark.slow

@@ -143,8 +143,6 @@ def test_metric_units_come_from_the_action_variables():
     assert bicycle["mean_abs_action"] == "τ N·m, d m" and bicycle["action_tv_per_second"] == "τ N·m/s, d m/s"
     assert pendulum["mean_abs_action"] == "N" and pendulum["action_tv_per_second"] == "N/s"
     assert metric_units("SomeoneElses-v0") == pendulum
-    with pytest.warns(DeprecationWarning, match="action_tv_per_second"):
-        assert bicycle["action_tv"] == bicycle["action_tv_per_second"]  # the old key, for one release
     assert metric_label("mean_abs_action", "DiscreteBicycle-v0") == "mean |action| (τ N·m, d m)"
     assert metric_label("mean_abs_action", "DiscretePendulum-v0") == metric_label("mean_abs_action") == "mean |F| (N)"
 

@@ -5,7 +5,6 @@ proportion to its probability, LSTDQ must return Q^π exactly and linear FQI mus
 iteration, step by step. The chain walks are Lagoudakis & Parr's (2003): L/R succeed w.p. 0.9.
 """
 
-import importlib
 import json
 import warnings
 import zipfile
@@ -790,27 +789,6 @@ def test_lstdq_on_the_bicycle_terms_is_well_conditioned():
     with pytest.warns(UserWarning, match="singular or ill-conditioned"):
         LSPI(env="AdaptiveDeltaBicycle-v0", gamma=0.8, seed=0, collection_envs=256, max_iterations=1,
              basis={"type": "bicycle", "terms": "thesis", "scaled": False}).learn(0, n_episodes=3000)
-
-
-@pytest.mark.parametrize("name,home", [("LSTDQ", "lspi"), ("lspi", "lspi"), ("fqi_linear", "fqi"),
-                                       ("prepare", "features"), ("Prepared", "features"), ("greedy", "features"),
-                                       ("IterationLog", "qfunctions")])
-def test_the_old_batch_module_warns_and_forwards(name, home):
-    batch = importlib.import_module("sb3_adelta.batch")
-    with pytest.warns(DeprecationWarning, match=f"sb3_adelta.{home}.{name}"):
-        old = getattr(batch, name)
-    assert old is getattr(importlib.import_module(f"sb3_adelta.{home}"), name)
-    with pytest.raises(AttributeError):
-        batch.no_such_name  # noqa: B018
-
-
-def test_the_old_batch_functions_still_fit():
-    batch = importlib.import_module("sb3_adelta.batch")
-    t = collect_random(gym.make_vec("DiscretePendulum-v0", num_envs=4), n_episodes=20, seed=0)
-    basis = basis_for_env(gym.make("DiscretePendulum-v0"))
-    with pytest.warns(DeprecationWarning):
-        w_old, _, _ = batch.lspi(batch.prepare(t, basis, 3), 0.9, ridge=1e-3)
-    assert np.array_equal(w_old, lspi(prepare(t, basis, 3), 0.9, ridge=1e-3)[0])
 
 
 def test_package_exports():

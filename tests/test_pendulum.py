@@ -688,9 +688,3 @@ def test_render_rgb_array():
     assert len(frames) == 2
     np.testing.assert_array_equal(frames[0], right)
     np.testing.assert_array_equal(frames[1], left)
-
-
-def test_newtons_is_the_deprecated_name_of_physical_units():
-    with pytest.warns(DeprecationWarning, match="physical"):
-        env = PendulumEnv(action_units="newtons")
-    assert env.config.action_units == "physical" and env.action_space.high[0] == 50.0

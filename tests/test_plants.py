@@ -52,13 +52,11 @@ def test_a_plant_draws_noise_for_the_live_rows_only():
     assert seen == [2, 3]
 
 
-def test_the_envs_own_one_plant_and_rider_is_a_deprecated_alias():
+def test_the_envs_own_one_plant():
     assert PendulumEnv().plant.n == 1 and PendulumVectorEnv(num_envs=5).plant.n == 5
-    for env in (BicycleEnv(), BicycleVectorEnv(num_envs=2)):
+    for env, n in ((BicycleEnv(), 1), (BicycleVectorEnv(num_envs=2), 2)):
         env.reset(seed=0)
-        with pytest.warns(DeprecationWarning, match="plant"):
-            rider = env.rider
-        assert rider is env.plant
+        assert isinstance(env.plant, BicyclePlant) and env.plant.n == n
     env = PendulumEnv()
     assert env.state is None
     env.reset(seed=0, options={"state": (0.1, -0.2)})

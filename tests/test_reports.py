@@ -61,7 +61,7 @@ def test_bands_stay_within_what_the_metric_can_take(tmp_path):
     assert plots._wrap("word " * 40).count("\n") >= 2
 
 
-def test_one_summary_layout_is_written_and_the_earlier_ones_are_read(tmp_path):
+def test_one_summary_layout_is_written_and_read(tmp_path):
     import json
 
     from sb3_adelta.reports import read_summary, write_summary
@@ -71,36 +71,23 @@ def test_one_summary_layout_is_written_and_the_earlier_ones_are_read(tmp_path):
     assert json.loads(path.read_text()) == {"aggregate": {"100": agg[100]},
                                             "ours": {"success": ["0.5", "at 100 episodes"]}}
     assert read_summary(tmp_path) == read_summary(path) == json.loads(path.read_text())
-    # what `sweep` wrote before: the sizes at the top
-    (tmp_path / "summary.json").write_text(json.dumps({"100": agg[100]}))
-    assert read_summary(tmp_path) == {"aggregate": {"100": agg[100]}}
-    # what a comparison wrote before: the controllers at the top, under the old metric names
-    old = {"LSPI": {"success_rate": [1.0, 0.0], "crash_rate": [0.0, 0.0], "action_tv_tau": [2.0, 0.5],
-                    "mean_abs_action_tau": [1.5, 0.1]}}
-    (tmp_path / "summary.json").write_text(json.dumps(old))
-    assert read_summary(tmp_path) == {"controllers": {"LSPI": {
-        "success": [1.0, 0.0], "crashed": [0.0, 0.0], "action_tv_per_second_tau": [2.0, 0.5],
-        "mean_abs_action_tau": [1.5, 0.1]}}}
     (tmp_path / "summary.json").write_text("[1, 2]")
     with pytest.raises(ValueError, match="a summary is a JSON object"):
         read_summary(tmp_path)
 
 
-def test_a_comparison_folder_of_old_records_reports_as_a_new_one():
-    from sb3_adelta.comparisons import COMPARISONS, comparison_rows, renamed_record
+def test_comparison_rows_average_each_controller_over_its_seeds():
+    from sb3_adelta.comparisons import COMPARISONS, comparison_rows
 
     comp = COMPARISONS["pendulum-comparison"]
     new = [{"size": i, "repeat": r, "seed": 0, "success": 1.0 - 0.5 * r, "crashed": 0.5 * r,
             "mean_abs_action": 2.0 + i + r, "action_tv_per_second": 10.0 * i + r, "switch_rate": 0.1 * r,
             "caps_smoothness": None if r else 0.3} for i in (1, 2, 3) for r in (0, 1)]
-    old = [{{"success": "success_rate", "crashed": "crash_rate", "action_tv_per_second": "action_tv"}.get(k, k): v
-            for k, v in rec.items()} for rec in new]
-    assert [renamed_record(r) for r in old] == new
-    rows = comparison_rows(comp, old[:3] + new[3:], n_seeds=2)  # a folder resumed after the rename
-    assert rows == comparison_rows(comp, new, n_seeds=2)
+    rows = comparison_rows(comp, new, n_seeds=2)
     assert list(rows) == [c.label for c in comp.controllers]
     assert list(rows["3 actions (LSPI)"]) == ["success", "crashed", "mean_abs_action", "action_tv_per_second",
                                               "switch_rate", "caps_smoothness"]
+    assert rows["3 actions (LSPI)"]["mean_abs_action"][0] == 4.5  # seeds 0 and 1 of controller 2: 4 and 5 N
     assert rows["adaptive delta (LSPI)"]["caps_smoothness"] == (0.3, 0.0)  # None: no episode stayed up
 
 

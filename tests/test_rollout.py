@@ -245,15 +245,13 @@ def test_bad_input_is_refused(kwargs, message):
         evaluate_linear_policies(**args)
 
 
-def test_policy_summaries_name_metrics_as_the_records_and_old_keys_warn(pendulum_models):
+def test_policy_summaries_name_metrics_as_the_records(pendulum_models):
     w, basis = _stack(pendulum_models["DiscretePendulum-v0"])
     summary = evaluate_linear_policies("DiscretePendulum-v0", w, basis, 3, seed=1, horizon=200).summary(2)
     assert {"success", "crashed", "action_tv_per_second"} <= set(summary)
-    with pytest.warns(DeprecationWarning, match="crashed"):
-        assert summary["crash_rate"] == summary["crashed"]
 
 
-def test_results_are_episode_results_with_a_policy_axis_and_the_old_name_warns(pendulum_models):
+def test_results_are_episode_results_with_a_policy_axis(pendulum_models):
     from sb3_adelta.evaluation import EpisodeResults
 
     w, basis = _stack(pendulum_models["DiscretePendulum-v0"])
@@ -261,7 +259,3 @@ def test_results_are_episode_results_with_a_policy_axis_and_the_old_name_warns(p
     assert isinstance(r, EpisodeResults) and r.has_policy_axis and r.n_policies == 3
     assert list(r.policy(0)) == FIELDS  # a results file's record, in its order; no histograms
     assert r.summary(2)["success"] == r.success[2].mean()
-    with pytest.warns(DeprecationWarning, match="EpisodeResults"):
-        assert rollout.PolicyResults is EpisodeResults
-    with pytest.warns(DeprecationWarning, match="EpisodeResults"):
-        from sb3_adelta.rollout import PolicyResults  # noqa: F401
