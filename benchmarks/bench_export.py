@@ -5,7 +5,7 @@ basis, LSPI on 1000 episodes with the mirror) and the bicycle (polynomial basis,
 both numeric builds, it prints: the object's text/data/bss bytes at -O2 and -Os (``size``; the constant
 tables count as text), the state struct's RAM (``sizeof``), the arithmetic per step counted from the
 generated code, the decisions' agreement with Python on 10^5 states of real episodes and, for the
-pendulum, 20 closed-loop episodes of 15000 steps (:mod:`sb3_adelta.cverify`), and the median ns per
+pendulum, 20 closed-loop episodes of 15000 steps (:mod:`sb3_adelta.export.verify`), and the median ns per
 step of the C step (over states of one episode, in a loop in C) against the Python step of one env row
 (front-end observation, Q-values, argmax, controller step), in one run.
 """
@@ -25,9 +25,9 @@ import numpy as np
 
 import sb3_adelta  # noqa: F401  (registers the ids)
 from sb3_adelta import LSPI
-from sb3_adelta.cverify import closed_loop, compile_library, decision_agreement
+from sb3_adelta.evaluation.rollout import linear_weights
 from sb3_adelta.export import NUMERIC_BUILDS, export_c
-from sb3_adelta.rollout import linear_weights
+from sb3_adelta.export.verify import closed_loop, compile_library, decision_agreement
 
 CASES = {
     "pendulum (RBF 1 + 3×3×3)": ("AdaptiveDeltaPendulum-v0", 1000, {"ridge": 0.03}),

@@ -15,11 +15,11 @@ import time
 import gymnasium as gym
 
 import sb3_adelta  # noqa: F401  (registers the ids)
-from sb3_adelta.basis import basis_for_env
-from sb3_adelta.features import prepare
-from sb3_adelta.fqi import fqi_linear
-from sb3_adelta.lspi import lspi
-from sb3_adelta.transitions import collect_random
+from sb3_adelta.learners.fqi import fqi_linear
+from sb3_adelta.learners.lspi import lspi
+from sb3_adelta.linear.basis import basis_for_env
+from sb3_adelta.linear.features import prepare
+from sb3_adelta.linear.transitions import collect_random
 
 
 def median_time(fn, repeats: int) -> float:

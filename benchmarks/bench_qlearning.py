@@ -4,7 +4,7 @@ Run: ``python benchmarks/bench_qlearning.py [--repeats 3] [--policies 100] [--ep
 
 Samples are random-policy pendulum episodes (``collect_random`` on 64 vector-entry-point envs),
 one independent set per policy. SB3: ``DQN.train`` on a replay buffer filled with one set, as the
-sweeps run it. Engine: :func:`sb3_adelta.qlearning.linear_q_learning` on 1 and on P sets; its
+sweeps run it. Engine: :func:`sb3_adelta.learners.qlearning.linear_q_learning` on 1 and on P sets; its
 setup (the features of every sample, once) is timed apart from the gradient steps. Both run on
 ``--threads`` BLAS/torch threads (default 1, as the sweep's workers do). Times are medians of the
 repeats; the ratios compare seconds per policy-gradient-step.
@@ -19,10 +19,10 @@ import time
 import gymnasium as gym
 
 import sb3_adelta  # noqa: F401  (registers the ids)
-from sb3_adelta.basis import basis_for_env
-from sb3_adelta.experiments import QER_DEFAULTS
-from sb3_adelta.qlearning import linear_q_learning
-from sb3_adelta.transitions import collect_random
+from sb3_adelta.experiments.units import QER_DEFAULTS
+from sb3_adelta.learners.qlearning import linear_q_learning
+from sb3_adelta.linear.basis import basis_for_env
+from sb3_adelta.linear.transitions import collect_random
 
 ENV_ID = "AdaptiveDeltaPendulum-v0"
 HP = {k: QER_DEFAULTS[k] for k in ("gamma", "learning_rate", "batch_size", "target_update_interval")}
@@ -32,7 +32,7 @@ def sb3_step_seconds(samples, steps: int, repeats: int) -> float:
     from stable_baselines3 import DQN
     from stable_baselines3.common.logger import configure
 
-    from sb3_adelta.dqn_linear import LinearDQNPolicy
+    from sb3_adelta.learners.dqn_linear import LinearDQNPolicy
 
     n = len(samples)
     model = DQN(LinearDQNPolicy, gym.make(ENV_ID), learning_rate=HP["learning_rate"], buffer_size=n,

@@ -3,7 +3,7 @@
 Run: ``python benchmarks/bench_sweep.py [--env bicycle] [--repeats 5] [--protocol]``.
 
 1. Env-steps/s *including the policy* (features, Q, greedy decision, controller, physics) of
-   :func:`sb3_adelta.rollout.evaluate_linear_policies` on P policies × E episodes, against SB3's
+   :func:`sb3_adelta.evaluation.rollout.evaluate_linear_policies` on P policies × E episodes, against SB3's
    ``evaluate_policy`` run one policy at a time on the single env, measured in the same run on
    the same learned LSPI policy (which balances, so every episode lasts the horizon): the
    pendulum's (1000 episodes, the shipped YAML) or the bicycle's (6000 random 15-step episodes
@@ -26,7 +26,7 @@ import numpy as np
 
 import sb3_adelta  # noqa: F401  (registers the ids)
 from sb3_adelta import LSPI
-from sb3_adelta.rollout import evaluate_linear_policies
+from sb3_adelta.evaluation.rollout import evaluate_linear_policies
 
 
 def main() -> None:
@@ -69,7 +69,7 @@ def main() -> None:
     print(f"  ratio                              {batched / sb3:8.0f}x")
 
     if args.protocol:
-        from sb3_adelta.reproduce import run_reproduction
+        from sb3_adelta.experiments.reproduce import run_reproduction
 
         with tempfile.TemporaryDirectory() as out:
             start = time.perf_counter()

@@ -4,7 +4,7 @@ Physics transcribed from Randløv & Alstrøm's original C simulator (``bike()``)
 operations, as batched numpy functions (:func:`bicycle_step`), and :class:`BicyclePlant`, which holds
 n rows of bicycles on them with each row's episode bookkeeping (start rows, step controls, observe,
 keep rows). The single env (:class:`BicycleEnv`, one row), the native vector env
-(:class:`BicycleVectorEnv`, next-step autoreset) and ``sb3_adelta.rollout`` all step a
+(:class:`BicycleVectorEnv`, next-step autoreset) and ``sb3_adelta.evaluation.rollout`` all step a
 ``BicyclePlant``. The adaptive-delta and k-action front ends registered by ``sb3_adelta`` wrap
 these envs. Differences from the original: float64 throughout (the original
 mixes float and double) and π to full precision.
@@ -66,7 +66,7 @@ DISPLACEMENT_MAX = 0.02  # m, |d| bound
 # The bicycle is mirror-symmetric: reflecting the world in the north-south line through the goal
 # negates θ, θ̇, ω, ω̇, ω̈, the heading and the angle to the goal, and the controls (τ, d) -> (−τ, −d)
 # give the reflected ride (same rewards, same falls; the positions up to rounding). In the format of
-# sb3_adelta.symmetry.Mirror.
+# sb3_adelta.frontends.symmetry.Mirror.
 ANGLE_INDEX = 2  # the observation entry of the angle from upright (the lean ω): evaluations report its mean
 MIRROR = {"observation": {"sign": [-1.0] * 6}, "action": {"sign": [-1.0, -1.0]}}
 

@@ -3,7 +3,7 @@
 The physics is written once, as batched numpy functions of state arrays (:func:`pendulum_transition`),
 and :class:`PendulumPlant` holds n rows of the cart-pole on them (start rows, step forces, observe,
 keep rows). The single env (:class:`PendulumEnv`, one row), the native vector env
-(:class:`PendulumVectorEnv`, next-step autoreset) and ``sb3_adelta.rollout`` all step a
+(:class:`PendulumVectorEnv`, next-step autoreset) and ``sb3_adelta.evaluation.rollout`` all step a
 ``PendulumPlant``. The adaptive-delta and 3-action front ends registered by ``sb3_adelta`` are
 wrappers around these envs (same physics, different action front end).
 """
@@ -48,7 +48,7 @@ _AML = ALPHA * POLE_MASS * POLE_LENGTH  # α m l
 FALL_ANGLE = math.pi / 2  # |θ| beyond this ends the episode
 # The cart-pole is mirror-symmetric: (θ, θ̇, u) -> (−θ, −θ̇, −u) maps every transition to one with
 # the same reward and termination (θ̈ is odd in (θ, θ̇, u); the noise U(−n, n) is symmetric). In the
-# format of sb3_adelta.symmetry.Mirror; the action front ends derive their mirrors from it.
+# format of sb3_adelta.frontends.symmetry.Mirror; the action front ends derive their mirrors from it.
 ANGLE_INDEX = 0  # the observation entry of the angle from upright (θ): evaluations report its mean
 MIRROR = {"observation": {"sign": [-1.0, -1.0]}, "action": {"sign": [-1.0]}}
 

@@ -1,5 +1,5 @@
 # Linear Q-learning with experience replay (thesis §5.1.6): SB3 DQN on the thesis basis
-# (sb3_adelta.dqn_linear.LinearDQNPolicy, Q = W φ(s) + b). As in the thesis the behaviour is the
+# (sb3_adelta.learners.dqn_linear.LinearDQNPolicy, Q = W φ(s) + b). As in the thesis the behaviour is the
 # uniformly random policy (ε = 1 throughout: the samples are random episodes, as for LSPI) and
 # Q-learning replays them. Use with:  sb3-adelta train --algo dqn -conf hyperparams/dqn_linear.yml
 AdaptiveDeltaPendulum-v0:   # measured, seeds 0/1/2: 10 of 10 test episodes balance 3000 steps; mean |F| 34.1 / 3.1 / 9.0 N

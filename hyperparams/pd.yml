@@ -1,4 +1,4 @@
-# Hand-written delta-modulated PD rule (sb3_adelta.pd_rule.DeltaPDPolicy), keyed by env id
+# Hand-written delta-modulated PD rule (sb3_adelta.learners.pd_rule.DeltaPDPolicy), keyed by env id
 # in rl-zoo's format. Not learned: it shows the adaptive-delta front end controls the plant.
 AdaptiveDeltaPendulum-v0:
   n_eval_episodes: 20

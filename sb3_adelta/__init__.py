@@ -4,22 +4,23 @@ Importing the package registers the env ids (``AdaptiveDeltaPendulum-v0``, ...) 
 Nothing here imports torch: the envs, the controller and the wrappers start fast.
 """
 
-from .controller import AdaptiveDelta
-from .registration import ENV_IDS, register_envs
-from .symmetry import Mirror, mirror_of
-from .wrappers import (
+from sb3_adelta.control.controller import AdaptiveDelta
+from sb3_adelta.frontends.symmetry import Mirror, mirror_of
+from sb3_adelta.frontends.wrappers import (
     AdaptiveDeltaVectorWrapper,
     AdaptiveDeltaWrapper,
     DiscreteActionSetVectorWrapper,
     DiscreteActionSetWrapper,
 )
+from sb3_adelta.registration import ENV_IDS, register_envs
 
 __version__ = "0.1.0"
 
 # The learners build on SB3 (and so torch): imported on first use, so that importing the
 # package, the envs and the controller stays fast and torch-free.
-_LAZY = {"LSPI": "lspi", "FQI": "fqi", "LinearQPolicy": "policies", "LinearQ": "qfunctions", "TreeQ": "qfunctions",
-         "DeltaPDPolicy": "pd_rule", "Transitions": "transitions", "MirroredReplayBuffer": "buffers"}
+_LAZY = {"LSPI": "learners.lspi", "FQI": "learners.fqi", "LinearQPolicy": "learners.policies",
+         "LinearQ": "linear.qfunctions", "TreeQ": "linear.qfunctions", "DeltaPDPolicy": "learners.pd_rule",
+         "Transitions": "linear.transitions", "MirroredReplayBuffer": "learners.buffers"}
 
 
 def __getattr__(name: str) -> object:

@@ -13,14 +13,14 @@ from typing import Any, NoReturn
 import gymnasium as gym
 import yaml
 
-from .evaluation import evaluate_episodes
-from .pd_rule import DeltaPDPolicy
-from .registration import ENV_IDS, PENDULUM, PENDULUM_HORIZON, env_ids, env_spec
+from sb3_adelta.evaluation.episodes import evaluate_episodes
+from sb3_adelta.learners.pd_rule import DeltaPDPolicy
+from sb3_adelta.registration import ENV_IDS, PENDULUM, PENDULUM_HORIZON, env_ids, env_spec
 
 
 def load_hyperparams(algo: str, env_id: str) -> dict[str, Any]:
     """The entry for ``env_id`` in the shipped ``hyperparams/<algo>.yml`` (rl-zoo format)."""
-    from .zoo import load_table
+    from sb3_adelta.zoo import load_table
 
     table = load_table(algo)
     if env_id not in table:
@@ -64,7 +64,7 @@ POSITIVE, NON_NEGATIVE = _int_at_least(1), _int_at_least(0)
 
 def parse_run_spec(spec: str) -> tuple[str, str, int]:
     """``algo:env[:exp_id]`` checked against the known algorithms and pendulum ids."""
-    from .zoo import ALGOS
+    from sb3_adelta.zoo import ALGOS
 
     algo, _, rest = spec.partition(":")
     env_id, _, exp = rest.partition(":")
@@ -99,7 +99,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def cmd_train(args: argparse.Namespace) -> int:
     """Train from the YAML hyperparameters and save the run as rl-zoo does."""
-    from . import zoo
+    from sb3_adelta import zoo
 
     hp = zoo.resolve(args.algo, args.env, args.conf, parse_kv(args.params, "-params"),
                      parse_kv(args.env_kwargs, "--env-kwargs"), args.n_timesteps)
@@ -122,12 +122,12 @@ EVAL_FREQ = {"dqn": 25_000, "sac": 25_000}
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """Evaluate a saved run: print the metrics table and write metrics.json."""
-    from . import zoo
+    from sb3_adelta import zoo
 
     run, summary = zoo.evaluate(args.algo, args.env, args.log_folder, args.exp_id, args.n_episodes, args.horizon,
                                 args.seed)
     print(f"{args.algo} on {args.env} ({run}), {int(summary['episodes'])} episodes (± 95 % CI):")
-    from .plots import metric_units
+    from sb3_adelta.experiments.plots import metric_units
 
     units = metric_units(args.env)
     for key, value in summary.items():
@@ -140,7 +140,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 def cmd_plot(args: argparse.Namespace) -> int:
     """Appendix A figures of one run, or a side-by-side comparison of several (PNG)."""
-    from . import plots, zoo
+    from sb3_adelta import zoo
+    from sb3_adelta.experiments import plots
 
     specs = args.compare or ([f"{args.algo}:{args.env}:{args.exp_id}"] if args.algo and args.env else [])
     if not specs:
@@ -164,8 +165,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     """Write a saved run's greedy policy and controller as C99 (NAME.h, NAME.c)."""
-    from . import zoo
-    from .export import export_c
+    from sb3_adelta import zoo
+    from sb3_adelta.export import export_c
 
     run = zoo.find_run(args.log_folder, args.algo, args.env, args.exp_id)
     config = zoo.run_config(run, args.env)
@@ -185,8 +186,8 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def _verify_export(model: Any, env_id: str, env_kwargs: dict[str, Any], exported: Any) -> None:
     """Compile the export, then compare it with the Python policy: decisions, and the pendulum's closed loop."""
-    from .cverify import closed_loop, compile_library, decision_agreement
-    from .registration import PENDULUM
+    from sb3_adelta.export.verify import closed_loop, compile_library, decision_agreement
+    from sb3_adelta.registration import PENDULUM
 
     library = compile_library(exported)
     agreement = decision_agreement(model, env_id, env_kwargs, library)
@@ -204,7 +205,7 @@ def cmd_hyperparams(args: argparse.Namespace) -> int:
     """Print where the shipped YAML files are, for rl_zoo3's ``-conf`` from any directory."""
     from importlib import resources
 
-    from .zoo import load_table
+    from sb3_adelta.zoo import load_table
 
     folder = resources.files("sb3_adelta.hyperparams")
     if args.algo is None:
@@ -218,7 +219,7 @@ def cmd_hyperparams(args: argparse.Namespace) -> int:
 def cmd_quickstart(args: argparse.Namespace) -> int:
     """Train LSPI with the thesis defaults on the adaptive-delta pendulum and the 3-action
     baseline, evaluate both over the full 5-minute horizon and print them side by side."""
-    from . import zoo
+    from sb3_adelta import zoo
 
     rows = []
     for env_id in env_ids(domain=PENDULUM, discrete=True):
@@ -265,10 +266,10 @@ def parse_sizes(text: str) -> list[int]:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Train and evaluate over sizes × repeats, resumably; print the per-size means with CIs."""
-    from . import plots
-    from .experiments import sweep_config, sweep_work
-    from .reports import write_summary
-    from .sweep import aggregate, load_records, run_sweep
+    from sb3_adelta.experiments import plots
+    from sb3_adelta.experiments.reports import write_summary
+    from sb3_adelta.experiments.sweep import aggregate, load_records, run_sweep
+    from sb3_adelta.experiments.units import sweep_config, sweep_work
 
     config = sweep_config(args.algo, args.env, args.eval_episodes, args.horizon, parse_kv(args.params, "-params"),
                           parse_kv(args.env_kwargs, "--env-kwargs"), parse_kv(args.eval_env_kwargs,
@@ -291,7 +292,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Run named thesis experiments; each writes figures and a report.md beside the thesis's numbers."""
-    from .reproduce import COMPARISONS, NAMES, REPRODUCTIONS, STUDIES, run_reproduction
+    from sb3_adelta.experiments.reproduce import COMPARISONS, NAMES, REPRODUCTIONS, STUDIES, run_reproduction
 
     names = list(NAMES)
     if args.list or not args.names:
@@ -334,7 +335,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--json", action="store_true", help="also print the summary as JSON")
     demo.set_defaults(func=cmd_demo)
 
-    from .zoo import ALGOS
+    from sb3_adelta.zoo import ALGOS
 
     train = sub.add_parser("train", help="train an agent from rl-zoo-style YAML hyperparameters")
     train.add_argument("--algo", required=True, choices=ALGOS, help="the learner")
@@ -366,8 +367,8 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--seed", type=NON_NEGATIVE, default=0, help="seed of the starts and the noise")
     evaluate.set_defaults(func=cmd_evaluate)
 
-    from .export import EXPORT_ALGOS, NUMERIC_BUILDS
-    from .registration import ADAPTIVE_DELTA
+    from sb3_adelta.export import EXPORT_ALGOS, NUMERIC_BUILDS
+    from sb3_adelta.registration import ADAPTIVE_DELTA
 
     export = sub.add_parser("export", help="write a saved run's policy and controller as dependency-free C99")
     export.add_argument("--algo", required=True, choices=EXPORT_ALGOS, help="the learner of the run (linear Q)")
@@ -395,7 +396,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--out", default=None, help="folder (one run) or PNG file (comparison)")
     plot.set_defaults(func=cmd_plot)
 
-    from .sweep import BACKENDS
+    from sb3_adelta.experiments.sweep import BACKENDS
 
     sweep = sub.add_parser("sweep", help="train and evaluate over training-set sizes × sample sets (resumable)")
     sweep.add_argument("--algo", required=True, choices=("lspi", "fqi", "dqn"),
@@ -449,7 +450,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _pd_envs() -> list[str]:
-    from .zoo import load_table
+    from sb3_adelta.zoo import load_table
 
     return [e for e in load_table("pd") if e in ENV_IDS]
 
@@ -461,8 +462,8 @@ def _terminate(signum: int, frame: Any) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Run one command. A user error (a bad option, hyperparameter, file or folder) prints one line
     to stderr and exits with 2; Ctrl-C or SIGTERM exits with 130; a traceback means a bug."""
-    from .modelfile import ModelFileError
-    from .sweep import SweepBusyError, SweepWorkError
+    from sb3_adelta.experiments.sweep import SweepBusyError, SweepWorkError
+    from sb3_adelta.linear.modelfile import ModelFileError
 
     args = build_parser().parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)  # recorded with each run

@@ -1,7 +1,7 @@
 """Registered env ids: one record per id (:class:`EnvIdSpec`, :data:`ENV_SPECS`) and the factories behind them.
 
 Each domain's physics lives once in ``sb3_adelta.envs``; the adaptive-delta and k-action ids
-are that physics behind an action front end from :mod:`sb3_adelta.wrappers`. All ids have
+are that physics behind an action front end from :mod:`sb3_adelta.frontends.wrappers`. All ids have
 native vector versions (``gym.make_vec(id, num_envs=...)``) and pass kwargs through
 ``gym.make``: physics kwargs go to the env, controller kwargs (``resolution``, ``K``,
 ``delta_min``, ...) to the front end.
@@ -31,9 +31,8 @@ from sb3_adelta.envs.bicycle import MIRROR as BICYCLE_MIRROR
 from sb3_adelta.envs.checks import is_real, require_int
 from sb3_adelta.envs.pendulum import MIRROR as PENDULUM_MIRROR
 from sb3_adelta.envs.pendulum import PendulumEnv, PendulumVectorEnv
-
-from .symmetry import Mirror
-from .wrappers import (
+from sb3_adelta.frontends.symmetry import Mirror
+from sb3_adelta.frontends.wrappers import (
     AdaptiveDeltaVectorWrapper,
     AdaptiveDeltaWrapper,
     DiscreteActionSetVectorWrapper,
@@ -186,7 +185,7 @@ class EnvIdSpec:
     :param actions: the plant's action variables.
     :param plant_observation_size: entries of the plant's own observation (the adaptive-delta front end
         appends A, one entry per action variable).
-    :param thesis_basis: the :func:`~sb3_adelta.basis.make_basis` name of the thesis's basis for this id's
+    :param thesis_basis: the :func:`~sb3_adelta.linear.basis.make_basis` name of the thesis's basis for this id's
         observation (None: no thesis basis, the learners use the default one).
     :param plant_basis: the basis name for the plant's observation alone (adaptive delta with ``observe=()``).
     :param collection_max_episode_steps: the length of the random training episodes LSPI and FQI collect

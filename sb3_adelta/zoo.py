@@ -20,7 +20,7 @@ from typing import Any
 import gymnasium as gym
 import yaml
 
-from .registration import ENV_IDS, env_spec  # noqa: F401  (ENV_IDS: read as zoo.ENV_IDS)
+from sb3_adelta.registration import ENV_IDS, env_spec  # noqa: F401  (ENV_IDS: read as zoo.ENV_IDS)
 
 ALGOS = ("lspi", "fqi", "dqn", "sac")
 
@@ -28,11 +28,11 @@ ALGOS = ("lspi", "fqi", "dqn", "sac")
 def algo_class(algo: str) -> type:
     """The algorithm class for a CLI name (imports SB3/torch only now)."""
     if algo == "lspi":
-        from .lspi import LSPI
+        from sb3_adelta.learners.lspi import LSPI
 
         return LSPI
     if algo == "fqi":
-        from .fqi import FQI
+        from sb3_adelta.learners.fqi import FQI
 
         return FQI
     if algo == "dqn":
@@ -123,7 +123,7 @@ def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any]) -> None:
 
 
 def _learner_parameters(algo: str) -> set[str]:
-    from .linear_q import LinearQAlgorithm
+    from sb3_adelta.learners.linear_q import LinearQAlgorithm
 
     cls = algo_class(algo)
     names = set(inspect.signature(LinearQAlgorithm.__init__).parameters) | set(cls._hyperparameters)
@@ -161,7 +161,7 @@ def make_model(algo: str, env_id: str, hyperparams: dict[str, Any], seed: int | 
     if algo in ("dqn", "sac"):
         limit_torch_threads()
     if policy == "LinearDQNPolicy":
-        from .dqn_linear import LinearDQNPolicy
+        from sb3_adelta.learners.dqn_linear import LinearDQNPolicy
 
         policy = LinearDQNPolicy
     env = gym.make(env_id, **env_kwargs)
@@ -176,7 +176,7 @@ def make_model(algo: str, env_id: str, hyperparams: dict[str, Any], seed: int | 
 REPLAY_BUFFERS = ("ReplayBuffer", "MirroredReplayBuffer")
 # the same buffers under the dotted names rl-zoo's YAML uses (it imports them; we only look them up)
 _DOTTED_BUFFERS = {"stable_baselines3.common.buffers.ReplayBuffer": "ReplayBuffer",
-                   "sb3_adelta.buffers.MirroredReplayBuffer": "MirroredReplayBuffer",
+                   "sb3_adelta.learners.buffers.MirroredReplayBuffer": "MirroredReplayBuffer",
                    "sb3_adelta.MirroredReplayBuffer": "MirroredReplayBuffer"}
 
 
@@ -185,7 +185,7 @@ def _replay_buffer(name: Any, kwargs: dict[str, Any] | None, env: gym.Env) -> tu
     the mirrored buffer gets the training env's mirror unless the YAML names one."""
     from stable_baselines3.common.buffers import ReplayBuffer
 
-    from .buffers import MirroredReplayBuffer
+    from sb3_adelta.learners.buffers import MirroredReplayBuffer
 
     if not isinstance(name, str):
         return name, dict(kwargs or {})
@@ -195,7 +195,7 @@ def _replay_buffer(name: Any, kwargs: dict[str, Any] | None, env: gym.Env) -> tu
                          f"(or {', '.join(_DOTTED_BUFFERS)})")
     kwargs = dict(kwargs or {})
     if name == "MirroredReplayBuffer":
-        from .symmetry import mirror_of
+        from sb3_adelta.frontends.symmetry import mirror_of
 
         kwargs.setdefault("mirror", mirror_of(env).config())
         return MirroredReplayBuffer, kwargs
@@ -209,9 +209,9 @@ def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: 
     """Train one run and save it; returns the run folder.
 
     With ``eval_freq`` (callback steps: env steps for DQN/SAC, fitting iterations for LSPI/FQI)
-    or ``eval_at_end``, :class:`~sb3_adelta.callbacks.EpisodeMetricsCallback` evaluates 10 episodes
+    or ``eval_at_end``, :class:`~sb3_adelta.evaluation.callbacks.EpisodeMetricsCallback` evaluates 10 episodes
     then (and at the end), logs ``eval/*`` and the run keeps them in ``evaluations.json``."""
-    from .callbacks import EpisodeMetricsCallback
+    from sb3_adelta.evaluation.callbacks import EpisodeMetricsCallback
 
     hp = dict(hyperparams if hyperparams is not None else resolve(algo, env_id))
     model, n_timesteps, env_kwargs = make_model(algo, env_id, hp, seed, tensorboard_log)
@@ -283,7 +283,7 @@ def _one_line(err: Exception) -> str:
 def evaluate(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", exp_id: int = 0,
              n_episodes: int = 20, horizon: int | None = None, seed: int = 0) -> tuple[Path, dict[str, float]]:
     """Evaluate a saved run on ``n_episodes`` side by side; writes ``metrics.json`` into the run."""
-    from .evaluation import evaluate_episodes
+    from sb3_adelta.evaluation.episodes import evaluate_episodes
 
     run = find_run(log_folder, algo, env_id, exp_id)
     env_kwargs = run_config(run, env_id)["env_kwargs"]

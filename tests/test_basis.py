@@ -17,7 +17,8 @@ from stable_baselines3 import DQN
 
 import sb3_adelta  # noqa: F401  (registers the ids)
 from sb3_adelta import AdaptiveDeltaWrapper
-from sb3_adelta.basis import (
+from sb3_adelta.learners.dqn_linear import BasisFeatures, LinearDQNPolicy
+from sb3_adelta.linear.basis import (
     BICYCLE_SCALES,
     BicycleBasis,
     PolynomialBasis,
@@ -29,7 +30,6 @@ from sb3_adelta.basis import (
     make_basis,
     pendulum_basis,
 )
-from sb3_adelta.dqn_linear import BasisFeatures, LinearDQNPolicy
 
 Q = math.pi / 4
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from sb3_adelta.basis import BicycleBasis, PolynomialBasis, RBFBasis
+from sb3_adelta.linear.basis import BicycleBasis, PolynomialBasis, RBFBasis
 
 
 def test_rbf_grid_is_the_scaled_centres_and_a_copy():
@@ -31,7 +31,7 @@ def test_polynomial_pairs_and_factors_rebuild_the_features():
 def test_rbf_flat_pairs_rebuild_the_features():
     import itertools
 
-    from sb3_adelta.basis import pendulum_basis
+    from sb3_adelta.linear.basis import pendulum_basis
 
     b = pendulum_basis(True, 50.0)
     dims, scales, centres = b.flat_pairs
@@ -44,7 +44,7 @@ def test_rbf_flat_pairs_rebuild_the_features():
 
 
 def test_bicycle_variable_sources_name_the_observation_entries_of_the_linear_terms():
-    from sb3_adelta.basis import BICYCLE_SCALES, BicycleBasis
+    from sb3_adelta.linear.basis import BICYCLE_SCALES, BicycleBasis
 
     x = np.random.default_rng(1).uniform(-1, 1, size=(4, 8))
     for terms, obs_dim in (("thesis", 8), ("lspi", 6)):

@@ -6,7 +6,7 @@ from stable_baselines3 import DQN, SAC
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from sb3_adelta import LSPI
-from sb3_adelta.callbacks import EpisodeMetricsCallback
+from sb3_adelta.evaluation.callbacks import EpisodeMetricsCallback
 
 COMMON = {"eval/success", "eval/balancing_steps", "eval/mean_abs_action", "eval/action_tv_per_second",
           "eval/switch_rate", "eval/caps_smoothness", "eval/mean_action", "eval/mean_angle"}

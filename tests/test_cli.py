@@ -109,7 +109,7 @@ USER_ERRORS = {
 def test_every_user_error_is_one_line_on_stderr(case, tmp_path, capsys, monkeypatch):
     import fcntl
 
-    from sb3_adelta.sweep import LOCK_FILE
+    from sb3_adelta.experiments.sweep import LOCK_FILE
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "list.yml").write_text("AdaptiveDeltaPendulum-v0:\n  n_episodes: 10\n  env_kwargs: [1, 2]\n")
@@ -235,7 +235,7 @@ def test_every_registered_id_has_an_entry_where_the_algorithm_applies():
 def test_linear_dqn_from_the_shipped_file_by_rl_zoo_spelling(tmp_path, monkeypatch):
     from stable_baselines3 import DQN
 
-    from sb3_adelta.dqn_linear import BasisFeatures
+    from sb3_adelta.learners.dqn_linear import BasisFeatures
 
     monkeypatch.chdir(tmp_path)  # no hyperparams/ folder here: the shipped file is found
     assert main(["train", "--algo", "dqn", "--env", "AdaptiveDeltaPendulum-v0", "-conf", "hyperparams/dqn_linear.yml",
@@ -264,7 +264,8 @@ def test_dqn_and_sac_train_their_small_networks_on_one_torch_thread(monkeypatch)
 
 
 def test_the_continuous_pendulum_is_recorded_and_plotted(tmp_path):
-    from sb3_adelta import plots, zoo
+    from sb3_adelta import zoo
+    from sb3_adelta.experiments import plots
 
     model, _, _ = zoo.make_model("sac", "ContinuousPendulum-v0", zoo.resolve("sac", "ContinuousPendulum-v0"), seed=0)
     trace = plots.record(model, "ContinuousPendulum-v0", horizon=30, label="sac")

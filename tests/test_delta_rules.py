@@ -9,10 +9,10 @@ import pytest
 from test_controller import run  # step a 1×1 controller, (A, Δ) after each decision
 
 from sb3_adelta import LSPI, AdaptiveDelta
-from sb3_adelta.evaluation import evaluate_episodes
-from sb3_adelta.rollout import evaluate_linear_policies
-from sb3_adelta.skew import make_skew
-from sb3_adelta.symmetry import mirror_of
+from sb3_adelta.control.skew import make_skew
+from sb3_adelta.evaluation.episodes import evaluate_episodes
+from sb3_adelta.evaluation.rollout import evaluate_linear_policies
+from sb3_adelta.frontends.symmetry import mirror_of
 
 RULES = {"K_up": 4.0, "K_down": 2.0, "run_length": 3}
 

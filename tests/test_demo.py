@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from sb3_adelta.cli import main
-from sb3_adelta.evaluation import evaluate_episodes
-from sb3_adelta.pd_rule import DeltaPDPolicy
+from sb3_adelta.evaluation.episodes import evaluate_episodes
+from sb3_adelta.learners.pd_rule import DeltaPDPolicy
 
 
 def test_pd_rule_balances_full_horizon_with_small_force():

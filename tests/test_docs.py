@@ -8,10 +8,10 @@ import pytest
 
 import sb3_adelta.envs.bicycle
 import sb3_adelta.envs.pendulum
-import sb3_adelta.wrappers
+import sb3_adelta.frontends.wrappers
 
 
-@pytest.mark.parametrize("module", [sb3_adelta.envs.pendulum, sb3_adelta.envs.bicycle, sb3_adelta.wrappers])
+@pytest.mark.parametrize("module", [sb3_adelta.envs.pendulum, sb3_adelta.envs.bicycle, sb3_adelta.frontends.wrappers])
 def test_docstring_examples(module):
     result = doctest.testmod(module)
     assert result.attempted > 0 and result.failed == 0
@@ -37,11 +37,14 @@ def test_architecture_names_only_files_and_functions_that_exist():
     assert files and modules
     for f in files:
         assert (root / f).is_file(), f
+    package = {p.name for p in (root / "sb3_adelta").rglob("*.py")} | {p.name for p in (root / "envs").glob("*.py")}
     for m in modules:
-        assert (root / "sb3_adelta" / m).is_file() or (root / "envs" / m).is_file(), m
+        assert m in package, m
     # dotted names such as `batch.lspi` or `sweep.run_sweep` must resolve in the package (file names such as
     # `sweep.json` are not attributes)
     for module, name in set(re.findall(r"`(\w+)\.(\w+)`", text)):
-        if name not in ("py", "json") and (root / "sb3_adelta" / f"{module}.py").is_file():
-            assert hasattr(importlib.import_module(f"sb3_adelta.{module}"), name), f"{module}.{name}"
+        found = sorted((root / "sb3_adelta").rglob(f"{module}.py"))
+        if name not in ("py", "json") and found:
+            dotted = ".".join(found[0].relative_to(root).with_suffix("").parts)
+            assert hasattr(importlib.import_module(dotted), name), f"{module}.{name}"
     assert "docs/architecture.md" in (root / "README.md").read_text()

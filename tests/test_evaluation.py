@@ -7,8 +7,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from sb3_adelta.evaluation import DELTA_BINS, EpisodeMetrics, Summary, evaluate_episodes, mean_ci
-from sb3_adelta.pd_rule import DeltaPDPolicy
+from sb3_adelta.evaluation.episodes import DELTA_BINS, EpisodeMetrics, Summary, evaluate_episodes, mean_ci
+from sb3_adelta.learners.pd_rule import DeltaPDPolicy
 
 
 def reference(env_id, policy, seed, horizon, gamma, bins, **kwargs):

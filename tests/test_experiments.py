@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from sb3_adelta.cli import main
-from sb3_adelta.experiments import sweep_config, sweep_work, train_unit
-from sb3_adelta.reproduce import COMPARISONS, REPRODUCTIONS, STUDIES, run_reproduction
-from sb3_adelta.rollout import evaluate_linear_policies
-from sb3_adelta.sweep import Unit, load_records, make_units
+from sb3_adelta.evaluation.rollout import evaluate_linear_policies
+from sb3_adelta.experiments.reproduce import COMPARISONS, REPRODUCTIONS, STUDIES, run_reproduction
+from sb3_adelta.experiments.sweep import Unit, load_records, make_units
+from sb3_adelta.experiments.units import sweep_config, sweep_work, train_unit
 
 SMALL = ["--episodes", "60,120", "--repeats", "3", "--eval-episodes", "4", "--horizon", "400", "--backend", "serial",
          "--no-progress"]
@@ -41,7 +41,7 @@ def test_tree_fqi_units_are_evaluated_by_their_trees():
     units = make_units([30, 60], 1, base_seed=2)
     records = sweep_work(config, units)
     assert records == [r for u in units for r in sweep_work(config, [u])]
-    from sb3_adelta.rollout import evaluate_q_policies
+    from sb3_adelta.evaluation.rollout import evaluate_q_policies
 
     policy = train_unit(config, units[1].size, units[1].seed)
     alone = evaluate_q_policies("AdaptiveDeltaPendulum-v0", [policy.q_values], 3, seed=units[1].seed, horizon=300,
@@ -52,7 +52,7 @@ def test_tree_fqi_units_are_evaluated_by_their_trees():
 
 def test_q_learning_er_units_learn_from_the_samples_lspi_collects(monkeypatch):
     # on the bicycle that is 15-step episodes from random starts, not falls from the standard start
-    import sb3_adelta.qlearning as qlearning
+    import sb3_adelta.learners.qlearning as qlearning
     from sb3_adelta import LSPI
 
     config = sweep_config("dqn", "AdaptiveDeltaBicycle-v0", 2, 50, hyperparams={"n_updates": 20})
@@ -215,7 +215,7 @@ def test_the_k_study_compares_its_members(tmp_path):
 
 
 def test_every_variant_is_a_reproduction_against_fig_4_4_at_the_same_sizes():
-    from sb3_adelta.reproduce import BICYCLE_VARIANTS, PENDULUM_VARIANTS
+    from sb3_adelta.experiments.reproduce import BICYCLE_VARIANTS, PENDULUM_VARIANTS
 
     for domain, variants in (("pendulum", PENDULUM_VARIANTS), ("bicycle", BICYCLE_VARIANTS)):
         study = STUDIES[f"{domain}-variants"]
@@ -236,7 +236,7 @@ def test_every_variant_is_a_reproduction_against_fig_4_4_at_the_same_sizes():
 
 
 def test_a_variants_study_reports_each_env_against_its_first_member(tmp_path, monkeypatch):
-    from sb3_adelta.reproduce import Member, Scale, Study, run_study
+    from sb3_adelta.experiments.reproduce import Member, Scale, Study, run_study
 
     members = (Member("Fig. 4.4", "pendulum-variant-fig4.4"), Member("CVSD", "pendulum-variant-cvsd-3"),
                Member("Fig. 4.4", "bicycle-variant-fig4.4"), Member("one at a time", "bicycle-variant-one-at-a-time"))

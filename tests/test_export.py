@@ -14,9 +14,9 @@ import pytest
 
 import sb3_adelta  # noqa: F401  (registers the ids)
 from sb3_adelta import LSPI
-from sb3_adelta.cverify import CFLAGS, NO_FLOATING_POINT, closed_loop, compile_library, decision_agreement, floats
 from sb3_adelta.export import export_c
-from sb3_adelta.fixedpoint import action_q
+from sb3_adelta.export.fixedpoint import action_q
+from sb3_adelta.export.verify import CFLAGS, NO_FLOATING_POINT, closed_loop, compile_library, decision_agreement, floats
 
 GCC = shutil.which("gcc")
 pytestmark = pytest.mark.skipif(GCC is None, reason="no C compiler (gcc) on this machine")
@@ -76,7 +76,7 @@ def zero_policy(env, seed=0):
     """A linear-Q stand-in with random weights on the env's own basis (the controller tests need no fit)."""
     from types import SimpleNamespace
 
-    from sb3_adelta.basis import basis_for_env
+    from sb3_adelta.linear.basis import basis_for_env
 
     basis = basis_for_env(env)
     n = int(env.action_space.n)
@@ -214,7 +214,7 @@ def test_export_command_and_the_example_host_drive_an_episode_through_a_pipe(num
 @pytest.mark.parametrize("numeric", BUILDS)
 def test_a_wrapped_third_party_env_exports_and_decides_as_python(numeric, tmp_path):
     from sb3_adelta import AdaptiveDeltaVectorWrapper, AdaptiveDeltaWrapper
-    from sb3_adelta.rollout import linear_weights
+    from sb3_adelta.evaluation.rollout import linear_weights
 
     settings = {"resolution": 256, "initial_delta": 8.0}
     env = AdaptiveDeltaWrapper(gym.make("Pendulum-v1"), **settings)
@@ -279,7 +279,7 @@ def test_fqi_and_linear_dqn_models_export_too(numeric, tmp_path):
     from stable_baselines3 import DQN
 
     from sb3_adelta import FQI
-    from sb3_adelta.dqn_linear import LinearDQNPolicy
+    from sb3_adelta.learners.dqn_linear import LinearDQNPolicy
 
     env = gym.make("AdaptiveDeltaPendulum-v0")
     fqi = FQI("LinearQPolicy", env, seed=0, n_iterations=5).learn(0, n_episodes=100)

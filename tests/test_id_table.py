@@ -9,11 +9,11 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 import sb3_adelta
 from sb3_adelta import registration
-from sb3_adelta.basis import BASIS_NAMES, basis_for_env, basis_for_space, make_basis
 from sb3_adelta.cli import build_parser
-from sb3_adelta.plots import metric_label, metric_units
+from sb3_adelta.experiments.plots import metric_label, metric_units
+from sb3_adelta.frontends.symmetry import Mirror
+from sb3_adelta.linear.basis import BASIS_NAMES, basis_for_env, basis_for_space, make_basis
 from sb3_adelta.registration import ENV_IDS, ENV_SPECS, env_ids, env_spec, find_env_spec, thesis_basis_name
-from sb3_adelta.symmetry import Mirror
 
 
 def test_every_registered_id_has_one_record():

@@ -20,13 +20,13 @@ from stable_baselines3.common.logger import KVWriter, Logger
 
 import sb3_adelta
 from sb3_adelta import FQI, LSPI, Transitions
-from sb3_adelta import linear_q as linear_q_module
-from sb3_adelta.basis import Basis, PolynomialBasis, basis_for_env
-from sb3_adelta.evaluation import evaluate_episodes
-from sb3_adelta.features import prepare
-from sb3_adelta.fqi import TreeEnsemble, fqi_linear
-from sb3_adelta.lspi import LSTDQ, lspi
-from sb3_adelta.transitions import collect_random
+from sb3_adelta.evaluation.episodes import evaluate_episodes
+from sb3_adelta.learners import linear_q as linear_q_module
+from sb3_adelta.learners.fqi import TreeEnsemble, fqi_linear
+from sb3_adelta.learners.lspi import LSTDQ, lspi
+from sb3_adelta.linear.basis import Basis, PolynomialBasis, basis_for_env
+from sb3_adelta.linear.features import prepare
+from sb3_adelta.linear.transitions import collect_random
 
 GAMMA = 0.9
 
@@ -223,7 +223,7 @@ def test_fqi_logs_the_greedy_changes_of_each_iterate():
 
 
 def test_argmax_over_rows_is_numpys_with_ties_to_the_lowest():
-    from sb3_adelta.features import argmax_rows
+    from sb3_adelta.linear.features import argmax_rows
 
     q = np.random.default_rng(0).integers(0, 3, size=(4, 1000)).astype(float)  # many ties
     np.testing.assert_array_equal(argmax_rows(q), np.argmax(q, axis=0))

@@ -6,8 +6,8 @@ import sys
 import numpy as np
 import pytest
 
-from sb3_adelta import _memory
-from sb3_adelta.rollout import evaluate_linear_policies
+from sb3_adelta.evaluation import memory as _memory
+from sb3_adelta.evaluation.rollout import evaluate_linear_policies
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux") or platform.libc_ver()[0] != "glibc",
@@ -27,8 +27,8 @@ def test_retain_freed_memory_is_a_no_op_off_linux(monkeypatch):
 
 def test_the_rollout_asks_for_it(monkeypatch):
     calls = []
-    monkeypatch.setattr("sb3_adelta.rollout.retain_freed_memory", lambda: calls.append(1) or True)
-    from sb3_adelta.basis import pendulum_basis
+    monkeypatch.setattr("sb3_adelta.evaluation.rollout.retain_freed_memory", lambda: calls.append(1) or True)
+    from sb3_adelta.linear.basis import pendulum_basis
 
     evaluate_linear_policies("DiscretePendulum-v0", np.zeros((1, 30)), pendulum_basis(False), 1, horizon=3)
     assert calls == [1]

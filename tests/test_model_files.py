@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from sb3_adelta import FQI, LSPI
-from sb3_adelta.basis import MAX_FEATURES, RBFBasis
-from sb3_adelta.fqi import TreeEnsemble
+from sb3_adelta.learners.fqi import TreeEnsemble
+from sb3_adelta.linear.basis import MAX_FEATURES, RBFBasis
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sb3_adelta import FQI, LSPI, Transitions
-from sb3_adelta.offline import from_minari, to_minari
+from sb3_adelta.learners.offline import from_minari, to_minari
 
 
 @pytest.fixture(autouse=True)

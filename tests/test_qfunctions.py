@@ -7,13 +7,13 @@ import pytest
 
 import sb3_adelta
 from sb3_adelta import FQI, LinearQ, TreeQ
-from sb3_adelta.basis import pendulum_basis
-from sb3_adelta.features import prepare
-from sb3_adelta.fqi import fitted_q_iteration, fqi_linear
-from sb3_adelta.modelfile import ModelFileError
-from sb3_adelta.policies import LinearQPolicy, TreeQPolicy
-from sb3_adelta.qfunctions import Backup, LinearRegression, TreeEnsemble
-from sb3_adelta.transitions import Transitions
+from sb3_adelta.learners.fqi import fitted_q_iteration, fqi_linear
+from sb3_adelta.learners.policies import LinearQPolicy, TreeQPolicy
+from sb3_adelta.linear.basis import pendulum_basis
+from sb3_adelta.linear.features import prepare
+from sb3_adelta.linear.modelfile import ModelFileError
+from sb3_adelta.linear.qfunctions import Backup, LinearRegression, TreeEnsemble
+from sb3_adelta.linear.transitions import Transitions
 
 
 def random_transitions(n=400, seed=0):
@@ -105,7 +105,7 @@ def test_a_file_whose_regressor_names_no_q_function_is_refused(tmp_path):
 
 
 def test_policies_are_found_where_they_were():
-    from sb3_adelta import fqi, linear_q
+    from sb3_adelta.learners import fqi, linear_q
 
     assert linear_q.LinearQPolicy is LinearQPolicy is sb3_adelta.LinearQPolicy
     assert fqi.TreeQPolicy is TreeQPolicy and fqi.TreeEnsemble is TreeEnsemble

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 import sb3_adelta  # noqa: F401  (registers the ids)
-from sb3_adelta.basis import Basis, basis_for_env
-from sb3_adelta.qlearning import linear_q_learning
-from sb3_adelta.transitions import Transitions, collect_random
+from sb3_adelta.learners.qlearning import linear_q_learning
+from sb3_adelta.linear.basis import Basis, basis_for_env
+from sb3_adelta.linear.transitions import Transitions, collect_random
 
 ENV_ID = "AdaptiveDeltaPendulum-v0"
 GAMMA = 0.95
@@ -55,7 +55,7 @@ def test_matches_sb3_dqn_step_for_step(pendulum_samples, one_torch_thread, n_upd
     from stable_baselines3 import DQN
     from stable_baselines3.common.logger import configure
 
-    from sb3_adelta.dqn_linear import LinearDQNPolicy
+    from sb3_adelta.learners.dqn_linear import LinearDQNPolicy
 
     samples, interval, lr = pendulum_samples[0], 100, 1e-2
     n = len(samples)
@@ -95,9 +95,9 @@ def test_mirror_pairs_match_sb3_dqn_with_the_mirrored_buffer(pendulum_samples, o
     from stable_baselines3 import DQN
     from stable_baselines3.common.logger import configure
 
-    from sb3_adelta.buffers import MirroredReplayBuffer
-    from sb3_adelta.dqn_linear import LinearDQNPolicy
-    from sb3_adelta.symmetry import mirror_of
+    from sb3_adelta.frontends.symmetry import mirror_of
+    from sb3_adelta.learners.buffers import MirroredReplayBuffer
+    from sb3_adelta.learners.dqn_linear import LinearDQNPolicy
 
     samples, n_updates, interval, lr = pendulum_samples[0], 300, 100, 1e-2
     n = len(samples)
@@ -139,7 +139,7 @@ def test_mirror_pairs_match_sb3_dqn_with_the_mirrored_buffer(pendulum_samples, o
 
 
 def test_mirror_pairs_from_zero_learn_an_exactly_antisymmetric_q(pendulum_samples):
-    from sb3_adelta.symmetry import mirror_of
+    from sb3_adelta.frontends.symmetry import mirror_of
 
     m = mirror_of(ENV_ID)
     augmented = [t.augmented(m) for t in pendulum_samples[:2]]
@@ -295,5 +295,5 @@ def test_bad_samples_raise(pendulum_samples):
 
 
 def test_module_imports_no_torch():
-    code = "import sys, sb3_adelta.qlearning; assert 'torch' not in sys.modules"
+    code = "import sys, sb3_adelta.learners.qlearning; assert 'torch' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -513,7 +513,7 @@ def test_adaptive_delta_bicycle_controller_kwargs_go_to_the_front_end():
 
 
 def test_pendulum_delta_starts_at_32_levels_and_random_episodes_match_the_thesis():
-    from sb3_adelta.transitions import collect_random
+    from sb3_adelta.linear.transitions import collect_random
 
     env = gym.make("AdaptiveDeltaPendulum-v0")
     _, info = env.reset(seed=0)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from sb3_adelta import plots
-from sb3_adelta.reports import Spread, force_curve, policy_spreads
+from sb3_adelta.experiments import plots
+from sb3_adelta.experiments.reports import Spread, force_curve, policy_spreads
 
 
 def test_spread_against_hand_computed_values():
@@ -64,7 +64,7 @@ def test_bands_stay_within_what_the_metric_can_take(tmp_path):
 def test_one_summary_layout_is_written_and_read(tmp_path):
     import json
 
-    from sb3_adelta.reports import read_summary, write_summary
+    from sb3_adelta.experiments.reports import read_summary, write_summary
 
     agg = {100: {"units": 3, "success": 0.5, "success_ci": 0.1}}
     path = write_summary(tmp_path, agg, ours={"success": ["0.5", "at 100 episodes"]})
@@ -77,7 +77,7 @@ def test_one_summary_layout_is_written_and_read(tmp_path):
 
 
 def test_comparison_rows_average_each_controller_over_its_seeds():
-    from sb3_adelta.comparisons import COMPARISONS, comparison_rows
+    from sb3_adelta.experiments.comparisons import COMPARISONS, comparison_rows
 
     comp = COMPARISONS["pendulum-comparison"]
     new = [{"size": i, "repeat": r, "seed": 0, "success": 1.0 - 0.5 * r, "crashed": 0.5 * r,
@@ -92,8 +92,8 @@ def test_comparison_rows_average_each_controller_over_its_seeds():
 
 
 def test_the_registry_names_its_fields():
-    from sb3_adelta.comparisons import COMPARISONS
-    from sb3_adelta.reproduce import REPRODUCTIONS, STUDIES
+    from sb3_adelta.experiments.comparisons import COMPARISONS
+    from sb3_adelta.experiments.reproduce import REPRODUCTIONS, STUDIES
 
     study = STUDIES["pendulum-k-study"]
     assert [(m.label, m.name) for m in study.members][1] == ("K = 2", "pendulum-lspi-50")
@@ -119,7 +119,7 @@ def _variant_record(size, success, tv, switch, lean=0.002):
 def test_variant_metrics_against_hand_computed_means_and_cis():
     from scipy import stats
 
-    from sb3_adelta.reports import variant_metrics
+    from sb3_adelta.experiments.reports import variant_metrics
 
     records = [_variant_record(100, [True, True], 10.0, 0.4), _variant_record(100, [True, True], 20.0, 0.6),
                _variant_record(100, [True, False], 500.0, 0.9), _variant_record(200, [True], 1.0, 0.1)]
@@ -141,7 +141,7 @@ def test_variant_metrics_against_hand_computed_means_and_cis():
 def test_variants_report_marks_the_differences_whose_ci_excludes_zero():
     from types import SimpleNamespace
 
-    from sb3_adelta.reports import variant_metrics, variants_report
+    from sb3_adelta.experiments.reports import variant_metrics, variants_report
 
     def member(label, tvs):
         records = [_variant_record(100, [True, True], tv, 0.5) for tv in tvs]

@@ -5,12 +5,18 @@ import numpy as np
 import pytest
 from scipy import stats
 
-import sb3_adelta.rollout as rollout
+import sb3_adelta.evaluation.rollout as rollout
 from sb3_adelta import LSPI
-from sb3_adelta.evaluation import evaluate_episodes
-from sb3_adelta.fqi import FQI
-from sb3_adelta.linear_q import LinearQPolicy
-from sb3_adelta.rollout import RowStreams, episode_keys, evaluate_linear_policies, evaluate_q_policies, linear_weights
+from sb3_adelta.evaluation.episodes import evaluate_episodes
+from sb3_adelta.evaluation.rollout import (
+    RowStreams,
+    episode_keys,
+    evaluate_linear_policies,
+    evaluate_q_policies,
+    linear_weights,
+)
+from sb3_adelta.learners.fqi import FQI
+from sb3_adelta.learners.linear_q import LinearQPolicy
 
 FIELDS = ["balancing_steps", "crashed", "success", "mean_abs_action", "mean_action", "mean_angle", "episode_return",
           "discounted_return", "action_tv_per_second", "switch_rate", "mean_squared_action_rate", "caps_smoothness"]
@@ -203,7 +209,7 @@ def test_row_streams_are_uniform_and_independent():
 def test_linear_weights_of_our_learners_and_linear_dqn():
     from stable_baselines3 import DQN
 
-    from sb3_adelta.dqn_linear import LinearDQNPolicy
+    from sb3_adelta.learners.dqn_linear import LinearDQNPolicy
 
     model = LSPI(env="DiscretePendulum-v0", seed=0).learn(0, n_episodes=30)
     basis, w, b = linear_weights(model)
@@ -237,7 +243,7 @@ def test_linear_weights_of_our_learners_and_linear_dqn():
     ],
 )
 def test_bad_input_is_refused(kwargs, message):
-    from sb3_adelta.basis import pendulum_basis
+    from sb3_adelta.linear.basis import pendulum_basis
 
     args = {"env_id": "AdaptiveDeltaPendulum-v0", "weights": np.zeros((1, 56)), "basis": pendulum_basis(True),
             "n_episodes": 2, **kwargs}
@@ -252,7 +258,7 @@ def test_policy_summaries_name_metrics_as_the_records(pendulum_models):
 
 
 def test_results_are_episode_results_with_a_policy_axis(pendulum_models):
-    from sb3_adelta.evaluation import EpisodeResults
+    from sb3_adelta.evaluation.episodes import EpisodeResults
 
     w, basis = _stack(pendulum_models["DiscretePendulum-v0"])
     r = evaluate_linear_policies("DiscretePendulum-v0", w, basis, 3, seed=1, horizon=200)

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sb3_adelta.evaluation import mean_ci
-from sb3_adelta.sweep import (
+from sb3_adelta.evaluation.episodes import mean_ci
+from sb3_adelta.experiments.sweep import (
     ResultsFile,
     SweepWorkError,
     Unit,
@@ -146,7 +146,7 @@ def test_kill_and_resume_loses_and_duplicates_nothing(tmp_path, work_mod):
     sizes, repeats, out = [5, 10, 20], 8, tmp_path / "killed"
     code = textwrap.dedent(f"""
         import sweep_work_mod
-        from sb3_adelta.sweep import run_sweep
+        from sb3_adelta.experiments.sweep import run_sweep
         run_sweep(sweep_work_mod.work, {{}}, {sizes}, {repeats}, {str(out)!r}, backend="process", workers=2,
                   chunk_size=1, progress=False)
     """)
@@ -204,7 +204,7 @@ def test_killing_the_main_process_leaves_no_worker_behind(how, tmp_path, work_mo
     code = textwrap.dedent(f"""
         import signal, sweep_work_mod
         from sb3_adelta.cli import _terminate
-        from sb3_adelta.sweep import run_sweep
+        from sb3_adelta.experiments.sweep import run_sweep
         signal.signal(signal.SIGTERM, _terminate)  # as the command line does
         run_sweep(sweep_work_mod.work, {{}}, [5, 10], 4, {str(out)!r}, backend="process", workers=2, chunk_size=1,
                   progress=False)
@@ -237,7 +237,7 @@ def test_killing_the_main_process_leaves_no_worker_behind(how, tmp_path, work_mo
 def test_a_second_sweep_on_the_same_folder_is_refused(tmp_path, work_mod):
     import fcntl
 
-    from sb3_adelta.sweep import LOCK_FILE, SweepBusyError
+    from sb3_adelta.experiments.sweep import LOCK_FILE, SweepBusyError
 
     out = tmp_path / "busy"
     run_sweep(work_mod.work, {}, [5], 1, out, backend="serial", progress=False)
@@ -524,11 +524,11 @@ def test_success_distribution():
 
 
 def test_the_sweep_api_keeps_its_home_and_the_split_modules_hold_the_work():
-    import sb3_adelta.evaluation as evaluation
-    import sb3_adelta.runners as runners
-    import sb3_adelta.stats as stats
-    import sb3_adelta.store as store
-    import sb3_adelta.sweep as sweep
+    import sb3_adelta.evaluation.episodes as evaluation
+    import sb3_adelta.evaluation.stats as stats
+    import sb3_adelta.experiments.runners as runners
+    import sb3_adelta.experiments.store as store
+    import sb3_adelta.experiments.sweep as sweep
 
     assert evaluation.mean_ci is stats.mean_ci is mean_ci
     assert (sweep.aggregate, sweep.success_distribution) == (stats.aggregate, stats.success_distribution)

@@ -9,11 +9,11 @@ from stable_baselines3 import DQN
 
 import sb3_adelta
 from sb3_adelta import FQI, LSPI, AdaptiveDelta, AdaptiveDeltaWrapper, DiscreteActionSetWrapper
-from sb3_adelta.buffers import MirroredReplayBuffer
-from sb3_adelta.dqn_linear import LinearDQNPolicy
 from sb3_adelta.envs.bicycle import GOAL, BicycleState, L, angle_to_goal, bicycle_step
-from sb3_adelta.symmetry import AffineMap, Mirror, mirror_of
-from sb3_adelta.transitions import Transitions, collect_random
+from sb3_adelta.frontends.symmetry import AffineMap, Mirror, mirror_of
+from sb3_adelta.learners.buffers import MirroredReplayBuffer
+from sb3_adelta.learners.dqn_linear import LinearDQNPolicy
+from sb3_adelta.linear.transitions import Transitions, collect_random
 
 
 class ScriptedNoise:
@@ -390,7 +390,7 @@ def test_yaml_names_the_mirrored_buffer_and_the_cli_fills_in_the_mirror():
     model, _, _ = zoo.make_model("dqn", "DiscretePendulum-v0", hp, seed=0)
     assert isinstance(model.replay_buffer, MirroredReplayBuffer)
     assert model.replay_buffer.mirror == mirror_of("DiscretePendulum-v0")
-    dotted = {**hp, "replay_buffer_class": "sb3_adelta.buffers.MirroredReplayBuffer"}  # rl-zoo's spelling
+    dotted = {**hp, "replay_buffer_class": "sb3_adelta.learners.buffers.MirroredReplayBuffer"}  # rl-zoo's spelling
     assert isinstance(zoo.make_model("dqn", "DiscretePendulum-v0", dotted, seed=0)[0].replay_buffer,
                       MirroredReplayBuffer)
     with pytest.raises(ValueError, match="unknown replay_buffer_class 'os.system'"):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sb3_adelta import LSPI
-from sb3_adelta.evaluation import evaluate_episodes
+from sb3_adelta.evaluation.episodes import evaluate_episodes
 
 
 def _train_and_evaluate(env_id, seed, episodes, horizon, n_eval):

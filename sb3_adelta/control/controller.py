@@ -1,0 +1,460 @@
+"""The adaptive-delta continuous-action controller (thesis Fig. 4.4, §4.3).
+
+Each step the policy only decides, per action variable, *increase* (e = +1) or *decrease*
+(e = -1). The step size Δ adapts like adaptive delta modulation::
+
+    Δ_n = clip(Δ_{n-1} · K^(e_n · e_{n-1}), Δmin, Δmax)
+    A_n = clip(A_{n-1} + e_n · Δ_n · (Amax − Amin) / (R − 1), Amin, Amax)
+
+Conventions (also in docs/architecture.md, "Conventions"):
+
+- A is held as a *level* on the grid of R levels, ``A = Amin + level · (Amax − Amin)/(R − 1)``,
+  and Δ is measured in levels. Working in level units keeps the arithmetic exact (the float path
+  then gives bit-for-bit the same A as the integer path of §4.3).
+- Reset: e_prev = 0, so the first step uses Δ unchanged; Δ = ``initial_delta`` (default Δmin);
+  A = ``initial_action`` (default: grid level ``R // 2``, the upper of the two middle levels for
+  even R, e.g. +0.196 N for ±50 N at R = 256).
+- ``mode="constant"`` is the thesis's non-adaptive scheme: Δ stays at ``initial_delta``.
+
+Only numpy is imported here: the controller must start fast and run without torch.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from sb3_adelta.control.skew import make_skew
+from sb3_adelta.envs.checks import is_int, is_real, require_int
+
+__all__ = ["AdaptiveDelta", "MAX_RESOLUTION"]
+
+# R up to 2^32: level indices stay exact in float64 (< 2^53) and the integer path's shifts in int64
+MAX_RESOLUTION = 2**32
+
+
+def _is_power_of_two(x: float) -> bool:
+    """True for 1, 2, 4, ... (the values a left shift of 1 can reach)."""
+    return x >= 1 and float(x).is_integer() and (int(x) & (int(x) - 1)) == 0
+
+
+class AdaptiveDelta:
+    """Batched adaptive-delta controller over ``n_rows`` × ``n_vars`` action variables.
+
+    :param low: Amin per action variable (scalar or 1-D array), physical units.
+    :param high: Amax per action variable, same shape as ``low``; every ``low < high``.
+    :param resolution: number of levels R of each action (>= 2), e.g. 256 = 2^8.
+    :param K: Δ growth and decay factor (> 1). K = 2 enables the integer path.
+    :param K_up: Δ·K_up when the decision repeats (default K); > 1.
+    :param K_down: Δ / K_down when it flips (default K); > 1. With both powers of two the integer
+        path stays exact (Δ's exponent moves by log2 K_up or log2 K_down).
+    :param run_length: Δ grows only after this many equal decisions in a row, and decays otherwise,
+        as in continuously variable slope delta modulation (CVSD); 2 (the default) is Fig. 4.4.
+    :param magnitudes: the step multipliers a decision may pick, e.g. ``(1, 4, 16)``: A moves by
+        e · magnitude · Δ (thesis §6.2: "two by Δ, two by n × Δ, and so on"); Δ adapts on the sign
+        alone. Default ``(1,)``, Fig. 4.4. Integer magnitudes keep the integer path exact.
+    :param skew: a skewed grid (:mod:`sb3_adelta.control.skew`): ``("mu-law", μ)``, ``("power", p)`` or a
+        checked callable f, so that level x (normalised to [−1, 1]) means A = mid + f(x) · half. The
+        levels stay uniform (the integer path holds them exactly); default None, the uniform grid.
+    :param delta_min: Δmin in levels (> 0, default 1).
+    :param delta_max: Δmax in levels (default R, as in the thesis).
+    :param initial_action: A after reset, physical units (default: level R // 2).
+    :param initial_delta: Δ after reset in levels (default Δmin); the fixed Δ in constant mode.
+    :param mode: ``"adaptive"`` (Fig. 4.4) or ``"constant"`` (Δ never changes).
+    :param integer_path: ``None`` picks the integer path (level index and shift exponent,
+        §4.3) whenever it is exact: K = 2, power-of-two Δmin, Δmax, initial Δ and an initial
+        action on the grid. ``True`` demands it, ``False`` forces the float path.
+    """
+
+    def __init__(
+        self,
+        low: ArrayLike,
+        high: ArrayLike,
+        resolution: int = 256,
+        K: float = 2.0,
+        delta_min: float = 1.0,
+        delta_max: float | None = None,
+        initial_action: ArrayLike | None = None,
+        initial_delta: float | None = None,
+        mode: Literal["adaptive", "constant"] = "adaptive",
+        integer_path: bool | None = None,
+        K_up: float | None = None,
+        K_down: float | None = None,
+        run_length: int = 2,
+        magnitudes: ArrayLike = (1,),
+        skew: Any = None,
+    ) -> None:
+        self.low, self.high = _check_range(low, high)
+        self.n_vars = self.low.size
+        self.resolution = _check_resolution(resolution)
+        self.K = _check_factor("K", K)
+        if mode not in ("adaptive", "constant"):
+            raise ValueError(f"mode must be 'adaptive' or 'constant', got {mode!r}")
+        self.K_up = self.K if K_up is None else _check_factor("K_up", K_up)
+        self.K_down = self.K if K_down is None else _check_factor("K_down", K_down)
+        self.run_length = require_int("run_length", run_length, minimum=2)
+        self.magnitudes = _check_magnitudes(magnitudes)
+        self.skew = make_skew(skew)
+        self.delta_min, self.delta_max, self.initial_delta = _check_deltas(delta_min, delta_max, initial_delta,
+                                                                           resolution)
+        self.mode = mode
+        self._unit = (self.high - self.low) / (self.resolution - 1)  # one level, physical units
+        self._mid, self._half = (self.low + self.high) / 2, (self.high - self.low) / 2  # for a skewed grid
+        self._top = self.resolution - 1  # highest level index
+        level0 = self._initial_level(initial_action)
+        exact = (
+            _is_power_of_two(self.K_up) and _is_power_of_two(self.K_down)
+            and all(float(m).is_integer() for m in self.magnitudes)
+            and all(_is_power_of_two(d) for d in (self.delta_min, self.delta_max, self.initial_delta))
+            and bool(np.all(level0 == np.rint(level0)))
+        )
+        if integer_path is None:
+            integer_path = exact
+        elif integer_path and not exact:
+            raise ValueError(
+                "integer_path=True needs power-of-two K_up and K_down (K=2), power-of-two delta_min, delta_max "
+                "and initial_delta (>= 1) and an initial_action on the grid"
+            )
+        self.integer_path = bool(integer_path)
+        self._set_up_path(level0)
+        self.reset(1)
+
+    def _initial_level(self, initial_action: ArrayLike | None) -> NDArray[np.float64]:
+        """The grid level of A after reset, per variable (default R // 2)."""
+        if initial_action is None:
+            return np.full(self.n_vars, float(self.resolution // 2))
+        try:
+            a0 = np.broadcast_to(np.asarray(initial_action, dtype=np.float64), self.low.shape)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"initial_action must be a number or {self.n_vars} numbers (one per action "
+                             f"variable), got {initial_action!r}") from err
+        if not (np.all(np.isfinite(a0)) and np.all((a0 >= self.low) & (a0 <= self.high))):
+            raise ValueError(
+                f"initial_action must lie in [low, high] = [{self.low}, {self.high}], got {initial_action!r}"
+            )
+        if self.skew is None:
+            level0 = (a0 - self.low) * self._top / (self.high - self.low)
+        else:  # the level whose skewed value is A0
+            level0 = (self.skew.inverse(np.clip((a0 - self._mid) / self._half, -1.0, 1.0)) + 1.0) * self._top / 2
+        # Snap values within rounding of a level onto it, so A = level exactly round-trips.
+        nearest = np.rint(level0)
+        return np.where(np.abs(level0 - nearest) < 1e-9, nearest, level0)
+
+    def _set_up_path(self, level0: NDArray[np.float64]) -> None:
+        """The constants of the integer or float path, and the Δ rule of the mode."""
+        self._centre = self._top / 2
+        if self.integer_path:
+            self._level0 = level0.astype(np.int64)
+            self._level_bounds = (0, self._top)
+            self._shift_min = int(math.log2(self.delta_min))
+            self._shift_max = int(math.log2(self.delta_max))
+            self._shift0 = int(math.log2(self.initial_delta))
+            # the exponent's move for K^(−1), K^0, K^(+1): −log2 K_down, 0, +log2 K_up
+            self._shift_moves = np.array([-int(math.log2(self.K_down)), 0, int(math.log2(self.K_up))])
+            self._unit_moves = bool(np.array_equal(self._shift_moves, [-1, 0, 1]))
+        else:
+            # The float path counts levels from the centre of the grid, so a mirrored row (level
+            # R − 1 − k) is the exact negation of its twin: negation commutes with every step.
+            self._level0 = level0 - self._centre
+            self._level_bounds = (-self._centre, self._centre)
+            # K^(e·e_prev) for e·e_prev in {-1, 0, +1}, looked up rather than raised to a power.
+            self._k_pow = np.array([1.0 / self.K_down, 1.0, self.K_up])
+        # the multipliers as the path's number type, looked up by the decision's magnitude index
+        self._multipliers = np.array(self.magnitudes, dtype=np.int64 if self.integer_path else np.float64)
+        # The Δ rule is fixed for the controller's life: pick it once, not on every step.
+        # (Stored unbound, so a shallow copy made by :meth:`fresh` steps its own arrays.)
+        if self.mode == "constant":
+            self._delta_rule = AdaptiveDelta._keep_delta
+        elif self.integer_path:
+            self._delta_rule = AdaptiveDelta._shift_delta
+        else:
+            self._delta_rule = AdaptiveDelta._scale_delta
+
+    # ------------------------------------------------------------------ state
+    def reset(self, n_rows: int = 1) -> NDArray[np.float64]:
+        """Start ``n_rows`` fresh rows (e_prev = 0, Δ and A at their initial values); return A."""
+        require_int("n_rows", n_rows)
+        shape = (int(n_rows), self.n_vars)
+        self._level = np.broadcast_to(self._level0, shape).copy()
+        if self.integer_path:
+            self._shift = np.full(shape, self._shift0, dtype=np.int64)
+            self._delta = np.left_shift(1, self._shift)  # Δ = 2^shift, an integer number of levels
+        else:
+            self._delta = np.full(shape, self.initial_delta)
+        self._e_prev = np.zeros(shape, dtype=np.int64)
+        self._run = np.zeros(shape, dtype=np.int64)  # equal decisions in a row so far (CVSD)
+        self._A = self._level_to_A(self._level)
+        self._A0 = self._A[0].copy()
+        return self.A
+
+    def reset_rows(self, rows: ArrayLike) -> None:
+        """Reset only some rows (e.g. the sub-envs that autoreset): ``rows`` is a boolean mask of
+        length ``n_rows`` or row indices."""
+        rows = np.asarray(rows)
+        if rows.dtype == np.bool_:
+            if rows.shape != (self.n_rows,):
+                raise ValueError(f"rows mask must have shape ({self.n_rows},), got {rows.shape}")
+        elif not np.issubdtype(rows.dtype, np.integer) or np.any((rows < -self.n_rows) | (rows >= self.n_rows)):
+            raise ValueError(f"rows must be a boolean mask or indices in [0, {self.n_rows}), got {rows!r}")
+        self._reset_rows(rows)
+
+    def fresh(self, n_rows: int) -> AdaptiveDelta:
+        """A controller with these settings and ``n_rows`` rows just reset; this one is unchanged."""
+        new = copy.copy(self)  # the settings are shared (never written); reset gives it its own state arrays
+        new.reset(n_rows)
+        return new
+
+    def keep_rows(self, rows: NDArray) -> None:
+        """Keep only ``rows`` (indices, in the given order): batched rollouts drop finished rows."""
+        rows = np.asarray(rows)
+        if not np.issubdtype(rows.dtype, np.integer) or np.any((rows < 0) | (rows >= self.n_rows)):
+            raise ValueError(f"rows must be indices in [0, {self.n_rows}), got {rows!r}")
+        self._level, self._delta, self._e_prev, self._run, self._A = (
+            self._level[rows], self._delta[rows], self._e_prev[rows], self._run[rows], self._A[rows]
+        )
+        if self.integer_path:
+            self._shift = self._shift[rows]
+
+    def _reset_rows(self, rows: NDArray) -> None:
+        self._level[rows] = self._level0
+        if self.integer_path:
+            self._shift[rows] = self._shift0
+        self._delta[rows] = self.initial_delta
+        self._e_prev[rows] = 0
+        self._run[rows] = 0
+        self._A[rows] = self._A0
+
+    def _level_to_A(self, level: NDArray) -> NDArray[np.float64]:
+        """A = Amin + level · (Amax − Amin)/(R − 1), counted from the nearer bound.
+
+        Levels in the upper half are counted down from Amax (Amax − (R − 1 − level) · unit), so both
+        bounds are hit exactly and the grid is mirror-symmetric to the bit: level R − 1 − k gives
+        Amin + Amax − A(k), which is exactly −A(k) on a symmetric range (floating-point negation is
+        exact). Mirrored transitions of a symmetric plant then reproduce bit for bit.
+        """
+        x = level - self._centre if self.integer_path else level  # levels from the centre
+        if self.skew is not None:
+            return self._skewed(x)
+        A = np.empty(x.shape)
+        for j in range(x.shape[1]):  # per variable: (rows, 1–2) arrays broadcast slowly against (n_vars,)
+            xj, unit = x[:, j], self._unit[j]
+            below = xj + self._centre
+            below *= unit
+            below += self.low[j]
+            above = self._centre - xj
+            above *= unit
+            np.subtract(self.high[j], above, out=above)
+            A[:, j] = np.where(xj <= 0, below, above)
+        return A
+
+    def _skewed(self, x: NDArray) -> NDArray[np.float64]:
+        """A = mid + f(x / centre) · half, with the bounds hit exactly (f(±1) = ±1); an odd f on a
+        symmetric range gives exactly −A for the mirrored level, as the uniform grid does."""
+        y = self.skew(np.asarray(x, dtype=np.float64) / self._centre)
+        return np.where(y >= 1.0, self.high, np.where(y <= -1.0, self.low, self._mid + y * self._half))
+
+    @property
+    def n_rows(self) -> int:
+        """Number of independent rows (e.g. sub-environments)."""
+        return self._level.shape[0]
+
+    @property
+    def A(self) -> NDArray[np.float64]:
+        """Current action, physical units, shape ``(n_rows, n_vars)`` (read-only view)."""
+        return _read_only(self._A)
+
+    @property
+    def level(self) -> NDArray:
+        """Current action as a grid level in [0, R − 1] (read-only)."""
+        return _read_only(self._level if self.integer_path else self._level + self._centre)
+
+    @property
+    def delta(self) -> NDArray[np.float64]:
+        """Current Δ in levels, shape ``(n_rows, n_vars)`` (a float64 copy)."""
+        return self._delta.astype(np.float64)
+
+    @property
+    def e_prev(self) -> NDArray[np.int64]:
+        """Last decision per variable (0 right after reset), read-only view."""
+        return _read_only(self._e_prev)
+
+    # ------------------------------------------------------------------ step
+    def step(self, e: ArrayLike, validate: bool = True, active: ArrayLike | None = None,
+             magnitude: ArrayLike | None = None) -> NDArray[np.float64]:
+        """Apply decisions ``e`` (shape ``(n_rows, n_vars)``, values ±1); return the new A (read-only).
+
+        The controller keeps its own copy of ``e`` as e_prev, so the caller may reuse its array.
+        ``validate=False`` skips the checks of ``e``, for callers that made it themselves as ±1
+        integers of the right shape (the front ends' :func:`~sb3_adelta.frontends.wrappers.decode_decisions`).
+        ``active``: a boolean ``(n_rows, n_vars)`` mask of the variables that decide this step; the
+        others keep A, Δ and e_prev (deciding one variable at a time, thesis §4.4).
+        ``magnitude``: per row and variable, the index of the multiplier in ``magnitudes`` (default 0).
+        """
+        if active is not None:
+            return self._step_some(e, active, validate, magnitude)
+        mult = self._multiplier(magnitude, validate)
+        if not validate:
+            return self._step(np.array(e, dtype=np.int64), mult)  # np.array copies: e_prev is ours
+        e = np.asarray(e)
+        if e.shape != self._level.shape:
+            raise ValueError(f"e must have shape (n_rows, n_vars) = {self._level.shape}, got {e.shape}")
+        if e.dtype.kind not in "iuf":
+            raise ValueError(f"e must hold numbers -1 or +1, got dtype {e.dtype}")
+        if not np.all((e == 1) | (e == -1)):
+            raise ValueError(f"e must contain only -1 (decrease) or +1 (increase), got {np.unique(e)}")
+        return self._step(e.astype(np.int64), mult)  # astype copies: e_prev is ours
+
+    def _multiplier(self, magnitude: ArrayLike | None, validate: bool) -> NDArray | None:
+        """The multipliers of the magnitude indices (None: index 0; None back when it is all 1)."""
+        if magnitude is None:
+            return None if self.magnitudes[0] == 1 else self._multipliers[0]
+        m = np.asarray(magnitude)
+        if validate and (m.shape != self._level.shape or m.dtype.kind not in "iu" or m.size and (
+                m.min() < 0 or m.max() >= len(self.magnitudes))):
+            raise ValueError(f"magnitude must be integers in [0, {len(self.magnitudes)}) of shape "
+                             f"{self._level.shape}, got {m!r}")
+        if len(self.magnitudes) == 1 and self.magnitudes[0] == 1:
+            return None
+        return self._multipliers[m]
+
+    def _step(self, e: NDArray[np.int64], mult: NDArray | None = None) -> NDArray[np.float64]:
+        """Thesis Fig. 4.4 on every row and variable at once; ``e`` is a ±1 int64 array we own."""
+        # e_n ← π(s): the decisions were made by the policy (and decoded by the front end).
+        # Δ_n ← Δ_{n−1} K^(e_n × e_{n−1}), then clipped to [Δmin, Δmax] (constant mode: Δ_n ← Δ_{n−1}).
+        # The exponent is e_n × e_{n−1}; with run_length > 2 it is +1 only after that many equal decisions.
+        self._delta_rule(self, e * self._e_prev if self.run_length == 2 else self._run_exponent(e))
+        self._e_prev = e  # e_{n−1} of the next step (Fig. 4.4 returns it; we keep it "static")
+        # A_n ← A_{n−1} + e_n × Δ_n × (Amax − Amin)/(A_res − 1): in level units the last factor is 1 level.
+        e = e * self._delta
+        if mult is not None:  # several step magnitudes: e_n × magnitude × Δ_n
+            e *= mult
+        self._level += e
+        _clip(self._level, *self._level_bounds)  # A_n clipped to [Amin, Amax] (levels [0, R − 1])
+        self._A = self._level_to_A(self._level)  # A_n in physical units; Δ_n and e_n stay as state
+        return self.A
+
+    def _step_some(self, e: ArrayLike, active: ArrayLike, validate: bool,
+                   magnitude: ArrayLike | None) -> NDArray[np.float64]:
+        """A step of the ``active`` variables only: the others' state is put back as it was."""
+        keep = ~np.asarray(active, dtype=np.bool_)
+        if keep.shape != self._level.shape:
+            raise ValueError(f"active must be a boolean mask of shape (n_rows, n_vars) = {self._level.shape}, "
+                             f"got {keep.shape}")
+        names = ("_level", "_delta", "_e_prev", "_run") + (("_shift",) if self.integer_path else ())
+        before = {name: getattr(self, name).copy() for name in names}
+        self.step(np.where(keep, 1, e), validate=validate, magnitude=magnitude)  # inactive ones are put back
+        for name, old in before.items():
+            np.copyto(getattr(self, name), old, where=keep)
+        self._A = self._level_to_A(self._level)
+        return self.A
+
+    def _run_exponent(self, e: NDArray[np.int64]) -> NDArray[np.int64]:
+        """CVSD's exponent of K: +1 once ``run_length`` equal decisions are in a row, −1 before that,
+        0 on the first decision after a reset (no e_{n−1}, as in Fig. 4.4)."""
+        self._run = np.where(e == self._e_prev, self._run + 1, 1)
+        return np.where(self._e_prev == 0, 0, np.where(self._run >= self.run_length, 1, -1))
+
+    def _keep_delta(self, m: NDArray[np.int64]) -> None:
+        """Constant mode (the thesis's non-adaptive scheme): Δ_n = Δ_{n−1} = ``initial_delta``."""
+
+    def _shift_delta(self, m: NDArray[np.int64]) -> None:
+        """Δ_n on the integer path (§4.3): Δ = 2^shift, and Δ·K^m moves shift by m·log2 K (K = 2: by m)."""
+        self._shift += m if self._unit_moves else self._shift_moves[m + 1]
+        _clip(self._shift, self._shift_min, self._shift_max)  # Δmin ≤ Δ_n ≤ Δmax as exponents
+        np.left_shift(1, self._shift, out=self._delta)
+
+    def _scale_delta(self, m: NDArray[np.int64]) -> None:
+        """Δ_n on the float path: K^m looked up for m in {−1, 0, +1} (1/K_down, 1, K_up), then clipped."""
+        self._delta *= self._k_pow[m + 1]
+        _clip(self._delta, self.delta_min, self.delta_max)
+
+    def __repr__(self) -> str:
+        return (
+            f"AdaptiveDelta(n_vars={self.n_vars}, resolution={self.resolution}, K={self.K}, "
+            f"delta=[{self.delta_min}, {self.delta_max}], mode={self.mode!r}, "
+            f"integer_path={self.integer_path})"
+        )
+
+
+def _check_range(low: ArrayLike, high: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Amin and Amax as 1-D float64 arrays, checked: same shape, finite, low < high."""
+    low_arr = np.asarray(low, dtype=np.float64)
+    high_arr = np.asarray(high, dtype=np.float64)
+    if low_arr.shape != high_arr.shape or low_arr.ndim > 1:
+        raise ValueError(
+            f"low and high must be scalars or 1-D arrays of the same shape, got shapes "
+            f"{low_arr.shape} and {high_arr.shape}"
+        )
+    if low_arr.size == 0:
+        raise ValueError("low and high must describe at least one action variable, got empty arrays")
+    with np.errstate(over="ignore", invalid="ignore"):
+        span = high_arr - low_arr
+    if not (np.all(np.isfinite(low_arr)) and np.all(np.isfinite(high_arr)) and np.all(np.isfinite(span))):
+        raise ValueError(f"low, high and high − low must be finite, got low={low_arr}, high={high_arr}")
+    if not np.all(low_arr < high_arr):
+        raise ValueError(f"low must be < high for every variable, got low={low_arr}, high={high_arr}")
+    return low_arr.reshape(-1), high_arr.reshape(-1)
+
+
+def _check_factor(name: str, value: Any) -> float:
+    """A growth or decay factor of Δ: a finite number > 1."""
+    if not is_real(value) or not math.isfinite(value) or value <= 1:
+        raise ValueError(f"{name} must be a finite number > 1, got {value!r}")
+    return float(value)
+
+
+def _check_magnitudes(magnitudes: Any) -> tuple[float, ...]:
+    """The step multipliers: a non-empty sequence of distinct finite numbers > 0."""
+    try:
+        m = np.asarray(magnitudes, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"magnitudes must be a sequence of numbers > 0, got {magnitudes!r}") from err
+    if isinstance(magnitudes, (str, bytes)) or np.ndim(magnitudes) != 1 or m.size == 0 or not np.all(
+            np.isfinite(m)) or np.any(m <= 0) or len(set(m.tolist())) != m.size:
+        raise ValueError(f"magnitudes must be a non-empty sequence of distinct finite numbers > 0, got {magnitudes!r}")
+    return tuple(int(v) if v.is_integer() else v for v in m.tolist())
+
+
+def _check_resolution(resolution: Any) -> int:
+    """R, an integer in [2, MAX_RESOLUTION]."""
+    if not is_int(resolution) or not 2 <= resolution <= MAX_RESOLUTION:
+        why = " (beyond 2**32 levels neither the integer nor the float path stays exact)" if isinstance(
+            resolution, (int, np.integer)) and resolution > MAX_RESOLUTION else ""
+        raise ValueError(f"resolution must be an integer in [2, 2**32], got {resolution!r}{why}")
+    return int(resolution)
+
+
+def _check_deltas(delta_min: Any, delta_max: Any, initial_delta: Any, resolution: int) -> tuple[float, float, float]:
+    """Δmin, Δmax (default R) and the initial Δ (default Δmin), checked: 0 < Δmin <= Δ0 <= Δmax."""
+    delta_max = float(resolution) if delta_max is None else delta_max
+    for name, value in (("delta_min", delta_min), ("delta_max", delta_max)):
+        if not isinstance(value, (int, float, np.number)) or not math.isfinite(value) or value <= 0:
+            raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    if delta_min > delta_max:
+        raise ValueError(f"delta_min must be <= delta_max, got {delta_min} > {delta_max}")
+    initial_delta = float(delta_min) if initial_delta is None else initial_delta
+    if (
+        not isinstance(initial_delta, (int, float, np.number))
+        or not delta_min <= initial_delta <= delta_max
+    ):
+        raise ValueError(
+            f"initial_delta must lie in [delta_min, delta_max] = [{delta_min}, {delta_max}], "
+            f"got {initial_delta!r}"
+        )
+    return float(delta_min), float(delta_max), float(initial_delta)
+
+
+def _clip(a: np.ndarray, lo: float, hi: float) -> None:
+    """In-place clip; two ufunc calls cost a fraction of ``np.clip``'s wrapper overhead."""
+    np.maximum(a, lo, out=a)
+    np.minimum(a, hi, out=a)
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    view = a.view()
+    view.flags.writeable = False
+    return view

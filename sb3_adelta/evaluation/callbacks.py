@@ -1,0 +1,90 @@
+"""An SB3 callback that evaluates with :func:`~sb3_adelta.evaluation.episodes.evaluate_episodes` and logs the
+same tags for every algorithm, so one TensorBoard compares 3-action, adaptive-delta and
+continuous agents, each tag named as its metric in the summary: ``eval/success`` (the success fraction),
+``eval/crashed`` (the crash fraction), ``eval/balancing_steps``, ``eval/mean_abs_action``,
+``eval/action_tv_per_second``, ``eval/switch_rate``, ``eval/caps_smoothness``, ``eval/discounted_return``,
+the bias of the controller (``eval/mean_action``, signed, and ``eval/mean_angle``, the signed mean
+angle of the plant: its lean), plus ``eval/steps_to_goal`` and ``eval/closest_distance`` on the
+bicycle, and the histograms
+``eval/action_values`` and ``eval/delta`` (log2 Δ, adaptive-delta envs only).
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from sb3_adelta.envs.checks import is_int
+from sb3_adelta.evaluation.episodes import EpisodeResults, Summary, evaluate_episodes
+
+
+class EpisodeMetricsCallback(BaseCallback):
+    """Every ``eval_freq`` calls of ``on_step`` (and at the end of training), run ``num_envs``
+    evaluation episodes on ``eval_env`` (a vector env) and record the metrics; every evaluation's
+    summary is kept in :attr:`evaluations` as ``(num_timesteps, summary)``.
+
+    :param eval_env: a vector env, e.g. ``gym.make_vec(id, num_envs=20)``; its rows are the episodes.
+    :param eval_freq: evaluate every this many callback steps (SB3 algorithms: env steps;
+        LSPI/FQI: fitting iterations); None: only at the end of training.
+    :param horizon: steps per evaluation episode (default: the env's limit).
+    :param seed: seed of the evaluation resets (fixed, so evaluations compare).
+    """
+
+    def __init__(
+        self,
+        eval_env: gym.vector.VectorEnv,
+        eval_freq: int = 10_000,
+        horizon: int | None = None,
+        seed: int | None = 0,
+        verbose: int = 0,
+    ) -> None:
+        super().__init__(verbose)
+        if not isinstance(eval_env, gym.vector.VectorEnv):
+            raise TypeError(f"eval_env must be a gymnasium VectorEnv (gym.make_vec(...)), got {type(eval_env)}")
+        if eval_freq is not None and (not is_int(eval_freq) or eval_freq < 1):
+            raise ValueError(f"eval_freq must be an integer >= 1 or None (at the end only), got {eval_freq!r}")
+        self.eval_env, self.eval_freq, self.horizon, self.seed = eval_env, eval_freq, horizon, seed
+        self.last_results: EpisodeResults | None = None
+        self.evaluations: list[tuple[int, Summary]] = []
+        self._evaluated_at = -1
+
+    def _on_step(self) -> bool:
+        if self.eval_freq is not None and self.n_calls % self.eval_freq == 0:
+            self.evaluate()
+        return True
+
+    def _on_training_end(self) -> None:
+        if self._evaluated_at != self.n_calls:
+            self.evaluate()
+
+    def evaluate(self) -> Summary:
+        """Run the evaluation now, record it and return the summary."""
+        results = evaluate_episodes(self.model, self.eval_env, seed=self.seed, horizon=self.horizon)
+        self.last_results, self._evaluated_at = results, self.n_calls
+        summary = results.summary()
+        for key in ("success", "balancing_steps", "mean_abs_action", "mean_action", "mean_angle",
+                    "action_tv_per_second", "switch_rate", "caps_smoothness", "discounted_return", "crashed",
+                    "steps_to_goal", "closest_distance"):
+            if key in summary and np.isfinite(summary[key]):
+                self.logger.record(f"eval/{key}", summary[key])
+        self.logger.record("eval/action_values", _samples(results.action_histogram, results.action_bin_edges))
+        if results.delta_histogram is not None:
+            self.logger.record("eval/delta", _samples(results.delta_histogram, None))
+        self.logger.dump(step=self.num_timesteps)
+        self.evaluations.append((int(self.num_timesteps), summary))
+        if self.verbose:
+            print(f"eval at {self.num_timesteps}: success {summary['success']:.2f}, "
+                  f"mean |action| {summary['mean_abs_action']:.4g}")
+        return summary
+
+
+def _samples(histogram: np.ndarray, edges: np.ndarray | None, cap: int = 100_000) -> np.ndarray:
+    """Representative values of a count histogram (bin centres repeated), for TensorBoard's
+    histogram of the first action variable (or log2 Δ); capped in size by proportional rounding."""
+    counts = histogram.sum(axis=0)[0]  # over episodes, first variable
+    centres = np.arange(len(counts), dtype=np.float64) if edges is None else (edges[0, 1:] + edges[0, :-1]) / 2
+    total = counts.sum()
+    if total > cap:
+        counts = np.round(counts * (cap / total)).astype(np.int64)
+    return np.repeat(centres, counts)

@@ -1,0 +1,232 @@
+"""The results store of a sweep: its folder, the manifest, the results file and the lock.
+
+Layout of a sweep folder ``out``::
+
+    sweep.json      {"config": ..., "sizes": [...], "repeats": R, "base_seed": s}
+    results.jsonl   one JSON record per finished unit ("size", "repeat", "seed", metrics ...)
+    .sweep.lock     held (flock) while a sweep runs in the folder
+
+Only the sweep's main process writes here (:func:`sb3_adelta.experiments.sweep.run_sweep`). A record is
+appended as one line per ``os.write``, so a kill leaves whole lines and at most a partial last
+line, which :meth:`ResultsFile.load` drops: a killed sweep resumes with nothing lost or doubled.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sb3_adelta.envs.checks import is_int
+
+__all__ = [
+    "KEY_FIELDS",
+    "LOCK_FILE",
+    "RESULTS_FILE",
+    "SWEEP_FILE",
+    "ResultsFile",
+    "SweepBusyError",
+    "hold_lock",
+    "json_roundtrip",
+    "load_records",
+    "record_key",
+    "to_jsonable",
+    "update_manifest",
+]
+
+SWEEP_FILE = "sweep.json"
+RESULTS_FILE = "results.jsonl"
+LOCK_FILE = ".sweep.lock"
+KEY_FIELDS = ("size", "repeat", "seed")  # every record has them: they name its unit
+
+
+class SweepBusyError(RuntimeError):
+    """Another sweep holds the output folder's lock."""
+
+
+def to_jsonable(obj: Any, _where: str = "record") -> Any:
+    """``obj`` with numpy scalars/arrays and tuples turned into plain Python numbers and lists.
+
+    Raises TypeError naming where in the record an unsupported value sits."""
+    if obj is None or isinstance(obj, (bool, int, float, str)):
+        return obj
+    if isinstance(obj, np.ndarray):
+        if obj.dtype.kind not in "biuf":
+            raise TypeError(f"{_where}: numpy array of dtype {obj.dtype} is not JSON-serialisable")
+        return obj.tolist()  # one C call, not a Python loop over the elements
+    if isinstance(obj, np.generic):
+        return to_jsonable(obj.item(), _where)
+    if isinstance(obj, Mapping):
+        out = {}
+        for k, v in obj.items():
+            k = k.item() if isinstance(k, np.generic) else k
+            if not isinstance(k, str):
+                # json would silently turn the key into a string and a reload would not match
+                raise TypeError(f"{_where}: key {k!r} is not a string")
+            out[k] = to_jsonable(v, f"{_where}[{k!r}]")
+        return out
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v, f"{_where}[{i}]") for i, v in enumerate(obj)]
+    raise TypeError(f"{_where}: {type(obj).__name__} {obj!r} is not JSON-serialisable")
+
+
+def record_key(rec: Any, where: str) -> tuple[int, int]:
+    """The (size, repeat) of a record; ValueError naming ``where`` if it lacks its int key fields."""
+    if not isinstance(rec, dict) or any(not is_int(rec.get(f)) for f in KEY_FIELDS):
+        raise ValueError(f"{where}: a record needs int fields {KEY_FIELDS}, got {str(rec)[:200]}")
+    return rec["size"], rec["repeat"]
+
+
+class ResultsFile:
+    """JSON-lines results: one record (dict) per finished unit, keys include "size", "repeat", "seed".
+
+    Only one process writes it (the sweep's main process). Each record is one line written by a
+    single ``os.write`` to an ``O_APPEND`` descriptor, so a kill leaves whole lines and at most a
+    partial last line, which :meth:`load` drops and truncates away."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+
+    def load(self) -> dict[tuple[int, int], dict]:
+        """(size, repeat) -> record. Drops (and truncates away) a trailing partial line."""
+        try:
+            data = self.path.read_bytes()
+        except FileNotFoundError:
+            return {}
+        end = data.rfind(b"\n") + 1
+        if end < len(data):
+            # A kill mid-write: the unit's record is incomplete, so the unit is simply pending again.
+            # Truncate so the next append starts on a fresh line instead of gluing onto the fragment.
+            os.truncate(self.path, end)
+            data = data[:end]
+        records: dict[tuple[int, int], dict] = {}
+        for lineno, line in enumerate(data.split(b"\n")[:-1], 1):
+            if not line.strip():
+                continue
+            where = f"{self.path}:{lineno}"
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError as exc:
+                raise ValueError(f"{where}: not a JSON record ({exc}); the results file is corrupt") from exc
+            key = record_key(rec, where)
+            if key in records:
+                raise ValueError(
+                    f"{where}: unit size={key[0]} repeat={key[1]} appears twice in the results file; "
+                    "it must appear once (was the sweep run twice at the same time?)"
+                )
+            records[key] = rec
+        return records
+
+    def append(self, records: list[dict]) -> None:
+        """Append the records, one line each, and fsync so they survive a crash of the machine."""
+        if not records:
+            return
+        lines = [(json.dumps(to_jsonable(r), separators=(",", ":")) + "\n").encode() for r in records]
+        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            for line in lines:
+                n = os.write(fd, line)
+                if n != len(line):  # a short write on a regular file means a full disk or similar
+                    raise OSError(f"short write to {self.path} ({n} of {len(line)} bytes)")
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def load_records(out: str | os.PathLike) -> list[dict]:
+    """The records of a sweep (``out`` directory or its results.jsonl), sorted by (size, repeat)."""
+    path = Path(out)
+    if path.is_dir():
+        path = path / RESULTS_FILE
+    if not path.exists():
+        raise FileNotFoundError(f"no results file at {path}")
+    recs = ResultsFile(path).load()
+    return [recs[k] for k in sorted(recs)]
+
+
+def json_roundtrip(obj: Any, name: str) -> Any:
+    """What ``obj`` looks like after being stored and read back (tuples become lists, ...)."""
+    try:
+        return json.loads(json.dumps(to_jsonable(obj, name)))
+    except TypeError as exc:
+        raise ValueError(f"{name} must be JSON-serialisable: {exc}") from exc
+
+
+def _diff(stored: Any, given: Any, where: str = "config") -> list[str]:
+    if isinstance(stored, dict) and isinstance(given, dict):
+        out = []
+        for k in sorted(set(stored) | set(given)):
+            if k not in given:
+                out.append(f"{where}[{k!r}] missing (stored {stored[k]!r})")
+            elif k not in stored:
+                out.append(f"{where}[{k!r}] is new (given {given[k]!r})")
+            else:
+                out += _diff(stored[k], given[k], f"{where}[{k!r}]")
+        return out
+    return [] if stored == given else [f"{where}: stored {stored!r}, given {given!r}"]
+
+
+def _write_json_atomic(path: Path, obj: Any) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(obj, f, indent=1)
+            f.write("\n")
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)  # readers see the old or the new file, never a half-written one
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def update_manifest(out: Path, config: Any, sizes: list[int], repeats: int, base_seed: int) -> None:
+    """Write sweep.json, or check it against the given sweep and grow its grid."""
+    path = out / SWEEP_FILE
+    if path.exists():
+        stored = json.loads(path.read_text())
+        problems = _diff(stored.get("config"), config)
+        if stored.get("base_seed") != base_seed:
+            problems.append(f"base_seed: stored {stored.get('base_seed')!r}, given {base_seed!r}")
+        if problems:
+            raise ValueError(
+                f"{path} belongs to a different sweep: " + "; ".join(problems)
+                + ". Use another out directory (only sizes and repeats may grow)."
+            )
+        old_sizes = list(stored["sizes"])
+        known = set(old_sizes)
+        grid_sizes = old_sizes + [s for s in sizes if s not in known]
+        grid_repeats = max(int(stored["repeats"]), repeats)
+        if grid_sizes == old_sizes and grid_repeats == stored["repeats"]:
+            return
+    else:
+        if (out / RESULTS_FILE).exists():
+            raise ValueError(f"{out / RESULTS_FILE} exists without {SWEEP_FILE}: cannot tell which sweep it belongs to")
+        grid_sizes, grid_repeats = sizes, repeats
+    _write_json_atomic(path, {"config": config, "sizes": grid_sizes, "repeats": grid_repeats, "base_seed": base_seed})
+
+
+@contextmanager
+def hold_lock(out: Path) -> Iterator[None]:
+    """Hold a lock on ``out`` so two sweeps can't append the same units (the kernel frees it on a kill)."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: no lock, don't run two sweeps on one directory
+        yield
+        return
+    fd = os.open(out / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise SweepBusyError(f"another sweep is running in {out} (it holds {out / LOCK_FILE}); wait for it "
+                                 "to finish, or stop it, then re-run to resume") from None
+        yield
+    finally:
+        os.close(fd)

@@ -1,0 +1,253 @@
+"""Resumable experiment sweeps: a grid of training-set sizes × independent repeats.
+
+A *unit* is one (size, repeat) pair with its own seed (:func:`unit_seed`). :func:`run_sweep` groups
+the pending units into chunks of one size, hands each chunk to a user-supplied work function
+(training + evaluation) on a runner (:mod:`sb3_adelta.experiments.runners`: serially, in worker processes or on
+Ray) and appends every finished unit's record to ``out/results.jsonl`` as soon as its chunk
+completes (:mod:`sb3_adelta.experiments.store`: the folder's layout, its manifest and lock). A killed sweep
+restarts where it stopped: finished units are skipped, a half-written last line is dropped,
+nothing runs twice.
+
+This module is the sweep's public home: it also exports the store's :func:`load_records`,
+:class:`ResultsFile` and :func:`to_jsonable`, the runners' :data:`BACKENDS` and
+:class:`SweepWorkError`, and the statistics (:func:`aggregate`, :func:`success_distribution`, the
+per-size means with confidence intervals and the success histograms of the thesis) of
+:mod:`sb3_adelta.evaluation.stats`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sb3_adelta.envs.checks import is_int, require_int
+from sb3_adelta.evaluation.stats import DEFAULT_METRICS, aggregate, success_distribution
+from sb3_adelta.experiments.runners import (
+    BACKENDS,
+    START_METHODS,
+    ProcessRunner,
+    RayRunner,
+    Runner,
+    SerialRunner,
+    SweepWorkError,
+    WorkFn,
+    default_workers,
+    drive,
+)
+from sb3_adelta.experiments.store import (
+    LOCK_FILE,
+    RESULTS_FILE,
+    SWEEP_FILE,
+    ResultsFile,
+    SweepBusyError,
+    hold_lock,
+    json_roundtrip,
+    load_records,
+    to_jsonable,
+    update_manifest,
+)
+
+__all__ = [
+    "BACKENDS",
+    "DEFAULT_METRICS",
+    "LOCK_FILE",
+    "RESULTS_FILE",
+    "SWEEP_FILE",
+    "ResultsFile",
+    "SweepBusyError",
+    "SweepWorkError",
+    "Unit",
+    "WorkFn",
+    "aggregate",
+    "load_records",
+    "make_units",
+    "run_sweep",
+    "success_distribution",
+    "to_jsonable",
+    "unit_seed",
+]
+
+MAX_UNITS = 1_000_000  # sizes × repeats: each unit is a training run; far beyond, a typo in a size range
+
+
+@dataclass(frozen=True)
+class Unit:
+    """One cell of the sweep: a training-set size and the index of an independent sample set."""
+
+    size: int  # training-set size (e.g. number of episodes)
+    repeat: int  # index of the independent sample set, 0..repeats-1
+    seed: int  # unit_seed(base_seed, size, repeat)
+
+    @property
+    def key(self) -> tuple[int, int]:
+        return self.size, self.repeat
+
+
+def unit_seed(base_seed: int, size: int, repeat: int) -> int:
+    """The seed of unit (size, repeat): a hash of the three numbers only, so it does not depend on
+    the order units run in, on chunking, on workers or on which other sizes are in the sweep."""
+    return int(np.random.SeedSequence([int(base_seed), int(size), int(repeat)]).generate_state(1, np.uint32)[0])
+
+
+def _check_sizes(sizes: Sequence[int]) -> list[int]:
+    if isinstance(sizes, (str, bytes)) or not isinstance(sizes, Sequence | np.ndarray):
+        raise ValueError(f"sizes must be a non-empty sequence of positive ints, got {sizes!r}")
+    sizes = list(sizes)
+    if not sizes:
+        raise ValueError("sizes must be a non-empty sequence of positive ints, got an empty one")
+    bad = [s for s in sizes if not is_int(s) or s < 1]
+    if bad:
+        raise ValueError(f"sizes must be positive ints, got {bad!r} in {sizes!r}")
+    sizes = [int(s) for s in sizes]
+    if len(sizes) > MAX_UNITS:
+        raise ValueError(f"sizes lists {len(sizes)} training sizes, more than the {MAX_UNITS} units a sweep may hold")
+    dups = sorted(s for s, count in Counter(sizes).items() if count > 1)
+    if dups:
+        raise ValueError(f"sizes must not repeat, got {dups!r} more than once in {sizes!r}")
+    return sizes
+
+
+def make_units(sizes: Sequence[int], repeats: int, base_seed: int = 0) -> list[Unit]:
+    """All units of the grid, size by size (in the order given), repeats 0..repeats-1 within a size."""
+    sizes = _check_sizes(sizes)
+    repeats = require_int("repeats", repeats)
+    if not is_int(base_seed) or base_seed < 0:
+        raise ValueError(f"base_seed must be a non-negative int, got {base_seed!r}")
+    if len(sizes) * repeats > MAX_UNITS:
+        raise ValueError(f"{len(sizes)} sizes × {repeats} repeats = {len(sizes) * repeats} units, more than the "
+                         f"{MAX_UNITS} a sweep may hold")
+    return [Unit(s, r, unit_seed(base_seed, s, r)) for s in sizes for r in range(repeats)]
+
+
+def _chunks(units: list[Unit], chunk_size: int) -> list[list[Unit]]:
+    """Split the units size by size into chunks of at most ``chunk_size``, of near-equal length
+    (100 units at chunk_size 30 → 4 × 25, not 30 + 30 + 30 + 10), never mixing sizes, so the
+    work function can batch a chunk and the chunks of one size cost about the same."""
+    by_size: dict[int, list[Unit]] = {}
+    for u in units:
+        by_size.setdefault(u.size, []).append(u)
+    out = []
+    for group in by_size.values():
+        q, r = divmod(len(group), math.ceil(len(group) / chunk_size))  # r chunks of q + 1, the rest of q
+        start = 0
+        for i in range(math.ceil(len(group) / chunk_size)):
+            stop = start + q + (i < r)
+            out.append(group[start:stop])
+            start = stop
+    return out
+
+
+def _check_work(work: WorkFn, config: dict) -> None:
+    if not callable(work):
+        raise ValueError(f"work must be a callable (config, units) -> records, got {work!r}")
+    if not isinstance(config, dict):
+        raise ValueError(f"config must be a dict, got {type(config).__name__}")
+
+
+def _check_backend(backend: str, start_method: str) -> None:
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(map(repr, BACKENDS))}, got {backend!r}")
+    if start_method not in START_METHODS:
+        raise ValueError(f"start_method must be one of {', '.join(map(repr, START_METHODS))}, got {start_method!r}")
+
+
+def _pending(results: ResultsFile, units: list[Unit], base_seed: int) -> list[Unit]:
+    """The units without a record; every stored record must carry its unit's seed."""
+    done = results.load()
+    for key, rec in done.items():
+        if rec["seed"] != unit_seed(base_seed, *key):
+            raise ValueError(f"{results.path}: size={key[0]} repeat={key[1]} has seed {rec['seed']}, "
+                             f"not the seed of base_seed={base_seed}; the file belongs to another sweep")
+    return [u for u in units if u.key not in done]
+
+
+def _plan(work: WorkFn, config: dict, pending: list[Unit], backend: str, workers: int | None,
+          chunk_size: int | None, ray_address: str | None, start_method: str,
+          worker_threads: int | None) -> tuple[Runner, list[list[Unit]]]:
+    """The runner and the chunks it runs (about 4 chunks per worker unless ``chunk_size`` is given)."""
+    workers = default_workers(backend, workers)
+    runner: Runner | None = RayRunner(work, config, workers, ray_address) if backend == "ray" else None
+    try:
+        if isinstance(runner, RayRunner):
+            workers = runner.workers  # ray: known once connected
+        if chunk_size is None:
+            chunk_size = max(1, math.ceil(len(pending) / (4 * workers)))
+        chunks = _chunks(pending, chunk_size)
+        if backend != "serial":
+            # Larger training sets take longer: start them first so no worker is left with a big
+            # chunk at the end while the others idle (longest-processing-time-first).
+            chunks.sort(key=lambda c: -c[0].size)
+        if backend == "serial":
+            runner = SerialRunner(work, config)
+        elif backend == "process":
+            runner = ProcessRunner(work, config, min(workers, len(chunks)), start_method, worker_threads)
+    except BaseException:
+        if runner is not None:
+            runner.close()
+        raise
+    return runner, chunks
+
+
+def run_sweep(
+    work: WorkFn,
+    config: dict,
+    sizes: Sequence[int],
+    repeats: int,
+    out: str | os.PathLike,
+    *,
+    base_seed: int = 0,
+    workers: int | None = None,
+    backend: str = "process",
+    chunk_size: int | None = None,
+    progress: bool = True,
+    ray_address: str | None = None,
+    start_method: str = "spawn",
+    worker_threads: int | None = 1,
+) -> Path:
+    """Run every unit of sizes × range(repeats) not yet in ``out/results.jsonl``; return that path.
+
+    ``work(config, units)`` returns one record (dict with the unit's "size", "repeat", "seed" and
+    its metrics) per unit; for the process and ray backends it must be a picklable top-level
+    function that the workers can import. Chunks hold units of one size; each chunk's records are
+    appended as soon as it completes, so a killed sweep resumes losing at most the running chunks.
+
+    Re-running with the same ``out`` resumes; ``config`` and ``base_seed`` must match the stored
+    ones, ``sizes`` and ``repeats`` may grow (only the new units run). ``workers`` defaults to the
+    CPU count (serial: 1; ray: the cluster's CPUs); ``chunk_size`` to about 4 chunks per worker.
+    ``worker_threads`` caps BLAS/OpenMP/torch threads in process workers (None: leave alone).
+    A failing chunk stops the scheduling; the records of chunks that completed are kept and a
+    :class:`SweepWorkError` (a RuntimeError) naming the chunk's units is raised from the error.
+    """
+    _check_work(work, config)
+    sizes = _check_sizes(sizes)
+    repeats = require_int("repeats", repeats)
+    workers = require_int("workers", workers, allow_none=True)
+    chunk_size = require_int("chunk_size", chunk_size, allow_none=True)
+    _check_backend(backend, start_method)
+    worker_threads = require_int("worker_threads", worker_threads, allow_none=True)
+    units = make_units(sizes, repeats, base_seed)
+    stored_config = json_roundtrip(config, "config")
+
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out must be a folder (new or a sweep's), but {out} is a file")
+    out.mkdir(parents=True, exist_ok=True)
+    results = ResultsFile(out / RESULTS_FILE)
+    with hold_lock(out):
+        update_manifest(out, stored_config, sizes, repeats, int(base_seed))
+        pending = _pending(results, units, base_seed)
+        if not pending:
+            if progress:
+                print(f"sweep in {out} is complete: all {len(units)} units are done, nothing to run", file=sys.stderr)
+            return results.path
+        runner, chunks = _plan(work, config, pending, backend, workers, chunk_size, ray_address, start_method,
+                               worker_threads)
+        drive(runner, chunks, results, total=len(units), initial=len(units) - len(pending), progress=progress)
+    return results.path

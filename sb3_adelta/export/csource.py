@@ -1,0 +1,187 @@
+"""C text shared by the numeric builds of :mod:`sb3_adelta.export`: what is exported (:class:`ExportSpec`),
+C initialisers, and the controller of Fig. 4.4 on the integer path (thesis §4.3)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sb3_adelta.linear.basis import Basis, BicycleBasis, PolynomialBasis
+
+__all__ = ["MAX_SKEW_TABLE", "ExportSpec", "c_doubles", "c_floats", "c_ints", "controller_core",
+           "controller_operations", "decode_c", "factor_table_c", "level_type", "polynomial_sources", "reset_c",
+           "skewed_actions", "weight_differences"]
+
+MAX_SKEW_TABLE = 4096  # a skewed grid is exported as a table of A per level: at most this many levels
+
+
+@dataclass
+class ExportSpec:
+    """What one export writes: the C prefix, the plant's observation size, the front end and the policy."""
+
+    name: str
+    plant_dim: int
+    front: Any
+    basis: Basis
+    weights: NDArray[np.float64]
+    bias: NDArray[np.float64]
+
+
+def c_floats(values: Any) -> str:
+    """A C initialiser of floats, each the float32 nearest to the value (repr of float32 round-trips)."""
+    return ", ".join(f"{float(np.float32(v))!r}f" for v in np.asarray(values, dtype=np.float64).reshape(-1))
+
+
+def c_doubles(values: Any) -> str:
+    """A C initialiser of doubles (repr round-trips)."""
+    return ", ".join(f"{float(v)!r}" for v in np.asarray(values, dtype=np.float64).reshape(-1))
+
+
+def c_ints(values: Any) -> str:
+    """A C initialiser of integers."""
+    return ", ".join(str(int(v)) for v in np.asarray(values).reshape(-1))
+
+
+def level_type(s: ExportSpec) -> str:
+    """int32_t unless a level plus the largest step can leave it (resolutions near 2^31 and beyond)."""
+    c = s.front.controller
+    reach = (c.resolution - 1) + max(c.magnitudes) * c.delta_max
+    return "int32_t" if reach < 2**31 else "int64_t"
+
+
+def weight_differences(weights: NDArray, bias: NDArray) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Q_a − Q_0's weights and bias, in float64."""
+    w, b = np.asarray(weights, dtype=np.float64), np.asarray(bias, dtype=np.float64)
+    return w - w[0], b - b[0]
+
+
+def polynomial_sources(b: PolynomialBasis) -> list[int]:
+    """Per variable of the polynomial, the observation entry it reads (-1: zero); the bicycle's ψ̄ (variable
+    5) reads ψ's entry, from which the C code derives it."""
+    if isinstance(b, BicycleBasis):
+        return [-1 if v is None else v for v in b.variable_sources]
+    return list(range(b.exponents.shape[1]))
+
+
+def factor_table_c(b: PolynomialBasis) -> str:
+    """``#define WIDTH`` and ``FACTOR[term][slot] = {variable, power}`` (power 0: an unused slot), the
+    terms the C code multiplies out."""
+    width = max(1, int((b.exponents > 0).sum(axis=1).max()))
+    factors = np.zeros((b.n_features, width, 2), dtype=np.int64)
+    for t, term in enumerate(b.exponents):
+        used = [(j, int(p)) for j, p in enumerate(term) if p > 0]
+        if used:  # the constant term has none
+            factors[t, : len(used)] = used
+    rows = ", ".join("{" + ", ".join("{" + c_ints(pair) + "}" for pair in row) + "}" for row in factors)
+    return f"#define WIDTH {width}\nstatic const int16_t FACTOR[{b.n_features}][WIDTH][2] = {{{rows}}};"
+
+
+def skewed_actions(controller: Any) -> NDArray[np.float64]:
+    """A of every level of a skewed grid, (n_vars, R), as the Python controller computes it:
+    A = mid + f((level − c) / c) · half with c = (R − 1) / 2, the bounds exactly where f reaches ±1."""
+    top = controller.resolution - 1
+    centre = top / 2
+    x = (np.arange(controller.resolution, dtype=np.float64) - centre)[:, None] / centre
+    y = controller.skew(np.broadcast_to(x, (controller.resolution, controller.n_vars)))
+    mid, half = (controller.low + controller.high) / 2, (controller.high - controller.low) / 2
+    return np.where(y >= 1.0, controller.high, np.where(y <= -1.0, controller.low, mid + y * half)).T
+
+
+def controller_operations(s: ExportSpec) -> int:
+    """Integer operations of :func:`controller_core` per step: per variable that decides, the exponent
+    (2 compares), Δ's exponent and its clip (1 add, 2 compares; none with constant Δ), the step (a
+    shift, and one more for magnitudes), A's level and its clip (1 compare, 1 add, 2 compares)."""
+    f = s.front
+    deciding = 1 if f.decisions == "one-at-a-time" else f.n_vars
+    return deciding * (9 + (0 if f.n_magnitudes == 1 else 1) - (3 if f.controller.mode == "constant" else 0))
+
+
+def reset_c(s: ExportSpec, step_state: str, initial: str) -> str:
+    """``NAME_reset``: every variable's level to LEVEL0, its Δ state (``shift`` or ``delta``) to
+    ``initial``, e_prev and the run count to 0."""
+    return f"""void {s.name}_reset({s.name}_state *s) {{
+    int32_t j;
+    for (j = 0; j < {s.front.n_vars}; ++j) {{
+        s->level[j] = LEVEL0[j];
+        s->{step_state}[j] = {initial};
+        s->e_prev[j] = 0;
+        s->run[j] = 0;
+    }}
+}}
+"""
+
+
+def decode_c(s: ExportSpec) -> str:
+    """The body of ``apply``: a decision index to each deciding variable's direction and magnitude."""
+    f, n = s.front, s.front.n_vars
+    base = 2 * f.n_magnitudes
+    if f.decisions == "one-at-a-time":
+        return (f"    int32_t j = a / {base}, digit = a % {base};\n"
+                f"    control(s, j, (digit & 1) ? 1 : -1, digit >> 1);\n")
+    return (f"    int32_t j, rest = a;\n"
+            f"    int32_t digit[{n}];\n"
+            f"    for (j = {n} - 1; j >= 0; --j) {{ digit[j] = rest % {base}; rest /= {base}; }}\n"
+            f"    for (j = 0; j < {n}; ++j) control(s, j, (digit[j] & 1) ? 1 : -1, digit[j] >> 1);\n")
+
+
+def _magnitude_c(s: ExportSpec) -> tuple[str, str]:
+    """(the statement that scales the step by its magnitude, the table it reads): none for (1,), a shift
+    for powers of two, else a multiply."""
+    c, M = s.front.controller, s.front.n_magnitudes
+    shifts = [int(math.log2(m)) for m in c.magnitudes if float(math.log2(m)).is_integer()]
+    if M == 1 and c.magnitudes[0] == 1:
+        return "", ""
+    if len(shifts) == M:
+        return ("    step <<= MAGNITUDE_SHIFT[magnitude];\n",
+                f"static const int32_t MAGNITUDE_SHIFT[{M}] = {{{c_ints(shifts)}}};\n")
+    return ("    step *= MULTIPLIER[magnitude];\n",
+            f"static const int32_t MULTIPLIER[{M}] = {{{c_ints(c.magnitudes)}}};\n")
+
+
+def controller_core(s: ExportSpec) -> str:
+    """Fig. 4.4 on the integer path, shared by the numeric builds: the state's reset, one variable's step
+    (Δ's exponent moves by −log2 K_down, 0 or log2 K_up) and the decoding of a decision index."""
+    c, n, p = s.front.controller, s.front.n_vars, s.name
+    top = c.resolution - 1
+    moves = [-int(math.log2(c.K_down)), 0, int(math.log2(c.K_up))]
+    adaptive = c.mode == "adaptive"
+    if c.run_length == 2:  # e_n × e_(n−1) without a multiplication (§4.3): 0 after a reset, else ±1
+        exponent = "s->e_prev[j] == 0 ? 0 : (e == s->e_prev[j] ? 1 : -1)"
+    else:
+        exponent = (f"s->e_prev[j] == 0 ? 0 : (s->run[j] >= {c.run_length} ? 1 : -1)")
+    decode = decode_c(s)
+    delta = (f"""    {{
+        int32_t m = {exponent};
+        s->shift[j] += m < 0 ? {moves[0]} : (m > 0 ? {moves[2]} : 0);
+        if (s->shift[j] < SHIFT_MIN) s->shift[j] = SHIFT_MIN;
+        if (s->shift[j] > SHIFT_MAX) s->shift[j] = SHIFT_MAX;
+    }}
+""" if adaptive else "")
+    run = "    s->run[j] = e == s->e_prev[j] ? s->run[j] + 1 : 1;\n" if c.run_length != 2 else ""
+    level_t = level_type(s)
+    multiply, table = _magnitude_c(s)
+    return f"""static const {level_t} LEVEL0[{n}] = {{{c_ints(c.fresh(1).level[0])}}};
+{table}#define TOP (({level_t}){top})  /* the highest level, R - 1 */
+#define SHIFT0 {int(math.log2(c.initial_delta))}
+#define SHIFT_MIN {int(math.log2(c.delta_min))}
+#define SHIFT_MAX {int(math.log2(c.delta_max))}
+
+{reset_c(s, "shift", "SHIFT0")}
+/* Fig. 4.4 for variable j: Delta_n = Delta_(n-1) K^(e_n e_(n-1)) as a shift of the exponent, clipped;
+ * A_n = A_(n-1) + e_n * multiplier * Delta_n levels, clipped to [0, R - 1]. */
+static void control({p}_state *s, int32_t j, int32_t e, int32_t magnitude) {{
+    {level_t} step, level;
+{run}{delta}    s->e_prev[j] = e;
+    step = ({level_t})1 << s->shift[j];
+{multiply}    level = e > 0 ? s->level[j] + step : s->level[j] - step;
+    s->level[j] = level < 0 ? 0 : (level > TOP ? TOP : level);
+    (void)magnitude;
+}}
+
+void {p}_apply({p}_state *s, int32_t a) {{
+{decode}}}
+"""

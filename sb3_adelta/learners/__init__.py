@@ -1,0 +1,2 @@
+"""The learners: LSPI and FQI as SB3 algorithms, their greedy policies, Minari datasets, the batched
+Q-learning/ER engine, the SB3 DQN pieces (linear policy, mirrored replay buffer) and the hand-written PD rule."""

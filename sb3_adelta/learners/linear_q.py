@@ -1,0 +1,473 @@
+"""What LSPI and FQI share: an SB3 ``BaseAlgorithm`` that collects random samples and fits a Q.
+
+``learn(total_timesteps)`` collects that many transitions with a uniformly random policy from the
+env's own resets (or ``n_episodes=`` whole episodes, as the thesis counts), then fits. Callbacks
+get an ``on_step`` per fitting iteration (so ``EvalCallback`` evaluates the iterates), and
+``progress_bar=True`` shows the collection. ``fit(transitions)`` learns offline. With ``symmetry=``
+every sample set is fitted together with its mirror image (:mod:`sb3_adelta.frontends.symmetry`). Models save
+as an ``.npz`` archive of arrays plus a JSON config and load without unpickling anything.
+
+The fitted Q is a Q-function object (:mod:`sb3_adelta.linear.qfunctions`) held by the greedy policy
+(:mod:`sb3_adelta.learners.policies`): the base asks a subclass only which Q-function class it fits
+(``_q_class``) and how it fits one (``_fit``); saving and loading go through the Q-function's arrays.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import os
+import warnings
+from abc import abstractmethod
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.type_aliases import MaybeCallback
+from stable_baselines3.common.vec_env import VecEnv
+
+from sb3_adelta.envs.checks import is_int, require_int
+from sb3_adelta.frontends.symmetry import Mirror, requested_mirror
+from sb3_adelta.learners.policies import LinearQPolicy, unfitted_policy
+from sb3_adelta.linear.basis import Basis, basis_from_config, make_basis
+from sb3_adelta.linear.modelfile import ArraySpec, ModelArchive, ModelFileError, save_archive
+from sb3_adelta.linear.qfunctions import IterationLog, LinearQ, TreeQ
+from sb3_adelta.linear.transitions import Transitions, collect_random
+from sb3_adelta.registration import find_env_spec
+
+FORMAT = "sb3-adelta-model"
+FORMAT_VERSION = 1
+MAX_OBS_DIM = 10_000  # a saved model's observation size, checked before anything is allocated
+MAX_ACTIONS = 1 << 20  # a saved model's Discrete(n); Q-values are evaluated for every action at once
+
+
+class _CollectionProgress(BaseCallback):
+    """A progress bar over collected samples (SB3's counts env steps of the training env)."""
+
+    def __init__(self, total: int) -> None:
+        super().__init__()
+        try:
+            from tqdm.rich import tqdm  # SB3's own progress-bar dependency (stable-baselines3[extra])
+        except ImportError as err:
+            raise ImportError("progress_bar=True needs tqdm and rich: pip install tqdm rich") from err
+
+        with warnings.catch_warnings():  # tqdm.rich warns that it is experimental, as SB3's bar does
+            warnings.simplefilter("ignore")
+            self.pbar = tqdm(total=total, desc="collecting samples")
+
+    def advance(self, n: int) -> None:
+        self.pbar.update(n)
+
+    def _on_step(self) -> bool:
+        return True
+
+    def close(self) -> None:
+        self.pbar.refresh()
+        self.pbar.close()
+
+
+class LinearQAlgorithm(BaseAlgorithm):
+    """Base of :class:`~sb3_adelta.LSPI` and :class:`~sb3_adelta.FQI` (see the module docstring).
+
+    :param policy: ``"LinearQPolicy"`` (the only one; optional).
+    :param env: the env (or its id) to collect from; needs a Discrete action space.
+    :param basis: a :class:`~sb3_adelta.linear.basis.Basis`, a name (``"pendulum_3d"``, ``"bicycle"``,
+        ...), a config dict, or None for the env's thesis basis / a generic default.
+    :param gamma: discount factor.
+    :param ridge: Tikhonov term added to the normal equations (0 = none).
+    :param n_episodes: collect this many whole episodes in ``learn`` instead of ``total_timesteps``.
+    :param collection_envs: rows of the vector env used for collection.
+    :param collection_max_episode_steps: cap episodes during collection (default: 15 on the
+        bicycle ids, as the thesis; none elsewhere).
+    :param collection_options: reset options for collection (default: ``{"start": "random"}`` on
+        the bicycle ids, LSPI's spread; none elsewhere).
+    :param symmetry: fit on the samples plus their mirror images: ``"mirror"`` (or True) for the
+        mirror the env declares (:func:`~sb3_adelta.frontends.symmetry.mirror_of`), a
+        :class:`~sb3_adelta.frontends.symmetry.Mirror` or its config dict; None or False for none. Saved
+        resolved (as the mirror's config), so a loaded model needs no env to know it.
+    """
+
+    policy_aliases: ClassVar[dict[str, type]] = {"LinearQPolicy": LinearQPolicy}  # type: ignore[assignment]
+    _learning = False  # inside learn(): fit() leaves num_timesteps to learn() to restore
+    _hyperparameters: ClassVar[tuple[str, ...]] = (
+        "gamma", "ridge", "n_episodes", "collection_envs", "collection_max_episode_steps", "collection_options",
+        "symmetry",
+    )
+
+    def __init__(
+        self,
+        policy: str | type = "LinearQPolicy",
+        env: gym.Env | VecEnv | str | None = None,
+        basis: Basis | str | dict | None = None,
+        gamma: float = 0.95,
+        ridge: float = 0.0,
+        n_episodes: int | None = None,
+        collection_envs: int = 64,
+        collection_max_episode_steps: int | None = None,
+        collection_options: dict[str, Any] | None = None,
+        symmetry: bool | str | dict | Mirror | None = None,
+        tensorboard_log: str | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        _init_setup_model: bool = True,
+    ) -> None:
+        if policy not in ("LinearQPolicy", LinearQPolicy):
+            raise ValueError(f"policy must be 'LinearQPolicy', got {policy!r}")
+        if not (isinstance(gamma, (int, float)) and 0.0 <= gamma <= 1.0):
+            raise ValueError(f"gamma must be a number in [0, 1], got {gamma!r}")
+        if not (isinstance(ridge, (int, float)) and np.isfinite(ridge) and ridge >= 0):
+            raise ValueError(f"ridge must be a finite number >= 0, got {ridge!r}")
+        for name, value in (("n_episodes", n_episodes), ("collection_max_episode_steps", collection_max_episode_steps)):
+            if value is not None:
+                require_int(name, value)
+        require_int("collection_envs", collection_envs)
+        if collection_options is not None and not isinstance(collection_options, dict):
+            raise ValueError(f"collection_options must be a dict or None, got {collection_options!r}")
+        if isinstance(env, str):
+            env = gym.make(env)
+        action_space = getattr(env, "action_space", None)
+        if env is not None and not isinstance(action_space, spaces.Discrete):
+            raise TypeError(f"{type(self).__name__} needs an env with a Discrete action space, got {action_space}; "
+                            "wrap a Box-action env in sb3_adelta.AdaptiveDeltaWrapper")
+        super().__init__(
+            policy=LinearQPolicy,  # type: ignore[arg-type]
+            env=env,
+            learning_rate=0.0,
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+            device="cpu",
+            support_multi_env=True,
+            seed=seed,
+            supported_action_spaces=(spaces.Discrete,),
+        )
+        self.gamma, self.ridge, self.n_episodes = float(gamma), float(ridge), n_episodes
+        self.collection_envs = int(collection_envs)
+        self.collection_max_episode_steps, self.collection_options = self._collection_defaults(
+            collection_max_episode_steps, collection_options)
+        self._basis_arg = basis
+        self._symmetry_arg = symmetry
+        self.training_log: list[IterationLog] = []
+        if _init_setup_model:
+            self._setup_model()
+
+    def _collection_defaults(self, max_episode_steps: int | None,
+                             options: dict[str, Any] | None) -> tuple[int | None, dict[str, Any] | None]:
+        """The collection settings, with the id's own protocol where they are not given (the
+        bicycle's: 15-step episodes from random starts; see ``registration.EnvIdSpec``)."""
+        spec = None if self.env is None else find_env_spec(self.env)
+        if max_episode_steps is None and spec is not None:
+            max_episode_steps = spec.collection_max_episode_steps
+        if options is None and spec is not None:
+            options = spec.collection_options
+        return max_episode_steps, options
+
+    # ------------------------------------------------------------------ model
+    def _setup_model(self) -> None:
+        if not isinstance(self.action_space, spaces.Discrete):
+            raise TypeError(f"{type(self).__name__} needs a Discrete action space, got {self.action_space}")
+        if self.observation_space is None or len(self.observation_space.shape) != 1:
+            raise TypeError(f"{type(self).__name__} needs a flat Box observation space, got {self.observation_space}")
+        basis = make_basis(self._basis_arg, self._basis_env())
+        if basis.obs_dim != self.observation_space.shape[0]:
+            raise ValueError(
+                f"basis expects observations of size {basis.obs_dim}, the env gives {self.observation_space.shape[0]}"
+            )
+        self._basis = basis
+        self.mirror = requested_mirror(self._symmetry_arg, self.env)
+        if self.mirror is not None:
+            self.mirror.check(self.observation_space, self.action_space)
+        self.symmetry = None if self.mirror is None else self.mirror.config()  # what is saved
+        q_class = self._q_class({name: getattr(self, name) for name in self._hyperparameters})
+        self.policy = unfitted_policy(q_class, basis, int(self.action_space.n))  # type: ignore[assignment]
+        self.set_random_seed(self.seed)
+
+    def _basis_env(self) -> Any:
+        """Something with ``spec`` and ``observation_space`` to choose the basis from."""
+        if self.env is None:
+            return _SpaceHolder(self.observation_space, None)
+        spec = self.env.get_attr("spec")[0]
+        return _SpaceHolder(self.observation_space, spec)
+
+    @property
+    def basis(self) -> Basis:
+        """The basis functions of the Q approximation."""
+        return self._basis
+
+    @property
+    def weights(self) -> NDArray[np.float64]:
+        """The Q weights, blocks of ``basis.n_features`` per action."""
+        return self.policy.weights  # type: ignore[attr-defined]
+
+    def predict(
+        self,
+        observation: NDArray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray[np.int64], None]:
+        """Greedy actions for one observation or a batch (like ``BaseAlgorithm.predict``)."""
+        return self.policy.predict(observation, state, episode_start, deterministic)  # type: ignore[return-value]
+
+    def q_values(self, observation: NDArray) -> NDArray[np.float64]:
+        """Q(s, ·) for a batch of observations, shape (n, n_actions)."""
+        return self.policy.q_values(observation)  # type: ignore[attr-defined]
+
+    # ------------------------------------------------------------------ learning
+    @classmethod
+    def _q_class(cls, hyperparameters: dict[str, Any]) -> type[LinearQ] | type[TreeQ]:
+        """The Q-function class a model of these hyperparameters fits (ValueError if there is none)."""
+        return LinearQ
+
+    @abstractmethod
+    def _fit(self, transitions: Transitions, callback: BaseCallback | None) -> None:
+        """Fit ``self.policy.q`` to the (augmented) samples, calling :meth:`_iteration_done` per iteration."""
+
+    def _iteration_done(self, entry: IterationLog, callback: BaseCallback | None) -> bool:
+        """Log one fitting iteration and give the callbacks their step; False stops fitting."""
+        self.training_log.append(entry)
+        # TensorBoard's x axis while fitting is the iteration, for train/*, collect/* and every eval/*
+        # point (ours and SB3's EvalCallback log at num_timesteps), so the curves are readable beside
+        # DQN's and SAC's; learn() and fit() restore the sample count afterwards
+        self.num_timesteps = entry.iteration
+        self.logger.record("train/iteration", entry.iteration)
+        self.logger.record("train/weight_change", entry.weight_change)
+        self.logger.record("train/policy_changes", entry.policy_changes)
+        self.logger.dump(step=entry.iteration)
+        return True if callback is None else bool(callback.on_step())
+
+    def fit(self, transitions: Transitions | Any, callback: BaseCallback | None = None) -> LinearQAlgorithm:
+        """Learn from a given batch: :class:`Transitions`, a dict or tuple of its arrays
+        (obs, actions, rewards, next_obs, terminated), an SB3 ``ReplayBuffer`` or a Minari dataset
+        (:mod:`sb3_adelta.learners.offline`); with ``symmetry``
+        set, from the batch plus its mirror image."""
+        transitions = _as_transitions(transitions)
+        if transitions.obs.shape[1] != self.basis.obs_dim:
+            raise ValueError(f"transitions have observations of size {transitions.obs.shape[1]}, "
+                             f"the basis expects {self.basis.obs_dim}")
+        n_actions = int(self.action_space.n)
+        if len(transitions) and transitions.actions.max() >= n_actions:  # every regressor, not only the basis's
+            raise ValueError(f"transitions hold actions up to {transitions.actions.max()}, the action space is "
+                             f"Discrete({n_actions})")
+        if getattr(self, "_logger", None) is None:  # fit() before any learn(): log nowhere
+            from stable_baselines3.common.logger import configure
+
+            self._logger = configure(None, [""])
+        if self.mirror is not None:
+            transitions = transitions.augmented(self.mirror)
+        self.logger.record("train/samples", len(transitions))
+        self.training_log = []
+        samples = self.num_timesteps
+        try:
+            self._fit(transitions, callback)
+        finally:
+            if not self._learning:  # learn() restores it after its callbacks' training end
+                self.num_timesteps = samples
+        return self
+
+    def learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 1,
+        tb_log_name: str = "run",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+        n_episodes: int | None = None,
+    ) -> LinearQAlgorithm:
+        """Collect ``total_timesteps`` random transitions (or ``n_episodes`` episodes) and fit."""
+        n_episodes = self.n_episodes if n_episodes is None else require_int("n_episodes", n_episodes)
+        total_timesteps, callback = self._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name)
+        callback.on_training_start(locals(), globals())
+        bar = _CollectionProgress(n_episodes or total_timesteps) if progress_bar else None
+        transitions = self.collect(n_episodes=n_episodes, total_timesteps=None if n_episodes else total_timesteps,
+                                   progress=None if bar is None else bar.advance)
+        if bar is not None:
+            bar.close()
+        self.num_timesteps += len(transitions)
+        self.logger.record("collect/samples", len(transitions))
+        if n_episodes:
+            self.logger.record("collect/episodes", transitions.episodes)
+        callback.on_rollout_start()
+        samples, self._learning = self.num_timesteps, True
+        try:
+            self.fit(transitions, callback)
+            callback.on_rollout_end()
+            callback.on_training_end()  # an evaluation at the end lands on the last iteration too
+        finally:
+            self.num_timesteps, self._learning = samples, False
+        return self
+
+    def collect(self, n_episodes: int | None = None, total_timesteps: int | None = None,
+                progress: Any = None) -> Transitions:
+        """The random samples ``learn`` would fit on now: ``n_episodes`` episodes (or
+        ``total_timesteps`` transitions) of uniformly random actions on the collection env
+        (``collection_*`` parameters), seeded from the model's seed and its timestep count."""
+        env = self._collection_env()
+        seed = None if self.seed is None else self.seed + self.num_timesteps
+        try:
+            return collect_random(env, n_transitions=total_timesteps, n_episodes=n_episodes,
+                                  options=self.collection_options, seed=seed, progress=progress)
+        finally:
+            env.close()
+
+    def _collection_env(self) -> gym.vector.VectorEnv:
+        """A vector env of the training env, native where the id has one, capped as configured."""
+        spec = self.env.get_attr("spec")[0] if self.env is not None else None
+        if spec is None:
+            raise ValueError(f"{type(self).__name__}.learn needs an env created from a registered id (with a spec); "
+                             "for anything else collect Transitions yourself and call fit()")
+        kwargs = {k: v for k, v in spec.kwargs.items() if k != "render_mode"}
+        if self.collection_max_episode_steps is not None:
+            kwargs["max_episode_steps"] = self.collection_max_episode_steps
+        # Wrappers the id's own entry point applies (our front ends) are part of the id; of the
+        # rest, SB3's Monitor is not re-creatable from a spec and collection does not need it.
+        prior = len(gym.make(spec.id, disable_env_checker=True).spec.additional_wrappers)
+        wrappers = tuple(w for w in spec.additional_wrappers[prior:] if w.name != "Monitor")
+        if spec.vector_entry_point is not None and not wrappers:
+            return gym.make_vec(
+                spec.id, num_envs=self.collection_envs, vectorization_mode="vector_entry_point", **kwargs
+            )
+        spec = dataclasses.replace(spec, additional_wrappers=spec.additional_wrappers[:prior] + wrappers, kwargs={})
+        return gym.make_vec(spec, num_envs=self.collection_envs, vectorization_mode="sync", **kwargs)
+
+    # ------------------------------------------------------------------ save / load
+    def _config(self) -> dict[str, Any]:
+        return {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "algorithm": type(self).__name__,
+            "hyperparameters": {name: getattr(self, name) for name in self._hyperparameters},
+            "basis": self.basis.config(),
+            "observation_shape": list(self.observation_space.shape),
+            "n_actions": int(self.action_space.n),
+            "num_timesteps": int(self.num_timesteps),
+        }
+
+    def _arrays(self) -> dict[str, NDArray]:
+        return self.policy.q.arrays()  # type: ignore[attr-defined]
+
+    @classmethod
+    def _array_specs(cls, config: dict[str, Any], basis: Basis, n_actions: int) -> dict[str, ArraySpec]:
+        """The arrays a file of this config holds, with the dtypes and shapes it allows."""
+        return cls._q_class(config["hyperparameters"]).array_specs(basis, n_actions)
+
+    def _set_arrays(self, arrays: dict[str, NDArray]) -> None:
+        q_class = type(self.policy.q)  # type: ignore[attr-defined]
+        self.policy.q = q_class.from_arrays(arrays, self.basis, int(self.action_space.n))  # type: ignore
+
+    def save(self, path: str | os.PathLike | io.BufferedIOBase, exclude: Any = None, include: Any = None) -> None:
+        """Save weights and config to ``path`` (".zip" appended if it has no suffix, as SB3 does)."""
+        save_archive(path, self._config(), self._arrays())
+
+    @classmethod
+    def load(  # type: ignore[override]
+        cls,
+        path: str | os.PathLike | io.BufferedIOBase,
+        env: gym.Env | VecEnv | None = None,
+        device: Any = "auto",
+        custom_objects: Any = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        **kwargs: Any,
+    ) -> LinearQAlgorithm:
+        """Load a saved model; nothing is unpickled, and every size the file declares is checked
+        against its config and a bound before anything is allocated
+        (:mod:`sb3_adelta.linear.modelfile`). A foreign, truncated or tampered file, or an env whose
+        spaces do not match the model's, raises ``ValueError`` naming the file and the field."""
+        if isinstance(path, (str, os.PathLike)) and not os.path.exists(path):
+            if os.path.exists(os.fspath(path) + ".zip"):  # saved without a suffix, as SB3 does
+                path = os.fspath(path) + ".zip"
+        with ModelArchive(path) as archive:
+            config = archive.config()
+            name = archive.name
+            basis, obs_shape, n_actions, hyper = cls._check_config(name, config)
+            try:
+                specs = cls._array_specs(config, basis, n_actions)
+            except ValueError as err:  # a hyperparameter that names no Q-function (FQI's regressor)
+                raise ModelFileError(f"{name} has bad hyperparameters: {err}") from err
+            arrays = archive.arrays(specs)
+        observation_space = spaces.Box(-np.inf, np.inf, shape=obs_shape, dtype=np.float32)
+        if env is not None:
+            model_env = env if isinstance(env, VecEnv) else None
+            o_space = model_env.observation_space if model_env else env.observation_space
+            a_space = model_env.action_space if model_env else env.action_space
+            if o_space.shape != obs_shape or not isinstance(a_space, spaces.Discrete) or a_space.n != n_actions:
+                raise ValueError(f"env spaces {o_space}, {a_space} do not match the model's "
+                                 f"(observations {obs_shape}, Discrete({n_actions}))")
+            observation_space = o_space
+        try:
+            model = cls(env=env, basis=basis, _init_setup_model=False, **{**hyper, **kwargs})
+        except (TypeError, ValueError) as err:
+            raise ModelFileError(f"{name} has bad hyperparameters: {err}") from err
+        if env is None:
+            model.observation_space, model.action_space = observation_space, spaces.Discrete(n_actions)
+        model._setup_model()
+        try:
+            model._set_arrays(arrays)
+        except (KeyError, ValueError) as err:
+            raise ModelFileError(f"{name} has malformed arrays: {err}") from err
+        model.num_timesteps = int(config.get("num_timesteps", 0))
+        return model
+
+    @classmethod
+    def _check_config(cls, name: str, config: dict[str, Any]) -> tuple[Basis, tuple[int], int, dict[str, Any]]:
+        """The basis, observation shape, action count and hyperparameters of a file's config, each
+        checked (format, version, algorithm, sizes within :data:`MAX_OBS_DIM` / :data:`MAX_ACTIONS`)."""
+        if config.get("format") != FORMAT:
+            raise ModelFileError(f"{name} is not an sb3-adelta model file (format {config.get('format')!r})")
+        if config.get("format_version") != FORMAT_VERSION:
+            raise ModelFileError(f"{name} has format version {config.get('format_version')!r}, "
+                                 f"this sb3-adelta reads version {FORMAT_VERSION}")
+        if config.get("algorithm") != cls.__name__:
+            raise ModelFileError(f"{name} holds a {config.get('algorithm')} model, not {cls.__name__}")
+        shape, n_actions = config.get("observation_shape"), config.get("n_actions")
+        hyper = config.get("hyperparameters")
+        if not (isinstance(shape, list) and len(shape) == 1 and is_int(shape[0]) and 1 <= shape[0] <= MAX_OBS_DIM):
+            raise ModelFileError(f"{name}: observation_shape must be [d] with 1 <= d <= {MAX_OBS_DIM}, got {shape!r}")
+        if not (is_int(n_actions) and 1 <= n_actions <= MAX_ACTIONS):
+            raise ModelFileError(f"{name}: n_actions must be an integer in [1, {MAX_ACTIONS}], got {n_actions!r}")
+        if not isinstance(hyper, dict):
+            raise ModelFileError(f"{name}: hyperparameters must be an object, got {type(hyper).__name__}")
+        unknown = set(hyper) - set(cls._hyperparameters)
+        if unknown:
+            raise ModelFileError(f"{name} has unknown hyperparameters {sorted(unknown)} for {cls.__name__}")
+        try:
+            basis = basis_from_config(config.get("basis"))
+        except (TypeError, ValueError) as err:
+            raise ModelFileError(f"{name}: basis is malformed: {err}") from err
+        if basis.obs_dim != shape[0]:
+            raise ModelFileError(f"{name}: basis expects observations of size {basis.obs_dim}, "
+                                 f"observation_shape is {shape}")
+        return basis, (int(shape[0]),), int(n_actions), dict(hyper)
+
+
+def _as_transitions(data: Any) -> Transitions:
+    if isinstance(data, Transitions):
+        return data
+    try:
+        if isinstance(data, dict):
+            return Transitions(**data)
+        if isinstance(data, (tuple, list)):
+            return Transitions(*data)
+    except TypeError as err:  # missing or unknown fields
+        raise ValueError(f"fit() needs obs, actions, rewards, next_obs and terminated (as a dict or in that "
+                         f"order): {err}") from None
+    if hasattr(data, "observations") and hasattr(data, "buffer_size"):
+        return Transitions.from_replay_buffer(data)
+    from sb3_adelta.learners.offline import from_minari, is_minari_dataset
+
+    if is_minari_dataset(data):
+        return from_minari(data)
+    raise TypeError(f"fit() takes Transitions, a dict or tuple of arrays, an SB3 ReplayBuffer or a MinariDataset, "
+                    f"got {type(data)}")
+
+
+class _SpaceHolder:
+    """The minimum :func:`~sb3_adelta.linear.basis.basis_for_env` reads."""
+
+    def __init__(self, observation_space: gym.Space, spec: Any) -> None:
+        self.observation_space, self.spec = observation_space, spec

@@ -1,0 +1,157 @@
+"""Least-Squares Policy Iteration (Lagoudakis & Parr 2003; thesis §2.7): LSTDQ, the policy-iteration
+loop on a prepared sample set (:mod:`sb3_adelta.linear.features`), and :class:`LSPI` with SB3's interface."""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+from stable_baselines3.common.callbacks import BaseCallback
+
+from sb3_adelta.envs.checks import require_int
+from sb3_adelta.learners.linear_q import LinearQAlgorithm
+from sb3_adelta.linear.features import Prepared, block_gram, greedy, prepare
+from sb3_adelta.linear.qfunctions import IterationLog
+from sb3_adelta.linear.transitions import Transitions
+
+__all__ = ["LSPI", "LSTDQ", "lspi"]
+
+
+def _solve(A: NDArray[np.float64], b: NDArray[np.float64], what: str) -> NDArray[np.float64]:
+    """Solve A w = b; if A is singular, fall back to least squares with a warning."""
+    try:
+        w = np.linalg.solve(A, b)
+        if np.all(np.isfinite(w)) and np.linalg.cond(A) < 1e12:
+            return w
+    except np.linalg.LinAlgError:
+        pass
+    warnings.warn(f"{what}: the system is singular or ill-conditioned; using least squares", stacklevel=3)
+    return np.linalg.lstsq(A, b, rcond=None)[0]
+
+
+class LSTDQ:
+    """LSTDQ (Lagoudakis & Parr 2003, thesis Fig. 2.2) on a prepared sample set.
+
+    A = Φᵀ(Φ − γΦ') + ridge·I, b = Φᵀr, w = A⁻¹b, with Φ' the features of (s', π(s')).
+    ΦᵀΦ and Φᵀr do not depend on the policy and are computed once.
+    """
+
+    def __init__(self, prepared: Prepared, gamma: float, ridge: float = 0.0) -> None:
+        self.p, self.gamma, self.ridge = prepared, gamma, ridge
+        self.G, self.b = block_gram(prepared)
+        p = prepared
+        self.H = [p.F[lo:hi].T @ p.F_next[lo:hi] for lo, hi in zip(p.bounds[:-1], p.bounds[1:], strict=True)]
+
+    def evaluate(self, next_actions: NDArray[np.int64] | None) -> NDArray[np.float64]:
+        """Weights of Q^π for the policy that takes ``next_actions`` at the samples' s'
+        (None: the uniformly random policy, which takes each action with probability 1/A)."""
+        p, k, n_act = self.p, self.p.k, self.p.n_actions
+        # Φᵀ Φ' has block (a, a') = Σ over samples with action a and π(s') = a' of φ(s) φ(s')ᵀ.
+        # Within action a's rows: pick the samples with π(s') = a' and take one k×k product; the
+        # last block is the precomputed Σ φ(s) φ(s')ᵀ minus the others.
+        C = np.zeros((k * n_act, k * n_act))
+        if next_actions is None:  # E[φ(s', a')] over a uniform a': every block is Σ φ(s) φ(s')ᵀ / A
+            for a in range(n_act):
+                C[a * k : (a + 1) * k] = np.tile(self.H[a] / n_act, (1, n_act))
+            return self._solve(C)
+        for a in range(n_act):  # per action block (A² − A small products per iteration)
+            lo, hi = p.bounds[a], p.bounds[a + 1]
+            rows = slice(a * k, (a + 1) * k)
+            rest = self.H[a].copy()
+            F, F_next, chosen = p.F[lo:hi], p.F_next[lo:hi], next_actions[lo:hi]
+            for a_next in range(n_act - 1):
+                pick = chosen == a_next
+                block = F[pick].T @ F_next[pick]
+                C[rows, a_next * k : (a_next + 1) * k] = block
+                rest -= block
+            C[rows, (n_act - 1) * k :] = rest
+        return self._solve(C)
+
+    def _solve(self, C: NDArray[np.float64]) -> NDArray[np.float64]:
+        A = self.G - self.gamma * C
+        if self.ridge:
+            A[np.diag_indices_from(A)] += self.ridge
+        return _solve(A, self.b, "LSTDQ")
+
+
+def lspi(
+    prepared: Prepared,
+    gamma: float,
+    epsilon: float = 1e-6,
+    max_iterations: int = 20,
+    ridge: float = 0.0,
+    w0: NDArray[np.float64] | None = None,
+    on_iteration: Callable[[IterationLog, NDArray[np.float64]], bool | None] | None = None,
+) -> tuple[NDArray[np.float64], list[IterationLog], bool]:
+    """Policy iteration with LSTDQ (thesis Fig. 2.3): until ‖w − w'‖ < ε or ``max_iterations``.
+
+    Without ``w0`` the first policy evaluated is the uniformly random one (the policy that
+    collected the samples, and what w = 0 means with its ties broken at random). Breaking them
+    towards action 0 instead starts from "always action 0", which a mirror maps to another action:
+    on the bicycle that start kept policy iteration oscillating for 60 iterations and the fit of
+    mirrored samples far from antisymmetric, while from the uniform policy it converges within a
+    few iterations. Where policy iteration converges to the same policy either way (the pendulum
+    fits we checked), the weights are the same to the bit.
+
+    ``on_iteration(entry, weights)`` is told each step; returning False stops early. Returns the
+    weights, the per-iteration log (the first entry counts every sample's greedy action as changed
+    when it starts from the uniform policy) and whether it converged.
+    """
+    K = prepared.k * prepared.n_actions
+    w = np.zeros(K) if w0 is None else np.asarray(w0, dtype=np.float64).copy()
+    solver = LSTDQ(prepared, gamma, ridge)
+    log: list[IterationLog] = []
+    policy = None if w0 is None else greedy(prepared.F_next, w, prepared.n_actions)
+    for it in range(1, max_iterations + 1):
+        w_new = solver.evaluate(policy)
+        new_policy = greedy(prepared.F_next, w_new, prepared.n_actions)
+        changes = len(new_policy) if policy is None else int((new_policy != policy).sum())
+        entry = IterationLog(it, float(np.linalg.norm(w_new - w)), changes)
+        log.append(entry)
+        w, policy = w_new, new_policy
+        stop = on_iteration is not None and on_iteration(entry, w) is False
+        if entry.weight_change < epsilon:
+            return w, log, True
+        if stop:
+            break
+    return w, log, False
+
+
+class LSPI(LinearQAlgorithm):
+    """LSPI: policy iteration with LSTDQ on a fixed random sample set (thesis Figs 2.2–2.3).
+
+    ``LSPI(env="AdaptiveDeltaPendulum-v0").learn(0, n_episodes=1000)`` collects 1000 random
+    episodes and iterates until ‖w − w'‖ < ``epsilon`` or ``max_iterations`` (20, as Lagoudakis
+    & Parr), logging ``train/weight_change``, ``train/policy_changes`` and ``train/converged``.
+    A singular LSTDQ system falls back to least squares with a warning. Other parameters: see
+    :class:`~sb3_adelta.learners.linear_q.LinearQAlgorithm`.
+
+    :param epsilon: stopping threshold on the weight change.
+    :param max_iterations: at most this many policy-iteration steps.
+    """
+
+    _hyperparameters: ClassVar[tuple[str, ...]] = (*LinearQAlgorithm._hyperparameters, "epsilon", "max_iterations")
+
+    def __init__(self, *args: Any, epsilon: float = 1e-6, max_iterations: int = 20, **kwargs: Any) -> None:
+        if not (isinstance(epsilon, (int, float)) and np.isfinite(epsilon) and epsilon > 0):
+            raise ValueError(f"epsilon must be a finite number > 0, got {epsilon!r}")
+        require_int("max_iterations", max_iterations)
+        self.epsilon, self.max_iterations = float(epsilon), int(max_iterations)
+        self.converged = False
+        super().__init__(*args, **kwargs)
+
+    def _fit(self, transitions: Transitions, callback: BaseCallback | None) -> None:
+        def on_iteration(entry: IterationLog, weights: NDArray[np.float64]) -> bool:
+            self.policy.weights = weights  # type: ignore[attr-defined]  # callbacks see the iterate
+            return self._iteration_done(entry, callback)
+
+        prepared = prepare(transitions, self.basis, int(self.action_space.n))
+        weights, _, self.converged = lspi(
+            prepared, self.gamma, self.epsilon, self.max_iterations, self.ridge, on_iteration=on_iteration
+        )
+        self.policy.weights = weights  # type: ignore[attr-defined]
+        self.logger.record("train/converged", int(self.converged))
+        self.logger.dump(step=len(self.training_log))

@@ -1,0 +1,85 @@
+"""Sample sets as Farama Minari datasets, the shared format of offline RL (``pip install "sb3-adelta[minari]"``).
+
+LSPI and FQI are batch learners: they fit a fixed set of random episodes. :func:`to_minari` saves
+such a set (the episodes of :meth:`~sb3_adelta.learners.linear_q.LinearQAlgorithm.collect` or
+:func:`~sb3_adelta.linear.transitions.collect_random`) as a Minari dataset that records the env's spec, so
+``dataset.recover_environment()`` gives back the id with its kwargs; ``LSPI.fit(dataset)`` and
+``FQI.fit(dataset)`` learn from a ``MinariDataset`` directly (:func:`from_minari`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from sb3_adelta.linear.transitions import Transitions
+
+__all__ = ["to_minari", "from_minari", "is_minari_dataset"]
+
+
+def _minari() -> Any:
+    try:
+        import minari
+    except ImportError as err:
+        raise ImportError('Minari datasets need minari: pip install "sb3-adelta[minari]"') from err
+    return minari
+
+
+def to_minari(transitions: Transitions, dataset_id: str, env: str | gym.Env | gym.envs.registration.EnvSpec,
+              env_kwargs: dict[str, Any] | None = None, **metadata: Any) -> Any:
+    """Save the episodes of ``transitions`` as the Minari dataset ``dataset_id`` and return it.
+
+    :param transitions: samples with ``episode_ids`` (as collected), each episode's rows in time order.
+    :param env: the env (or id, or spec) they were collected on; stored so the dataset recovers it.
+    :param env_kwargs: the id's kwargs, when ``env`` is an id.
+    :param metadata: passed to ``minari.create_dataset_from_buffers`` (``author``, ``algorithm_name``, ...).
+    """
+    minari = _minari()
+    from minari.data_collector import EpisodeBuffer
+
+    if transitions.episode_ids is None:
+        raise ValueError("to_minari needs transitions with episode_ids (as collect() and collect_random() give)")
+    if isinstance(env, str):
+        env = gym.make(env, **(env_kwargs or {}))
+    ids = transitions.episode_ids
+    order = np.argsort(ids, kind="stable")  # episode by episode, each in time order
+    starts = np.flatnonzero(np.r_[True, ids[order][1:] != ids[order][:-1]])
+    ends = np.r_[starts[1:], len(order)]
+    obs, next_obs = transitions.obs, transitions.next_obs
+    buffers = []
+    for k, (a, b) in enumerate(zip(starts, ends, strict=True)):  # one buffer per episode: Minari's unit
+        rows = order[a:b]
+        if not np.array_equal(next_obs[rows[:-1]], obs[rows[1:]]):
+            raise ValueError(f"episode {ids[rows[0]]} is not a chain of steps (s' of one row is not s of the next)")
+        terminated = transitions.terminated[rows]
+        buffers.append(EpisodeBuffer(
+            id=k, observations=np.concatenate([obs[rows], next_obs[rows[-1:]]]).astype(np.float32),
+            actions=transitions.actions[rows], rewards=transitions.rewards[rows],
+            terminations=terminated, truncations=np.r_[np.zeros(len(rows) - 1, bool), not terminated[-1]],
+        ))
+    metadata.setdefault("algorithm_name", "uniformly random actions")
+    metadata.setdefault("description", f"{len(buffers)} episodes of uniformly random actions (sb3-adelta samples)")
+    metadata.setdefault("eval_env", env)
+    return minari.create_dataset_from_buffers(dataset_id, buffers, env=env, **metadata)
+
+
+def is_minari_dataset(data: Any) -> bool:
+    """A ``MinariDataset`` (checked by its interface, so minari need not be imported)."""
+    return hasattr(data, "iterate_episodes") and hasattr(data, "recover_environment")
+
+
+def from_minari(dataset: Any) -> Transitions:
+    """The transitions of every episode of a ``MinariDataset`` (s, a, r, s', terminated), with their
+    episode ids; a truncated episode's last step bootstraps, as in our own samples."""
+    parts: list[tuple[np.ndarray, ...]] = []
+    for k, episode in enumerate(dataset.iterate_episodes()):
+        o = np.asarray(episode.observations, dtype=np.float64)
+        n = len(episode.actions)
+        parts.append((o[:-1], np.asarray(episode.actions).reshape(n), np.asarray(episode.rewards, np.float64),
+                      o[1:], np.asarray(episode.terminations, bool), np.full(n, k)))
+    if not parts:
+        raise ValueError("the Minari dataset holds no episodes")
+    obs, actions, rewards, next_obs, terminated, ids = (np.concatenate(c) for c in zip(*parts, strict=True))
+    return Transitions(obs, actions, rewards, next_obs, terminated, episodes=len(parts), episode_ids=ids)

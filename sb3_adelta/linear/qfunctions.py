@@ -1,0 +1,310 @@
+"""Q-function objects of the batch learners, and the regression step Fitted Q Iteration runs on them.
+
+A Q-function maps a batch of observations to Q(s, ·), shape ``(n, n_actions)``, and saves as plain
+arrays that :mod:`sb3_adelta.linear.modelfile` reads back with every size checked:
+
+- :class:`LinearQ`: Q(s, a) = φ(s)·w_a on a :class:`~sb3_adelta.linear.basis.Basis` (LSPI, linear FQI);
+- :class:`TreeQ`: Q(s, a) regressed on the inputs (s, a) by an ensemble of trees (Ernst et al.'s
+  tree-based FQI): a fitted scikit-learn forest while training, a :class:`TreeEnsemble` of node
+  arrays after loading (they predict the same values).
+
+Each class's ``regression(...)`` prepares one sample set for FQI (thesis Fig. 2.1) and its ``fit(target,
+iteration)`` is one regression Q_{i+1} ← target, so :func:`sb3_adelta.learners.fqi.fitted_q_iteration` runs the
+same loop whichever regressor it has.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, NamedTuple, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sb3_adelta.linear.basis import Basis, observation_batch
+from sb3_adelta.linear.features import Prepared, argmax_rows, block_gram, prepare
+from sb3_adelta.linear.modelfile import ArraySpec
+from sb3_adelta.linear.transitions import Transitions
+
+__all__ = ["QFunction", "LinearQ", "TreeQ", "TreeEnsemble", "IterationLog", "Backup", "Regression",
+           "LinearRegression", "TreeRegression", "TREE_ARRAYS"]
+
+TREE_ARRAYS = ("tree_left", "tree_right", "tree_feature", "tree_threshold", "tree_value", "tree_roots")
+
+
+@dataclass
+class IterationLog:
+    """What one fitting iteration (a policy-iteration step or a fitted backup) changed."""
+
+    iteration: int
+    weight_change: float  # ‖w' − w‖ (trees: the RMS change of the fitted values)
+    policy_changes: int  # samples whose greedy action at s' changed (trees: not counted, 0)
+
+
+class QFunction(Protocol):
+    """What the learners need of a Q: its values and its arrays for a model file."""
+
+    n_actions: int
+
+    def q_values(self, obs: NDArray) -> NDArray[np.float64]: ...
+
+    def arrays(self) -> dict[str, NDArray]: ...
+
+
+class Backup(NamedTuple):
+    """One fitted Bellman backup: Q_{i+1}, what the next target needs of it, and what changed."""
+
+    fitted: Any  # the fitted parameters: a weight vector (LinearQ) or a forest (TreeQ)
+    next_max: NDArray[np.float64]  # max_a' Q_{i+1}(s', a') per sample, in the regression's order
+    weight_change: float
+    policy_changes: int
+
+
+class Regression(Protocol):
+    """One sample set prepared for FQI's regressions; ``rewards``/``terminated`` in its sample order."""
+
+    rewards: NDArray[np.float64]
+    terminated: NDArray[np.bool_]
+
+    def fit(self, target: NDArray[np.float64], iteration: int) -> Backup: ...
+
+
+class LinearQ:
+    """Q(s, a) = φ(s)·w_a: ``weights`` are blocks of ``basis.n_features``, one per action."""
+
+    def __init__(self, basis: Basis, weights: NDArray[np.float64]) -> None:
+        weights = np.asarray(weights, float)
+        if weights.ndim != 1 or len(weights) == 0 or len(weights) % basis.n_features:
+            raise ValueError(f"weights must be blocks of {basis.n_features} floats, one per action, "
+                             f"got shape {weights.shape}")
+        self.basis, self.weights = basis, weights
+
+    @classmethod
+    def zeros(cls, basis: Basis, n_actions: int) -> LinearQ:
+        return cls(basis, np.zeros(basis.n_features * n_actions))
+
+    @property
+    def n_actions(self) -> int:
+        return len(self.weights) // self.basis.n_features
+
+    def q_values(self, obs: NDArray) -> NDArray[np.float64]:
+        """Q(s, ·) for one observation or a batch, shape (n, n_actions)."""
+        return self.basis.q_values(obs, self.weights)
+
+    # ------------------------------------------------------------------ model files
+    def arrays(self) -> dict[str, NDArray]:
+        return {"weights": self.weights}
+
+    @staticmethod
+    def array_specs(basis: Basis, n_actions: int) -> dict[str, ArraySpec]:
+        """The arrays a model file of this Q holds, with the dtypes and shapes it allows."""
+        return {"weights": ArraySpec("f", (basis.n_features * n_actions,))}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, NDArray], basis: Basis, n_actions: int) -> LinearQ:
+        """The Q of a model file's (checked) arrays; ValueError for weights it cannot use."""
+        weights, shape = arrays["weights"], (basis.n_features * n_actions,)
+        if weights.shape != shape or weights.dtype.kind != "f":
+            raise ValueError(f"weights must be {shape} floats, got {weights.shape} {weights.dtype}")
+        if not np.all(np.isfinite(weights)):
+            raise ValueError("weights must be finite (NaN or inf would make every Q-value NaN)")
+        return cls(basis, weights.astype(np.float64))
+
+    @classmethod
+    def from_fit(cls, fitted: NDArray[np.float64], basis: Basis, n_actions: int) -> LinearQ:
+        """The Q of a :class:`Backup`'s weights."""
+        return cls(basis, fitted)
+
+    # ------------------------------------------------------------------ FQI
+    @staticmethod
+    def regression(transitions: Transitions, basis: Basis, n_actions: int, ridge: float = 0.0,
+                   **_: Any) -> LinearRegression:
+        """Least squares on the basis (the thesis's FQI): features evaluated once, sorted by action."""
+        return LinearRegression(prepare(transitions, basis, n_actions), ridge)
+
+
+class LinearRegression:
+    """Q_{i+1} = argmin_w ‖Φw − target‖² on a prepared sample set.
+
+    ΦᵀΦ is block-diagonal, so each action's block is factorised once (pseudo-inverse where it is
+    singular) and every fit is one k×k product per action.
+    """
+
+    def __init__(self, prepared: Prepared, ridge: float = 0.0) -> None:
+        p = self.prepared = prepared
+        k, A = p.k, p.n_actions
+        G, _ = block_gram(p)
+        self.inverses = [  # one k×k factorisation per action
+            np.linalg.pinv(G[a * k : (a + 1) * k, a * k : (a + 1) * k] + ridge * np.eye(k), hermitian=True)
+            for a in range(A)
+        ]
+        self.rows = [slice(p.bounds[a], p.bounds[a + 1]) for a in range(A)]
+        self.rewards, self.terminated = p.rewards, p.terminated
+        self.weights = np.zeros(k * A)
+        self.policy = np.zeros(len(p.rewards), dtype=np.int64)
+
+    def fit(self, target: NDArray[np.float64], iteration: int) -> Backup:
+        p, A = self.prepared, self.prepared.n_actions
+        w = np.concatenate([self.inverses[a] @ (p.F[self.rows[a]].T @ target[self.rows[a]]) for a in range(A)])
+        q_next = w.reshape(A, p.k) @ p.F_next.T  # Q(s', ·) as (A, n), so the max and argmax run along rows
+        policy = argmax_rows(q_next)
+        backup = Backup(w, q_next.max(axis=0), float(np.linalg.norm(w - self.weights)),
+                        int((policy != self.policy).sum()))
+        self.weights, self.policy = w, policy
+        return backup
+
+
+def with_action(obs: NDArray, a: int | NDArray) -> NDArray[np.float64]:
+    """The tree inputs (s, a): the observation rows with the action index as a last column."""
+    return np.column_stack([obs, np.broadcast_to(a, len(obs))]).astype(np.float64)
+
+
+class TreeQ:
+    """Q(s, a) of an ensemble of regression trees over the inputs (s, a).
+
+    :param ensemble: a fitted scikit-learn forest or a :class:`TreeEnsemble` (anything with
+        ``predict(X)``); None before fitting (Q = 0).
+    """
+
+    def __init__(self, ensemble: Any, obs_dim: int, n_actions: int) -> None:
+        self.ensemble, self.obs_dim, self.n_actions = ensemble, obs_dim, n_actions
+
+    def q_values(self, obs: NDArray) -> NDArray[np.float64]:
+        """Q(s, a) for every row and action, (n, n_actions): one ensemble call over all (s, a) pairs."""
+        obs = observation_batch(obs, self.obs_dim)
+        actions = np.repeat(np.arange(self.n_actions), len(obs))
+        X = with_action(np.tile(obs, (self.n_actions, 1)), actions)
+        values = np.zeros(len(X)) if self.ensemble is None else self.ensemble.predict(X)
+        return values.reshape(self.n_actions, -1).T
+
+    # ------------------------------------------------------------------ model files
+    def arrays(self) -> dict[str, NDArray]:
+        if self.ensemble is None:
+            raise ValueError("an extra-trees FQI model has nothing to save before it is fitted")
+        ensemble = self.ensemble if isinstance(self.ensemble, TreeEnsemble) else TreeEnsemble.from_sklearn(
+            self.ensemble)
+        return ensemble.arrays()
+
+    @staticmethod
+    def array_specs(basis: Basis, n_actions: int) -> dict[str, ArraySpec]:
+        # node arrays of any length (checked against the byte bound before reading), then the structure
+        return {k: ArraySpec("f" if k in ("tree_threshold", "tree_value") else "i", (None,), 1) for k in TREE_ARRAYS}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, NDArray], basis: Basis, n_actions: int) -> TreeQ:
+        """The Q of a model file's node arrays, refused unless they form a forest over (s, a)."""
+        ensemble = TreeEnsemble(*(arrays[k] for k in TREE_ARRAYS), n_inputs=basis.obs_dim + 1)
+        return cls(ensemble, basis.obs_dim, n_actions)
+
+    @classmethod
+    def from_fit(cls, fitted: Any, basis: Basis, n_actions: int) -> TreeQ:
+        """The Q of a :class:`Backup`'s forest."""
+        return cls(fitted, basis.obs_dim, n_actions)
+
+    # ------------------------------------------------------------------ FQI
+    @staticmethod
+    def regression(transitions: Transitions, basis: Basis, n_actions: int, n_estimators: int = 50,
+                   min_samples_split: int = 2, seed: int | None = None, **_: Any) -> TreeRegression:
+        """Extra-Trees on the raw inputs (s, a), in the samples' own order (the basis is not used)."""
+        return TreeRegression(transitions, n_actions, n_estimators, min_samples_split, seed)
+
+
+class TreeRegression:
+    """Ernst et al.'s regression step: a fresh ``ExtraTreesRegressor`` (s, a) → target per iteration
+    (all inputs tried per split, seeded with ``seed + iteration``)."""
+
+    def __init__(self, transitions: Transitions, n_actions: int, n_estimators: int = 50,
+                 min_samples_split: int = 2, seed: int | None = None) -> None:
+        self.samples, self.n_actions = transitions, n_actions
+        self.n_estimators, self.min_samples_split, self.seed = n_estimators, min_samples_split, seed
+        self.X = with_action(transitions.obs, transitions.actions)
+        self.rewards, self.terminated = transitions.rewards, transitions.terminated
+        self.fitted = np.zeros(len(transitions))
+
+    def fit(self, target: NDArray[np.float64], iteration: int) -> Backup:
+        from sklearn.ensemble import ExtraTreesRegressor
+
+        forest = ExtraTreesRegressor(
+            n_estimators=self.n_estimators, max_features=None, min_samples_split=self.min_samples_split,
+            random_state=None if self.seed is None else self.seed + iteration, n_jobs=1,
+        ).fit(self.X, target)
+        q_next = TreeQ(forest, self.X.shape[1] - 1, self.n_actions).q_values(self.samples.next_obs)
+        fitted = forest.predict(self.X)
+        change = float(np.linalg.norm(fitted - self.fitted) / np.sqrt(len(fitted)))
+        self.fitted = fitted
+        return Backup(forest, q_next.max(axis=1), change, 0)
+
+
+class TreeEnsemble:
+    """An averaged ensemble of regression trees stored as flat node arrays.
+
+    Node i of the ensemble: ``left[i]``/``right[i]`` children (−1 at a leaf), split on input
+    ``feature[i]`` at ``threshold[i]`` (go left when x ≤ threshold), leaf value ``value[i]``;
+    ``roots`` are the trees' root nodes.
+    """
+
+    def __init__(
+        self, left: NDArray, right: NDArray, feature: NDArray, threshold: NDArray, value: NDArray, roots: NDArray,
+        n_inputs: int | None = None,
+    ) -> None:
+        n = len(left)
+        arrays = (left, right, feature, threshold, value)
+        if any(np.shape(a) != (n,) for a in arrays) or np.ndim(roots) != 1 or len(roots) == 0:
+            raise ValueError("tree arrays must be 1-D and of equal length, with at least one root")
+        self.left, self.right = np.asarray(left, np.int64), np.asarray(right, np.int64)
+        self.feature, self.threshold = np.asarray(feature, np.int64), np.asarray(threshold, np.float64)
+        self.value, self.roots = np.asarray(value, np.float64), np.asarray(roots, np.int64)
+        self._check_structure(n_inputs)
+
+    def _check_structure(self, n_inputs: int | None) -> None:
+        """Refuse anything but a forest: predict() walks down from the roots until every sample is
+        at a leaf, so a cycle would never end and an index out of range would crash deep in numpy."""
+        n, inner = len(self.left), self.left >= 0
+        idx = np.flatnonzero(inner)
+        if np.any(inner != (self.right >= 0)) or np.any(self.left[~inner] != -1) or np.any(self.right[~inner] != -1):
+            raise ValueError("tree nodes must have two children or none (-1 for both)")
+        # children after their parent (as scikit-learn numbers them) makes every path finite
+        if np.any(self.left[idx] <= idx) or np.any(self.right[idx] <= idx) or np.any(self.left[idx] >= n) \
+                or np.any(self.right[idx] >= n) or np.any((self.roots < 0) | (self.roots >= n)):
+            raise ValueError("tree links must point forward, to nodes that exist")
+        # every node is a root or the child of exactly one node: reachable once, no shared subtrees
+        links = np.bincount(np.concatenate([self.left[idx], self.right[idx], self.roots]), minlength=n)
+        if np.any(links != 1):
+            raise ValueError("every tree node must be reachable exactly once from one root")
+        limit = np.iinfo(np.int64).max if n_inputs is None else n_inputs
+        if np.any((self.feature[idx] < 0) | (self.feature[idx] >= limit)):
+            raise ValueError(f"tree split features must be input indices in [0, {limit})")
+        if not (np.all(np.isfinite(self.threshold[idx])) and np.all(np.isfinite(self.value))):
+            raise ValueError("tree thresholds and values must be finite")
+
+    @classmethod
+    def from_sklearn(cls, forest: Any) -> TreeEnsemble:
+        """Flatten a fitted scikit-learn forest (or list of trees) into node arrays."""
+        parts, roots, offset = [], [], 0
+        for est in forest.estimators_:
+            t = est.tree_
+            left = np.where(t.children_left >= 0, t.children_left + offset, -1)
+            right = np.where(t.children_right >= 0, t.children_right + offset, -1)
+            parts.append((left, right, t.feature, t.threshold, t.value[:, 0, 0]))
+            roots.append(offset)
+            offset += t.node_count
+        left, right, feature, threshold, value = (np.concatenate(p) for p in zip(*parts, strict=True))
+        return cls(left, right, feature, threshold, value, np.array(roots), forest.n_features_in_)
+
+    def predict(self, X: NDArray) -> NDArray[np.float64]:
+        """Mean over trees of each tree's leaf value, for a batch X (n, d)."""
+        # scikit-learn compares float32 inputs with float64 thresholds: do the same, bit for bit
+        X = np.asarray(X, dtype=np.float32).astype(np.float64)
+        node = np.repeat(self.roots[:, None], len(X), axis=1)  # (trees, n): every sample in every tree
+        cols = np.broadcast_to(np.arange(len(X)), node.shape)
+        while True:  # one pass per tree level, vectorised over trees and samples
+            inner = self.left[node] >= 0
+            if not inner.any():
+                break
+            go_left = X[cols, np.maximum(self.feature[node], 0)] <= self.threshold[node]
+            node = np.where(inner, np.where(go_left, self.left[node], self.right[node]), node)
+        return self.value[node].mean(axis=0)
+
+    def arrays(self) -> dict[str, NDArray]:
+        return dict(zip(TREE_ARRAYS, (self.left, self.right, self.feature, self.threshold, self.value, self.roots),
+                        strict=True))
