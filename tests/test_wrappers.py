@@ -16,7 +16,7 @@ from sb3_adelta import (
     DiscreteActionSetVectorWrapper,
     DiscreteActionSetWrapper,
 )
-from sb3_adelta.frontends.wrappers import decode_decisions
+from sb3_adelta.frontends.batched import decode_decisions
 
 
 class RecorderEnv(gym.Env):
@@ -194,7 +194,7 @@ def test_discrete_action_set_looks_up_given_actions():
 
 
 def test_front_ends_are_public_and_make_fresh_n_row_copies():
-    from sb3_adelta.frontends.wrappers import ActionTableFrontEnd, AdaptiveDeltaFrontEnd
+    from sb3_adelta.frontends.batched import ActionTableFrontEnd, AdaptiveDeltaFrontEnd
 
     env = AdaptiveDeltaWrapper(RecorderEnv(), resolution=16, observe=("action", "delta", "e_prev"))
     front = env.front_end

@@ -289,7 +289,7 @@ class AdaptiveDelta:
 
         The controller keeps its own copy of ``e`` as e_prev, so the caller may reuse its array.
         ``validate=False`` skips the checks of ``e``, for callers that made it themselves as ±1
-        integers of the right shape (the front ends' :func:`~sb3_adelta.frontends.wrappers.decode_decisions`).
+        integers of the right shape (the front ends' :func:`~sb3_adelta.frontends.batched.decode_decisions`).
         ``active``: a boolean ``(n_rows, n_vars)`` mask of the variables that decide this step; the
         others keep A, Δ and e_prev (deciding one variable at a time, thesis §4.4).
         ``magnitude``: per row and variable, the index of the multiplier in ``magnitudes`` (default 0).

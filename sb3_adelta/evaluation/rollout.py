@@ -33,7 +33,7 @@ from sb3_adelta.envs.checks import is_int, require_int
 from sb3_adelta.envs.pendulum import PendulumPlant, PendulumVectorEnv
 from sb3_adelta.evaluation.episodes import EpisodeMetrics, EpisodeResults
 from sb3_adelta.evaluation.memory import retain_freed_memory
-from sb3_adelta.frontends.wrappers import ActionTableFrontEnd, AdaptiveDeltaFrontEnd
+from sb3_adelta.frontends.batched import ActionTableFrontEnd, AdaptiveDeltaFrontEnd
 from sb3_adelta.linear.basis import Basis
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)

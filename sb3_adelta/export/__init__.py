@@ -150,7 +150,7 @@ def float32_q_bound(basis: Basis, weights: NDArray, bias: NDArray, obs: NDArray)
 
 def _front_end(env: Any) -> Any:
     """The adaptive-delta front end of ``env`` (a single env), checked for what the C code implements."""
-    from sb3_adelta.frontends.wrappers import AdaptiveDeltaFrontEnd
+    from sb3_adelta.frontends.batched import AdaptiveDeltaFrontEnd
 
     try:
         front = env.get_wrapper_attr("front_end")

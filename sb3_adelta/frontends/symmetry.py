@@ -33,7 +33,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["AffineMap", "Mirror", "mirror_of", "reflection", "requested_mirror"]
+__all__ = ["AffineMap", "Mirror", "base_mirror", "concatenate", "mirror_of", "observation_map", "reflection",
+           "requested_mirror", "table_mirror"]
 
 
 def _vector(name: str, values: Any, size: int | None = None) -> NDArray[np.float64]:
@@ -293,3 +294,47 @@ def _spaces(env: Any) -> tuple[gym.Space, gym.Space]:
     if isinstance(env, gym.vector.VectorEnv):
         return env.single_observation_space, env.single_action_space
     return env.observation_space, env.action_space
+
+
+def observation_map(mirror_observation: Any, observation_space: gym.Space) -> AffineMap | None:
+    """A user's map of the base env's observations (a list of signs or an AffineMap config), checked."""
+    if mirror_observation is None:
+        return None
+    obs_map = AffineMap.from_config(mirror_observation, "mirror_observation")
+    if obs_map.size != observation_space.shape[0]:
+        raise ValueError(f"mirror_observation has {obs_map.size} entries, the base observations have "
+                         f"{observation_space.shape[0]}")
+    return obs_map
+
+
+def base_mirror(base_env: Any, obs_map: AffineMap | None) -> Mirror:
+    """The base env's own mirror, or the user's observation map with every action variable reflected."""
+    if obs_map is None:
+        return mirror_of(base_env)
+    observation_space, action_space = _spaces(base_env)
+    return Mirror(obs_map, reflection(action_space.low, action_space.high)).check(observation_space, action_space)
+
+
+def concatenate(maps: Sequence[AffineMap]) -> AffineMap:
+    """Maps of consecutive blocks of entries as one map of the whole vector."""
+    starts = np.cumsum([0] + [m.size for m in maps[:-1]])
+    return AffineMap(np.concatenate([m.sign for m in maps]),
+                     np.concatenate([m.index + s for m, s in zip(maps, starts, strict=True)]),
+                     np.concatenate([m.offset for m in maps]))
+
+
+def table_mirror(base_env: Any, obs_map: AffineMap | None, table: NDArray, observation_space: gym.Space,
+                 action_space: gym.Space) -> Mirror:
+    """A k-action env's mirror: the base env's observation map, and the permutation of the table under
+    the base env's action map (the table must be closed under it)."""
+    base = base_mirror(base_env, obs_map)
+    if base.action_map is None:
+        raise ValueError(f"the base env's mirror must map its Box action, got {base}")
+    flat = table.reshape(len(table), -1).astype(np.float64)
+    mirrored = base.action_map(flat)
+    match = np.all(np.isclose(mirrored[:, None, :], flat[None, :, :], rtol=1e-6, atol=1e-12), axis=2)  # (k, k)
+    if not np.all(match.sum(axis=1) == 1):
+        missing = [flat[i].tolist() for i in np.flatnonzero(match.sum(axis=1) != 1)]
+        raise ValueError(f"the action table is not closed under the mirror: the mirror images of {missing} are "
+                         "not (uniquely) in the table")
+    return Mirror(base.observation, action_permutation=np.argmax(match, axis=1)).check(observation_space, action_space)

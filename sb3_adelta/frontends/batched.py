@@ -1,0 +1,352 @@
+"""Action front ends, batched over rows: the action interface between a policy's discrete decisions
+and the plant's Box action.
+
+:class:`AdaptiveDeltaFrontEnd` turns binary increase/decrease decisions per action variable into the
+continuous action by :class:`~sb3_adelta.control.controller.AdaptiveDelta` (thesis Ch. 4);
+:class:`ActionTableFrontEnd` takes a ``Discrete(k)`` index into a table of k fixed actions. The same
+object serves the single wrapper, the vector wrapper (one row per sub-env) and the batched rollout of
+:mod:`sb3_adelta.evaluation.rollout` (``front_end.fresh(n)``).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import ArrayLike, NDArray
+
+from sb3_adelta.control.controller import AdaptiveDelta
+from sb3_adelta.frontends.symmetry import AffineMap, Mirror, base_mirror, concatenate, observation_map
+
+__all__ = [
+    "AdaptiveDeltaFrontEnd",
+    "ActionTableFrontEnd",
+    "decode_decisions",
+    "decode_magnitudes",
+    "decode_one_at_a_time",
+]
+
+_OBSERVABLE = ("action", "delta", "e_prev")
+
+
+def decode_decisions(actions: NDArray, n_vars: int, action_space: str) -> NDArray[np.int64]:
+    """Map a batch of actions to decisions e ∈ {−1, +1}, shape ``(batch, n_vars)``.
+
+    ``"discrete"``: index of ``Discrete(2**n)``, bits most-significant first, bit 1 = increase
+    (n = 2: 0 = (−1, −1), 1 = (−1, +1), 2 = (+1, −1), 3 = (+1, +1)). ``"multibinary"``: 1 = increase.
+    """
+    a = _indices(actions, 1 << n_vars if action_space == "discrete" else 2, action_space)
+    if action_space == "multibinary":
+        bits = a.reshape(-1, n_vars)
+    elif n_vars == 1:
+        bits = a.reshape(-1, 1)
+    else:
+        # as (n_vars, batch), so the shifts broadcast along the batch (numpy's inner loop), then
+        # rows × variables in C order like the controller's own arrays (mixed orders iterate slowly)
+        bits = np.ascontiguousarray(((a.reshape(1, -1) >> np.arange(n_vars - 1, -1, -1)[:, None]) & 1).T)
+    e = bits * 2  # a fresh array: the controller keeps it as e_prev
+    e -= 1
+    return e
+
+
+def _indices(actions: Any, limit: int, what: str) -> NDArray[np.int64]:
+    """A batch of action indices as int64, each checked to lie in [0, limit)."""
+    a = np.asarray(actions)
+    if a.dtype.kind not in "iub":
+        raise ValueError(f"action must hold integers, got {a!r} of dtype {a.dtype}")
+    a = a.astype(np.int64, copy=False).reshape(-1)
+    if a.size and a.view(np.uint64).max() >= limit:  # a negative index viewed as unsigned is huge
+        raise ValueError(f"action must be an integer in [0, {limit}) per {what} action, got {a}")
+    return a
+
+
+def decode_one_at_a_time(actions: NDArray, n_vars: int, n_magnitudes: int = 1
+                         ) -> tuple[NDArray[np.int64], NDArray[np.bool_], NDArray[np.int64] | None]:
+    """Map a batch of ``Discrete(2Mn)`` actions to decisions, the variable that makes them and its
+    magnitude index: action 2M·j + 2m + 1 increases variable j by magnitude m, 2M·j + 2m decreases
+    it. Returns e, the active mask and the magnitude indices, each (batch, n_vars) (None for M = 1)."""
+    base = 2 * n_magnitudes
+    variable, digit = np.divmod(_indices(actions, base * n_vars, "one-at-a-time"), base)
+    active = variable[:, None] == np.arange(n_vars)
+    magnitude, up = np.divmod(digit, 2)
+    e = np.where(active, 2 * up[:, None] - 1, 1)
+    return e, active, None if n_magnitudes == 1 else np.broadcast_to(magnitude[:, None], e.shape).copy()
+
+
+def decode_magnitudes(actions: NDArray, n_vars: int, n_magnitudes: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Map a batch of ``Discrete((2M)^n)`` joint actions to decisions and magnitude indices: one digit
+    of base 2M per variable, most significant first, digit 2m + 1 = increase by magnitude m."""
+    base = 2 * n_magnitudes
+    a = _indices(actions, base**n_vars, "discrete")
+    digits = (a[:, None] // base ** np.arange(n_vars - 1, -1, -1)) % base
+    magnitude, up = np.divmod(digits, 2)
+    return 2 * up - 1, magnitude
+
+
+MAX_JOINT_VARIABLES = 16  # Discrete(2**16) joint decisions; beyond, MultiBinary(n)
+
+
+DECISIONS = ("joint", "one-at-a-time")
+
+
+class AdaptiveDeltaFrontEnd:
+    """The adaptive-delta front end on a batch of rows: decisions → controller → Box actions.
+
+    It checks the base env's spaces, builds the decision space (``Discrete(2**n)`` or
+    ``MultiBinary(n)``) and the observation space (base observation + the observed controller
+    state), decodes a batch of decisions, steps the controller and appends its state to a batch of
+    observations. The wrappers and the batched rollout use it as it is.
+
+    :param action_space: the base env's (single) ``Box`` action space.
+    :param observation_space: the base env's (single) flat ``Box`` observation space.
+    :param observe: which controller state to append: any of ``"action"``, ``"delta"``, ``"e_prev"``.
+    :param decision_space: ``"discrete"`` or ``"multibinary"``.
+    :param controller_kwargs: the :class:`~sb3_adelta.control.controller.AdaptiveDelta` kwargs besides low/high.
+    :param mirror_observation: the base env's observation mirror map, if it declares none.
+    :param decisions: ``"joint"`` (every variable decides every step, Fig. 4.4) or ``"one-at-a-time"``
+        (``Discrete(2n)``: action 2j + 1 increases variable j, 2j decreases it, the others keep A, Δ
+        and e_prev; thesis §4.4).
+    """
+
+    def __init__(
+        self,
+        action_space: gym.Space,
+        observation_space: gym.Space,
+        observe: Sequence[str],
+        decision_space: str,
+        controller_kwargs: dict[str, Any],
+        mirror_observation: Any = None,
+        decisions: str = "joint",
+    ) -> None:
+        if not isinstance(action_space, spaces.Box):
+            raise TypeError(
+                f"AdaptiveDeltaWrapper needs an env with a Box action space, got {action_space}; "
+                "it controls continuous actions"
+            )
+        if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
+            raise TypeError(
+                f"AdaptiveDeltaWrapper appends A to a flat Box observation, got {observation_space}; "
+                "wrap the env in gymnasium.wrappers.FlattenObservation first"
+            )
+        if isinstance(observe, str) or not all(o in _OBSERVABLE for o in observe) or len(set(observe)) != len(observe):
+            raise ValueError(f"observe must be a sequence of distinct names from {_OBSERVABLE}, got {observe!r}")
+        if decision_space not in ("discrete", "multibinary"):
+            raise ValueError(f"action_space must be 'discrete' or 'multibinary', got {decision_space!r}")
+        if decisions not in DECISIONS:
+            raise ValueError(f"decisions must be one of {DECISIONS}, got {decisions!r}")
+        if decisions == "one-at-a-time" and decision_space != "discrete":
+            raise ValueError("decisions='one-at-a-time' is Discrete(2n): it needs action_space='discrete'")
+        if action_space.dtype.kind != "f":
+            raise TypeError(f"AdaptiveDeltaWrapper needs a float Box action space, got dtype {action_space.dtype}: "
+                            "the grid's levels between low and high are not integers")
+        self.base_shape = action_space.shape
+        self.base_dtype = action_space.dtype
+        self.controller = AdaptiveDelta(action_space.low.reshape(-1), action_space.high.reshape(-1),
+                                        **controller_kwargs)
+        n = self.n_vars = self.controller.n_vars
+        M = self.n_magnitudes = len(self.controller.magnitudes)
+        if M > 1 and decision_space != "discrete":
+            raise ValueError("several magnitudes make 2M choices per variable: they need action_space='discrete'")
+        if decision_space == "discrete" and decisions == "joint" and (2 * M) ** n > 1 << MAX_JOINT_VARIABLES:
+            raise ValueError(f"action_space='discrete' enumerates all (2M)**n joint decisions; the base env has "
+                             f"n = {n} action variables and M = {M} magnitudes (at most 2**{MAX_JOINT_VARIABLES} "
+                             "joint decisions allowed): use action_space='multibinary'")
+        self.observe = tuple(o for o in _OBSERVABLE if o in observe)  # fixed order: A, Δ, e_prev
+        self.decision_space, self.decisions = decision_space, decisions
+        self.action_space: gym.Space = (
+            spaces.Discrete(2 * M * n) if decisions == "one-at-a-time"
+            else spaces.Discrete((2 * M) ** n) if decision_space == "discrete" else spaces.MultiBinary(n)
+        )
+        c = self.controller
+        bounds = {
+            "action": (c.low, c.high),
+            "delta": (np.full(n, c.delta_min), np.full(n, c.delta_max)),
+            "e_prev": (np.full(n, -1.0), np.full(n, 1.0)),
+        }
+        dtype = observation_space.dtype
+        low = np.concatenate([observation_space.low] + [bounds[o][0] for o in self.observe]).astype(dtype)
+        high = np.concatenate([observation_space.high] + [bounds[o][1] for o in self.observe]).astype(dtype)
+        self.observation_space = spaces.Box(low, high, dtype=dtype)
+        self.base_mirror_observation = observation_map(mirror_observation, observation_space)
+
+    def mirror(self, base_env: Any) -> Mirror:
+        """The mirror of the wrapped env, derived from the base env's.
+
+        A reflects to Amin + Amax − A (level k to R − 1 − k), so each decision flips; Δ is unchanged
+        and e_prev flips with its decision. Action variables the base mirror permutes are permuted.
+        """
+        skew = self.controller.skew
+        if skew is not None and not skew.odd:
+            raise ValueError(f"the skew {skew.spec!r} is not odd (f(-x) != -f(x)), so the grid has no mirror image")
+        base = base_mirror(base_env, self.base_mirror_observation)
+        act, n = base.action_map, self.n_vars
+        if act is None or act.size != n:
+            raise ValueError(f"the base env's mirror must map its Box action of {n} variable(s), got {base}")
+        maps = [base.observation]
+        blocks = {"action": act, "delta": AffineMap(np.ones(n), act.index), "e_prev": AffineMap(act.sign, act.index)}
+        maps += [blocks[name] for name in self.observe]
+        observation = concatenate(maps)
+        base, flips = 2 * self.n_magnitudes, (act.sign < 0).astype(np.int64)
+        if self.decisions == "one-at-a-time":  # action base·j + digit: the image variable, direction flipped
+            j, digit = np.divmod(np.arange(base * n), base)
+            i = np.argsort(act.index)[j]  # the variable whose image is variable j
+            mirror = Mirror(observation, action_permutation=base * i + (digit ^ flips[i]))
+        elif self.decision_space == "multibinary":  # bit 1 = increase: a reflected variable's bit flips
+            mirror = Mirror(observation, AffineMap(act.sign, act.index, np.where(act.sign < 0, 1.0, 0.0)))
+        elif self.n_magnitudes > 1:  # per variable a digit 2m + up: the direction bit flips, m stays
+            e, m = decode_magnitudes(np.arange(base**n), n, self.n_magnitudes)
+            digits = 2 * m + (e > 0)
+            image = digits[:, act.index] ^ flips
+            mirror = Mirror(observation, action_permutation=image @ base ** np.arange(n - 1, -1, -1))
+        else:
+            e = decode_decisions(np.arange(1 << n), n, "discrete")  # (2^n, n), row j = decisions of index j
+            bits = (act.sign * e[:, act.index] > 0).astype(np.int64)
+            mirror = Mirror(observation, action_permutation=bits @ (1 << np.arange(n - 1, -1, -1)))
+        return mirror.check(self.observation_space, self.action_space)
+
+    def step(self, actions: Any) -> NDArray:
+        """Decode a batch of actions, step the controller; the base env's actions (batch, *shape)."""
+        active = magnitude = None
+        if self.decisions == "one-at-a-time":
+            e, active, magnitude = decode_one_at_a_time(actions, self.n_vars, self.n_magnitudes)
+        elif self.n_magnitudes > 1:
+            e, magnitude = decode_magnitudes(actions, self.n_vars, self.n_magnitudes)
+        else:
+            e = decode_decisions(actions, self.n_vars, self.decision_space)
+        if len(e) != self.controller.n_rows:
+            raise ValueError(f"expected {self.controller.n_rows} action(s), got {np.shape(actions)}")
+        # the decoders made e: ±1 int64, one row per action
+        self.controller.step(e, validate=False, active=active, magnitude=magnitude)
+        return self.base_action()
+
+    def base_action(self) -> NDArray:
+        """The controller's A as a batch of base-env actions."""
+        return self.controller.A.reshape((-1, *self.base_shape)).astype(self.base_dtype)
+
+    @property
+    def n_actions(self) -> int:
+        """Number of joint decisions (``Discrete``) or of decision bits (``MultiBinary``)."""
+        return int(self.action_space.n)
+
+    @property
+    def n_rows(self) -> int:
+        """Number of rows (sub-envs, or rollout episodes) the controller steps."""
+        return self.controller.n_rows
+
+    @property
+    def initial(self) -> NDArray[np.float64]:
+        """The current A of every row as float64 ``(n_rows, n_vars)``: the action before the first step."""
+        return self.base_action().reshape(self.n_rows, -1).astype(np.float64)
+
+    def fresh(self, n_rows: int) -> AdaptiveDeltaFrontEnd:
+        """This front end with a controller of ``n_rows`` rows just reset; this one is unchanged."""
+        new = copy.copy(self)  # spaces and settings are shared: neither is written after __init__
+        new.controller = self.controller.fresh(n_rows)
+        return new
+
+    def reset_rows(self, rows: ArrayLike) -> None:
+        """Restart the controller of ``rows`` (a mask or indices): their envs were reset."""
+        self.controller.reset_rows(rows)
+
+    def keep_rows(self, rows: NDArray) -> None:
+        """Keep only ``rows`` (indices): the batched rollout drops the rows whose episode ended."""
+        self.controller.keep_rows(rows)
+
+    def observation(self, obs: NDArray) -> NDArray:
+        """Base observations (batch, d) followed by the observed controller state."""
+        c, d, k = self.controller, obs.shape[1], self.n_vars
+        out = np.empty((obs.shape[0], d + k * len(self.observe)), dtype=obs.dtype)
+        for j in range(d):  # per feature column: numpy copies a narrow 2-D block row by row, slowly
+            out[:, j] = obs[:, j]
+        state = {"action": c.A, "delta": c.delta, "e_prev": c.e_prev}
+        for i, name in enumerate(self.observe):
+            out[:, d + i * k : d + (i + 1) * k] = state[name]
+        return out
+
+    def info(self, base_action: NDArray) -> dict[str, NDArray]:
+        """``action``: what the base env was given; ``delta``: Δ per variable, in levels."""
+        return {"action": base_action, "delta": self.controller.delta}
+
+
+def _controller_kwargs(
+    resolution: int,
+    K: float,
+    delta_min: float,
+    delta_max: float | None,
+    initial_action: ArrayLike | None,
+    initial_delta: float | None,
+    mode: str,
+    K_up: float | None = None,
+    K_down: float | None = None,
+    run_length: int = 2,
+    magnitudes: ArrayLike = (1,),
+    skew: Any = None,
+) -> dict[str, Any]:
+    return dict(
+        resolution=resolution, K=K, delta_min=delta_min, delta_max=delta_max,
+        initial_action=initial_action, initial_delta=initial_delta, mode=mode,
+        K_up=K_up, K_down=K_down, run_length=run_length, magnitudes=magnitudes, skew=skew,
+    )
+
+
+class ActionTableFrontEnd:
+    """The k-action front end on a batch of rows: ``Discrete(k)`` indices → rows of a table of actions.
+
+    :param action_space: the base env's (single) ``Box`` action space.
+    :param actions: array of shape ``(k, *action_space.shape)``, every row inside the box.
+    :param n_rows: how many indices each :meth:`step` takes (sub-envs, or rollout episodes).
+    """
+
+    initial = None  # no action before the first step: a table has no state
+
+    def __init__(self, action_space: gym.Space, actions: ArrayLike, n_rows: int = 1) -> None:
+        self.table = _action_table(action_space, actions)
+        self.action_space = spaces.Discrete(len(self.table))
+        self.n_rows = n_rows
+
+    @property
+    def n_actions(self) -> int:
+        """k, the number of actions in the table."""
+        return len(self.table)
+
+    def fresh(self, n_rows: int) -> ActionTableFrontEnd:
+        """This table for ``n_rows`` rows (the table is shared: it is never written)."""
+        new = copy.copy(self)
+        new.n_rows = n_rows
+        return new
+
+    def step(self, actions: Any) -> NDArray:
+        """The table's rows for a batch of ``n_rows`` indices, shape ``(n_rows, *shape)`` (a new array)."""
+        return self.table[_table_index(actions, len(self.table), self.n_rows)]
+
+    def observation(self, obs: NDArray) -> NDArray:
+        """The base observations, unchanged: a table has no state to show."""
+        return obs
+
+    def keep_rows(self, rows: NDArray) -> None:
+        """Keep only ``rows`` (indices): the batched rollout drops the rows whose episode ended."""
+        self.n_rows = len(rows)
+
+
+def _action_table(space: gym.Space, actions: ArrayLike) -> NDArray:
+    if not isinstance(space, spaces.Box):
+        raise TypeError(f"DiscreteActionSetWrapper needs an env with a Box action space, got {space}")
+    table = np.asarray(actions, dtype=space.dtype)
+    if table.ndim == 1 and space.shape == (1,):
+        table = table[:, None]
+    if table.ndim < 1 or table.shape[1:] != space.shape or len(table) < 2:
+        raise ValueError(f"actions must have shape (k >= 2, *{space.shape}), got {np.shape(actions)}")
+    if not np.all((table >= space.low) & (table <= space.high)):
+        raise ValueError(f"every action must lie in the env's action space {space}, got {table.tolist()}")
+    return table
+
+
+def _table_index(action: Any, k: int, n: int) -> NDArray[np.int64]:
+    a = np.asarray(action).reshape(-1)
+    if a.shape != (n,) or not np.issubdtype(a.dtype, np.integer) or np.any((a < 0) | (a >= k)):
+        raise ValueError(f"action must be {n} integer(s) in [0, {k}), got {action!r}")
+    return a
