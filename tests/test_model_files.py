@@ -6,6 +6,7 @@ import json
 import pickle
 import zipfile
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -220,3 +221,18 @@ def test_the_untampered_files_still_load(lspi_file, trees_file):
     assert LSPI.load(lspi_file).predict(obs)[0].shape == (2,)
     model = FQI.load(trees_file)
     assert isinstance(model.policy.ensemble, TreeEnsemble) and model.predict(obs)[0].shape == (2,)
+
+
+@pytest.mark.parametrize("name", ["lspi_pendulum", "lspi_bicycle", "fqi_linear_pendulum", "fqi_trees_pendulum"])
+def test_model_files_written_by_the_first_layout_still_load(name):
+    # tests/data/model_files holds files written before the package was split into subpackages, with the
+    # Q-values they gave: the file format is a contract, whatever moves inside the package
+    from pathlib import Path
+
+    folder = Path(__file__).parent / "data" / "model_files"
+    expected = json.loads((folder / "expected.json").read_text())[name]
+    model = {"LSPI": LSPI, "FQI": FQI}[expected["algorithm"]].load(folder / f"{name}.zip")
+    obs = np.asarray(expected["obs"], dtype=np.float32)
+    np.testing.assert_allclose(model.q_values(obs), expected["q"], rtol=1e-12, atol=1e-12)
+    model = type(model).load(folder / f"{name}.zip", env=gym.make(expected["env"]))
+    np.testing.assert_array_equal(model.predict(obs)[0], np.argmax(expected["q"], axis=1))
