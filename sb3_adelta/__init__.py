@@ -4,6 +4,7 @@ Importing the package registers the env ids (``AdaptiveDeltaPendulum-v0``, ...) 
 Nothing here imports torch: the envs, the controller and the wrappers start fast.
 """
 
+from sb3_adelta.control.config import AdaptiveDeltaConfig
 from sb3_adelta.control.controller import AdaptiveDelta
 from sb3_adelta.frontends.symmetry import Mirror, mirror_of
 from sb3_adelta.frontends.wrappers import (
@@ -45,6 +46,7 @@ __all__ = [
     "Mirror",
     "mirror_of",
     "AdaptiveDelta",
+    "AdaptiveDeltaConfig",
     "AdaptiveDeltaWrapper",
     "AdaptiveDeltaVectorWrapper",
     "DiscreteActionSetWrapper",

@@ -26,9 +26,10 @@ from gymnasium import spaces
 from gymnasium.envs.registration import EnvSpec
 from numpy.typing import NDArray
 
+from sb3_adelta.control.config import SETTINGS, AdaptiveDeltaConfig
 from sb3_adelta.envs.bicycle import DISPLACEMENT_MAX, TORQUE_MAX, BicycleEnv, BicycleVectorEnv
 from sb3_adelta.envs.bicycle import MIRROR as BICYCLE_MIRROR
-from sb3_adelta.envs.checks import is_real, require_int
+from sb3_adelta.envs.checks import require_int
 from sb3_adelta.envs.pendulum import MIRROR as PENDULUM_MIRROR
 from sb3_adelta.envs.pendulum import PendulumEnv, PendulumVectorEnv
 from sb3_adelta.frontends.symmetry import Mirror
@@ -39,18 +40,11 @@ from sb3_adelta.frontends.wrappers import (
     DiscreteActionSetWrapper,
 )
 
-# kwargs that configure the adaptive-delta front end rather than the physics
-CONTROLLER_KWARGS = (
-    "resolution", "K", "delta_min", "delta_max", "observe", "action_space",
-    "initial_action", "initial_delta", "mode", "K_up", "K_down", "run_length", "decisions", "magnitudes", "skew",
-)
 PENDULUM_HORIZON = 15000  # 5 minutes at 50 Hz (thesis §5.1.5)
-# Δ at the start of an episode of the registered adaptive-delta ids, in levels. With Δ0 = 32
-# random-decision pendulum episodes last 42.8 steps at 50 N and 36.4 at 100 N, the thesis's
-# "about 42" and "36" (§5.1.5); with Δ0 = 1 they last 46.6 and 44.8, and LSPI on the thesis
-# bases then fails on both domains (measured: pendulum 2 of 8 sample sets balance at 800
-# episodes against 8 of 8; bicycle, γ = 0.8, 15000 episodes: 0 of 4 against 4 of 4).
-INITIAL_DELTA = 32.0
+# The registered adaptive-delta ids start each episode at Δ = 32 levels: random-decision pendulum
+# episodes then last as long as the thesis's (about 42 steps at 50 N, 36 at 100 N, §5.1.5), which
+# the thesis bases need to balance (docs/reproductions.md has the measurement).
+ADAPTIVE_DELTA_CONFIG = AdaptiveDeltaConfig(initial_delta=32.0)
 BICYCLE_HORIZON = 72000  # 12 minutes at 100 Hz (thesis §5.2.1)
 # k-action sets of the bicycle, (τ, d) per action
 BICYCLE_ACTIONS = {
@@ -62,7 +56,8 @@ BICYCLE_ACTIONS = {
 
 
 def _split(kwargs: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    front = {k: kwargs.pop(k) for k in CONTROLLER_KWARGS if k in kwargs}
+    """The controller's settings and the physics kwargs."""
+    front = {k: kwargs.pop(k) for k in SETTINGS if k in kwargs}
     return front, kwargs
 
 
@@ -71,27 +66,25 @@ def _pendulum_actions(n_actions: int, max_force: float) -> np.ndarray:
     return np.linspace(-max_force, max_force, n_actions)
 
 
-def _adaptive_front(kwargs: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Controller kwargs with adaptive Δ starting at 32 levels (within Δ's bounds), physics kwargs."""
+def _adaptive_front(env_id: str, kwargs: dict[str, Any]) -> tuple[AdaptiveDeltaConfig, dict[str, Any]]:
+    """The id's controller config with the given settings applied, and the physics kwargs. The id's Δ0
+    holds unless changed: ``resolution`` or ``delta_max`` below it needs an ``initial_delta`` too."""
     front, physics = _split(kwargs)
-    numbers = [front.get(k, 1) for k in ("resolution", "delta_min", "delta_max")]
-    if front.get("mode", "adaptive") == "adaptive" and front.get("initial_delta") is None \
-            and all(v is None or is_real(v) for v in numbers):  # else the controller names the bad one
-        top = front.get("delta_max") or float(front.get("resolution", 256))
-        front["initial_delta"] = max(float(front.get("delta_min", 1.0)), min(INITIAL_DELTA, float(top)))
-    return front, physics
+    config = ENV_SPECS[env_id].controller
+    assert config is not None  # an adaptive-delta id's record holds one
+    return config.replace(**front), physics
 
 
 def make_adaptive_delta_pendulum(**kwargs: Any) -> gym.Env:
     """``AdaptiveDeltaPendulum-v0``: Discrete(2) increase/decrease of F, obs (θ, θ̇, F); Δ starts at 32."""
-    front, physics = _adaptive_front(kwargs)
-    return AdaptiveDeltaWrapper(PendulumEnv(action_units="physical", **physics), **front)
+    config, physics = _adaptive_front("AdaptiveDeltaPendulum-v0", kwargs)
+    return AdaptiveDeltaWrapper(PendulumEnv(action_units="physical", **physics), config)
 
 
 def make_adaptive_delta_pendulum_vector(num_envs: int = 1, **kwargs: Any) -> gym.vector.VectorEnv:
     """Native vector version of ``AdaptiveDeltaPendulum-v0``."""
-    front, physics = _adaptive_front(kwargs)
-    return AdaptiveDeltaVectorWrapper(PendulumVectorEnv(num_envs, action_units="physical", **physics), **front)
+    config, physics = _adaptive_front("AdaptiveDeltaPendulum-v0", kwargs)
+    return AdaptiveDeltaVectorWrapper(PendulumVectorEnv(num_envs, action_units="physical", **physics), config)
 
 
 def make_discrete_pendulum(n_actions: int = 3, max_force: float = 50.0, **kwargs: Any) -> gym.Env:
@@ -116,14 +109,14 @@ def _bicycle_actions(actions: str) -> list[tuple[float, float]]:
 
 def make_adaptive_delta_bicycle(**kwargs: Any) -> gym.Env:
     """``AdaptiveDeltaBicycle-v0``: Discrete(4) joint increase/decrease of (τ, d), obs of 8; Δ starts at 32."""
-    front, physics = _adaptive_front(kwargs)
-    return AdaptiveDeltaWrapper(BicycleEnv(action_units="physical", **physics), **front)
+    config, physics = _adaptive_front("AdaptiveDeltaBicycle-v0", kwargs)
+    return AdaptiveDeltaWrapper(BicycleEnv(action_units="physical", **physics), config)
 
 
 def make_adaptive_delta_bicycle_vector(num_envs: int = 1, **kwargs: Any) -> gym.vector.VectorEnv:
     """Native vector version of ``AdaptiveDeltaBicycle-v0``."""
-    front, physics = _adaptive_front(kwargs)
-    return AdaptiveDeltaVectorWrapper(BicycleVectorEnv(num_envs, action_units="physical", **physics), **front)
+    config, physics = _adaptive_front("AdaptiveDeltaBicycle-v0", kwargs)
+    return AdaptiveDeltaVectorWrapper(BicycleVectorEnv(num_envs, action_units="physical", **physics), config)
 
 
 def make_discrete_bicycle(actions: str = "lspi5", **kwargs: Any) -> gym.Env:
@@ -193,6 +186,8 @@ class EnvIdSpec:
     :param collection_start: the reset ``start`` option of those episodes (the bicycle's ``"random"``).
     :param action_units: the plant's ``action_units`` under this id: ``"physical"`` behind a front end,
         ``"normalized"`` ([-1, 1], SAC's convention) for the continuous ids.
+    :param controller: the adaptive-delta ids' controller settings (their Δ0); ``gym.make(id, **settings)``
+        changes them.
     """
 
     id: str
@@ -208,6 +203,7 @@ class EnvIdSpec:
     collection_max_episode_steps: int | None = None
     collection_start: str | None = None
     action_units: str = "physical"
+    controller: AdaptiveDeltaConfig | None = None
 
     @property
     def discrete(self) -> bool:
@@ -277,7 +273,8 @@ _SPECS = (
     EnvIdSpec("AdaptiveDeltaPendulum-v0", front_end=ADAPTIVE_DELTA,
               entry_point=f"{_REGISTRATION}:make_adaptive_delta_pendulum",
               vector_entry_point=f"{_REGISTRATION}:make_adaptive_delta_pendulum_vector",
-              thesis_basis="pendulum_3d", plant_basis="pendulum_2d", **_PENDULUM),
+              thesis_basis="pendulum_3d", plant_basis="pendulum_2d", controller=ADAPTIVE_DELTA_CONFIG,
+              **_PENDULUM),
     EnvIdSpec("DiscretePendulum-v0", front_end=K_ACTION,
               entry_point=f"{_REGISTRATION}:make_discrete_pendulum",
               vector_entry_point=f"{_REGISTRATION}:make_discrete_pendulum_vector",
@@ -289,7 +286,8 @@ _SPECS = (
     EnvIdSpec("AdaptiveDeltaBicycle-v0", front_end=ADAPTIVE_DELTA,
               entry_point=f"{_REGISTRATION}:make_adaptive_delta_bicycle",
               vector_entry_point=f"{_REGISTRATION}:make_adaptive_delta_bicycle_vector",
-              thesis_basis="bicycle", plant_basis="bicycle_lspi", **_BICYCLE, **_BICYCLE_COLLECTION),
+              thesis_basis="bicycle", plant_basis="bicycle_lspi", controller=ADAPTIVE_DELTA_CONFIG,
+              **_BICYCLE, **_BICYCLE_COLLECTION),
     EnvIdSpec("DiscreteBicycle-v0", front_end=K_ACTION,
               entry_point=f"{_REGISTRATION}:make_discrete_bicycle",
               vector_entry_point=f"{_REGISTRATION}:make_discrete_bicycle_vector",

@@ -30,7 +30,7 @@ def test_the_public_constants_agree_with_the_table():
     assert {s.horizon for s in ENV_SPECS.values() if s.domain == "pendulum"} == {registration.PENDULUM_HORIZON}
     assert {s.horizon for s in ENV_SPECS.values() if s.domain == "bicycle"} == {registration.BICYCLE_HORIZON}
     assert (registration.PENDULUM_HORIZON, registration.BICYCLE_HORIZON) == (15000, 72000)
-    assert set(registration.BICYCLE_ACTIONS) == {"lspi5", "grid9"} and "resolution" in registration.CONTROLLER_KWARGS
+    assert set(registration.BICYCLE_ACTIONS) == {"lspi5", "grid9"} and "resolution" in registration.SETTINGS
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)

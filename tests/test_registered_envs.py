@@ -518,9 +518,11 @@ def test_pendulum_delta_starts_at_32_levels_and_random_episodes_match_the_thesis
     env = gym.make("AdaptiveDeltaPendulum-v0")
     _, info = env.reset(seed=0)
     assert info["delta"][0] == 32.0
-    # bounded by delta_max when that is smaller; constant mode keeps its own default
-    assert gym.make("AdaptiveDeltaPendulum-v0", delta_max=8.0).reset(seed=0)[1]["delta"][0] == 8.0
-    assert gym.make("AdaptiveDeltaPendulum-v0", mode="constant").reset(seed=0)[1]["delta"][0] == 1.0
+    # the id's Δ0 is set once, in its record: never clipped into other bounds, kept by constant mode
+    with pytest.raises(ValueError, match=r"initial_delta must lie in \[delta_min, delta_max\] = \[1.0, 8.0\]"):
+        gym.make("AdaptiveDeltaPendulum-v0", delta_max=8.0)
+    assert gym.make("AdaptiveDeltaPendulum-v0", delta_max=8.0, initial_delta=8.0).reset(seed=0)[1]["delta"][0] == 8.0
+    assert gym.make("AdaptiveDeltaPendulum-v0", mode="constant").reset(seed=0)[1]["delta"][0] == 32.0
     # thesis §5.1.5: random episodes last about 42 steps at 50 N and 36 at 100 N
     for max_force, thesis in ((50.0, 42.0), (100.0, 36.0)):
         venv = gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=64, max_force=max_force)

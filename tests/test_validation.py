@@ -7,7 +7,7 @@ import pytest
 
 import sb3_adelta  # noqa: F401  (registers the ids)
 from sb3_adelta import FQI, LSPI, AdaptiveDelta, AdaptiveDeltaWrapper, Transitions
-from sb3_adelta.control.controller import MAX_RESOLUTION
+from sb3_adelta.control.config import MAX_RESOLUTION
 from sb3_adelta.envs.pendulum import pendulum_transition
 
 

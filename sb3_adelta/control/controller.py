@@ -23,18 +23,16 @@ from __future__ import annotations
 
 import copy
 import math
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from sb3_adelta.control.skew import make_skew
-from sb3_adelta.envs.checks import is_int, is_real, require_int
+from sb3_adelta.control.config import AdaptiveDeltaConfig
+from sb3_adelta.envs.checks import require_int
 
-__all__ = ["AdaptiveDelta", "MAX_RESOLUTION"]
+__all__ = ["AdaptiveDelta"]
 
-# R up to 2^32: level indices stay exact in float64 (< 2^53) and the integer path's shifts in int64
-MAX_RESOLUTION = 2**32
 
 
 def _is_power_of_two(x: float) -> bool:
@@ -47,24 +45,9 @@ class AdaptiveDelta:
 
     :param low: Amin per action variable (scalar or 1-D array), physical units.
     :param high: Amax per action variable, same shape as ``low``; every ``low < high``.
-    :param resolution: number of levels R of each action (>= 2), e.g. 256 = 2^8.
-    :param K: Δ growth and decay factor (> 1). K = 2 enables the integer path.
-    :param K_up: Δ·K_up when the decision repeats (default K); > 1.
-    :param K_down: Δ / K_down when it flips (default K); > 1. With both powers of two the integer
-        path stays exact (Δ's exponent moves by log2 K_up or log2 K_down).
-    :param run_length: Δ grows only after this many equal decisions in a row, and decays otherwise,
-        as in continuously variable slope delta modulation (CVSD); 2 (the default) is Fig. 4.4.
-    :param magnitudes: the step multipliers a decision may pick, e.g. ``(1, 4, 16)``: A moves by
-        e · magnitude · Δ (thesis §6.2: "two by Δ, two by n × Δ, and so on"); Δ adapts on the sign
-        alone. Default ``(1,)``, Fig. 4.4. Integer magnitudes keep the integer path exact.
-    :param skew: a skewed grid (:mod:`sb3_adelta.control.skew`): ``("mu-law", μ)``, ``("power", p)`` or a
-        checked callable f, so that level x (normalised to [−1, 1]) means A = mid + f(x) · half. The
-        levels stay uniform (the integer path holds them exactly); default None, the uniform grid.
-    :param delta_min: Δmin in levels (> 0, default 1).
-    :param delta_max: Δmax in levels (default R, as in the thesis).
-    :param initial_action: A after reset, physical units (default: level R // 2).
-    :param initial_delta: Δ after reset in levels (default Δmin); the fixed Δ in constant mode.
-    :param mode: ``"adaptive"`` (Fig. 4.4) or ``"constant"`` (Δ never changes).
+    :param config: the settings (:class:`~sb3_adelta.control.config.AdaptiveDeltaConfig`: R, K or
+        K_up/K_down, run length, Δ bounds and Δ0, A0, mode, magnitudes, skew); None: Fig. 4.4's defaults.
+    :param settings: settings by name, overriding ``config`` (``AdaptiveDelta(-1, 1, K=1.5)``).
     :param integer_path: ``None`` picks the integer path (level index and shift exponent,
         §4.3) whenever it is exact: K = 2, power-of-two Δmin, Δmax, initial Δ and an initial
         action on the grid. ``True`` demands it, ``False`` forces the float path.
@@ -74,38 +57,23 @@ class AdaptiveDelta:
         self,
         low: ArrayLike,
         high: ArrayLike,
-        resolution: int = 256,
-        K: float = 2.0,
-        delta_min: float = 1.0,
-        delta_max: float | None = None,
-        initial_action: ArrayLike | None = None,
-        initial_delta: float | None = None,
-        mode: Literal["adaptive", "constant"] = "adaptive",
+        config: AdaptiveDeltaConfig | None = None,
+        *,
         integer_path: bool | None = None,
-        K_up: float | None = None,
-        K_down: float | None = None,
-        run_length: int = 2,
-        magnitudes: ArrayLike = (1,),
-        skew: Any = None,
+        **settings: Any,
     ) -> None:
+        self.config = config = AdaptiveDeltaConfig.make(config, **settings)
         self.low, self.high = _check_range(low, high)
         self.n_vars = self.low.size
-        self.resolution = _check_resolution(resolution)
-        self.K = _check_factor("K", K)
-        if mode not in ("adaptive", "constant"):
-            raise ValueError(f"mode must be 'adaptive' or 'constant', got {mode!r}")
-        self.K_up = self.K if K_up is None else _check_factor("K_up", K_up)
-        self.K_down = self.K if K_down is None else _check_factor("K_down", K_down)
-        self.run_length = require_int("run_length", run_length, minimum=2)
-        self.magnitudes = _check_magnitudes(magnitudes)
-        self.skew = make_skew(skew)
-        self.delta_min, self.delta_max, self.initial_delta = _check_deltas(delta_min, delta_max, initial_delta,
-                                                                           resolution)
-        self.mode = mode
+        self.resolution, self.K, self.mode = config.resolution, config.K, config.mode
+        self.K_up, self.K_down = config.factors
+        self.run_length, self.magnitudes = config.run_length, config.magnitudes
+        self.skew = config.make_skew()
+        self.delta_min, self.delta_max, self.initial_delta = config.deltas
         self._unit = (self.high - self.low) / (self.resolution - 1)  # one level, physical units
         self._mid, self._half = (self.low + self.high) / 2, (self.high - self.low) / 2  # for a skewed grid
         self._top = self.resolution - 1  # highest level index
-        level0 = self._initial_level(initial_action)
+        level0 = self._initial_level(config.initial_action)
         exact = (
             _is_power_of_two(self.K_up) and _is_power_of_two(self.K_down)
             and all(float(m).is_integer() for m in self.magnitudes)
@@ -398,54 +366,6 @@ def _check_range(low: ArrayLike, high: ArrayLike) -> tuple[NDArray[np.float64], 
     if not np.all(low_arr < high_arr):
         raise ValueError(f"low must be < high for every variable, got low={low_arr}, high={high_arr}")
     return low_arr.reshape(-1), high_arr.reshape(-1)
-
-
-def _check_factor(name: str, value: Any) -> float:
-    """A growth or decay factor of Δ: a finite number > 1."""
-    if not is_real(value) or not math.isfinite(value) or value <= 1:
-        raise ValueError(f"{name} must be a finite number > 1, got {value!r}")
-    return float(value)
-
-
-def _check_magnitudes(magnitudes: Any) -> tuple[float, ...]:
-    """The step multipliers: a non-empty sequence of distinct finite numbers > 0."""
-    try:
-        m = np.asarray(magnitudes, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"magnitudes must be a sequence of numbers > 0, got {magnitudes!r}") from err
-    if isinstance(magnitudes, (str, bytes)) or np.ndim(magnitudes) != 1 or m.size == 0 or not np.all(
-            np.isfinite(m)) or np.any(m <= 0) or len(set(m.tolist())) != m.size:
-        raise ValueError(f"magnitudes must be a non-empty sequence of distinct finite numbers > 0, got {magnitudes!r}")
-    return tuple(int(v) if v.is_integer() else v for v in m.tolist())
-
-
-def _check_resolution(resolution: Any) -> int:
-    """R, an integer in [2, MAX_RESOLUTION]."""
-    if not is_int(resolution) or not 2 <= resolution <= MAX_RESOLUTION:
-        why = " (beyond 2**32 levels neither the integer nor the float path stays exact)" if isinstance(
-            resolution, (int, np.integer)) and resolution > MAX_RESOLUTION else ""
-        raise ValueError(f"resolution must be an integer in [2, 2**32], got {resolution!r}{why}")
-    return int(resolution)
-
-
-def _check_deltas(delta_min: Any, delta_max: Any, initial_delta: Any, resolution: int) -> tuple[float, float, float]:
-    """Δmin, Δmax (default R) and the initial Δ (default Δmin), checked: 0 < Δmin <= Δ0 <= Δmax."""
-    delta_max = float(resolution) if delta_max is None else delta_max
-    for name, value in (("delta_min", delta_min), ("delta_max", delta_max)):
-        if not isinstance(value, (int, float, np.number)) or not math.isfinite(value) or value <= 0:
-            raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    if delta_min > delta_max:
-        raise ValueError(f"delta_min must be <= delta_max, got {delta_min} > {delta_max}")
-    initial_delta = float(delta_min) if initial_delta is None else initial_delta
-    if (
-        not isinstance(initial_delta, (int, float, np.number))
-        or not delta_min <= initial_delta <= delta_max
-    ):
-        raise ValueError(
-            f"initial_delta must lie in [delta_min, delta_max] = [{delta_min}, {delta_max}], "
-            f"got {initial_delta!r}"
-        )
-    return float(delta_min), float(delta_max), float(initial_delta)
 
 
 def _clip(a: np.ndarray, lo: float, hi: float) -> None:

@@ -97,14 +97,13 @@ class Reproduction:
 def _thesis_protocol(algo: str, env_id: str, hyperparams: dict[str, Any],
                      env_kwargs: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
     """Undo what the YAML entry tunes beyond the thesis: a ridge, and a Δ0 other than the registered one."""
-    from sb3_adelta.registration import INITIAL_DELTA
     from sb3_adelta.zoo import resolve
 
     entry = resolve("lspi" if algo == "dqn" else algo, env_id)  # the sweeps' Q-learning/ER takes LSPI's env
     if algo != "dqn" and entry.get("ridge"):
         hyperparams = {**hyperparams, "ridge": 0.0}
     if "initial_delta" in entry["env_kwargs"] and "initial_delta" not in env_kwargs:  # a variant's own Δ stays
-        env_kwargs = {**env_kwargs, "initial_delta": INITIAL_DELTA}
+        env_kwargs = {**env_kwargs, "initial_delta": env_spec(env_id).controller.initial_delta}
     return hyperparams, env_kwargs
 
 

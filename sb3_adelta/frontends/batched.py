@@ -11,7 +11,6 @@ object serves the single wrapper, the vector wrapper (one row per sub-env) and t
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -19,6 +18,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
+from sb3_adelta.control.config import AdaptiveDeltaConfig
 from sb3_adelta.control.controller import AdaptiveDelta
 from sb3_adelta.frontends.symmetry import AffineMap, Mirror, base_mirror, concatenate, observation_map
 
@@ -29,9 +29,6 @@ __all__ = [
     "decode_magnitudes",
     "decode_one_at_a_time",
 ]
-
-_OBSERVABLE = ("action", "delta", "e_prev")
-
 
 def decode_decisions(actions: NDArray, n_vars: int, action_space: str) -> NDArray[np.int64]:
     """Map a batch of actions to decisions e ∈ {−1, +1}, shape ``(batch, n_vars)``.
@@ -90,7 +87,6 @@ def decode_magnitudes(actions: NDArray, n_vars: int, n_magnitudes: int) -> tuple
 MAX_JOINT_VARIABLES = 16  # Discrete(2**16) joint decisions; beyond, MultiBinary(n)
 
 
-DECISIONS = ("joint", "one-at-a-time")
 
 
 class AdaptiveDeltaFrontEnd:
@@ -103,24 +99,18 @@ class AdaptiveDeltaFrontEnd:
 
     :param action_space: the base env's (single) ``Box`` action space.
     :param observation_space: the base env's (single) flat ``Box`` observation space.
-    :param observe: which controller state to append: any of ``"action"``, ``"delta"``, ``"e_prev"``.
-    :param decision_space: ``"discrete"`` or ``"multibinary"``.
-    :param controller_kwargs: the :class:`~sb3_adelta.control.controller.AdaptiveDelta` kwargs besides low/high.
+    :param config: the controller's and this front end's settings
+        (:class:`~sb3_adelta.control.config.AdaptiveDeltaConfig`: what to observe, the decision space,
+        joint or one-at-a-time decisions, ...).
     :param mirror_observation: the base env's observation mirror map, if it declares none.
-    :param decisions: ``"joint"`` (every variable decides every step, Fig. 4.4) or ``"one-at-a-time"``
-        (``Discrete(2n)``: action 2j + 1 increases variable j, 2j decreases it, the others keep A, Δ
-        and e_prev; thesis §4.4).
     """
 
     def __init__(
         self,
         action_space: gym.Space,
         observation_space: gym.Space,
-        observe: Sequence[str],
-        decision_space: str,
-        controller_kwargs: dict[str, Any],
+        config: AdaptiveDeltaConfig,
         mirror_observation: Any = None,
-        decisions: str = "joint",
     ) -> None:
         if not isinstance(action_space, spaces.Box):
             raise TypeError(
@@ -132,30 +122,21 @@ class AdaptiveDeltaFrontEnd:
                 f"AdaptiveDeltaWrapper appends A to a flat Box observation, got {observation_space}; "
                 "wrap the env in gymnasium.wrappers.FlattenObservation first"
             )
-        if isinstance(observe, str) or not all(o in _OBSERVABLE for o in observe) or len(set(observe)) != len(observe):
-            raise ValueError(f"observe must be a sequence of distinct names from {_OBSERVABLE}, got {observe!r}")
-        if decision_space not in ("discrete", "multibinary"):
-            raise ValueError(f"action_space must be 'discrete' or 'multibinary', got {decision_space!r}")
-        if decisions not in DECISIONS:
-            raise ValueError(f"decisions must be one of {DECISIONS}, got {decisions!r}")
-        if decisions == "one-at-a-time" and decision_space != "discrete":
-            raise ValueError("decisions='one-at-a-time' is Discrete(2n): it needs action_space='discrete'")
         if action_space.dtype.kind != "f":
             raise TypeError(f"AdaptiveDeltaWrapper needs a float Box action space, got dtype {action_space.dtype}: "
                             "the grid's levels between low and high are not integers")
         self.base_shape = action_space.shape
         self.base_dtype = action_space.dtype
-        self.controller = AdaptiveDelta(action_space.low.reshape(-1), action_space.high.reshape(-1),
-                                        **controller_kwargs)
+        self.config = config
+        self.controller = AdaptiveDelta(action_space.low.reshape(-1), action_space.high.reshape(-1), config)
         n = self.n_vars = self.controller.n_vars
         M = self.n_magnitudes = len(self.controller.magnitudes)
-        if M > 1 and decision_space != "discrete":
-            raise ValueError("several magnitudes make 2M choices per variable: they need action_space='discrete'")
+        decision_space, decisions = config.action_space, config.decisions
         if decision_space == "discrete" and decisions == "joint" and (2 * M) ** n > 1 << MAX_JOINT_VARIABLES:
             raise ValueError(f"action_space='discrete' enumerates all (2M)**n joint decisions; the base env has "
                              f"n = {n} action variables and M = {M} magnitudes (at most 2**{MAX_JOINT_VARIABLES} "
                              "joint decisions allowed): use action_space='multibinary'")
-        self.observe = tuple(o for o in _OBSERVABLE if o in observe)  # fixed order: A, Δ, e_prev
+        self.observe = config.observe  # in the order A, Δ, e_prev
         self.decision_space, self.decisions = decision_space, decisions
         self.action_space: gym.Space = (
             spaces.Discrete(2 * M * n) if decisions == "one-at-a-time"
@@ -270,27 +251,6 @@ class AdaptiveDeltaFrontEnd:
     def info(self, base_action: NDArray) -> dict[str, NDArray]:
         """``action``: what the base env was given; ``delta``: Δ per variable, in levels."""
         return {"action": base_action, "delta": self.controller.delta}
-
-
-def _controller_kwargs(
-    resolution: int,
-    K: float,
-    delta_min: float,
-    delta_max: float | None,
-    initial_action: ArrayLike | None,
-    initial_delta: float | None,
-    mode: str,
-    K_up: float | None = None,
-    K_down: float | None = None,
-    run_length: int = 2,
-    magnitudes: ArrayLike = (1,),
-    skew: Any = None,
-) -> dict[str, Any]:
-    return dict(
-        resolution=resolution, K=K, delta_min=delta_min, delta_max=delta_max,
-        initial_action=initial_action, initial_delta=initial_delta, mode=mode,
-        K_up=K_up, K_down=K_down, run_length=run_length, magnitudes=magnitudes, skew=skew,
-    )
 
 
 class ActionTableFrontEnd:

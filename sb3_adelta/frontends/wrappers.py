@@ -5,8 +5,7 @@ vector versions, each holding its front end as ``front_end``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any, Literal
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -14,8 +13,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 from gymnasium.vector.utils import batch_space
 from numpy.typing import ArrayLike, NDArray
 
+from sb3_adelta.control.config import AdaptiveDeltaConfig
 from sb3_adelta.control.controller import AdaptiveDelta
-from sb3_adelta.frontends.batched import ActionTableFrontEnd, AdaptiveDeltaFrontEnd, _controller_kwargs
+from sb3_adelta.frontends.batched import ActionTableFrontEnd, AdaptiveDeltaFrontEnd
 from sb3_adelta.frontends.symmetry import AffineMap, Mirror, observation_map, table_mirror
 
 __all__ = [
@@ -47,62 +47,29 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     (Discrete(2), (4,))
 
     :param env: env with a ``Box`` action space and a flat ``Box`` observation space.
-    :param resolution: levels per action variable (256 = 2^8).
-    :param K: Δ growth factor (> 1).
-    :param delta_min: smallest Δ, in levels.
-    :param delta_max: largest Δ, in levels (default: ``resolution``).
-    :param observe: which controller state to append: any of ``"action"``, ``"delta"``, ``"e_prev"``.
-    :param action_space: ``"discrete"`` or ``"multibinary"``.
-    :param initial_action: A at reset, in the base env's action units (default: mid-range level).
-    :param initial_delta: Δ at reset (default ``delta_min``), the fixed Δ when ``mode="constant"``.
-    :param mode: ``"adaptive"`` or ``"constant"`` Δ.
-    :param decisions: ``"joint"`` or ``"one-at-a-time"`` (``Discrete(2n)``, one variable per step).
-    :param magnitudes: step multipliers a decision picks from, e.g. ``(1, 4)``: ``Discrete((2M)^n)``.
-    :param skew: a skewed grid, e.g. ``("mu-law", 255)`` (:mod:`sb3_adelta.control.skew`); A stays physical.
-    :param K_up, K_down, run_length: other Δ rules (separate growth and decay factors, CVSD's run
-        length); see :class:`~sb3_adelta.control.controller.AdaptiveDelta`. The defaults are Fig. 4.4.
+    :param config: the controller's settings (:class:`~sb3_adelta.control.config.AdaptiveDeltaConfig`:
+        resolution, K, Δ bounds, what to observe, the decision space, the variants of Fig. 4.4); None:
+        Fig. 4.4's defaults.
     :param mirror_observation: the mirror map of the base env's observations, for an env that
         declares none (a list of ±1 signs, or ``{"sign", "index", "offset"}``, see
         :class:`~sb3_adelta.frontends.symmetry.AffineMap`); every action variable then reflects. Our envs
         declare theirs, and :attr:`mirror` derives the wrapped env's.
+    :param settings: settings by name, overriding ``config`` (``AdaptiveDeltaWrapper(env, K=1.5)``).
     """
 
     def __init__(
         self,
         env: gym.Env,
-        resolution: int = 256,
-        K: float = 2.0,
-        delta_min: float = 1.0,
-        delta_max: float | None = None,
-        observe: Sequence[str] = ("action",),
-        action_space: Literal["discrete", "multibinary"] = "discrete",
-        initial_action: ArrayLike | None = None,
-        initial_delta: float | None = None,
-        mode: Literal["adaptive", "constant"] = "adaptive",
+        config: AdaptiveDeltaConfig | None = None,
         mirror_observation: Any = None,
-        K_up: float | None = None,
-        K_down: float | None = None,
-        run_length: int = 2,
-        decisions: Literal["joint", "one-at-a-time"] = "joint",
-        magnitudes: ArrayLike = (1,),
-        skew: Any = None,
+        **settings: Any,
     ) -> None:
-        gym.utils.RecordConstructorArgs.__init__(
-            self, resolution=resolution, K=K, delta_min=delta_min, delta_max=delta_max,
-            observe=observe if isinstance(observe, str) else list(observe),  # as JSON gives it back (Minari)
-            action_space=action_space, initial_delta=initial_delta, mode=mode,
-            K_up=K_up, K_down=K_down, run_length=run_length, decisions=decisions,
-            magnitudes=np.asarray(magnitudes).tolist(), skew=list(skew) if isinstance(skew, tuple) else skew,
-            initial_action=None if initial_action is None else np.asarray(initial_action).tolist(),
-            mirror_observation=_recorded(mirror_observation),
-        )
+        config = AdaptiveDeltaConfig.make(config, **settings)
+        # the env spec records plain data (JSON-able and comparable), from which the wrapper is made again
+        gym.utils.RecordConstructorArgs.__init__(self, **config.kwargs(),
+                                                 mirror_observation=_recorded(mirror_observation))
         gym.Wrapper.__init__(self, env)
-        self.front_end = AdaptiveDeltaFrontEnd(
-            env.action_space, env.observation_space, observe, action_space,
-            _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode,
-                              K_up, K_down, run_length, magnitudes, skew),
-            mirror_observation, decisions,
-        )
+        self.front_end = AdaptiveDeltaFrontEnd(env.action_space, env.observation_space, config, mirror_observation)
         self.action_space = self.front_end.action_space
         self.observation_space = self.front_end.observation_space
 
@@ -145,22 +112,9 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
     def __init__(
         self,
         env: VectorEnv,
-        resolution: int = 256,
-        K: float = 2.0,
-        delta_min: float = 1.0,
-        delta_max: float | None = None,
-        observe: Sequence[str] = ("action",),
-        action_space: Literal["discrete", "multibinary"] = "discrete",
-        initial_action: ArrayLike | None = None,
-        initial_delta: float | None = None,
-        mode: Literal["adaptive", "constant"] = "adaptive",
+        config: AdaptiveDeltaConfig | None = None,
         mirror_observation: Any = None,
-        K_up: float | None = None,
-        K_down: float | None = None,
-        run_length: int = 2,
-        decisions: Literal["joint", "one-at-a-time"] = "joint",
-        magnitudes: ArrayLike = (1,),
-        skew: Any = None,
+        **settings: Any,
     ) -> None:
         super().__init__(env)
         self._autoreset = env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP)
@@ -168,12 +122,8 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
             raise ValueError(
                 f"AdaptiveDeltaVectorWrapper supports autoreset_mode NEXT_STEP or DISABLED, got {self._autoreset}"
             )
-        self.front_end = AdaptiveDeltaFrontEnd(
-            env.single_action_space, env.single_observation_space, observe, action_space,
-            _controller_kwargs(resolution, K, delta_min, delta_max, initial_action, initial_delta, mode,
-                              K_up, K_down, run_length, magnitudes, skew),
-            mirror_observation, decisions,
-        )
+        self.front_end = AdaptiveDeltaFrontEnd(env.single_action_space, env.single_observation_space,
+                                               AdaptiveDeltaConfig.make(config, **settings), mirror_observation)
         self.controller.reset(self.num_envs)
         self.single_action_space = self.front_end.action_space
         self.action_space = batch_space(self.single_action_space, self.num_envs)

@@ -1,0 +1,102 @@
+"""One owner per setting: AdaptiveDeltaConfig is validated once, every front end derives from it, an id's
+Δ0 lives in its record, and the learners take the thesis's settings from the id's record."""
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from sb3_adelta import AdaptiveDelta, AdaptiveDeltaConfig, AdaptiveDeltaVectorWrapper, AdaptiveDeltaWrapper
+from sb3_adelta.control.config import SETTINGS
+from sb3_adelta.registration import ENV_SPECS, env_ids, env_spec
+
+
+def test_the_defaults_are_fig_4_4_and_resolve_as_the_thesis_says():
+    c = AdaptiveDeltaConfig()
+    assert (c.resolution, c.K, c.run_length, c.magnitudes, c.mode) == (256, 2.0, 2, (1,), "adaptive")
+    assert c.factors == (2.0, 2.0) and c.deltas == (1.0, 256.0, 1.0)  # Δmax = R, Δ0 = Δmin
+    assert AdaptiveDeltaConfig(K=1.5, K_up=3.0).factors == (3.0, 1.5)
+    assert AdaptiveDeltaConfig(resolution=64, initial_delta=8).deltas == (1.0, 64.0, 8.0)
+
+
+def test_a_config_is_frozen_and_normalised_once():
+    c = AdaptiveDeltaConfig(magnitudes=[1, 4], observe=["e_prev", "action"], skew=("mu-law", 8), initial_action=[0, 1])
+    assert c.magnitudes == (1, 4) and c.observe == ("action", "e_prev") and c.initial_action == (0.0, 1.0)
+    assert c.skew == ["mu-law", 8.0]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        c.K = 3.0  # type: ignore[misc]
+    assert c == AdaptiveDeltaConfig(**c.kwargs()) and hash(AdaptiveDeltaConfig()) == hash(AdaptiveDeltaConfig())
+
+
+@pytest.mark.parametrize("settings,message", [
+    ({"resolution": 1}, "resolution must be an integer in"),
+    ({"K": 1.0}, "K must be a finite number > 1"),
+    ({"K_down": float("nan")}, "K_down must be a finite number > 1"),
+    ({"run_length": 1}, "run_length must be an integer >= 2"),
+    ({"delta_min": 4.0, "delta_max": 2.0}, "delta_min must be <= delta_max"),
+    ({"initial_delta": 300.0}, r"initial_delta must lie in \[delta_min, delta_max\] = \[1.0, 256.0\]"),
+    ({"mode": "fast"}, "mode must be one of"),
+    ({"magnitudes": [1, 1]}, "magnitudes must be a non-empty sequence of distinct"),
+    ({"observe": "action"}, "observe must be a sequence of distinct names"),
+    ({"action_space": "box"}, "action_space must be one of"),
+    ({"decisions": "one-at-a-time", "action_space": "multibinary"}, "it needs action_space='discrete'"),
+    ({"magnitudes": [1, 4], "action_space": "multibinary"}, "they need action_space='discrete'"),
+    ({"skew": ("mu-law", -1.0)}, "mu"),
+    ({"initial_action": [0.0, float("inf")]}, "initial_action must be a finite number"),
+])
+def test_bad_settings_are_refused_naming_the_setting(settings, message):
+    with pytest.raises(ValueError, match=message):
+        AdaptiveDeltaConfig(**settings)
+
+
+def test_replace_validates_again_and_names_unknown_settings():
+    c = AdaptiveDeltaConfig(resolution=64)
+    assert c.replace(K=4.0).K == 4.0 and c.replace(K=4.0).resolution == 64 and c.K == 2.0
+    with pytest.raises(ValueError, match="initial_delta must lie"):
+        c.replace(initial_delta=128.0)
+    with pytest.raises(TypeError, match=r"unknown adaptive-delta setting\(s\) \['Kp'\]; valid: resolution, K"):
+        c.replace(Kp=2.0)
+    with pytest.raises(TypeError, match="unknown adaptive-delta setting"):
+        AdaptiveDelta(-1.0, 1.0, Kp=2.0)
+    assert AdaptiveDeltaConfig.make({"K": 3.0}, resolution=8) == AdaptiveDeltaConfig(K=3.0, resolution=8)
+    with pytest.raises(TypeError, match="config must be an AdaptiveDeltaConfig"):
+        AdaptiveDeltaConfig.make(3)
+
+
+def test_the_controller_the_wrappers_and_the_vector_wrapper_derive_from_one_config():
+    config = AdaptiveDeltaConfig(resolution=64, K_up=4.0, K_down=2.0, observe=("action", "delta"), initial_delta=4.0)
+    base = gym.make("Pendulum-v1")
+    by_config = AdaptiveDeltaWrapper(base, config)
+    by_kwargs = AdaptiveDeltaWrapper(gym.make("Pendulum-v1"), resolution=64, K_up=4.0, K_down=2.0,
+                                     observe=("action", "delta"), initial_delta=4.0)
+    vector = AdaptiveDeltaVectorWrapper(gym.make_vec("Pendulum-v1", num_envs=3, vectorization_mode="sync"), config)
+    for env in (by_config, by_kwargs, vector):
+        c = env.controller
+        assert env.front_end.config == config and c.config == config
+        assert (c.resolution, c.K_up, c.K_down, c.initial_delta, env.front_end.observe) == (
+            64, 4.0, 2.0, 4.0, ("action", "delta"))
+    # a config with settings by name on top: the names win
+    assert AdaptiveDeltaWrapper(gym.make("Pendulum-v1"), config, resolution=128).controller.resolution == 128
+    # the recorded constructor arguments are the config's settings, and make the same wrapper again
+    recorded = by_config.spec.additional_wrappers[-1].kwargs
+    assert {k: recorded[k] for k in SETTINGS} == config.kwargs() and recorded["mirror_observation"] is None
+    again = gym.make(by_config.spec)
+    assert again.get_wrapper_attr("front_end").config == config
+    a, b = by_config, again
+    a.reset(seed=3), b.reset(seed=3)
+    for action in np.random.default_rng(0).integers(0, 2, 50):
+        assert np.array_equal(a.step(int(action))[0], b.step(int(action))[0])
+
+
+def test_each_adaptive_delta_id_sets_its_delta0_once_in_its_record():
+    for env_id in env_ids(front_end="adaptive-delta"):
+        spec = env_spec(env_id)
+        assert spec.controller == AdaptiveDeltaConfig(initial_delta=32.0)
+        env = gym.make(env_id)
+        assert env.get_wrapper_attr("front_end").config == spec.controller
+        assert gym.make(env_id, K=1.5).get_wrapper_attr("controller").config == spec.controller.replace(K=1.5)
+        venv = gym.make_vec(env_id, num_envs=2, K_up=4.0)
+        assert venv.front_end.config == spec.controller.replace(K_up=4.0)
+    for spec in ENV_SPECS.values():
+        assert (spec.controller is not None) == (spec.front_end == "adaptive-delta")
