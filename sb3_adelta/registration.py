@@ -188,6 +188,9 @@ class EnvIdSpec:
         ``"normalized"`` ([-1, 1], SAC's convention) for the continuous ids.
     :param controller: the adaptive-delta ids' controller settings (their Δ0); ``gym.make(id, **settings)``
         changes them.
+    :param gamma: the thesis's discount factor on this domain, LSPI's and FQI's default on this id.
+    :param n_episodes: the thesis's number of random training episodes, what ``learn(0)`` collects.
+    :param fqi_iterations: the thesis's number of FQI iterations N on this domain.
     """
 
     id: str
@@ -204,6 +207,9 @@ class EnvIdSpec:
     collection_start: str | None = None
     action_units: str = "physical"
     controller: AdaptiveDeltaConfig | None = None
+    gamma: float | None = None
+    n_episodes: int | None = None
+    fqi_iterations: int | None = None
 
     @property
     def discrete(self) -> bool:
@@ -267,18 +273,22 @@ _PENDULUM = {"domain": PENDULUM, "horizon": PENDULUM_HORIZON, "actions": PENDULU
              "plant_observation_size": 2}
 _BICYCLE = {"domain": BICYCLE, "horizon": BICYCLE_HORIZON, "actions": BICYCLE_ACTION_VARIABLES,
             "plant_observation_size": 6}
-# the thesis's collection protocol for the bicycle (§5.2): random 15-step episodes from random starts
-_BICYCLE_COLLECTION = {"collection_max_episode_steps": 15, "collection_start": "random"}
+# How the thesis trains LSPI and FQI on each domain: γ = 0.95 and 1000 random episodes from near the
+# upright on the pendulum, 20 FQI iterations (§5.1); γ = 0.8 and 15000 random 15-step episodes from
+# random starts on the bicycle, 50 FQI iterations (§5.2).
+_PENDULUM_LEARNING = {"gamma": 0.95, "n_episodes": 1000, "fqi_iterations": 20}
+_BICYCLE_LEARNING = {"gamma": 0.8, "n_episodes": 15000, "fqi_iterations": 50,
+                     "collection_max_episode_steps": 15, "collection_start": "random"}
 _SPECS = (
     EnvIdSpec("AdaptiveDeltaPendulum-v0", front_end=ADAPTIVE_DELTA,
               entry_point=f"{_REGISTRATION}:make_adaptive_delta_pendulum",
               vector_entry_point=f"{_REGISTRATION}:make_adaptive_delta_pendulum_vector",
               thesis_basis="pendulum_3d", plant_basis="pendulum_2d", controller=ADAPTIVE_DELTA_CONFIG,
-              **_PENDULUM),
+              **_PENDULUM, **_PENDULUM_LEARNING),
     EnvIdSpec("DiscretePendulum-v0", front_end=K_ACTION,
               entry_point=f"{_REGISTRATION}:make_discrete_pendulum",
               vector_entry_point=f"{_REGISTRATION}:make_discrete_pendulum_vector",
-              thesis_basis="pendulum_2d", plant_basis="pendulum_2d", **_PENDULUM),
+              thesis_basis="pendulum_2d", plant_basis="pendulum_2d", **_PENDULUM, **_PENDULUM_LEARNING),
     EnvIdSpec("ContinuousPendulum-v0", front_end=CONTINUOUS,
               entry_point="sb3_adelta.envs.pendulum:PendulumEnv",
               vector_entry_point="sb3_adelta.envs.pendulum:PendulumVectorEnv", action_units="normalized",
@@ -287,11 +297,11 @@ _SPECS = (
               entry_point=f"{_REGISTRATION}:make_adaptive_delta_bicycle",
               vector_entry_point=f"{_REGISTRATION}:make_adaptive_delta_bicycle_vector",
               thesis_basis="bicycle", plant_basis="bicycle_lspi", controller=ADAPTIVE_DELTA_CONFIG,
-              **_BICYCLE, **_BICYCLE_COLLECTION),
+              **_BICYCLE, **_BICYCLE_LEARNING),
     EnvIdSpec("DiscreteBicycle-v0", front_end=K_ACTION,
               entry_point=f"{_REGISTRATION}:make_discrete_bicycle",
               vector_entry_point=f"{_REGISTRATION}:make_discrete_bicycle_vector",
-              thesis_basis="bicycle_lspi", plant_basis="bicycle_lspi", **_BICYCLE, **_BICYCLE_COLLECTION),
+              thesis_basis="bicycle_lspi", plant_basis="bicycle_lspi", **_BICYCLE, **_BICYCLE_LEARNING),
     EnvIdSpec("ContinuousBicycle-v0", front_end=CONTINUOUS,
               entry_point="sb3_adelta.envs.bicycle:BicycleEnv",
               vector_entry_point="sb3_adelta.envs.bicycle:BicycleVectorEnv", action_units="normalized",

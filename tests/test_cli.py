@@ -9,6 +9,7 @@ import yaml
 
 from sb3_adelta import LSPI
 from sb3_adelta.cli import main
+from sb3_adelta.registration import env_spec
 
 
 def test_train_then_evaluate_lspi(tmp_path, capsys):
@@ -18,11 +19,12 @@ def test_train_then_evaluate_lspi(tmp_path, capsys):
     run = logs / "lspi" / "DiscretePendulum-v0_1"
     meta = run / "DiscretePendulum-v0"
     config = yaml.safe_load((meta / "config.yml").read_text())
-    assert config["n_episodes"] == 300 and config["env_kwargs"]["noise"] == 5.0 and config["gamma"] == 0.95
+    assert config["n_episodes"] == 300 and config["env_kwargs"]["noise"] == 5.0
     assert yaml.safe_load((meta / "args.yml").read_text())["seed"] == 3
     assert "n_episodes:300" in (meta / "command").read_text()
     model = LSPI.load(run / "DiscretePendulum-v0.zip")
     assert model.num_timesteps > 300  # 300 whole episodes of several steps each
+    assert model.gamma == 0.95  # the id's (the thesis's), which the YAML need not state
     # a second run gets the next number; evaluate picks the latest unless told
     assert main(["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-f", str(logs),
                  "-params", "n_episodes:50"]) == 0
@@ -227,7 +229,9 @@ def test_every_registered_id_has_an_entry_where_the_algorithm_applies():
         assert sorted(table) == sorted(ids), algo
         for env_id in ids:
             hp = zoo.resolve(algo, env_id)  # every key is a valid hyperparameter of the algorithm
-            assert hp["n_timesteps"] > 0 or hp.get("n_episodes", 0) > 0
+            # a count to train for: the entry's, or the thesis's that learn(0) collects on a registered id
+            assert hp["n_timesteps"] > 0 or hp.get("n_episodes", 0) > 0 or (
+                algo in ("lspi", "fqi") and env_spec(env_id).n_episodes > 0)
     pendulums = [e for e in discrete if "Pendulum" in e]
     assert sorted(zoo.load_table("dqn", "hyperparams/dqn_linear.yml")) == sorted(pendulums)
 

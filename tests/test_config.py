@@ -7,7 +7,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from sb3_adelta import AdaptiveDelta, AdaptiveDeltaConfig, AdaptiveDeltaVectorWrapper, AdaptiveDeltaWrapper
+from sb3_adelta import FQI, LSPI, AdaptiveDelta, AdaptiveDeltaConfig, AdaptiveDeltaVectorWrapper, AdaptiveDeltaWrapper
 from sb3_adelta.control.config import SETTINGS
 from sb3_adelta.registration import ENV_SPECS, env_ids, env_spec
 
@@ -100,3 +100,40 @@ def test_each_adaptive_delta_id_sets_its_delta0_once_in_its_record():
         assert venv.front_end.config == spec.controller.replace(K_up=4.0)
     for spec in ENV_SPECS.values():
         assert (spec.controller is not None) == (spec.front_end == "adaptive-delta")
+
+
+def test_the_learners_take_the_thesis_settings_from_the_ids_record():
+    bicycle, pendulum = env_spec("AdaptiveDeltaBicycle-v0"), env_spec("DiscretePendulum-v0")
+    assert (bicycle.gamma, bicycle.n_episodes, bicycle.fqi_iterations) == (0.8, 15000, 50)
+    assert (pendulum.gamma, pendulum.n_episodes, pendulum.fqi_iterations) == (0.95, 1000, 20)
+    lspi = LSPI(env="AdaptiveDeltaBicycle-v0")
+    assert lspi.gamma == 0.8 and lspi.collection_max_episode_steps == 15
+    assert lspi.collection_options == {"start": "random"}
+    assert lspi.basis.config()["type"] == "bicycle"
+    assert FQI(env="AdaptiveDeltaBicycle-v0").n_iterations == 50 and FQI(env="DiscretePendulum-v0").n_iterations == 20
+    # an explicit argument always wins
+    explicit = FQI(env="AdaptiveDeltaBicycle-v0", gamma=0.9, n_iterations=7, collection_max_episode_steps=30)
+    assert (explicit.gamma, explicit.n_iterations, explicit.collection_max_episode_steps) == (0.9, 7, 30)
+    # a user's env gets the generic defaults
+    from sb3_adelta.frontends.wrappers import DiscreteActionSetWrapper
+
+    user = DiscreteActionSetWrapper(gym.make("Pendulum-v1"), [[-2.0], [0.0], [2.0]])
+    own = LSPI(env=user)
+    assert own.gamma == 0.95 and own.collection_max_episode_steps is None
+    assert FQI(env=user).n_iterations == 20
+
+
+def test_learn_zero_collects_the_thesis_number_of_episodes(monkeypatch):
+    from sb3_adelta.learners import linear_q
+
+    counts = []
+    real = linear_q.collect_random
+    monkeypatch.setattr(linear_q, "collect_random", lambda *a, **k: counts.append(k["n_episodes"]) or real(*a, **k))
+    LSPI(env="DiscretePendulum-v0", seed=0, max_iterations=1).learn(0)
+    LSPI(env="DiscretePendulum-v0", seed=0, max_iterations=1, n_episodes=20).learn(0)
+    assert counts == [1000, 20]
+    from sb3_adelta.frontends.wrappers import DiscreteActionSetWrapper
+
+    user = DiscreteActionSetWrapper(gym.make("Pendulum-v1"), [[-2.0], [0.0], [2.0]])
+    with pytest.raises(ValueError, match="learn\\(0\\) collects the thesis's number of episodes on a registered id"):
+        LSPI(env=user).learn(0)

@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -56,7 +57,6 @@ def test_q_learning_er_units_learn_from_the_samples_lspi_collects(monkeypatch):
     from sb3_adelta import LSPI
 
     config = sweep_config("dqn", "AdaptiveDeltaBicycle-v0", 2, 50, hyperparams={"n_updates": 20})
-    assert config["hyperparams"]["collection_max_episode_steps"] == 15
     seen = []
     real = qlearning.linear_q_learning
     monkeypatch.setattr(qlearning, "linear_q_learning", lambda samples, *a, **k: seen.extend(samples) or real(
@@ -193,9 +193,10 @@ def test_without_symmetry_a_reproduction_keeps_its_own_folder_and_says_so(tmp_pa
     stored = [json.loads((tmp_path / f / "sweep.json").read_text())["config"]
               for f in ("pendulum-noise-20-quick", "pendulum-noise-20-nosym-quick")]
     assert [c["hyperparams"]["symmetry"] for c in stored] == ["mirror", None]
-    # without the mirror, the thesis's protocol: the YAML's ridge and Δ0 (tuned for the mirror) undone
-    assert stored[0]["hyperparams"]["ridge"] > 0 and stored[1]["hyperparams"]["ridge"] == 0
-    assert stored[0]["env_kwargs"]["initial_delta"] == 16 and stored[1]["env_kwargs"]["initial_delta"] == 32
+    # without the mirror, the thesis's protocol: the YAML's ridge and Δ0 (tuned for the mirror) left out,
+    # so the learner's ridge (0) and the id's Δ0 (32 levels) hold
+    assert stored[0]["hyperparams"]["ridge"] > 0 and "ridge" not in stored[1]["hyperparams"]
+    assert [_controller(c["env_kwargs"]).initial_delta for c in stored] == [16.0, 32.0]
     assert stored[1]["env_kwargs"]["max_force"] == 100 and stored[1]["eval_env_kwargs"]["noise"] == 20
     for text in (on, off):  # the distribution over policies, beside the thesis's single number
         assert "| mean \\|F\\| (N), policies that succeeded in every episode |" in text
@@ -209,7 +210,7 @@ def test_the_k_study_compares_its_members(tmp_path):
     for member in ("pendulum-lspi-50-k1.5-quick", "pendulum-lspi-50-quick", "pendulum-lspi-50-k3-quick"):
         assert (tmp_path / member / "results.jsonl").exists()
     assert (report.parent / "mean_abs_action.png").read_bytes()[:4] == b"\x89PNG"
-    ks = [json.loads((tmp_path / m / "sweep.json").read_text())["config"]["eval_env_kwargs"]["K"]
+    ks = [_controller(json.loads((tmp_path / m / "sweep.json").read_text())["config"]["eval_env_kwargs"]).K
           for m in ("pendulum-lspi-50-k1.5-quick", "pendulum-lspi-50-quick", "pendulum-lspi-50-k3-quick")]
     assert ks == [1.5, 2.0, 3.0]
 
@@ -228,9 +229,9 @@ def test_every_variant_is_a_reproduction_against_fig_4_4_at_the_same_sizes():
             assert config["eval_env_kwargs"] == config["env_kwargs"] and config["hyperparams"]["symmetry"] == "mirror"
     assert STUDIES["variants"].members == STUDIES["pendulum-variants"].members + STUDIES["bicycle-variants"].members
     constant = REPRODUCTIONS["pendulum-variant-constant-1-4-16"]  # the thesis's protocol keeps a variant's own Δ
-    assert constant.config(constant.full, symmetry=False)["env_kwargs"]["initial_delta"] == 1.0
-    assert REPRODUCTIONS["pendulum-variant-cvsd-3"].config(constant.full, symmetry=False)["env_kwargs"][
-        "initial_delta"] == 32.0
+    assert _controller(constant.config(constant.full, symmetry=False)["env_kwargs"]).initial_delta == 1.0
+    cvsd = REPRODUCTIONS["pendulum-variant-cvsd-3"]
+    assert _controller(cvsd.config(constant.full, symmetry=False)["env_kwargs"]).initial_delta == 32.0
     fig44, lspi50 = REPRODUCTIONS["pendulum-variant-fig4.4"], REPRODUCTIONS["pendulum-lspi-50"]
     assert fig44.config(fig44.full) == lspi50.config(fig44.full)  # the ±50 N reproduction's setting
 
@@ -338,3 +339,8 @@ def test_episode_lists_on_the_command_line(capsys):
     assert main(["sweep", "--algo", "lspi", "--env", "DiscretePendulum-v0", "--episodes", "0,5", "--out", "x",
                  "--backend", "serial"]) == 2
     assert "sizes" in capsys.readouterr().err
+
+
+def _controller(env_kwargs, env_id="AdaptiveDeltaPendulum-v0"):
+    """The controller of the env a sweep config's kwargs make (what a unit trains or is tested on)."""
+    return gym.make(env_id, **env_kwargs).get_wrapper_attr("controller")

@@ -47,3 +47,16 @@ def test_lspi_adaptive_delta_bicycle_balances(seed):
                                 horizon=3000)
     # on the bicycle "success" means reaching the goal (not in 3000 steps); here: balancing
     assert (results.balancing_steps == 3000).mean() >= 0.9 and results.crashed.mean() <= 0.1
+
+
+@pytest.mark.slow
+def test_the_python_apis_own_defaults_ride_the_bicycle_to_the_goal():
+    # LSPI(env=<id>) is the thesis's setting: γ = 0.8, the 29-term basis and the 15-step random-start
+    # collection come from the id's record (measured: 6 of 6 sample sets, every test ride at the goal)
+    from sb3_adelta.evaluation.rollout import evaluate_linear_policies, linear_weights
+
+    env_id = "AdaptiveDeltaBicycle-v0"
+    trained = [linear_weights(LSPI(env=env_id, symmetry="mirror", seed=s).learn(0, n_episodes=15000)) for s in range(6)]
+    weights, bias = np.stack([w for _, w, _ in trained]), np.stack([b for _, _, b in trained])
+    results = evaluate_linear_policies(env_id, weights, trained[0][0], 6, bias=bias, seed=list(range(100, 106)))
+    assert results.success.mean() >= 0.95

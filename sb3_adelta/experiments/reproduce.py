@@ -83,28 +83,15 @@ class Reproduction:
     def config(self, scale: Scale, symmetry: bool = True, reference: bool = False) -> dict[str, Any]:
         """The sweep config; ``reference``: tested on the training env instead of ``eval_env_kwargs``.
 
-        Without symmetry it is the thesis's protocol: the samples alone, with the settings the shipped
-        YAML tuned for the mirrored fit undone (ridge back to 0, Δ0 back to the registered 32 levels),
-        for those help only with the mirror (measured at ±50 N: median |F| 7.7 N and a 78 mrad lean).
+        Without symmetry it is the thesis's protocol: the samples alone, and the shipped YAML entry
+        without what it tunes for the mirrored fit (:data:`~sb3_adelta.experiments.units.MIRROR_TUNING`:
+        its ridge and its Δ0), so the id's record and the learner's defaults hold, for those settings
+        help only with the mirror (docs/reproductions.md).
         """
-        hyperparams, env_kwargs = {**self.hyperparams, "symmetry": "mirror" if symmetry else None}, self.env_kwargs
-        if not symmetry:
-            hyperparams, env_kwargs = _thesis_protocol(self.algo, self.env_id, hyperparams, env_kwargs)
+        hyperparams = {**self.hyperparams, "symmetry": "mirror" if symmetry else None}
         return sweep_config(self.algo, self.env_id, scale.eval_episodes, scale.horizon, hyperparams,
-                            env_kwargs, {} if reference else self.eval_env_kwargs, self.eval_options or None)
-
-
-def _thesis_protocol(algo: str, env_id: str, hyperparams: dict[str, Any],
-                     env_kwargs: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Undo what the YAML entry tunes beyond the thesis: a ridge, and a Δ0 other than the registered one."""
-    from sb3_adelta.zoo import resolve
-
-    entry = resolve("lspi" if algo == "dqn" else algo, env_id)  # the sweeps' Q-learning/ER takes LSPI's env
-    if algo != "dqn" and entry.get("ridge"):
-        hyperparams = {**hyperparams, "ridge": 0.0}
-    if "initial_delta" in entry["env_kwargs"] and "initial_delta" not in env_kwargs:  # a variant's own Δ stays
-        env_kwargs = {**env_kwargs, "initial_delta": env_spec(env_id).controller.initial_delta}
-    return hyperparams, env_kwargs
+                            self.env_kwargs, {} if reference else self.eval_env_kwargs, self.eval_options or None,
+                            untuned=not symmetry)
 
 
 class Member(NamedTuple):

@@ -38,18 +38,23 @@ QER_DEFAULTS: dict[str, Any] = {
 
 
 _COLLECTION = ("collection_envs", "collection_max_episode_steps", "collection_options")
+# What the shipped YAML entries tune for the mirrored fit (a ridge; Δ0, an env kwarg), left out for the
+# thesis's protocol of the samples alone, under which the id's record and the learners' defaults hold.
+MIRROR_TUNING = ("ridge", "initial_delta")
 
 
 def sweep_config(algo: str, env_id: str, eval_episodes: int, horizon: int | None = None,
                  hyperparams: dict[str, Any] | None = None, env_kwargs: dict[str, Any] | None = None,
                  eval_env_kwargs: dict[str, Any] | None = None, eval_options: dict[str, Any] | None = None,
-                 gamma_eval: float | None = None) -> dict[str, Any]:
+                 gamma_eval: float | None = None, untuned: bool = False) -> dict[str, Any]:
     """The JSON-able description of a sweep (stored with its results; a resume must match it).
 
     Training hyperparameters and env kwargs start from the shipped ``hyperparams/<algo>.yml``
     entry (``dqn``: the Q-learning/ER defaults, with the LSPI entry's env kwargs) and
     ``hyperparams``/``env_kwargs`` override them; ``eval_env_kwargs`` and ``eval_options`` change the
-    test env and its starts only (the noise and transfer experiments).
+    test env and its starts only (the noise and transfer experiments). ``untuned`` leaves out of the
+    entry what it tunes for the mirrored fit (:data:`MIRROR_TUNING`); ``hyperparams`` and ``env_kwargs``
+    still apply. The discounted return of the tests uses the learner's γ unless ``gamma_eval`` is given.
     """
     from sb3_adelta import zoo
 
@@ -71,23 +76,28 @@ def sweep_config(algo: str, env_id: str, eval_episodes: int, horizon: int | None
         base_kwargs = lspi["env_kwargs"]
     else:
         hp = zoo.resolve(algo, env_id, params=hyperparams)
+        if untuned:
+            hp = {k: v for k, v in hp.items() if k not in MIRROR_TUNING or k in (hyperparams or {})}
         base_kwargs = hp.pop("env_kwargs")
         for key in ("n_timesteps", "policy", "n_episodes"):
             hp.pop(key, None)
+    if untuned:
+        base_kwargs = {k: v for k, v in base_kwargs.items() if k not in MIRROR_TUNING}
     train_kwargs = {**base_kwargs, **(env_kwargs or {})}
     config = {
         "algo": algo, "env_id": env_id, "hyperparams": hp, "env_kwargs": train_kwargs,
         "eval_env_kwargs": {**train_kwargs, **(eval_env_kwargs or {})}, "eval_options": eval_options or {},
         "eval_episodes": int(eval_episodes), "horizon": horizon, "gamma": gamma_eval,
     }
-    _check_sweep(config)
-    config["gamma"] = float(hp["gamma"]) if gamma_eval is None else float(gamma_eval)
+    gamma = _check_sweep(config)
+    config["gamma"] = gamma if gamma_eval is None else float(gamma_eval)
     return config
 
 
-def _check_sweep(config: dict[str, Any]) -> None:
+def _check_sweep(config: dict[str, Any]) -> float:
     """Build once what every unit builds (the envs, the learner), so a bad hyperparameter or env
-    kwarg is reported before any worker starts, naming it, instead of by every worker."""
+    kwarg is reported before any worker starts, naming it, instead of by every worker; return the
+    learner's γ."""
     from sb3_adelta import zoo
     from sb3_adelta.learners.fqi import FQI
     from sb3_adelta.learners.lspi import LSPI
@@ -111,8 +121,8 @@ def _check_sweep(config: dict[str, Any]) -> None:
                                                    "target_update_interval")},
                              mirror_pairs=hp.get("symmetry") not in (None, False))
             LSPI("LinearQPolicy", env, symmetry=hp.get("symmetry"), **{k: hp[k] for k in _COLLECTION if k in hp})
-        else:
-            (LSPI if config["algo"] == "lspi" else FQI)("LinearQPolicy", env, **hp)
+            return float(hp["gamma"])
+        return (LSPI if config["algo"] == "lspi" else FQI)("LinearQPolicy", env, **hp).gamma
     finally:
         env.close()
 

@@ -24,6 +24,7 @@ from sb3_adelta.learners.policies import LinearQPolicy, TreeQPolicy
 from sb3_adelta.linear.features import Prepared
 from sb3_adelta.linear.qfunctions import IterationLog, LinearQ, LinearRegression, Regression, TreeEnsemble, TreeQ
 from sb3_adelta.linear.transitions import Transitions
+from sb3_adelta.registration import EnvIdSpec
 
 __all__ = ["FQI", "fitted_q_iteration", "fqi_linear", "TreeEnsemble", "TreeQPolicy", "LinearQPolicy"]
 
@@ -75,7 +76,8 @@ def fqi_linear(
 class FQI(LinearQAlgorithm):
     """Fitted Q Iteration on a fixed random sample set (thesis Fig. 2.1).
 
-    :param n_iterations: N, the number of fitted Bellman backups (thesis: 20 pendulum, 50 bicycle).
+    :param n_iterations: N, the number of fitted Bellman backups (default: the thesis's on a registered
+        id, 20 on the pendulum and 50 on the bicycle; 20 on any other env).
     :param regressor: ``"linear"`` (least squares on the basis) or ``"extra_trees"``.
     :param n_estimators: trees of the extra-trees regressor (Ernst et al.: 50).
     :param min_samples_split: smallest node that is split (Ernst et al.'s n_min = 2).
@@ -89,19 +91,24 @@ class FQI(LinearQAlgorithm):
     def __init__(
         self,
         *args: Any,
-        n_iterations: int = 20,
+        n_iterations: int | None = None,
         regressor: str = "linear",
         n_estimators: int = 50,
         min_samples_split: int = 2,
         **kwargs: Any,
     ) -> None:
-        require_int("n_iterations", n_iterations)
+        require_int("n_iterations", n_iterations, allow_none=True)
         require_int("n_estimators", n_estimators)
         require_int("min_samples_split", min_samples_split, minimum=2)
         self.q_function_class(regressor)
-        self.n_iterations, self.regressor = int(n_iterations), regressor
+        self.n_iterations, self.regressor = n_iterations, regressor
         self.n_estimators, self.min_samples_split = int(n_estimators), int(min_samples_split)
         super().__init__(*args, **kwargs)
+
+    def _id_defaults(self, spec: EnvIdSpec | None) -> None:
+        """N from the id's record (the thesis's 20 on the pendulum, 50 on the bicycle), else 20."""
+        if self.n_iterations is None:
+            self.n_iterations = spec.fqi_iterations if spec is not None and spec.fqi_iterations else 20
 
     @classmethod
     def q_function_class(cls, regressor: Any = "linear") -> type[LinearQ] | type[TreeQ]:

@@ -37,12 +37,13 @@ from sb3_adelta.linear.basis import Basis, basis_from_config, make_basis
 from sb3_adelta.linear.modelfile import ArraySpec, ModelArchive, ModelFileError, save_archive
 from sb3_adelta.linear.qfunctions import IterationLog, LinearQ, TreeQ
 from sb3_adelta.linear.transitions import Transitions, collect_random
-from sb3_adelta.registration import find_env_spec
+from sb3_adelta.registration import EnvIdSpec, find_env_spec
 
 FORMAT = "sb3-adelta-model"
 FORMAT_VERSION = 1
 MAX_OBS_DIM = 10_000  # a saved model's observation size, checked before anything is allocated
 MAX_ACTIONS = 1 << 20  # a saved model's Discrete(n); Q-values are evaluated for every action at once
+DEFAULT_GAMMA = 0.95  # γ on an env that is not a registered id (the pendulum's)
 
 
 class _CollectionProgress(BaseCallback):
@@ -77,14 +78,19 @@ class LinearQAlgorithm(BaseAlgorithm):
     :param env: the env (or its id) to collect from; needs a Discrete action space.
     :param basis: a :class:`~sb3_adelta.linear.basis.Basis`, a name (``"pendulum_3d"``, ``"bicycle"``,
         ...), a config dict, or None for the env's thesis basis / a generic default.
-    :param gamma: discount factor.
+    :param gamma: discount factor (default: the thesis's on a registered id, 0.95 on the pendulum and
+        0.8 on the bicycle; 0.95 on any other env).
     :param ridge: Tikhonov term added to the normal equations (0 = none).
-    :param n_episodes: collect this many whole episodes in ``learn`` instead of ``total_timesteps``.
+    :param n_episodes: collect this many whole episodes in ``learn`` instead of ``total_timesteps``
+        (default: ``learn(0)`` collects the thesis's number on a registered id, 1000 on the pendulum
+        and 15000 on the bicycle).
     :param collection_envs: rows of the vector env used for collection.
     :param collection_max_episode_steps: cap episodes during collection (default: 15 on the
         bicycle ids, as the thesis; none elsewhere).
     :param collection_options: reset options for collection (default: ``{"start": "random"}`` on
         the bicycle ids, LSPI's spread; none elsewhere).
+    Defaults that come from a registered id's record (``registration.EnvIdSpec``) give the thesis's
+    setting on that id; an explicit argument always wins.
     :param symmetry: fit on the samples plus their mirror images: ``"mirror"`` (or True) for the
         mirror the env declares (:func:`~sb3_adelta.frontends.symmetry.mirror_of`), a
         :class:`~sb3_adelta.frontends.symmetry.Mirror` or its config dict; None or False for none. Saved
@@ -103,7 +109,7 @@ class LinearQAlgorithm(BaseAlgorithm):
         policy: str | type = "LinearQPolicy",
         env: gym.Env | VecEnv | str | None = None,
         basis: Basis | str | dict | None = None,
-        gamma: float = 0.95,
+        gamma: float | None = None,
         ridge: float = 0.0,
         n_episodes: int | None = None,
         collection_envs: int = 64,
@@ -117,8 +123,8 @@ class LinearQAlgorithm(BaseAlgorithm):
     ) -> None:
         if policy not in ("LinearQPolicy", LinearQPolicy):
             raise ValueError(f"policy must be 'LinearQPolicy', got {policy!r}")
-        if not (isinstance(gamma, (int, float)) and 0.0 <= gamma <= 1.0):
-            raise ValueError(f"gamma must be a number in [0, 1], got {gamma!r}")
+        if gamma is not None and not (isinstance(gamma, (int, float)) and 0.0 <= gamma <= 1.0):
+            raise ValueError(f"gamma must be None or a number in [0, 1], got {gamma!r}")
         if not (isinstance(ridge, (int, float)) and np.isfinite(ridge) and ridge >= 0):
             raise ValueError(f"ridge must be a finite number >= 0, got {ridge!r}")
         for name, value in (("n_episodes", n_episodes), ("collection_max_episode_steps", collection_max_episode_steps)):
@@ -144,26 +150,24 @@ class LinearQAlgorithm(BaseAlgorithm):
             seed=seed,
             supported_action_spaces=(spaces.Discrete,),
         )
-        self.gamma, self.ridge, self.n_episodes = float(gamma), float(ridge), n_episodes
+        spec = None if self.env is None else find_env_spec(self.env)
+        self._thesis_episodes = None if spec is None else spec.n_episodes
+        self.gamma = float(gamma if gamma is not None else spec.gamma if spec and spec.gamma else DEFAULT_GAMMA)
+        self.ridge, self.n_episodes = float(ridge), n_episodes
         self.collection_envs = int(collection_envs)
-        self.collection_max_episode_steps, self.collection_options = self._collection_defaults(
-            collection_max_episode_steps, collection_options)
+        self.collection_max_episode_steps = (collection_max_episode_steps if collection_max_episode_steps is not None
+                                             or spec is None else spec.collection_max_episode_steps)
+        self.collection_options = (collection_options if collection_options is not None or spec is None
+                                   else spec.collection_options)
+        self._id_defaults(spec)
         self._basis_arg = basis
         self._symmetry_arg = symmetry
         self.training_log: list[IterationLog] = []
         if _init_setup_model:
             self._setup_model()
 
-    def _collection_defaults(self, max_episode_steps: int | None,
-                             options: dict[str, Any] | None) -> tuple[int | None, dict[str, Any] | None]:
-        """The collection settings, with the id's own protocol where they are not given (the
-        bicycle's: 15-step episodes from random starts; see ``registration.EnvIdSpec``)."""
-        spec = None if self.env is None else find_env_spec(self.env)
-        if max_episode_steps is None and spec is not None:
-            max_episode_steps = spec.collection_max_episode_steps
-        if options is None and spec is not None:
-            options = spec.collection_options
-        return max_episode_steps, options
+    def _id_defaults(self, spec: EnvIdSpec | None) -> None:
+        """Fill in a subclass's own settings from the id's record (``spec``: None for a user's env)."""
 
     # ------------------------------------------------------------------ model
     def _setup_model(self) -> None:
@@ -280,6 +284,11 @@ class LinearQAlgorithm(BaseAlgorithm):
     ) -> LinearQAlgorithm:
         """Collect ``total_timesteps`` random transitions (or ``n_episodes`` episodes) and fit."""
         n_episodes = self.n_episodes if n_episodes is None else require_int("n_episodes", n_episodes)
+        if n_episodes is None and total_timesteps == 0:  # no count given: the thesis's, on a registered id
+            if self._thesis_episodes is None:
+                raise ValueError("learn(0) collects the thesis's number of episodes on a registered id; "
+                                 "for this env give total_timesteps > 0 or n_episodes")
+            n_episodes = self._thesis_episodes
         total_timesteps, callback = self._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name)
         callback.on_training_start(locals(), globals())
         bar = _CollectionProgress(n_episodes or total_timesteps) if progress_bar else None
