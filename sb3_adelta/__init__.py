@@ -1,11 +1,13 @@
 """sb3-adelta: continuous-action control from binary increase/decrease decisions.
 
 Importing the package registers the env ids (``AdaptiveDeltaPendulum-v0``, ...) with gymnasium.
-Nothing here imports torch: the envs, the controller and the wrappers start fast.
+Nothing here imports torch: the envs, the controller, the wrappers and the evaluator start fast; the
+learners and the SB3 pieces load on first use.
 """
 
 from sb3_adelta.control.config import AdaptiveDeltaConfig
 from sb3_adelta.control.controller import AdaptiveDelta
+from sb3_adelta.evaluation.episodes import evaluate_episodes
 from sb3_adelta.frontends.symmetry import Mirror, mirror_of
 from sb3_adelta.frontends.wrappers import (
     AdaptiveDeltaVectorWrapper,
@@ -17,18 +19,23 @@ from sb3_adelta.registration import ENV_IDS, register_envs
 
 __version__ = "0.1.0"
 
-# The learners build on SB3 (and so torch): imported on first use, so that importing the
-# package, the envs and the controller stays fast and torch-free.
-_LAZY = {"LSPI": "learners.lspi", "FQI": "learners.fqi", "LinearQPolicy": "learners.policies",
-         "LinearQ": "linear.qfunctions", "TreeQ": "linear.qfunctions", "DeltaPDPolicy": "learners.pd_rule",
-         "Transitions": "linear.transitions", "MirroredReplayBuffer": "learners.buffers"}
+# What builds on SB3 (and so torch) is imported on first use, so that importing the package stays fast.
+_LAZY = {
+    "LSPI": "sb3_adelta.learners.lspi",
+    "FQI": "sb3_adelta.learners.fqi",
+    "LinearDQNPolicy": "sb3_adelta.learners.dqn_linear",
+    "MirroredReplayBuffer": "sb3_adelta.learners.buffers",
+    "EpisodeMetricsCallback": "sb3_adelta.evaluation.callbacks",
+    "DeltaPDPolicy": "sb3_adelta.learners.pd_rule",
+    "Transitions": "sb3_adelta.linear.transitions",
+}
 
 
 def __getattr__(name: str) -> object:
     if name in _LAZY:
         import importlib
 
-        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
@@ -37,20 +44,20 @@ register_envs()
 __all__ = [
     "LSPI",
     "FQI",
-    "LinearQPolicy",
-    "LinearQ",
-    "TreeQ",
+    "LinearDQNPolicy",
+    "MirroredReplayBuffer",
+    "EpisodeMetricsCallback",
     "DeltaPDPolicy",
     "Transitions",
-    "MirroredReplayBuffer",
-    "Mirror",
-    "mirror_of",
     "AdaptiveDelta",
     "AdaptiveDeltaConfig",
     "AdaptiveDeltaWrapper",
     "AdaptiveDeltaVectorWrapper",
     "DiscreteActionSetWrapper",
     "DiscreteActionSetVectorWrapper",
+    "Mirror",
+    "mirror_of",
+    "evaluate_episodes",
     "ENV_IDS",
     "register_envs",
     "__version__",

@@ -793,3 +793,7 @@ def test_lstdq_on_the_bicycle_terms_is_well_conditioned():
 
 def test_package_exports():
     assert sb3_adelta.LSPI is LSPI and sb3_adelta.FQI is FQI and sb3_adelta.Transitions is Transitions
+    for name in sb3_adelta.__all__:  # every public name resolves (the learners on first use)
+        assert getattr(sb3_adelta, name) is not None, name
+    with pytest.raises(AttributeError, match="no attribute 'LinearQ'"):
+        sb3_adelta.LinearQ  # noqa: B018  (the Q-function objects live in sb3_adelta.linear.qfunctions)

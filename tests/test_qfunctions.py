@@ -5,14 +5,13 @@ import json
 import numpy as np
 import pytest
 
-import sb3_adelta
-from sb3_adelta import FQI, LinearQ, TreeQ
+from sb3_adelta import FQI
 from sb3_adelta.learners.fqi import fitted_q_iteration, fqi_linear
 from sb3_adelta.learners.policies import LinearQPolicy, TreeQPolicy
 from sb3_adelta.linear.basis import pendulum_basis
 from sb3_adelta.linear.features import prepare
 from sb3_adelta.linear.modelfile import ModelFileError
-from sb3_adelta.linear.qfunctions import Backup, LinearRegression, TreeEnsemble
+from sb3_adelta.linear.qfunctions import Backup, LinearQ, LinearRegression, TreeEnsemble, TreeQ
 from sb3_adelta.linear.transitions import Transitions
 
 
@@ -104,11 +103,7 @@ def test_a_file_whose_regressor_names_no_q_function_is_refused(tmp_path):
             FQI.load(tmp_path / "bad.zip")
 
 
-def test_policies_are_found_where_they_were():
-    from sb3_adelta.learners import fqi, linear_q
-
-    assert linear_q.LinearQPolicy is LinearQPolicy is sb3_adelta.LinearQPolicy
-    assert fqi.TreeQPolicy is TreeQPolicy and fqi.TreeEnsemble is TreeEnsemble
+def test_a_linear_policy_holds_its_weights_in_its_q_function():
     policy = LinearQPolicy(pendulum_basis(True), 3)
     policy.weights = np.ones(3 * policy.basis.n_features)
     assert np.array_equal(policy.q.weights, policy.weights)
