@@ -60,6 +60,12 @@ class Comparison:
     quick_timesteps: dict[str, int]  # per algo, at quick scale (default: the YAML's n_timesteps)
     notes: str
 
+    @property
+    def metrics(self) -> tuple[str, ...]:
+        """The table's columns, in order: success, crash, the smoothness of each action variable, CAPS."""
+        columns = [_column(m, key) for key, _, _ in self.variables for m in SMOOTHNESS]
+        return ("success", "crashed", *columns, "caps_smoothness")
+
 
 def _variables(env_id: str) -> tuple[Variable, ...]:
     """The id's action variables as table columns (no record-key suffix for a single variable)."""
@@ -153,12 +159,6 @@ def comparison_config(comp: Comparison, quick: bool) -> dict[str, Any]:
             "variables": [key for key, _, _ in comp.variables], "n_test": n_test, "horizon": horizon}
 
 
-def comparison_metrics(comp: Comparison) -> tuple[str, ...]:
-    """The table's columns, in order: success, crash, the smoothness of each action variable, CAPS."""
-    columns = [_column(m, key) for key, _, _ in comp.variables for m in SMOOTHNESS]
-    return ("success", "crashed", *columns, "caps_smoothness")
-
-
 def comparison_rows(comp: Comparison, records: list[dict[str, Any]],
                     n_seeds: int) -> dict[str, dict[str, tuple[float, float]]]:
     """Per controller label, per metric: the mean over its first ``n_seeds`` seeds and the 95 % CI."""
@@ -167,7 +167,7 @@ def comparison_rows(comp: Comparison, records: list[dict[str, Any]],
     rows = {}
     for i, (label, _, _) in enumerate(comp.controllers, 1):
         mine = [r for r in records if r["size"] == i and r["repeat"] < n_seeds]
-        values = {m: [r[m] for r in mine if r[m] is not None] for m in comparison_metrics(comp)}
+        values = {m: [r[m] for r in mine if r[m] is not None] for m in comp.metrics}
         rows[label] = {m: mean_ci(v) if v else (float("nan"), float("nan")) for m, v in values.items()}
     return rows
 

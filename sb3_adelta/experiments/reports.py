@@ -336,8 +336,6 @@ def comparison_report(comp: Any, quick: bool, rows: dict[str, dict[str, tuple[fl
                       elapsed: float) -> str:
     """The text of a comparison's ``report.md`` (``comp``: a :class:`~sb3_adelta.experiments.comparisons.Comparison`,
     ``rows``: :func:`~sb3_adelta.experiments.comparisons.comparison_rows`)."""
-    from sb3_adelta.experiments.comparisons import comparison_metrics
-
     scale = comp.quick if quick else comp.full
     header = ["controller", "success", "crash"]
     for _, var, unit in comp.variables:
@@ -355,7 +353,7 @@ def comparison_report(comp: Any, quick: bool, rows: dict[str, dict[str, tuple[fl
         "| " + " | ".join(header) + " |", "|" + "---|" * len(header),
     ]
     for label, v in rows.items():
-        cells = [f"{v[m][0]:.4g} ± {v[m][1]:.2g}" for m in comparison_metrics(comp)]
+        cells = [f"{v[m][0]:.4g} ± {v[m][1]:.2g}" for m in comp.metrics]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines += ["", comp.notes, ""]
     return "\n".join(lines)

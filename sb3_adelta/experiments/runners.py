@@ -18,12 +18,9 @@ import threading
 from collections import deque
 from collections.abc import Callable, Hashable, Sequence
 from concurrent import futures
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Any, Protocol
 
-from sb3_adelta.experiments.store import ResultsFile, record_key, to_jsonable
-
-if TYPE_CHECKING:
-    from sb3_adelta.experiments.sweep import Unit
+from sb3_adelta.experiments.store import ResultsFile, Unit, record_key, to_jsonable
 
 __all__ = [
     "BACKENDS",
@@ -43,7 +40,7 @@ __all__ = [
 BACKENDS = ("serial", "process", "ray")
 START_METHODS = ("spawn", "forkserver")  # fork is refused: torch's threads and fork don't mix
 
-WorkFn = Callable[[dict, list["Unit"]], list[dict]]
+WorkFn = Callable[[dict, list[Unit]], list[dict]]
 
 
 class SweepWorkError(RuntimeError):

@@ -1,4 +1,5 @@
-"""The results store of a sweep: its folder, the manifest, the results file and the lock.
+"""The results store of a sweep: its folder, the manifest, the results file and the lock, and the
+:class:`Unit` each record belongs to (its size, repeat and seed: a record's identity).
 
 Layout of a sweep folder ``out``::
 
@@ -18,6 +19,7 @@ import os
 import tempfile
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,11 +34,13 @@ __all__ = [
     "SWEEP_FILE",
     "ResultsFile",
     "SweepBusyError",
+    "Unit",
     "hold_lock",
     "json_roundtrip",
     "load_records",
     "record_key",
     "to_jsonable",
+    "unit_seed",
     "update_manifest",
 ]
 
@@ -44,6 +48,25 @@ SWEEP_FILE = "sweep.json"
 RESULTS_FILE = "results.jsonl"
 LOCK_FILE = ".sweep.lock"
 KEY_FIELDS = ("size", "repeat", "seed")  # every record has them: they name its unit
+
+
+@dataclass(frozen=True)
+class Unit:
+    """One cell of the sweep: a training-set size and the index of an independent sample set."""
+
+    size: int  # training-set size (e.g. number of episodes)
+    repeat: int  # index of the independent sample set, 0..repeats-1
+    seed: int  # unit_seed(base_seed, size, repeat)
+
+    @property
+    def key(self) -> tuple[int, int]:
+        return self.size, self.repeat
+
+
+def unit_seed(base_seed: int, size: int, repeat: int) -> int:
+    """The seed of unit (size, repeat): a hash of the three numbers only, so it does not depend on
+    the order units run in, on chunking, on workers or on which other sizes are in the sweep."""
+    return int(np.random.SeedSequence([int(base_seed), int(size), int(repeat)]).generate_state(1, np.uint32)[0])
 
 
 class SweepBusyError(RuntimeError):

@@ -8,8 +8,8 @@ completes (:mod:`sb3_adelta.experiments.store`: the folder's layout, its manifes
 restarts where it stopped: finished units are skipped, a half-written last line is dropped,
 nothing runs twice.
 
-This module is the sweep's public home: it also exports the store's :func:`load_records`,
-:class:`ResultsFile` and :func:`to_jsonable`, the runners' :data:`BACKENDS` and
+This module is the sweep's public home: it also exports the store's :class:`Unit` and
+:func:`unit_seed`, :func:`load_records`, :class:`ResultsFile` and :func:`to_jsonable`, the runners' :data:`BACKENDS` and
 :class:`SweepWorkError`, and the statistics (:func:`aggregate`, :func:`success_distribution`, the
 per-size means with confidence intervals and the success histograms of the thesis) of
 :mod:`sb3_adelta.evaluation.stats`.
@@ -22,7 +22,6 @@ import os
 import sys
 from collections import Counter
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -47,10 +46,12 @@ from sb3_adelta.experiments.store import (
     SWEEP_FILE,
     ResultsFile,
     SweepBusyError,
+    Unit,
     hold_lock,
     json_roundtrip,
     load_records,
     to_jsonable,
+    unit_seed,
     update_manifest,
 )
 
@@ -75,25 +76,6 @@ __all__ = [
 ]
 
 MAX_UNITS = 1_000_000  # sizes × repeats: each unit is a training run; far beyond, a typo in a size range
-
-
-@dataclass(frozen=True)
-class Unit:
-    """One cell of the sweep: a training-set size and the index of an independent sample set."""
-
-    size: int  # training-set size (e.g. number of episodes)
-    repeat: int  # index of the independent sample set, 0..repeats-1
-    seed: int  # unit_seed(base_seed, size, repeat)
-
-    @property
-    def key(self) -> tuple[int, int]:
-        return self.size, self.repeat
-
-
-def unit_seed(base_seed: int, size: int, repeat: int) -> int:
-    """The seed of unit (size, repeat): a hash of the three numbers only, so it does not depend on
-    the order units run in, on chunking, on workers or on which other sizes are in the sweep."""
-    return int(np.random.SeedSequence([int(base_seed), int(size), int(repeat)]).generate_state(1, np.uint32)[0])
 
 
 def _check_sizes(sizes: Sequence[int]) -> list[int]:

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sb3_adelta.envs.checks import is_int, require_int
+from sb3_adelta.experiments.store import Unit
 from sb3_adelta.registration import env_ids
 
 SWEEP_ALGOS = ("lspi", "fqi", "dqn")
@@ -150,8 +151,6 @@ def train_units(config: dict[str, Any], units: list[Any]) -> list[Any]:
 
 def train_unit(config: dict[str, Any], size: int, seed: int) -> Any:
     """One policy from ``size`` random episodes, as :func:`train_units` gives it."""
-    from sb3_adelta.experiments.sweep import Unit
-
     return train_units(config, [Unit(size, 0, seed)])[0]
 
 
