@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
+from sb3_adelta.evaluation.stats import Spread, difference, policy_spreads, variant_metrics
 from sb3_adelta.experiments import plots
-from sb3_adelta.experiments.reports import Spread, force_curve, policy_spreads
+from sb3_adelta.experiments.reports import force_curve
 
 
 def test_spread_against_hand_computed_values():
@@ -119,8 +120,6 @@ def _variant_record(size, success, tv, switch, lean=0.002):
 def test_variant_metrics_against_hand_computed_means_and_cis():
     from scipy import stats
 
-    from sb3_adelta.experiments.reports import variant_metrics
-
     records = [_variant_record(100, [True, True], 10.0, 0.4), _variant_record(100, [True, True], 20.0, 0.6),
                _variant_record(100, [True, False], 500.0, 0.9), _variant_record(200, [True], 1.0, 0.1)]
     m = variant_metrics(records, 100)
@@ -138,10 +137,15 @@ def test_variant_metrics_against_hand_computed_means_and_cis():
     assert one["always"] == 1 and one["action_tv_per_second"][0] == [3.0, None]  # one policy: no interval
 
 
+def test_difference_adds_the_half_widths_in_quadrature():
+    assert difference([3.0, 0.3], [1.0, 0.4]) == (2.0, pytest.approx(0.5))
+    assert difference([3.0, None], [1.0, 0.4]) == (2.0, None)  # one policy has no CI: neither has the difference
+
+
 def test_variants_report_marks_the_differences_whose_ci_excludes_zero():
     from types import SimpleNamespace
 
-    from sb3_adelta.experiments.reports import variant_metrics, variants_report
+    from sb3_adelta.experiments.reports import variants_report
 
     def member(label, tvs):
         records = [_variant_record(100, [True, True], tv, 0.5) for tv in tvs]

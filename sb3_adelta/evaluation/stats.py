@@ -1,5 +1,8 @@
 """Statistics of sweep results: means with Student-t confidence intervals, per-size aggregates of the
-per-unit results, and the histogram of the policies' success fractions.
+per-unit results, the histogram of the policies' success fractions, how a per-policy number spreads
+over the policies (:class:`Spread`, :func:`policy_spreads`) and the controller variants' metrics with
+their differences (:func:`variant_metrics`, :func:`difference`). The reports that show them are
+written by :mod:`sb3_adelta.experiments.reports`.
 
 A sweep record (:mod:`sb3_adelta.experiments.store`) holds per-episode lists under the per-episode metric names
 (``"success": [true, false, ...]``); a unit's value of a metric is its mean over the episodes (and
@@ -9,12 +12,16 @@ over action variables), and a size's value the mean over its units with a confid
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["DEFAULT_METRICS", "aggregate", "mean_ci", "success_distribution", "unit_means"]
+__all__ = [
+    "DEFAULT_METRICS", "VARIANT_METRICS", "Spread", "aggregate", "difference", "episode_means", "mean_ci",
+    "policy_spreads", "success_distribution", "unit_means", "variant_metrics",
+]
 
 DEFAULT_METRICS = (
     "success", "balancing_steps", "crashed", "steps_to_goal", "closest_distance", "discounted_return",
@@ -97,3 +104,83 @@ def success_distribution(records: list[dict], size: int, bins: int = 10) -> tupl
         raise ValueError(f"size {size!r} has no records; sizes present: {sorted({r['size'] for r in records})}")
     rates = unit_means([r["success"] for r in recs], "success")
     return np.histogram(rates, bins=bins, range=(0.0, 1.0))
+
+
+@dataclass
+class Spread:
+    """How one per-policy number spreads over the policies (``best`` by the metric's own sense)."""
+
+    n: int
+    mean: float
+    median: float
+    q1: float
+    q3: float
+    best: float
+    worst: float
+
+    @classmethod
+    def of(cls, values: Any, lower_is_better: bool = True, key: Any = None) -> Spread | None:
+        x = np.asarray(values, dtype=np.float64)
+        if len(x) == 0:
+            return None
+        rank = x if key is None else key(x)
+        order = np.argsort(rank if lower_is_better else -rank, kind="stable")
+        q1, median, q3 = np.percentile(x, [25, 50, 75])
+        return cls(len(x), float(x.mean()), float(median), float(q1), float(q3), float(x[order[0]]),
+                   float(x[order[-1]]))
+
+
+def episode_means(records: list[dict[str, Any]], name: str) -> np.ndarray:
+    """Each record's mean over its episodes (and action variables) of a per-episode metric."""
+    return np.array([float(np.mean(r[name])) for r in records])
+
+
+def policy_spreads(records: list[dict[str, Any]], size: int) -> dict[str, Spread | None]:
+    """At one training-set size: the per-policy success rate over all policies, and — over the
+    policies that succeeded in every test episode — mean |action|, the lean (the mean signed angle
+    over all episodes, mrad: a bias to one side), the mean |lean| of an episode (which also shows a
+    symmetric policy that holds each episode off-centre, to either side) and the mean signed action."""
+    recs = [r for r in records if r["size"] == size]
+    ok = [r for r in recs if all(r["success"])]
+    out: dict[str, Spread | None] = {"success": Spread.of(episode_means(recs, "success"), lower_is_better=False)}
+    if any("crashed" in r for r in recs):
+        out["crashed"] = Spread.of(episode_means(recs, "crashed"))
+    out["mean_abs_action"] = Spread.of(episode_means(ok, "mean_abs_action"))
+    if ok and "mean_angle" in ok[0]:  # results written before the lean was measured lack it
+        out["mean_angle"] = Spread.of(1000 * episode_means(ok, "mean_angle"), key=np.abs)
+        out["episode_lean"] = Spread.of(1000 * np.array([float(np.mean(np.abs(r["mean_angle"]))) for r in ok]))
+        out["mean_action"] = Spread.of(episode_means(ok, "mean_action"), key=np.abs)
+    return out
+
+
+VARIANT_METRICS = ("mean_abs_action", "action_tv_per_second", "switch_rate")  # per action variable
+
+
+def variant_metrics(records: list[dict[str, Any]], size: int, confidence: float = 0.95) -> dict[str, Any]:
+    """At one training-set size, each as [mean, CI half-width] over policies: the success fraction of all
+    policies and, over those that succeeded in every test episode (their count under ``"always"``), the
+    per-variable mean |action|, total variation per second and switch rate, and the |lean| of an episode
+    (mrad). A metric is None where no policy succeeded in every episode, and its CI half-width None where
+    only one did (one policy gives no interval)."""
+
+    def ci(values: Any) -> list[float | None]:
+        m, h = mean_ci(values, confidence)
+        return [m, h if np.size(values) > 1 else None]
+
+    recs = [r for r in records if r["size"] == size]
+    ok = [r for r in recs if all(r["success"])]
+    out: dict[str, Any] = {"policies": len(recs), "always": len(ok),
+                           "success": ci(episode_means(recs, "success"))}
+    for name in VARIANT_METRICS:  # (policies, variables): each policy's mean over its episodes
+        per = np.array([np.asarray(r[name], dtype=np.float64).reshape(len(r["success"]), -1).mean(axis=0)
+                        for r in ok])
+        out[name] = [ci(per[:, j]) for j in range(per.shape[1])] if ok else None
+    lean = [1000 * float(np.mean(np.abs(r["mean_angle"]))) for r in ok if "mean_angle" in r]
+    out["episode_lean"] = ci(lean) if lean else None
+    return out
+
+
+def difference(a: list[Any], b: list[Any]) -> tuple[float, float | None]:
+    """a − b and the half-width of its CI, √(h_a² + h_b²) (the two samples are independent; None where
+    either has no CI)."""
+    return a[0] - b[0], None if a[1] is None or b[1] is None else float(np.hypot(a[1], b[1]))

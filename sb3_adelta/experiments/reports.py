@@ -1,5 +1,6 @@
-"""Write-ups of sweeps: how the per-policy results spread, the ``report.md`` of a reproduction, a study
-and a comparison, the |F| curves, and ``summary.json``.
+"""Write-ups of sweeps: the tables of how the per-policy results spread, the ``report.md`` of a
+reproduction, a study and a comparison, the |F| curves, and ``summary.json``. The numbers in them are
+computed by :mod:`sb3_adelta.evaluation.stats`.
 
 The thesis shows one controller per experiment; these tables show the whole population of policies
 at a training-set size — mean, median, quartiles, best and worst of the success fraction, and of the
@@ -19,59 +20,12 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-
-@dataclass
-class Spread:
-    """How one per-policy number spreads over the policies (``best`` by the metric's own sense)."""
-
-    n: int
-    mean: float
-    median: float
-    q1: float
-    q3: float
-    best: float
-    worst: float
-
-    @classmethod
-    def of(cls, values: Any, lower_is_better: bool = True, key: Any = None) -> Spread | None:
-        x = np.asarray(values, dtype=np.float64)
-        if len(x) == 0:
-            return None
-        rank = x if key is None else key(x)
-        order = np.argsort(rank if lower_is_better else -rank, kind="stable")
-        q1, median, q3 = np.percentile(x, [25, 50, 75])
-        return cls(len(x), float(x.mean()), float(median), float(q1), float(q3), float(x[order[0]]),
-                   float(x[order[-1]]))
-
-
-def _episode_means(records: list[dict[str, Any]], name: str) -> np.ndarray:
-    """Each record's mean over its episodes (and action variables) of a per-episode metric."""
-    return np.array([float(np.mean(r[name])) for r in records])
-
-
-def policy_spreads(records: list[dict[str, Any]], size: int) -> dict[str, Spread | None]:
-    """At one training-set size: the per-policy success rate over all policies, and — over the
-    policies that succeeded in every test episode — mean |action|, the lean (the mean signed angle
-    over all episodes, mrad: a bias to one side), the mean |lean| of an episode (which also shows a
-    symmetric policy that holds each episode off-centre, to either side) and the mean signed action."""
-    recs = [r for r in records if r["size"] == size]
-    ok = [r for r in recs if all(r["success"])]
-    out: dict[str, Spread | None] = {"success": Spread.of(_episode_means(recs, "success"), lower_is_better=False)}
-    if any("crashed" in r for r in recs):
-        out["crashed"] = Spread.of(_episode_means(recs, "crashed"))
-    out["mean_abs_action"] = Spread.of(_episode_means(ok, "mean_abs_action"))
-    if ok and "mean_angle" in ok[0]:  # results written before the lean was measured lack it
-        out["mean_angle"] = Spread.of(1000 * _episode_means(ok, "mean_angle"), key=np.abs)
-        out["episode_lean"] = Spread.of(1000 * np.array([float(np.mean(np.abs(r["mean_angle"]))) for r in ok]))
-        out["mean_action"] = Spread.of(_episode_means(ok, "mean_action"), key=np.abs)
-    return out
-
+from sb3_adelta.evaluation.stats import VARIANT_METRICS, Spread, difference, episode_means, mean_ci, policy_spreads
 
 SPREAD_LABELS = {
     "success": "success rate (all policies)", "crashed": "crash rate (all policies)",
@@ -101,8 +55,6 @@ def _spread_table(spreads: dict[str, Spread | None], balancing: int, total: int,
 def our_numbers(reproduction: Any, records: list[dict[str, Any]], agg: dict[int, dict[str, float]],
                 confidence: float = 0.95) -> dict[str, tuple[str, str]]:
     """Per thesis metric: (our number as text, how it was measured)."""
-    from sb3_adelta.evaluation.stats import mean_ci
-
     largest = max(agg)
     out: dict[str, tuple[str, str]] = {}
     for metric in reproduction.thesis:
@@ -110,7 +62,7 @@ def our_numbers(reproduction: Any, records: list[dict[str, Any]], agg: dict[int,
             # the thesis shows one successful controller; ours: every policy at the largest size that
             # succeeded in all its test episodes — their median, quartiles and best, and their mean ± CI
             rows = [r for r in records if r["size"] == largest and all(r["success"])]
-            values = _episode_means(rows, "mean_abs_action")
+            values = episode_means(rows, "mean_abs_action")
             if len(values):
                 m, ci = mean_ci(values, confidence)
                 s = Spread.of(values)
@@ -233,40 +185,6 @@ def study_report(study: Any, quick: bool, members: list[tuple[str, str, list[dic
     return "\n".join(lines) + "\n"
 
 
-VARIANT_METRICS = ("mean_abs_action", "action_tv_per_second", "switch_rate")  # per action variable
-
-
-def variant_metrics(records: list[dict[str, Any]], size: int, confidence: float = 0.95) -> dict[str, Any]:
-    """At one training-set size, each as [mean, CI half-width] over policies: the success fraction of all
-    policies and, over those that succeeded in every test episode (their count under ``"always"``), the
-    per-variable mean |action|, total variation per second and switch rate, and the |lean| of an episode
-    (mrad). A metric is None where no policy succeeded in every episode, and its CI half-width None where
-    only one did (one policy gives no interval)."""
-    from sb3_adelta.evaluation.stats import mean_ci
-
-    def ci(values: Any) -> list[float | None]:
-        m, h = mean_ci(values, confidence)
-        return [m, h if np.size(values) > 1 else None]
-
-    recs = [r for r in records if r["size"] == size]
-    ok = [r for r in recs if all(r["success"])]
-    out: dict[str, Any] = {"policies": len(recs), "always": len(ok),
-                           "success": ci(_episode_means(recs, "success"))}
-    for name in VARIANT_METRICS:  # (policies, variables): each policy's mean over its episodes
-        per = np.array([np.asarray(r[name], dtype=np.float64).reshape(len(r["success"]), -1).mean(axis=0)
-                        for r in ok])
-        out[name] = [ci(per[:, j]) for j in range(per.shape[1])] if ok else None
-    lean = [1000 * float(np.mean(np.abs(r["mean_angle"]))) for r in ok if "mean_angle" in r]
-    out["episode_lean"] = ci(lean) if lean else None
-    return out
-
-
-def _difference(a: list[Any], b: list[Any]) -> tuple[float, float | None]:
-    """a − b and the half-width of its CI, √(h_a² + h_b²) (the two samples are independent; None where
-    either has no CI)."""
-    return a[0] - b[0], None if a[1] is None or b[1] is None else float(np.hypot(a[1], b[1]))
-
-
 def _variant_cells(m: dict[str, Any], ref: dict[str, Any] | None, n_vars: int) -> list[str]:
     """One table row's metric cells: the value ± CI, or (``ref``) the difference from it, in bold where
     its CI excludes 0."""
@@ -281,7 +199,7 @@ def _variant_cells(m: dict[str, Any], ref: dict[str, Any] | None, n_vars: int) -
         elif ref is None:
             cells.append(f"{v[0]:.4g} ± {v[1]:.2g}" if v[1] is not None else f"{v[0]:.4g} (one policy)")
         else:
-            d, h = _difference(v, r)
+            d, h = difference(v, r)
             cell = f"{d:+.3g} ± {h:.2g}" if h is not None else f"{d:+.3g} (no CI)"
             cells.append(f"**{cell}**" if h is not None and abs(d) > h else cell)
     return cells

@@ -18,6 +18,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from sb3_adelta.evaluation.stats import policy_spreads
 from sb3_adelta.experiments.comparisons import (  # the comparisons run by name here too
     COMPARISONS,
     SMOOTHNESS,
@@ -26,14 +27,7 @@ from sb3_adelta.experiments.comparisons import (  # the comparisons run by name 
     comparison_work,
     run_comparison,
 )
-from sb3_adelta.experiments.reports import (
-    force_curve,
-    our_numbers,
-    policy_spreads,
-    study_report,
-    write_report,
-    write_summary,
-)
+from sb3_adelta.experiments.reports import force_curve, our_numbers, study_report, write_report, write_summary
 from sb3_adelta.experiments.units import sweep_config, sweep_work
 from sb3_adelta.registration import BICYCLE, env_spec
 
@@ -380,8 +374,9 @@ def _variants_report(study: Study, quick: bool, members: list[tuple[str, str, li
                      folder: Path, elapsed: float) -> Path:
     """Per env of the members: success (and, one action variable, |F|) curves, the variants' metrics at
     the largest size against the env's first member, ``summary.json`` and ``report.md``."""
+    from sb3_adelta.evaluation.stats import variant_metrics
     from sb3_adelta.experiments import plots
-    from sb3_adelta.experiments.reports import variant_metrics, variants_report
+    from sb3_adelta.experiments.reports import variants_report
 
     groups: dict[str, list[tuple[str, str, list[dict[str, Any]], dict]]] = {}
     for member in members:
