@@ -166,3 +166,25 @@ def test_variants_report_marks_the_differences_whose_ci_excludes_zero():
     assert text.count("| yardstick |") == 2  # its success and its values; no row of differences from itself
     assert "| alone | 1 (one policy) | 1 / 1 | 1 (one policy) |" in text  # one policy has no CI: nothing is bold
     assert "+79 (no CI)" in rows["alone"] and "**" not in rows["alone"]
+
+
+def test_a_reproduction_report_tells_its_setting_beside_its_numbers():
+    from pathlib import Path
+
+    from sb3_adelta.evaluation.stats import aggregate
+    from sb3_adelta.experiments.reports import ReproductionResults, ReproductionSetting, our_numbers, write_report
+    from sb3_adelta.experiments.reproduce import REPRODUCTIONS
+
+    rep = REPRODUCTIONS["pendulum-transfer-25600"]
+    records = [_record(1000, [True, True], 2.0, 0.001, 0.5), _record(1000, [True, False], 40.0, 0.5, 9.0)]
+    agg = aggregate(records)
+    results = ReproductionResults(records, agg, our_numbers(rep, records, agg), reference=records[:1])
+    text = write_report(ReproductionSetting(rep, rep.quick, quick=True, symmetry=False), results,
+                        [Path("out/success.png")], 12.4)
+    assert text.startswith(f"# {rep.name}: {rep.title}\n")
+    assert f"`sb3-adelta reproduce {rep.name} --no-symmetry --quick`" in text and "mirror image): off" in text
+    assert f"{rep.quick.repeats} sample sets × {rep.quick.eval_episodes} test episodes of up to 3000 steps" in text
+    assert "12 s for the units run in this call" in text and "*Quick scale:" in text
+    assert "| mean_abs_action | median 2.0000" in text  # ours beside the thesis's 3.1367
+    assert "## The 2 policies at 1000 episodes" in text and "## The same policies on the training env" in text
+    assert text.endswith("![success](success.png)\n")

@@ -22,6 +22,7 @@ the same :class:`~sb3_adelta.evaluation.episodes.EpisodeMetrics` (histograms asi
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -162,9 +163,8 @@ def evaluate_linear_policies(
     b = np.zeros((n_policies, n_actions)) if bias is None else np.asarray(bias, dtype=np.float64)
     if b.shape != (n_policies, n_actions):
         raise ValueError(f"bias must have shape ({n_policies}, {n_actions}), got {np.shape(bias)}")
-    seeds, limit = _check_run(native, n_policies, n_episodes, seed, horizon, gamma)
-    return _rollout(venv, native, _LinearQ(w, b, basis, int(n_episodes)), n_policies, int(n_episodes), seeds,
-                    limit, float(gamma), options)
+    episodes = _check_run(native, n_policies, n_episodes, seed, horizon, gamma, options)
+    return _rollout(venv, native, _LinearQ(w, b, basis, episodes.n_episodes), episodes)
 
 
 def evaluate_q_policies(
@@ -184,7 +184,7 @@ def evaluate_q_policies(
     venv, native, n_actions = _batched_env(env_id, env_kwargs)
     if len(q_functions) == 0 or not all(callable(f) for f in q_functions):
         raise ValueError("q_functions must be a non-empty sequence of callables obs -> Q-values")
-    seeds, limit = _check_run(native, len(q_functions), n_episodes, seed, horizon, gamma)
+    episodes = _check_run(native, len(q_functions), n_episodes, seed, horizon, gamma, options)
 
     def checked(f: Any) -> Any:
         def q_values(obs: NDArray) -> NDArray[np.float64]:
@@ -195,8 +195,7 @@ def evaluate_q_policies(
             return q
         return q_values
 
-    return _rollout(venv, native, _PolicyQ([checked(f) for f in q_functions], n_actions), len(q_functions),
-                    int(n_episodes), seeds, limit, float(gamma), options)
+    return _rollout(venv, native, _PolicyQ([checked(f) for f in q_functions], n_actions), episodes)
 
 
 def _batched_env(env_id: str, env_kwargs: dict[str, Any] | None) -> tuple[gym.vector.VectorEnv, Any, int]:
@@ -209,9 +208,22 @@ def _batched_env(env_id: str, env_kwargs: dict[str, Any] | None) -> tuple[gym.ve
     return venv, native, _front_end(venv, 1).n_actions
 
 
+@dataclass(frozen=True)
+class _Episodes:
+    """The episodes a rollout runs: the first ``n_episodes`` of each of ``n_policies`` policies, from
+    each policy's seed, of at most ``limit`` steps, returns discounted by ``gamma``, reset with ``options``."""
+
+    n_policies: int
+    n_episodes: int
+    seeds: NDArray
+    limit: int
+    gamma: float
+    options: dict[str, Any] | None
+
+
 def _check_run(native: Any, n_policies: int, n_episodes: Any, seed: Any, horizon: Any,
-               gamma: float) -> tuple[NDArray, int]:
-    """Validated per-policy seeds and the steps per episode."""
+               gamma: float, options: dict[str, Any] | None) -> _Episodes:
+    """The validated episodes: per-policy seeds and the steps per episode."""
     require_int("n_episodes", n_episodes)
     seeds = np.broadcast_to(np.asarray(seed), (n_policies,)) if np.ndim(seed) == 0 else np.asarray(seed)
     if seeds.shape != (n_policies,) or seeds.dtype.kind not in "iu" or np.any(seeds < 0):
@@ -221,7 +233,7 @@ def _check_run(native: Any, n_policies: int, n_episodes: Any, seed: Any, horizon
         raise ValueError(f"horizon must be an integer >= 1, got {horizon!r}")
     if not 0.0 <= gamma <= 1.0:
         raise ValueError(f"gamma must be a number in [0, 1], got {gamma!r}")
-    return seeds, int(limit)
+    return _Episodes(n_policies, int(n_episodes), seeds, int(limit), float(gamma), options)
 
 
 class _LinearQ:
@@ -275,10 +287,10 @@ class _PolicyQ:
         pass
 
 
-def _rollout(venv: gym.vector.VectorEnv, native: Any, q_of: _LinearQ | _PolicyQ, n_policies: int, n_episodes: int,
-             seeds: NDArray, limit: int, gamma: float, options: dict | None) -> EpisodeResults:
+def _rollout(venv: gym.vector.VectorEnv, native: Any, q_of: _LinearQ | _PolicyQ, episodes: _Episodes) -> EpisodeResults:
     """P·E first episodes: greedy actions of each row's own policy, stepped on the plant; finished
     rows are written out by the metrics and dropped from every per-row array."""
+    n_policies, n_episodes, limit, options = episodes.n_policies, episodes.n_episodes, episodes.limit, episodes.options
     n = n_policies * n_episodes
     if options and "state" in options and np.ndim(options["state"]) == 2:
         # one start per episode index, the same for every policy
@@ -286,12 +298,12 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, q_of: _LinearQ | _PolicyQ,
         if len(state) != n_episodes:
             raise ValueError(f"options['state'] must give one start per episode ({n_episodes}), got {state.shape}")
         options = {**options, "state": np.tile(state, (n_policies, 1))}
-    streams = RowStreams(episode_keys(seeds, n_episodes))
+    streams = RowStreams(episode_keys(episodes.seeds, n_episodes))
     bicycle = isinstance(native, BicycleVectorEnv)
     plant = _plant(native, n, streams, options)
     front = _front_end(venv, n)
     space = native.single_action_space
-    metrics = EpisodeMetrics(n, space.low, space.high, float(native.dt), gamma, initial=front.initial)
+    metrics = EpisodeMetrics(n, space.low, space.high, float(native.dt), episodes.gamma, initial=front.initial)
     # a policy's rows are the block starts[p]:starts[p + 1] (compaction keeps their order)
     starts = np.arange(n_policies + 1) * n_episodes
     live = np.arange(n_policies)  # the policies with running rows

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -119,11 +120,33 @@ def force_curve(records: list[dict[str, Any]], label: str = "median") -> Any:
                  *(np.array([getattr(sp, a) for _, sp in spreads]) for a in ("median", "q1", "q3")))
 
 
-def write_report(rep: Any, scale: Any, quick: bool, symmetry: bool, records: list[dict[str, Any]],
-                 agg: dict[int, dict[str, float]], ours: dict[str, tuple[str, str]], figures: list[Path],
-                 elapsed: float, reference: list[dict[str, Any]] | None) -> str:
-    """The text of a reproduction's ``report.md``
-    (``rep``: a :class:`~sb3_adelta.experiments.reproduce.Reproduction`)."""
+@dataclass(frozen=True)
+class ReproductionSetting:
+    """What a reproduction ran: the experiment (a :class:`~sb3_adelta.experiments.reproduce.Reproduction`),
+    the :class:`~sb3_adelta.experiments.reproduce.Scale` it ran at, and the flags it ran with."""
+
+    reproduction: Any
+    scale: Any
+    quick: bool
+    symmetry: bool  # each sample set fitted together with its mirror image
+
+
+@dataclass(frozen=True)
+class ReproductionResults:
+    """What a reproduction's sweeps gave: the records, their per-size aggregate, our numbers beside the
+    thesis's (:func:`our_numbers`) and, for a transfer, the same policies' records on the training env."""
+
+    records: list[dict[str, Any]]
+    agg: dict[int, dict[str, float]]
+    ours: dict[str, tuple[str, str]]
+    reference: list[dict[str, Any]] | None = None
+
+
+def write_report(setting: ReproductionSetting, results: ReproductionResults, figures: list[Path],
+                 elapsed: float) -> str:
+    """The text of a reproduction's ``report.md``."""
+    rep, scale, quick, symmetry = setting.reproduction, setting.scale, setting.quick, setting.symmetry
+    records, agg, ours, reference = results.records, results.agg, results.ours, results.reference
     bicycle = rep.bicycle
     horizon = rep.horizon(scale)
     flags = ("" if symmetry else " --no-symmetry") + (" --quick" if quick else "")

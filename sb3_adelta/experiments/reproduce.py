@@ -27,7 +27,15 @@ from sb3_adelta.experiments.comparisons import (  # the comparisons run by name 
     comparison_work,
     run_comparison,
 )
-from sb3_adelta.experiments.reports import force_curve, our_numbers, study_report, write_report, write_summary
+from sb3_adelta.experiments.reports import (
+    ReproductionResults,
+    ReproductionSetting,
+    force_curve,
+    our_numbers,
+    study_report,
+    write_report,
+    write_summary,
+)
 from sb3_adelta.experiments.units import sweep_config, sweep_work
 from sb3_adelta.registration import BICYCLE, env_spec
 
@@ -264,26 +272,40 @@ def folder_of(name: str, quick: bool, symmetry: bool, out: str | Path) -> Path:
 
 
 # ---------------------------------------------------------------------------- reproductions
-def _sweep(rep: Reproduction, scale: Scale, folder: Path, symmetry: bool, reference: bool, workers: int | None,
-           backend: str, progress: bool, base_seed: int) -> list[dict[str, Any]]:
+@dataclass(frozen=True)
+class _Run:
+    """How one call runs its sweeps: ``workers`` on ``backend``, with or without a progress bar, and
+    the base seed every unit's seed derives from."""
+
+    workers: int | None
+    backend: str
+    progress: bool
+    base_seed: int
+
+
+def _sweep(setting: ReproductionSetting, folder: Path, run: _Run, reference: bool = False) -> list[dict[str, Any]]:
+    """Run (or resume) the setting's sweep in ``folder``; ``reference``: tested on the training env."""
     from sb3_adelta.experiments.sweep import load_records, run_sweep
 
-    run_sweep(sweep_work, rep.config(scale, symmetry, reference), scale.sizes, scale.repeats, folder,
-              base_seed=base_seed, workers=workers, backend=backend, progress=progress)
+    scale = setting.scale
+    run_sweep(sweep_work, setting.reproduction.config(scale, setting.symmetry, reference), scale.sizes, scale.repeats,
+              folder, base_seed=run.base_seed, workers=run.workers, backend=run.backend, progress=run.progress)
     return load_records(folder)
 
 
-def _figures(rep: Reproduction, scale: Scale, symmetry: bool, folder: Path, records: list[dict[str, Any]],
+def _figures(setting: ReproductionSetting, folder: Path, records: list[dict[str, Any]],
              agg: dict[int, dict[str, float]]) -> list[Path]:
     """The per-size curves, the |F| of the always-successful policies and the success histogram (PNGs)."""
     from sb3_adelta.experiments import plots
     from sb3_adelta.experiments.sweep import success_distribution
 
+    rep = setting.reproduction
     bicycle = rep.bicycle
     metrics = (["success", "crashed", "balancing_steps", "steps_to_goal", "closest_distance", "discounted_return"]
                if bicycle else ["success", "balancing_steps"])
-    title = f"{rep.title}{'' if symmetry else ', no symmetry'}"
-    figures = [plots.plot_sweep(agg, m, folder / f"{m}.png", title, horizon=rep.horizon(scale)) for m in metrics]
+    title = f"{rep.title}{'' if setting.symmetry else ', no symmetry'}"
+    figures = [plots.plot_sweep(agg, m, folder / f"{m}.png", title, horizon=rep.horizon(setting.scale))
+               for m in metrics]
     if not bicycle:
         figures.append(plots.plot_curves([force_curve(records)], folder / "mean_abs_action.png",
                                          f"{title}: median over the policies that succeeded in every episode",
@@ -317,15 +339,15 @@ def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproduct
     if name in STUDIES:
         return run_study(STUDIES[name], quick, out, workers, backend, progress, base_seed)
     rep = _get(name)
-    scale = scale_of(rep, quick)
+    setting = ReproductionSetting(rep, scale_of(rep, quick), quick, symmetry)
+    run = _Run(workers, backend, progress, base_seed)
     folder = folder_of(name, quick, symmetry, out)
     started = time.perf_counter()
-    records = _sweep(rep, scale, folder, symmetry, False, workers, backend, progress, base_seed)
-    reference = (_sweep(rep, scale, folder / "reference", symmetry, True, workers, backend, progress, base_seed)
-                 if rep.reference else None)
+    records = _sweep(setting, folder, run)
+    reference = _sweep(setting, folder / "reference", run, reference=True) if rep.reference else None
     elapsed = time.perf_counter() - started
     agg = aggregate(records)
-    figures = _figures(rep, scale, symmetry, folder, records, agg)
+    figures = _figures(setting, folder, records, agg)
     ours = our_numbers(rep, records, agg)
     largest = max(agg)
     sections: dict[str, Any] = {"ours": ours, "elapsed_s": elapsed, "symmetry": symmetry,
@@ -334,7 +356,7 @@ def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproduct
         sections["reference"] = _spreads(reference, largest)
     write_summary(folder, agg, **sections)
     report = folder / "report.md"
-    report.write_text(write_report(rep, scale, quick, symmetry, records, agg, ours, figures, elapsed, reference))
+    report.write_text(write_report(setting, ReproductionResults(records, agg, ours, reference), figures, elapsed))
     return report
 
 

@@ -22,6 +22,7 @@ import os
 import sys
 from collections import Counter
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -150,12 +151,24 @@ def _pending(results: ResultsFile, units: list[Unit], base_seed: int) -> list[Un
     return [u for u in units if u.key not in done]
 
 
-def _plan(work: WorkFn, config: dict, pending: list[Unit], backend: str, workers: int | None,
-          chunk_size: int | None, ray_address: str | None, start_method: str,
-          worker_threads: int | None) -> tuple[Runner, list[list[Unit]]]:
+@dataclass(frozen=True)
+class _Schedule:
+    """Where a sweep's chunks run and how large they are: the backend and its workers (Ray: at
+    ``ray_address``; processes: started by ``start_method``, each capped at ``worker_threads``)."""
+
+    backend: str
+    workers: int | None
+    chunk_size: int | None
+    ray_address: str | None
+    start_method: str
+    worker_threads: int | None
+
+
+def _plan(work: WorkFn, config: dict, pending: list[Unit], schedule: _Schedule) -> tuple[Runner, list[list[Unit]]]:
     """The runner and the chunks it runs (about 4 chunks per worker unless ``chunk_size`` is given)."""
-    workers = default_workers(backend, workers)
-    runner: Runner | None = RayRunner(work, config, workers, ray_address) if backend == "ray" else None
+    backend, chunk_size = schedule.backend, schedule.chunk_size
+    workers = default_workers(backend, schedule.workers)
+    runner: Runner | None = RayRunner(work, config, workers, schedule.ray_address) if backend == "ray" else None
     try:
         if isinstance(runner, RayRunner):
             workers = runner.workers  # ray: known once connected
@@ -169,7 +182,8 @@ def _plan(work: WorkFn, config: dict, pending: list[Unit], backend: str, workers
         if backend == "serial":
             runner = SerialRunner(work, config)
         elif backend == "process":
-            runner = ProcessRunner(work, config, min(workers, len(chunks)), start_method, worker_threads)
+            runner = ProcessRunner(work, config, min(workers, len(chunks)), schedule.start_method,
+                                   schedule.worker_threads)
     except BaseException:
         if runner is not None:
             runner.close()
@@ -229,7 +243,7 @@ def run_sweep(
             if progress:
                 print(f"sweep in {out} is complete: all {len(units)} units are done, nothing to run", file=sys.stderr)
             return results.path
-        runner, chunks = _plan(work, config, pending, backend, workers, chunk_size, ray_address, start_method,
-                               worker_threads)
+        schedule = _Schedule(backend, workers, chunk_size, ray_address, start_method, worker_threads)
+        runner, chunks = _plan(work, config, pending, schedule)
         drive(runner, chunks, results, total=len(units), initial=len(units) - len(pending), progress=progress)
     return results.path
