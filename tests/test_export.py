@@ -266,6 +266,24 @@ def test_the_fixed_build_has_no_floating_point_and_the_check_would_see_it(tmp_pa
         compile_library(export_c(zero_policy(env), env, tmp_path / "float", "fl"), GCC, (*CFLAGS, NO_FLOATING_POINT))
 
 
+def test_both_builds_declare_one_state_struct_and_count_their_operations(tmp_path):
+    from sb3_adelta.export.csource import ExportSpec, state_struct
+
+    env = gym.make("AdaptiveDeltaBicycle-v0")
+    exported = {n: export_c(zero_policy(env), env, tmp_path / n, "ctl", numeric=n) for n in BUILDS}
+    structs = {n: re.search(r"typedef struct \{.*?\} ctl_state;", e.header.read_text(), re.S).group(0)
+               for n, e in exported.items()}
+    assert structs["float32"] == structs["fixed"] and "int32_t level[2];" in structs["fixed"]
+    front = env.get_wrapper_attr("front_end")
+    float_path = gym.make("AdaptiveDeltaPendulum-v0", K=1.5).get_wrapper_attr("front_end")
+    assert "double delta[1];" in state_struct(ExportSpec("ctl", 1, float_path, None, None, None))
+    assert state_struct(ExportSpec("ctl", 6, front, None, None, None)) == structs["fixed"]
+    ops = {n: e.operations for n, e in exported.items()}
+    assert set(ops["float32"]) == set(ops["fixed"]) == {"features", "decision", "controller"}
+    assert "exp" not in ops["float32"]["features"]  # the bicycle's basis is a polynomial
+    assert all(set(part) <= {"mul", "add", "shift", "compare", "div", "int"} for part in ops["fixed"].values())
+
+
 def test_the_float_path_exports_in_the_float32_build(tmp_path):
     env, model = fitted("AdaptiveDeltaPendulum-v0", 1000, K=1.5)  # the K study's K = 1.5
     lib = compile_shared(export_c(model, env, tmp_path, "k15"))

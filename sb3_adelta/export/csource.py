@@ -14,7 +14,7 @@ from sb3_adelta.linear.basis import Basis, BicycleBasis, PolynomialBasis
 
 __all__ = ["MAX_SKEW_TABLE", "ExportSpec", "c_doubles", "c_floats", "c_ints", "controller_core",
            "controller_operations", "decode_c", "factor_table_c", "level_type", "polynomial_sources", "reset_c",
-           "skewed_actions", "weight_differences"]
+           "skewed_actions", "state_struct", "weight_differences"]
 
 MAX_SKEW_TABLE = 4096  # a skewed grid is exported as a table of A per level: at most this many levels
 
@@ -98,6 +98,24 @@ def controller_operations(s: ExportSpec) -> int:
     f = s.front
     deciding = 1 if f.decisions == "one-at-a-time" else f.n_vars
     return deciding * (9 + (0 if f.n_magnitudes == 1 else 1) - (3 if f.controller.mode == "constant" else 0))
+
+
+def state_struct(s: ExportSpec) -> str:
+    """The C struct of the controller's state: the integer path's level and Δ exponent, or the float
+    path's level (counted from the grid's centre) and Δ, as :class:`~sb3_adelta.control.controller.AdaptiveDelta`
+    keeps them."""
+    n, c = s.front.n_vars, s.front.controller
+    if c.integer_path:
+        first = (f"    {level_type(s)} level[{n}];   /* A as a grid level in [0, R - 1] */\n"
+                 f"    int32_t shift[{n}];   /* Delta = 2^shift levels */")
+    else:
+        first = (f"    double level[{n}];   /* A's level counted from the grid's centre, (R - 1) / 2 */\n"
+                 f"    double delta[{n}];   /* Delta in levels */")
+    return f"""typedef struct {{
+{first}
+    int32_t e_prev[{n}];  /* the last decision, -1 or +1 (0 after a reset) */
+    int32_t run[{n}];     /* equal decisions in a row (the run-length rule) */
+}} {s.name}_state;"""
 
 
 def reset_c(s: ExportSpec, step_state: str, initial: str) -> str:

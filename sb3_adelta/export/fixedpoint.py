@@ -36,9 +36,9 @@ from sb3_adelta.export.csource import (
     controller_core,
     controller_operations,
     factor_table_c,
-    level_type,
     polynomial_sources,
     skewed_actions,
+    state_struct,
     weight_differences,
 )
 from sb3_adelta.linear.basis import Basis, BicycleBasis, PolynomialBasis, RBFBasis
@@ -141,12 +141,7 @@ def fixed_header(s: ExportSpec, f: FixedFormats) -> str:
 #define {N}_OBS_FRAC {{{c_ints(f.obs_frac[: s.plant_dim])}}}    /* observation entry i is round(x * 2^frac[i]) */
 #define {N}_ACTION_FRAC {{{c_ints(f.action_frac)}}}  /* action j is round(A * 2^frac[j]) */
 
-typedef struct {{
-    {level_type(s)} level[{n}];   /* A as a grid level in [0, R - 1] */
-    int32_t shift[{n}];   /* Delta = 2^shift levels */
-    int32_t e_prev[{n}];  /* the last decision, -1 or +1 (0 after a reset) */
-    int32_t run[{n}];     /* equal decisions in a row (the run-length rule) */
-}} {p}_state;
+{state_struct(s)}
 
 void {p}_reset({p}_state *s);
 int32_t {p}_decide(const {p}_state *s, const int32_t obs[{N}_OBS_DIM]);

@@ -3,7 +3,7 @@ with ctypes, and compare its decisions on states of real episodes and its closed
 
 ``sb3-adelta export ... --verify`` runs both; the tests assert their thresholds (≥ 99.9 % of the
 decisions the same — ≥ 99.5 % for the fixed-point build — and the others only where two Q-values are
-within the build's bound, :func:`sb3_adelta.export.float32_q_bound` or
+within the build's bound, :func:`sb3_adelta.export.float32.float32_q_bound` or
 :func:`sb3_adelta.export.fixedpoint.fixed_q_bound`; in closed loop the same success and mean |action| within 2 %).
 """
 
@@ -22,7 +22,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sb3_adelta.evaluation.rollout import RowStreams, episode_keys, evaluate_linear_policies, linear_weights
-from sb3_adelta.export import ExportedC, float32_q_bound
+from sb3_adelta.export import ExportedC
+from sb3_adelta.export.fixedpoint import fixed_q_bound
+from sb3_adelta.export.float32 import float32_q_bound
 
 __all__ = ["CFLAGS", "NO_FLOATING_POINT", "Agreement", "CLibrary", "ClosedLoop", "closed_loop", "compile_library",
            "decision_agreement"]
@@ -72,12 +74,10 @@ class CLibrary:
         return np.asarray(action, dtype=np.float64) / 2.0 ** np.array(self.exported.formats.action_frac)
 
     def q_bound(self, basis: Any, weights: NDArray, bias: NDArray, obs: NDArray) -> NDArray[np.float64]:
-        """The build's bound on the error of Q_a − Q_0 (:func:`~sb3_adelta.export.float32_q_bound` or
+        """The build's bound on the error of Q_a − Q_0 (:func:`~sb3_adelta.export.float32.float32_q_bound` or
         :func:`~sb3_adelta.export.fixedpoint.fixed_q_bound`)."""
         if self.dtype == np.float32:
             return float32_q_bound(basis, weights, bias, obs)
-        from sb3_adelta.export.fixedpoint import fixed_q_bound
-
         return fixed_q_bound(basis, weights, bias, obs, self.exported.formats)
 
     def new_states(self, n: int) -> Any:
