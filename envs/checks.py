@@ -1,6 +1,6 @@
 """Argument checks shared by every layer (the envs, the controller, the learners, the sweeps): a clear
-ValueError naming the parameter, never a coercion. They sit here, at the bottom, so the envs can use
-them and still import only numpy and gymnasium."""
+ValueError naming the parameter, never a coercion. They sit here, at the bottom, so that the envs,
+which import only numpy and gymnasium, can use them too."""
 
 from __future__ import annotations
 

@@ -3,10 +3,9 @@
 A batched step allocates and frees a few dozen temporaries of ~0.1–1 MB each (5000 rows × 29
 features is 1.2 MB). glibc's defaults hand such blocks back to the kernel (``munmap`` above a
 dynamic threshold, ``sbrk`` trimming of the heap's top), and the next step pays a page fault for
-every 4 KiB it touches again. On the 2-core VM this project is developed on, that made the bicycle
-basis's features of 5000 rows take 5.2 ms instead of 1.0 ms, and a whole rollout step about 30 %
-slower (``python benchmarks/bench_sweep.py --env bicycle``). ``mallopt`` (see mallopt(3)) keeps those
-blocks in the process instead.
+every 4 KiB it touches again, which can cost a basis evaluation several times its arithmetic
+(``python benchmarks/bench_sweep.py --env bicycle`` shows the effect). ``mallopt`` (see mallopt(3))
+keeps those blocks in the process instead.
 """
 
 from __future__ import annotations

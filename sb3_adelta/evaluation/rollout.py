@@ -200,7 +200,7 @@ def evaluate_q_policies(
 
 def _batched_env(env_id: str, env_kwargs: dict[str, Any] | None) -> tuple[gym.vector.VectorEnv, Any, int]:
     """The native vector env of one of our ids and its number of actions."""
-    retain_freed_memory()  # a step's temporaries are reused, not page-faulted in again (see _memory)
+    retain_freed_memory()  # a step's temporaries are reused, not page-faulted in again (see evaluation/memory.py)
     venv = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point", **(env_kwargs or {}))
     native = venv.unwrapped
     if not isinstance(native, (PendulumVectorEnv, BicycleVectorEnv)):
@@ -310,7 +310,7 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, q_of: _LinearQ | _PolicyQ,
     obs = front.observation(plant.observation())
     for t in range(limit):
         q = q_of(obs, starts, live)  # each row against its own policy, independent of the other policies' rows
-        applied = front.step(q.argmax(axis=1))  # the method: np.argmax's wrapper costs 3 % of a step
+        applied = front.step(q.argmax(axis=1))  # the method: np.argmax's wrapper is a measurable part of a step
         reward, terminated, crashed = plant.step(applied, streams)
         metrics.update(t, np.asarray(applied, dtype=np.float64).reshape(len(metrics.ids), -1), reward,
                        angle=plant.angle())

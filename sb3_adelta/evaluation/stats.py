@@ -146,7 +146,7 @@ def policy_spreads(records: list[dict[str, Any]], size: int) -> dict[str, Spread
     if any("crashed" in r for r in recs):
         out["crashed"] = Spread.of(episode_means(recs, "crashed"))
     out["mean_abs_action"] = Spread.of(episode_means(ok, "mean_abs_action"))
-    if ok and "mean_angle" in ok[0]:  # results written before the lean was measured lack it
+    if ok and "mean_angle" in ok[0]:  # a work function that does not measure the lean gives no lean spreads
         out["mean_angle"] = Spread.of(1000 * episode_means(ok, "mean_angle"), key=np.abs)
         out["episode_lean"] = Spread.of(1000 * np.array([float(np.mean(np.abs(r["mean_angle"]))) for r in ok]))
         out["mean_action"] = Spread.of(episode_means(ok, "mean_action"), key=np.abs)

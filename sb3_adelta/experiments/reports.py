@@ -11,9 +11,6 @@ Every command writes ``summary.json`` through :func:`write_summary`, in one layo
 
     {"aggregate": {"<size>": {"units": n, "<metric>": mean, "<metric>_ci": half-width, ...}, ...},
      ...}    # further sections: "ours", "policies", "reference" (reproduce), "controllers" (comparisons)
-
-:func:`read_summary` also reads the layouts written before: ``sweep``'s bare ``{"<size>": row}`` and
-a comparison's bare ``{"<controller>": {...}}`` with its old metric names.
 """
 
 from __future__ import annotations

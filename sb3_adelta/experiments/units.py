@@ -27,11 +27,8 @@ SWEEP_ALGOS = ("lspi", "fqi", "dqn")
 # Q-learning/ER (thesis §5.1.6) on a fixed set of random episodes: SB3 DQN's gradient steps
 # (Huber loss, Adam, gradient clipping, a target copy every interval) on a replay buffer holding
 # exactly those samples — and, with symmetry, their mirror images — with the linear Q of
-# LinearDQNPolicy on the thesis basis. Measured with symmetry on at 1000 episodes (40 sample sets × 20
-# test episodes of 15000 steps): lr 0.01, a target copy every 1000 steps and minibatches of 64 gave
-# success 100 % / 62 % at ±100 / ±50 N, median |F| 3.1 / 6.8 N; minibatches of 32: 100 % / 48 %,
-# 3.7 / 14.6 N; of 128: 100 % / 75 %, 4.5 / 3.6 N (lr 0.001, a copy every 250 steps, minibatches of 32
-# not paired with their images: 14 N at ±100 N on 20 sets).
+# LinearDQNPolicy on the thesis basis. The learning rate, target interval and minibatch size are those
+# that balanced best at 1000 episodes with symmetry on, at ±100 and ±50 N (README gives the search).
 QER_DEFAULTS: dict[str, Any] = {
     "learning_rate": 0.01, "batch_size": 64, "n_updates": 10000, "target_update_interval": 1000, "gamma": 0.95,
     "symmetry": "mirror",

@@ -1,8 +1,7 @@
 """Greedy policies of the batch learners' Q-functions, in SB3's sense: ``model.policy`` of
 :class:`~sb3_adelta.LSPI` and :class:`~sb3_adelta.FQI`, with ``predict`` and ``q_values`` (no torch).
 
-The hand-written PD rule is :class:`sb3_adelta.learners.pd_rule.DeltaPDPolicy`; its old name here,
-``sb3_adelta.learners.policies.DeltaPDPolicy``, still works for one release with a DeprecationWarning.
+The hand-written PD rule is :class:`sb3_adelta.learners.pd_rule.DeltaPDPolicy`.
 """
 
 from __future__ import annotations
@@ -91,7 +90,7 @@ class TreeQPolicy(GreedyQPolicy):
 
     @ensemble.setter
     def ensemble(self, ensemble: TreeEnsemble | None) -> None:
-        if self.forest is None:  # a fitted forest is what predicts, as it always has
+        if self.forest is None:  # a fitted forest, where there is one, is what predicts
             self.q = TreeQ(ensemble, self.q.obs_dim, self.q.n_actions)
 
 

@@ -290,7 +290,7 @@ class BicycleBasis(PolynomialBasis):
         (LSPI's 20 riding terms; obs of 6). ω̈ is ignored, as in the thesis.
     :param scaled: divide the variables by :data:`BICYCLE_SCALES` (their spread in the thesis's
         samples) before forming the terms, which keeps LSTDQ's system well conditioned; False gives
-        the raw terms (models saved before scaling existed load that way).
+        the raw terms (as does a basis config that does not say ``scaled``).
     """
 
     def __init__(self, terms: str = "thesis", scaled: bool = True) -> None:
@@ -442,7 +442,7 @@ def basis_from_config(config: dict[str, Any]) -> Basis:
         if kind == "polynomial":
             return PolynomialBasis(**args)
         if kind == "bicycle":
-            return BicycleBasis(**{"scaled": False, **args})  # files from before scaling hold raw terms
+            return BicycleBasis(**{"scaled": False, **args})  # a config that does not say holds raw terms
     except TypeError as err:
         raise ValueError(f"malformed basis config {config!r}: {err}") from err
     raise ValueError(f"basis config type must be 'rbf', 'polynomial' or 'bicycle', got {kind!r}")
