@@ -39,15 +39,6 @@ LAYERS = (
 FACE = PACKAGE
 ENVS_MAY_IMPORT = frozenset({"numpy", "gymnasium"})
 
-# Known violations, each to be removed by its owner: the test also fails once an entry is no longer
-# needed, so that it is deleted here.
-KNOWN = {
-    # TO BE REMOVED: frontends/wrappers.py is being replaced by its owner and will stop importing the
-    # batched front ends' private helper; delete this entry then.
-    "private name: sb3_adelta.frontends.wrappers imports _controller_kwargs from sb3_adelta.frontends.batched",
-}
-
-
 @dataclass(frozen=True)
 class Import:
     """One imported thing: ``target`` is a module of the package or a top-level external name; ``name``
@@ -236,8 +227,7 @@ def tree_problems(root: Path = ROOT) -> list[str]:
 
 def test_the_package_keeps_the_import_rules():
     problems = tree_problems()
-    assert [p for p in problems if p not in KNOWN] == []
-    assert sorted(KNOWN - set(problems)) == [], "a known violation is gone: remove it from KNOWN"
+    assert problems == []
 
 
 def test_every_module_is_seen_and_has_a_layer():
