@@ -135,14 +135,6 @@ def test_the_c_controller_is_the_python_controller_bit_for_bit(env_id, kwargs, n
     assert np.ptp(c["level"]) == top  # both bounds were reached
 
 
-def fitted(env_id, n_episodes, **kwargs):
-    env = gym.make(env_id, **kwargs)
-    model = LSPI("LinearQPolicy", env, seed=0, symmetry="mirror",
-                 **({"collection_max_episode_steps": 15, "collection_options": {"start": "random"}, "gamma": 0.8}
-                    if "Bicycle" in env_id else {"ridge": 0.03}))
-    return env, model.learn(0, n_episodes=n_episodes)
-
-
 @pytest.mark.parametrize("numeric", BUILDS)
 @pytest.mark.parametrize(("env_id", "kwargs", "n_episodes"), [
     ("AdaptiveDeltaPendulum-v0", {}, 1000),
@@ -151,8 +143,9 @@ def fitted(env_id, n_episodes, **kwargs):
     ("AdaptiveDeltaPendulum-v0", {"observe": ["action", "delta", "e_prev"]}, 300),  # the default polynomial
     ("AdaptiveDeltaPendulum-v0", {"skew": ["mu-law", 8.0]}, 400),
 ])
-def test_the_c_policy_decides_as_python_on_states_of_real_episodes(env_id, kwargs, n_episodes, numeric, tmp_path):
-    env, model = fitted(env_id, n_episodes, **kwargs)
+def test_the_c_policy_decides_as_python_on_states_of_real_episodes(env_id, kwargs, n_episodes, numeric, tmp_path,
+                                                                   fitted_lspi):
+    env, model = fitted_lspi(env_id, n_episodes, **kwargs)
     lib = compile_shared(export_c(model, env, tmp_path, "pol", numeric=numeric))
     agreement = decision_agreement(model, env_id, kwargs, lib, rows=20, steps=5000)  # 10^5 states
     assert agreement.states == 100_000 and agreement.rate >= (0.999 if numeric == "float32" else 0.995)
@@ -160,8 +153,8 @@ def test_the_c_policy_decides_as_python_on_states_of_real_episodes(env_id, kwarg
 
 
 @pytest.mark.parametrize("numeric", BUILDS)
-def test_the_c_controller_balances_the_python_pendulum_as_the_python_policy_does(numeric, tmp_path):
-    env, model = fitted("AdaptiveDeltaPendulum-v0", 1000)
+def test_the_c_controller_balances_the_python_pendulum_as_the_python_policy_does(numeric, tmp_path, fitted_lspi):
+    env, model = fitted_lspi("AdaptiveDeltaPendulum-v0", 1000)
     lib = compile_shared(export_c(model, env, tmp_path, "pend", numeric=numeric))
     result = closed_loop(model, "AdaptiveDeltaPendulum-v0", {}, lib, episodes=20, horizon=15000, seed=11)
     np.testing.assert_array_equal(result.c_success, result.python_success)
@@ -284,8 +277,8 @@ def test_both_builds_declare_one_state_struct_and_count_their_operations(tmp_pat
     assert all(set(part) <= {"mul", "add", "shift", "compare", "div", "int"} for part in ops["fixed"].values())
 
 
-def test_the_float_path_exports_in_the_float32_build(tmp_path):
-    env, model = fitted("AdaptiveDeltaPendulum-v0", 1000, K=1.5)  # the K study's K = 1.5
+def test_the_float_path_exports_in_the_float32_build(tmp_path, fitted_lspi):
+    env, model = fitted_lspi("AdaptiveDeltaPendulum-v0", 1000, K=1.5)  # the K study's K = 1.5
     lib = compile_shared(export_c(model, env, tmp_path, "k15"))
     assert not lib.exported.integer_path
     agreement = decision_agreement(model, "AdaptiveDeltaPendulum-v0", {"K": 1.5}, lib, rows=20, steps=5000)
