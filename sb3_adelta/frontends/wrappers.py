@@ -32,7 +32,26 @@ def _recorded(mirror_observation: Any) -> Any:
     return AffineMap.from_config(mirror_observation, "mirror_observation").config()
 
 
-class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
+class _AdaptiveDeltaWrapper:
+    """What the single and the vector adaptive-delta wrapper share: the controller and the mirror of an env
+    (a sub-env)."""
+
+    env: Any
+    front_end: AdaptiveDeltaFrontEnd
+
+    @property
+    def controller(self) -> AdaptiveDelta:
+        """The adaptive-delta controller (one row, or one per sub-env)."""
+        return self.front_end.controller
+
+    @property
+    def mirror(self) -> Mirror:
+        """The mirror of this env (of each sub-env; :mod:`sb3_adelta.frontends.symmetry`): the base env's, with
+        A ↦ Amin + Amax − A."""
+        return self.front_end.mirror(self.env)
+
+
+class AdaptiveDeltaWrapper(_AdaptiveDeltaWrapper, gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Control any ``Box``-action env with binary increase/decrease decisions per variable.
 
     The action space becomes ``Discrete(2**n)`` (joint decision index, bits most significant
@@ -73,16 +92,6 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.action_space = self.front_end.action_space
         self.observation_space = self.front_end.observation_space
 
-    @property
-    def controller(self) -> AdaptiveDelta:
-        """The adaptive-delta controller (one row)."""
-        return self.front_end.controller
-
-    @property
-    def mirror(self) -> Mirror:
-        """The mirror of this env (:mod:`sb3_adelta.frontends.symmetry`): the base env's, with A ↦ Amin + Amax − A."""
-        return self.front_end.mirror(self.env)
-
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[NDArray, dict]:
         obs, info = self.env.reset(seed=seed, options=options)
         self.controller.reset(1)
@@ -100,7 +109,7 @@ class AdaptiveDeltaWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return {k: v[0] for k, v in self.front_end.info(base_action).items()}
 
 
-class AdaptiveDeltaVectorWrapper(VectorWrapper):
+class AdaptiveDeltaVectorWrapper(_AdaptiveDeltaWrapper, VectorWrapper):
     """:class:`AdaptiveDeltaWrapper` for a vector env: one controller row per sub-env.
 
     Supports next-step autoreset (a row's controller restarts on the step its env resets) and
@@ -131,16 +140,6 @@ class AdaptiveDeltaVectorWrapper(VectorWrapper):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._prev_done = np.zeros(self.num_envs, dtype=np.bool_)
         self._all = np.ones(self.num_envs, dtype=np.bool_)
-
-    @property
-    def controller(self) -> AdaptiveDelta:
-        """The adaptive-delta controller (one row per sub-env)."""
-        return self.front_end.controller
-
-    @property
-    def mirror(self) -> Mirror:
-        """The mirror of each sub-env, as :attr:`AdaptiveDeltaWrapper.mirror`."""
-        return self.front_end.mirror(self.env)
 
     def reset(
         self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
