@@ -24,8 +24,12 @@ def wheel(tmp_path_factory):
 
 def test_wheel_contents(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
-    for member in ["sb3_adelta/controller.py", "sb3_adelta/envs/pendulum.py", "sb3_adelta/hyperparams/pd.yml"]:
-        assert member in names
+    # every module of every subpackage, envs/ as sb3_adelta/envs and hyperparams/ as sb3_adelta/hyperparams
+    sources = [p.relative_to(ROOT).as_posix() for p in (ROOT / "sb3_adelta").rglob("*.py")]
+    sources += [f"sb3_adelta/{p.relative_to(ROOT).as_posix()}" for p in (ROOT / "envs").glob("*.py")]
+    sources += [f"sb3_adelta/{p.relative_to(ROOT).as_posix()}" for p in (ROOT / "hyperparams").glob("*.yml")]
+    assert "sb3_adelta/control/controller.py" in sources and "sb3_adelta/envs/pendulum.py" in sources
+    assert sorted(set(sources) - names) == []
     assert not any(n.startswith(("envs/", "hyperparams/", "tests/")) for n in names)
     entry_points = next(n for n in names if n.endswith("entry_points.txt"))
     assert "sb3-adelta = sb3_adelta.cli:main" in zipfile.ZipFile(wheel).read(entry_points).decode()
