@@ -23,6 +23,7 @@ PACKAGE = "sb3_adelta"
 # From the bottom up: a module may import from its own layer and the layers before it.
 LAYERS = (
     "sb3_adelta.envs",
+    "sb3_adelta.files",
     "sb3_adelta.control",
     "sb3_adelta.frontends",
     "sb3_adelta.registration",
