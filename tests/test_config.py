@@ -137,3 +137,51 @@ def test_learn_zero_collects_the_thesis_number_of_episodes(monkeypatch):
     user = DiscreteActionSetWrapper(gym.make("Pendulum-v1"), [[-2.0], [0.0], [2.0]])
     with pytest.raises(ValueError, match="learn\\(0\\) collects the thesis's number of episodes on a registered id"):
         LSPI(env=user).learn(0)
+
+
+@pytest.mark.parametrize("settings", [
+    {"delta_max": 2**63, "initial_delta": 1},
+    {"delta_max": 2**62, "magnitudes": (1, 4)},
+    {"delta_max": 2.0**1000},
+    {"magnitudes": (1, 2**62)},
+    {"resolution": 2**32, "delta_max": 2**53},
+])
+def test_moves_beyond_2_52_levels_are_refused_with_the_bound(settings):
+    with pytest.raises(ValueError, match=r"max\(magnitudes\) \* delta_max must be <= 2\*\*52 levels"):
+        AdaptiveDeltaConfig(**settings)
+
+
+def test_moves_below_2_minus_20_levels_are_refused_with_the_bound():
+    with pytest.raises(ValueError, match=r"min\(magnitudes\) \* delta_min must be >= 2\*\*-20 levels"):
+        AdaptiveDeltaConfig(delta_min=2.0**-21, initial_delta=1.0)
+    with pytest.raises(ValueError, match=r"2\*\*-20"):
+        AdaptiveDeltaConfig(delta_min=2.0**-18, magnitudes=(0.125, 1.0), initial_delta=1.0)
+
+
+def test_an_id_refuses_an_overflowing_delta_max_by_name():
+    with pytest.raises(ValueError, match=r"delta_max must be <= 2\*\*52"):
+        gym.make("AdaptiveDeltaPendulum-v0", delta_max=2**63, initial_delta=1)
+
+
+@pytest.mark.parametrize("integer_path, K", [(True, 2.0), (False, 3.0)])
+def test_the_largest_accepted_move_runs_to_the_bounds_without_overflow(integer_path, K):
+    # the finest grid and Δmax = 2**52 levels: 70 increases, then 70 decreases
+    c = AdaptiveDelta(-1.0, 1.0, resolution=2**32, delta_max=2**52, K=K, integer_path=integer_path)
+    for e, bound in ((1, 1.0), (-1, -1.0)):
+        for _ in range(70):
+            A = c.step(np.array([[e]]))
+            assert np.all(c.delta >= c.delta_min) and np.all(c.delta <= 2**52)
+        assert A[0, 0] == bound and c.level[0, 0] == (2**32 - 1 if bound > 0 else 0)
+
+
+def test_the_smallest_accepted_move_moves_A_at_the_far_end_of_the_finest_grid():
+    # float path: levels counted from the centre, up to 2**31 away, where float64's spacing is 2**-21
+    c = AdaptiveDelta(-1.0, 1.0, resolution=2**32, delta_min=2.0**-20, initial_delta=2.0**-20,
+                      initial_action=0.999999)
+    assert not c.integer_path
+    before = c.level.copy()
+    for e in (-1, 1, -1, 1):  # alternating decisions keep Δ at Δmin
+        level = c.level.copy()
+        c.step(np.array([[e]]))
+        assert c.level[0, 0] - level[0, 0] == e * 2.0**-20
+    assert c.level[0, 0] == before[0, 0]

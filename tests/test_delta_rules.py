@@ -9,6 +9,7 @@ import pytest
 from test_controller import run  # step a 1×1 controller, (A, Δ) after each decision
 
 from sb3_adelta import LSPI, AdaptiveDelta
+from sb3_adelta.control.config import AdaptiveDeltaConfig
 from sb3_adelta.control.skew import make_skew
 from sb3_adelta.evaluation.episodes import evaluate_episodes
 from sb3_adelta.evaluation.rollout import evaluate_linear_policies
@@ -248,7 +249,7 @@ def test_batched_rollout_follows_the_env_with_magnitudes():
 
 @pytest.mark.parametrize("spec", [("mu-law", 100.0), ("power", 3.0), "mu-law"])
 def test_named_skews_are_odd_increasing_and_invert(spec):
-    f = make_skew(spec)
+    f = make_skew(spec, 256)
     x = np.linspace(-1.0, 1.0, 1001)
     y = f(x)
     assert f.odd and np.array_equal(f(-x), -y) and y[0] == -1.0 and y[-1] == 1.0 and np.all(np.diff(y) > 0)
@@ -284,7 +285,7 @@ def test_integer_and_float_paths_agree_on_a_skewed_grid():
 
 
 def test_a_users_skew_is_checked_and_only_an_odd_one_has_a_mirror():
-    cube = make_skew(lambda x: x**3)
+    cube = make_skew(lambda x: x**3, 256)
     assert cube.odd and cube.inverse(np.array([0.125]))[0] == pytest.approx(0.5, abs=1e-15)
     env = gym.make("AdaptiveDeltaPendulum-v0", skew=lambda x: (np.exp(x) - np.exp(-1)) * 2 / (np.e - np.exp(-1)) - 1)
     env.reset(seed=0)
@@ -297,11 +298,42 @@ def test_a_users_skew_is_checked_and_only_an_odd_one_has_a_mirror():
 @pytest.mark.parametrize("skew, message", [
     ("a-law", "skew must be"), (("power", 0.0), "parameter > 0"), (("mu-law", math.inf), "parameter > 0"),
     (lambda x: -x, "strictly increasing"), (lambda x: 0.5 * x, "map -1 to -1"), (lambda x: x[:3], "same shape"),
-    (lambda x: 1 / 0, "failed"), (("power", 2, 3), "skew must be"),
+    (lambda x: 1 / 0, "failed"), (("power", 2, 3), "skew must be"), (lambda x: np.where(x > 0.5, x * 1e308 * 10, x), "finite"),
 ])
 def test_bad_skews_are_refused_by_name(skew, message):
     with pytest.raises(ValueError, match=message):
         AdaptiveDelta(-1.0, 1.0, skew=skew)
+
+
+def _off_the_probe(x):
+    """x on an evenly spaced probe of 4097 points of [-1, 1], -0.9 x elsewhere: decreasing between them."""
+    on = np.isclose((x + 1) * 2048, np.rint((x + 1) * 2048), rtol=0, atol=1e-12)
+    return np.where(on, x, -0.9 * x)
+
+
+@pytest.mark.parametrize("skew, resolution", [
+    (("power", 1e300), 256),  # every inner level is 0.0: three distinct actions
+    (("power", 1e-300), 256),  # every inner level is ±1.0: two distinct actions
+    (("power", 60.0), 2**21),  # distinct on 256 levels, collapses near the centre of a fine grid
+    (_off_the_probe, 255),  # increasing on a probe of points, not on the grid's own levels
+])
+def test_skews_whose_levels_collapse_or_turn_back_are_refused(skew, resolution):
+    with pytest.raises(ValueError, match="strictly increasing with distinct values"):
+        AdaptiveDeltaConfig(skew=skew, resolution=resolution)
+
+
+def test_every_accepted_skew_moves_A_up_on_increase():
+    # the property the check protects: each "increase" of one level gives a larger action
+    for skew in (("power", 40.0), ("power", 0.05), ("mu-law", 1e6), lambda x: x**3):
+        ctrl = AdaptiveDelta(-1.0, 1.0, resolution=256, mode="constant", initial_action=-1.0, skew=skew)
+        seen = [ctrl.A[0, 0]] + [ctrl.step([[1]])[0, 0] for _ in range(255)]
+        assert np.all(np.diff(seen) > 0), skew
+
+
+def test_a_skew_function_needs_a_grid_it_can_check_and_a_named_one_is_checked_on_windows():
+    with pytest.raises(ValueError, match=r"resolution <= 2\*\*20"):
+        AdaptiveDeltaConfig(skew=lambda x: x**3, resolution=2**21)
+    assert AdaptiveDeltaConfig(skew=("mu-law", 255.0), resolution=2**32).skew == ["mu-law", 255.0]
 
 
 def test_batched_rollout_follows_the_env_on_a_skewed_grid():

@@ -22,10 +22,16 @@ import numpy as np
 from sb3_adelta.control.skew import Skew, make_skew
 from sb3_adelta.envs.checks import is_int, is_real, require_choice, require_int
 
-__all__ = ["AdaptiveDeltaConfig", "MAX_RESOLUTION", "OBSERVABLE", "DECISIONS", "ACTION_SPACES", "MODES"]
+__all__ = ["AdaptiveDeltaConfig", "MAX_MOVE", "MAX_RESOLUTION", "MIN_MOVE", "OBSERVABLE", "DECISIONS", "ACTION_SPACES", "MODES"]
 
 # R up to 2^32: level indices stay exact in float64 (< 2^53) and the integer path's shifts in int64
 MAX_RESOLUTION = 2**32
+# The largest move of A in levels, magnitude × Δ: a level (< 2^32) plus a move stays exact in float64
+# (< 2^53) and far from int64's overflow, in Python and in the exported C alike.
+MAX_MOVE = 2**52
+# The smallest move, magnitude × Δmin: the float path counts levels from the grid's centre, up to 2^31
+# away, where float64's spacing is 2^-21; a smaller move would round away and leave A stuck.
+MIN_MOVE = 2.0**-20
 OBSERVABLE = ("action", "delta", "e_prev")  # what the policy may see of the controller, in this order
 DECISIONS = ("joint", "one-at-a-time")
 ACTION_SPACES = ("discrete", "multibinary")
@@ -87,7 +93,7 @@ class AdaptiveDeltaConfig:
         set_(self, "run_length", require_int("run_length", self.run_length, minimum=2))
         require_choice("mode", self.mode, MODES)
         set_(self, "magnitudes", _check_magnitudes(self.magnitudes))
-        skew = make_skew(self.skew)  # checked now; the spec is what is kept (JSON-able for the built-in ones)
+        skew = make_skew(self.skew, self.resolution)  # checked now; the spec is what is kept (JSON-able for the built-in ones)
         set_(self, "skew", None if skew is None else skew.spec)
         set_(self, "initial_action", _check_initial_action(self.initial_action))
         set_(self, "observe", _check_observe(self.observe))
@@ -102,6 +108,7 @@ class AdaptiveDeltaConfig:
         set_(self, "delta_min", delta_min)
         set_(self, "delta_max", None if self.delta_max is None else delta_max)
         set_(self, "initial_delta", None if self.initial_delta is None else initial_delta)
+        _check_moves(self.magnitudes, delta_min, delta_max)
 
     # ------------------------------------------------------------------ making one
     @classmethod
@@ -139,7 +146,7 @@ class AdaptiveDeltaConfig:
 
     def make_skew(self) -> Skew | None:
         """The skew map of the grid (None: uniform)."""
-        return make_skew(self.skew)
+        return make_skew(self.skew, self.resolution)
 
     def kwargs(self) -> dict[str, Any]:
         """Every setting as plain data (lists, not tuples): the keyword arguments that make this config
@@ -180,6 +187,17 @@ def _check_magnitudes(magnitudes: Any) -> tuple[float, ...]:
             np.isfinite(m)) or np.any(m <= 0) or len(set(m.tolist())) != m.size:
         raise ValueError(f"magnitudes must be a non-empty sequence of distinct finite numbers > 0, got {magnitudes!r}")
     return tuple(int(v) if v.is_integer() else v for v in m.tolist())
+
+
+def _check_moves(magnitudes: tuple[float, ...], delta_min: float, delta_max: float) -> None:
+    """Every move magnitude × Δ in levels lies in [MIN_MOVE, MAX_MOVE]."""
+    largest, smallest = max(magnitudes) * delta_max, min(magnitudes) * delta_min
+    if largest > MAX_MOVE:
+        raise ValueError(f"max(magnitudes) * delta_max must be <= 2**52 levels (so that level arithmetic stays "
+                         f"exact and cannot overflow int64), got {max(magnitudes)!r} * {delta_max!r} = {largest!r}")
+    if smallest < MIN_MOVE:
+        raise ValueError(f"min(magnitudes) * delta_min must be >= 2**-20 levels (a smaller move rounds away and "
+                         f"leaves A stuck), got {min(magnitudes)!r} * {delta_min!r} = {smallest!r}")
 
 
 def _check_initial_action(initial_action: Any) -> float | tuple[float, ...] | None:
