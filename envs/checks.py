@@ -9,6 +9,9 @@ from typing import Any
 import numpy as np
 
 
+FLOAT32_MAX = float(np.finfo(np.float32).max)  # the bound of a float32 Box: beyond, a bound is inf
+
+
 def is_real(x: Any) -> bool:
     """A real number (bool excluded)."""
     return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._autoreset import NextStepAutoresetVectorEnv, live_noise
 from ._render import Canvas
-from .checks import is_real, require_choice, require_int, require_speeds
+from .checks import FLOAT32_MAX, is_real, require_choice, require_int, require_speeds
 
 __all__ = [
     "GRAVITY",
@@ -151,6 +151,9 @@ class PendulumConfig:
         for name, value in (("max_force", max_force), ("dt", dt)):
             if not is_real(value) or not math.isfinite(value) or value <= 0:
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        if max_force > FLOAT32_MAX:  # the action space is a float32 Box: a larger bound is inf there
+            raise ValueError(f"max_force must be at most {FLOAT32_MAX:.7g} N, float32's largest value (the "
+                             f"action space is a float32 Box), got {max_force!r}")
         if not is_real(noise) or not math.isfinite(noise) or noise < 0:
             raise ValueError(f"noise must be a finite number >= 0 (0 turns it off), got {noise!r}")
         if not is_real(init_range) or not 0 <= init_range < FALL_ANGLE:

@@ -58,6 +58,13 @@ def test_too_many_variables_for_joint_decisions_suggest_multibinary():
 
 
 # ------------------------------------------------------------------ the envs
+def test_the_largest_force_is_float32s_and_its_box_stays_finite():
+    from sb3_adelta.envs.checks import FLOAT32_MAX
+
+    env = gym.make("ContinuousPendulum-v0", max_force=FLOAT32_MAX, action_units="physical")
+    assert np.all(np.isfinite(env.action_space.high)) and env.action_space.high[0] == np.float32(FLOAT32_MAX)
+
+
 @pytest.mark.parametrize("env_id,state", [
     ("DiscretePendulum-v0", (0.0, 1e200)),
     ("DiscretePendulum-v0", (0.0, -101.0)),
@@ -139,6 +146,12 @@ def test_predict_refuses_observations_of_the_wrong_size(regressor):
     (lambda: FQI(env="DiscretePendulum-v0").fit({"obs": np.zeros((2, 2))}), "fit() needs obs, actions"),
     (lambda: LSPI.load(None), "not a readable sb3-adelta model file"),
     (lambda: LSPI(env="DiscretePendulum-v0").learn(0, n_episodes=0), "n_episodes"),
+    (lambda: gym.make("AdaptiveDeltaPendulum-v0", resolution=None), "resolution must be an integer"),
+    (lambda: gym.make("ContinuousPendulum-v0", max_force=1e308), "max_force must be at most 3.402823e+38 N"),
+    (lambda: gym.make("AdaptiveDeltaPendulum-v0", max_force=1e39), "max_force must be at most"),
+    (lambda: gym.make("AdaptiveDeltaPendulum-v0", magnitudes=range(1, 100001)), "decisions='one-at-a-time' or fewer"),
+    (lambda: LSPI(env=gym.make("AdaptiveDeltaPendulum-v0", magnitudes=range(1, 100001), decisions="one-at-a-time")),
+     "n_features * n_actions unknowns, at most 16384"),
 ])
 def test_errors_name_the_parameter(call, name):
     with pytest.raises(ValueError) as info:

@@ -122,6 +122,34 @@ def test_rejects_non_box_envs_and_bad_arguments():
         AdaptiveDeltaWrapper(RecorderEnv(), resolution=1)
 
 
+class CounterEnv(RecorderEnv):
+    """RecorderEnv with an integer observation: a uint8 count of steps."""
+
+    def __init__(self):
+        super().__init__()
+        self.observation_space = spaces.Box(0, 255, shape=(1,), dtype=np.uint8)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.zeros(1, np.uint8), {}
+
+    def step(self, action):
+        _, r, terminated, truncated, info = super().step(action)
+        return np.array([self.t], np.uint8), r, terminated, truncated, info
+
+
+def test_an_integer_observation_is_widened_to_hold_the_controller_state():
+    env = AdaptiveDeltaWrapper(CounterEnv(), observe=("action", "delta"))
+    assert env.observation_space.dtype == np.float32
+    obs, _ = env.reset(seed=0)
+    for _ in range(3):  # A moves on levels 4/255 and 10/255 apart: not integers
+        obs, *_ = env.step(3)
+        assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+        np.testing.assert_array_equal(obs[1:3], env.controller.A[0].astype(np.float32))
+    assert obs[0] == 3.0 and not np.all(obs[1:3] == np.round(obs[1:3]))
+    check_env(AdaptiveDeltaWrapper(CounterEnv()), skip_render_check=True)
+
+
 @pytest.mark.parametrize("action", [4, -1, 1.0, np.array([1, 2])])
 def test_rejects_invalid_actions(action):
     env = AdaptiveDeltaWrapper(RecorderEnv())

@@ -133,9 +133,11 @@ class AdaptiveDeltaFrontEnd:
         M = self.n_magnitudes = len(self.controller.magnitudes)
         decision_space, decisions = config.action_space, config.decisions
         if decision_space == "discrete" and decisions == "joint" and (2 * M) ** n > 1 << MAX_JOINT_VARIABLES:
+            instead = ("decisions='one-at-a-time' or fewer magnitudes" if M > 1
+                       else "action_space='multibinary'")
             raise ValueError(f"action_space='discrete' enumerates all (2M)**n joint decisions; the base env has "
                              f"n = {n} action variables and M = {M} magnitudes (at most 2**{MAX_JOINT_VARIABLES} "
-                             "joint decisions allowed): use action_space='multibinary'")
+                             f"joint decisions allowed): use {instead}")
         self.observe = config.observe  # in the order A, Δ, e_prev
         self.decision_space, self.decisions = decision_space, decisions
         self.action_space: gym.Space = (
@@ -148,7 +150,8 @@ class AdaptiveDeltaFrontEnd:
             "delta": (np.full(n, c.delta_min), np.full(n, c.delta_max)),
             "e_prev": (np.full(n, -1.0), np.full(n, 1.0)),
         }
-        dtype = observation_space.dtype
+        # A, Δ and e_prev are real numbers: an integer (or float16) observation is widened to hold them
+        dtype = np.result_type(observation_space.dtype, np.float32)
         low = np.concatenate([observation_space.low] + [bounds[o][0] for o in self.observe]).astype(dtype)
         high = np.concatenate([observation_space.high] + [bounds[o][1] for o in self.observe]).astype(dtype)
         self.observation_space = spaces.Box(low, high, dtype=dtype)
@@ -240,7 +243,7 @@ class AdaptiveDeltaFrontEnd:
     def observation(self, obs: NDArray) -> NDArray:
         """Base observations (batch, d) followed by the observed controller state."""
         c, d, k = self.controller, obs.shape[1], self.n_vars
-        out = np.empty((obs.shape[0], d + k * len(self.observe)), dtype=obs.dtype)
+        out = np.empty((obs.shape[0], d + k * len(self.observe)), dtype=self.observation_space.dtype)
         for j in range(d):  # per feature column: numpy copies a narrow 2-D block row by row, slowly
             out[:, j] = obs[:, j]
         state = {"action": c.A, "delta": c.delta, "e_prev": c.e_prev}

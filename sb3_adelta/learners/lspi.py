@@ -120,6 +120,11 @@ def lspi(
     return w, log, False
 
 
+# LSTDQ's matrix is K × K for K = n_features × n_actions, dense (the policy couples the action blocks):
+# 2**14 unknowns are a 2 GiB matrix and minutes of solving; beyond, memory runs out before anything is learnt.
+MAX_LSTDQ_UNKNOWNS = 2**14
+
+
 class LSPI(LinearQAlgorithm):
     """LSPI: policy iteration with LSTDQ on a fixed random sample set (thesis Figs 2.2–2.3).
 
@@ -142,6 +147,15 @@ class LSPI(LinearQAlgorithm):
         self.epsilon, self.max_iterations = float(epsilon), int(max_iterations)
         self.converged = False
         super().__init__(*args, **kwargs)
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        K = self.basis.n_features * int(self.action_space.n)
+        if K > MAX_LSTDQ_UNKNOWNS:
+            raise ValueError(f"LSPI solves a dense system of n_features * n_actions unknowns, at most "
+                             f"{MAX_LSTDQ_UNKNOWNS} (a {MAX_LSTDQ_UNKNOWNS}-square float64 matrix is 2 GiB); this "
+                             f"basis and action space give {self.basis.n_features} * {self.action_space.n} = {K}: "
+                             "use fewer features or actions, or FQI")
 
     def _fit(self, transitions: Transitions, callback: BaseCallback | None) -> None:
         def on_iteration(entry: IterationLog, weights: NDArray[np.float64]) -> bool:
