@@ -47,3 +47,60 @@ def test_fqi_fits_a_minari_dataset_and_bad_input_is_refused():
     samples.episode_ids = None
     with pytest.raises(ValueError, match="episode_ids"):
         to_minari(samples, "test/pendulum/none-v0", "DiscretePendulum-v0")
+
+
+class FakeDataset:
+    """A duck-typed MinariDataset that serves the given episodes."""
+
+    def __init__(self, episodes):
+        self.episodes = episodes
+
+    def iterate_episodes(self):
+        return iter(self.episodes)
+
+    def recover_environment(self):
+        return gym.make("DiscretePendulum-v0")
+
+
+def episode(n=10, **fields):
+    from minari.dataset.episode_data import EpisodeData
+
+    rng = np.random.default_rng(0)
+    data = {"id": 3, "observations": rng.normal(size=(n + 1, 2)).astype(np.float32), "actions": rng.integers(0, 3, n),
+            "rewards": rng.normal(size=n), "terminations": np.r_[np.zeros(n - 1, bool), True],
+            "truncations": np.zeros(n, bool), "infos": {}}
+    return EpisodeData(**{**data, **fields})
+
+
+@pytest.mark.parametrize("fields, message", [
+    ({"terminations": np.r_[np.zeros(9), 0.3]}, "terminations must be booleans"),
+    ({"terminations": np.arange(10, dtype=np.int8) % 6}, "terminations must be booleans"),
+    ({"terminations": np.array([b"False"] * 10)}, "terminations must be numbers"),
+    ({"truncations": np.full(10, 2)}, "truncations must be booleans"),
+    ({"actions": np.zeros((10, 2), np.int64)}, "actions must be one discrete action index per step"),
+    ({"actions": np.zeros(10)}, "actions must be integers"),
+    ({"rewards": np.zeros((10, 2))}, r"rewards must have one entry per step, shape \(10,\)"),
+    ({"observations": np.zeros(11)}, r"observations must be \(n \+ 1, d\)"),
+    ({"observations": np.zeros((10, 2))}, r"observations must be \(n \+ 1, d\)"),
+    ({"observations": np.array([["a", "b"]] * 11)}, "observations must be numbers"),
+    ({"observations": {"x": np.zeros((11, 2))}}, "observations are a dict"),
+])
+def test_malformed_minari_episodes_are_refused_naming_the_episode_and_field(fields, message):
+    with pytest.raises(ValueError, match=f"Minari episode 3: {message}"):
+        from_minari(FakeDataset([episode(), episode(**fields)]))
+
+
+def test_flags_of_a_minari_episode_keep_their_count():
+    flags = np.r_[np.zeros(9, np.int8), 1]
+    back = from_minari(FakeDataset([episode(terminations=flags), episode()]))
+    assert back.terminated.sum() == 2 and len(back) == 20
+
+
+def test_a_minari_dataset_whose_files_are_gone_is_one_error(tmp_path):
+    import shutil
+
+    samples = FQI(env="DiscretePendulum-v0", seed=0).collect(n_episodes=3)
+    dataset = to_minari(samples, "test/pendulum/gone-v0", "DiscretePendulum-v0", **META)
+    shutil.rmtree(tmp_path / "datasets" / "test")
+    with pytest.raises(ValueError, match="the Minari dataset 'test/pendulum/gone-v0' could not be read"):
+        from_minari(dataset)

@@ -9,6 +9,7 @@ such a set (the episodes of :meth:`~sb3_adelta.learners.linear_q.LinearQAlgorith
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import Any
 
 import gymnasium as gym
@@ -72,14 +73,64 @@ def is_minari_dataset(data: Any) -> bool:
 
 def from_minari(dataset: Any) -> Transitions:
     """The transitions of every episode of a ``MinariDataset`` (s, a, r, s', terminated), with their
-    episode ids; a truncated episode's last step bootstraps, as in our own samples."""
+    episode ids; a truncated episode's last step bootstraps, as in our own samples.
+
+    Each episode is checked as :class:`~sb3_adelta.linear.transitions.Transitions` checks its arrays: a
+    malformed one is refused with a ValueError naming the episode and the field."""
     parts: list[tuple[np.ndarray, ...]] = []
-    for k, episode in enumerate(dataset.iterate_episodes()):
-        o = np.asarray(episode.observations, dtype=np.float64)
-        n = len(episode.actions)
-        parts.append((o[:-1], np.asarray(episode.actions).reshape(n), np.asarray(episode.rewards, np.float64),
-                      o[1:], np.asarray(episode.terminations, bool), np.full(n, k)))
+    for k, episode in enumerate(_episodes(dataset)):
+        parts.append(_episode_arrays(episode, k))
     if not parts:
         raise ValueError("the Minari dataset holds no episodes")
     obs, actions, rewards, next_obs, terminated, ids = (np.concatenate(c) for c in zip(*parts, strict=True))
     return Transitions(obs, actions, rewards, next_obs, terminated, episodes=len(parts), episode_ids=ids)
+
+
+def _episodes(dataset: Any) -> Iterator[Any]:
+    """The dataset's episodes; a dataset whose files are gone or unreadable is one ValueError."""
+    name = getattr(getattr(dataset, "spec", None), "dataset_id", None) or type(dataset).__name__
+    try:
+        yield from dataset.iterate_episodes()
+    except (OSError, KeyError, RuntimeError) as err:  # h5py / arrow storage errors
+        raise ValueError(f"the Minari dataset {name!r} could not be read: {err}") from err
+
+
+def _episode_arrays(episode: Any, k: int) -> tuple[np.ndarray, ...]:
+    """(s, a, r, s', terminated, ids) of one episode, every field checked."""
+    where = f"Minari episode {getattr(episode, 'id', k)!r}"
+    actions = _field(episode, "actions", where, "iu")
+    if actions.ndim == 2 and actions.shape[1] == 1:
+        actions = actions[:, 0]
+    n = len(actions)
+    if actions.ndim != 1 or n == 0:
+        raise ValueError(f"{where}: actions must be one discrete action index per step (n,) with n >= 1, "
+                         f"got shape {actions.shape}")
+    o = _field(episode, "observations", where, "biuf")
+    if o.ndim != 2 or len(o) != n + 1:
+        raise ValueError(f"{where}: observations must be (n + 1, d) = ({n + 1}, d) flat vectors (n steps plus the "
+                         f"last state), got shape {o.shape}")
+    rewards = _field(episode, "rewards", where, "biuf")
+    flags = {name: _field(episode, name, where, "biuf") for name in ("terminations", "truncations")}
+    for name, values in (("rewards", rewards), *flags.items()):
+        if values.shape != (n,):
+            raise ValueError(f"{where}: {name} must have one entry per step, shape ({n},), got {values.shape}")
+    for name, values in flags.items():  # astype(bool) would make 0.3 or 5 a flag
+        if not np.all((values == 0) | (values == 1)):
+            raise ValueError(f"{where}: {name} must be booleans (or 0/1), got {np.unique(values)[:5].tolist()}")
+    return (o[:-1].astype(np.float64), actions, rewards.astype(np.float64), o[1:].astype(np.float64),
+            flags["terminations"].astype(bool), np.full(n, k))
+
+
+def _field(episode: Any, name: str, where: str, kinds: str) -> np.ndarray:
+    """``episode.<name>`` as a numeric numpy array of one of the dtype ``kinds`` (no object, string or dict)."""
+    value = getattr(episode, name, None)
+    if value is None:
+        raise ValueError(f"{where} has no {name}")
+    if isinstance(value, dict):
+        raise ValueError(f"{where}: {name} are a dict (a Dict space); sb3-adelta learns from flat Box "
+                         "observations and Discrete actions: flatten the dataset first")
+    array = np.asarray(value)
+    if array.dtype.kind not in kinds:
+        allowed = "integers" if kinds == "iu" else "numbers"
+        raise ValueError(f"{where}: {name} must be {allowed}, got dtype {array.dtype}")
+    return array
