@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import inspect
 import json
+import math
 import os
 import shlex
 import sys
@@ -20,6 +21,7 @@ from typing import Any
 import gymnasium as gym
 import yaml
 
+from sb3_adelta.envs.checks import is_int
 from sb3_adelta.registration import ENV_IDS, env_spec  # noqa: F401  (ENV_IDS: read as zoo.ENV_IDS)
 
 ALGOS = ("lspi", "fqi", "dqn", "sac")
@@ -94,8 +96,63 @@ def resolve(algo: str, env_id: str, conf: Any = None, params: dict[str, Any] | N
     unknown = set(hp) - valid - {"n_timesteps", "env_kwargs", "policy"}
     if unknown:
         raise ValueError(f"unknown {algo} hyperparameters {sorted(unknown)}; valid: {', '.join(sorted(valid))}")
+    hp["n_timesteps"] = _check_n_timesteps(hp["n_timesteps"])
+    _check_values(algo, hp)
     check_env_kwargs(env_id, hp["env_kwargs"])
     return hp
+
+
+def _check_n_timesteps(value: Any) -> int:
+    """An entry's ``n_timesteps`` as an int: an integer >= 0 or a float of one (rl-zoo writes ``!!float 1e5``)."""
+    if isinstance(value, float) and math.isfinite(value) and value.is_integer():
+        value = int(value)
+    if not is_int(value) or value < 0 or value > MAX_TIMESTEPS:
+        raise ValueError(f"n_timesteps must be an integer in [0, {MAX_TIMESTEPS:.0e}] (YAML reads 1e5 without a dot "
+                         f"as text: write 1.0e5 or !!float 1e5), got {value!r}")
+    return int(value)
+
+
+MAX_TIMESTEPS = 10**12  # a run of a million steps per second would take twelve days
+
+
+def _check_values(algo: str, hp: dict[str, Any]) -> None:
+    """The values SB3 would take without looking: a number where the constructor's default is one, and
+    ``policy_kwargs`` the policy class accepts; each error names the hyperparameter."""
+    defaults = {name: p.default for name, p in inspect.signature(algo_class(algo).__init__).parameters.items()}
+    for name, value in hp.items():
+        default = defaults.get(name)
+        numeric = isinstance(default, (int, float)) and not isinstance(default, bool)
+        if numeric and (isinstance(value, (str, bytes, bool, type(None))) or
+                        (isinstance(value, float) and not math.isfinite(value))):
+            raise ValueError(f"{algo} hyperparameter {name} must be a finite number (like its default {default!r}), "
+                             f"got {value!r} (YAML reads 1e5 without a dot as text: write 1.0e5)")
+    if hp.get("policy_kwargs") and algo in ("dqn", "sac"):
+        valid = _policy_parameters(algo, hp.get("policy", "MlpPolicy"))
+        unknown = sorted(set(hp["policy_kwargs"]) - valid)
+        if unknown:
+            raise ValueError(f"unknown policy_kwargs {unknown} for {hp.get('policy', 'MlpPolicy')}; valid: "
+                             f"{', '.join(sorted(valid))}")
+
+
+def _policy_parameters(algo: str, policy: Any) -> set[str]:
+    """The keyword parameters of a policy class's constructor, through the ``**kwargs`` it passes on."""
+    if policy == "LinearDQNPolicy":
+        from sb3_adelta.learners.dqn_linear import LinearDQNPolicy
+
+        policy = LinearDQNPolicy
+    aliases = algo_class(algo).policy_aliases
+    if isinstance(policy, str) and policy not in aliases:
+        raise ValueError(f"unknown {algo} policy {policy!r}; valid: {', '.join([*aliases, 'LinearDQNPolicy'])}")
+    cls = aliases.get(policy, policy) if isinstance(policy, str) else policy
+    names: set[str] = set()
+    for klass in cls.__mro__:  # each __init__ that takes **kwargs hands them on to the next
+        if "__init__" not in vars(klass):
+            continue
+        params = inspect.signature(klass.__init__).parameters
+        names |= {n for n, p in params.items() if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+        if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
+            break
+    return names - {"self", "observation_space", "action_space", "lr_schedule"}
 
 
 def hyperparameter_names(algo: str) -> set[str]:
@@ -133,7 +190,7 @@ def _learner_parameters(algo: str) -> set[str]:
 def _split(algo: str, hyperparams: dict[str, Any]) -> tuple[int, dict[str, Any], str, dict[str, Any]]:
     """An entry as (n_timesteps, env_kwargs, policy name, the algorithm's own kwargs)."""
     hp = dict(hyperparams)
-    n_timesteps = int(hp.pop("n_timesteps", 0))
+    n_timesteps = _check_n_timesteps(hp.pop("n_timesteps", 0))
     env_kwargs = hp.pop("env_kwargs", {}) or {}
     policy = hp.pop("policy", "LinearQPolicy" if algo in ("lspi", "fqi") else "MlpPolicy")
     return n_timesteps, env_kwargs, policy, hp

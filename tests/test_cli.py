@@ -90,6 +90,12 @@ USER_ERRORS = {
     "a YAML tag": (TRAIN + ["-params", "gamma:!!python/object/apply:os.system [ls]"], "not a plain YAML value"),
     "an unknown hyperparameter": (TRAIN + ["-params", "gama:0.9"], "valid: basis, collection_envs"),
     "no episodes": (TRAIN + ["-params", "n_episodes:0"], "n_episodes"),
+    "n_timesteps as text": (TRAIN + ["-params", "n_timesteps:lots"], "n_timesteps must be an integer in [0, "),
+    "n_timesteps of 1e999": (TRAIN + ["-params", "n_timesteps:1.0e999"], "n_timesteps must be an integer"),
+    "an unknown policy kwarg": (["train", "--algo", "dqn", "--env", "AdaptiveDeltaPendulum-v0", "-conf", "policy.yml"],
+                                "unknown policy_kwargs ['a0'] for MlpPolicy; valid: activation_fn"),
+    "a number as text": (["train", "--algo", "dqn", "--env", "AdaptiveDeltaPendulum-v0", "-params",
+                          "learning_starts:1e999"], "dqn hyperparameter learning_starts must be a finite number"),
     "an env kwarg pair without a colon": (TRAIN + ["--env-kwargs", "foo"], "key:value"),
     "a run without config.yml": (["evaluate", "--algo", "lspi", "--env", "AdaptiveDeltaPendulum-v0", "-f",
                                   "noconf"], "not a complete run"),
@@ -117,6 +123,7 @@ def test_every_user_error_is_one_line_on_stderr(case, tmp_path, capsys, monkeypa
     (tmp_path / "list.yml").write_text("AdaptiveDeltaPendulum-v0:\n  n_episodes: 10\n  env_kwargs: [1, 2]\n")
     (tmp_path / "unknown.yml").write_text("AdaptiveDeltaPendulum-v0:\n  n_episodes: 10\n  env_kwargs: {foo: 1}\n")
     (tmp_path / "afile").write_text("x")
+    (tmp_path / "policy.yml").write_text("AdaptiveDeltaPendulum-v0:\n  n_timesteps: 10\n  policy_kwargs: {a0: 1}\n")
     (tmp_path / "noconf/lspi/AdaptiveDeltaPendulum-v0_1/AdaptiveDeltaPendulum-v0").mkdir(parents=True)
     tampered = tmp_path / "tampered/lspi/DiscretePendulum-v0_1"
     (tampered / "DiscretePendulum-v0").mkdir(parents=True)
@@ -307,3 +314,17 @@ def test_every_option_has_help_and_no_markup():
     missing = [f"{name} {a.option_strings or a.dest}" for name, sub in subparsers.choices.items()
                for a in sub._actions if a.help is None and not isinstance(a, argparse._HelpAction)]
     assert not missing
+
+
+def test_rl_zoos_float_timesteps_and_every_shipped_policy_kwarg_are_accepted():
+    from sb3_adelta.zoo import resolve
+
+    hp = resolve("dqn", "AdaptiveDeltaPendulum-v0", params={"n_timesteps": 1.0e5})
+    assert hp["n_timesteps"] == 100000 and type(hp["n_timesteps"]) is int
+    linear = resolve("dqn", "AdaptiveDeltaPendulum-v0", conf="hyperparams/dqn_linear.yml",
+                     params={"policy_kwargs": {"basis": "thesis", "zero_init": True, "net_arch": []}})
+    assert linear["policy"] == "LinearDQNPolicy"  # its own kwargs and those it hands on to DQNPolicy
+    with pytest.raises(ValueError, match=r"unknown policy_kwargs \['a0'\] for LinearDQNPolicy; valid: .*basis"):
+        resolve("dqn", "AdaptiveDeltaPendulum-v0", conf="hyperparams/dqn_linear.yml", params={"policy_kwargs": {"a0": 1}})
+    with pytest.raises(ValueError, match="n_timesteps"):
+        resolve("dqn", "AdaptiveDeltaPendulum-v0", params={"n_timesteps": 2.5})
