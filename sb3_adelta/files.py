@@ -72,13 +72,16 @@ def save_figure(fig: Any, path: str | os.PathLike, **kwargs: Any) -> Path:
     return write_atomic(path, buf.getvalue())
 
 
-def append_lines(path: str | os.PathLike, lines: list[bytes]) -> None:
+def append_lines(path: str | os.PathLike, lines: list[bytes], repair: bool = False) -> None:
     """Append ``lines`` to ``path`` (created if missing), one ``os.write`` each, then fsync.
 
-    Refuses a symlink at ``path`` (``O_NOFOLLOW``) and anything but a regular file."""
+    Refuses a symlink at ``path`` (``O_NOFOLLOW``) and anything but a regular file. With ``repair``
+    the appends hold an exclusive ``flock`` on the file, and a torn last line (a writer killed in the
+    middle of one) is cut off first, so the new lines start on a line of their own; readers never
+    need to change the file."""
     path = Path(path)
     try:
-        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+        fd = os.open(path, (os.O_RDWR if repair else os.O_WRONLY) | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW, 0o644)
     except OSError as err:
         if err.errno == errno.ELOOP:
             refuse_symlink(path)
@@ -86,6 +89,9 @@ def append_lines(path: str | os.PathLike, lines: list[bytes]) -> None:
     try:
         if not stat.S_ISREG(os.fstat(fd).st_mode):
             raise ValueError(f"{path} is not a regular file; cannot append records to it")
+        if repair:
+            _lock(fd)  # released when the descriptor is closed
+            _cut_torn_line(fd)
         for line in lines:
             n = os.write(fd, line)
             if n != len(line):  # a short write on a regular file means a full disk or similar
@@ -93,6 +99,30 @@ def append_lines(path: str | os.PathLike, lines: list[bytes]) -> None:
         os.fsync(fd)
     finally:
         os.close(fd)
+
+
+def _lock(fd: int) -> None:
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: no lock; one writer at a time is the caller's to keep
+        return
+    fcntl.flock(fd, fcntl.LOCK_EX)
+
+
+def _cut_torn_line(fd: int, block: int = 1 << 16) -> None:
+    """Truncate the file at ``fd`` after its last newline, if it does not end with one."""
+    end = os.fstat(fd).st_size
+    if end == 0 or os.pread(fd, 1, end - 1) == b"\n":
+        return
+    pos = end
+    while pos > 0:
+        start = max(0, pos - block)
+        found = os.pread(fd, pos - start, start).rfind(b"\n")
+        if found >= 0:
+            os.ftruncate(fd, start + found + 1)
+            return
+        pos = start
+    os.ftruncate(fd, 0)
 
 
 def open_regular(path: str | os.PathLike, limit: int, what: str = "file",

@@ -68,6 +68,32 @@ def test_append_refuses_a_symlink_and_a_fifo(tmp_path):
         t.join()
 
 
+def test_a_repairing_append_cuts_a_torn_line_and_waits_for_the_lock(tmp_path):
+    import fcntl
+
+    path = tmp_path / "results.jsonl"
+    path.write_bytes(b'{"a":1}\n{"b":')  # a writer killed in the middle of its line
+    append_lines(path, [b'{"c":3}\n'])
+    assert path.read_bytes() == b'{"a":1}\n{"b":{"c":3}\n'  # a plain append glues onto the fragment
+    path.write_bytes(b'{"a":1}\n' + b"x" * 200_000)  # a fragment longer than one block of the backward scan
+    append_lines(path, [b'{"c":3}\n'], repair=True)
+    assert path.read_bytes() == b'{"a":1}\n{"c":3}\n'
+    path.write_bytes(b"no newline at all")
+    append_lines(path, [b"d\n"], repair=True)
+    assert path.read_bytes() == b"d\n"
+    fd = os.open(path, os.O_RDONLY)
+    fcntl.flock(fd, fcntl.LOCK_EX)  # another writer holds the file
+    appender = threading.Thread(target=append_lines, args=(path, [b"e\n"]), kwargs={"repair": True})
+    appender.start()
+    try:
+        appender.join(0.3)
+        assert appender.is_alive() and path.read_bytes() == b"d\n"  # it waits
+    finally:
+        os.close(fd)
+    appender.join(5)
+    assert path.read_bytes() == b"d\ne\n"
+
+
 def test_open_regular_refuses_fifos_devices_directories_and_oversized_files(tmp_path):
     fifo = tmp_path / "model.zip"
     os.mkfifo(fifo)

@@ -266,15 +266,17 @@ def test_sweep_refuses_a_file_as_its_folder_and_absurd_grids(tmp_path, work_mod)
         make_units(range(1, 2_000_001), 1)  # refused at once, not after an O(n²) duplicate check
 
 
-def test_results_file_drops_and_truncates_a_partial_line(tmp_path):
+def test_a_reader_leaves_a_partial_line_in_the_file_and_the_writer_cuts_it(tmp_path):
     rf = ResultsFile(tmp_path / "r.jsonl")
     assert rf.load() == {}
     rf.append([{"size": 5, "repeat": 0, "seed": 1, "x": np.arange(3)}, {"size": 5, "repeat": 1, "seed": 2}])
     with open(rf.path, "ab") as f:
-        f.write(b'{"size": 5, "rep')
+        f.write(b'{"size": 5, "repeat": 2, "seed": 3}')  # whole JSON, but no newline yet: still being written
+    torn = rf.path.read_bytes()
     assert sorted(rf.load()) == [(5, 0), (5, 1)]
-    assert rf.path.read_bytes().endswith(b'"seed":2}\n')  # the fragment is gone from the file
-    rf.append([{"size": 5, "repeat": 2, "seed": 3}])
+    assert rf.path.read_bytes() == torn  # a reader never changes the file
+    rf.append([{"size": 5, "repeat": 2, "seed": 3}])  # the writer cuts the fragment before it appends
+    assert rf.path.read_bytes() == torn[: torn.rindex(b"\n") + 1] + b'{"size":5,"repeat":2,"seed":3}\n'
     assert rf.load()[(5, 0)]["x"] == [0, 1, 2] and sorted(rf.load()) == [(5, 0), (5, 1), (5, 2)]
     with open(rf.path, "ab") as f:
         f.write(b'{"size": 5, "repeat": 1, "seed": 2}\n')
@@ -350,6 +352,49 @@ def test_progress_bar_counts_done_units(tmp_path, capsys):
     run_sweep(work, {}, [5], 4, tmp_path, backend="serial", progress=True)
     err = capsys.readouterr().err
     assert "2/4" in err and "4/4" in err
+
+
+# ------------------------------------------------------------------------------------ a reader beside the writer
+
+# Appends records with ResultsFile.append, each line's os.write split in two with a pause between: the
+# kernel may show a line that is being written part by part, and the pause widens that moment so that a
+# reader meets it on most records instead of once in thousands.
+SLOW_WRITER = """
+import os, sys, time
+from sb3_adelta.experiments.store import ResultsFile
+
+write = os.write
+
+def in_two_parts(fd, data):
+    half = len(data) // 2
+    done = write(fd, data[:half])
+    time.sleep(0.003)
+    return done + write(fd, data[half:])
+
+os.write = in_two_parts
+results = ResultsFile(sys.argv[1])
+for i in range(int(sys.argv[2])):
+    results.append([{"size": 5, "repeat": i, "seed": i, "pad": "x" * 5000}])
+"""
+
+
+def test_a_reader_loses_no_record_that_another_process_is_appending(tmp_path):
+    path, n = tmp_path / "results.jsonl", 150
+    writer = subprocess.Popen([sys.executable, "-c", SLOW_WRITER, str(path), str(n)], stderr=subprocess.PIPE)
+    seen = torn = 0
+    try:
+        while writer.poll() is None:
+            data = path.read_bytes() if path.exists() else b""
+            torn += bool(data) and not data.endswith(b"\n")
+            count = len(ResultsFile(path).load())
+            assert count >= seen, "a record that was read before has gone"
+            seen = count
+    finally:
+        writer.wait(timeout=60)
+    assert writer.returncode == 0, writer.stderr.read().decode()[-2000:]
+    assert torn > 0, "the reader never looked while a record was half-written: nothing was tested"
+    assert sorted(ResultsFile(path).load()) == [(5, i) for i in range(n)]
+    assert len(path.read_bytes().split(b"\n")) == n + 1  # every line whole, none glued to a fragment
 
 
 # ---------------------------------------------------------------------------------------------- validation

@@ -9,7 +9,8 @@ Layout of a sweep folder ``out``::
 
 Only the sweep's main process writes here (:func:`sb3_adelta.experiments.sweep.run_sweep`). A record is
 appended as one line per ``os.write``, so a kill leaves whole lines and at most a partial last
-line, which :meth:`ResultsFile.load` drops: a killed sweep resumes with nothing lost or doubled.
+line: a reader ignores it and never changes the file, the next append cuts it under the file's lock,
+and a killed sweep resumes with nothing lost or doubled.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from sb3_adelta.envs.checks import is_int
+from sb3_adelta.files import append_lines
 
 __all__ = [
     "KEY_FIELDS",
@@ -110,26 +112,24 @@ class ResultsFile:
     """JSON-lines results: one record (dict) per finished unit, keys include "size", "repeat", "seed".
 
     Only one process writes it (the sweep's main process). Each record is one line written by a
-    single ``os.write`` to an ``O_APPEND`` descriptor, so a kill leaves whole lines and at most a
-    partial last line, which :meth:`load` drops and truncates away."""
+    single ``os.write`` to an ``O_APPEND`` descriptor. A reader sees whole lines and, while a record
+    is being written or after a kill in the middle of one, a last line without its newline, which
+    :meth:`load` leaves out and leaves in the file; :meth:`append` cuts it under the file's lock
+    before it writes."""
 
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
 
     def load(self) -> dict[tuple[int, int], dict]:
-        """(size, repeat) -> record. Drops (and truncates away) a trailing partial line."""
+        """(size, repeat) -> record, of every whole line; the file is not changed."""
         try:
             data = self.path.read_bytes()
         except FileNotFoundError:
             return {}
-        end = data.rfind(b"\n") + 1
-        if end < len(data):
-            # A kill mid-write: the unit's record is incomplete, so the unit is simply pending again.
-            # Truncate so the next append starts on a fresh line instead of gluing onto the fragment.
-            os.truncate(self.path, end)
-            data = data[:end]
         records: dict[tuple[int, int], dict] = {}
-        for lineno, line in enumerate(data.split(b"\n")[:-1], 1):
+        start, lineno = 0, 0
+        while (stop := data.find(b"\n", start)) >= 0:  # a last line without its newline is still being written
+            line, start, lineno = data[start:stop], stop + 1, lineno + 1
             if not line.strip():
                 continue
             where = f"{self.path}:{lineno}"
@@ -151,15 +151,7 @@ class ResultsFile:
         if not records:
             return
         lines = [(json.dumps(to_jsonable(r), separators=(",", ":")) + "\n").encode() for r in records]
-        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
-        try:
-            for line in lines:
-                n = os.write(fd, line)
-                if n != len(line):  # a short write on a regular file means a full disk or similar
-                    raise OSError(f"short write to {self.path} ({n} of {len(line)} bytes)")
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+        append_lines(self.path, lines, repair=True)
 
 
 def load_records(out: str | os.PathLike) -> list[dict]:

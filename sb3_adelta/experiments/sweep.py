@@ -5,7 +5,7 @@ the pending units into chunks of one size, hands each chunk to a user-supplied w
 (training + evaluation) on a runner (:mod:`sb3_adelta.experiments.runners`: serially, in worker processes or on
 Ray) and appends every finished unit's record to ``out/results.jsonl`` as soon as its chunk
 completes (:mod:`sb3_adelta.experiments.store`: the folder's layout, its manifest and lock). A killed sweep
-restarts where it stopped: finished units are skipped, a half-written last line is dropped,
+restarts where it stopped: finished units are skipped, a half-written last line is left out,
 nothing runs twice.
 
 This module is the sweep's public home: it also exports the store's :class:`Unit` and
