@@ -2,12 +2,15 @@
 
 A run of ``--algo A --env ID`` lives in ``LOGDIR/A/ID_<n>/``: the model ``ID.zip``, and in
 ``ID/`` the resolved ``config.yml``, the CLI ``args.yml`` and the ``command`` that made it.
-Config files are read with ``yaml.safe_load``; nothing is evaluated as code.
+Config files are read with ``yaml.safe_load``; nothing is evaluated as code. Every file of a run is
+written atomically (:func:`sb3_adelta.files.write_atomic`: a symlink at its name is replaced, never
+followed).
 """
 
 from __future__ import annotations
 
 import inspect
+import io
 import json
 import math
 import os
@@ -22,6 +25,7 @@ import gymnasium as gym
 import yaml
 
 from sb3_adelta.envs.checks import is_int
+from sb3_adelta.files import refuse_symlink, write_atomic
 from sb3_adelta.registration import ENV_IDS, env_spec  # noqa: F401  (ENV_IDS: read as zoo.ENV_IDS)
 
 ALGOS = ("lspi", "fqi", "dqn", "sac")
@@ -280,27 +284,34 @@ def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: 
         warnings.filterwarnings("ignore", message="rich is experimental")
         model.learn(n_timesteps, callback=callback, progress_bar=progress, tb_log_name=f"{env_id}_{algo}")
     run = _next_run(Path(log_folder) / algo, env_id)
-    model.save(run / f"{env_id}.zip")
+    model_file = io.BytesIO()  # SB3's and our save write into a file object; the run gets it atomically
+    model.save(model_file)
+    write_atomic(run / f"{env_id}.zip", model_file.getvalue())
     if callback is not None:
-        (run / "evaluations.json").write_text(json.dumps(
+        write_atomic(run / "evaluations.json", json.dumps(
             [{"step": step, **summary} for step, summary in callback.evaluations], indent=1) + "\n")
     meta = run / env_id
-    meta.mkdir(parents=True, exist_ok=True)
+    refuse_symlink(meta).mkdir(exist_ok=True)  # a folder linked elsewhere would take the files there
     config = {"n_timesteps": n_timesteps, "policy": policy,
               "env_kwargs": env_kwargs, **hp}
-    (meta / "config.yml").write_text(yaml.safe_dump(_plain(config), sort_keys=True))
-    (meta / "args.yml").write_text(yaml.safe_dump(_plain({"algo": algo, "env": env_id, "seed": seed,
-                                                          "log_folder": str(log_folder), "eval_freq": eval_freq})))
-    (meta / "command").write_text(shlex.join(argv if argv is not None else sys.argv) + "\n")
+    write_atomic(meta / "config.yml", yaml.safe_dump(_plain(config), sort_keys=True))
+    write_atomic(meta / "args.yml", yaml.safe_dump(_plain({"algo": algo, "env": env_id, "seed": seed,
+                                                           "log_folder": str(log_folder), "eval_freq": eval_freq})))
+    write_atomic(meta / "command", shlex.join(argv if argv is not None else sys.argv) + "\n")
     return run
 
 
 def _next_run(folder: Path, env_id: str) -> Path:
+    """A new folder ``env_id_<n>`` with n above every run's, made here (so nothing can be in it yet)."""
     folder.mkdir(parents=True, exist_ok=True)
     taken = [int(p.name.rsplit("_", 1)[1]) for p in folder.glob(f"{env_id}_*") if p.name.rsplit("_", 1)[1].isdigit()]
-    run = folder / f"{env_id}_{max(taken, default=0) + 1}"
-    run.mkdir()
-    return run
+    n = max(taken, default=0) + 1
+    while True:
+        try:
+            (folder / f"{env_id}_{n}").mkdir()
+            return folder / f"{env_id}_{n}"
+        except FileExistsError:  # another run took the number meanwhile
+            n += 1
 
 
 def find_run(log_folder: str | os.PathLike, algo: str, env_id: str, exp_id: int = 0) -> Path:
@@ -348,7 +359,7 @@ def evaluate(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", exp
     venv = gym.make_vec(env_id, num_envs=n_episodes, **env_kwargs)
     results = evaluate_episodes(model, venv, seed=seed, horizon=horizon)
     summary = results.summary()
-    (run / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_atomic(run / "metrics.json", json.dumps(summary, indent=2) + "\n")
     return run, summary
 
 

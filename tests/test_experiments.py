@@ -120,6 +120,81 @@ def test_cli_sweep_resumes_and_extends(tmp_path, capsys):
     assert (out / "success.png").read_bytes()[:4] == b"\x89PNG"
 
 
+def test_no_output_of_a_sweep_or_a_run_is_written_through_a_symlink(tmp_path, capsys, monkeypatch):
+    """A symlink planted at any output name: what is read or appended is refused, what is written whole
+    replaces the link; the link's target is never touched."""
+    import shutil
+
+    from sb3_adelta import zoo
+
+    target = tmp_path / "precious.txt"
+    target.write_bytes(b"keep me\n")
+
+    def plant(path):
+        if path.exists() or path.is_symlink():
+            path.unlink()
+        path.symlink_to(target)
+
+    base = tmp_path / "sweep"
+    argv = ["sweep", "--algo", "lspi", "--env", "DiscretePendulum-v0", *SMALL]
+    assert main([*argv, "--out", str(base)]) == 0
+    for name, refused in (("sweep.json", True), ("results.jsonl", True), (".sweep.lock", True),
+                          ("summary.json", False), ("success.png", False), ("balancing_steps.png", False)):
+        out = tmp_path / f"sweep-{name}"
+        shutil.copytree(base, out)
+        plant(out / name)
+        capsys.readouterr()
+        code = main([*argv, "--repeats", "4", "--out", str(out)])  # a grown grid: records would be appended
+        err = capsys.readouterr().err
+        assert target.read_bytes() == b"keep me\n", name
+        if refused:
+            assert code == 2 and f"{out / name} is a symbolic link" in err, (name, err)
+            assert (out / name).is_symlink()
+        else:
+            assert code == 0, (name, err)
+            assert not (out / name).is_symlink() and (out / name).stat().st_size > 0, name
+
+    logs, env_id = tmp_path / "logs", "DiscretePendulum-v0"
+    names = [f"{env_id}.zip", "evaluations.json", f"{env_id}/config.yml", f"{env_id}/args.yml", f"{env_id}/command"]
+    new_run = zoo._next_run
+
+    def next_run_with_links(folder, env):  # as if someone planted links in the new run folder at once
+        run = new_run(folder, env)
+        (run / env_id).mkdir()
+        for name in names:
+            plant(run / name)
+        return run
+
+    train = ["train", "--algo", "lspi", "--env", env_id, "-f", str(logs), "-params", "n_episodes:20"]
+    with monkeypatch.context() as m:
+        m.setattr(zoo, "_next_run", next_run_with_links)
+        assert main(train) == 0, capsys.readouterr().err
+    run = logs / "lspi" / f"{env_id}_1"
+    for name in names:
+        assert not (run / name).is_symlink() and (run / name).stat().st_size > 0, name
+    assert target.read_bytes() == b"keep me\n"
+    plant(run / "metrics.json")
+    assert main(["evaluate", "--algo", "lspi", "--env", env_id, "-f", str(logs), "--n-episodes", "2",
+                 "--horizon", "50"]) == 0
+    assert not (run / "metrics.json").is_symlink() and json.loads((run / "metrics.json").read_text())["episodes"] == 2
+    assert target.read_bytes() == b"keep me\n"
+
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+
+    def next_run_with_a_linked_folder(folder, env):
+        run = new_run(folder, env)
+        (run / env_id).symlink_to(elsewhere, target_is_directory=True)
+        return run
+
+    capsys.readouterr()
+    with monkeypatch.context() as m:
+        m.setattr(zoo, "_next_run", next_run_with_a_linked_folder)
+        assert main(train) == 2
+    assert f"{logs / 'lspi' / (env_id + '_2') / env_id} is a symbolic link" in capsys.readouterr().err
+    assert list(elsewhere.iterdir()) == []
+
+
 def test_killed_cli_sweep_resumes_losing_and_duplicating_nothing(tmp_path):
     args = ["sweep", "--algo", "lspi", "--env", "AdaptiveDeltaPendulum-v0", "--episodes", "40,80,...,240",
             "--repeats", "2", "--eval-episodes", "3", "--horizon", "1500", "--backend", "serial", "--no-progress"]

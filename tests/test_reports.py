@@ -77,6 +77,26 @@ def test_one_summary_layout_is_written_and_read(tmp_path):
         read_summary(tmp_path)
 
 
+def test_summary_and_figures_replace_a_symlink_and_leave_its_target_alone(tmp_path):
+    from sb3_adelta.experiments.reports import read_summary, write_summary
+    from sb3_adelta.files import SymlinkError
+
+    target = tmp_path / "precious.txt"
+    target.write_text("keep me\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    for name in ("summary.json", "success.png"):
+        (out / name).symlink_to(target)
+    with pytest.raises(SymlinkError, match="summary.json is a symbolic link"):
+        read_summary(out)
+    write_summary(out, {10: {"units": 1, "success": 1.0, "success_ci": 0.0}})
+    plots.plot_sweep({10: {"success": 1.0, "success_ci": 0.0}}, "success", out / "success.png", "t")
+    assert target.read_text() == "keep me\n"
+    assert not any(p.is_symlink() for p in out.iterdir()) and sorted(p.name for p in out.iterdir()) == [
+        "success.png", "summary.json"]
+    assert read_summary(out)["aggregate"]["10"]["success"] == 1.0
+
+
 def test_comparison_rows_average_each_controller_over_its_seeds():
     from sb3_adelta.experiments.comparisons import COMPARISONS, comparison_rows
 

@@ -19,6 +19,7 @@ from typing import Any, NamedTuple
 import gymnasium as gym
 import numpy as np
 
+from sb3_adelta.files import write_atomic
 from sb3_adelta.registration import env_spec
 
 __all__ = [
@@ -194,6 +195,4 @@ def run_comparison(quick: bool = False, out: str | Any = "reproductions", progre
     elapsed = time.perf_counter() - started
     rows = comparison_rows(comp, load_records(folder), scale.seeds)
     write_summary(folder, controllers=rows)
-    report = folder / "report.md"
-    report.write_text(comparison_report(comp, quick, rows, elapsed))
-    return report
+    return write_atomic(folder / "report.md", comparison_report(comp, quick, rows, elapsed))

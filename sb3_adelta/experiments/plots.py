@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from sb3_adelta.files import save_figure
 from sb3_adelta.registration import PENDULUM_ACTION_VARIABLES, find_env_spec
 
 
@@ -237,10 +238,11 @@ def _wrap(title: str, width: int = 70) -> str:
 
 
 def _save(fig: Any, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    """Write the figure atomically (a symlink at ``path`` is replaced, never followed) and close it."""
     import matplotlib.pyplot as plt
 
-    plt.close(fig)
-    return path
+    try:
+        fig.tight_layout()
+        return save_figure(fig, path, dpi=100)
+    finally:
+        plt.close(fig)

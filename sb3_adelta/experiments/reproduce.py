@@ -37,6 +37,7 @@ from sb3_adelta.experiments.reports import (
     write_summary,
 )
 from sb3_adelta.experiments.units import sweep_config, sweep_work
+from sb3_adelta.files import write_atomic
 from sb3_adelta.registration import BICYCLE, env_spec
 
 __all__ = [
@@ -355,9 +356,8 @@ def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproduct
     if reference is not None:
         sections["reference"] = _spreads(reference, largest)
     write_summary(folder, agg, **sections)
-    report = folder / "report.md"
-    report.write_text(write_report(setting, ReproductionResults(records, agg, ours, reference), figures, elapsed))
-    return report
+    text = write_report(setting, ReproductionResults(records, agg, ours, reference), figures, elapsed)
+    return write_atomic(folder / "report.md", text)
 
 
 # ---------------------------------------------------------------------------- studies
@@ -387,9 +387,7 @@ def run_study(study: Study, quick: bool = False, out: str | Any = "reproductions
                           f"{study.title}: mean |F| of the policies that succeeded in every episode",
                           "mean |F| (N), median", band="quartiles"),
     ]
-    report = folder / "report.md"
-    report.write_text(study_report(study, quick, members, figures, elapsed))
-    return report
+    return write_atomic(folder / "report.md", study_report(study, quick, members, figures, elapsed))
 
 
 def _variants_report(study: Study, quick: bool, members: list[tuple[str, str, list[dict[str, Any]], dict]],
@@ -420,6 +418,4 @@ def _variants_report(study: Study, quick: bool, members: list[tuple[str, str, li
         metrics[env_id] = {label: variant_metrics(records, sizes[env_id]) for label, _, records, _ in group}
     write_summary(folder, None, variants={e: {"size": sizes[e], "metrics": metrics[e]} for e in groups},
                   elapsed_s=elapsed)
-    report = folder / "report.md"
-    report.write_text(variants_report(study, quick, groups, metrics, figures, elapsed))
-    return report
+    return write_atomic(folder / "report.md", variants_report(study, quick, groups, metrics, figures, elapsed))

@@ -10,14 +10,16 @@ Layout of a sweep folder ``out``::
 Only the sweep's main process writes here (:func:`sb3_adelta.experiments.sweep.run_sweep`). A record is
 appended as one line per ``os.write``, so a kill leaves whole lines and at most a partial last
 line: a reader ignores it and never changes the file, the next append cuts it under the file's lock,
-and a killed sweep resumes with nothing lost or doubled.
+and a killed sweep resumes with nothing lost or doubled. Nothing is read, appended or locked through a
+symlink, and the manifest is written atomically (:mod:`sb3_adelta.files`).
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import os
-import tempfile
+import stat
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -27,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from sb3_adelta.envs.checks import is_int
-from sb3_adelta.files import append_lines
+from sb3_adelta.files import append_lines, read_regular, refuse_symlink, write_atomic
 
 __all__ = [
     "KEY_FIELDS",
@@ -50,6 +52,8 @@ SWEEP_FILE = "sweep.json"
 RESULTS_FILE = "results.jsonl"
 LOCK_FILE = ".sweep.lock"
 KEY_FIELDS = ("size", "repeat", "seed")  # every record has them: they name its unit
+MANIFEST_LIMIT = 64 << 20  # bytes of sweep.json: a config and up to a million sizes
+RESULTS_LIMIT = 4 << 30  # bytes of results.jsonl: it is read whole, and held in memory as records
 
 
 @dataclass(frozen=True)
@@ -123,7 +127,7 @@ class ResultsFile:
     def load(self) -> dict[tuple[int, int], dict]:
         """(size, repeat) -> record, of every whole line; the file is not changed."""
         try:
-            data = self.path.read_bytes()
+            data = read_regular(self.path, RESULTS_LIMIT, "results file", follow_symlinks=False)
         except FileNotFoundError:
             return {}
         records: dict[tuple[int, int], dict] = {}
@@ -159,7 +163,7 @@ def load_records(out: str | os.PathLike) -> list[dict]:
     path = Path(out)
     if path.is_dir():
         path = path / RESULTS_FILE
-    if not path.exists():
+    if not os.path.lexists(path):
         raise FileNotFoundError(f"no results file at {path}")
     recs = ResultsFile(path).load()
     return [recs[k] for k in sorted(recs)]
@@ -187,25 +191,11 @@ def _diff(stored: Any, given: Any, where: str = "config") -> list[str]:
     return [] if stored == given else [f"{where}: stored {stored!r}, given {given!r}"]
 
 
-def _write_json_atomic(path: Path, obj: Any) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(obj, f, indent=1)
-            f.write("\n")
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)  # readers see the old or the new file, never a half-written one
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def update_manifest(out: Path, config: Any, sizes: list[int], repeats: int, base_seed: int) -> None:
     """Write sweep.json, or check it against the given sweep and grow its grid."""
     path = out / SWEEP_FILE
-    if path.exists():
-        stored = json.loads(path.read_text())
+    if os.path.lexists(path):
+        stored = json.loads(read_regular(path, MANIFEST_LIMIT, "sweep manifest", follow_symlinks=False))
         problems = _diff(stored.get("config"), config)
         if stored.get("base_seed") != base_seed:
             problems.append(f"base_seed: stored {stored.get('base_seed')!r}, given {base_seed!r}")
@@ -221,10 +211,11 @@ def update_manifest(out: Path, config: Any, sizes: list[int], repeats: int, base
         if grid_sizes == old_sizes and grid_repeats == stored["repeats"]:
             return
     else:
-        if (out / RESULTS_FILE).exists():
+        if os.path.lexists(out / RESULTS_FILE):
             raise ValueError(f"{out / RESULTS_FILE} exists without {SWEEP_FILE}: cannot tell which sweep it belongs to")
         grid_sizes, grid_repeats = sizes, repeats
-    _write_json_atomic(path, {"config": config, "sizes": grid_sizes, "repeats": grid_repeats, "base_seed": base_seed})
+    manifest = {"config": config, "sizes": grid_sizes, "repeats": grid_repeats, "base_seed": base_seed}
+    write_atomic(path, json.dumps(manifest, indent=1) + "\n")
 
 
 @contextmanager
@@ -235,8 +226,16 @@ def hold_lock(out: Path) -> Iterator[None]:
     except ImportError:  # not POSIX: no lock, don't run two sweeps on one directory
         yield
         return
-    fd = os.open(out / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    path = out / LOCK_FILE
     try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+    except OSError as err:
+        if err.errno == errno.ELOOP:
+            refuse_symlink(path)
+        raise
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise ValueError(f"{path} is not a regular file; a sweep's lock must be one (remove it)")
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
