@@ -2,21 +2,26 @@
 folder and renamed over its name (a reader sees the old file or the new one, never half of one, and
 a symlink at the name is replaced, never followed); nothing is read from or appended to a file
 through a symlink in an output folder, and inputs are regular files whose size is known before they
-are read (a FIFO or a device would hang or never end). Every failure is one ``ValueError`` or
-``OSError`` line naming the path."""
+are read (a FIFO or a device would hang or never end). JSON is written and read strictly (RFC 8259:
+UTF-8, finite numbers only). Every failure is one ``ValueError`` or ``OSError`` line naming the path."""
 
 from __future__ import annotations
 
 import errno
 import io
+import json
+import math
 import os
+import re
 import stat
 import tempfile
 from pathlib import Path
 from typing import Any, BinaryIO
 
-__all__ = ["SymlinkError", "append_lines", "open_regular", "read_regular", "refuse_symlink", "save_figure",
-           "write_atomic"]
+__all__ = ["MAX_JSON_DEPTH", "SymlinkError", "append_lines", "open_regular", "parse_json", "read_json",
+           "read_regular", "refuse_symlink", "save_figure", "write_atomic", "write_json"]
+
+MAX_JSON_DEPTH = 64  # nesting of a JSON input: far beyond any config or record, far below Python's recursion limit
 
 
 class SymlinkError(ValueError):
@@ -160,3 +165,83 @@ def read_regular(path: str | os.PathLike, limit: int, what: str = "file", follow
     if len(data) > limit:  # the file grew while it was read
         raise ValueError(f"{Path(path)} is more than the {limit} bytes a {what} may have")
     return data
+
+
+def write_json(path: str | os.PathLike, obj: Any, indent: int | None = 1) -> Path:
+    """:func:`write_atomic` of ``obj`` as strict JSON. NaN, which the statistics give for a mean of
+    nothing, is written as null (JSON has no NaN); an infinity is refused, naming where it is."""
+    text = json.dumps(_nan_to_null(obj, "$"), indent=indent, allow_nan=False)
+    return write_atomic(path, text + "\n")
+
+
+def _nan_to_null(obj: Any, where: str) -> Any:
+    if isinstance(obj, float):
+        if math.isnan(obj):
+            return None
+        if math.isinf(obj):
+            raise ValueError(f"{where} is {obj}; JSON numbers must be finite")
+        return obj
+    if isinstance(obj, dict):
+        return {k: _nan_to_null(v, f"{where}[{k!r}]") for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_nan_to_null(v, f"{where}[{i}]") for i, v in enumerate(obj)]
+    return obj
+
+
+class _NotFinite(ValueError):
+    """A number that JSON input may not hold: NaN, Infinity, or one beyond a float's range."""
+
+
+def _refuse_constant(name: str) -> None:
+    raise _NotFinite(f"{name} is not a JSON number; numbers must be finite")
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if value - value != 0.0:  # inf - inf is nan
+        raise _NotFinite(f"{text} is beyond the range of a float; numbers must be finite")
+    return value
+
+
+_JSON_STRING = re.compile(rb'"[^"\\]*(?:\\.[^"\\]*)*"')
+_INNERMOST = re.compile(rb"\[\]|\{\}")
+_NOT_BRACKETS = bytes(range(256)).translate(None, b"[]{}")
+
+
+def _depth(data: bytes) -> int:
+    """The nesting of valid JSON (up to one past MAX_JSON_DEPTH): how many passes, each removing every
+    innermost [] and {}, leave no bracket; in C, not by walking the parsed value."""
+    brackets = _JSON_STRING.sub(b"", data).translate(None, _NOT_BRACKETS)
+    depth = 0
+    while brackets and depth <= MAX_JSON_DEPTH:
+        brackets = _INNERMOST.sub(b"", brackets)
+        depth += 1
+    return depth
+
+
+def parse_json(data: bytes, where: str) -> Any:
+    """``data`` as strict JSON: UTF-8 text whose numbers are all finite (no NaN, Infinity or 1e999),
+    nested at most :data:`MAX_JSON_DEPTH` levels. Any failure is one ValueError starting with ``where``
+    (a file, or a file and line)."""
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ValueError(f"{where}: not UTF-8 text (byte {err.start}: {data[err.start:err.start + 1]!r}); "
+                         "JSON is UTF-8") from None
+    deep = ValueError(f"{where}: nested deeper than the {MAX_JSON_DEPTH} levels JSON input may have")
+    try:
+        value = json.loads(text, parse_constant=_refuse_constant, parse_float=_finite_float)
+    except RecursionError:
+        raise deep from None
+    except _NotFinite as err:
+        raise ValueError(f"{where}: {err}") from None
+    except ValueError as err:  # not JSON, or an integer longer than Python converts
+        raise ValueError(f"{where}: not valid JSON ({err})") from None
+    if _depth(data) > MAX_JSON_DEPTH:
+        raise deep
+    return value
+
+
+def read_json(path: str | os.PathLike, limit: int, what: str = "JSON file", follow_symlinks: bool = False) -> Any:
+    """:func:`read_regular` (no symlink unless ``follow_symlinks``), then :func:`parse_json`."""
+    return parse_json(read_regular(path, limit, what, follow_symlinks), str(path))

@@ -4,14 +4,13 @@ A run of ``--algo A --env ID`` lives in ``LOGDIR/A/ID_<n>/``: the model ``ID.zip
 ``ID/`` the resolved ``config.yml``, the CLI ``args.yml`` and the ``command`` that made it.
 Config files are read with ``yaml.safe_load``; nothing is evaluated as code. Every file of a run is
 written atomically (:func:`sb3_adelta.files.write_atomic`: a symlink at its name is replaced, never
-followed).
+followed), the JSON ones strictly (:func:`sb3_adelta.files.write_json`).
 """
 
 from __future__ import annotations
 
 import inspect
 import io
-import json
 import math
 import os
 import shlex
@@ -25,7 +24,7 @@ import gymnasium as gym
 import yaml
 
 from sb3_adelta.envs.checks import is_int
-from sb3_adelta.files import refuse_symlink, write_atomic
+from sb3_adelta.files import refuse_symlink, write_atomic, write_json
 from sb3_adelta.registration import ENV_IDS, env_spec  # noqa: F401  (ENV_IDS: read as zoo.ENV_IDS)
 
 ALGOS = ("lspi", "fqi", "dqn", "sac")
@@ -288,8 +287,7 @@ def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: 
     model.save(model_file)
     write_atomic(run / f"{env_id}.zip", model_file.getvalue())
     if callback is not None:
-        write_atomic(run / "evaluations.json", json.dumps(
-            [{"step": step, **summary} for step, summary in callback.evaluations], indent=1) + "\n")
+        write_json(run / "evaluations.json", [{"step": step, **summary} for step, summary in callback.evaluations])
     meta = run / env_id
     refuse_symlink(meta).mkdir(exist_ok=True)  # a folder linked elsewhere would take the files there
     config = {"n_timesteps": n_timesteps, "policy": policy,
@@ -359,7 +357,7 @@ def evaluate(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", exp
     venv = gym.make_vec(env_id, num_envs=n_episodes, **env_kwargs)
     results = evaluate_episodes(model, venv, seed=seed, horizon=horizon)
     summary = results.summary()
-    write_atomic(run / "metrics.json", json.dumps(summary, indent=2) + "\n")
+    write_json(run / "metrics.json", dict(summary), indent=2)
     return run, summary
 
 

@@ -8,7 +8,16 @@ import threading
 
 import pytest
 
-from sb3_adelta.files import SymlinkError, append_lines, open_regular, read_regular, write_atomic
+from sb3_adelta.files import (
+    SymlinkError,
+    append_lines,
+    open_regular,
+    parse_json,
+    read_json,
+    read_regular,
+    write_atomic,
+    write_json,
+)
 
 
 def test_write_atomic_replaces_a_symlink_and_leaves_its_target_alone(tmp_path):
@@ -92,6 +101,32 @@ def test_a_repairing_append_cuts_a_torn_line_and_waits_for_the_lock(tmp_path):
         os.close(fd)
     appender.join(5)
     assert path.read_bytes() == b"d\ne\n"
+
+
+def test_write_json_is_strict_and_parse_json_refuses_what_json_does_not_hold(tmp_path):
+    import json
+
+    path = write_json(tmp_path / "m.json", {"a": float("nan"), "b": [1.5, {"c": None}]})
+    assert json.loads(path.read_text()) == {"a": None, "b": [1.5, {"c": None}]}
+    with pytest.raises(ValueError, match=r"\$\['b'\]\[0\] is -inf; JSON numbers must be finite"):
+        write_json(path, {"b": [float("-inf")]})
+    assert read_json(path, 100) == {"a": None, "b": [1.5, {"c": None}]}
+    for data, match in [(b"[Infinity]", "x.json: Infinity is not a JSON number"),
+                        (b"[-1e400]", "x.json: -1e400 is beyond the range of a float"),
+                        (b'{"k": [1, {"z": 1e999}]}', "x.json: 1e999 is beyond"),
+                        (b"\xc3\x28", r"x.json: not UTF-8 text \(byte 0"), (b"{", "x.json: not valid JSON"),
+                        (b"[" * 65 + b"]" * 65, "x.json: nested deeper than the 64 levels"),
+                        (b"[" * 100_000 + b"]" * 100_000, "x.json: nested deeper than the 64 levels"),
+                        (b"1" * 5000, "x.json: not valid JSON"), (b"1e999", "x.json: 1e999 is beyond")]:
+        with pytest.raises(ValueError, match=match):
+            parse_json(data, "x.json")
+    assert parse_json(b"[" * 64 + b"]" * 64, "x.json") is not None
+    # brackets inside strings (an escaped quote too) are text, not nesting
+    assert parse_json(b'[' * 63 + b'"\\"' + b"[" * 100 + b'"' + b']' * 63, "x.json") is not None
+    link = tmp_path / "link.json"
+    link.symlink_to(path)
+    with pytest.raises(SymlinkError):
+        read_json(link, 100)
 
 
 def test_open_regular_refuses_fifos_devices_directories_and_oversized_files(tmp_path):

@@ -77,6 +77,34 @@ def test_one_summary_layout_is_written_and_read(tmp_path):
         read_summary(tmp_path)
 
 
+def test_summary_json_is_strict_json_and_a_mean_of_nothing_is_null(tmp_path):
+    import json
+
+    from sb3_adelta.evaluation.stats import aggregate
+    from sb3_adelta.experiments.reports import read_summary, write_summary
+
+    # no unit reached the goal: the mean of steps_to_goal is NaN, which JSON cannot hold
+    agg = aggregate([{"size": 10, "repeat": 0, "seed": 0, "success": [False], "steps_to_goal": [-1]}])
+    path = write_summary(tmp_path, agg)
+
+    def refuse(token):
+        raise AssertionError(f"{token} in summary.json")
+
+    data = json.loads(path.read_text(), parse_constant=refuse)
+    assert data["aggregate"]["10"]["steps_to_goal"] is None and data["aggregate"]["10"]["success"] == 0.0
+    assert read_summary(path) == data
+    with pytest.raises(ValueError, match=r"\$\['aggregate'\]\['10'\]\['success'\] is inf; JSON numbers must be "
+                                         "finite"):
+        write_summary(tmp_path, {10: {"success": float("inf")}})
+    assert read_summary(path) == data  # the old summary is left whole
+    path.write_text('{"aggregate": {"10": {"success": NaN}}}')
+    with pytest.raises(ValueError, match="summary.json: NaN is not a JSON number"):
+        read_summary(tmp_path)
+    path.write_text('{"aggregate": {"10": {"success": 1e999}}}')
+    with pytest.raises(ValueError, match="summary.json: 1e999 is beyond the range of a float"):
+        read_summary(tmp_path)
+
+
 def test_summary_and_figures_replace_a_symlink_and_leave_its_target_alone(tmp_path):
     from sb3_adelta.experiments.reports import read_summary, write_summary
     from sb3_adelta.files import SymlinkError

@@ -397,6 +397,141 @@ def test_a_reader_loses_no_record_that_another_process_is_appending(tmp_path):
     assert len(path.read_bytes().split(b"\n")) == n + 1  # every line whole, none glued to a fragment
 
 
+# -------------------------------------------------------------------------------------------- tampered folders
+
+
+def finished_sweep(out, sizes=(5, 10), repeats=2):
+    """A sweep folder as run_sweep leaves it, for the tests to tamper with."""
+    work, _ = counting_work()
+    run_sweep(work, {"lr": 0.1}, list(sizes), repeats, out, backend="serial", progress=False)
+    return work
+
+
+def add_line(out, line: bytes):
+    with open(out / "results.jsonl", "ab") as f:
+        f.write(line + b"\n")
+
+
+@pytest.mark.parametrize(
+    "line, match",
+    [
+        (b'{"size":99,"repeat":0,"seed":%d,"success":[true]}' % unit_seed(0, 99, 0),
+         r"results.jsonl:5: size=99 repeat=0 is not a unit of the sweep \(sizes \[5, 10\], repeats 0..1\)"),
+        (b'{"size":5,"repeat":7,"seed":%d,"success":[true]}' % unit_seed(0, 5, 7),
+         "results.jsonl:5: size=5 repeat=7 is not a unit of the sweep"),
+        (b'{"size":5,"repeat":0,"seed":1,"success":[true]}', "results.jsonl:5: size=5 repeat=0 has seed 1"),
+        (b'{"size":10,"repeat":1,"seed":%d,"success":[NaN]}' % unit_seed(0, 10, 1),
+         "results.jsonl:5: NaN is not a JSON number; numbers must be finite"),
+        (b'{"size":10,"repeat":1,"seed":%d,"success":[1e999]}' % unit_seed(0, 10, 1),
+         "results.jsonl:5: 1e999 is beyond the range of a float; numbers must be finite"),
+        (b'{"size":10,"repeat":1,"seed":%d,"success":"abc"}' % unit_seed(0, 10, 1),
+         r"results.jsonl:5: 'success' holds \"abc\"; a metric is null, a number or a list of numbers"),
+        (b'{"size":10,"repeat":1,"seed":%d,"success":[true,[false,{}]]}' % unit_seed(0, 10, 1),
+         "results.jsonl:5: 'success' holds"),
+        (b'{"size":"10","repeat":1,"seed":1}', "results.jsonl:5: a record needs int fields"),
+        (b'[1, 2]', "results.jsonl:5: a record needs int fields"),
+        (b'{"size":10,"repeat":1,"seed":1,"x":' + b"[" * 100_000 + b"]" * 100_000 + b"}",
+         "results.jsonl:5: nested deeper than the 64 levels"),
+        (b'{"size":10,"repeat":1,"seed":1,"x":"\xff"}', r"results.jsonl:5: not UTF-8 text \(byte 36"),
+    ],
+    ids=["size not in the grid", "repeat not in the grid", "wrong seed", "NaN", "1e999", "a string metric",
+         "a dict in a metric", "a string size", "a list", "nested 10^5 deep", "not UTF-8"],
+)
+def test_a_tampered_record_is_refused_naming_the_file_and_line(tmp_path, line, match):
+    out = tmp_path / "s"
+    finished_sweep(out, repeats=2)
+    add_line(out, line)
+    before = (out / "results.jsonl").read_bytes()
+    with pytest.raises(ValueError, match=match):
+        load_records(out)
+    work, calls = counting_work()
+    with pytest.raises(ValueError, match=match):  # a resume refuses it too, before any unit runs
+        run_sweep(work, {"lr": 0.1}, [5, 10], 3, out, backend="serial", progress=False)
+    assert calls == [] and (out / "results.jsonl").read_bytes() == before
+
+
+def test_a_record_that_is_not_finite_is_refused_when_written(tmp_path):
+    def work(config, units):
+        return [{"size": u.size, "repeat": u.repeat, "seed": u.seed, "success": np.array([np.nan])} for u in units]
+
+    with pytest.raises(SweepWorkError, match=r"record\['success'\]: the array holds a number that is not finite"):
+        run_sweep(work, {}, [5], 1, tmp_path, backend="serial", progress=False)
+    with pytest.raises(ValueError, match="config must be JSON-serialisable.*not a finite number"):
+        run_sweep(work, {"ridge": float("inf")}, [5], 1, tmp_path / "b", backend="serial", progress=False)
+
+
+MANIFEST = {"config": {"lr": 0.1}, "sizes": [5, 10], "repeats": 2, "base_seed": 0}
+
+
+@pytest.mark.parametrize(
+    "content, match",
+    [
+        (b"not json", r"sweep.json: not valid JSON \(Expecting value: line 1 column 1"),
+        (b"[1, 2]", "sweep.json: a sweep manifest is a JSON object with config, sizes, repeats, base_seed, got a "
+                    "JSON list"),
+        (b"\xff\xfe{}", r"sweep.json: not UTF-8 text \(byte 0"),
+        (b"", "sweep.json: not valid JSON"),
+        (json.dumps({**MANIFEST, "sizes": "abc"}).encode(), 'sweep.json: sizes must be a JSON list of distinct '
+                                                           'positive ints, got "abc"'),
+        (json.dumps({**MANIFEST, "sizes": [5, -1]}).encode(), r"sweep.json: sizes must be positive ints, got \[-1\]"),
+        (json.dumps({**MANIFEST, "sizes": [5, 5]}).encode(), "sweep.json: sizes must not repeat"),
+        (json.dumps({**MANIFEST, "repeats": "two"}).encode(), "sweep.json: repeats must be an integer >= 1, got 'two'"),
+        (json.dumps({**MANIFEST, "repeats": None}).encode(), "sweep.json: repeats must be an integer >= 1, got None"),
+        (json.dumps({**MANIFEST, "base_seed": 1.5}).encode(), "sweep.json: base_seed must be a non-negative int"),
+        (json.dumps({k: v for k, v in MANIFEST.items() if k != "repeats"}).encode(),
+         "sweep.json: a sweep manifest has the fields .*; repeats missing"),
+        (json.dumps({**MANIFEST, "extra": 1}).encode(), "sweep.json: .*unknown 'extra'"),
+        (b'{"config": {"lr": NaN}, "sizes": [5, 10], "repeats": 2, "base_seed": 0}',
+         "sweep.json: NaN is not a JSON number"),
+        (b'{"config": ' + b"[" * 100_000 + b"]" * 100_000 + b', "sizes": [5], "repeats": 1, "base_seed": 0}',
+         "sweep.json: nested deeper than the 64 levels"),
+    ],
+    ids=["not JSON", "a list", "not UTF-8", "empty", "sizes a string", "a negative size", "a size twice",
+         "repeats a string", "repeats null", "a float seed", "no repeats", "an unknown field", "NaN",
+         "nested 10^5 deep"],
+)
+def test_a_broken_manifest_is_one_clear_error_and_is_left_as_it_is(tmp_path, content, match):
+    out = tmp_path / "s"
+    finished_sweep(out)
+    (out / "sweep.json").write_bytes(content)
+    work, calls = counting_work()
+    with pytest.raises(ValueError, match=match):
+        run_sweep(work, {"lr": 0.1}, [5, 10, 20], 2, out, backend="serial", progress=False)
+    with pytest.raises(ValueError, match=match):
+        load_records(out)
+    assert calls == [] and (out / "sweep.json").read_bytes() == content
+
+
+def test_a_manifest_that_is_a_fifo_or_too_large_is_refused_before_it_is_read(tmp_path, monkeypatch):
+    import sb3_adelta.experiments.store as store
+
+    out = tmp_path / "s"
+    finished_sweep(out)
+    (out / "sweep.json").unlink()
+    os.mkfifo(out / "sweep.json")  # opening it to read would wait for a writer forever
+    with pytest.raises(ValueError, match="sweep.json is not a regular file; a sweep manifest must be one"):
+        load_records(out)
+    (out / "sweep.json").unlink()
+    (out / "sweep.json").write_text(json.dumps(MANIFEST))
+    monkeypatch.setattr(store, "MANIFEST_LIMIT", 20)
+    with pytest.raises(ValueError, match="sweep.json is .* bytes, more than the 20 bytes a sweep manifest may have"):
+        load_records(out)
+
+
+def test_a_reproduction_folder_with_a_broken_manifest_is_one_line_on_stderr(tmp_path, capsys):
+    from sb3_adelta.cli import main
+    from sb3_adelta.experiments.reproduce import folder_of
+
+    folder = folder_of("pendulum-lspi-50", quick=True, symmetry=True, out=tmp_path)
+    folder.mkdir(parents=True)
+    (folder / "sweep.json").write_text('{"config": {}, "sizes": [100, 800], "repeats": null, "base_seed": 0}')
+    assert main(["reproduce", "pendulum-lspi-50", "--quick", "--out", str(tmp_path), "--no-progress",
+                 "--backend", "serial"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert f"{folder / 'sweep.json'}: repeats must be an integer >= 1, got None" in err
+
+
 # ---------------------------------------------------------------------------------------------- validation
 
 

@@ -7,15 +7,16 @@ at a training-set size — mean, median, quartiles, best and worst of the succes
 mean |F|, the lean (mean signed angle) and the mean signed force of the policies that succeeded in
 every test episode — beside the per-size means with confidence intervals.
 
-Every command writes ``summary.json`` through :func:`write_summary` (atomically), in one layout::
+Every command writes ``summary.json`` through :func:`write_summary`, in one layout::
 
     {"aggregate": {"<size>": {"units": n, "<metric>": mean, "<metric>_ci": half-width, ...}, ...},
      ...}    # further sections: "ours", "policies", "reference" (reproduce), "controllers" (comparisons)
+
+It is strict JSON, written atomically: a mean of nothing (no unit reached the goal) is null.
 """
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from sb3_adelta.evaluation.stats import VARIANT_METRICS, Spread, difference, episode_means, mean_ci, policy_spreads
-from sb3_adelta.files import read_regular, write_atomic
+from sb3_adelta.files import read_json, write_json
 
 SPREAD_LABELS = {
     "success": "success rate (all policies)", "crashed": "crash rate (all policies)",
@@ -310,7 +311,7 @@ def write_summary(folder: str | os.PathLike, agg: dict[int, dict[str, float]] | 
     with the sizes as strings; ``sections``: further JSON-able parts, stored under their names."""
     summary: dict[str, Any] = {} if agg is None else {"aggregate": {str(k): v for k, v in agg.items()}}
     summary.update(sections)
-    return write_atomic(Path(folder) / SUMMARY_FILE, json.dumps(summary, indent=2) + "\n")
+    return write_json(Path(folder) / SUMMARY_FILE, summary, indent=2)
 
 
 def read_summary(path: str | os.PathLike) -> dict[str, Any]:
@@ -318,7 +319,7 @@ def read_summary(path: str | os.PathLike) -> dict[str, Any]:
     path = Path(path)
     if path.is_dir():
         path = path / SUMMARY_FILE
-    data = json.loads(read_regular(path, SUMMARY_LIMIT, "summary", follow_symlinks=False))
+    data = read_json(path, SUMMARY_LIMIT, "summary")
     if not isinstance(data, dict):
         raise ValueError(f"{path}: a summary is a JSON object, got {type(data).__name__}")
     return data

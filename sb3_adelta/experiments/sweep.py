@@ -20,14 +20,11 @@ from __future__ import annotations
 import math
 import os
 import sys
-from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
-from sb3_adelta.envs.checks import is_int, require_int
+from sb3_adelta.envs.checks import require_int
 from sb3_adelta.evaluation.stats import DEFAULT_METRICS, aggregate, success_distribution
 from sb3_adelta.experiments.runners import (
     BACKENDS,
@@ -48,6 +45,7 @@ from sb3_adelta.experiments.store import (
     ResultsFile,
     SweepBusyError,
     Unit,
+    check_grid,
     hold_lock,
     json_roundtrip,
     load_records,
@@ -76,36 +74,9 @@ __all__ = [
     "unit_seed",
 ]
 
-MAX_UNITS = 1_000_000  # sizes × repeats: each unit is a training run; far beyond, a typo in a size range
-
-
-def _check_sizes(sizes: Sequence[int]) -> list[int]:
-    if isinstance(sizes, (str, bytes)) or not isinstance(sizes, Sequence | np.ndarray):
-        raise ValueError(f"sizes must be a non-empty sequence of positive ints, got {sizes!r}")
-    sizes = list(sizes)
-    if not sizes:
-        raise ValueError("sizes must be a non-empty sequence of positive ints, got an empty one")
-    bad = [s for s in sizes if not is_int(s) or s < 1]
-    if bad:
-        raise ValueError(f"sizes must be positive ints, got {bad!r} in {sizes!r}")
-    sizes = [int(s) for s in sizes]
-    if len(sizes) > MAX_UNITS:
-        raise ValueError(f"sizes lists {len(sizes)} training sizes, more than the {MAX_UNITS} units a sweep may hold")
-    dups = sorted(s for s, count in Counter(sizes).items() if count > 1)
-    if dups:
-        raise ValueError(f"sizes must not repeat, got {dups!r} more than once in {sizes!r}")
-    return sizes
-
-
 def make_units(sizes: Sequence[int], repeats: int, base_seed: int = 0) -> list[Unit]:
     """All units of the grid, size by size (in the order given), repeats 0..repeats-1 within a size."""
-    sizes = _check_sizes(sizes)
-    repeats = require_int("repeats", repeats)
-    if not is_int(base_seed) or base_seed < 0:
-        raise ValueError(f"base_seed must be a non-negative int, got {base_seed!r}")
-    if len(sizes) * repeats > MAX_UNITS:
-        raise ValueError(f"{len(sizes)} sizes × {repeats} repeats = {len(sizes) * repeats} units, more than the "
-                         f"{MAX_UNITS} a sweep may hold")
+    sizes, repeats, base_seed = check_grid(sizes, repeats, base_seed)
     return [Unit(s, r, unit_seed(base_seed, s, r)) for s in sizes for r in range(repeats)]
 
 
@@ -139,16 +110,6 @@ def _check_backend(backend: str, start_method: str) -> None:
         raise ValueError(f"backend must be one of {', '.join(map(repr, BACKENDS))}, got {backend!r}")
     if start_method not in START_METHODS:
         raise ValueError(f"start_method must be one of {', '.join(map(repr, START_METHODS))}, got {start_method!r}")
-
-
-def _pending(results: ResultsFile, units: list[Unit], base_seed: int) -> list[Unit]:
-    """The units without a record; every stored record must carry its unit's seed."""
-    done = results.load()
-    for key, rec in done.items():
-        if rec["seed"] != unit_seed(base_seed, *key):
-            raise ValueError(f"{results.path}: size={key[0]} repeat={key[1]} has seed {rec['seed']}, "
-                             f"not the seed of base_seed={base_seed}; the file belongs to another sweep")
-    return [u for u in units if u.key not in done]
 
 
 @dataclass(frozen=True)
@@ -222,12 +183,11 @@ def run_sweep(
     :class:`SweepWorkError` (a RuntimeError) naming the chunk's units is raised from the error.
     """
     _check_work(work, config)
-    sizes = _check_sizes(sizes)
-    repeats = require_int("repeats", repeats)
     workers = require_int("workers", workers, allow_none=True)
     chunk_size = require_int("chunk_size", chunk_size, allow_none=True)
     _check_backend(backend, start_method)
     worker_threads = require_int("worker_threads", worker_threads, allow_none=True)
+    sizes, repeats, base_seed = check_grid(sizes, repeats, base_seed)
     units = make_units(sizes, repeats, base_seed)
     stored_config = json_roundtrip(config, "config")
 
@@ -235,10 +195,10 @@ def run_sweep(
     if out.exists() and not out.is_dir():
         raise ValueError(f"out must be a folder (new or a sweep's), but {out} is a file")
     out.mkdir(parents=True, exist_ok=True)
-    results = ResultsFile(out / RESULTS_FILE)
     with hold_lock(out):
-        update_manifest(out, stored_config, sizes, repeats, int(base_seed))
-        pending = _pending(results, units, base_seed)
+        manifest, done = update_manifest(out, stored_config, sizes, repeats, base_seed)
+        results = ResultsFile(out / RESULTS_FILE, manifest)
+        pending = [u for u in units if u.key not in done]
         if not pending:
             if progress:
                 print(f"sweep in {out} is complete: all {len(units)} units are done, nothing to run", file=sys.stderr)
