@@ -3,8 +3,11 @@ and the field, before anything large is allocated and without unpickling anythin
 
 import io
 import json
+import os
 import pickle
+import threading
 import zipfile
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -90,6 +93,47 @@ def test_foreign_files_are_not_models(content, tmp_path):
             z.writestr("config.npy", buf.getvalue())
     message = refused(LSPI, path, "not a")
     assert "sb3-adelta model" in message and "allow_pickle" not in message
+
+
+# ------------------------------------------------------------------ what is not a regular file
+def load_in_time(cls, path, seconds=10.0):
+    """``cls.load(path)``'s exception, from a thread that must finish within ``seconds``."""
+    outcome = {}
+
+    def run():
+        try:
+            cls.load(path)
+        except BaseException as err:  # noqa: BLE001  (handed to the test)
+            outcome["error"] = err
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    thread.join(seconds)
+    if thread.is_alive():  # blocked opening a FIFO: give it a writer that closes at once, so it ends
+        os.close(os.open(path, os.O_WRONLY | os.O_NONBLOCK))
+        thread.join(seconds)
+        pytest.fail(f"{cls.__name__}.load({path}) was still waiting after {seconds} s")
+    return outcome.get("error")
+
+
+@pytest.mark.parametrize("cls", [LSPI, FQI])
+def test_a_fifo_is_refused_without_waiting_for_a_writer(cls, tmp_path):
+    fifo = tmp_path / "model.zip"
+    os.mkfifo(fifo)
+    error = load_in_time(cls, fifo)
+    assert isinstance(error, ValueError) and str(fifo) in str(error) and "regular file" in str(error), error
+
+
+@pytest.mark.parametrize("cls", [LSPI, FQI])
+@pytest.mark.parametrize("device", ["/dev/zero", "/dev/urandom"])
+def test_an_endless_device_is_refused_before_it_is_read(cls, device):
+    refused(cls, Path(device), "not a regular file")
+
+
+def test_a_symlink_to_a_model_file_still_loads(lspi_file, tmp_path):
+    link = tmp_path / "linked.zip"
+    link.symlink_to(lspi_file)  # an input may be reached through a link; only its target's kind matters
+    np.testing.assert_array_equal(LSPI.load(link).weights, LSPI.load(lspi_file).weights)
 
 
 # ------------------------------------------------------------------ declared sizes

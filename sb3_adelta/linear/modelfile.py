@@ -1,8 +1,9 @@
 """The bounded reader of sb3-adelta model files (an ``.npz`` zip of ``.npy`` arrays plus a JSON config).
 
-A model file may come from anyone, so nothing in it is trusted before it is checked: the archive may
-hold only the members its format defines, each member's declared size must match what its ``.npy``
-header implies, and every header's dtype and shape is checked against what the config allows (and
+A model file may come from anyone, so nothing in it is trusted before it is checked: it must be a
+regular file of at most :data:`MAX_FILE_BYTES` (a FIFO or a device is refused before it is read), the
+archive may hold only the members its format defines, each member's declared size must match what its
+``.npy`` header implies, and every header's dtype and shape is checked against what the config allows (and
 against :data:`MAX_ARRAY_BYTES`) *before* any data is read. Nothing is unpickled. Every failure is a
 ``ValueError`` that names the file and the field.
 """
@@ -19,10 +20,13 @@ from typing import Any, BinaryIO
 import numpy as np
 from numpy.typing import NDArray
 
+from sb3_adelta.files import open_regular
+
 MAX_CONFIG_BYTES = 1 << 20  # the JSON config of any real model is a few KB
 MAX_ARRAY_BYTES = 1 << 30  # 1 GiB per array: the node arrays of an Extra-Trees FQI at the thesis's
 # largest bicycle size (50 trees over 450000 mirrored samples) are ~0.4 GiB each
 MAX_HEADER_BYTES = 1 << 16  # numpy writes .npy headers of at most a few hundred bytes
+MAX_FILE_BYTES = 8 * MAX_ARRAY_BYTES  # the arrays of the largest model the format holds, plus the zip's headers
 
 
 class ModelFileError(ValueError):
@@ -48,9 +52,12 @@ class ModelArchive:
 
     def __init__(self, path: str | os.PathLike | BinaryIO) -> None:
         self.name = _describe(path)
+        self._own = isinstance(path, (str, os.PathLike))
+        self._file = self._open(path)
         try:
-            self._zip = zipfile.ZipFile(path)
+            self._zip = zipfile.ZipFile(self._file)
         except (OSError, zipfile.BadZipFile, EOFError, ValueError, TypeError, AttributeError) as err:
+            self._close_file()
             raise ModelFileError(f"{self.name} is not a readable sb3-adelta model file "
                                  f"(not an .npz archive: {err})") from err
         self._members = {info.filename: info for info in self._zip.infolist()}
@@ -59,8 +66,25 @@ class ModelArchive:
             raise ModelFileError(f"{self.name} is not an sb3-adelta model file (it has no config.npy; members "
                                  f"{sorted(self._members)[:8]})")
 
+    def _open(self, path: str | os.PathLike | BinaryIO) -> BinaryIO:
+        """A path as a regular file of at most :data:`MAX_FILE_BYTES` (a FIFO would block and a device
+        never end); a file object as it is."""
+        if not self._own:
+            return path  # type: ignore[return-value]
+        try:
+            return open_regular(path, MAX_FILE_BYTES, "model file")  # type: ignore[arg-type]
+        except ValueError as err:  # not a regular file, or too large: the message names the path
+            raise ModelFileError(str(err)) from err
+        except OSError as err:
+            raise ModelFileError(f"{self.name} is not a readable sb3-adelta model file ({err})") from err
+
+    def _close_file(self) -> None:
+        if self._own:
+            self._file.close()
+
     def close(self) -> None:
         self._zip.close()
+        self._close_file()
 
     def __enter__(self) -> ModelArchive:
         return self
