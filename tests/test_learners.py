@@ -660,6 +660,17 @@ def test_bad_constructor_argument_names_the_parameter(cls, kwargs, param):
         cls(env="DiscretePendulum-v0", **kwargs)
 
 
+def test_a_linear_q_of_more_weights_than_a_model_file_may_hold_is_refused_before_it_is_allocated():
+    from sb3_adelta.linear.basis import RBFBasis
+    from sb3_adelta.linear.qfunctions import MAX_WEIGHTS
+
+    grid = np.linspace(-1.0, 1.0, 316).tolist()  # 99857 features for 1344 actions: 1.07 GB of weights
+    env = gym.make("DiscretePendulum-v0", n_actions=1344)
+    with pytest.raises(ValueError, match="99857 features for 1344 actions .* MAX_WEIGHTS"):
+        LSPI(env=env, basis=RBFBasis([grid, grid]))
+    assert 99857 * 1344 > MAX_WEIGHTS
+
+
 @pytest.mark.parametrize("cls", [LSPI, FQI])
 def test_box_action_env_is_rejected_with_value_or_type_error(cls):
     with pytest.raises((ValueError, TypeError), match="action space"):

@@ -1,12 +1,16 @@
 """Hostile model files: each is crafted here and must be refused with a ValueError naming the file
 and the field, before anything large is allocated and without unpickling anything."""
 
+import functools
 import io
 import json
 import os
 import pickle
+import struct
 import threading
+import tracemalloc
 import zipfile
+import zlib
 from pathlib import Path
 
 import gymnasium as gym
@@ -15,7 +19,9 @@ import pytest
 
 from sb3_adelta import FQI, LSPI
 from sb3_adelta.learners.fqi import TreeEnsemble
+from sb3_adelta.linear import modelfile
 from sb3_adelta.linear.basis import MAX_FEATURES, RBFBasis
+from sb3_adelta.linear.qfunctions import MAX_WEIGHTS
 
 
 @pytest.fixture(scope="module")
@@ -195,6 +201,155 @@ def test_oversized_config_is_refused(lspi_file, tmp_path):
     config, arrays = members(lspi_file)
     config["padding"] = "x" * (2 << 20)
     refused(LSPI, write(tmp_path / "c.zip", config, arrays), "config")
+
+
+# ------------------------------------------------------------------ the budget, checked before any data is read
+_ZEROS = bytes(1 << 24)
+
+
+@functools.cache
+def _deflated_zeros(header, n_zeros):
+    """(crc32, deflate stream) of ``header`` followed by ``n_zeros`` zero bytes. Each full flush
+    resets the compressor, so the 16 MiB blocks deflate to the same bytes and are compressed once."""
+    c = zlib.compressobj(9, zlib.DEFLATED, -15)
+    head = c.compress(header) + c.flush(zlib.Z_FULL_FLUSH)
+    block = c.compress(_ZEROS) + c.flush(zlib.Z_FULL_FLUSH)
+    blocks, rest = divmod(n_zeros, len(_ZEROS))
+    tail = c.compress(_ZEROS[:rest]) + c.flush(zlib.Z_FULL_FLUSH) + c.flush(zlib.Z_FINISH)
+    crc = zlib.crc32(header)
+    for _ in range(blocks):
+        crc = zlib.crc32(_ZEROS, crc)
+    return zlib.crc32(_ZEROS[:rest], crc), head + block * blocks + tail
+
+
+def zero_bomb(path, config, declared):
+    """A valid model file whose arrays (name → (dtype, shape)) hold only zeros, deflated about 1000:1:
+    gigabytes of arrays in a few MB, written member by member as a zip writer would."""
+    members = [("config.npy", npy_bytes(np.array(json.dumps(config))))]
+    members += [(name + ".npy", header_only(shape, dtype), int(np.prod(shape)) * np.dtype(dtype).itemsize)
+                for name, (dtype, shape) in declared.items()]
+    local, directory = bytearray(), bytearray()
+    for name, header, *zeros in members:
+        crc, data = _deflated_zeros(header, zeros[0] if zeros else 0)
+        size, raw = len(header) + (zeros[0] if zeros else 0), name.encode()
+        fields = (20, 0, 8, 0, 33, crc, len(data), size, len(raw))
+        directory += struct.pack("<4s2H2HHHLLLHHHHHLL", b"PK\x01\x02", 20, *fields, 0, 0, 0, 0, 0, len(local)) + raw
+        local += struct.pack("<4sHHHHHLLLHH", b"PK\x03\x04", *fields, 0) + raw + data
+    end = struct.pack("<4s4H2LH", b"PK\x05\x06", 0, 0, len(members), len(members), len(directory), len(local), 0)
+    path.write_bytes(bytes(local + directory + end))
+    return path
+
+
+def peak_while_refused(cls, path, *fields):
+    """The most memory Python and numpy held while ``cls.load(path)`` was refused."""
+    tracemalloc.start()
+    try:
+        refused(cls, path, *fields)
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def test_a_gib_of_lspi_weights_in_a_few_mb_is_refused_before_reading(lspi_file, tmp_path, monkeypatch):
+    # a 316 x 316 RBF grid (under MAX_FEATURES) for 1344 actions: 99857 x 1344 weights, 1.07 GB, under
+    # the 1 GiB a single array could have, deflated into 1 MB
+    config, _ = members(lspi_file)
+    grid = np.linspace(-1.0, 1.0, 316).tolist()
+    config = {**config, "n_actions": 1344, "basis": {"type": "rbf", "centers": [grid, grid], "sigma2": 1.0}}
+    path = zero_bomb(tmp_path / "bomb.zip", config, {"weights": ("<f8", (99857 * 1344,))})
+    assert path.stat().st_size < 2 << 20
+    assert peak_while_refused(LSPI, path, "weights", "expand") < 64 << 20
+    # however well the member deflates: the config alone implies more weights than a model may have
+    monkeypatch.setattr(modelfile, "MAX_COMPRESSION_RATIO", 10**6)
+    assert 99857 * 1344 > MAX_WEIGHTS
+    assert peak_while_refused(LSPI, path, "99857 features", "1344 actions", "MAX_WEIGHTS") < 64 << 20
+
+
+def test_six_gib_of_tree_nodes_in_a_few_mb_are_refused_before_reading(trees_file, tmp_path):
+    config, _ = members(trees_file)
+    n = 99857 * 1344  # 1.07 GB per array; the LSPI bomb's length, so the deflated zeros are made once
+    declared = {k: ("<f8" if k in ("tree_threshold", "tree_value") else "<i8", (n,))
+                for k in ("tree_left", "tree_right", "tree_feature", "tree_threshold", "tree_value", "tree_roots")}
+    path = zero_bomb(tmp_path / "bomb.zip", config, declared)
+    assert path.stat().st_size < 8 << 20
+    assert peak_while_refused(FQI, path, "tree_", "expand") < 16 << 20
+
+
+def test_node_arrays_that_disagree_on_the_node_count_are_refused_before_reading(trees_file, tmp_path, monkeypatch):
+    monkeypatch.setattr(modelfile, "MAX_COMPRESSION_RATIO", 10**6)  # only the node count is wrong here
+    config, arrays = members(trees_file)
+    n = 1 << 24  # 128 MiB of each node array, but one short tree_value
+    declared = {k: ("<f8" if k == "tree_threshold" else "<i8", (n,)) for k in ("tree_left", "tree_right",
+                                                                                "tree_feature", "tree_threshold")}
+    path = zero_bomb(tmp_path / "bomb.zip", config, {**declared, "tree_value": ("<f8", (n - 1,)),
+                                                      "tree_roots": ("<i8", (3,))})
+    assert peak_while_refused(FQI, path, "tree_value", "tree_left", "agree") < 16 << 20
+
+
+def test_the_arrays_together_must_fit_the_model_budget(trees_file, tmp_path, monkeypatch):
+    config, arrays = members(trees_file)
+    total = sum(a.nbytes for a in arrays.values())
+    monkeypatch.setattr(modelfile, "MAX_MODEL_BYTES", total)  # less than the arrays and the config together
+    refused(FQI, write(tmp_path / "t.zip", config, arrays), "bytes", str(total))
+
+
+def test_array_data_is_read_into_its_array_without_a_second_copy(tmp_path):
+    weights = np.random.default_rng(0).normal(size=1 << 22)  # 32 MiB
+    path = tmp_path / "large.zip"
+    with open(path, "wb") as f:
+        np.savez(f, weights=weights, config=np.array("{}"))
+    with modelfile.ModelArchive(path) as archive:
+        tracemalloc.start()
+        try:
+            read = archive.arrays({"weights": modelfile.ArraySpec("f", (len(weights),))})["weights"]
+            peak = tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+    np.testing.assert_array_equal(read, weights)
+    assert peak < 1.25 * weights.nbytes, peak
+
+
+def rewrite_directory(path, member, offset, value):
+    """Overwrite the 4-byte field at ``offset`` of ``member``'s central-directory entry (20: its
+    compressed size, 24: its size), as a forger would."""
+    data = bytearray(path.read_bytes())
+    entry = struct.unpack_from("<L", data, len(data) - 6)[0]  # the end record's directory offset
+    while data[entry + 46 : entry + 46 + len(member)] != member.encode():
+        entry += 46 + sum(struct.unpack_from("<3H", data, entry + 28))  # name, extra and comment lengths
+    struct.pack_into("<L", data, entry + offset, value)
+    path.write_bytes(bytes(data))
+    return path
+
+
+@pytest.mark.parametrize("forgery", ["members", "duplicate", "method", "past the end", "stored"])
+def test_the_zip_directory_is_held_to_the_budget(forgery, lspi_file, tmp_path):
+    config, arrays = members(lspi_file)
+    everything = {**arrays, "config": np.array(json.dumps(config))}
+    path = tmp_path / "z.zip"
+    if forgery == "members":  # 200000 directory entries, refused from the end record before zipfile parses them
+        data = write(path, config, arrays).read_bytes()
+        size, start = struct.unpack_from("<LL", data, len(data) - 10)
+        directory = data[start : start + size] * 100_000
+        end = struct.pack("<4s4H2LH", b"PK\x05\x06", 0, 0, 0xFFFF, 0xFFFF, len(directory), start, 0)
+        path.write_bytes(data[:start] + directory + end)
+        assert peak_while_refused(LSPI, path, "members", "zip directory") < 4 << 20
+    elif forgery == "duplicate":  # a second weights.npy: which one counts must not be the zip library's choice
+        with zipfile.ZipFile(path, "w") as z, pytest.warns(UserWarning, match="Duplicate"):
+            for name, value in everything.items():
+                z.writestr(name + ".npy", npy_bytes(value))
+            z.writestr("weights.npy", npy_bytes(np.zeros_like(arrays["weights"])))
+        refused(LSPI, path, "each once")
+    elif forgery == "method":  # numpy stores or deflates; other codecs are not part of the format
+        with zipfile.ZipFile(path, "w", zipfile.ZIP_LZMA) as z:
+            for name, value in everything.items():
+                z.writestr(name + ".npy", npy_bytes(value))
+        refused(LSPI, path, "weights.npy", "stored or deflated")
+    elif forgery == "past the end":  # a compressed size of 2 GiB in a file of a few KB
+        refused(LSPI, rewrite_directory(write(path, config, arrays), "weights.npy", 20, 1 << 31), "past the end")
+    else:  # a stored member whose two sizes disagree
+        with open(path, "wb") as f:
+            np.savez(f, **everything)
+        refused(LSPI, rewrite_directory(path, "weights.npy", 24, 1 << 20), "weights.npy", "stored")
 
 
 # ------------------------------------------------------------------ non-finite numbers

@@ -396,8 +396,8 @@ class LinearQAlgorithm(BaseAlgorithm):
             basis, obs_shape, n_actions, hyper = cls._check_config(name, config)
             try:
                 specs = cls._array_specs(config, basis, n_actions)
-            except ValueError as err:  # a hyperparameter that names no Q-function (FQI's regressor)
-                raise ModelFileError(f"{name} has bad hyperparameters: {err}") from err
+            except ValueError as err:  # no Q-function of that name (FQI's regressor), or too many weights
+                raise ModelFileError(f"{name}: {err}") from err
             arrays = archive.arrays(specs)
         observation_space = spaces.Box(-np.inf, np.inf, shape=obs_shape, dtype=np.float32)
         if env is not None:

@@ -1,11 +1,19 @@
 """The bounded reader of sb3-adelta model files (an ``.npz`` zip of ``.npy`` arrays plus a JSON config).
 
-A model file may come from anyone, so nothing in it is trusted before it is checked: it must be a
-regular file of at most :data:`MAX_FILE_BYTES` (a FIFO or a device is refused before it is read), the
-archive may hold only the members its format defines, each member's declared size must match what its
-``.npy`` header implies, and every header's dtype and shape is checked against what the config allows (and
-against :data:`MAX_ARRAY_BYTES`) *before* any data is read. Nothing is unpickled. Every failure is a
-``ValueError`` that names the file and the field.
+A model file may come from anyone, so nothing in it is trusted before it is checked, and everything
+that bounds the work of loading it is checked before any array data is read:
+
+- the file: a regular file (a FIFO or a device is refused unopened) of at most :data:`MAX_FILE_BYTES`;
+- the zip: its end record declares at most :data:`MAX_MEMBERS` members in a central directory of at
+  most :data:`MAX_DIRECTORY_BYTES`, before ``zipfile`` parses it; every member is stored or deflated,
+  lies inside the file, expands at most :data:`MAX_COMPRESSION_RATIO` times (a deflated run of zeros
+  expands ~1000 times), and all of them together declare at most :data:`MAX_MODEL_BYTES`;
+- the arrays: exactly the members the config's format defines; every ``.npy`` header's dtype and
+  shape is checked against what the config allows (lengths that several arrays share must agree) and
+  against the size the zip declares for the member, for all of them, before the first is read.
+
+The JSON config is parsed from at most :data:`MAX_CONFIG_BYTES`. Nothing is unpickled. Every failure
+is a ``ValueError`` (:class:`ModelFileError`) that names the file and the field.
 """
 
 from __future__ import annotations
@@ -13,6 +21,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import struct
 import zipfile
 from dataclasses import dataclass
 from typing import Any, BinaryIO
@@ -23,10 +32,21 @@ from numpy.typing import NDArray
 from sb3_adelta.files import open_regular
 
 MAX_CONFIG_BYTES = 1 << 20  # the JSON config of any real model is a few KB
-MAX_ARRAY_BYTES = 1 << 30  # 1 GiB per array: the node arrays of an Extra-Trees FQI at the thesis's
-# largest bicycle size (50 trees over 450000 mirrored samples) are ~0.4 GiB each
+# all members together, uncompressed: twice the largest real model, an Extra-Trees FQI at the
+# thesis's largest bicycle size (50 trees over 450000 mirrored samples, 45M nodes x 5 arrays: 1.8 GB)
+MAX_MODEL_BYTES = 1 << 32
+MAX_FILE_BYTES = MAX_MODEL_BYTES + (1 << 20)  # the members stored as they are, plus the zip's headers
+MAX_MEMBERS = 16  # the format has at most 7: the config and the six node arrays of a forest
+MAX_DIRECTORY_BYTES = 1 << 16  # the zip's central directory: about 100 bytes per member
+# np.savez stores members (1:1); np.savez_compressed deflates a real forest's arrays below 20:1
+MAX_COMPRESSION_RATIO = 100
+RATIO_FREE_BYTES = 1 << 22  # members this small may deflate better (the config's UTF-32 text does)
 MAX_HEADER_BYTES = 1 << 16  # numpy writes .npy headers of at most a few hundred bytes
-MAX_FILE_BYTES = 8 * MAX_ARRAY_BYTES  # the arrays of the largest model the format holds, plus the zip's headers
+_CHUNK = 1 << 20  # array data is read in pieces of this size straight into the array
+
+_END = struct.Struct("<4s4H2LH")  # zip end record: signature, disks, entries, directory size and offset
+_END64_LOCATOR = struct.Struct("<4sLQL")
+_END64 = struct.Struct("<4sQ2H2L4Q")  # zip64 end record: ..., entries, directory size and offset
 
 
 class ModelFileError(ValueError):
@@ -36,11 +56,26 @@ class ModelFileError(ValueError):
 @dataclass(frozen=True)
 class ArraySpec:
     """What one member may hold: a dtype kind out of ``kinds`` (numpy's ``dtype.kind`` letters) and a
-    shape, exact where ``shape`` gives a number, else any length ≥ ``min_length`` (None entries)."""
+    shape whose entries are exact (an int), any length ≥ ``min_length`` (None), or any length
+    ≥ ``min_length`` that every array naming the same dimension (a str, e.g. ``"nodes"``) shares."""
 
     kinds: str
-    shape: tuple[int | None, ...]
+    shape: tuple[int | str | None, ...]
     min_length: int = 0
+
+
+@dataclass(frozen=True)
+class _Declared:
+    """What a member's zip entry and ``.npy`` header declare, checked."""
+
+    info: zipfile.ZipInfo
+    header_bytes: int
+    dtype: np.dtype
+    shape: tuple[int, ...]
+
+    @property
+    def nbytes(self) -> int:
+        return self.info.file_size - self.header_bytes
 
 
 def _describe(path: Any) -> str:
@@ -55,21 +90,33 @@ class ModelArchive:
         self._own = isinstance(path, (str, os.PathLike))
         self._file = self._open(path)
         try:
+            size = self._file.seek(0, io.SEEK_END)
+            if size > MAX_FILE_BYTES:
+                raise ModelFileError(f"{self.name} is {size} bytes, more than the {MAX_FILE_BYTES} a model file "
+                                     "may have")
+            self._check_directory(size)
+            self._file.seek(0)
             self._zip = zipfile.ZipFile(self._file)
-        except (OSError, zipfile.BadZipFile, EOFError, ValueError, TypeError, AttributeError) as err:
+        except ModelFileError:
+            self._close_file()
+            raise
+        except (OSError, zipfile.BadZipFile, EOFError, ValueError, TypeError, AttributeError, struct.error) as err:
             self._close_file()
             raise ModelFileError(f"{self.name} is not a readable sb3-adelta model file "
                                  f"(not an .npz archive: {err})") from err
-        self._members = {info.filename: info for info in self._zip.infolist()}
-        if "config.npy" not in self._members:
+        try:
+            self._members = self._check_members(size)
+        except ModelFileError:
             self.close()
-            raise ModelFileError(f"{self.name} is not an sb3-adelta model file (it has no config.npy; members "
-                                 f"{sorted(self._members)[:8]})")
+            raise
 
     def _open(self, path: str | os.PathLike | BinaryIO) -> BinaryIO:
         """A path as a regular file of at most :data:`MAX_FILE_BYTES` (a FIFO would block and a device
-        never end); a file object as it is."""
+        never end); a file object if it can seek (its size is then known before it is read)."""
         if not self._own:
+            if not (hasattr(path, "read") and hasattr(path, "seek")) or not path.seekable():  # type: ignore
+                raise ModelFileError(f"{self.name} is not a readable sb3-adelta model file (load takes a path or a "
+                                     f"seekable binary file, got {type(path).__name__})")
             return path  # type: ignore[return-value]
         try:
             return open_regular(path, MAX_FILE_BYTES, "model file")  # type: ignore[arg-type]
@@ -77,6 +124,60 @@ class ModelArchive:
             raise ModelFileError(str(err)) from err
         except OSError as err:
             raise ModelFileError(f"{self.name} is not a readable sb3-adelta model file ({err})") from err
+
+    def _check_directory(self, size: int) -> None:
+        """Bound the central directory from the zip's end record (found as ``zipfile`` finds it: at
+        the very end, else the last signature in the 64 KiB a comment may take), before it is parsed."""
+        tail_start = max(size - (1 << 16) - _END.size, 0)
+        self._file.seek(tail_start)
+        tail = self._file.read(size - tail_start)
+        at = len(tail) - _END.size
+        if not (at >= 0 and tail[at : at + 4] == b"PK\x05\x06" and tail[-2:] == b"\0\0"):
+            at = tail.rfind(b"PK\x05\x06")
+        if at < 0 or len(tail) - at < _END.size:
+            raise zipfile.BadZipFile("it has no zip end record")
+        declared = [_END.unpack_from(tail, at)[4:6]]  # (entries, directory bytes)
+        end = tail_start + at
+        if end >= _END64_LOCATOR.size + _END64.size:
+            self._file.seek(end - _END64_LOCATOR.size - _END64.size)
+            data = self._file.read(_END64.size + _END64_LOCATOR.size)
+            if data[_END64.size : _END64.size + 4] == b"PK\x06\x07" and data[:4] == b"PK\x06\x06":
+                declared.append(_END64.unpack_from(data)[7:9])
+        for entries, directory in declared:
+            if entries > MAX_MEMBERS or directory > MAX_DIRECTORY_BYTES:
+                raise ModelFileError(f"{self.name} declares {entries} members in a {directory}-byte zip directory; "
+                                     f"a model file has at most {MAX_MEMBERS} members and "
+                                     f"{MAX_DIRECTORY_BYTES} directory bytes")
+
+    def _check_members(self, size: int) -> dict[str, zipfile.ZipInfo]:
+        """The zip's members by name, from the zip directory only: each within the file and the
+        compression budget, all of them together within :data:`MAX_MODEL_BYTES`."""
+        infos = self._zip.infolist()
+        names = [info.filename for info in infos]
+        if len(infos) > MAX_MEMBERS or len(set(names)) != len(names):
+            raise ModelFileError(f"{self.name} has {len(infos)} members ({len(set(names))} distinct names); a model "
+                                 f"file has at most {MAX_MEMBERS}, each once")
+        for info in infos:
+            what = f"{self.name}: member {info.filename!r}"
+            if info.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED) or info.flag_bits & 0x1:
+                raise ModelFileError(f"{what} is encrypted or compressed with method {info.compress_type}; a model "
+                                     "file's members are stored or deflated")
+            if info.header_offset + info.compress_size > size:
+                raise ModelFileError(f"{what} declares {info.compress_size} bytes at offset {info.header_offset}, "
+                                     f"past the end of the {size}-byte file")
+            if info.compress_type == zipfile.ZIP_STORED and info.file_size != info.compress_size:
+                raise ModelFileError(f"{what} is stored but declares {info.file_size} bytes in {info.compress_size}")
+            if info.file_size > max(MAX_COMPRESSION_RATIO * info.compress_size, RATIO_FREE_BYTES):
+                raise ModelFileError(f"{what} declares {info.file_size} bytes deflated into {info.compress_size}, "
+                                     f"more than the {MAX_COMPRESSION_RATIO}:1 a model file's member may expand")
+        total = sum(info.file_size for info in infos)
+        if total > MAX_MODEL_BYTES:
+            raise ModelFileError(f"{self.name} declares {total} bytes of members, more than the {MAX_MODEL_BYTES} "
+                                 "a model file may hold")
+        if "config.npy" not in names:
+            raise ModelFileError(f"{self.name} is not an sb3-adelta model file (it has no config.npy; members "
+                                 f"{sorted(names)[:8]})")
+        return dict(zip(names, infos, strict=True))
 
     def _close_file(self) -> None:
         if self._own:
@@ -95,7 +196,8 @@ class ModelArchive:
     def config(self) -> dict[str, Any]:
         """The JSON config, read from a 0-d unicode array of at most :data:`MAX_CONFIG_BYTES`."""
         try:
-            value = self._read("config.npy", ArraySpec("U", ()), MAX_CONFIG_BYTES, what="config")
+            declared = self._declare("config.npy", ArraySpec("U", ()), "config", MAX_CONFIG_BYTES, {})
+            value = self._read(declared, "config")
         except ModelFileError as err:
             reason = str(err).removeprefix(f"{self.name}: ")
             raise ModelFileError(f"{self.name} is not an sb3-adelta model file ({reason})") from err
@@ -109,49 +211,78 @@ class ModelArchive:
         return config
 
     def arrays(self, specs: dict[str, ArraySpec]) -> dict[str, NDArray]:
-        """Exactly the members ``specs`` names (no more, no fewer), each checked before it is read."""
+        """Exactly the members ``specs`` names (no more, no fewer): every header is checked against
+        its spec, the lengths the specs share and the budget, then the data is read."""
         names = {n.removesuffix(".npy") for n in self._members} - {"config"}
         extra, missing = sorted(names - set(specs)), sorted(set(specs) - names)
         if extra or missing:
             raise ModelFileError(f"{self.name} does not hold the arrays its config describes: "
                                  + ", ".join(p for p in (f"unexpected {extra}" if extra else "",
                                                          f"missing {missing}" if missing else "") if p))
-        return {name: self._read(name + ".npy", spec, MAX_ARRAY_BYTES, what=name) for name, spec in specs.items()}
+        shared: dict[str, tuple[int, str]] = {}
+        declared = {name: self._declare(name + ".npy", spec, name, MAX_MODEL_BYTES, shared)
+                    for name, spec in specs.items()}
+        total = sum(d.nbytes for d in declared.values())
+        if total > MAX_MODEL_BYTES:  # each member agrees with the zip, whose total is bounded: kept as the rule
+            raise ModelFileError(f"{self.name}: its arrays declare {total} bytes, more than the {MAX_MODEL_BYTES} "
+                                 "allowed")
+        return {name: self._read(d, name) for name, d in declared.items()}
 
-    def _read(self, member: str, spec: ArraySpec, limit: int, what: str) -> NDArray:
+    def _declare(self, member: str, spec: ArraySpec, what: str, limit: int,
+                 shared: dict[str, tuple[int, str]]) -> _Declared:
+        """Read only ``member``'s ``.npy`` header and check it against ``spec``, the lengths named in
+        ``shared`` (first array to name a dimension: its length), ``limit`` and the zip's size."""
         info = self._members.get(member)
         if info is None:
             raise ModelFileError(f"{self.name} has no member {member}")
         try:
             with self._zip.open(info) as f:
                 header_bytes, dtype, shape = _header(f)
-                self._check(what, spec, dtype, shape, limit)
-                nbytes = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
-                if info.file_size != header_bytes + nbytes:  # the zip directory's size must agree
-                    raise ModelFileError(f"{self.name}: {what} declares {info.file_size} bytes, its .npy header "
-                                         f"implies {header_bytes + nbytes}")
-                data = f.read(nbytes)  # bounded: at most what the checked header declares
-        except ModelFileError:
-            raise
-        except (OSError, zipfile.BadZipFile, EOFError, ValueError, RuntimeError) as err:
+        except (OSError, zipfile.BadZipFile, EOFError, ValueError, RuntimeError, SyntaxError) as err:
             raise ModelFileError(f"{self.name}: {what} is unreadable ({err})") from err
-        if len(data) != nbytes:
-            raise ModelFileError(f"{self.name}: {what} is truncated ({len(data)} of {nbytes} bytes)")
-        return np.frombuffer(data, dtype=dtype).reshape(shape).copy()
-
-    def _check(self, what: str, spec: ArraySpec, dtype: np.dtype, shape: tuple[int, ...], limit: int) -> None:
-        if dtype.hasobject or dtype.kind not in spec.kinds or dtype.fields is not None:
+        if dtype.hasobject or dtype.kind not in spec.kinds or dtype.fields is not None or dtype.subdtype is not None:
             raise ModelFileError(f"{self.name}: {what} has dtype {dtype}, expected kind {spec.kinds!r} (an "
                                  "sb3-adelta model holds plain numbers and text, never objects)")
         if len(shape) != len(spec.shape) or any(
-            (want is not None and got != want) or (want is None and got < spec.min_length)
+            (isinstance(want, int) and got != want) or (not isinstance(want, int) and got < spec.min_length)
             for got, want in zip(shape, spec.shape, strict=True)
         ):
             want = tuple("n" if s is None else s for s in spec.shape)
             raise ModelFileError(f"{self.name}: {what} has shape {shape}, its config allows {want}")
-        nbytes = int(np.prod(shape, dtype=np.float64)) * dtype.itemsize  # float: no overflow on huge shapes
+        for got, want in zip(shape, spec.shape, strict=True):
+            if isinstance(want, str):
+                length, first = shared.setdefault(want, (got, what))
+                if got != length:
+                    raise ModelFileError(f"{self.name}: {what} has {got} {want}, {first} has {length}; "
+                                         "they must agree")
+        nbytes = int(np.prod(shape, dtype=object)) * dtype.itemsize  # Python ints: no overflow on huge shapes
         if nbytes > limit:
             raise ModelFileError(f"{self.name}: {what} declares {nbytes:.3g} bytes, more than the {limit} allowed")
+        if info.file_size != header_bytes + nbytes:  # the zip directory's size must agree
+            raise ModelFileError(f"{self.name}: {what} declares {info.file_size} bytes, its .npy header "
+                                 f"implies {header_bytes + nbytes}")
+        return _Declared(info, header_bytes, dtype, shape)
+
+    def _read(self, declared: _Declared, what: str) -> NDArray:
+        """The data behind a checked header, read in pieces into the array it fills."""
+        out = np.empty(declared.shape, dtype=declared.dtype)
+        if out.nbytes == 0:
+            return out
+        buffer = memoryview(out.reshape(-1).view(np.uint8))
+        done = 0
+        try:
+            with self._zip.open(declared.info) as f:
+                f.read(declared.header_bytes)
+                while done < len(buffer):
+                    n = f.readinto(buffer[done : done + _CHUNK])
+                    if not n:
+                        break
+                    done += n
+        except (OSError, zipfile.BadZipFile, EOFError, ValueError, RuntimeError) as err:
+            raise ModelFileError(f"{self.name}: {what} is unreadable ({err})") from err
+        if done != len(buffer):
+            raise ModelFileError(f"{self.name}: {what} is truncated ({done} of {len(buffer)} bytes)")
+        return out
 
 
 def _header(f: BinaryIO) -> tuple[int, np.dtype, tuple[int, ...]]:
@@ -183,4 +314,5 @@ def save_archive(
         np.savez(path, **members)
 
 
-__all__ = ["ArraySpec", "ModelArchive", "ModelFileError", "save_archive", "MAX_ARRAY_BYTES", "MAX_CONFIG_BYTES"]
+__all__ = ["ArraySpec", "ModelArchive", "ModelFileError", "save_archive", "MAX_COMPRESSION_RATIO",
+           "MAX_CONFIG_BYTES", "MAX_FILE_BYTES", "MAX_MEMBERS", "MAX_MODEL_BYTES"]

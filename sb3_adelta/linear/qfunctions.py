@@ -27,9 +27,13 @@ from sb3_adelta.linear.modelfile import ArraySpec
 from sb3_adelta.linear.transitions import Transitions
 
 __all__ = ["QFunction", "LinearQ", "TreeQ", "TreeEnsemble", "IterationLog", "Backup", "Regression",
-           "LinearRegression", "TreeRegression", "TREE_ARRAYS"]
+           "LinearRegression", "TreeRegression", "TREE_ARRAYS", "MAX_WEIGHTS"]
 
 TREE_ARRAYS = ("tree_left", "tree_right", "tree_feature", "tree_threshold", "tree_value", "tree_roots")
+# k·A, the weights of a linear Q (256 MiB of float64). LSTDQ solves a dense (k·A)² system, so an LSPI
+# fit stays far below (2^16 weights already need a 32 GiB matrix); linear FQI factorises A blocks of k²,
+# and the pendulum's 28 features for the 2^20 actions a model file may declare still fit.
+MAX_WEIGHTS = 1 << 25
 
 
 @dataclass
@@ -81,7 +85,16 @@ class LinearQ:
 
     @classmethod
     def zeros(cls, basis: Basis, n_actions: int) -> LinearQ:
-        return cls(basis, np.zeros(basis.n_features * n_actions))
+        return cls(basis, np.zeros(cls.n_weights(basis, n_actions)))
+
+    @staticmethod
+    def n_weights(basis: Basis, n_actions: int) -> int:
+        """k·A, if within :data:`MAX_WEIGHTS` (ValueError naming both, before anything is allocated)."""
+        n = basis.n_features * n_actions
+        if n > MAX_WEIGHTS:
+            raise ValueError(f"a basis of {basis.n_features} features for {n_actions} actions needs {n} weights, "
+                             f"more than {MAX_WEIGHTS = }")
+        return n
 
     @property
     def n_actions(self) -> int:
@@ -98,7 +111,7 @@ class LinearQ:
     @staticmethod
     def array_specs(basis: Basis, n_actions: int) -> dict[str, ArraySpec]:
         """The arrays a model file of this Q holds, with the dtypes and shapes it allows."""
-        return {"weights": ArraySpec("f", (basis.n_features * n_actions,))}
+        return {"weights": ArraySpec("f", (LinearQ.n_weights(basis, n_actions),))}
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, NDArray], basis: Basis, n_actions: int) -> LinearQ:
@@ -187,8 +200,10 @@ class TreeQ:
 
     @staticmethod
     def array_specs(basis: Basis, n_actions: int) -> dict[str, ArraySpec]:
-        # node arrays of any length (checked against the byte bound before reading), then the structure
-        return {k: ArraySpec("f" if k in ("tree_threshold", "tree_value") else "i", (None,), 1) for k in TREE_ARRAYS}
+        """One length, the forest's node count, for the five node arrays (checked, with the file's byte
+        budget, before any is read; the structure once they are), and one root per tree."""
+        return {k: ArraySpec("f" if k in ("tree_threshold", "tree_value") else "i",
+                             (None,) if k == "tree_roots" else ("nodes",), 1) for k in TREE_ARRAYS}
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, NDArray], basis: Basis, n_actions: int) -> TreeQ:
