@@ -21,7 +21,7 @@ from sb3_adelta import FQI, LSPI
 from sb3_adelta.learners.fqi import TreeEnsemble
 from sb3_adelta.linear import modelfile
 from sb3_adelta.linear.basis import MAX_FEATURES, RBFBasis
-from sb3_adelta.linear.qfunctions import MAX_WEIGHTS
+from sb3_adelta.linear.qfunctions import MAX_TREE_DEPTH, MAX_WEIGHTS, TREE_ARRAYS
 
 
 @pytest.fixture(scope="module")
@@ -413,6 +413,29 @@ def test_a_half_leaf_is_refused(trees_file, tmp_path):
     def half(a):
         a["tree_right"][a["tree_roots"][0]] = -1
     refused(FQI, tampered_trees(trees_file, tmp_path, half), "children")
+
+
+def chain(depth):
+    """A valid one-tree forest shaped as a chain: inner node 2i splits into leaf 2i + 1 and node 2i + 2."""
+    n = 2 * depth + 1
+    left, right = np.full(n, -1), np.full(n, -1)
+    left[0:-1:2], right[0:-1:2] = np.arange(1, n, 2), np.arange(2, n, 2)
+    feature = np.where(left >= 0, 0, -2)
+    return dict(zip(TREE_ARRAYS, (left, right, feature, np.linspace(-1.0, 1.0, n), np.zeros(n), np.array([0])),
+                    strict=True))
+
+
+def test_a_tree_deeper_than_the_bound_is_refused_however_valid():
+    TreeEnsemble(*chain(MAX_TREE_DEPTH).values(), n_inputs=3)  # as deep as allowed: a forest, accepted
+    for depth in (MAX_TREE_DEPTH + 1, 10**6):  # 10^6 levels: seconds per predict() were it loaded
+        with pytest.raises(ValueError, match=f"at most {MAX_TREE_DEPTH} levels deep"):
+            TreeEnsemble(*chain(depth).values(), n_inputs=3)
+
+
+def test_a_chain_forest_is_refused_at_load(trees_file, tmp_path):
+    config, _ = members(trees_file)
+    arrays = chain(4 * MAX_TREE_DEPTH)
+    refused(FQI, write(tmp_path / "chain.zip", config, arrays), "levels deep", str(MAX_TREE_DEPTH))
 
 
 def test_the_untampered_files_still_load(lspi_file, trees_file):

@@ -27,13 +27,17 @@ from sb3_adelta.linear.modelfile import ArraySpec
 from sb3_adelta.linear.transitions import Transitions
 
 __all__ = ["QFunction", "LinearQ", "TreeQ", "TreeEnsemble", "IterationLog", "Backup", "Regression",
-           "LinearRegression", "TreeRegression", "TREE_ARRAYS", "MAX_WEIGHTS"]
+           "LinearRegression", "TreeRegression", "TREE_ARRAYS", "MAX_TREE_DEPTH", "MAX_WEIGHTS"]
 
 TREE_ARRAYS = ("tree_left", "tree_right", "tree_feature", "tree_threshold", "tree_value", "tree_roots")
 # k·A, the weights of a linear Q (256 MiB of float64). LSTDQ solves a dense (k·A)² system, so an LSPI
 # fit stays far below (2^16 weights already need a 32 GiB matrix); linear FQI factorises A blocks of k²,
 # and the pendulum's 28 features for the 2^20 actions a model file may declare still fit.
 MAX_WEIGHTS = 1 << 25
+# Levels of a tree: predict() takes one vectorised step per level, so a chain of 10^6 nodes would take
+# seconds per call. scikit-learn's Extra-Trees on the thesis's largest sample set (450000 mirrored
+# bicycle samples, split down to 2) are 47-62 levels deep, as a random split's depth grows with log n.
+MAX_TREE_DEPTH = 512
 
 
 @dataclass
@@ -272,8 +276,9 @@ class TreeEnsemble:
         self._check_structure(n_inputs)
 
     def _check_structure(self, n_inputs: int | None) -> None:
-        """Refuse anything but a forest: predict() walks down from the roots until every sample is
-        at a leaf, so a cycle would never end and an index out of range would crash deep in numpy."""
+        """Refuse anything but a forest of at most :data:`MAX_TREE_DEPTH` levels: predict() walks down
+        from the roots until every sample is at a leaf, so a cycle would never end, an index out of
+        range would crash deep in numpy and a deep chain would take a step per level."""
         n, inner = len(self.left), self.left >= 0
         idx = np.flatnonzero(inner)
         if np.any(inner != (self.right >= 0)) or np.any(self.left[~inner] != -1) or np.any(self.right[~inner] != -1):
@@ -286,6 +291,16 @@ class TreeEnsemble:
         links = np.bincount(np.concatenate([self.left[idx], self.right[idx], self.roots]), minlength=n)
         if np.any(links != 1):
             raise ValueError("every tree node must be reachable exactly once from one root")
+        # level by level from the roots (each node is met once, so this is O(nodes) and MAX_TREE_DEPTH steps)
+        level = self.roots
+        for _ in range(MAX_TREE_DEPTH):
+            inner_here = level[self.left[level] >= 0]
+            if not len(inner_here):
+                break
+            level = np.concatenate([self.left[inner_here], self.right[inner_here]])
+        if np.any(self.left[level] >= 0):
+            raise ValueError(f"trees must be at most {MAX_TREE_DEPTH} levels deep (MAX_TREE_DEPTH; scikit-learn's "
+                             "on the thesis's largest sample set are ~60), these go deeper")
         limit = np.iinfo(np.int64).max if n_inputs is None else n_inputs
         if np.any((self.feature[idx] < 0) | (self.feature[idx] >= limit)):
             raise ValueError(f"tree split features must be input indices in [0, {limit})")
