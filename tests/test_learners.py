@@ -671,6 +671,14 @@ def test_a_linear_q_of_more_weights_than_a_model_file_may_hold_is_refused_before
     assert 99857 * 1344 > MAX_WEIGHTS
 
 
+def test_a_basis_that_overflows_on_the_env_observation_box_is_refused_at_construction():
+    # DiscretePendulum's θ̇ is unbounded (float32's range, 3.4e38): θ̇^400 is inf for |θ̇| > 5.9
+    with pytest.raises(ValueError, match=r"basis feature 1 \(exponents \[0, 400\]\) overflows .* observation box"):
+        LSPI(env="DiscretePendulum-v0", basis=PolynomialBasis([[0, 0], [0, 400]]))
+    model = LSPI(env="DiscretePendulum-v0", basis=PolynomialBasis([[0, 0], [400, 0]]))  # θ within ±π: π^400 is finite
+    assert np.all(np.isfinite(model.basis.features(np.array([[np.pi, 0.0], [-np.pi, 1e30]]))))
+
+
 @pytest.mark.parametrize("cls", [LSPI, FQI])
 def test_box_action_env_is_rejected_with_value_or_type_error(cls):
     with pytest.raises((ValueError, TypeError), match="action space"):

@@ -367,6 +367,45 @@ def test_nan_rbf_centres_are_refused(lspi_file, tmp_path):
     refused(LSPI, write(tmp_path / "c.zip", config, arrays), "basis", "finite")
 
 
+@pytest.mark.parametrize("exponent", [400, 10**15])
+def test_a_polynomial_that_overflows_on_the_observation_box_is_refused_at_load(exponent, lspi_file, tmp_path):
+    config, _ = members(lspi_file)
+    config["basis"] = {"type": "polynomial", "exponents": [[0, 0], [exponent, 0], [0, 1]]}  # θ^p: finite weights,
+    path = write(tmp_path / "p.zip", config, {"weights": np.tile([0.5, 1e-3, -0.2], 3)})  # Q inf for |θ| > 1
+    refused(LSPI, path, "basis", f"exponents [{exponent}, 0]", "observation box")  # no env: float32's range
+    env = gym.make("DiscretePendulum-v0")  # θ within ±π: π^400 = 7e198 is finite, π^(10^15) is not
+    if exponent == 400:
+        model = LSPI.load(path, env=env)
+        corners = np.array([[np.pi, 1e6], [-np.pi, -1e6]], dtype=np.float32)
+        assert np.all(np.isfinite(model.q_values(corners)))
+    else:
+        with pytest.raises(ValueError, match="observation box"):
+            LSPI.load(path, env=env)
+
+
+def test_weights_that_overflow_a_bounded_basis_are_refused(lspi_file, tmp_path):
+    config, arrays = members(lspi_file)
+    huge = np.full_like(arrays["weights"], 1e308)  # every one finite; their sum over the features is not
+    refused(LSPI, write(tmp_path / "w.zip", config, {"weights": huge}), "weights", "|Q|")
+
+
+@pytest.mark.parametrize("change,field", [
+    ({"sigma2": 5e-324}, "sigma2"),  # 0.5 / σ² = inf, and 0 · inf = NaN at every centre
+    ({"centers": [[1e300, 0.0], [0.0]], "scales": [1e-10, 1.0]}, "centers"),  # μ / scale = inf: inf − inf = NaN
+])
+def test_rbf_settings_that_make_nan_features_are_refused(change, field, lspi_file, tmp_path):
+    config, arrays = members(lspi_file)
+    config["basis"] = {"type": "rbf", "centers": [[-1.0, 0.0], [0.0]], "sigma2": 1.0, **change}
+    k = 2 * 1 + 1
+    refused(LSPI, write(tmp_path / "r.zip", config, {"weights": np.ones(3 * k)}), "basis", field)
+
+
+def test_tree_values_whose_mean_overflows_are_refused(trees_file, tmp_path):
+    config, arrays = members(trees_file)
+    arrays = {**arrays, "tree_value": np.full_like(arrays["tree_value"], 1e308)}  # the sum over 3 trees is inf
+    refused(FQI, write(tmp_path / "t.zip", config, arrays), "tree values", "1e+300")
+
+
 @pytest.mark.parametrize("array,index", [("tree_value", 0), ("tree_threshold", 0)])
 def test_non_finite_tree_numbers_are_refused(array, index, trees_file, tmp_path):
     config, arrays = members(trees_file)

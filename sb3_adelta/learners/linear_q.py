@@ -187,6 +187,7 @@ class LinearQAlgorithm(BaseAlgorithm):
         self.symmetry = None if self.mirror is None else self.mirror.config()  # what is saved
         q_class = self._q_class({name: getattr(self, name) for name in self._hyperparameters})
         self.policy = unfitted_policy(q_class, basis, int(self.action_space.n))  # type: ignore[assignment]
+        self.policy.q.check_finite(self.observation_space)  # a basis that overflows on the box, before any fit
         self.set_random_seed(self.seed)
 
     def _basis_env(self) -> Any:
@@ -414,11 +415,18 @@ class LinearQAlgorithm(BaseAlgorithm):
             raise ModelFileError(f"{name} has bad hyperparameters: {err}") from err
         if env is None:
             model.observation_space, model.action_space = observation_space, spaces.Discrete(n_actions)
-        model._setup_model()
+        try:
+            model._setup_model()
+        except (TypeError, ValueError) as err:
+            raise ModelFileError(f"{name}: {err}") from err
         try:
             model._set_arrays(arrays)
         except (KeyError, ValueError) as err:
             raise ModelFileError(f"{name} has malformed arrays: {err}") from err
+        try:  # Q must stay finite wherever the observations can be: the env's box, else float32's range
+            model.policy.q.check_finite(model.observation_space)  # type: ignore[attr-defined]
+        except ValueError as err:
+            raise ModelFileError(f"{name}: {err}") from err
         model.num_timesteps = int(config.get("num_timesteps", 0))
         return model
 

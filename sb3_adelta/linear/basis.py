@@ -23,6 +23,8 @@ from sb3_adelta.registration import find_env_spec, thesis_basis_name
 
 __all__ = [
     "MAX_FEATURES",
+    "MAX_OBSERVATION",
+    "observation_magnitudes",
     "Basis",
     "RBFBasis",
     "PolynomialBasis",
@@ -38,6 +40,18 @@ __all__ = [
 
 
 MAX_FEATURES = 100_000  # features per action; also bounds what a (possibly hostile) model file may ask for
+# the largest |observation entry| a basis is bounded for where the box gives no smaller bound: float32's
+# largest value, the widest an observation SB3 stores can be
+MAX_OBSERVATION = float(np.finfo(np.float32).max)
+
+
+def observation_magnitudes(space: gym.Space | None, obs_dim: int) -> NDArray[np.float64]:
+    """Per observation entry, the largest |value| it can take: ``max(|low|, |high|)`` of a Box, at
+    most :data:`MAX_OBSERVATION` (which is also taken where the box is unbounded or not given)."""
+    if isinstance(space, spaces.Box) and space.shape == (obs_dim,):
+        largest = np.maximum(np.abs(space.low.astype(np.float64)), np.abs(space.high.astype(np.float64)))
+        return np.where(np.isfinite(largest), np.minimum(largest, MAX_OBSERVATION), MAX_OBSERVATION)
+    return np.full(obs_dim, MAX_OBSERVATION)
 
 
 def observation_batch(observation: Any, obs_dim: int) -> NDArray[np.float64]:
@@ -66,6 +80,16 @@ class Basis:
     def config(self) -> dict[str, Any]:
         """JSON-able description; :func:`basis_from_config` rebuilds the basis from it."""
         raise NotImplementedError
+
+    def feature_bounds(self, magnitudes: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """An upper bound on |φ_i(s)| (and on what is computed on the way to it) for every s with
+        |s_j| ≤ ``magnitudes[j]``, per feature; inf where it overflows float64. None: this basis does
+        not bound its features (a user's own subclass), so nothing is checked against the bound."""
+        return None
+
+    def describe_feature(self, i: int) -> str:
+        """Feature ``i`` in words, for an error message."""
+        return f"feature {i}"
 
     def _check(self, obs: ArrayLike) -> NDArray[np.float64]:
         return observation_batch(obs, self.obs_dim)
@@ -119,8 +143,8 @@ class RBFBasis(Basis):
         scales = [1.0] * len(centers) if scales is None else list(scales)
         if len(scales) != len(centers) or not all(math.isfinite(s) and s > 0 for s in scales):
             raise ValueError(f"scales must be {len(centers)} finite numbers > 0, got {scales!r}")
-        if not (math.isfinite(sigma2) and sigma2 > 0):
-            raise ValueError(f"sigma2 must be a finite number > 0, got {sigma2!r}")
+        if not (math.isfinite(sigma2) and sigma2 > 0 and math.isfinite(0.5 / sigma2)):  # 0·inf would be NaN
+            raise ValueError(f"sigma2 must be a finite number > 0 whose inverse is finite, got {sigma2!r}")
         if dims is not None and not all(isinstance(d, (int, np.integer)) and not isinstance(d, bool) for d in dims):
             raise ValueError(f"dims must be observation indices (integers), got {dims!r}")
         dims = list(range(len(centers))) if dims is None else [int(d) for d in dims]
@@ -134,12 +158,17 @@ class RBFBasis(Basis):
         self.sigma2 = float(sigma2)
         self.dims = dims
         self.constant = bool(constant)
+        with np.errstate(over="ignore"):  # an overflow is refused just below
+            self._flat_centres = np.concatenate([np.array(c) / sc for c, sc in zip(self.centers, self.scales,
+                                                                                     strict=True)])
+        if not np.all(np.isfinite(self._flat_centres)):  # an infinite centre makes inf - inf = NaN features
+            raise ValueError("centers divided by their scales must be finite, got "
+                             f"{self._flat_centres[~np.isfinite(self._flat_centres)][:4].tolist()}")
         grid = np.array(list(itertools.product(*self.centers)))  # (m, len(dims))
         self._mu = grid / np.array(self.scales)
         self._sizes = [len(c) for c in self.centers]
         self._flat_dims = np.repeat(self.dims, self._sizes)
         self._flat_scales = np.repeat(self.scales, self._sizes)
-        self._flat_centres = np.concatenate([np.array(c) / sc for c, sc in zip(self.centers, self.scales, strict=True)])
         self.n_features = len(grid) + int(self.constant)
 
     def features(self, obs: ArrayLike) -> NDArray[np.float64]:
@@ -160,6 +189,10 @@ class RBFBasis(Basis):
         out[:, 0] = 1.0
         out[:, 1:] = g
         return out
+
+    def feature_bounds(self, magnitudes: NDArray[np.float64]) -> NDArray[np.float64]:
+        """1 for every feature, on any box: the constant is 1 and a Gaussian lies in [0, 1]."""
+        return np.ones(self.n_features)
 
     def config(self) -> dict[str, Any]:
         return {
@@ -224,6 +257,20 @@ class PolynomialBasis(Basis):
     def _variables(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """The quantities the monomials are built of, variable-major: ``(exponents.shape[1], n)``."""
         return x.T / np.array(self.scales)[:, None]
+
+    def _variable_bounds(self, magnitudes: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The largest |value| of each of :meth:`_variables` where |s_j| ≤ ``magnitudes[j]``."""
+        return np.asarray(magnitudes, dtype=np.float64) / np.array(self.scales)
+
+    def describe_feature(self, i: int) -> str:
+        return f"feature {i} (exponents {self.exponents[i].tolist()})"
+
+    def feature_bounds(self, magnitudes: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Π_j max(1, b_j)^p_j per term, b_j the bound of variable j: the largest |monomial| on the box,
+        and no power or partial product computed for it is larger (a factor below 1 only shrinks it)."""
+        base = np.maximum(self._variable_bounds(magnitudes), 1.0)
+        with np.errstate(over="ignore"):
+            return np.prod(np.power(base[None, :], self.exponents), axis=1)
 
     def features(self, obs: ArrayLike) -> NDArray[np.float64]:
         # built term-major, (terms, n): each gather then copies whole contiguous rows
@@ -320,6 +367,12 @@ class BicycleBasis(PolynomialBasis):
         if len(scaled):
             z[scaled] /= self._row_scales
         return z
+
+    def _variable_bounds(self, magnitudes: NDArray[np.float64]) -> NDArray[np.float64]:
+        # |ψ̄| = |±π − ψ| ≤ |ψ| + π; τ and v are zero where the observation has no entry for them
+        raw = np.array([0.0 if j is None else float(magnitudes[j]) for j in self.variable_sources])
+        raw[5] += math.pi
+        return raw / np.array(self.scales)
 
     @property
     def variable_sources(self) -> tuple[int | None, ...]:

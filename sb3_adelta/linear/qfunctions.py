@@ -21,13 +21,14 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from sb3_adelta.linear.basis import Basis, observation_batch
+from sb3_adelta.linear.basis import MAX_OBSERVATION, Basis, observation_batch, observation_magnitudes
 from sb3_adelta.linear.features import Prepared, argmax_rows, block_gram, prepare
 from sb3_adelta.linear.modelfile import ArraySpec
 from sb3_adelta.linear.transitions import Transitions
 
 __all__ = ["QFunction", "LinearQ", "TreeQ", "TreeEnsemble", "IterationLog", "Backup", "Regression",
-           "LinearRegression", "TreeRegression", "TREE_ARRAYS", "MAX_TREE_DEPTH", "MAX_WEIGHTS"]
+           "LinearRegression", "TreeRegression", "TREE_ARRAYS", "MAX_ABS_Q", "MAX_TREE_DEPTH",
+           "MAX_WEIGHTS"]
 
 TREE_ARRAYS = ("tree_left", "tree_right", "tree_feature", "tree_threshold", "tree_value", "tree_roots")
 # k·A, the weights of a linear Q (256 MiB of float64). LSTDQ solves a dense (k·A)² system, so an LSPI
@@ -38,6 +39,9 @@ MAX_WEIGHTS = 1 << 25
 # seconds per call. scikit-learn's Extra-Trees on the thesis's largest sample set (450000 mirrored
 # bicycle samples, split down to 2) are 47-62 levels deep, as a random split's depth grows with log n.
 MAX_TREE_DEPTH = 512
+# A Q-function must be bounded by this on its observation box: the largest float64 (1.8e308) less a margin
+# for the rounding of the sums that evaluate it; beyond it Q is ±inf or NaN and the greedy action is noise.
+MAX_ABS_Q = 1e300
 
 
 @dataclass
@@ -57,6 +61,8 @@ class QFunction(Protocol):
     def q_values(self, obs: NDArray) -> NDArray[np.float64]: ...
 
     def arrays(self) -> dict[str, NDArray]: ...
+
+    def check_finite(self, observation_space: Any) -> None: ...
 
 
 class Backup(NamedTuple):
@@ -107,6 +113,24 @@ class LinearQ:
     def q_values(self, obs: NDArray) -> NDArray[np.float64]:
         """Q(s, ·) for one observation or a batch, shape (n, n_actions)."""
         return self.basis.q_values(obs, self.weights)
+
+    def check_finite(self, observation_space: Any) -> None:
+        """ValueError unless Q is finite on the observation box: every feature bounded there
+        (:meth:`Basis.feature_bounds`, with :func:`observation_magnitudes`'s bounds) and
+        max_a Σ_i |w_ai| · max|φ_i| within :data:`MAX_ABS_Q`."""
+        bounds = self.basis.feature_bounds(observation_magnitudes(observation_space, self.basis.obs_dim))
+        if bounds is None:
+            return
+        unbounded = np.flatnonzero(~np.isfinite(bounds))
+        if len(unbounded):
+            raise ValueError(f"basis {self.basis.describe_feature(int(unbounded[0]))} overflows float64 on the "
+                             "observation box (each entry within the box's bounds and float32's range, "
+                             f"±{MAX_OBSERVATION:.3g}), so Q would be inf or NaN there")
+        with np.errstate(over="ignore"):
+            largest = float((np.abs(self.weights.reshape(-1, self.basis.n_features)) @ bounds).max())
+        if not largest <= MAX_ABS_Q:
+            raise ValueError(f"weights can make |Q| as large as {largest:.3g} on the observation box, more "
+                             f"than {MAX_ABS_Q:g} (where float64 sums overflow)")
 
     # ------------------------------------------------------------------ model files
     def arrays(self) -> dict[str, NDArray]:
@@ -185,6 +209,15 @@ class TreeQ:
 
     def __init__(self, ensemble: Any, obs_dim: int, n_actions: int) -> None:
         self.ensemble, self.obs_dim, self.n_actions = ensemble, obs_dim, n_actions
+
+    def check_finite(self, observation_space: Any) -> None:
+        """ValueError unless the loaded forest's mean of leaf values stays within :data:`MAX_ABS_Q`
+        (every value is finite, see :class:`TreeEnsemble`; their sum over the trees must be too)."""
+        if isinstance(self.ensemble, TreeEnsemble):
+            largest = float(np.abs(self.ensemble.value).max()) * len(self.ensemble.roots)
+            if not largest <= MAX_ABS_Q:
+                raise ValueError(f"tree values sum to as much as {largest:.3g} over the {len(self.ensemble.roots)} "
+                                 f"trees, more than {MAX_ABS_Q:g} (where float64 sums overflow)")
 
     def q_values(self, obs: NDArray) -> NDArray[np.float64]:
         """Q(s, a) for every row and action, (n, n_actions): one ensemble call over all (s, a) pairs."""
