@@ -679,6 +679,36 @@ def test_a_basis_that_overflows_on_the_env_observation_box_is_refused_at_constru
     assert np.all(np.isfinite(model.basis.features(np.array([[np.pi, 0.0], [-np.pi, 1e30]]))))
 
 
+@pytest.mark.parametrize("callback", ["x", 3, EvalCallback, [lambda _locals, _globals: True, "x"], [None]])
+def test_learn_refuses_what_is_not_a_callback_before_collecting(callback):
+    model = LSPI(env="DiscretePendulum-v0", seed=0)
+    with pytest.raises(TypeError, match="callback must be None, a BaseCallback, a callable or a list of them"):
+        model.learn(100, callback=callback)
+    assert model.num_timesteps == 0
+
+
+def test_learn_takes_every_callback_sb3_takes():
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Count(BaseCallback):
+        def _on_step(self):
+            return True
+
+    calls = []
+    count = Count()
+    model = LSPI(env="DiscretePendulum-v0", seed=0, max_iterations=3)
+    model.learn(200, callback=lambda _locals, _globals: calls.append(1) or True)
+    first = len(model.training_log)
+    model.learn(200, callback=[count, lambda _locals, _globals: calls.append(2) or True])  # a callable in a list too
+    assert count.n_calls == len(model.training_log) > 0 and calls == [1] * first + [2] * count.n_calls
+
+
+@pytest.mark.parametrize("total_timesteps", ["lots", -1, 1.5, None])
+def test_learn_names_a_bad_total_timesteps(total_timesteps):
+    with pytest.raises(ValueError, match="total_timesteps must be an integer >= 0"):
+        LSPI(env="DiscretePendulum-v0").learn(total_timesteps)
+
+
 @pytest.mark.parametrize("cls", [LSPI, FQI])
 def test_box_action_env_is_rejected_with_value_or_type_error(cls):
     with pytest.raises((ValueError, TypeError), match="action space"):

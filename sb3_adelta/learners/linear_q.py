@@ -26,7 +26,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, ConvertCallback
 from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.vec_env import VecEnv
 
@@ -283,7 +283,10 @@ class LinearQAlgorithm(BaseAlgorithm):
         progress_bar: bool = False,
         n_episodes: int | None = None,
     ) -> LinearQAlgorithm:
-        """Collect ``total_timesteps`` random transitions (or ``n_episodes`` episodes) and fit."""
+        """Collect ``total_timesteps`` random transitions (or ``n_episodes`` episodes) and fit.
+        ``callback`` is what SB3 takes: None, a ``BaseCallback``, a callable ``(locals, globals) -> bool``
+        or a list of them."""
+        require_int("total_timesteps", total_timesteps, minimum=0)
         n_episodes = self.n_episodes if n_episodes is None else require_int("n_episodes", n_episodes)
         if n_episodes is None and total_timesteps == 0:  # no count given: the thesis's, on a registered id
             if self._thesis_episodes is None:
@@ -310,6 +313,20 @@ class LinearQAlgorithm(BaseAlgorithm):
         finally:
             self.num_timesteps, self._learning = samples, False
         return self
+
+    def _init_callback(self, callback: MaybeCallback, progress_bar: bool = False) -> BaseCallback:
+        """SB3's conversion of ``learn``'s callback, once it is known to be one (a TypeError naming
+        ``callback`` otherwise, before anything is collected, rather than a crash at the first step).
+        A callable in a list is converted as a callable alone is."""
+        items = callback if isinstance(callback, list) else [callback]
+        for item in items:
+            if isinstance(item, type) or not (isinstance(item, BaseCallback) or callable(item)
+                                              or (item is None and not isinstance(callback, list))):
+                raise TypeError(f"callback must be None, a BaseCallback, a callable or a list of them, got "
+                                f"{item!r}" + (" (a class: pass an instance)" if isinstance(item, type) else ""))
+        if isinstance(callback, list):
+            callback = [c if isinstance(c, BaseCallback) else ConvertCallback(c) for c in callback]
+        return super()._init_callback(callback, progress_bar)
 
     def collect(self, n_episodes: int | None = None, total_timesteps: int | None = None,
                 progress: Any = None) -> Transitions:
