@@ -55,9 +55,10 @@ def npy_bytes(array):
 
 
 def write(path, config, arrays, raw=None):
-    """A model file member by member; ``raw`` members are written byte for byte (crafted headers)."""
+    """A model file member by member; ``raw`` members are written byte for byte (crafted headers), and a
+    ``config`` that is a str is the config's text as it is."""
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("config.npy", npy_bytes(np.array(json.dumps(config))))
+        z.writestr("config.npy", npy_bytes(np.array(config if isinstance(config, str) else json.dumps(config))))
         for name, value in arrays.items():
             z.writestr(name + ".npy", npy_bytes(value))
         for name, data in (raw or {}).items():
@@ -195,6 +196,30 @@ def test_missing_and_truncated_members_are_refused(lspi_file, tmp_path):
     refused(LSPI, write(tmp_path / "none.zip", config, {}), "missing", "weights")
     short = npy_bytes(arrays["weights"])[:-8]
     refused(LSPI, write(tmp_path / "short.zip", config, {}, raw={"weights.npy": short}), "weights")
+
+
+@pytest.mark.parametrize("value,shown", [('"lots"', "'lots'"), ("1e999", "inf"), ("9" * 5000, "too long"),
+                                         ("[1]", "[1]"), ("-1", "-1"), ("true", "True"), ("2.5", "2.5")])
+def test_num_timesteps_must_be_a_count(value, shown, lspi_file, tmp_path):
+    config, arrays = members(lspi_file)
+    text = json.dumps({**config, "num_timesteps": "N"}).replace('"num_timesteps": "N"', f'"num_timesteps": {value}')
+    path = write(tmp_path / "n.zip", text, arrays)
+    message = refused(LSPI, path, shown)
+    assert "num_timesteps" in message or "too long" in message, message  # a number Python will not convert
+
+
+@pytest.mark.parametrize("depth", [10**5, 33])  # 33: one level more than a config may have
+def test_a_config_nested_too_deep_is_refused(depth, lspi_file, tmp_path):
+    config, arrays = members(lspi_file)
+    nested = "[" * depth + "]" * depth  # 10^5 levels: deeper than Python's JSON parser recurses
+    text = json.dumps({**config, "hyperparameters": "H"}).replace('"hyperparameters": "H"',
+                                                                   f'"hyperparameters": {{"symmetry": {nested}}}')
+    refused(LSPI, write(tmp_path / "deep.zip", text, arrays), "config", "nests", "32")
+
+
+def test_format_version_must_be_the_integer(lspi_file, tmp_path):
+    config, arrays = members(lspi_file)
+    refused(LSPI, write(tmp_path / "v.zip", {**config, "format_version": True}, arrays), "format version")
 
 
 def test_oversized_config_is_refused(lspi_file, tmp_path):

@@ -43,6 +43,7 @@ FORMAT = "sb3-adelta-model"
 FORMAT_VERSION = 1
 MAX_OBS_DIM = 10_000  # a saved model's observation size, checked before anything is allocated
 MAX_ACTIONS = 1 << 20  # a saved model's Discrete(n); Q-values are evaluated for every action at once
+MAX_TIMESTEPS = (1 << 63) - 1  # a saved model's num_timesteps: SB3's logger and TensorBoard take an int64
 DEFAULT_GAMMA = 0.95  # γ on an env that is not a registered id (the pendulum's)
 
 
@@ -411,7 +412,7 @@ class LinearQAlgorithm(BaseAlgorithm):
         with ModelArchive(path) as archive:
             config = archive.config()
             name = archive.name
-            basis, obs_shape, n_actions, hyper = cls._check_config(name, config)
+            basis, obs_shape, n_actions, hyper, num_timesteps = cls._check_config(name, config)
             try:
                 specs = cls._array_specs(config, basis, n_actions)
             except ValueError as err:  # no Q-function of that name (FQI's regressor), or too many weights
@@ -444,16 +445,18 @@ class LinearQAlgorithm(BaseAlgorithm):
             model.policy.q.check_finite(model.observation_space)  # type: ignore[attr-defined]
         except ValueError as err:
             raise ModelFileError(f"{name}: {err}") from err
-        model.num_timesteps = int(config.get("num_timesteps", 0))
+        model.num_timesteps = num_timesteps
         return model
 
     @classmethod
-    def _check_config(cls, name: str, config: dict[str, Any]) -> tuple[Basis, tuple[int], int, dict[str, Any]]:
-        """The basis, observation shape, action count and hyperparameters of a file's config, each
-        checked (format, version, algorithm, sizes within :data:`MAX_OBS_DIM` / :data:`MAX_ACTIONS`)."""
+    def _check_config(cls, name: str, config: dict[str, Any]) -> tuple[Basis, tuple[int], int, dict[str, Any], int]:
+        """The basis, observation shape, action count, hyperparameters and timestep count of a file's
+        config, each checked (format, version, algorithm, sizes within :data:`MAX_OBS_DIM` /
+        :data:`MAX_ACTIONS`, ``num_timesteps`` an integer in [0, :data:`MAX_TIMESTEPS`])."""
         if config.get("format") != FORMAT:
             raise ModelFileError(f"{name} is not an sb3-adelta model file (format {config.get('format')!r})")
-        if config.get("format_version") != FORMAT_VERSION:
+        version = config.get("format_version")
+        if not is_int(version) or version != FORMAT_VERSION:
             raise ModelFileError(f"{name} has format version {config.get('format_version')!r}, "
                                  f"this sb3-adelta reads version {FORMAT_VERSION}")
         if config.get("algorithm") != cls.__name__:
@@ -464,6 +467,10 @@ class LinearQAlgorithm(BaseAlgorithm):
             raise ModelFileError(f"{name}: observation_shape must be [d] with 1 <= d <= {MAX_OBS_DIM}, got {shape!r}")
         if not (is_int(n_actions) and 1 <= n_actions <= MAX_ACTIONS):
             raise ModelFileError(f"{name}: n_actions must be an integer in [1, {MAX_ACTIONS}], got {n_actions!r}")
+        num_timesteps = config.get("num_timesteps", 0)
+        if not (is_int(num_timesteps) and 0 <= num_timesteps <= MAX_TIMESTEPS):
+            shown = repr(num_timesteps) if len(repr(num_timesteps)) <= 40 else f"{repr(num_timesteps)[:40]}..."
+            raise ModelFileError(f"{name}: num_timesteps must be an integer in [0, {MAX_TIMESTEPS}], got {shown}")
         if not isinstance(hyper, dict):
             raise ModelFileError(f"{name}: hyperparameters must be an object, got {type(hyper).__name__}")
         unknown = set(hyper) - set(cls._hyperparameters)
@@ -476,7 +483,7 @@ class LinearQAlgorithm(BaseAlgorithm):
         if basis.obs_dim != shape[0]:
             raise ModelFileError(f"{name}: basis expects observations of size {basis.obs_dim}, "
                                  f"observation_shape is {shape}")
-        return basis, (int(shape[0]),), int(n_actions), dict(hyper)
+        return basis, (int(shape[0]),), int(n_actions), dict(hyper), int(num_timesteps)
 
 
 def _as_transitions(data: Any) -> Transitions:

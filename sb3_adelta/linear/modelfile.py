@@ -12,8 +12,9 @@ that bounds the work of loading it is checked before any array data is read:
   shape is checked against what the config allows (lengths that several arrays share must agree) and
   against the size the zip declares for the member, for all of them, before the first is read.
 
-The JSON config is parsed from at most :data:`MAX_CONFIG_BYTES`. Nothing is unpickled. Every failure
-is a ``ValueError`` (:class:`ModelFileError`) that names the file and the field.
+The JSON config is parsed from at most :data:`MAX_CONFIG_BYTES` and may nest at most
+:data:`MAX_CONFIG_DEPTH` deep. Nothing is unpickled. Every failure is a ``ValueError``
+(:class:`ModelFileError`) that names the file and the field.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import io
 import json
 import os
 import struct
+import sys
 import zipfile
 from dataclasses import dataclass
 from typing import Any, BinaryIO
@@ -32,6 +34,7 @@ from numpy.typing import NDArray
 from sb3_adelta.files import open_regular
 
 MAX_CONFIG_BYTES = 1 << 20  # the JSON config of any real model is a few KB
+MAX_CONFIG_DEPTH = 32  # nesting of the config's JSON: a real one nests 4 deep (a basis's centres)
 # all members together, uncompressed: twice the largest real model, an Extra-Trees FQI at the
 # thesis's largest bicycle size (50 trees over 450000 mirrored samples, 45M nodes x 5 arrays: 1.8 GB)
 MAX_MODEL_BYTES = 1 << 32
@@ -205,9 +208,17 @@ class ModelArchive:
             config = json.loads(str(value))
         except json.JSONDecodeError as err:
             raise ModelFileError(f"{self.name} is not an sb3-adelta model file (config is not JSON: {err})") from err
+        except ValueError:  # an integer of more digits than Python converts
+            raise ModelFileError(f"{self.name}: config holds an integer too long to read (more than "
+                                 f"{sys.get_int_max_str_digits()} digits)") from None
+        except RecursionError:
+            raise ModelFileError(f"{self.name}: config nests deeper than JSON can be parsed here; a model's "
+                                 f"config nests at most {MAX_CONFIG_DEPTH} levels") from None
         if not isinstance(config, dict):
             raise ModelFileError(f"{self.name} is not an sb3-adelta model file (its config is a "
                                  f"{type(config).__name__}, not an object)")
+        if _depth(config) > MAX_CONFIG_DEPTH:  # deep values would recurse in whatever reads them next
+            raise ModelFileError(f"{self.name}: config nests more than {MAX_CONFIG_DEPTH} levels deep")
         return config
 
     def arrays(self, specs: dict[str, ArraySpec]) -> dict[str, NDArray]:
@@ -285,6 +296,19 @@ class ModelArchive:
         return out
 
 
+def _depth(value: Any) -> int:
+    """How deep JSON ``value`` nests (a scalar is 0), without recursion; counting stops past the limit."""
+    deepest, stack = 0, [(value, 0)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, (dict, list)):
+            deepest = max(deepest, depth + 1)
+            if deepest > MAX_CONFIG_DEPTH:
+                break
+            stack.extend((v, depth + 1) for v in (item.values() if isinstance(item, dict) else item))
+    return deepest
+
+
 def _header(f: BinaryIO) -> tuple[int, np.dtype, tuple[int, ...]]:
     """Parse an ``.npy`` header from a stream without reading past it: (header bytes, dtype, shape)."""
     fmt = np.lib.format
@@ -315,4 +339,4 @@ def save_archive(
 
 
 __all__ = ["ArraySpec", "ModelArchive", "ModelFileError", "save_archive", "MAX_COMPRESSION_RATIO",
-           "MAX_CONFIG_BYTES", "MAX_FILE_BYTES", "MAX_MEMBERS", "MAX_MODEL_BYTES"]
+           "MAX_CONFIG_BYTES", "MAX_CONFIG_DEPTH", "MAX_FILE_BYTES", "MAX_MEMBERS", "MAX_MODEL_BYTES"]
