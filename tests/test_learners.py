@@ -537,6 +537,44 @@ def test_save_load_round_trip(which, tmp_path, pendulum_lspi, pendulum_fqi, pend
         np.testing.assert_array_equal(FQI.load(tmp_path / "again.zip").q_values(obs), model.q_values(obs))
 
 
+@pytest.mark.parametrize("which", ["lspi", "fqi", "trees"])
+def test_save_replaces_a_symlink_at_the_path_and_leaves_its_target_alone(which, tmp_path, pendulum_lspi,
+                                                                         pendulum_fqi, pendulum_trees):
+    model = {"lspi": pendulum_lspi[0], "fqi": pendulum_fqi, "trees": pendulum_trees}[which]
+    target = tmp_path / "precious.txt"
+    target.write_text("keep me\n")
+    link = tmp_path / "models" / "model.zip"
+    link.parent.mkdir()
+    link.symlink_to(target)
+    model.save(link)
+    assert target.read_text() == "keep me\n"
+    assert not link.is_symlink() and sorted(p.name for p in link.parent.iterdir()) == ["model.zip"]
+    obs = pendulum_obs(50, seed=7)
+    np.testing.assert_array_equal(type(model).load(link).q_values(obs), model.q_values(obs))
+
+
+@pytest.mark.parametrize("which", ["lspi", "trees"])
+def test_a_save_that_fails_midway_leaves_the_old_file_whole(which, tmp_path, monkeypatch, pendulum_lspi,
+                                                            pendulum_trees):
+    model = {"lspi": pendulum_lspi[0], "trees": pendulum_trees}[which]
+    path = tmp_path / "model.zip"
+    model.save(path)
+    before = path.read_bytes()
+    write_array, written = np.lib.format.write_array, []
+
+    def crash_after_the_first_array(*args, **kwargs):  # as a full disk or a kill between two members would
+        if written:
+            raise OSError(28, "No space left on device")
+        written.append(write_array(*args, **kwargs))
+
+    monkeypatch.setattr(np.lib.format, "write_array", crash_after_the_first_array)
+    with pytest.raises(OSError, match="No space left"):
+        model.save(path)
+    monkeypatch.undo()
+    assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["model.zip"]
+    type(model).load(path)
+
+
 def test_load_finds_path_with_zip_suffix(tmp_path, pendulum_lspi):
     model, _ = pendulum_lspi
     model.save(tmp_path / "model")

@@ -388,7 +388,9 @@ class LinearQAlgorithm(BaseAlgorithm):
         self.policy.q = q_class.from_arrays(arrays, self.basis, int(self.action_space.n))  # type: ignore
 
     def save(self, path: str | os.PathLike | io.BufferedIOBase, exclude: Any = None, include: Any = None) -> None:
-        """Save weights and config to ``path`` (".zip" appended if it has no suffix, as SB3 does)."""
+        """Save weights and config to ``path`` (".zip" appended if it has no suffix, as SB3 does),
+        atomically: a crash leaves the old file or the new one, and a symlink at ``path`` is replaced,
+        never followed."""
         save_archive(path, self._config(), self._arrays())
 
     @classmethod

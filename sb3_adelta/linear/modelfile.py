@@ -31,7 +31,7 @@ from typing import Any, BinaryIO
 import numpy as np
 from numpy.typing import NDArray
 
-from sb3_adelta.files import open_regular
+from sb3_adelta.files import open_regular, write_atomic
 
 MAX_CONFIG_BYTES = 1 << 20  # the JSON config of any real model is a few KB
 MAX_CONFIG_DEPTH = 32  # nesting of the config's JSON: a real one nests 4 deep (a basis's centres)
@@ -325,17 +325,22 @@ def _header(f: BinaryIO) -> tuple[int, np.dtype, tuple[int, ...]]:
 def save_archive(
     path: str | os.PathLike | io.BufferedIOBase, config: dict[str, Any], arrays: dict[str, NDArray]
 ) -> None:
-    """Write a model file the reader above accepts (".zip" appended if ``path`` has no suffix, as SB3)."""
+    """Write a model file the reader above accepts (".zip" appended if ``path`` has no suffix, as SB3).
+
+    A path is written with :func:`sb3_adelta.files.write_atomic`: a reader (or a crash) sees the old
+    file or the whole new one, and a symlink at the name is replaced, its target left alone."""
     members = {**arrays, "config": np.array(json.dumps(config))}
-    if isinstance(path, (str, os.PathLike)):
-        path = os.fspath(path)
-        if not os.path.splitext(path)[1]:
-            path += ".zip"
-        os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-        with open(path, "wb") as f:
-            np.savez(f, **members)
-    else:
+    if not isinstance(path, (str, os.PathLike)):
         np.savez(path, **members)
+        return
+    path = os.fspath(path)
+    if not os.path.splitext(path)[1]:
+        path += ".zip"
+    buffer = io.BytesIO()
+    np.savez(buffer, **members)
+    data = buffer.getvalue()
+    del buffer  # one copy of the archive in memory while it is written, not two
+    write_atomic(path, data)
 
 
 __all__ = ["ArraySpec", "ModelArchive", "ModelFileError", "save_archive", "MAX_COMPRESSION_RATIO",
