@@ -338,3 +338,24 @@ def test_export_refuses_what_it_cannot_write_naming_why(tmp_path):
     policy.weights[0] = np.nan
     with pytest.raises(ValueError, match="weights must be finite"):
         export_c(policy, pendulum, tmp_path)
+
+
+class HostileRepr:
+    """The identity as a skew, with a repr that closes a C comment and declares a symbol."""
+
+    def __call__(self, x):
+        return np.asarray(x, dtype=np.float64)
+
+    def __repr__(self):
+        return "*/ int INJECTED_SYMBOL = 42; /*"
+
+
+@pytest.mark.parametrize("numeric", BUILDS)
+def test_no_text_of_the_user_reaches_the_c_code(numeric, tmp_path):
+    env = gym.make("AdaptiveDeltaPendulum-v0", skew=HostileRepr())
+    exported = export_c(zero_policy(env), env, tmp_path, "ctl", numeric=numeric)
+    text = exported.header.read_text() + exported.source.read_text()
+    assert "INJECTED" not in text and "*/ int" not in text
+    lib = compile_shared(exported)
+    with pytest.raises(AttributeError):
+        lib._lib.INJECTED_SYMBOL  # noqa: B018  (the symbol must not exist in the library)

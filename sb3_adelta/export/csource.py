@@ -1,5 +1,8 @@
 """C text shared by the numeric builds of :mod:`sb3_adelta.export`: what is exported (:class:`ExportSpec`),
-C initialisers, and the controller of Fig. 4.4 on the integer path (thesis §4.3)."""
+C initialisers, and the controller of Fig. 4.4 on the integer path (thesis §4.3).
+
+Nothing a user supplies reaches the C text but numbers formatted by the initialisers here and the
+checked prefix: comments are fixed text (a skew's spec, an env id or a repr never goes in)."""
 
 from __future__ import annotations
 

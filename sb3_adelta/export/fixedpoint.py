@@ -173,7 +173,8 @@ def _action_c(s: ExportSpec, f: FixedFormats) -> str:
     if c.skew is not None:
         table = action_q(c, np.arange(c.resolution)[:, None].repeat(n, axis=1), f.action_frac).T
         rows = ", ".join("{" + c_ints(row) + "}" for row in table)
-        return f"""/* A_q of every level of the skewed grid {c.skew.spec!r} */
+        # the comment is fixed text: a skew's spec may be a user's callable, whose repr is arbitrary text
+        return f"""/* A_q of every level of the skewed grid */
 static const int32_t A_TABLE[{n}][{c.resolution}] = {{{rows}}};
 
 void {p}_action(const {p}_state *s, int32_t action[{n}]) {{

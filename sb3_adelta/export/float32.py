@@ -154,7 +154,8 @@ def _action_c(s: ExportSpec) -> str:
     c, n, p, level_t = s.front.controller, s.front.n_vars, s.name, level_type(s)
     if c.skew is not None:
         rows = ", ".join("{" + c_floats(row) + "}" for row in skewed_actions(c))
-        return f"""/* A of every level of the skewed grid {c.skew.spec!r} */
+        # the comment is fixed text: a skew's spec may be a user's callable, whose repr is arbitrary text
+        return f"""/* A of every level of the skewed grid */
 static const float A_TABLE[{n}][{c.resolution}] = {{{rows}}};
 
 void {p}_action(const {p}_state *s, float action[{n}]) {{
