@@ -376,7 +376,9 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("-f", "--log-folder", default="logs", help="where the runs are")
     export.add_argument("--exp-id", type=NON_NEGATIVE, default=0, help="run number (0: the latest)")
     export.add_argument("--out", default="export", help="folder of NAME.h and NAME.c")
-    export.add_argument("--name", default="adelta", help="prefix of the C symbols and the files' stem")
+    export.add_argument("--name", default="adelta",
+                        help="prefix of the C symbols and the files' stem (a C identifier of at most 24 characters, "
+                             "not a C library header's name)")
     export.add_argument("--numeric", choices=NUMERIC_BUILDS, default="float32", help="the numeric build")
     export.add_argument("--verify", action="store_true",
                         help="compile it (cc) and compare with the Python policy: decisions on 10^5 states of real "

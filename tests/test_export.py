@@ -359,3 +359,39 @@ def test_no_text_of_the_user_reaches_the_c_code(numeric, tmp_path):
     lib = compile_shared(exported)
     with pytest.raises(AttributeError):
         lib._lib.INJECTED_SYMBOL  # noqa: B018  (the symbol must not exist in the library)
+
+
+HOST = """#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include "{name}.h"
+int main(void) {{
+    {name}_state s;
+    {name}_reset(&s);
+    printf("%d %f\\n", (int)INT32_MAX, sqrt(2.0));
+    return 0;
+}}
+"""
+
+
+@pytest.mark.parametrize("name", ["_MATH", "_STDINT", "_FEATURES", "_adelta", "math", "stdint", "features", "Math",
+                                  "STDINT", "stdio", "limits", "a__b", "adelta_", "x" * 25, "2bad", "a-b", "ctl.h",
+                                  "é"])
+@pytest.mark.parametrize("numeric", BUILDS)
+def test_a_name_that_would_break_the_c_build_is_refused_before_writing(name, numeric, tmp_path):
+    env = gym.make("AdaptiveDeltaPendulum-v0")
+    with pytest.raises(ValueError, match="name"):
+        export_c(zero_policy(env), env, tmp_path / "out", name, numeric=numeric)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("name", ["adelta", "Pendulum_ctl", "ctl2", "m", "x" * 24])
+@pytest.mark.parametrize("numeric", BUILDS)
+def test_an_accepted_name_builds_beside_the_c_library_headers(name, numeric, tmp_path):
+    env = gym.make("AdaptiveDeltaPendulum-v0")
+    exported = export_c(zero_policy(env), env, tmp_path, name, numeric=numeric)
+    (tmp_path / "host.c").write_text(HOST.format(name=name))
+    subprocess.run([GCC, *CFLAGS, f"-I{tmp_path}", str(tmp_path / "host.c"), str(exported.source), "-lm", "-o",
+                    str(tmp_path / "host")], check=True, capture_output=True)
+    assert subprocess.run([str(tmp_path / "host")], capture_output=True, text=True, check=True).stdout.startswith(
+        "2147483647 1.414")

@@ -28,14 +28,13 @@ in the Python controller's order of operations.
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from sb3_adelta.export.csource import MAX_SKEW_TABLE, ExportSpec, level_type
+from sb3_adelta.export.csource import MAX_SKEW_TABLE, ExportSpec, check_name, level_type
 from sb3_adelta.export.fixedpoint import check_fixed, fixed_formats, fixed_header, fixed_operations, fixed_source
 from sb3_adelta.export.float32 import float32_header, float32_operations, float32_source
 
@@ -43,7 +42,6 @@ __all__ = ["EXPORT_ALGOS", "NUMERIC_BUILDS", "ExportedC", "export_c"]
 
 NUMERIC_BUILDS = ("float32", "fixed")
 EXPORT_ALGOS = ("lspi", "fqi", "dqn")  # the CLI's learners with a linear Q (DQN: LinearDQNPolicy, net_arch=[])
-_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,30}")
 
 
 @dataclass(frozen=True)
@@ -71,14 +69,14 @@ def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
 
     :param model: a linear-Q model or policy (:func:`sb3_adelta.evaluation.rollout.linear_weights` reads it).
     :param env: the env it was trained on (its adaptive-delta front end gives the controller).
-    :param name: the prefix of every C symbol and the files' stem (a C identifier, ≤ 31 characters).
+    :param name: the prefix of every C symbol and the files' stem: a C identifier of at most 24 characters
+        that starts with a letter, has no ``__`` and is not a standard header's name (``math``, ``stdint``, ...).
     :param numeric: ``"float32"`` or ``"fixed"`` (int32 Q formats, no floating point:
         :mod:`sb3_adelta.export.fixedpoint`).
     """
     from sb3_adelta.evaluation.rollout import linear_weights
 
-    if not isinstance(name, str) or not _NAME.fullmatch(name):
-        raise ValueError(f"name must be a C identifier of at most 31 characters, got {name!r}")
+    check_name(name)
     if numeric not in NUMERIC_BUILDS:
         raise ValueError(f"numeric must be one of {NUMERIC_BUILDS}, got {numeric!r}")
     front = _front_end(env)

@@ -7,6 +7,7 @@ checked prefix: comments are fixed text (a skew's spec, an env id or a repr neve
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -15,11 +16,39 @@ from numpy.typing import NDArray
 
 from sb3_adelta.linear.basis import Basis, BicycleBasis, PolynomialBasis
 
-__all__ = ["MAX_SKEW_TABLE", "ExportSpec", "c_doubles", "c_floats", "c_ints", "controller_core",
-           "controller_operations", "decode_c", "factor_table_c", "level_type", "polynomial_sources", "reset_c",
-           "skewed_actions", "state_struct", "weight_differences"]
+__all__ = ["MAX_NAME_LENGTH", "MAX_SKEW_TABLE", "STANDARD_HEADERS", "ExportSpec", "c_doubles", "c_floats", "c_ints",
+           "check_name", "controller_core", "controller_operations", "decode_c", "factor_table_c", "level_type",
+           "polynomial_sources", "reset_c", "skewed_actions", "state_struct", "weight_differences"]
 
 MAX_SKEW_TABLE = 4096  # a skewed grid is exported as a table of A per level: at most this many levels
+# C99 keeps 31 significant characters of an external name: NAME_action and NAME_decide stay within them
+MAX_NAME_LENGTH = 24
+# NAME.h beside the code is found first by `#include <...>` under -I<out>, so a file named after a header
+# of the C library (C11, POSIX, or one that glibc's and gcc's own headers include) would hide that header
+STANDARD_HEADERS = frozenset(
+    "assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp signal stdalign stdarg "
+    "stdatomic stdbit stdbool stdckdint stddef stdint stdio stdlib stdnoreturn string tgmath threads time uchar "
+    "wchar wctype aio cpio dirent dlfcn fcntl fmtmsg fnmatch ftw glob grp iconv langinfo libgen monetary mqueue "
+    "ndbm netdb poll pthread pwd regex sched search semaphore spawn strings stropts syslog tar termios trace "
+    "ulimit unistd utime utmp utmpx wordexp features alloca endian malloc memory syslimits newlib".split())
+_IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
+
+
+def check_name(name: object) -> str:
+    """``name``, if it can prefix every exported symbol and name the files: a C identifier of at most
+    :data:`MAX_NAME_LENGTH` characters that starts with a letter and has no ``__`` (the include guard
+    ``NAME_H`` and the symbols ``NAME_...`` are then not reserved for the implementation), and is not
+    the name of a standard header (:data:`STANDARD_HEADERS`, in any case)."""
+    if not isinstance(name, str) or not _IDENTIFIER.fullmatch(name) or len(name) > MAX_NAME_LENGTH:
+        raise ValueError(f"name must be a C identifier of at most {MAX_NAME_LENGTH} characters (letters, digits "
+                         f"and _, starting with a letter), got {name!r}")
+    if "__" in f"{name}_":
+        raise ValueError(f"name must not contain '__' or end in '_' (the C symbols NAME_... and the include "
+                         f"guard NAME_H would be reserved identifiers), got {name!r}")
+    if name.lower() in STANDARD_HEADERS:
+        raise ValueError(f"name {name!r} would write {name}.h, which hides the C library's <{name.lower()}.h> "
+                         "when the folder is on the include path; choose another name")
+    return name
 
 
 @dataclass
@@ -32,6 +61,9 @@ class ExportSpec:
     basis: Basis
     weights: NDArray[np.float64]
     bias: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        check_name(self.name)  # every C symbol is built on it
 
 
 def c_floats(values: Any) -> str:
