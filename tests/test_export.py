@@ -395,3 +395,36 @@ def test_an_accepted_name_builds_beside_the_c_library_headers(name, numeric, tmp
                     str(tmp_path / "host")], check=True, capture_output=True)
     assert subprocess.run([str(tmp_path / "host")], capture_output=True, text=True, check=True).stdout.startswith(
         "2147483647 1.414")
+
+
+@pytest.mark.parametrize("numeric", BUILDS)
+def test_the_export_replaces_a_symlink_at_its_names_and_leaves_the_target_alone(numeric, tmp_path):
+    env = gym.make("AdaptiveDeltaPendulum-v0")
+    out, target = tmp_path / "out", tmp_path / "precious.txt"
+    out.mkdir()
+    target.write_text("keep me")
+    for suffix in (".h", ".c"):
+        (out / f"adelta{suffix}").symlink_to(target)
+    exported = export_c(zero_policy(env), env, out, numeric=numeric)
+    assert target.read_text() == "keep me"
+    for path in (exported.header, exported.source):
+        assert not path.is_symlink() and path.is_file() and "adelta" in path.read_text()
+    lib = compile_shared(exported)
+    lib.path.unlink()
+    lib.path.symlink_to(target)  # the compiled library's name, taken over the same way
+    again = compile_shared(exported)
+    assert target.read_text() == "keep me" and not again.path.is_symlink() and again.path.stat().st_size > 0
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e300])
+@pytest.mark.parametrize("numeric", BUILDS)
+def test_a_refused_export_leaves_the_files_of_the_last_one_as_they_were(scale, numeric, tmp_path):
+    env = gym.make("AdaptiveDeltaPendulum-v0")
+    first = export_c(zero_policy(env), env, tmp_path, numeric=numeric)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    hostile = zero_policy(env)
+    hostile.weights *= scale  # finite, but beyond what the exported types hold
+    with pytest.raises(ValueError, match=r"weight differences .* float32's range"):
+        export_c(hostile, env, tmp_path, numeric=numeric)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before  # no partial file, no temporary one
+    assert first.header.read_text().startswith("/* adelta.h")

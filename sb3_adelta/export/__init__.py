@@ -34,9 +34,10 @@ from typing import Any
 
 import numpy as np
 
-from sb3_adelta.export.csource import MAX_SKEW_TABLE, ExportSpec, check_name, level_type
+from sb3_adelta.export.csource import MAX_SKEW_TABLE, ExportSpec, check_name, check_weights, level_type
 from sb3_adelta.export.fixedpoint import check_fixed, fixed_formats, fixed_header, fixed_operations, fixed_source
 from sb3_adelta.export.float32 import float32_header, float32_operations, float32_source
+from sb3_adelta.files import write_atomic
 
 __all__ = ["EXPORT_ALGOS", "NUMERIC_BUILDS", "ExportedC", "export_c"]
 
@@ -95,21 +96,22 @@ def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
                          f"{front.observation_space.shape[0]}")
     if not (np.all(np.isfinite(weights)) and np.all(np.isfinite(bias))):
         raise ValueError("the model's weights must be finite to be exported")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     spec = ExportSpec(name, plant_dim, front, basis, weights, bias)
-    header, source = out / f"{name}.h", out / f"{name}.c"
+    check_weights(spec)
+    # every text is generated before anything is written: a refusal leaves the folder as it was
     if numeric == "fixed":
         check_fixed(spec)
         formats = fixed_formats(spec)
-        header.write_text(fixed_header(spec, formats))
-        source.write_text(fixed_source(spec, formats))
+        texts = fixed_header(spec, formats), fixed_source(spec, formats)
         operations = fixed_operations(spec)
     else:
         formats = None
-        header.write_text(float32_header(spec))
-        source.write_text(float32_source(spec))
+        texts = float32_header(spec), float32_source(spec)
         operations = float32_operations(spec)
+    out = Path(out_dir)
+    header, source = out / f"{name}.h", out / f"{name}.c"
+    write_atomic(header, texts[0])  # a symlink at either name is replaced, its target left alone
+    write_atomic(source, texts[1])
     return ExportedC(header, source, name, plant_dim, front.n_vars, n_actions, 32 if "32" in level_type(spec) else 64,
                      operations, numeric, formats, front.controller.integer_path, front.controller.resolution)
 

@@ -16,9 +16,10 @@ from numpy.typing import NDArray
 
 from sb3_adelta.linear.basis import Basis, BicycleBasis, PolynomialBasis
 
-__all__ = ["MAX_NAME_LENGTH", "MAX_SKEW_TABLE", "STANDARD_HEADERS", "ExportSpec", "c_doubles", "c_floats", "c_ints",
-           "check_name", "controller_core", "controller_operations", "decode_c", "factor_table_c", "level_type",
-           "polynomial_sources", "reset_c", "skewed_actions", "state_struct", "weight_differences"]
+__all__ = ["FLOAT32_MAX", "FLOAT32_TINY", "MAX_NAME_LENGTH", "MAX_SKEW_TABLE", "STANDARD_HEADERS", "ExportSpec",
+           "c_doubles", "c_floats", "c_ints", "check_name", "check_weights", "controller_core",
+           "controller_operations", "decode_c", "factor_table_c", "level_type", "polynomial_sources", "reset_c",
+           "skewed_actions", "state_struct", "weight_differences"]
 
 MAX_SKEW_TABLE = 4096  # a skewed grid is exported as a table of A per level: at most this many levels
 # C99 keeps 31 significant characters of an external name: NAME_action and NAME_decide stay within them
@@ -31,6 +32,8 @@ STANDARD_HEADERS = frozenset(
     "wchar wctype aio cpio dirent dlfcn fcntl fmtmsg fnmatch ftw glob grp iconv langinfo libgen monetary mqueue "
     "ndbm netdb poll pthread pwd regex sched search semaphore spawn strings stropts syslog tar termios trace "
     "ulimit unistd utime utmp utmpx wordexp features alloca endian malloc memory syslimits newlib".split())
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+FLOAT32_TINY = float(np.finfo(np.float32).tiny)  # the smallest normal float32
 _IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
 
 
@@ -79,6 +82,22 @@ def c_doubles(values: Any) -> str:
 def c_ints(values: Any) -> str:
     """A C initialiser of integers."""
     return ", ".join(str(int(v)) for v in np.asarray(values).reshape(-1))
+
+
+def check_weights(s: ExportSpec) -> None:
+    """The weight differences w_a − w_0 and b_a − b_0 that both builds hold: finite, and the largest of
+    them within float32's normal range (below it float32 keeps too few bits of any of them; the
+    fixed-point formats are chosen from the same largest value)."""
+    w, b = weight_differences(s.weights, s.bias)
+    values = np.abs(np.concatenate([w.reshape(-1), b.reshape(-1)]))
+    if not np.all(np.isfinite(values)):
+        raise ValueError("the model's weight differences w_a - w_0 overflow float64; weights that large cannot be "
+                         "exported")
+    largest = float(values.max(initial=0.0))
+    if largest > 0 and not FLOAT32_TINY <= largest <= FLOAT32_MAX:
+        raise ValueError(f"the model's weight differences w_a - w_0 (WEIGHT, BIAS) reach at most {largest:.3g}; the "
+                         f"export needs the largest of them within float32's range [{FLOAT32_TINY:.3g}, "
+                         f"{FLOAT32_MAX:.3g}] (or all zero)")
 
 
 def level_type(s: ExportSpec) -> str:

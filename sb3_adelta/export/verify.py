@@ -13,6 +13,7 @@ import ctypes
 import hashlib
 import shutil
 import subprocess
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,7 @@ from sb3_adelta.evaluation.rollout import RowStreams, episode_keys, evaluate_lin
 from sb3_adelta.export import ExportedC
 from sb3_adelta.export.fixedpoint import fixed_q_bound
 from sb3_adelta.export.float32 import float32_q_bound
+from sb3_adelta.files import write_atomic
 
 __all__ = ["CFLAGS", "NO_FLOATING_POINT", "Agreement", "CLibrary", "ClosedLoop", "closed_loop", "compile_library",
            "decision_agreement"]
@@ -36,7 +38,7 @@ class CLibrary:
     """An exported controller loaded with ctypes: ``new_states(n)`` and the five C calls, by name."""
 
     def __init__(self, path: str | Path, exported: ExportedC) -> None:
-        self.exported, self._lib = exported, ctypes.CDLL(str(path))
+        self.path, self.exported, self._lib = Path(path), exported, ctypes.CDLL(str(path))
         n = exported.n_vars
         level = ctypes.c_int32 if exported.level_bits == 32 else ctypes.c_int64
 
@@ -108,10 +110,13 @@ def compile_library(exported: ExportedC, cc: str | None = None, flags: tuple[str
     # the first), so an export rewritten in place gets a new file
     digest = hashlib.sha1(exported.source.read_bytes() + " ".join(flags).encode()).hexdigest()[:12]
     path = exported.source.with_name(f"lib{exported.name}-{digest}.so")
-    result = subprocess.run([compiler, *flags, "-shared", "-fPIC", "-o", str(path), str(exported.source), "-lm"],
-                            capture_output=True, text=True)
-    if result.returncode != 0:
-        raise RuntimeError(f"{compiler} could not compile {exported.source}:\n{result.stderr}")
+    with tempfile.TemporaryDirectory() as tmp:  # the linker would write through a symlink at the name
+        built = Path(tmp) / path.name
+        result = subprocess.run([compiler, *flags, "-shared", "-fPIC", "-o", str(built), str(exported.source), "-lm"],
+                                capture_output=True, text=True)
+        if result.returncode != 0:
+            raise RuntimeError(f"{compiler} could not compile {exported.source}:\n{result.stderr}")
+        write_atomic(path, built.read_bytes())
     return CLibrary(path, exported)
 
 
