@@ -428,3 +428,52 @@ def test_a_refused_export_leaves_the_files_of_the_last_one_as_they_were(scale, n
         export_c(hostile, env, tmp_path, numeric=numeric)
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before  # no partial file, no temporary one
     assert first.header.read_text().startswith("/* adelta.h")
+
+
+def pendulum_rbf(**changes):
+    """The pendulum's RBF basis with some of its settings changed."""
+    from sb3_adelta.linear.basis import RBFBasis, basis_for_env
+
+    b = basis_for_env(gym.make("AdaptiveDeltaPendulum-v0"))
+    settings = {"centers": b.centers, "sigma2": b.sigma2, "scales": b.scales, "dims": b.dims, "constant": b.constant}
+    return RBFBasis(**{**settings, **changes})
+
+
+def policy_on(env, basis, seed=0):
+    """Random weights on ``basis`` (a stand-in for a model fitted on it)."""
+    policy = zero_policy(env, seed)
+    policy.basis = basis
+    policy.weights = np.random.default_rng(seed).normal(size=int(env.action_space.n) * basis.n_features)
+    return policy
+
+
+def polynomial(power):
+    from sb3_adelta.linear.basis import PolynomialBasis
+
+    return PolynomialBasis([(0, 0, 0), (1, 0, 0), (0, 1, 0), (power, 0, 0)], scales=[0.5, 2.0, 50.0])
+
+
+UNREPRESENTABLE = [  # (basis, {build that must refuse it: what its message names}); the other build compiles it
+    (lambda: pendulum_rbf(sigma2=1e-300), {"float32": r"-1 / \(2 sigma2\) of sigma2 = 1e-300 .*float32",
+                                           "fixed": r"sigma2 >= 0.01"}),
+    (lambda: pendulum_rbf(centers=[[1e39, 0.0], [-2.5, 2.5], [-50.0, 50.0]]),
+     {"float32": r"RBF_CENTRE .* float32 cannot hold", "fixed": r"RBF_CENTRE .* too large for the fixed-point"}),
+    (lambda: pendulum_rbf(centers=[[0.0], [-2.5, 2.5], [-50.0, 50.0]], scales=[1e-39, 2.5, 50.0]),
+     {"float32": r"RBF_SCALE .* at least 1.1754944e-38", "fixed": r"RBF scale 1e-39 of observation entry 0"}),
+    (lambda: pendulum_rbf(scales=[1e12, 2.5, 50.0]), {"fixed": r"RBF scale 1000000000000.0 of observation entry 0"}),
+    (lambda: polynomial(40000), dict.fromkeys(BUILDS, r"exponents .*FACTOR.* int16_t's range \[-32768, 32767\]")),
+    (lambda: polynomial(70000), dict.fromkeys(BUILDS, r"exponents .*FACTOR.* int16_t's range \[-32768, 32767\]")),
+]
+
+
+@pytest.mark.parametrize("numeric", BUILDS)
+@pytest.mark.parametrize(("basis", "why"), UNREPRESENTABLE)
+def test_a_value_the_c_type_cannot_hold_is_refused_naming_the_array(basis, why, numeric, tmp_path):
+    env = gym.make("AdaptiveDeltaPendulum-v0")
+    policy = policy_on(env, basis())
+    if numeric not in why:  # the other build holds it: it compiles
+        compile_shared(export_c(policy, env, tmp_path / "out", numeric=numeric))
+        return
+    with pytest.raises(ValueError, match=why[numeric]):
+        export_c(policy, env, tmp_path / "out", numeric=numeric)
+    assert not (tmp_path / "out").exists()

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from sb3_adelta.linear.basis import Basis, BicycleBasis, PolynomialBasis
 
 __all__ = ["FLOAT32_MAX", "FLOAT32_TINY", "MAX_NAME_LENGTH", "MAX_SKEW_TABLE", "STANDARD_HEADERS", "ExportSpec",
-           "c_doubles", "c_floats", "c_ints", "check_name", "check_weights", "controller_core",
+           "C_INT_RANGES", "c_doubles", "c_floats", "c_ints", "check_name", "check_weights", "controller_core",
            "controller_operations", "decode_c", "factor_table_c", "level_type", "polynomial_sources", "reset_c",
            "skewed_actions", "state_struct", "weight_differences"]
 
@@ -69,19 +69,48 @@ class ExportSpec:
         check_name(self.name)  # every C symbol is built on it
 
 
-def c_floats(values: Any) -> str:
-    """A C initialiser of floats, each the float32 nearest to the value (repr of float32 round-trips)."""
-    return ", ".join(f"{float(np.float32(v))!r}f" for v in np.asarray(values, dtype=np.float64).reshape(-1))
+def c_floats(values: Any, what: str, normal: bool = False) -> str:
+    """A C initialiser of floats, each the float32 nearest to the value (repr of float32 round-trips).
+
+    A value that float32 cannot hold (non-finite, or beyond ±FLT_MAX, which would round to ``inff``) is
+    refused, naming ``what``; with ``normal``, so is a non-zero value below float32's normal range (a
+    scale that is divided by, which would flush to zero or lose its bits)."""
+    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    with np.errstate(over="ignore"):
+        single = v.astype(np.float32)
+    bad = ~np.isfinite(single)
+    if normal:
+        bad |= (v != 0) & (np.abs(v) < FLOAT32_TINY)
+    if bad.any():
+        raise ValueError(f"{what} holds {float(v[bad][0])!r}, which float32 cannot hold: the float32 build needs "
+                         f"values within ±{FLOAT32_MAX:.8g}" + (f" and, if not 0, at least {FLOAT32_TINY:.8g} in "
+                                                                "magnitude" if normal else ""))
+    return ", ".join(f"{float(x)!r}f" for x in single)
 
 
-def c_doubles(values: Any) -> str:
-    """A C initialiser of doubles (repr round-trips)."""
-    return ", ".join(f"{float(v)!r}" for v in np.asarray(values, dtype=np.float64).reshape(-1))
+def c_doubles(values: Any, what: str) -> str:
+    """A C initialiser of doubles (repr round-trips); a value that is not finite is refused, naming ``what``."""
+    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{what} must be finite to be exported, got {float(v[~np.isfinite(v)][0])!r}")
+    return ", ".join(f"{float(x)!r}" for x in v)
 
 
-def c_ints(values: Any) -> str:
-    """A C initialiser of integers."""
-    return ", ".join(str(int(v)) for v in np.asarray(values).reshape(-1))
+C_INT_RANGES = {"int16_t": (-(2**15), 2**15 - 1), "int32_t": (-(2**31), 2**31 - 1), "int64_t": (-(2**63), 2**63 - 1)}
+
+
+def c_ints(values: Any, ctype: str, what: str) -> str:
+    """A C initialiser of integers of type ``ctype`` (a key of :data:`C_INT_RANGES`): a value that is not
+    an integer or that the type cannot hold is refused, naming ``what`` and the type's range."""
+    low, high = C_INT_RANGES[ctype]
+    out = []
+    for v in np.asarray(values, dtype=object).reshape(-1):  # Python ints: exact at any size
+        if isinstance(v, (float, np.floating)) and not float(v).is_integer():
+            raise ValueError(f"{what} must be integers to be exported, got {v!r}")
+        if not low <= int(v) <= high:
+            raise ValueError(f"{what} holds {int(v)}, beyond {ctype}'s range [{low}, {high}] in the exported C")
+        out.append(str(int(v)))
+    return ", ".join(out)
 
 
 def check_weights(s: ExportSpec) -> None:
@@ -130,7 +159,9 @@ def factor_table_c(b: PolynomialBasis) -> str:
         used = [(j, int(p)) for j, p in enumerate(term) if p > 0]
         if used:  # the constant term has none
             factors[t, : len(used)] = used
-    rows = ", ".join("{" + ", ".join("{" + c_ints(pair) + "}" for pair in row) + "}" for row in factors)
+    what = "the polynomial's exponents and variable indices (FACTOR)"
+    rows = ", ".join("{" + ", ".join("{" + c_ints(pair, "int16_t", what) + "}" for pair in row) + "}"
+                     for row in factors)
     return f"#define WIDTH {width}\nstatic const int16_t FACTOR[{b.n_features}][WIDTH][2] = {{{rows}}};"
 
 
@@ -209,9 +240,9 @@ def _magnitude_c(s: ExportSpec) -> tuple[str, str]:
         return "", ""
     if len(shifts) == M:
         return ("    step <<= MAGNITUDE_SHIFT[magnitude];\n",
-                f"static const int32_t MAGNITUDE_SHIFT[{M}] = {{{c_ints(shifts)}}};\n")
+                f"static const int32_t MAGNITUDE_SHIFT[{M}] = {{{c_ints(shifts, 'int32_t', 'log2 of magnitudes')}}};\n")
     return ("    step *= MULTIPLIER[magnitude];\n",
-            f"static const int32_t MULTIPLIER[{M}] = {{{c_ints(c.magnitudes)}}};\n")
+            f"static const int32_t MULTIPLIER[{M}] = {{{c_ints(c.magnitudes, 'int32_t', 'magnitudes')}}};\n")
 
 
 def controller_core(s: ExportSpec) -> str:
@@ -236,7 +267,7 @@ def controller_core(s: ExportSpec) -> str:
     run = "    s->run[j] = e == s->e_prev[j] ? s->run[j] + 1 : 1;\n" if c.run_length != 2 else ""
     level_t = level_type(s)
     multiply, table = _magnitude_c(s)
-    return f"""static const {level_t} LEVEL0[{n}] = {{{c_ints(c.fresh(1).level[0])}}};
+    return f"""static const {level_t} LEVEL0[{n}] = {{{c_ints(c.fresh(1).level[0], level_t, "the initial level")}}};
 {table}#define TOP (({level_t}){top})  /* the highest level, R - 1 */
 #define SHIFT0 {int(math.log2(c.initial_delta))}
 #define SHIFT_MIN {int(math.log2(c.delta_min))}

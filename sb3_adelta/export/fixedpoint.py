@@ -111,23 +111,37 @@ def check_fixed(s: ExportSpec) -> None:
         raise ValueError(f"the export implements RBFBasis and PolynomialBasis, got {type(s.basis).__name__}")
 
 
-def _q(value: Any, frac: int) -> NDArray[np.int64]:
-    return np.rint(np.asarray(value, dtype=np.float64) * 2.0**frac).astype(np.int64)
+def _q(value: Any, frac: int, what: str, limit: int = 2**63) -> NDArray[np.int64]:
+    """round(value · 2^frac) as int64, refused (naming ``what``) unless every entry is below ``limit`` in
+    magnitude: the range its C expression holds (2^63: an int64 constant)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        q = np.rint(np.ldexp(np.asarray(value, dtype=np.float64), frac))
+    if not np.all(np.abs(q) < limit):  # also false for inf and nan
+        raise ValueError(f"{what} is too large for the fixed-point build: round(v * 2^{frac}) must stay within "
+                         f"±2^{int(math.log2(limit))}, got v = {float(np.asarray(value).reshape(-1)[0])!r}"
+                         if np.ndim(value) == 0 else
+                         f"{what} is too large for the fixed-point build: round(v * 2^{frac}) must stay within "
+                         f"±2^{int(math.log2(limit))}")
+    return q.astype(np.int64)
 
 
-def _multiplier(ratio: float) -> tuple[int, int]:
-    """(m, shift) with m / 2^shift ≈ ratio and 2^30 ≤ m < 2^31: x · m >> shift is x · ratio in int64."""
+def _multiplier(ratio: float, what: str) -> tuple[int, int]:
+    """(m, shift) with m / 2^shift ≈ ratio and 2^30 ≤ m < 2^31: x · m >> shift is x · ratio in int64 (a
+    shift of at most 62, which int64 can take; beyond it x · ratio is below one unit for every x)."""
     shift = 30 - math.floor(math.log2(ratio))
     m = round(ratio * 2.0**shift)
     if m >= 2**31:
         shift, m = shift - 1, round(ratio * 2.0 ** (shift - 1))
-    if shift < 0:
-        raise ValueError(f"a scale factor of {ratio} does not fit the fixed-point build")
+    if not 0 <= shift <= 62:
+        raise ValueError(f"{what} scales an observation by {ratio:.6g} in the fixed-point build, which needs a "
+                         f"factor in [2^-32, 2^30]")
     return m, shift
 
 
 def fixed_header(s: ExportSpec, f: FixedFormats) -> str:
     n, N, p = s.front.n_vars, s.name.upper(), s.name
+    obs_frac = c_ints(f.obs_frac[: s.plant_dim], "int32_t", "the observation formats")
+    action_frac = c_ints(f.action_frac, "int32_t", "the action formats")
     return f"""/* {p}.h: a learned adaptive-delta controller, exported by sb3-adelta (fixed-point build: no
  * floating point). Observations and actions are int32 Q formats: v is round(v * 2^frac), with the
  * fracs below. One call per control step: {p}_step(&state, observation, action). */
@@ -138,8 +152,8 @@ def fixed_header(s: ExportSpec, f: FixedFormats) -> str:
 #define {N}_OBS_DIM {s.plant_dim}   /* int32 entries of the plant's observation */
 #define {N}_N_VARS {n}    /* action variables */
 #define {N}_N_ACTIONS {int(s.front.action_space.n)} /* decisions the policy chooses among */
-#define {N}_OBS_FRAC {{{c_ints(f.obs_frac[: s.plant_dim])}}}    /* observation entry i is round(x * 2^frac[i]) */
-#define {N}_ACTION_FRAC {{{c_ints(f.action_frac)}}}  /* action j is round(A * 2^frac[j]) */
+#define {N}_OBS_FRAC {{{obs_frac}}}    /* observation entry i is round(x * 2^frac[i]) */
+#define {N}_ACTION_FRAC {{{action_frac}}}  /* action j is round(A * 2^frac[j]) */
 
 {state_struct(s)}
 
@@ -172,7 +186,7 @@ def _action_c(s: ExportSpec, f: FixedFormats) -> str:
     c, n, p = s.front.controller, s.front.n_vars, s.name
     if c.skew is not None:
         table = action_q(c, np.arange(c.resolution)[:, None].repeat(n, axis=1), f.action_frac).T
-        rows = ", ".join("{" + c_ints(row) + "}" for row in table)
+        rows = ", ".join("{" + c_ints(row, "int32_t", "the skewed grid's actions") + "}" for row in table)
         # the comment is fixed text: a skew's spec may be a user's callable, whose repr is arbitrary text
         return f"""/* A_q of every level of the skewed grid */
 static const int32_t A_TABLE[{n}][{c.resolution}] = {{{rows}}};
@@ -182,9 +196,10 @@ void {p}_action(const {p}_state *s, int32_t action[{n}]) {{
     for (j = 0; j < {n}; ++j) action[j] = A_TABLE[j][s->level[j]];
 }}
 """
-    low, high = _q(c.low * 2.0 ** np.array(f.action_frac), 0), _q(c.high * 2.0 ** np.array(f.action_frac), 0)
-    return f"""static const int64_t LOW_Q[{n}] = {{{c_ints(low)}}};
-static const int64_t HIGH_Q[{n}] = {{{c_ints(high)}}};
+    low = c_ints(_q(c.low * 2.0 ** np.array(f.action_frac), 0, "the action's low bounds"), "int64_t", "LOW_Q")
+    high = c_ints(_q(c.high * 2.0 ** np.array(f.action_frac), 0, "the action's high bounds"), "int64_t", "HIGH_Q")
+    return f"""static const int64_t LOW_Q[{n}] = {{{low}}};
+static const int64_t HIGH_Q[{n}] = {{{high}}};
 
 void {p}_action(const {p}_state *s, int32_t action[{n}]) {{
     int32_t j;
@@ -248,15 +263,20 @@ def _exp_table() -> list[int]:
 def _rbf_c(b: RBFBasis, f: FixedFormats) -> str:
     sizes = [len(c) for c in b.centers]
     dims, scales, centres = b.flat_pairs
-    mults = [_multiplier(2.0 ** (RBF_FRAC - f.obs_frac[d]) / sc) for d, sc in zip(dims, scales, strict=True)]
+    mults = [_multiplier(2.0 ** (RBF_FRAC - f.obs_frac[d]) / sc,
+                         f"the RBF scale {float(sc)!r} of observation entry {d}")
+             for d, sc in zip(dims, scales, strict=True)]
+    # sat32(x · m >> shift − centre) in int64: |x · m >> shift| < 2^62, so the centres stay below 2^62 too
+    centres_q = _q(centres, RBF_FRAC, "RBF_CENTRE (the RBF centres over their scales)", limit=2**62)
+    table = c_ints(_exp_table(), "int32_t", "EXP2_TABLE")
     total = sum(sizes)
     k_exp = round(math.log2(math.e) / (2 * b.sigma2) * 2**16)  # v = z² · log2(e) / 2σ², Q16
     lines = [
-        f"static const int32_t RBF_DIM[{total}] = {{{c_ints(dims)}}};",
-        f"static const int64_t RBF_MUL[{total}] = {{{c_ints([m for m, _ in mults])}}};",
-        f"static const int32_t RBF_SHIFT[{total}] = {{{c_ints([sh for _, sh in mults])}}};",
-        f"static const int64_t RBF_CENTRE[{total}] = {{{c_ints(_q(centres, RBF_FRAC))}}};  /* Q24 */",
-        f"static const int32_t EXP2_TABLE[{(1 << EXP_TABLE_BITS) + 1}] = {{{c_ints(_exp_table())}}};  /* Q30 */",
+        f"static const int32_t RBF_DIM[{total}] = {{{c_ints(dims, 'int32_t', 'the RBF dims')}}};",
+        f"static const int64_t RBF_MUL[{total}] = {{{c_ints([m for m, _ in mults], 'int64_t', 'RBF_MUL')}}};",
+        f"static const int32_t RBF_SHIFT[{total}] = {{{c_ints([sh for _, sh in mults], 'int32_t', 'RBF_SHIFT')}}};",
+        f"static const int64_t RBF_CENTRE[{total}] = {{{c_ints(centres_q, 'int64_t', 'RBF_CENTRE')}}};  /* Q24 */",
+        f"static const int32_t EXP2_TABLE[{(1 << EXP_TABLE_BITS) + 1}] = {{{table}}};  /* Q30 */",
         f"#define N_FEATURES {b.n_features}", "",
         "/* exp(-z^2 / 2 sigma^2) in Q30 for z in Q24: 2^-v, v in Q24, from the table and a shift */",
         "static int32_t gauss(int32_t z) {",
@@ -287,16 +307,17 @@ def _polynomial_c(b: PolynomialBasis, f: FixedFormats) -> str:
     n_vars = b.exponents.shape[1]
     bicycle = isinstance(b, BicycleBasis)
     source = polynomial_sources(b)
-    mults = [(0, 0) if src < 0 else _multiplier(2.0 ** (POLY_FRAC - f.obs_frac[src]) / sc)
-             for src, sc in zip(source, b.scales, strict=True)]
+    mults = [(0, 0) if src < 0 else _multiplier(2.0 ** (POLY_FRAC - f.obs_frac[src]) / sc,
+                                                f"the polynomial scale {float(sc)!r} of variable {j}")
+             for j, (src, sc) in enumerate(zip(source, b.scales, strict=True))]
     psi_bar = ""
     if bicycle:  # ψ̄ = ±π − ψ, in ψ's format before scaling
-        pi_q = int(_q(math.pi, f.obs_frac[5]))
+        pi_q = int(_q(math.pi, f.obs_frac[5], "pi in the format of psi"))
         psi_bar = f"        if (j == 5) v = (x[5] > 0 ? {pi_q} : (x[5] < 0 ? -{pi_q} : 0)) - v;\n"
     return "\n".join([
-        f"static const int32_t SOURCE[{n_vars}] = {{{c_ints(source)}}};  /* -1: zero */",
-        f"static const int64_t VAR_MUL[{n_vars}] = {{{c_ints([m for m, _ in mults])}}};",
-        f"static const int32_t VAR_SHIFT[{n_vars}] = {{{c_ints([sh for _, sh in mults])}}};",
+        f"static const int32_t SOURCE[{n_vars}] = {{{c_ints(source, 'int32_t', 'the sources')}}};  /* -1: zero */",
+        f"static const int64_t VAR_MUL[{n_vars}] = {{{c_ints([m for m, _ in mults], 'int64_t', 'VAR_MUL')}}};",
+        f"static const int32_t VAR_SHIFT[{n_vars}] = {{{c_ints([sh for _, sh in mults], 'int32_t', 'VAR_SHIFT')}}};",
         f"#define N_FEATURES {b.n_features}", factor_table_c(b), "",
         "static void features(const int32_t *x, int32_t *phi) {",
         f"    int32_t z[{n_vars}];", "    int32_t t, j, p;",
@@ -316,10 +337,10 @@ def _policy_c(s: ExportSpec, f: FixedFormats) -> str:
     n_actions = int(fr.action_space.n)
     w, b = weight_differences(s.weights, s.bias)
     acc_frac = f.phi_frac + f.weight_frac - f.product_shift
-    wq = _q(w[1:], f.weight_frac)
-    bq = _q(b[1:], acc_frac)
-    if np.any(np.abs(bq) >= 2**61):
-        raise ValueError("the model's bias does not fit the fixed-point sum beside its weights")
+    wq = _q(w[1:], f.weight_frac, "WEIGHT (the weight differences w_a - w_0)", limit=2**24)
+    # the sum of k products below 2^62 and the bias below 2^61 stay within int64
+    bq = _q(b[1:], acc_frac, "BIAS (the model's bias differences, in the format of the sum beside its weights)",
+            limit=2**61)
     observed, offset = [], d
     for name in fr.observe:  # A, Δ, e_prev in their observation formats
         if name == "action":
@@ -331,11 +352,11 @@ def _policy_c(s: ExportSpec, f: FixedFormats) -> str:
             observed += [f"    for (j = 0; j < {n}; ++j)",
                          f"        x[{offset} + j] = s->e_prev[j] * ((int32_t)1 << {f.obs_frac[offset]});"]
         offset += n
-    rows = ", ".join("{" + c_ints(r) + "}" for r in wq)
+    rows = ", ".join("{" + c_ints(r, "int32_t", "WEIGHT") + "}" for r in wq)
     return "\n".join([
         f"/* Q_a - Q_0 for a >= 1 (weights in Q{f.weight_frac}, the sum in Q{acc_frac}) */",
         f"static const int32_t WEIGHT[{n_actions - 1}][N_FEATURES] = {{{rows}}};",
-        f"static const int64_t BIAS[{n_actions - 1}] = {{{c_ints(bq)}}};", "",
+        f"static const int64_t BIAS[{n_actions - 1}] = {{{c_ints(bq, 'int64_t', 'BIAS')}}};", "",
         f"int32_t {p}_decide(const {p}_state *s, const int32_t obs[{d}]) {{",
         f"    int32_t x[{offset}], a[{n}], phi[N_FEATURES];",
         "    int32_t j, k, action, choice = 0;", "    int64_t best = 0;",

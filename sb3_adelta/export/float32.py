@@ -95,13 +95,13 @@ def _float_controller_c(s: ExportSpec) -> str:
 """ if c.mode == "adaptive" else "")
     run = "    s->run[j] = e == s->e_prev[j] ? s->run[j] + 1 : 1;\n" if c.run_length != 2 else ""
     scaled = not (f.n_magnitudes == 1 and c.magnitudes[0] == 1)
-    return f"""static const double LEVEL0[{n}] = {{{c_doubles(c.fresh(1).level[0] - centre)}}};
-static const double K_POW[3] = {{{c_doubles([1.0 / c.K_down, 1.0, c.K_up])}}};
-static const double MULTIPLIER[{f.n_magnitudes}] = {{{c_doubles(c.magnitudes)}}};
-#define CENTRE {centre!r}
-#define DELTA0 {c.initial_delta!r}
-#define DELTA_MIN {c.delta_min!r}
-#define DELTA_MAX {c.delta_max!r}
+    return f"""static const double LEVEL0[{n}] = {{{c_doubles(c.fresh(1).level[0] - centre, "the initial level")}}};
+static const double K_POW[3] = {{{c_doubles([1.0 / c.K_down, 1.0, c.K_up], "K_down and K_up")}}};
+static const double MULTIPLIER[{f.n_magnitudes}] = {{{c_doubles(c.magnitudes, "magnitudes")}}};
+#define CENTRE {c_doubles([centre], "the grid's centre")}
+#define DELTA0 {c_doubles([c.initial_delta], "initial_delta")}
+#define DELTA_MIN {c_doubles([c.delta_min], "delta_min")}
+#define DELTA_MAX {c_doubles([c.delta_max], "delta_max")}
 
 {reset_c(s, "delta", "DELTA0")}
 static void control({p}_state *s, int32_t j, int32_t e, int32_t magnitude) {{
@@ -153,7 +153,7 @@ def _action_c(s: ExportSpec) -> str:
     looked up in a table of the float A of every level)."""
     c, n, p, level_t = s.front.controller, s.front.n_vars, s.name, level_type(s)
     if c.skew is not None:
-        rows = ", ".join("{" + c_floats(row) + "}" for row in skewed_actions(c))
+        rows = ", ".join("{" + c_floats(row, "the skewed grid's actions") + "}" for row in skewed_actions(c))
         # the comment is fixed text: a skew's spec may be a user's callable, whose repr is arbitrary text
         return f"""/* A of every level of the skewed grid */
 static const float A_TABLE[{n}][{c.resolution}] = {{{rows}}};
@@ -163,9 +163,10 @@ void {p}_action(const {p}_state *s, float action[{n}]) {{
     for (j = 0; j < {n}; ++j) action[j] = A_TABLE[j][s->level[j]];
 }}
 """
-    tables = f"""static const double LOW[{n}] = {{{c_doubles(c.low)}}};
-static const double HIGH[{n}] = {{{c_doubles(c.high)}}};
-static const double UNIT[{n}] = {{{c_doubles((c.high - c.low) / (c.resolution - 1))}}};  /* one level */
+    unit = c_doubles((c.high - c.low) / (c.resolution - 1), "the level's size")
+    tables = f"""static const double LOW[{n}] = {{{c_doubles(c.low, "the action's low bounds")}}};
+static const double HIGH[{n}] = {{{c_doubles(c.high, "the action's high bounds")}}};
+static const double UNIT[{n}] = {{{unit}}};  /* one level */
 """
     if not c.integer_path:  # the level is counted from the centre: A as the Python float path computes it
         return tables + f"""
@@ -205,16 +206,19 @@ def _rbf_c(b: RBFBasis) -> str:
     sizes = [len(c) for c in b.centers]
     flat_dims, flat_scales, flat_centres = b.flat_pairs
     total, grid = sum(sizes), math.prod(sizes)
-    lines = [f"static const int32_t RBF_DIM[{total}] = {{{c_ints(flat_dims)}}};",
-             f"static const float RBF_SCALE[{total}] = {{{c_floats(flat_scales)}}};",
-             f"static const float RBF_CENTRE[{total}] = {{{c_floats(flat_centres)}}};",
+    scales = c_floats(flat_scales, "RBF_SCALE (the RBF scales)", normal=True)
+    centres = c_floats(flat_centres, "RBF_CENTRE (the RBF centres over their scales)")
+    exponent = c_floats([-0.5 / b.sigma2], f"the RBF exponent's factor -1 / (2 sigma2) of sigma2 = {b.sigma2!r}")
+    lines = [f"static const int32_t RBF_DIM[{total}] = {{{c_ints(flat_dims, 'int32_t', 'the RBF dims')}}};",
+             f"static const float RBF_SCALE[{total}] = {{{scales}}};",
+             f"static const float RBF_CENTRE[{total}] = {{{centres}}};",
              f"#define N_FEATURES {b.n_features}", "",
              "static void features(const float *x, float *phi) {",
              f"    float e[{total}];", f"    float *g = phi + {int(b.constant)};",
              "    int32_t i, k, n;",
              f"    for (i = 0; i < {total}; ++i) {{",
              "        float z = x[RBF_DIM[i]] / RBF_SCALE[i] - RBF_CENTRE[i];",
-             f"        e[i] = expf(z * z * {float(np.float32(-0.5 / b.sigma2))!r}f);", "    }",
+             f"        e[i] = expf(z * z * {exponent});", "    }",
              f"    for (i = 0; i < {sizes[0]}; ++i) g[i] = e[i];", f"    n = {sizes[0]};"]
     start = sizes[0]
     for m in sizes[1:]:  # g ← outer(g, e_dim), written back to front so g[i] is read before it is overwritten
@@ -229,10 +233,12 @@ def _rbf_c(b: RBFBasis) -> str:
 def _polynomial_c(b: PolynomialBasis) -> str:
     """Monomials of the scaled variables (the bicycle's: θ, θ̇, ω, ω̇, ψ, ψ̄, τ, v), term by term."""
     n_vars = b.exponents.shape[1]
+    scales = c_floats(b.scales, "SCALE (the polynomial basis's scales)", normal=True)
+    sources = c_ints(polynomial_sources(b), "int32_t", "the sources")
     if isinstance(b, BicycleBasis):
         variables = [
-            f"static const int32_t SOURCE[{n_vars}] = {{{c_ints(polynomial_sources(b))}}};  /* -1: zero */",
-            f"static const float SCALE[{n_vars}] = {{{c_floats(b.scales)}}};",
+            f"static const int32_t SOURCE[{n_vars}] = {{{sources}}};  /* -1: zero */",
+            f"static const float SCALE[{n_vars}] = {{{scales}}};",
             "static void variables(const float *x, float *z) {",
             "    int32_t j;",
             f"    for (j = 0; j < {n_vars}; ++j) {{",
@@ -242,7 +248,7 @@ def _polynomial_c(b: PolynomialBasis) -> str:
             "        z[j] = v / SCALE[j];", "    }", "}", ""]
     else:
         variables = [
-            f"static const float SCALE[{n_vars}] = {{{c_floats(b.scales)}}};",
+            f"static const float SCALE[{n_vars}] = {{{scales}}};",
             "static void variables(const float *x, float *z) {",
             "    int32_t j;", f"    for (j = 0; j < {n_vars}; ++j) z[j] = x[j] / SCALE[j];", "}", ""]
     return "\n".join([
@@ -270,12 +276,13 @@ def _policy_c(s: ExportSpec) -> str:
         observed.append(f"    for (j = 0; j < {n}; ++j) x[{offset} + j] = {value[name]};")
         offset += n
     w, b = weight_differences(s.weights, s.bias)
-    rows = ", ".join("{" + c_floats(r) + "}" for r in w[1:])
+    rows = ", ".join("{" + c_floats(r, "WEIGHT (the weight differences w_a - w_0)") + "}" for r in w[1:])
+    bias = c_floats(b[1:], "BIAS (the bias differences b_a - b_0)")
     return "\n".join([
         "/* Q_a - Q_0 for a >= 1: each action's weights less action 0's (the same greedy action; rounding",
         " * scales with how much the actions differ, not with the part of Q they share; Q_0 - Q_0 = 0) */",
         f"static const float WEIGHT[{n_actions - 1}][N_FEATURES] = {{{rows}}};",
-        f"static const float BIAS[{n_actions - 1}] = {{{c_floats(b[1:])}}};", "",
+        f"static const float BIAS[{n_actions - 1}] = {{{bias}}};", "",
         f"int32_t {p}_decide(const {p}_state *s, const float obs[{s.plant_dim}]) {{",
         f"    float x[{offset}], a[{n}], phi[N_FEATURES], best = 0.0f;",
         "    int32_t j, k, action, choice = 0;",
