@@ -477,3 +477,101 @@ def test_a_value_the_c_type_cannot_hold_is_refused_naming_the_array(basis, why, 
     with pytest.raises(ValueError, match=why[numeric]):
         export_c(policy, env, tmp_path / "out", numeric=numeric)
     assert not (tmp_path / "out").exists()
+
+
+DRIVER = r"""#include <stdio.h>
+#include <stdlib.h>
+#include "ctl.h"
+#ifdef CTL_OBS_FRAC
+typedef int32_t value;
+#else
+typedef float value;
+#endif
+/* decisions on stdin (-1: reset), the state after each on stdout; argv[1]: a run count to start from */
+int main(int argc, char **argv) {
+    ctl_state s;
+    value obs[CTL_OBS_DIM] = {0}, act[CTL_N_VARS];
+    int a, j;
+    ctl_reset(&s);
+    for (j = 0; argc > 1 && j < CTL_N_VARS; ++j) { s.run[j] = atoi(argv[1]); s.e_prev[j] = 1; }
+    while (scanf("%d", &a) == 1) {
+        if (a < 0) { ctl_reset(&s); continue; }
+        (void)ctl_decide(&s, obs);
+        ctl_apply(&s, a);
+        ctl_action(&s, act);
+        for (j = 0; j < CTL_N_VARS; ++j)
+            printf("%lld %d %d ", (long long)s.level[j], (int)s.shift[j], (int)s.e_prev[j]);
+        printf("\n");
+    }
+    return 0;
+}
+"""
+
+
+def run_under_ubsan(exported, decisions, *args):
+    """The export's controller driven by ``decisions`` (-1: reset) in a process built with gcc's undefined
+    behaviour sanitizer, which ends it on the first overflow or bad shift: (steps, n_vars, 3) of level, Δ's
+    exponent and e_prev."""
+    folder = exported.source.parent
+    (folder / "driver.c").write_text(DRIVER)
+    binary = folder / "driver"
+    subprocess.run([GCC, *CFLAGS, "-fsanitize=undefined", "-fno-sanitize-recover=all", f"-I{folder}",
+                    str(folder / "driver.c"), str(exported.source), "-lm", "-o", str(binary)], check=True)
+    result = subprocess.run([str(binary), *args], input=" ".join(map(str, decisions)), capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    return np.array(result.stdout.split(), dtype=np.int64).reshape(-1, exported.n_vars, 3)
+
+
+# the largest moves the controller accepts: max(magnitudes) · Δmax = 2^52, at R = 2^32 (float32) or 2^24 (fixed)
+LARGEST_MOVES = [
+    ("float32", {"resolution": 2**32, "delta_max": 2.0**48, "magnitudes": [1, 16]}),
+    ("float32", {"resolution": 2**32, "delta_max": 2.0**52}),
+    ("float32", {"resolution": 2**32, "delta_max": 2.0**50, "magnitudes": [1, 3]}),
+    ("fixed", {"resolution": 2**24, "delta_max": 2.0**48, "magnitudes": [1, 16]}),
+    ("fixed", {"resolution": 2**24, "delta_max": 2.0**50, "magnitudes": [1, 3]}),
+]
+
+
+@pytest.mark.parametrize(("numeric", "kwargs"), LARGEST_MOVES)
+def test_the_largest_accepted_moves_run_without_overflow_and_decide_as_python(numeric, kwargs, tmp_path):
+    env_id = "AdaptiveDeltaPendulum-v0"
+    kwargs = {**kwargs, "observe": ["action", "delta"]}  # Δ up to 2^52 in the observation too
+    env = gym.make(env_id, **kwargs)
+    policy = zero_policy(env)
+    exported = export_c(policy, env, tmp_path, "ctl", numeric=numeric)
+    rng = np.random.default_rng(1)
+    runs = rng.integers(1, 70, size=60)  # long enough for Δ to reach Δmax from Δ0 = 32
+    magnitudes = len(kwargs.get("magnitudes", [1]))
+    # a decision is 2 · magnitude index + direction: each run holds its direction, with random magnitudes
+    actions = np.concatenate([2 * rng.integers(0, magnitudes, size=n) + d
+                              for n, d in zip(runs, rng.integers(0, 2, size=len(runs)), strict=True)])
+    resets = np.zeros(len(actions), dtype=bool)
+    resets[len(actions) // 2] = True
+    c = run_under_ubsan(exported, [x for a, r in zip(actions, resets, strict=True) for x in ([-1, a] if r else [a])])
+    py = run_controller_in_python(env.get_wrapper_attr("front_end"), actions[None], resets[None])
+    np.testing.assert_array_equal(c[:, :, 0], py["level"][0])
+    np.testing.assert_array_equal(np.ldexp(1.0, c[:, :, 1]), py["delta"][0])
+    np.testing.assert_array_equal(c[:, :, 2], py["e_prev"][0])
+    ctl = env.get_wrapper_attr("front_end").controller
+    assert py["delta"].max() == ctl.delta_max and np.ptp(py["level"]) == ctl.resolution - 1  # the extremes were hit
+    agreement = decision_agreement(policy, env_id, kwargs, compile_shared(exported), rows=10, steps=300)
+    assert agreement.rate >= 0.995 and agreement.worst_gap_over_bound <= 1.0
+
+
+@pytest.mark.parametrize("numeric", BUILDS)
+def test_the_run_count_stops_at_the_run_length_however_long_the_run(numeric, tmp_path):
+    env = gym.make("AdaptiveDeltaPendulum-v0", run_length=3, delta_max=2.0**20)
+    exported = export_c(zero_policy(env), env, tmp_path, "ctl", numeric=numeric)
+    c = run_under_ubsan(exported, [1] * 20, str(2**31 - 2))  # a run of 2^31 - 2 increases so far
+    shift0 = int(np.log2(env.get_wrapper_attr("front_end").controller.initial_delta))
+    np.testing.assert_array_equal(c[:, 0, 1], np.minimum(shift0 + np.arange(1, 21), 20))  # Δ doubles every step
+
+
+def test_a_move_beyond_int64_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="delta_max"):  # by the controller's settings or by the export
+        env = gym.make("AdaptiveDeltaPendulum-v0", resolution=2**32, delta_max=2.0**60, magnitudes=[1, 16])
+        export_c(zero_policy(env), env, tmp_path / "out")
+    env = gym.make("AdaptiveDeltaPendulum-v0", run_length=2**31)
+    with pytest.raises(ValueError, match=r"run_length must be at most 2\*\*31 - 1"):
+        export_c(zero_policy(env), env, tmp_path / "out")
+    assert not (tmp_path / "out").exists()

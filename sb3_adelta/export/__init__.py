@@ -34,7 +34,14 @@ from typing import Any
 
 import numpy as np
 
-from sb3_adelta.export.csource import MAX_SKEW_TABLE, ExportSpec, check_name, check_weights, level_type
+from sb3_adelta.export.csource import (
+    MAX_SKEW_TABLE,
+    ExportSpec,
+    check_controller,
+    check_name,
+    check_weights,
+    level_type,
+)
 from sb3_adelta.export.fixedpoint import check_fixed, fixed_formats, fixed_header, fixed_operations, fixed_source
 from sb3_adelta.export.float32 import float32_header, float32_operations, float32_source
 from sb3_adelta.files import write_atomic
@@ -98,6 +105,7 @@ def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
         raise ValueError("the model's weights must be finite to be exported")
     spec = ExportSpec(name, plant_dim, front, basis, weights, bias)
     check_weights(spec)
+    check_controller(spec)
     # every text is generated before anything is written: a refusal leaves the folder as it was
     if numeric == "fixed":
         check_fixed(spec)

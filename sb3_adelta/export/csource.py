@@ -17,9 +17,9 @@ from numpy.typing import NDArray
 from sb3_adelta.linear.basis import Basis, BicycleBasis, PolynomialBasis
 
 __all__ = ["FLOAT32_MAX", "FLOAT32_TINY", "MAX_NAME_LENGTH", "MAX_SKEW_TABLE", "STANDARD_HEADERS", "ExportSpec",
-           "C_INT_RANGES", "c_doubles", "c_floats", "c_ints", "check_name", "check_weights", "controller_core",
-           "controller_operations", "decode_c", "factor_table_c", "level_type", "polynomial_sources", "reset_c",
-           "skewed_actions", "state_struct", "weight_differences"]
+           "C_INT_RANGES", "c_doubles", "c_floats", "c_ints", "check_controller", "check_name", "check_weights",
+           "controller_core", "controller_operations", "decode_c", "factor_table_c", "level_type",
+           "polynomial_sources", "reset_c", "run_length_c", "skewed_actions", "state_struct", "weight_differences"]
 
 MAX_SKEW_TABLE = 4096  # a skewed grid is exported as a table of A per level: at most this many levels
 # C99 keeps 31 significant characters of an external name: NAME_action and NAME_decide stay within them
@@ -129,11 +129,46 @@ def check_weights(s: ExportSpec) -> None:
                          f"{FLOAT32_MAX:.3g}] (or all zero)")
 
 
-def level_type(s: ExportSpec) -> str:
-    """int32_t unless a level plus the largest step can leave it (resolutions near 2^31 and beyond)."""
+def _reach(controller: Any) -> int:
+    """The largest |level ± step| the integer path computes: (R − 1) + max(magnitudes) · Δmax, exactly."""
+    return (int(controller.resolution) - 1) + int(max(controller.magnitudes)) * int(controller.delta_max)
+
+
+def check_controller(s: ExportSpec) -> None:
+    """What the exported controller's integer types need: on the integer path, the level ± the largest
+    step, (R − 1) + max(magnitudes) · Δmax, within int64 (the state's level, the step and its product
+    with a magnitude are int64 when they pass int32); the run count within int32 (it saturates at
+    ``run_length``); the decision index within int32."""
     c = s.front.controller
-    reach = (c.resolution - 1) + max(c.magnitudes) * c.delta_max
-    return "int32_t" if reach < 2**31 else "int64_t"
+    if c.integer_path and _reach(c) > 2**63 - 1:
+        raise ValueError(f"the export's integer path computes level +- magnitude * delta in int64: (resolution - 1) "
+                         f"+ max(magnitudes) * delta_max must be at most 2**63 - 1, got {_reach(c)} (resolution "
+                         f"{c.resolution}, magnitudes {list(c.magnitudes)}, delta_max {c.delta_max})")
+    if c.run_length > 2**31 - 1:
+        raise ValueError(f"the export counts equal decisions in int32: run_length must be at most 2**31 - 1, got "
+                         f"{c.run_length}")
+    if int(s.front.action_space.n) > 2**31 - 1:
+        raise ValueError(f"the export's decision index is an int32: the env's {int(s.front.action_space.n)} "
+                         "decisions must be at most 2**31 - 1")
+
+
+def level_type(s: ExportSpec) -> str:
+    """int32_t unless a level plus the largest step can leave it (resolutions near 2^31 and beyond, or
+    large Δmax · magnitude); the step and its product with a magnitude use the same type."""
+    return "int32_t" if _reach(s.front.controller) < 2**31 else "int64_t"
+
+
+def run_length_c(s: ExportSpec) -> tuple[str, str]:
+    """(the exponent m of K in e_n and the state, the statement that counts the run), shared by the
+    integer and float paths: Fig. 4.4's e_n × e_(n−1) without a multiplication (§4.3; 0 after a reset,
+    else ±1), or CVSD's +1 once ``run_length`` equal decisions are in a row. The count stops at
+    ``run_length``, all the rule asks of it, so it never overflows however long a run lasts."""
+    c = s.front.controller
+    if c.run_length == 2:
+        return "s->e_prev[j] == 0 ? 0 : (e == s->e_prev[j] ? 1 : -1)", ""
+    length = c_ints([c.run_length], "int32_t", "run_length")
+    return (f"s->e_prev[j] == 0 ? 0 : (s->run[j] >= {length} ? 1 : -1)",
+            f"    s->run[j] = e != s->e_prev[j] ? 1 : (s->run[j] < {length} ? s->run[j] + 1 : {length});\n")
 
 
 def weight_differences(weights: NDArray, bias: NDArray) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -199,7 +234,7 @@ def state_struct(s: ExportSpec) -> str:
     return f"""typedef struct {{
 {first}
     int32_t e_prev[{n}];  /* the last decision, -1 or +1 (0 after a reset) */
-    int32_t run[{n}];     /* equal decisions in a row (the run-length rule) */
+    int32_t run[{n}];     /* equal decisions in a row, counted up to the run length (its rule) */
 }} {s.name}_state;"""
 
 
@@ -241,8 +276,9 @@ def _magnitude_c(s: ExportSpec) -> tuple[str, str]:
     if len(shifts) == M:
         return ("    step <<= MAGNITUDE_SHIFT[magnitude];\n",
                 f"static const int32_t MAGNITUDE_SHIFT[{M}] = {{{c_ints(shifts, 'int32_t', 'log2 of magnitudes')}}};\n")
+    level_t = level_type(s)  # the product is a step: it fits the level's type (check_controller)
     return ("    step *= MULTIPLIER[magnitude];\n",
-            f"static const int32_t MULTIPLIER[{M}] = {{{c_ints(c.magnitudes, 'int32_t', 'magnitudes')}}};\n")
+            f"static const {level_t} MULTIPLIER[{M}] = {{{c_ints(c.magnitudes, level_t, 'magnitudes')}}};\n")
 
 
 def controller_core(s: ExportSpec) -> str:
@@ -252,10 +288,7 @@ def controller_core(s: ExportSpec) -> str:
     top = c.resolution - 1
     moves = [-int(math.log2(c.K_down)), 0, int(math.log2(c.K_up))]
     adaptive = c.mode == "adaptive"
-    if c.run_length == 2:  # e_n × e_(n−1) without a multiplication (§4.3): 0 after a reset, else ±1
-        exponent = "s->e_prev[j] == 0 ? 0 : (e == s->e_prev[j] ? 1 : -1)"
-    else:
-        exponent = (f"s->e_prev[j] == 0 ? 0 : (s->run[j] >= {c.run_length} ? 1 : -1)")
+    exponent, run = run_length_c(s)
     decode = decode_c(s)
     delta = (f"""    {{
         int32_t m = {exponent};
@@ -264,7 +297,6 @@ def controller_core(s: ExportSpec) -> str:
         if (s->shift[j] > SHIFT_MAX) s->shift[j] = SHIFT_MAX;
     }}
 """ if adaptive else "")
-    run = "    s->run[j] = e == s->e_prev[j] ? s->run[j] + 1 : 1;\n" if c.run_length != 2 else ""
     level_t = level_type(s)
     multiply, table = _magnitude_c(s)
     return f"""static const {level_t} LEVEL0[{n}] = {{{c_ints(c.fresh(1).level[0], level_t, "the initial level")}}};

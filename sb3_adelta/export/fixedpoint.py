@@ -345,9 +345,11 @@ def _policy_c(s: ExportSpec, f: FixedFormats) -> str:
     for name in fr.observe:  # A, Δ, e_prev in their observation formats
         if name == "action":
             observed.append(f"    for (j = 0; j < {n}; ++j) x[{offset} + j] = a[j];")
-        elif name == "delta":
-            observed += [f"    for (j = 0; j < {n}; ++j)",
-                         f"        x[{offset} + j] = sat32(((int64_t)1 << s->shift[j]) << {f.obs_frac[offset]});"]
+        elif name == "delta":  # 2^shift · 2^frac: a left shift, or for Δmax beyond 2^30 a rounding right shift
+            frac = f.obs_frac[offset]
+            scaled = (f"((int64_t)1 << s->shift[j]) << {frac}" if frac >= 0 else
+                      f"(((int64_t)1 << s->shift[j]) + ((int64_t)1 << {-frac - 1})) >> {-frac}")
+            observed += [f"    for (j = 0; j < {n}; ++j)", f"        x[{offset} + j] = sat32({scaled});"]
         else:
             observed += [f"    for (j = 0; j < {n}; ++j)",
                          f"        x[{offset} + j] = s->e_prev[j] * ((int32_t)1 << {f.obs_frac[offset]});"]

@@ -28,6 +28,7 @@ from sb3_adelta.export.csource import (
     level_type,
     polynomial_sources,
     reset_c,
+    run_length_c,
     skewed_actions,
     state_struct,
     weight_differences,
@@ -84,8 +85,7 @@ def _float_controller_c(s: ExportSpec) -> str:
     clipped to ±(R − 1)/2."""
     c, f, n, p = s.front.controller, s.front, s.front.n_vars, s.name
     centre = (c.resolution - 1) / 2
-    exponent = ("s->e_prev[j] == 0 ? 0 : (e == s->e_prev[j] ? 1 : -1)" if c.run_length == 2 else
-                f"s->e_prev[j] == 0 ? 0 : (s->run[j] >= {c.run_length} ? 1 : -1)")
+    exponent, run = run_length_c(s)
     delta = (f"""    {{
         int32_t m = {exponent};
         s->delta[j] *= K_POW[m + 1];
@@ -93,7 +93,6 @@ def _float_controller_c(s: ExportSpec) -> str:
         if (s->delta[j] > DELTA_MAX) s->delta[j] = DELTA_MAX;
     }}
 """ if c.mode == "adaptive" else "")
-    run = "    s->run[j] = e == s->e_prev[j] ? s->run[j] + 1 : 1;\n" if c.run_length != 2 else ""
     scaled = not (f.n_magnitudes == 1 and c.magnitudes[0] == 1)
     return f"""static const double LEVEL0[{n}] = {{{c_doubles(c.fresh(1).level[0] - centre, "the initial level")}}};
 static const double K_POW[3] = {{{c_doubles([1.0 / c.K_down, 1.0, c.K_up], "K_down and K_up")}}};
@@ -270,8 +269,9 @@ def _policy_c(s: ExportSpec) -> str:
     n_actions = int(f.action_space.n)
     observed = []
     offset = s.plant_dim
+    # 2^shift in the level's type, which holds Δmax (check_controller)
+    delta = f"(float)(({level_type(s)})1 << s->shift[j])" if f.controller.integer_path else "(float)s->delta[j]"
     for name in f.observe:
-        delta = "(float)((int32_t)1 << s->shift[j])" if s.front.controller.integer_path else "(float)s->delta[j]"
         value = {"action": "a[j]", "delta": delta, "e_prev": "(float)s->e_prev[j]"}
         observed.append(f"    for (j = 0; j < {n}; ++j) x[{offset} + j] = {value[name]};")
         offset += n
