@@ -164,41 +164,33 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    """Write a saved run's greedy policy and controller as C99 (NAME.h, NAME.c)."""
+    """Write a saved run's greedy policy and controller as C99 (NAME.h, NAME.c); with --verify, compare
+    them with the Python policy and fail (exit 2) unless they pass."""
     from sb3_adelta import zoo
     from sb3_adelta.export import export_c
+    from sb3_adelta.export.verify import VerificationError
 
     run = zoo.find_run(args.log_folder, args.algo, args.env, args.exp_id)
     config = zoo.run_config(run, args.env)
     model = zoo.algo_class(args.algo).load(run / f"{args.env}.zip")
     env = zoo.make_checked_env(args.env, config["env_kwargs"])
     try:
-        exported = export_c(model, env, args.out, args.name, args.numeric)
+        exported = export_c(model, env, args.out, args.name, args.numeric, verify=args.verify)
+    except VerificationError as err:  # what was written and measured, then the one-line error
+        _print_export(args, run, err.verification.exported, err.verification)
+        raise
     finally:
         env.close()
-    print(f"{args.algo} on {args.env} ({run}): {exported.obs_dim} observation floats in, {exported.n_vars} "
-          f"action(s) out, {exported.n_actions} decisions")
-    print(f"wrote {exported.header}\nwrote {exported.source}")
-    if args.verify:
-        _verify_export(model, args.env, config["env_kwargs"], exported)
+    _print_export(args, run, exported, exported.verification)
     return 0
 
 
-def _verify_export(model: Any, env_id: str, env_kwargs: dict[str, Any], exported: Any) -> None:
-    """Compile the export, then compare it with the Python policy: decisions, and the pendulum's closed loop."""
-    from sb3_adelta.export.verify import closed_loop, compile_library, decision_agreement
-    from sb3_adelta.registration import PENDULUM
-
-    library = compile_library(exported)
-    agreement = decision_agreement(model, env_id, env_kwargs, library)
-    print(f"decisions: {agreement.same} of {agreement.states} states of real episodes as Python "
-          f"({100 * agreement.rate:.3f} %); the largest Q gap of a disagreement is "
-          f"{agreement.worst_gap_over_bound:.3g} of the {exported.numeric} build's bound (≤ 1 as it must be)")
-    if env_spec(env_id).domain == PENDULUM:
-        loop = closed_loop(model, env_id, env_kwargs, library)
-        print(f"closed loop, {len(loop.c_success)} episodes: C balances {int(loop.c_success.sum())}, Python "
-              f"{int(loop.python_success.sum())}; mean |F| {loop.c_mean_abs_action:.4f} N against "
-              f"{loop.python_mean_abs_action:.4f} N")
+def _print_export(args: argparse.Namespace, run: Path, exported: Any, verification: Any) -> None:
+    print(f"{args.algo} on {args.env} ({run}): {exported.obs_dim} observation floats in, {exported.n_vars} "
+          f"action(s) out, {exported.n_actions} decisions")
+    print(f"wrote {exported.header}\nwrote {exported.source}")
+    for line in verification.summary() if verification is not None else ():
+        print(line)
 
 
 def cmd_hyperparams(args: argparse.Namespace) -> int:
@@ -382,7 +374,7 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--numeric", choices=NUMERIC_BUILDS, default="float32", help="the numeric build")
     export.add_argument("--verify", action="store_true",
                         help="compile it (cc) and compare with the Python policy: decisions on 10^5 states of real "
-                             "episodes, and for the pendulum 20 closed-loop episodes")
+                             "episodes, and for the pendulum 20 closed-loop episodes; exit 2 unless they pass")
     export.set_defaults(func=cmd_export)
 
     plot = sub.add_parser("plot", help="the thesis's Appendix A figures of a run, or a comparison of runs")

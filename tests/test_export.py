@@ -6,7 +6,9 @@ import ctypes
 import re
 import shutil
 import subprocess
+import warnings
 from pathlib import Path
+from types import SimpleNamespace
 
 import gymnasium as gym
 import numpy as np
@@ -575,3 +577,137 @@ def test_a_move_beyond_int64_is_refused(tmp_path):
     with pytest.raises(ValueError, match=r"run_length must be at most 2\*\*31 - 1"):
         export_c(zero_policy(env), env, tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def overflowing_policy(env):
+    """A policy on θ^40 and θ^41 whose Q difference θ^40 (θ − 1) float64 holds where float32's terms
+    overflow to inf and their difference is nan: the export compiles, but decides otherwise than Python."""
+    from sb3_adelta.linear.basis import PolynomialBasis
+
+    basis = PolynomialBasis([(0, 0, 0), (40, 0, 0), (41, 0, 0)], scales=[0.1, 2.5, 50.0])
+    policy = zero_policy(env)
+    policy.basis, policy.weights = basis, np.array([0.0, 0.0, 0.0, 0.0, -1.0, 1.0])
+    return policy
+
+
+@pytest.mark.parametrize("numeric", BUILDS)
+def test_a_failed_verification_raises_and_returns_what_failed(numeric, tmp_path):
+    from sb3_adelta.export.verify import VerificationError, verify_export
+
+    env = gym.make("AdaptiveDeltaPendulum-v0")
+    policy = overflowing_policy(env)
+    failed = r"adelta\.c failed its verification.*decisions as Python, below"
+    with pytest.raises(VerificationError, match=failed) as err:
+        export_c(policy, env, tmp_path, numeric=numeric, verify=True)
+    verification = err.value.verification
+    assert not verification.passed and verification.agreement.rate < 0.99
+    assert verification.exported.source == tmp_path / "adelta.c" and verification.exported.source.exists()
+    again = verify_export(policy, "AdaptiveDeltaPendulum-v0", {}, verification.exported)  # returned, not raised
+    assert again.failures == verification.failures
+    fine = export_c(zero_policy(env), env, tmp_path, numeric=numeric, verify=True)
+    assert fine.verification.passed and fine.verification.check() is fine.verification
+
+
+def test_verify_needs_an_env_made_from_an_sb3_adelta_id(tmp_path):
+    from sb3_adelta import AdaptiveDeltaWrapper
+
+    env = AdaptiveDeltaWrapper(gym.make("Pendulum-v1"))
+    with pytest.raises(ValueError, match="verify=True runs the plant of an sb3-adelta id"):
+        export_c(zero_policy(env), env, tmp_path / "out", verify=True)
+    rewrapped = AdaptiveDeltaWrapper(gym.make("AdaptiveDeltaPendulum-v0").unwrapped, resolution=64)
+    with pytest.raises(ValueError, match="whose controller is not the env's"):
+        export_c(zero_policy(rewrapped), rewrapped, tmp_path / "out", verify=True)
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(TypeError, match="verify must be True or False"):
+        export_c(zero_policy(env), env, tmp_path / "out", verify="yes")
+
+
+def saved_run(tmp_path, policy_for):
+    """A run folder of a short LSPI fit, with the saved model's weights (and basis) replaced by ``policy_for``'s."""
+    from sb3_adelta import zoo
+    from sb3_adelta.cli import main
+
+    logs = tmp_path / "logs"
+    assert main(["train", "--algo", "lspi", "--env", "AdaptiveDeltaPendulum-v0", "-params", "n_episodes:20",
+                 "--no-eval", "--no-progress", "-f", str(logs)]) == 0
+    path = zoo.find_run(logs, "lspi", "AdaptiveDeltaPendulum-v0", 0) / "AdaptiveDeltaPendulum-v0.zip"
+    env = gym.make("AdaptiveDeltaPendulum-v0", **zoo.resolve("lspi", "AdaptiveDeltaPendulum-v0")["env_kwargs"])
+    wanted = policy_for(env)
+    with warnings.catch_warnings():  # the fit only makes the model object: an ill-posed basis may warn
+        warnings.simplefilter("ignore")
+        model = LSPI("LinearQPolicy", env, basis=wanted.basis, seed=0).learn(0, n_episodes=5)
+    model.policy.weights = wanted.weights
+    model.save(path)
+    return logs
+
+
+@pytest.mark.parametrize(("policy_for", "printed", "error"), [
+    (overflowing_policy, "the largest Q gap of a disagreement is",
+     r"adelta\.c failed its verification against the Python policy: .* times the float32 build's bound"),
+    (lambda env: SimpleNamespace(**{**vars(zero_policy(env)), "weights": zero_policy(env).weights * 1e300}), "",
+     r"weight differences w_a - w_0 \(WEIGHT, BIAS\) reach at most .*float32's range"),
+])
+def test_export_verify_exits_2_with_one_line_unless_the_export_passes(policy_for, printed, error, tmp_path, capsys):
+    from sb3_adelta.cli import main
+
+    logs, out = saved_run(tmp_path, policy_for), tmp_path / "export"
+    capsys.readouterr()
+    assert main(["export", "--algo", "lspi", "--env", "AdaptiveDeltaPendulum-v0", "-f", str(logs), "--out", str(out),
+                 "--verify"]) == 2
+    captured = capsys.readouterr()
+    assert printed in captured.out and (out / "adelta.c").exists() == bool(printed)
+    assert len(captured.err.strip().splitlines()) == 1 and re.search(error, captured.err), captured.err
+    assert "Traceback" not in captured.err
+
+
+def scaled_policy(scale):
+    def make(env):
+        policy = zero_policy(env)
+        policy.weights *= scale
+        return policy
+    return make
+
+
+def basis_policy(basis):
+    return lambda env: policy_on(env, basis())
+
+
+PASSES = dict.fromkeys(BUILDS, "passes")
+FLOAT_PATH = {"float32": "passes", "fixed": "fixed-point build runs the controller's integer path"}
+# (id, env kwargs, model for the env, name, per build: "passes" or what its refusal names)
+EXPORTS = [
+    ("AdaptiveDeltaPendulum-v0", {}, zero_policy, "adelta", PASSES),
+    ("AdaptiveDeltaBicycle-v0", {}, zero_policy, "bike", PASSES),
+    ("AdaptiveDeltaPendulum-v0", {"run_length": 3, "magnitudes": [1, 3], "observe": ["action", "delta"]},
+     zero_policy, "cvsd", PASSES),
+    ("AdaptiveDeltaPendulum-v0", {"skew": ["mu-law", 8.0]}, zero_policy, "mu", PASSES),
+    ("AdaptiveDeltaPendulum-v0", {"skew": HostileRepr()}, zero_policy, "adelta", PASSES),
+    ("AdaptiveDeltaPendulum-v0", {"K": 1.5}, zero_policy, "adelta", FLOAT_PATH),
+    ("AdaptiveDeltaPendulum-v0", {"resolution": 2**32, "delta_max": 2.0**48, "magnitudes": [1, 16],
+                                  "observe": ["action", "delta"]}, zero_policy, "adelta",
+     {"float32": "passes", "fixed": r"resolution <= 2\*\*24"}),
+    ("AdaptiveDeltaPendulum-v0", {"resolution": 2**24, "delta_max": 2.0**50, "magnitudes": [1, 3],
+                                  "observe": ["action", "delta"]}, zero_policy, "adelta", PASSES),
+    ("AdaptiveDeltaPendulum-v0", {}, zero_policy, "_MATH", dict.fromkeys(BUILDS, "name must be a C identifier")),
+    ("AdaptiveDeltaPendulum-v0", {}, zero_policy, "math", dict.fromkeys(BUILDS, "hides the C library's <math.h>")),
+    ("AdaptiveDeltaPendulum-v0", {}, zero_policy, "features", dict.fromkeys(BUILDS, "hides")),
+    ("AdaptiveDeltaPendulum-v0", {}, scaled_policy(1e300), "adelta", dict.fromkeys(BUILDS, "float32's range")),
+    ("AdaptiveDeltaPendulum-v0", {}, scaled_policy(1e-300), "adelta", dict.fromkeys(BUILDS, "float32's range")),
+    *[("AdaptiveDeltaPendulum-v0", {}, basis_policy(basis), "adelta", {**PASSES, **why})
+      for basis, why in UNREPRESENTABLE],
+]
+
+
+@pytest.mark.parametrize("numeric", BUILDS)
+@pytest.mark.parametrize(("env_id", "kwargs", "model", "name", "outcome"), EXPORTS)
+def test_every_export_compiles_and_verifies_or_is_refused_before_writing(env_id, kwargs, model, name, outcome, numeric,
+                                                                        tmp_path):
+    env = gym.make(env_id, **kwargs)
+    out = tmp_path / "out"
+    if outcome[numeric] == "passes":  # compiled with CFLAGS (-std=c99 -Wall -Wextra -Werror) and checked
+        exported = export_c(model(env), env, out, name, numeric=numeric, verify=True)
+        assert exported.verification.passed and exported.source.exists()
+    else:
+        with pytest.raises(ValueError, match=outcome[numeric]):
+            export_c(model(env), env, out, name, numeric=numeric, verify=True)
+        assert not out.exists()

@@ -28,7 +28,7 @@ in the Python controller's order of operations.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -36,11 +36,13 @@ import numpy as np
 
 from sb3_adelta.export.csource import (
     MAX_SKEW_TABLE,
+    ExportedC,
     ExportSpec,
     check_controller,
     check_name,
     check_weights,
     level_type,
+    skewed_actions,
 )
 from sb3_adelta.export.fixedpoint import check_fixed, fixed_formats, fixed_header, fixed_operations, fixed_source
 from sb3_adelta.export.float32 import float32_header, float32_operations, float32_source
@@ -52,27 +54,8 @@ NUMERIC_BUILDS = ("float32", "fixed")
 EXPORT_ALGOS = ("lspi", "fqi", "dqn")  # the CLI's learners with a linear Q (DQN: LinearDQNPolicy, net_arch=[])
 
 
-@dataclass(frozen=True)
-class ExportedC:
-    """The written files and what a caller must size: ``obs_dim`` floats in, ``n_vars`` out."""
-
-    header: Path
-    source: Path
-    name: str
-    obs_dim: int
-    n_vars: int
-    n_actions: int
-    level_bits: int  # the width of the state's level entries: 32, or 64 for resolutions near 2^31 and beyond
-    # (the float path keeps a double level and Δ instead: see ``integer_path``)
-    operations: dict[str, dict[str, int]]  # per part of a step (features, decision, controller): ops by kind
-    numeric: str = "float32"
-    formats: Any = None  # the fixed-point build's Q formats (:class:`sb3_adelta.export.fixedpoint.FixedFormats`)
-    integer_path: bool = True  # False: the float path (factors that are not powers of two), float32 build only
-    n_levels: int = 256  # R, the controller's resolution
-
-
 def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
-             numeric: str = "float32") -> ExportedC:
+             numeric: str = "float32", verify: bool = False) -> ExportedC:
     """Write ``out_dir/NAME.h`` and ``out_dir/NAME.c`` for ``model``'s greedy policy on ``env``.
 
     :param model: a linear-Q model or policy (:func:`sb3_adelta.evaluation.rollout.linear_weights` reads it).
@@ -81,6 +64,10 @@ def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
         that starts with a letter, has no ``__`` and is not a standard header's name (``math``, ``stdint``, ...).
     :param numeric: ``"float32"`` or ``"fixed"`` (int32 Q formats, no floating point:
         :mod:`sb3_adelta.export.fixedpoint`).
+    :param verify: compile the files and compare them with the Python policy
+        (:func:`sb3_adelta.export.verify.verify_export`; ``env`` must come from ``gym.make`` of an sb3-adelta
+        id): the result is the returned ``verification``, and a check that fails raises
+        :class:`~sb3_adelta.export.verify.VerificationError` (the files stay, for a look at them).
     """
     from sb3_adelta.evaluation.rollout import linear_weights
 
@@ -88,6 +75,9 @@ def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
     if numeric not in NUMERIC_BUILDS:
         raise ValueError(f"numeric must be one of {NUMERIC_BUILDS}, got {numeric!r}")
     front = _front_end(env)
+    if not isinstance(verify, bool):
+        raise TypeError(f"verify must be True or False, got {verify!r}")
+    env_id, env_kwargs = _made_from(env, front) if verify else (None, None)
     if numeric == "fixed" and not front.controller.integer_path:
         raise ValueError("the fixed-point build runs the controller's integer path (thesis §4.3): it needs "
                          "power-of-two K_up and K_down, power-of-two delta_min, delta_max and initial_delta, integer "
@@ -120,8 +110,39 @@ def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
     header, source = out / f"{name}.h", out / f"{name}.c"
     write_atomic(header, texts[0])  # a symlink at either name is replaced, its target left alone
     write_atomic(source, texts[1])
-    return ExportedC(header, source, name, plant_dim, front.n_vars, n_actions, 32 if "32" in level_type(spec) else 64,
-                     operations, numeric, formats, front.controller.integer_path, front.controller.resolution)
+    exported = ExportedC(header, source, name, plant_dim, front.n_vars, n_actions,
+                         32 if "32" in level_type(spec) else 64, operations, numeric, formats,
+                         front.controller.integer_path, front.controller.resolution)
+    if verify:
+        from sb3_adelta.export.verify import verify_export
+
+        exported = dataclasses.replace(exported, verification=verify_export(model, env_id, env_kwargs, exported))
+        exported.verification.check()
+    return exported
+
+
+def _made_from(env: Any, front: Any) -> tuple[str, dict[str, Any]]:
+    """The sb3-adelta id and kwargs ``env`` was made from, which the verification makes its plants and its
+    Python controller from: they must give the front end that is exported."""
+    import gymnasium as gym
+
+    from sb3_adelta.registration import find_env_spec
+
+    spec = getattr(env, "spec", None)
+    record = find_env_spec(env)
+    if record is None or spec is None:
+        raise ValueError("verify=True runs the plant of an sb3-adelta id: env must be made with gym.make of one "
+                         f"(an AdaptiveDelta* id), got {env}")
+    kwargs = dict(spec.kwargs)
+    twin = gym.make(spec.id, **kwargs)
+    try:
+        same = _same_controller(twin.get_wrapper_attr("front_end").controller, front.controller)
+    finally:
+        twin.close()
+    if not same:
+        raise ValueError(f"verify=True compares with gym.make({spec.id!r}, **{kwargs}), whose controller is not the "
+                         "env's (a wrapper changed it); verify an env made with gym.make alone")
+    return spec.id, kwargs
 
 
 def _front_end(env: Any) -> Any:
@@ -147,3 +168,14 @@ def _front_end(env: Any) -> Any:
     return front
 
 
+
+
+def _same_controller(a: Any, b: Any) -> bool:
+    """Whether two controllers have the same settings and bounds; skewed grids are compared by their A per
+    level (gymnasium copies a spec's kwargs, so a skew function comes back as an equal copy, not itself)."""
+    if not (np.array_equal(a.low, b.low) and np.array_equal(a.high, b.high)
+            and dataclasses.replace(a.config, skew=None) == dataclasses.replace(b.config, skew=None)):
+        return False
+    if a.skew is None or b.skew is None:
+        return a.skew is None and b.skew is None
+    return bool(np.array_equal(skewed_actions(a), skewed_actions(b)))

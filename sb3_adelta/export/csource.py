@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -17,8 +18,8 @@ from numpy.typing import NDArray
 from sb3_adelta.linear.basis import Basis, BicycleBasis, PolynomialBasis
 
 __all__ = ["FLOAT32_MAX", "FLOAT32_TINY", "MAX_NAME_LENGTH", "MAX_SKEW_TABLE", "STANDARD_HEADERS", "ExportSpec",
-           "C_INT_RANGES", "c_doubles", "c_floats", "c_ints", "check_controller", "check_name", "check_weights",
-           "controller_core", "controller_operations", "decode_c", "factor_table_c", "level_type",
+           "ExportedC", "C_INT_RANGES", "c_doubles", "c_floats", "c_ints", "check_controller", "check_name",
+           "check_weights", "controller_core", "controller_operations", "decode_c", "factor_table_c", "level_type",
            "polynomial_sources", "reset_c", "run_length_c", "skewed_actions", "state_struct", "weight_differences"]
 
 MAX_SKEW_TABLE = 4096  # a skewed grid is exported as a table of A per level: at most this many levels
@@ -67,6 +68,26 @@ class ExportSpec:
 
     def __post_init__(self) -> None:
         check_name(self.name)  # every C symbol is built on it
+
+
+@dataclass(frozen=True)
+class ExportedC:
+    """The written files and what a caller must size: ``obs_dim`` floats in, ``n_vars`` out."""
+
+    header: Path
+    source: Path
+    name: str
+    obs_dim: int
+    n_vars: int
+    n_actions: int
+    level_bits: int  # the width of the state's level entries: 32, or 64 for resolutions near 2^31 and beyond
+    # (the float path keeps a double level and Δ instead: see ``integer_path``)
+    operations: dict[str, dict[str, int]]  # per part of a step (features, decision, controller): ops by kind
+    numeric: str = "float32"
+    formats: Any = None  # the fixed-point build's Q formats (:class:`sb3_adelta.export.fixedpoint.FixedFormats`)
+    integer_path: bool = True  # False: the float path (factors that are not powers of two), float32 build only
+    n_levels: int = 256  # R, the controller's resolution
+    verification: Any = None  # with export_c(verify=True): its :class:`sb3_adelta.export.verify.Verification`
 
 
 def c_floats(values: Any, what: str, normal: bool = False) -> str:

@@ -1,10 +1,12 @@
 """Check exported C against the Python it came from: compile it with the machine's C compiler, load it
 with ctypes, and compare its decisions on states of real episodes and its closed loop on the plant.
 
-``sb3-adelta export ... --verify`` runs both; the tests assert their thresholds (≥ 99.9 % of the
-decisions the same — ≥ 99.5 % for the fixed-point build — and the others only where two Q-values are
-within the build's bound, :func:`sb3_adelta.export.float32.float32_q_bound` or
-:func:`sb3_adelta.export.fixedpoint.fixed_q_bound`; in closed loop the same success and mean |action| within 2 %).
+``sb3-adelta export ... --verify`` and ``export_c(..., verify=True)`` run both (:func:`verify_export`) and
+fail (:class:`VerificationError`, exit status 2) unless they meet the thresholds the tests assert: ≥ 99.9 %
+of the decisions the same — ≥ 99.5 % for the fixed-point build — and the others only where two Q-values
+are within the build's bound, :func:`sb3_adelta.export.float32.float32_q_bound` or
+:func:`sb3_adelta.export.fixedpoint.fixed_q_bound`; in closed loop (the pendulum) the same episodes balanced
+and mean |action| within 2 %.
 """
 
 from __future__ import annotations
@@ -23,15 +25,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sb3_adelta.evaluation.rollout import RowStreams, episode_keys, evaluate_linear_policies, linear_weights
-from sb3_adelta.export import ExportedC
+from sb3_adelta.export.csource import ExportedC
 from sb3_adelta.export.fixedpoint import fixed_q_bound
 from sb3_adelta.export.float32 import float32_q_bound
 from sb3_adelta.files import write_atomic
 
-__all__ = ["CFLAGS", "NO_FLOATING_POINT", "Agreement", "CLibrary", "ClosedLoop", "closed_loop", "compile_library",
-           "decision_agreement"]
+__all__ = ["CFLAGS", "MIN_AGREEMENT", "NO_FLOATING_POINT", "Agreement", "CLibrary", "ClosedLoop", "Verification",
+           "VerificationError", "closed_loop", "compile_library", "decision_agreement", "verify_export"]
 
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-ffp-contract=off")
+MIN_AGREEMENT = {"float32": 0.999, "fixed": 0.995}  # the share of decisions each build must take as Python does
+MAX_ACTION_GAP = 0.02  # closed loop: mean |action| of C and Python within 2 %
 
 
 class CLibrary:
@@ -105,7 +109,8 @@ def compile_library(exported: ExportedC, cc: str | None = None, flags: tuple[str
         flags = (*CFLAGS, NO_FLOATING_POINT) if exported.numeric == "fixed" else CFLAGS
     compiler = cc or shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
-        raise RuntimeError("no C compiler: install gcc (or pass cc=) to compile the exported code")
+        raise FileNotFoundError("no C compiler (cc or gcc) on the PATH: install gcc, or pass cc=, to compile the "
+                                "exported code")
     # named after the source's hash: a process cannot load two libraries from one path (dlopen hands back
     # the first), so an export rewritten in place gets a new file
     digest = hashlib.sha1(exported.source.read_bytes() + " ".join(flags).encode()).hexdigest()[:12]
@@ -222,3 +227,81 @@ def closed_loop(model: Any, env_id: str, env_kwargs: dict[str, Any], library: CL
                 break
     return ClosedLoop(steps == horizon, float(np.mean(total / steps)), python.success.reshape(-1).astype(bool),
                       float(np.mean(python.mean_abs_action)))
+
+
+@dataclass(frozen=True)
+class Verification:
+    """What :func:`verify_export` measured: the decisions on states of real episodes and, on the pendulum, the
+    closed loop; ``failures`` lists every threshold missed (empty: the export passed)."""
+
+    exported: ExportedC
+    agreement: Agreement
+    loop: ClosedLoop | None
+
+    @property
+    def numeric(self) -> str:
+        return self.exported.numeric
+
+    @property
+    def failures(self) -> list[str]:
+        out, a = [], self.agreement
+        if a.rate < MIN_AGREEMENT[self.numeric]:
+            out.append(f"{100 * a.rate:.3f} % of the decisions as Python, below the {self.numeric} build's "
+                       f"{100 * MIN_AGREEMENT[self.numeric]:g} %")
+        if a.worst_gap_over_bound > 1:
+            out.append(f"a disagreement's Q gap is {a.worst_gap_over_bound:.3g} times the {self.numeric} build's "
+                       "bound, which it must not pass")
+        if self.loop is not None:
+            if not np.array_equal(self.loop.c_success, self.loop.python_success):
+                out.append(f"in closed loop C balances {int(self.loop.c_success.sum())} of "
+                           f"{len(self.loop.c_success)} episodes, Python {int(self.loop.python_success.sum())}, "
+                           "not the same ones")
+            c, py = self.loop.c_mean_abs_action, self.loop.python_mean_abs_action
+            if not abs(c - py) <= MAX_ACTION_GAP * abs(py):
+                out.append(f"in closed loop mean |action| is {c:.4g} in C against {py:.4g} in Python, more than "
+                           f"{100 * MAX_ACTION_GAP:g} % apart")
+        return out
+
+    @property
+    def passed(self) -> bool:
+        return not self.failures
+
+    def summary(self) -> list[str]:
+        """The measurements, one line each, as ``sb3-adelta export --verify`` prints them."""
+        a = self.agreement
+        lines = [f"decisions: {a.same} of {a.states} states of real episodes as Python ({100 * a.rate:.3f} %); the "
+                 f"largest Q gap of a disagreement is {a.worst_gap_over_bound:.3g} of the {self.numeric} build's "
+                 "bound (it must be ≤ 1)"]
+        if self.loop is not None:
+            lines.append(f"closed loop, {len(self.loop.c_success)} episodes: C balances "
+                         f"{int(self.loop.c_success.sum())}, Python {int(self.loop.python_success.sum())}; mean "
+                         f"|action| {self.loop.c_mean_abs_action:.4f} against {self.loop.python_mean_abs_action:.4f}")
+        return lines
+
+    def check(self) -> Verification:
+        """This verification, if it passed; else a :class:`VerificationError` listing what failed."""
+        if self.failures:
+            raise VerificationError(self)
+        return self
+
+
+class VerificationError(ValueError):
+    """The exported C does not do what the Python policy does (``verification`` holds the measurements)."""
+
+    def __init__(self, verification: Verification) -> None:
+        self.verification = verification
+        super().__init__(f"{verification.exported.source} failed its verification against the Python policy: "
+                         + "; ".join(verification.failures))
+
+
+def verify_export(model: Any, env_id: str, env_kwargs: dict[str, Any], exported: ExportedC,
+                  cc: str | None = None) -> Verification:
+    """Compile ``exported`` and compare it with ``model`` on ``env_id`` (made with ``env_kwargs``): the decisions
+    on 10^5 states of real episodes (:func:`decision_agreement`) and, for the pendulum's ids, 20 closed-loop
+    episodes (:func:`closed_loop`). A failing result is returned too; :meth:`Verification.check` raises."""
+    from sb3_adelta.registration import PENDULUM, env_spec
+
+    library = compile_library(exported, cc)
+    agreement = decision_agreement(model, env_id, env_kwargs, library)
+    loop = closed_loop(model, env_id, env_kwargs, library) if env_spec(env_id).domain == PENDULUM else None
+    return Verification(exported, agreement, loop)
