@@ -711,3 +711,29 @@ def test_every_export_compiles_and_verifies_or_is_refused_before_writing(env_id,
         with pytest.raises(ValueError, match=outcome[numeric]):
             export_c(model(env), env, out, name, numeric=numeric, verify=True)
         assert not out.exists()
+
+
+def cube_in_place(x):
+    """x^3, computed in its argument (a skew may work on the array it is given, as the controller allows)."""
+    x **= 3
+    return x
+
+
+@pytest.mark.parametrize("numeric", BUILDS)
+def test_the_skew_table_is_the_controllers_a_at_every_level(numeric, tmp_path):
+    env = gym.make("AdaptiveDeltaPendulum-v0", skew=cube_in_place, resolution=512)
+    exported = export_c(zero_policy(env), env, tmp_path, "sk", numeric=numeric)
+    lib = compile_shared(exported)
+    rng = np.random.default_rng(3)
+    actions = np.repeat(rng.integers(0, 2, size=(20, 60)), 5, axis=1)  # runs of 5: Δ grows, A crosses the grid
+    resets = rng.random(actions.shape) < 0.01
+    c, py = run_controller_in_c(lib, actions, resets), run_controller_in_python(env.get_wrapper_attr("front_end"),
+                                                                                 actions, resets)
+    if numeric == "float32":
+        assert c["A"].tobytes() == py["A"].tobytes()
+    else:
+        np.testing.assert_array_equal(c["A"], action_q(env.get_wrapper_attr("front_end").controller, py["level"],
+                                                       exported.formats.action_frac))
+    controller = env.get_wrapper_attr("front_end").controller
+    with pytest.raises(ValueError, match=r"grid levels in \[0, 511\]"):
+        controller.action_at([[512]])

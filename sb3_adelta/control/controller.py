@@ -196,6 +196,15 @@ class AdaptiveDelta:
         self._run[rows] = 0
         self._A[rows] = self._A0
 
+    def action_at(self, level: ArrayLike) -> NDArray[np.float64]:
+        """A in physical units at grid levels in [0, R − 1] (shape ``(rows, n_vars)``), computed as a step
+        computes it: the one formula for what the front end observes and what an export tabulates."""
+        level = np.asarray(level, dtype=np.int64 if self.integer_path else np.float64)
+        if level.ndim != 2 or level.shape[1] != self.n_vars or np.any((level < 0) | (level > self._top)):
+            raise ValueError(f"level must be grid levels in [0, {self._top}] of shape (rows, {self.n_vars}), "
+                             f"got shape {level.shape}")
+        return self._level_to_A(level if self.integer_path else level - self._centre)
+
     def _level_to_A(self, level: NDArray) -> NDArray[np.float64]:
         """A = Amin + level · (Amax − Amin)/(R − 1), counted from the nearer bound.
 

@@ -222,14 +222,10 @@ def factor_table_c(b: PolynomialBasis) -> str:
 
 
 def skewed_actions(controller: Any) -> NDArray[np.float64]:
-    """A of every level of a skewed grid, (n_vars, R), as the Python controller computes it:
-    A = mid + f((level − c) / c) · half with c = (R − 1) / 2, the bounds exactly where f reaches ±1."""
-    top = controller.resolution - 1
-    centre = top / 2
-    x = (np.arange(controller.resolution, dtype=np.float64) - centre)[:, None] / centre
-    y = controller.skew(np.broadcast_to(x, (controller.resolution, controller.n_vars)))
-    mid, half = (controller.low + controller.high) / 2, (controller.high - controller.low) / 2
-    return np.where(y >= 1.0, controller.high, np.where(y <= -1.0, controller.low, mid + y * half)).T
+    """A of every level of a skewed grid, (n_vars, R): the controller's own A of each level
+    (:meth:`~sb3_adelta.control.controller.AdaptiveDelta.action_at`), so the table is what a step gives."""
+    levels = np.repeat(np.arange(controller.resolution)[:, None], controller.n_vars, axis=1)
+    return controller.action_at(levels).T
 
 
 def controller_operations(s: ExportSpec) -> int:
