@@ -426,7 +426,7 @@ def test_a_refused_export_leaves_the_files_of_the_last_one_as_they_were(scale, n
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
     hostile = zero_policy(env)
     hostile.weights *= scale  # finite, but beyond what the exported types hold
-    with pytest.raises(ValueError, match=r"weight differences .* float32's range"):
+    with pytest.raises(ValueError, match=r"weight differences .* is \d\.\d+e[+-]300; .* float32's range"):
         export_c(hostile, env, tmp_path, numeric=numeric)
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before  # no partial file, no temporary one
     assert first.header.read_text().startswith("/* adelta.h")
@@ -459,7 +459,8 @@ UNREPRESENTABLE = [  # (basis, {build that must refuse it: what its message name
     (lambda: pendulum_rbf(sigma2=1e-300), {"float32": r"-1 / \(2 sigma2\) of sigma2 = 1e-300 .*float32",
                                            "fixed": r"sigma2 >= 0.01"}),
     (lambda: pendulum_rbf(centers=[[1e39, 0.0], [-2.5, 2.5], [-50.0, 50.0]]),
-     {"float32": r"RBF_CENTRE .* float32 cannot hold", "fixed": r"RBF_CENTRE .* too large for the fixed-point"}),
+     {"float32": r"RBF_CENTRE .* float32 cannot hold",
+      "fixed": r"RBF_CENTRE .* holds 1.27\d+e\+39, too large for the fixed-point"}),
     (lambda: pendulum_rbf(centers=[[0.0], [-2.5, 2.5], [-50.0, 50.0]], scales=[1e-39, 2.5, 50.0]),
      {"float32": r"RBF_SCALE .* at least 1.1754944e-38", "fixed": r"RBF scale 1e-39 of observation entry 0"}),
     (lambda: pendulum_rbf(scales=[1e12, 2.5, 50.0]), {"fixed": r"RBF scale 1000000000000.0 of observation entry 0"}),
@@ -645,7 +646,7 @@ def saved_run(tmp_path, policy_for):
     (overflowing_policy, "the largest Q gap of a disagreement is",
      r"adelta\.c failed its verification against the Python policy: .* times the float32 build's bound"),
     (lambda env: SimpleNamespace(**{**vars(zero_policy(env)), "weights": zero_policy(env).weights * 1e300}), "",
-     r"weight differences w_a - w_0 \(WEIGHT, BIAS\) reach at most .*float32's range"),
+     r"the largest of the model's weight differences w_a - w_0 \(WEIGHT, BIAS\) is 2.\d+e\+300; .*float32's range"),
 ])
 def test_export_verify_exits_2_with_one_line_unless_the_export_passes(policy_for, printed, error, tmp_path, capsys):
     from sb3_adelta.cli import main

@@ -145,9 +145,9 @@ def check_weights(s: ExportSpec) -> None:
                          "exported")
     largest = float(values.max(initial=0.0))
     if largest > 0 and not FLOAT32_TINY <= largest <= FLOAT32_MAX:
-        raise ValueError(f"the model's weight differences w_a - w_0 (WEIGHT, BIAS) reach at most {largest:.3g}; the "
-                         f"export needs the largest of them within float32's range [{FLOAT32_TINY:.3g}, "
-                         f"{FLOAT32_MAX:.3g}] (or all zero)")
+        raise ValueError(f"the largest of the model's weight differences w_a - w_0 (WEIGHT, BIAS) is {largest:.3g}; "
+                         f"the export needs it within float32's range [{FLOAT32_TINY:.3g}, {FLOAT32_MAX:.3g}] (or "
+                         "all of them zero)")
 
 
 def _reach(controller: Any) -> int:

@@ -112,16 +112,15 @@ def check_fixed(s: ExportSpec) -> None:
 
 
 def _q(value: Any, frac: int, what: str, limit: int = 2**63) -> NDArray[np.int64]:
-    """round(value · 2^frac) as int64, refused (naming ``what``) unless every entry is below ``limit`` in
-    magnitude: the range its C expression holds (2^63: an int64 constant)."""
+    """round(value · 2^frac) as int64, refused (naming ``what`` and the first value out of range) unless every
+    entry is below ``limit`` in magnitude: the range its C expression holds (2^63: an int64 constant)."""
+    v = np.asarray(value, dtype=np.float64)
     with np.errstate(over="ignore", invalid="ignore"):
-        q = np.rint(np.ldexp(np.asarray(value, dtype=np.float64), frac))
-    if not np.all(np.abs(q) < limit):  # also false for inf and nan
-        raise ValueError(f"{what} is too large for the fixed-point build: round(v * 2^{frac}) must stay within "
-                         f"±2^{int(math.log2(limit))}, got v = {float(np.asarray(value).reshape(-1)[0])!r}"
-                         if np.ndim(value) == 0 else
-                         f"{what} is too large for the fixed-point build: round(v * 2^{frac}) must stay within "
-                         f"±2^{int(math.log2(limit))}")
+        q = np.rint(np.ldexp(v, frac))
+    bad = ~(np.abs(q) < limit)  # true for inf and nan too
+    if bad.any():
+        raise ValueError(f"{what} holds {float(v[bad].reshape(-1)[0])!r}, too large for the fixed-point build: "
+                         f"round(v * 2^{frac}) must stay within ±2^{int(math.log2(limit))}")
     return q.astype(np.int64)
 
 
