@@ -346,6 +346,12 @@ def _one_line(err: Exception) -> str:
     return " ".join(str(err).split())
 
 
+def load_model(algo: str, run: Path, env_id: str, env_kwargs: dict[str, Any]) -> Any:
+    """The model of a run folder, loaded with the run's env: its spaces are checked against the model's,
+    and a linear Q's finiteness on the env's own observation box."""
+    return algo_class(algo).load(run / f"{env_id}.zip", env=make_checked_env(env_id, env_kwargs))
+
+
 def evaluate(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", exp_id: int = 0,
              n_episodes: int = 20, horizon: int | None = None, seed: int = 0) -> tuple[Path, dict[str, float]]:
     """Evaluate a saved run on ``n_episodes`` side by side; writes ``metrics.json`` into the run."""
@@ -353,7 +359,7 @@ def evaluate(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", exp
 
     run = find_run(log_folder, algo, env_id, exp_id)
     env_kwargs = run_config(run, env_id)["env_kwargs"]
-    model = algo_class(algo).load(run / f"{env_id}.zip")
+    model = load_model(algo, run, env_id, env_kwargs)
     venv = gym.make_vec(env_id, num_envs=n_episodes, **env_kwargs)
     results = evaluate_episodes(model, venv, seed=seed, horizon=horizon)
     summary = results.summary()

@@ -645,8 +645,8 @@ def saved_run(tmp_path, policy_for):
 @pytest.mark.parametrize(("policy_for", "printed", "error"), [
     (overflowing_policy, "the largest Q gap of a disagreement is",
      r"adelta\.c failed its verification against the Python policy: .* times the float32 build's bound"),
-    (lambda env: SimpleNamespace(**{**vars(zero_policy(env)), "weights": zero_policy(env).weights * 1e300}), "",
-     r"the largest of the model's weight differences w_a - w_0 \(WEIGHT, BIAS\) is 2.\d+e\+300; .*float32's range"),
+    (lambda env: SimpleNamespace(**{**vars(zero_policy(env)), "weights": zero_policy(env).weights * 1e290}), "",
+     r"the largest of the model's weight differences w_a - w_0 \(WEIGHT, BIAS\) is \d\.\d+e\+29\d; .*float32's range"),
 ])
 def test_export_verify_exits_2_with_one_line_unless_the_export_passes(policy_for, printed, error, tmp_path, capsys):
     from sb3_adelta.cli import main
