@@ -8,7 +8,6 @@ from typing import Any
 
 import numpy as np
 
-
 FLOAT32_MAX = float(np.finfo(np.float32).max)  # the bound of a float32 Box: beyond, a bound is inf
 
 

@@ -325,6 +325,7 @@ def test_rl_zoos_float_timesteps_and_every_shipped_policy_kwarg_are_accepted():
                      params={"policy_kwargs": {"basis": "thesis", "zero_init": True, "net_arch": []}})
     assert linear["policy"] == "LinearDQNPolicy"  # its own kwargs and those it hands on to DQNPolicy
     with pytest.raises(ValueError, match=r"unknown policy_kwargs \['a0'\] for LinearDQNPolicy; valid: .*basis"):
-        resolve("dqn", "AdaptiveDeltaPendulum-v0", conf="hyperparams/dqn_linear.yml", params={"policy_kwargs": {"a0": 1}})
+        resolve("dqn", "AdaptiveDeltaPendulum-v0", conf="hyperparams/dqn_linear.yml",
+                params={"policy_kwargs": {"a0": 1}})
     with pytest.raises(ValueError, match="n_timesteps"):
         resolve("dqn", "AdaptiveDeltaPendulum-v0", params={"n_timesteps": 2.5})

@@ -298,7 +298,8 @@ def test_a_users_skew_is_checked_and_only_an_odd_one_has_a_mirror():
 @pytest.mark.parametrize("skew, message", [
     ("a-law", "skew must be"), (("power", 0.0), "parameter > 0"), (("mu-law", math.inf), "parameter > 0"),
     (lambda x: -x, "strictly increasing"), (lambda x: 0.5 * x, "map -1 to -1"), (lambda x: x[:3], "same shape"),
-    (lambda x: 1 / 0, "failed"), (("power", 2, 3), "skew must be"), (lambda x: np.where(x > 0.5, x * 1e308 * 10, x), "finite"),
+    (lambda x: 1 / 0, "failed"), (("power", 2, 3), "skew must be"),
+    (lambda x: np.where(x > 0.5, x * 1e308 * 10, x), "finite"),
 ])
 def test_bad_skews_are_refused_by_name(skew, message):
     with pytest.raises(ValueError, match=message):

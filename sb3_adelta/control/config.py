@@ -22,7 +22,8 @@ import numpy as np
 from sb3_adelta.control.skew import Skew, make_skew
 from sb3_adelta.envs.checks import is_int, is_real, require_choice, require_int
 
-__all__ = ["AdaptiveDeltaConfig", "MAX_MOVE", "MAX_RESOLUTION", "MIN_MOVE", "OBSERVABLE", "DECISIONS", "ACTION_SPACES", "MODES"]
+__all__ = ["AdaptiveDeltaConfig", "MAX_MOVE", "MAX_RESOLUTION", "MIN_MOVE", "OBSERVABLE", "DECISIONS",
+           "ACTION_SPACES", "MODES"]
 
 # R up to 2^32: level indices stay exact in float64 (< 2^53) and the integer path's shifts in int64
 MAX_RESOLUTION = 2**32
@@ -93,7 +94,8 @@ class AdaptiveDeltaConfig:
         set_(self, "run_length", require_int("run_length", self.run_length, minimum=2))
         require_choice("mode", self.mode, MODES)
         set_(self, "magnitudes", _check_magnitudes(self.magnitudes))
-        skew = make_skew(self.skew, self.resolution)  # checked now; the spec is what is kept (JSON-able for the built-in ones)
+        # checked now, at the grid's levels; the spec is what is kept (JSON-able for the built-in ones)
+        skew = make_skew(self.skew, self.resolution)
         set_(self, "skew", None if skew is None else skew.spec)
         set_(self, "initial_action", _check_initial_action(self.initial_action))
         set_(self, "observe", _check_observe(self.observe))
