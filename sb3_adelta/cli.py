@@ -14,6 +14,7 @@ import gymnasium as gym
 import yaml
 
 from sb3_adelta.evaluation.episodes import evaluate_episodes
+from sb3_adelta.files import make_folder, read_json
 from sb3_adelta.learners.pd_rule import DeltaPDPolicy
 from sb3_adelta.registration import ENV_IDS, PENDULUM, PENDULUM_HORIZON, env_ids, env_spec
 
@@ -97,6 +98,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+MAX_EVALUATIONS_BYTES = 1 << 26  # a run's evaluations.json: one short record per evaluation
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     """Train from the YAML hyperparameters and save the run as rl-zoo does."""
     from sb3_adelta import zoo
@@ -108,7 +112,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                     not args.no_progress, hp, argv=["sb3-adelta", *args.argv], eval_at_end=not args.no_eval)
     print(f"saved {run / (args.env + '.zip')}")
     if not args.no_eval:
-        last = json.loads((run / "evaluations.json").read_text())[-1]
+        last = read_json(run / "evaluations.json", MAX_EVALUATIONS_BYTES, "run's evaluations.json")[-1]
         print(f"evaluated at the end ({int(last['episodes'])} episodes, logged as eval/*): success rate "
               f"{last['success']:.2f}, balancing steps {last['balancing_steps']:.0f}, mean |action| "
               f"{last['mean_abs_action']:.4g}")
@@ -156,7 +160,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
         traces.append(plots.record(model, env_id, config.get("env_kwargs"), args.horizon, args.seed, label))
         runs.append(run)
     if len(traces) == 1 and not args.compare:
-        for path in plots.plot_run(traces[0], args.out or runs[0] / "plots"):
+        for path in plots.plot_run(traces[0], args.out or make_folder(runs[0] / "plots")):
             print(f"wrote {path}")
     else:
         print(f"wrote {plots.plot_comparison(traces, args.out or 'comparison.png')}")

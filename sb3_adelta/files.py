@@ -37,6 +37,14 @@ def refuse_symlink(path: str | os.PathLike) -> Path:
     return path
 
 
+def make_folder(path: str | os.PathLike) -> Path:
+    """``path`` as a folder (made with its parents if missing), unless it is a symbolic link: the files
+    written into a linked folder would land wherever the link points."""
+    path = refuse_symlink(path)
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
 def write_atomic(path: str | os.PathLike, data: str | bytes) -> Path:
     """Write ``data`` to ``path`` by a temporary file in its folder and an atomic rename.
 

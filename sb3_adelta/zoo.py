@@ -24,7 +24,7 @@ import gymnasium as gym
 import yaml
 
 from sb3_adelta.envs.checks import is_int
-from sb3_adelta.files import refuse_symlink, write_atomic, write_json
+from sb3_adelta.files import make_folder, read_regular, refuse_symlink, write_atomic, write_json
 from sb3_adelta.registration import ENV_IDS, env_spec  # noqa: F401  (ENV_IDS: read as zoo.ENV_IDS)
 
 ALGOS = ("lspi", "fqi", "dqn", "sac")
@@ -59,7 +59,7 @@ def load_table(algo: str, conf: str | os.PathLike | None = None) -> dict[str, An
             text = resources.files("sb3_adelta.hyperparams").joinpath(Path(conf).name).read_text()
             where = f"hyperparams/{Path(conf).name}"
         elif conf is not None:
-            text = Path(conf).read_text()
+            text = _read_yaml_text(conf, "hyperparameter file")
             where = str(conf)
         else:
             text = resources.files("sb3_adelta.hyperparams").joinpath(f"{algo}.yml").read_text()
@@ -301,7 +301,7 @@ def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: 
 
 def _next_run(folder: Path, env_id: str) -> Path:
     """A new folder ``env_id_<n>`` with n above every run's, made here (so nothing can be in it yet)."""
-    folder.mkdir(parents=True, exist_ok=True)
+    make_folder(folder)
     taken = [int(p.name.rsplit("_", 1)[1]) for p in folder.glob(f"{env_id}_*") if p.name.rsplit("_", 1)[1].isdigit()]
     n = max(taken, default=0) + 1
     while True:
@@ -331,7 +331,7 @@ def run_config(run: Path, env_id: str) -> dict[str, Any]:
     """The resolved ``config.yml`` a run was trained with, checked (its ``env_kwargs`` a mapping)."""
     path = run / env_id / "config.yml"
     try:
-        config = yaml.safe_load(path.read_text())
+        config = yaml.safe_load(_read_yaml_text(path, "run's config.yml"))
     except FileNotFoundError:
         raise ValueError(f"{run} is not a complete run: it has no {path.relative_to(run)}") from None
     except yaml.YAMLError as err:
@@ -340,6 +340,18 @@ def run_config(run: Path, env_id: str) -> dict[str, Any]:
     if not isinstance(config, dict) or not isinstance(config.get("env_kwargs") or {}, dict):
         raise ValueError(f"{path} must be a mapping whose env_kwargs is a mapping")
     return {**config, "env_kwargs": config.get("env_kwargs") or {}}
+
+
+MAX_YAML_BYTES = 1 << 22  # a hyperparameter table or a run's config: a few KB each
+
+
+def _read_yaml_text(path: str | os.PathLike, what: str) -> str:
+    """The text of a YAML input: a regular file of at most MAX_YAML_BYTES (a FIFO would hang), UTF-8."""
+    data = read_regular(path, MAX_YAML_BYTES, what)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ValueError(f"{path} is not UTF-8 text: {err}") from None
 
 
 def _one_line(err: Exception) -> str:

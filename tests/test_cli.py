@@ -92,6 +92,8 @@ USER_ERRORS = {
     "no episodes": (TRAIN + ["-params", "n_episodes:0"], "n_episodes"),
     "n_timesteps as text": (TRAIN + ["-params", "n_timesteps:lots"], "n_timesteps must be an integer in [0, "),
     "n_timesteps of 1e999": (TRAIN + ["-params", "n_timesteps:1.0e999"], "n_timesteps must be an integer"),
+    "a FIFO as the hyperparameter file": (TRAIN + ["-conf", "fifo.yml"], "fifo.yml is not a regular file"),
+    "a hyperparameter file not UTF-8": (TRAIN + ["-conf", "latin.yml"], "latin.yml is not UTF-8 text"),
     "an unknown policy kwarg": (["train", "--algo", "dqn", "--env", "AdaptiveDeltaPendulum-v0", "-conf", "policy.yml"],
                                 "unknown policy_kwargs ['a0'] for MlpPolicy; valid: activation_fn"),
     "a number as text": (["train", "--algo", "dqn", "--env", "AdaptiveDeltaPendulum-v0", "-params",
@@ -123,6 +125,8 @@ def test_every_user_error_is_one_line_on_stderr(case, tmp_path, capsys, monkeypa
     (tmp_path / "list.yml").write_text("AdaptiveDeltaPendulum-v0:\n  n_episodes: 10\n  env_kwargs: [1, 2]\n")
     (tmp_path / "unknown.yml").write_text("AdaptiveDeltaPendulum-v0:\n  n_episodes: 10\n  env_kwargs: {foo: 1}\n")
     (tmp_path / "afile").write_text("x")
+    os.mkfifo(tmp_path / "fifo.yml")  # opening it for reading would wait for a writer forever
+    (tmp_path / "latin.yml").write_bytes("AdaptiveDeltaPendulum-v0:\n  n_episodes: 10  # \xb5\n".encode("latin-1"))
     (tmp_path / "policy.yml").write_text("AdaptiveDeltaPendulum-v0:\n  n_timesteps: 10\n  policy_kwargs: {a0: 1}\n")
     (tmp_path / "noconf/lspi/AdaptiveDeltaPendulum-v0_1/AdaptiveDeltaPendulum-v0").mkdir(parents=True)
     tampered = tmp_path / "tampered/lspi/DiscretePendulum-v0_1"

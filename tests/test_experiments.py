@@ -195,6 +195,29 @@ def test_no_output_of_a_sweep_or_a_run_is_written_through_a_symlink(tmp_path, ca
     assert list(elsewhere.iterdir()) == []
 
 
+def test_a_folder_the_code_names_is_never_written_through_a_symlink(tmp_path, capsys):
+    """logs/<algo>/, a run's plots/, a sweep's folder: a link there would take the files elsewhere."""
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    env_id = "DiscretePendulum-v0"
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    (logs / "lspi").symlink_to(elsewhere, target_is_directory=True)
+    train = ["train", "--algo", "lspi", "--env", env_id, "-f", str(logs), "-params", "n_episodes:10", "--no-eval"]
+    capsys.readouterr()
+    assert main(train) == 2 and f"{logs / 'lspi'} is a symbolic link" in capsys.readouterr().err
+    (logs / "lspi").unlink()
+    assert main(train) == 0
+    (logs / "lspi" / f"{env_id}_1" / "plots").symlink_to(elsewhere, target_is_directory=True)
+    capsys.readouterr()
+    assert main(["plot", "--algo", "lspi", "--env", env_id, "-f", str(logs), "--horizon", "20"]) == 2
+    assert "plots is a symbolic link" in capsys.readouterr().err
+    (tmp_path / "sweep").symlink_to(elsewhere, target_is_directory=True)
+    assert main(["sweep", "--algo", "lspi", "--env", env_id, *SMALL, "--out", str(tmp_path / "sweep")]) == 2
+    assert "sweep is a symbolic link" in capsys.readouterr().err
+    assert list(elsewhere.iterdir()) == []
+
+
 def test_killed_cli_sweep_resumes_losing_and_duplicating_nothing(tmp_path):
     args = ["sweep", "--algo", "lspi", "--env", "AdaptiveDeltaPendulum-v0", "--episodes", "40,80,...,240",
             "--repeats", "2", "--eval-episodes", "3", "--horizon", "1500", "--backend", "serial", "--no-progress"]

@@ -37,7 +37,7 @@ from sb3_adelta.experiments.reports import (
     write_summary,
 )
 from sb3_adelta.experiments.units import sweep_config, sweep_work
-from sb3_adelta.files import write_atomic
+from sb3_adelta.files import make_folder, write_atomic
 from sb3_adelta.registration import BICYCLE, env_spec
 
 __all__ = [
@@ -374,8 +374,7 @@ def run_study(study: Study, quick: bool = False, out: str | Any = "reproductions
         records = load_records(folder_of(name, quick, True, out))
         members.append((label, name, records, aggregate(records)))
     elapsed = time.perf_counter() - started
-    folder = Path(out) / (study.name + ("-quick" if quick else ""))
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = make_folder(Path(out) / (study.name + ("-quick" if quick else "")))
     if study.variants:
         return _variants_report(study, quick, members, folder, elapsed)
     success = [plots.sweep_curve(agg, "success", label, (0.0, 1.0)) for label, _, _, agg in members]

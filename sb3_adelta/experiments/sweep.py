@@ -53,6 +53,7 @@ from sb3_adelta.experiments.store import (
     unit_seed,
     update_manifest,
 )
+from sb3_adelta.files import make_folder
 
 __all__ = [
     "BACKENDS",
@@ -194,7 +195,7 @@ def run_sweep(
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"out must be a folder (new or a sweep's), but {out} is a file")
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out)
     with hold_lock(out):
         manifest, done = update_manifest(out, stored_config, sizes, repeats, base_seed)
         results = ResultsFile(out / RESULTS_FILE, manifest)
