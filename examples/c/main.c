@@ -9,6 +9,7 @@
  * The exported code itself uses no libc; this host uses stdio to talk to a pipe. With the fixed-point
  * build (its header defines ADELTA_OBS_FRAC) the host converts each number to its Q format, round(x * 2^frac),
  * and each action back; the controller sees integers only. */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -21,13 +22,13 @@ static const int obs_frac[ADELTA_OBS_DIM] = ADELTA_OBS_FRAC;
 static const int action_frac[ADELTA_N_VARS] = ADELTA_ACTION_FRAC;
 
 static value to_q(double x, int frac) {
-    double q = x * (double)(1LL << frac);
+    double q = ldexp(x, frac);  /* x * 2^frac, for a negative frac too */
     if (q >= 2147483647.0) return INT32_MAX;  /* saturate, as the formats expect */
     if (q <= -2147483648.0) return INT32_MIN;
     return (value)(q >= 0 ? q + 0.5 : q - 0.5);
 }
 #define IN(x, i) to_q((x), obs_frac[i])
-#define OUT(a, j) ((double)(a) / (double)(1LL << action_frac[j]))
+#define OUT(a, j) ldexp((double)(a), -action_frac[j])
 #else
 typedef float value;
 #define IN(x, i) (x)
