@@ -147,7 +147,9 @@ def test_an_integer_observation_is_widened_to_hold_the_controller_state():
         assert obs.dtype == np.float32 and env.observation_space.contains(obs)
         np.testing.assert_array_equal(obs[1:3], env.controller.A[0].astype(np.float32))
     assert obs[0] == 3.0 and not np.all(obs[1:3] == np.round(obs[1:3]))
-    check_env(AdaptiveDeltaWrapper(CounterEnv()), skip_render_check=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # gymnasium warns about checking a wrapped env
+        check_env(AdaptiveDeltaWrapper(CounterEnv()), skip_render_check=True)
 
 
 @pytest.mark.parametrize("action", [4, -1, 1.0, np.array([1, 2])])
