@@ -17,6 +17,7 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import EvalCallback
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import KVWriter, Logger
+from stable_baselines3.common.vec_env import DummyVecEnv
 
 import sb3_adelta
 from sb3_adelta import FQI, LSPI, Transitions
@@ -671,6 +672,70 @@ def test_load_rejects_env_with_other_spaces(saved):
         LSPI.load(path, env=gym.make("AdaptiveDeltaPendulum-v0"))
     with pytest.raises(ValueError, match="match"):
         LSPI.load(path, env=gym.make("DiscretePendulum-v0", n_actions=5))
+
+
+ENVS_FOR_LOAD = {
+    "an id": lambda env_id: env_id,
+    "a single env": lambda env_id: gym.make(env_id),
+    "a native vector env": lambda env_id: gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point"),
+    "a sync vector env": lambda env_id: gym.make_vec(env_id, num_envs=2, vectorization_mode="sync"),
+    "an SB3 VecEnv": lambda env_id: DummyVecEnv([lambda: gym.make(env_id)]),
+}
+
+
+@pytest.mark.parametrize("which", ["lspi", "fqi", "trees"])
+@pytest.mark.parametrize("kind", list(ENVS_FOR_LOAD))
+def test_load_takes_what_the_constructor_takes(kind, which, tmp_path, pendulum_lspi, pendulum_fqi, pendulum_trees):
+    from sb3_adelta.registration import find_env_spec
+
+    model = {"lspi": pendulum_lspi[0], "fqi": pendulum_fqi, "trees": pendulum_trees}[which]
+    model.save(tmp_path / "model.zip")
+    loaded = type(model).load(tmp_path / "model.zip", env=ENVS_FOR_LOAD[kind]("DiscretePendulum-v0"))
+    obs = pendulum_obs(100, seed=3)
+    np.testing.assert_array_equal(loaded.q_values(obs), model.q_values(obs))
+    assert loaded.get_env() is not None and find_env_spec(loaded.get_env()).id == "DiscretePendulum-v0"
+    assert loaded.observation_space.high[0] == np.float32(np.pi)  # the env's own box, not float32's range
+
+
+def test_a_model_loaded_with_a_vector_env_keeps_learning_from_its_id_and_kwargs(tmp_path):
+    LSPI(env="AdaptiveDeltaBicycle-v0", seed=0, max_iterations=1).save(tmp_path / "bicycle.zip")
+    assert LSPI.load(tmp_path / "bicycle.zip", env="AdaptiveDeltaBicycle-v0").collection_max_episode_steps == 15
+    LSPI(env="DiscretePendulum-v0", seed=0, ridge=1e-3).learn(300).save(tmp_path / "pendulum.zip")
+    vec = gym.make_vec("DiscretePendulum-v0", num_envs=2, noise=0.0)
+    loaded = LSPI.load(tmp_path / "pendulum.zip", env=vec)
+    assert loaded.get_env().get_attr("spec")[0].kwargs["noise"] == 0.0
+    samples = loaded.collect(total_timesteps=50)
+    assert len(samples) == 50 and loaded.learn(200).num_timesteps == 200
+
+
+@pytest.mark.parametrize("kind", ["a native vector env", "a sync vector env", "an id"])
+def test_load_names_both_spaces_on_one_line_when_the_env_does_not_match(kind, saved):
+    path, _ = saved
+    env = {"an id": "AdaptiveDeltaPendulum-v0",
+           "a native vector env": gym.make_vec("DiscretePendulum-v0", num_envs=2, n_actions=5),
+           "a sync vector env": gym.make_vec("DiscretePendulum-v0", num_envs=2, vectorization_mode="sync",
+                                             n_actions=5)}[kind]
+    with pytest.raises(ValueError, match=r"env does not match the model in .*lspi.zip: the env has observations Box "
+                                         r"of shape \((3|2),\) \(float32\) and actions Discrete\((2|5)\), the model "
+                                         r"observations of shape \(2,\) and actions Discrete\(3\)") as err:
+        LSPI.load(path, env=env)
+    assert "\n" not in str(err.value)
+
+
+def test_a_vector_env_without_a_spec_gives_its_spaces_and_learn_says_what_is_missing(saved):
+    path, _ = saved
+    vec = gym.vector.SyncVectorEnv([lambda: gym.make("DiscretePendulum-v0")])
+    assert vec.spec is None  # built by hand: nothing to make one env of
+    loaded = LSPI.load(path, env=vec)
+    built = LSPI(env=gym.vector.SyncVectorEnv([lambda: gym.make("DiscretePendulum-v0")]))
+    for model in (loaded, built, LSPI.load(path)):
+        assert model.get_env() is None and model.action_space == gym.spaces.Discrete(3)
+        with pytest.raises(ValueError, match=r"LSPI.learn collects samples from the model's env and this model has "
+                                             r"none: give env= .* or learn offline with fit\(transitions\)"):
+            model.learn(100)
+    assert loaded.observation_space.high[0] == np.float32(np.pi)
+    obs = pendulum_obs(20)
+    np.testing.assert_array_equal(loaded.predict(obs)[0], LSPI.load(path).predict(obs)[0])
 
 
 # ------------------------------------------------------------------ argument validation

@@ -76,7 +76,8 @@ class LinearQAlgorithm(BaseAlgorithm):
     """Base of :class:`~sb3_adelta.LSPI` and :class:`~sb3_adelta.FQI` (see the module docstring).
 
     :param policy: ``"LinearQPolicy"`` (the only one; optional).
-    :param env: the env (or its id) to collect from; needs a Discrete action space.
+    :param env: the env to collect from: an id, a gymnasium env or vector env (held as one env of its
+        spec) or SB3's ``VecEnv``; needs a Discrete action space.
     :param basis: a :class:`~sb3_adelta.linear.basis.Basis`, a name (``"pendulum_3d"``, ``"bicycle"``,
         ...), a config dict, or None for the env's thesis basis / a generic default.
     :param gamma: discount factor (default: the thesis's on a registered id, 0.95 on the pendulum and
@@ -134,12 +135,11 @@ class LinearQAlgorithm(BaseAlgorithm):
         require_int("collection_envs", collection_envs)
         if collection_options is not None and not isinstance(collection_options, dict):
             raise ValueError(f"collection_options must be a dict or None, got {collection_options!r}")
-        if isinstance(env, str):
-            env = gym.make(env)
-        action_space = getattr(env, "action_space", None)
-        if env is not None and not isinstance(action_space, spaces.Discrete):
-            raise TypeError(f"{type(self).__name__} needs an env with a Discrete action space, got {action_space}; "
-                            "wrap a Box-action env in sb3_adelta.AdaptiveDeltaWrapper")
+        env, env_spaces = model_env(env)
+        if env_spaces is not None and not isinstance(env_spaces[1], spaces.Discrete):
+            raise TypeError(f"{type(self).__name__} needs an env with a Discrete action space, got "
+                            f"{describe_space(env_spaces[1])}; wrap a Box-action env in "
+                            "sb3_adelta.AdaptiveDeltaWrapper")
         super().__init__(
             policy=LinearQPolicy,  # type: ignore[arg-type]
             env=env,
@@ -151,6 +151,8 @@ class LinearQAlgorithm(BaseAlgorithm):
             seed=seed,
             supported_action_spaces=(spaces.Discrete,),
         )
+        if env is None and env_spaces is not None:  # a vector env with no spec to make one env of: its spaces
+            self.observation_space, self.action_space = env_spaces
         spec = None if self.env is None else find_env_spec(self.env)
         self._thesis_episodes = None if spec is None else spec.n_episodes
         self.gamma = float(gamma if gamma is not None else spec.gamma if spec and spec.gamma else DEFAULT_GAMMA)
@@ -288,6 +290,10 @@ class LinearQAlgorithm(BaseAlgorithm):
         ``callback`` is what SB3 takes: None, a ``BaseCallback``, a callable ``(locals, globals) -> bool``
         or a list of them."""
         require_int("total_timesteps", total_timesteps, minimum=0)
+        if self.env is None:  # SB3's _setup_learn would assert
+            raise ValueError(f"{type(self).__name__}.learn collects samples from the model's env and this model has "
+                             "none: give env= (an id or an env made from one) to the constructor or to load(), or "
+                             "learn offline with fit(transitions)")
         n_episodes = self.n_episodes if n_episodes is None else require_int("n_episodes", n_episodes)
         if n_episodes is None and total_timesteps == 0:  # no count given: the thesis's, on a registered id
             if self._thesis_episodes is None:
@@ -397,7 +403,7 @@ class LinearQAlgorithm(BaseAlgorithm):
     def load(  # type: ignore[override]
         cls,
         path: str | os.PathLike | io.BufferedIOBase,
-        env: gym.Env | VecEnv | None = None,
+        env: gym.Env | gym.vector.VectorEnv | VecEnv | str | None = None,
         device: Any = "auto",
         custom_objects: Any = None,
         print_system_info: bool = False,
@@ -406,8 +412,10 @@ class LinearQAlgorithm(BaseAlgorithm):
     ) -> LinearQAlgorithm:
         """Load a saved model; nothing is unpickled, and every size the file declares is checked
         against its config and a bound before anything is allocated
-        (:mod:`sb3_adelta.linear.modelfile`). A foreign, truncated or tampered file, or an env whose
-        spaces do not match the model's, raises ``ValueError`` naming the file and the field."""
+        (:mod:`sb3_adelta.linear.modelfile`). A foreign, truncated or tampered file raises ``ValueError``
+        naming the file and the field. ``env`` is what the constructor takes (an id, an env, SB3's
+        ``VecEnv``, a gymnasium vector env); its single observation and action spaces must match the
+        model's, else a ``ValueError`` says how they differ."""
         if isinstance(path, (str, os.PathLike)) and not os.path.exists(path):
             if os.path.exists(os.fspath(path) + ".zip"):  # saved without a suffix, as SB3 does
                 path = os.fspath(path) + ".zip"
@@ -421,14 +429,14 @@ class LinearQAlgorithm(BaseAlgorithm):
                 raise ModelFileError(f"{name}: {err}") from err
             arrays = archive.arrays(specs)
         observation_space = spaces.Box(-np.inf, np.inf, shape=obs_shape, dtype=np.float32)
-        if env is not None:
-            model_env = env if isinstance(env, VecEnv) else None
-            o_space = model_env.observation_space if model_env else env.observation_space
-            a_space = model_env.action_space if model_env else env.action_space
+        env, env_spaces = model_env(env)
+        if env_spaces is not None:
+            o_space, a_space = env_spaces
             if o_space.shape != obs_shape or not isinstance(a_space, spaces.Discrete) or a_space.n != n_actions:
-                raise ValueError(f"env spaces {o_space}, {a_space} do not match the model's "
-                                 f"(observations {obs_shape}, Discrete({n_actions}))")
-            observation_space = o_space
+                raise ValueError(f"env does not match the model in {name}: the env has observations "
+                                 f"{describe_space(o_space)} and actions {describe_space(a_space)}, the model "
+                                 f"observations of shape {obs_shape} and actions Discrete({n_actions})")
+            observation_space = o_space  # Q is checked finite on the env's own box
         try:
             model = cls(env=env, basis=basis, _init_setup_model=False, **{**hyper, **kwargs})
         except (TypeError, ValueError) as err:
@@ -486,6 +494,51 @@ class LinearQAlgorithm(BaseAlgorithm):
             raise ModelFileError(f"{name}: basis expects observations of size {basis.obs_dim}, "
                                  f"observation_shape is {shape}")
         return basis, (int(shape[0]),), int(n_actions), dict(hyper), int(num_timesteps)
+
+
+# the arguments of gym.make_vec that it records in a vector env's spec beside the env's own kwargs
+_VECTOR_ARGUMENTS = ("num_envs", "vectorization_mode", "vector_kwargs", "wrappers")
+
+
+def model_env(env: Any) -> tuple[gym.Env | VecEnv | None, tuple[gym.Space, gym.Space] | None]:
+    """What a learner holds for ``env=``, and the single observation and action spaces it sees.
+
+    An id is made with ``gym.make``; a single env and SB3's ``VecEnv`` are taken as they are. A
+    gymnasium vector env (which SB3 cannot hold) becomes one env of its spec, made with the kwargs and
+    per-env wrappers it was made with, as ``gym.make_vec`` makes each of its envs; without a spec there
+    is nothing to remake, so the learner keeps only its spaces. None gives (None, None)."""
+    if env is None:
+        return None, None
+    if isinstance(env, str):
+        env = gym.make(env)
+    if isinstance(env, gym.vector.VectorEnv):
+        single_spaces = (env.single_observation_space, env.single_action_space)
+        spec = env.spec
+        if spec is None:
+            return None, single_spaces
+        kwargs = {k: v for k, v in spec.kwargs.items() if k not in _VECTOR_ARGUMENTS}
+        single = gym.make(dataclasses.replace(spec, kwargs={}), **kwargs)
+        for wrapper in spec.kwargs.get("wrappers") or ():
+            single = wrapper(single)
+        return single, single_spaces
+    env_spaces = (getattr(env, "observation_space", None), getattr(env, "action_space", None))
+    if None in env_spaces:
+        raise TypeError(f"env must be an id, a gymnasium env or vector env, or an SB3 VecEnv, got {type(env)}")
+    return env, env_spaces
+
+
+def describe_space(space: Any) -> str:
+    """A space on one short line: a Box by its shape and dtype (its bounds can fill a screen)."""
+    if isinstance(space, spaces.Box):
+        return f"Box of shape {space.shape} ({space.dtype})"
+    if isinstance(space, spaces.Dict):
+        return f"Dict with keys {list(space.spaces)}"
+    if isinstance(space, spaces.Tuple):
+        return f"Tuple of {len(space.spaces)} spaces"
+    if isinstance(space, spaces.Discrete) or space is None:
+        return str(space)
+    shape = getattr(space, "shape", None)
+    return type(space).__name__ + (f" of shape {shape}" if shape is not None else "")
 
 
 def _as_transitions(data: Any) -> Transitions:
