@@ -818,6 +818,35 @@ def test_box_action_env_is_rejected_with_value_or_type_error(cls):
         cls(env="ContinuousPendulum-v0")
 
 
+LEARNERS = {"lspi": (LSPI, {}), "linear fqi": (FQI, {}), "extra-trees fqi": (FQI, {"regressor": "extra_trees"})}
+
+
+class DictObservationEnv(gym.Env):
+    """A goal-style env: the observation is a Dict of two boxes."""
+
+    observation_space = gym.spaces.Dict({"position": gym.spaces.Box(-1.0, 1.0, (2,)),
+                                         "goal": gym.spaces.Box(-1.0, 1.0, (2,))})
+    action_space = gym.spaces.Discrete(2)
+
+    def reset(self, seed=None, options=None):
+        super().reset(seed=seed)
+        return self.observation_space.sample(), {}
+
+    def step(self, action):
+        return self.observation_space.sample(), 0.0, False, False, {}
+
+
+@pytest.mark.parametrize("learner", list(LEARNERS))
+def test_a_dict_observation_space_is_refused_naming_it_and_the_fix(learner):
+    cls, kwargs = LEARNERS[learner]
+    with pytest.raises(TypeError, match=rf"^{cls.__name__} needs a flat observation space \(a Box of shape \(d,\)\), "
+                                        r"got Dict with keys \['goal', 'position'\]; flatten it with "
+                                        r"gymnasium.wrappers.FlattenObservation$"):
+        cls(env=DictObservationEnv(), **kwargs)
+    flat = cls(env=gym.wrappers.FlattenObservation(DictObservationEnv()), **kwargs)  # the fix it names works
+    assert flat.basis.obs_dim == 4
+
+
 @pytest.mark.parametrize("kwargs", [
     dict(obs=np.zeros((5, 2)), actions=np.zeros(4, int), rewards=np.zeros(5), next_obs=np.zeros((5, 2)),
          terminated=np.zeros(5, bool)),

@@ -175,9 +175,13 @@ class LinearQAlgorithm(BaseAlgorithm):
     # ------------------------------------------------------------------ model
     def _setup_model(self) -> None:
         if not isinstance(self.action_space, spaces.Discrete):
-            raise TypeError(f"{type(self).__name__} needs a Discrete action space, got {self.action_space}")
-        if self.observation_space is None or len(self.observation_space.shape) != 1:
-            raise TypeError(f"{type(self).__name__} needs a flat Box observation space, got {self.observation_space}")
+            raise TypeError(f"{type(self).__name__} needs a Discrete action space, got "
+                            f"{describe_space(self.action_space)}")
+        shape = getattr(self.observation_space, "shape", None)  # None for Dict, Tuple and other composites
+        if shape is None or len(shape) != 1:
+            raise TypeError(f"{type(self).__name__} needs a flat observation space (a Box of shape (d,)), got "
+                            f"{describe_space(self.observation_space)}; flatten it with "
+                            "gymnasium.wrappers.FlattenObservation")
         basis = make_basis(self._basis_arg, self._basis_env())
         if basis.obs_dim != self.observation_space.shape[0]:
             raise ValueError(
