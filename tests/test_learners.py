@@ -821,6 +821,18 @@ def test_box_action_env_is_rejected_with_value_or_type_error(cls):
 LEARNERS = {"lspi": (LSPI, {}), "linear fqi": (FQI, {}), "extra-trees fqi": (FQI, {"regressor": "extra_trees"})}
 
 
+@pytest.mark.parametrize("learner", list(LEARNERS))
+def test_fit_of_an_empty_sample_set_says_so_for_every_regressor(learner):
+    cls, kwargs = LEARNERS[learner]
+    empty = dict(obs=np.zeros((0, 2)), actions=np.zeros(0, int), rewards=np.zeros(0), next_obs=np.zeros((0, 2)),
+                 terminated=np.zeros(0, bool))
+    model = cls(env="DiscretePendulum-v0", **kwargs)
+    for data in (Transitions(**empty), empty):
+        with pytest.raises(ValueError, match=r"^transitions: fit\(\) got an empty sample set \(0 transitions\); "
+                                             r"it needs at least one$"):
+            model.fit(data)
+
+
 class DictObservationEnv(gym.Env):
     """A goal-style env: the observation is a Dict of two boxes."""
 

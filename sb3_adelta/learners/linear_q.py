@@ -257,11 +257,13 @@ class LinearQAlgorithm(BaseAlgorithm):
         (:mod:`sb3_adelta.learners.offline`); with ``symmetry``
         set, from the batch plus its mirror image."""
         transitions = _as_transitions(transitions)
+        if len(transitions) == 0:  # before any regressor, each of which fails in its own words
+            raise ValueError("transitions: fit() got an empty sample set (0 transitions); it needs at least one")
         if transitions.obs.shape[1] != self.basis.obs_dim:
             raise ValueError(f"transitions have observations of size {transitions.obs.shape[1]}, "
                              f"the basis expects {self.basis.obs_dim}")
         n_actions = int(self.action_space.n)
-        if len(transitions) and transitions.actions.max() >= n_actions:  # every regressor, not only the basis's
+        if transitions.actions.max() >= n_actions:  # every regressor, not only the basis's
             raise ValueError(f"transitions hold actions up to {transitions.actions.max()}, the action space is "
                              f"Discrete({n_actions})")
         if getattr(self, "_logger", None) is None:  # fit() before any learn(): log nowhere
