@@ -350,7 +350,9 @@ def build_parser() -> argparse.ArgumentParser:
                             "iterations (LSPI, FQI; default 0: at the end only)")
     train.add_argument("--no-eval", action="store_true", help="no evaluation (default: 10 episodes at the end, "
                                                              "logged as eval/* and printed)")
-    train.add_argument("--no-progress", action="store_true", help="no progress bar")
+    train.add_argument("--no-progress", action="store_true",
+                       help="no progress (default: a bar per phase on a terminal, else a plain line every few "
+                            "seconds or per fitting iteration, on stderr)")
     train.set_defaults(func=cmd_train)
 
     evaluate = sub.add_parser("evaluate", help="evaluate a saved run and write metrics.json")

@@ -15,7 +15,6 @@ import math
 import os
 import shlex
 import sys
-import warnings
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -270,24 +269,32 @@ def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: 
 
     With ``eval_freq`` (callback steps: env steps for DQN/SAC, fitting iterations for LSPI/FQI)
     or ``eval_at_end``, :class:`~sb3_adelta.evaluation.callbacks.EpisodeMetricsCallback` evaluates 10 episodes
-    then (and at the end), logs ``eval/*`` and the run keeps them in ``evaluations.json``."""
+    then (and at the end), logs ``eval/*`` and the run keeps them in ``evaluations.json``.
+    ``progress`` shows every phase (:mod:`sb3_adelta.learners.progress`): the training steps, or the
+    collection and each fitting iteration, and each evaluation."""
     from sb3_adelta.evaluation.callbacks import EpisodeMetricsCallback
+    from sb3_adelta.learners.progress import EvaluationProgress, StepProgress
 
     hp = dict(hyperparams if hyperparams is not None else resolve(algo, env_id))
     model, n_timesteps, env_kwargs = make_model(algo, env_id, hp, seed, tensorboard_log)
     _, _, policy, hp = _split(algo, hp)
-    callback = None
+    callbacks: list[Any] = []
+    metrics = None
     if eval_freq or eval_at_end:
-        callback = EpisodeMetricsCallback(gym.make_vec(env_id, num_envs=10, **env_kwargs), eval_freq=eval_freq or None)
-    with warnings.catch_warnings():  # SB3's progress bar uses tqdm.rich, which warns that it is experimental
-        warnings.filterwarnings("ignore", message="rich is experimental")
-        model.learn(n_timesteps, callback=callback, progress_bar=progress, tb_log_name=f"{env_id}_{algo}")
+        metrics = EpisodeMetricsCallback(gym.make_vec(env_id, num_envs=10, **env_kwargs), eval_freq=eval_freq or None,
+                                         progress=EvaluationProgress() if progress else None)
+        callbacks.append(metrics)
+    linear_q = algo in ("lspi", "fqi")  # they show their own phases; SB3's bar is one cut line off a terminal
+    if progress and not linear_q:
+        callbacks.append(StepProgress())
+    model.learn(n_timesteps, callback=callbacks or None, progress_bar=progress and linear_q,
+                tb_log_name=f"{env_id}_{algo}")
     run = _next_run(Path(log_folder) / algo, env_id)
     model_file = io.BytesIO()  # SB3's and our save write into a file object; the run gets it atomically
     model.save(model_file)
     write_atomic(run / f"{env_id}.zip", model_file.getvalue())
-    if callback is not None:
-        write_json(run / "evaluations.json", [{"step": step, **summary} for step, summary in callback.evaluations])
+    if metrics is not None:
+        write_json(run / "evaluations.json", [{"step": step, **summary} for step, summary in metrics.evaluations])
     meta = run / env_id
     refuse_symlink(meta).mkdir(exist_ok=True)  # a folder linked elsewhere would take the files there
     config = {"n_timesteps": n_timesteps, "policy": policy,

@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 
 import numpy as np
 import pytest
@@ -36,6 +37,31 @@ def test_train_then_evaluate_lspi(tmp_path, capsys):
     assert "success " in out and "mean_abs_action (N)" in out and "action_tv_per_second (N/s)" in out
     metrics = json.loads((run / "metrics.json").read_text())
     assert metrics["episodes"] == 4 and 0 <= metrics["success"] <= 1 and metrics["balancing_steps"] <= 200
+
+
+SECONDS = r"\(\d+\.\d s\)"  # the elapsed time that ends every plain progress line
+
+
+def test_train_off_a_terminal_shows_every_phase_as_plain_lines(tmp_path, capsys):
+    argv = ["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-f", str(tmp_path / "logs"),
+            "-params", "n_episodes:300", "--env-kwargs", "max_episode_steps:300"]
+    assert main(argv) == 0  # capsys's stdout and stderr are not terminals
+    out, err = capsys.readouterr()
+    assert "\r" not in err and "|" not in err and "…" not in err  # no bar, whole or cut
+    lines = err.splitlines()
+    assert re.fullmatch(rf"collecting samples: 300/300 episodes {SECONDS}", lines[0])
+    fitting = [re.fullmatch(rf"fitting: (\d+)/20 iterations, weight change (\S+) {SECONDS}", line) for line in lines]
+    iterations = [int(m[1]) for m in fitting if m]
+    assert len(iterations) >= 2 and iterations == list(range(1, len(iterations) + 1))  # one line per iteration
+    assert all(float(m[2]) >= 0 for m in fitting if m)
+    evaluating = lines[1 + len(iterations):]
+    assert evaluating and all(re.fullmatch(rf"evaluating: [\d,]+/300 steps, \d+/10 episodes done {SECONDS}", line)
+                              for line in evaluating)
+    assert re.search(r"300/300 steps|10/10 episodes", evaluating[-1])
+    assert re.search(r"^evaluated at the end \(10 episodes, logged as eval/\*\): success rate", out, re.M)
+    assert main(argv + ["--no-progress"]) == 0
+    out, err = capsys.readouterr()
+    assert err == "" and "evaluated at the end" in out
 
 
 @pytest.mark.parametrize(

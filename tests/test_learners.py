@@ -6,6 +6,7 @@ iteration, step by step. The chain walks are Lagoudakis & Parr's (2003): L/R suc
 """
 
 import json
+import re
 import warnings
 import zipfile
 
@@ -393,6 +394,40 @@ def test_progress_bar():
     model = LSPI(env="DiscretePendulum-v0", seed=0, ridge=1e-3)
     model.learn(500, progress_bar=True)
     assert model.num_timesteps == 500
+
+
+@pytest.mark.parametrize("cls", [LSPI, FQI])
+def test_progress_off_a_terminal_is_plain_lines_of_every_phase(cls, capsys, monkeypatch):
+    from sb3_adelta.learners import progress
+
+    monkeypatch.setattr(progress, "PLAIN_INTERVAL", 0.0)  # a line per update, as a slow phase gives every 5 s
+    model = cls(env="DiscretePendulum-v0", seed=0, ridge=1e-3).learn(0, n_episodes=40, progress_bar=True)
+    err = capsys.readouterr().err
+    collected = [int(n) for n in re.findall(r"^collecting samples: (\d+)/40 episodes \(\d+\.\d s\)$", err, re.M)]
+    assert len(collected) > 1 and collected == sorted(collected) and collected[-1] == 40
+    changes = re.findall(r"^fitting: (\d+)/(\d+) iterations, weight change (\S+) \(\d+\.\d s\)$", err, re.M)
+    assert [int(i) for i, _, _ in changes] == [e.iteration for e in model.training_log]
+    assert {int(total) for _, total, _ in changes} == {model._max_iterations()}
+    assert [float(c) for _, _, c in changes] == pytest.approx([e.weight_change for e in model.training_log], rel=1e-2)
+    assert "\r" not in err
+
+
+def test_progress_on_a_terminal_is_a_bar():
+    import io
+
+    from sb3_adelta.learners.progress import Progress
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty = Terminal()
+    with Progress("fitting", 3, "iterations", every_update=True, stream=tty) as bar:
+        for i in range(1, 4):
+            bar.update(i, f"weight change {1.0 / i:.3g}")
+    shown = tty.getvalue()
+    assert "\r" in shown and "3/3" in shown and "weight change 0.333" in shown  # tqdm's redraws
+    assert "fitting: 3/3 iterations (" not in shown  # no plain line
 
 
 def test_collection_reports_progress_as_it_goes():

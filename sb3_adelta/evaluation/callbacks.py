@@ -11,6 +11,9 @@ bicycle, and the histograms
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
@@ -29,6 +32,7 @@ class EpisodeMetricsCallback(BaseCallback):
         LSPI/FQI: fitting iterations); None: only at the end of training.
     :param horizon: steps per evaluation episode (default: the env's limit).
     :param seed: seed of the evaluation resets (fixed, so evaluations compare).
+    :param progress: ``evaluate_episodes``'s progress hook, for every evaluation.
     """
 
     def __init__(
@@ -38,6 +42,7 @@ class EpisodeMetricsCallback(BaseCallback):
         horizon: int | None = None,
         seed: int | None = 0,
         verbose: int = 0,
+        progress: Callable[[int, int, int, int], Any] | None = None,
     ) -> None:
         super().__init__(verbose)
         if not isinstance(eval_env, gym.vector.VectorEnv):
@@ -45,6 +50,7 @@ class EpisodeMetricsCallback(BaseCallback):
         if eval_freq is not None and (not is_int(eval_freq) or eval_freq < 1):
             raise ValueError(f"eval_freq must be an integer >= 1 or None (at the end only), got {eval_freq!r}")
         self.eval_env, self.eval_freq, self.horizon, self.seed = eval_env, eval_freq, horizon, seed
+        self.progress = progress
         self.last_results: EpisodeResults | None = None
         self.evaluations: list[tuple[int, Summary]] = []
         self._evaluated_at = -1
@@ -60,7 +66,8 @@ class EpisodeMetricsCallback(BaseCallback):
 
     def evaluate(self) -> Summary:
         """Run the evaluation now, record it and return the summary."""
-        results = evaluate_episodes(self.model, self.eval_env, seed=self.seed, horizon=self.horizon)
+        results = evaluate_episodes(self.model, self.eval_env, seed=self.seed, horizon=self.horizon,
+                                    progress=self.progress)
         self.last_results, self._evaluated_at = results, self.n_calls
         summary = results.summary()
         for key in ("success", "balancing_steps", "mean_abs_action", "mean_action", "mean_angle",

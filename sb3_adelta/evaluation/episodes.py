@@ -31,6 +31,7 @@ period dt and action range R = high − low:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -263,6 +264,7 @@ def evaluate_episodes(
     gamma: float = 0.95,
     action_bins: int = 51,
     options: dict[str, Any] | None = None,
+    progress: Callable[[int, int, int, int], Any] | None = None,
 ) -> EpisodeResults:
     """Run the first episode of every row of ``env`` (so ``num_envs`` episodes) to its end.
 
@@ -275,6 +277,8 @@ def evaluate_episodes(
     :param gamma: discount of ``discounted_return``.
     :param action_bins: bins of the action histograms over the base env's action range.
     :param options: reset options (e.g. the bicycle's ``{"start": "standard"}``).
+    :param progress: called after every step as ``progress(steps, horizon, episodes_done, num_envs)``
+        (:class:`sb3_adelta.learners.progress.EvaluationProgress` shows it).
     """
     n = env.num_envs
     limit = horizon if horizon is not None else _horizon(env)
@@ -300,8 +304,11 @@ def evaluate_episodes(
             crashed = (terminated & ~_reached(info, n))[rows]
             goal = (np.asarray(info["success_step"])[rows], np.asarray(info["closest_distance"], np.float64)[rows]) \
                 if "success_step" in info else ()
-            if len(metrics.end(t, done, crashed, *goal)) == 0:
-                break
+            metrics.end(t, done, crashed, *goal)
+        if progress is not None:
+            progress(t + 1, limit, n - len(metrics.ids), n)
+        if len(metrics.ids) == 0:
+            break
     return metrics.results(limit)
 
 

@@ -121,6 +121,9 @@ class FQI(LinearQAlgorithm):
     def _q_class(cls, hyperparameters: dict[str, Any]) -> type[LinearQ] | type[TreeQ]:
         return cls.q_function_class(hyperparameters.get("regressor", "linear"))
 
+    def _max_iterations(self) -> int:
+        return int(self.n_iterations)
+
     def _fit(self, transitions: Transitions, callback: BaseCallback | None) -> None:
         q_class, n_actions = type(self.policy.q), int(self.action_space.n)  # type: ignore[attr-defined]
         regression = q_class.regression(transitions, self.basis, n_actions, ridge=self.ridge,

@@ -3,9 +3,11 @@
 ``learn(total_timesteps)`` collects that many transitions with a uniformly random policy from the
 env's own resets (or ``n_episodes=`` whole episodes, as the thesis counts), then fits. Callbacks
 get an ``on_step`` per fitting iteration (so ``EvalCallback`` evaluates the iterates), and
-``progress_bar=True`` shows the collection. ``fit(transitions)`` learns offline. With ``symmetry=``
-every sample set is fitted together with its mirror image (:mod:`sb3_adelta.frontends.symmetry`). Models save
-as an ``.npz`` archive of arrays plus a JSON config and load without unpickling anything.
+``progress_bar=True`` shows the collection and each fitting iteration with its weight change
+(:mod:`sb3_adelta.learners.progress`: a bar on a terminal, plain lines elsewhere). ``fit(transitions)``
+learns offline. With ``symmetry=`` every sample set is fitted together with its mirror image
+(:mod:`sb3_adelta.frontends.symmetry`). Models save as an ``.npz`` archive of arrays plus a JSON config
+and load without unpickling anything.
 
 The fitted Q is a Q-function object (:mod:`sb3_adelta.linear.qfunctions`) held by the greedy policy
 (:mod:`sb3_adelta.learners.policies`): the base asks a subclass only which Q-function class it fits
@@ -17,7 +19,6 @@ from __future__ import annotations
 import dataclasses
 import io
 import os
-import warnings
 from abc import abstractmethod
 from typing import Any, ClassVar
 
@@ -33,6 +34,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from sb3_adelta.envs.checks import is_int, require_int
 from sb3_adelta.frontends.symmetry import Mirror, requested_mirror
 from sb3_adelta.learners.policies import LinearQPolicy, unfitted_policy
+from sb3_adelta.learners.progress import Progress
 from sb3_adelta.linear.basis import Basis, basis_from_config, make_basis
 from sb3_adelta.linear.modelfile import ArraySpec, ModelArchive, ModelFileError, save_archive
 from sb3_adelta.linear.qfunctions import IterationLog, LinearQ, TreeQ
@@ -45,31 +47,6 @@ MAX_OBS_DIM = 10_000  # a saved model's observation size, checked before anythin
 MAX_ACTIONS = 1 << 20  # a saved model's Discrete(n); Q-values are evaluated for every action at once
 MAX_TIMESTEPS = (1 << 63) - 1  # a saved model's num_timesteps: SB3's logger and TensorBoard take an int64
 DEFAULT_GAMMA = 0.95  # γ on an env that is not a registered id (the pendulum's)
-
-
-class _CollectionProgress(BaseCallback):
-    """A progress bar over collected samples (SB3's counts env steps of the training env)."""
-
-    def __init__(self, total: int) -> None:
-        super().__init__()
-        try:
-            from tqdm.rich import tqdm  # SB3's own progress-bar dependency (stable-baselines3[extra])
-        except ImportError as err:
-            raise ImportError("progress_bar=True needs tqdm and rich: pip install tqdm rich") from err
-
-        with warnings.catch_warnings():  # tqdm.rich warns that it is experimental, as SB3's bar does
-            warnings.simplefilter("ignore")
-            self.pbar = tqdm(total=total, desc="collecting samples")
-
-    def advance(self, n: int) -> None:
-        self.pbar.update(n)
-
-    def _on_step(self) -> bool:
-        return True
-
-    def close(self) -> None:
-        self.pbar.refresh()
-        self.pbar.close()
 
 
 class LinearQAlgorithm(BaseAlgorithm):
@@ -101,6 +78,7 @@ class LinearQAlgorithm(BaseAlgorithm):
 
     policy_aliases: ClassVar[dict[str, type]] = {"LinearQPolicy": LinearQPolicy}  # type: ignore[assignment]
     _learning = False  # inside learn(): fit() leaves num_timesteps to learn() to restore
+    _fitting: Progress | None = None  # inside fit(progress_bar=True): the iterations shown
     _hyperparameters: ClassVar[tuple[str, ...]] = (
         "gamma", "ridge", "n_episodes", "collection_envs", "collection_max_episode_steps", "collection_options",
         "symmetry",
@@ -235,6 +213,10 @@ class LinearQAlgorithm(BaseAlgorithm):
         return LinearQ
 
     @abstractmethod
+    def _max_iterations(self) -> int:
+        """The fitting iterations at most (the progress shown is out of this many)."""
+
+    @abstractmethod
     def _fit(self, transitions: Transitions, callback: BaseCallback | None) -> None:
         """Fit ``self.policy.q`` to the (augmented) samples, calling :meth:`_iteration_done` per iteration."""
 
@@ -249,13 +231,16 @@ class LinearQAlgorithm(BaseAlgorithm):
         self.logger.record("train/weight_change", entry.weight_change)
         self.logger.record("train/policy_changes", entry.policy_changes)
         self.logger.dump(step=entry.iteration)
+        if self._fitting is not None:  # before the callbacks, whose evaluation of this iterate comes after it
+            self._fitting.update(entry.iteration, f"weight change {entry.weight_change:.3g}")
         return True if callback is None else bool(callback.on_step())
 
-    def fit(self, transitions: Transitions | Any, callback: BaseCallback | None = None) -> LinearQAlgorithm:
+    def fit(self, transitions: Transitions | Any, callback: BaseCallback | None = None,
+            progress_bar: bool = False) -> LinearQAlgorithm:
         """Learn from a given batch: :class:`Transitions`, a dict or tuple of its arrays
         (obs, actions, rewards, next_obs, terminated), an SB3 ``ReplayBuffer`` or a Minari dataset
         (:mod:`sb3_adelta.learners.offline`); with ``symmetry``
-        set, from the batch plus its mirror image."""
+        set, from the batch plus its mirror image. ``progress_bar=True`` shows each iteration."""
         transitions = _as_transitions(transitions)
         if len(transitions) == 0:  # before any regressor, each of which fails in its own words
             raise ValueError("transitions: fit() got an empty sample set (0 transitions); it needs at least one")
@@ -275,9 +260,14 @@ class LinearQAlgorithm(BaseAlgorithm):
         self.logger.record("train/samples", len(transitions))
         self.training_log = []
         samples = self.num_timesteps
+        if progress_bar:
+            self._fitting = Progress("fitting", self._max_iterations(), "iterations", every_update=True)
         try:
             self._fit(transitions, callback)
         finally:
+            if self._fitting is not None:
+                self._fitting.close()
+                self._fitting = None
             if not self._learning:  # learn() restores it after its callbacks' training end
                 self.num_timesteps = samples
         return self
@@ -294,7 +284,7 @@ class LinearQAlgorithm(BaseAlgorithm):
     ) -> LinearQAlgorithm:
         """Collect ``total_timesteps`` random transitions (or ``n_episodes`` episodes) and fit.
         ``callback`` is what SB3 takes: None, a ``BaseCallback``, a callable ``(locals, globals) -> bool``
-        or a list of them."""
+        or a list of them. ``progress_bar=True`` shows the collection and the fitting iterations."""
         require_int("total_timesteps", total_timesteps, minimum=0)
         if self.env is None:  # SB3's _setup_learn would assert
             raise ValueError(f"{type(self).__name__}.learn collects samples from the model's env and this model has "
@@ -308,11 +298,14 @@ class LinearQAlgorithm(BaseAlgorithm):
             n_episodes = self._thesis_episodes
         total_timesteps, callback = self._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name)
         callback.on_training_start(locals(), globals())
-        bar = _CollectionProgress(n_episodes or total_timesteps) if progress_bar else None
-        transitions = self.collect(n_episodes=n_episodes, total_timesteps=None if n_episodes else total_timesteps,
-                                   progress=None if bar is None else bar.advance)
-        if bar is not None:
-            bar.close()
+        bar = Progress("collecting samples", n_episodes or total_timesteps, "episodes" if n_episodes else "samples") \
+            if progress_bar else None
+        try:
+            transitions = self.collect(n_episodes=n_episodes, total_timesteps=None if n_episodes else total_timesteps,
+                                       progress=None if bar is None else bar.advance)
+        finally:
+            if bar is not None:
+                bar.close()
         self.num_timesteps += len(transitions)
         self.logger.record("collect/samples", len(transitions))
         if n_episodes:
@@ -320,7 +313,7 @@ class LinearQAlgorithm(BaseAlgorithm):
         callback.on_rollout_start()
         samples, self._learning = self.num_timesteps, True
         try:
-            self.fit(transitions, callback)
+            self.fit(transitions, callback, progress_bar=progress_bar)
             callback.on_rollout_end()
             callback.on_training_end()  # an evaluation at the end lands on the last iteration too
         finally:

@@ -157,6 +157,9 @@ class LSPI(LinearQAlgorithm):
                              f"basis and action space give {self.basis.n_features} * {self.action_space.n} = {K}: "
                              "use fewer features or actions, or FQI")
 
+    def _max_iterations(self) -> int:
+        return int(self.max_iterations)
+
     def _fit(self, transitions: Transitions, callback: BaseCallback | None) -> None:
         def on_iteration(entry: IterationLog, weights: NDArray[np.float64]) -> bool:
             self.policy.weights = weights  # type: ignore[attr-defined]  # callbacks see the iterate
