@@ -14,7 +14,7 @@ import gymnasium as gym
 import yaml
 
 from sb3_adelta.evaluation.episodes import evaluate_episodes
-from sb3_adelta.files import make_folder, read_json
+from sb3_adelta.files import make_folder
 from sb3_adelta.learners.pd_rule import DeltaPDPolicy
 from sb3_adelta.registration import ENV_IDS, PENDULUM, PENDULUM_HORIZON, env_ids, env_spec
 
@@ -98,24 +98,25 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-MAX_EVALUATIONS_BYTES = 1 << 26  # a run's evaluations.json: one short record per evaluation
-
-
 def cmd_train(args: argparse.Namespace) -> int:
     """Train from the YAML hyperparameters and save the run as rl-zoo does."""
     from sb3_adelta import zoo
+    from sb3_adelta.learners.progress import write
 
     hp = zoo.resolve(args.algo, args.env, args.conf, parse_kv(args.params, "-params"),
                      parse_kv(args.env_kwargs, "--env-kwargs"), args.n_timesteps)
     eval_freq = 0 if args.no_eval else args.eval_freq if args.eval_freq is not None else EVAL_FREQ.get(args.algo, 0)
+    unit = "iteration" if args.algo in ("lspi", "fqi") else "step"  # what the callbacks' steps count
+
+    def announce(step: int, summary: dict[str, float], at_end: bool) -> None:
+        write(f"evaluated {'at the end' if at_end else f'at {unit} {step:,}'} ({int(summary['episodes'])} episodes, "
+              f"logged as eval/*): success rate {summary['success']:.2f}, balancing steps "
+              f"{summary['balancing_steps']:.0f}, mean |action| {summary['mean_abs_action']:.4g}")
+
     run = zoo.train(args.algo, args.env, args.log_folder, args.seed, args.tensorboard_log, eval_freq,
-                    not args.no_progress, hp, argv=["sb3-adelta", *args.argv], eval_at_end=not args.no_eval)
+                    not args.no_progress, hp, argv=["sb3-adelta", *args.argv], eval_at_end=not args.no_eval,
+                    on_evaluation=announce)
     print(f"saved {run / (args.env + '.zip')}")
-    if not args.no_eval:
-        last = read_json(run / "evaluations.json", MAX_EVALUATIONS_BYTES, "run's evaluations.json")[-1]
-        print(f"evaluated at the end ({int(last['episodes'])} episodes, logged as eval/*): success rate "
-              f"{last['success']:.2f}, balancing steps {last['balancing_steps']:.0f}, mean |action| "
-              f"{last['mean_abs_action']:.4g}")
     return 0
 
 
@@ -347,7 +348,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("-f", "--log-folder", default="logs", help="where runs are saved (<folder>/<algo>/<env>_<n>)")
     train.add_argument("--eval-freq", type=NON_NEGATIVE, default=None,
                        help="also evaluate every N callback steps: env steps (DQN, SAC; default 25000) or fitting "
-                            "iterations (LSPI, FQI; default 0: at the end only)")
+                            "iterations (LSPI, FQI; default 0: at the end only); each is printed")
     train.add_argument("--no-eval", action="store_true", help="no evaluation (default: 10 episodes at the end, "
                                                              "logged as eval/* and printed)")
     train.add_argument("--no-progress", action="store_true",

@@ -15,6 +15,7 @@ import math
 import os
 import shlex
 import sys
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -264,16 +265,18 @@ def _replay_buffer(name: Any, kwargs: dict[str, Any] | None, env: gym.Env) -> tu
 def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: int | None = None,
           tensorboard_log: str | None = None, eval_freq: int = 0, progress: bool = False,
           hyperparams: dict[str, Any] | None = None, argv: list[str] | None = None,
-          eval_at_end: bool = False) -> Path:
+          eval_at_end: bool = False, on_evaluation: Callable[[int, dict[str, float], bool], Any] | None = None,
+          ) -> Path:
     """Train one run and save it; returns the run folder.
 
     With ``eval_freq`` (callback steps: env steps for DQN/SAC, fitting iterations for LSPI/FQI)
     or ``eval_at_end``, :class:`~sb3_adelta.evaluation.callbacks.EpisodeMetricsCallback` evaluates 10 episodes
-    then (and at the end), logs ``eval/*`` and the run keeps them in ``evaluations.json``.
+    then (and at the end), logs ``eval/*`` and the run keeps them in ``evaluations.json``;
+    ``on_evaluation(step, summary, at_end)`` is told of each as it is made and of the last at the end.
     ``progress`` shows every phase (:mod:`sb3_adelta.learners.progress`): the training steps, or the
     collection and each fitting iteration, and each evaluation."""
     from sb3_adelta.evaluation.callbacks import EpisodeMetricsCallback
-    from sb3_adelta.learners.progress import EvaluationProgress, StepProgress
+    from sb3_adelta.learners.progress import AnnounceEvaluations, EvaluationProgress, StepProgress
 
     hp = dict(hyperparams if hyperparams is not None else resolve(algo, env_id))
     model, n_timesteps, env_kwargs = make_model(algo, env_id, hp, seed, tensorboard_log)
@@ -284,6 +287,8 @@ def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: 
         metrics = EpisodeMetricsCallback(gym.make_vec(env_id, num_envs=10, **env_kwargs), eval_freq=eval_freq or None,
                                          progress=EvaluationProgress() if progress else None)
         callbacks.append(metrics)
+        if on_evaluation is not None:
+            callbacks.append(AnnounceEvaluations(metrics, on_evaluation))
     linear_q = algo in ("lspi", "fqi")  # they show their own phases; SB3's bar is one cut line off a terminal
     if progress and not linear_q:
         callbacks.append(StepProgress())

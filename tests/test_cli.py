@@ -64,6 +64,21 @@ def test_train_off_a_terminal_shows_every_phase_as_plain_lines(tmp_path, capsys)
     assert err == "" and "evaluated at the end" in out
 
 
+def test_train_dqn_prints_its_periodic_evaluations_and_its_steps(tmp_path, capsys):
+    logs = tmp_path / "logs"
+    assert main(["train", "--algo", "dqn", "--env", "AdaptiveDeltaPendulum-v0", "-f", str(logs), "-n", "400",
+                 "--eval-freq", "200", "-params", "learning_starts:100", "--env-kwargs", "max_episode_steps:50"]) == 0
+    out, err = capsys.readouterr()
+    evaluations = json.loads((logs / "dqn" / "AdaptiveDeltaPendulum-v0_1" / "evaluations.json").read_text())
+    assert [e["step"] for e in evaluations] == [200, 400]
+    for e in evaluations:  # each printed as it was made, with the numbers logged
+        assert (f"evaluated at step {e['step']} (10 episodes, logged as eval/*): success rate {e['success']:.2f}, "
+                f"balancing steps {e['balancing_steps']:.0f}") in out
+    assert out.index("evaluated at step 200") < out.index("evaluated at step 400") < out.index("evaluated at the end")
+    assert "\r" not in err and re.search(rf"^training: 400/400 steps {SECONDS}$", err, re.M)
+    assert len(re.findall(rf"^evaluating: [\d,]+/50 steps, \d+/10 episodes done {SECONDS}$", err, re.M)) == 2
+
+
 @pytest.mark.parametrize(
     "argv, message",
     [

@@ -4,19 +4,20 @@ On a terminal each phase is a tqdm bar. Anywhere else (a file, a pipe, a CI log)
 arrive as one line cut at the log's width, so a phase writes plain lines instead: one at most every
 :data:`PLAIN_INTERVAL` seconds, one per update where each update is worth a line (a fitting
 iteration), and one when the phase ends. Progress goes to stderr, as tqdm's does, so stdout keeps
-only results.
+only results; :func:`write` prints a result line without breaking a bar.
 """
 
 from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from typing import Any, TextIO
 
 from stable_baselines3.common.callbacks import BaseCallback
 from tqdm.std import tqdm
 
-__all__ = ["PLAIN_INTERVAL", "EvaluationProgress", "Progress", "StepProgress"]
+__all__ = ["PLAIN_INTERVAL", "AnnounceEvaluations", "EvaluationProgress", "Progress", "StepProgress", "write"]
 
 PLAIN_INTERVAL = 5.0  # s between two plain lines of one phase: a line every few seconds reads as progress in a log
 
@@ -95,6 +96,11 @@ class Progress:
         self.close()
 
 
+def write(text: str, stream: TextIO | None = None) -> None:
+    """Print a line (default: to stdout) above any bar that is showing, which then redraws."""
+    tqdm.write(text, file=sys.stdout if stream is None else stream)
+
+
 class EvaluationProgress:
     """The ``progress`` hook of :func:`~sb3_adelta.evaluation.episodes.evaluate_episodes`, shown as one
     :class:`Progress` per evaluation: steps of the horizon, and how many episodes are done."""
@@ -139,3 +145,23 @@ class StepProgress(BaseCallback):
         if self.progress is not None:
             self.progress.close()
 
+
+class AnnounceEvaluations(BaseCallback):
+    """Tells ``on_evaluation(step, summary, at_end)`` of each evaluation that ``metrics`` (an
+    ``EpisodeMetricsCallback`` before this one in the callback list) makes while training, as it is
+    made (``at_end`` False), and of the last one, the run's result, when training ends (True): that
+    may be one told already, made on the last step."""
+
+    def __init__(self, metrics: Any, on_evaluation: Callable[[int, Any, bool], Any]) -> None:
+        super().__init__()
+        self.metrics, self.on_evaluation, self.told = metrics, on_evaluation, 0
+
+    def _on_step(self) -> bool:
+        for step, summary in self.metrics.evaluations[self.told:]:
+            self.on_evaluation(step, summary, False)
+        self.told = len(self.metrics.evaluations)
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.metrics.evaluations:
+            self.on_evaluation(*self.metrics.evaluations[-1], True)
