@@ -130,7 +130,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from sb3_adelta import zoo
 
     run, summary = zoo.evaluate(args.algo, args.env, args.log_folder, args.exp_id, args.n_episodes, args.horizon,
-                                args.seed)
+                                args.seed, progress=not args.no_progress)
     print(f"{args.algo} on {args.env} ({run}), {int(summary['episodes'])} episodes (± 95 % CI):")
     from sb3_adelta.experiments.plots import metric_units
 
@@ -222,9 +222,9 @@ def cmd_quickstart(args: argparse.Namespace) -> int:
     for env_id in env_ids(domain=PENDULUM, discrete=True):
         hp = zoo.resolve("lspi", env_id, params={"n_episodes": args.n_training_episodes})
         run = zoo.train("lspi", env_id, args.log_folder, args.seed, args.tensorboard_log, hyperparams=hp,
-                        argv=["sb3-adelta", *args.argv])
+                        argv=["sb3-adelta", *args.argv], progress=not args.no_progress)
         _, summary = zoo.evaluate("lspi", env_id, args.log_folder, int(run.name.rsplit("_", 1)[1]),
-                                  args.n_episodes, args.horizon, args.seed)
+                                  args.n_episodes, args.horizon, args.seed, progress=not args.no_progress)
         rows.append((env_id, summary))
     print(f"LSPI from {args.n_training_episodes} random episodes, {args.n_episodes} test episodes "
           f"of {args.horizon or PENDULUM_HORIZON} steps (±50 N, noise ±10 N):")
@@ -364,6 +364,8 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--n-episodes", type=POSITIVE, default=20, help="test episodes, run side by side")
     evaluate.add_argument("--horizon", type=POSITIVE, default=None, help="steps per episode (default: the env's)")
     evaluate.add_argument("--seed", type=NON_NEGATIVE, default=0, help="seed of the starts and the noise")
+    evaluate.add_argument("--no-progress", action="store_true", help="no progress (default: steps and episodes "
+                                                                     "done, on stderr)")
     evaluate.set_defaults(func=cmd_evaluate)
 
     from sb3_adelta.export import EXPORT_ALGOS, NUMERIC_BUILDS
@@ -446,6 +448,7 @@ def build_parser() -> argparse.ArgumentParser:
     quick.add_argument("--seed", type=NON_NEGATIVE, default=0, help="seed of training and test")
     quick.add_argument("-f", "--log-folder", default="logs", help="where the two runs are saved")
     quick.add_argument("-tb", "--tensorboard-log", default=None, help="TensorBoard folder (default: none)")
+    quick.add_argument("--no-progress", action="store_true", help="no progress (default: each phase, on stderr)")
     quick.set_defaults(func=cmd_quickstart)
     return parser
 

@@ -377,15 +377,19 @@ def load_model(algo: str, run: Path, env_id: str, env_kwargs: dict[str, Any]) ->
 
 
 def evaluate(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", exp_id: int = 0,
-             n_episodes: int = 20, horizon: int | None = None, seed: int = 0) -> tuple[Path, dict[str, float]]:
-    """Evaluate a saved run on ``n_episodes`` side by side; writes ``metrics.json`` into the run."""
+             n_episodes: int = 20, horizon: int | None = None, seed: int = 0, progress: bool = False,
+             ) -> tuple[Path, dict[str, float]]:
+    """Evaluate a saved run on ``n_episodes`` side by side; writes ``metrics.json`` into the run.
+    ``progress``: show the steps and episodes done (a bar on a terminal, plain lines elsewhere)."""
     from sb3_adelta.evaluation.episodes import evaluate_episodes
+    from sb3_adelta.learners.progress import EvaluationProgress
 
     run = find_run(log_folder, algo, env_id, exp_id)
     env_kwargs = run_config(run, env_id)["env_kwargs"]
     model = load_model(algo, run, env_id, env_kwargs)
     venv = gym.make_vec(env_id, num_envs=n_episodes, **env_kwargs)
-    results = evaluate_episodes(model, venv, seed=seed, horizon=horizon)
+    results = evaluate_episodes(model, venv, seed=seed, horizon=horizon,
+                                progress=EvaluationProgress(f"evaluating {env_id}") if progress else None)
     summary = results.summary()
     write_json(run / "metrics.json", dict(summary), indent=2)
     return run, summary

@@ -254,11 +254,28 @@ def test_plot_one_run_and_a_comparison(tmp_path, capsys):
 def test_quickstart_prints_both_controllers(tmp_path, capsys):
     assert main(["quickstart", "--n-training-episodes", "300", "--n-episodes", "3", "--horizon", "300",
                  "-f", str(tmp_path / "logs")]) == 0
-    out = capsys.readouterr().out
-    lines = [line for line in out.splitlines() if "Pendulum-v0" in line]
+    captured = capsys.readouterr()
+    lines = [line for line in captured.out.splitlines() if "Pendulum-v0" in line]
     assert [line.split()[0] for line in lines] == ["AdaptiveDeltaPendulum-v0", "DiscretePendulum-v0"]
     assert all(0.0 <= float(line.split()[1]) <= 1.0 for line in lines)
     assert (tmp_path / "logs" / "lspi" / "DiscretePendulum-v0_1" / "metrics.json").exists()
+    # every phase shows progress on stderr, as plain lines off a terminal: collection, fitting, evaluation
+    for phase in ("collecting samples: 300/300 episodes", "fitting: 1/20 iterations, weight change",
+                  "evaluating AdaptiveDeltaPendulum-v0: 300/300 steps", "evaluating DiscretePendulum-v0: "):
+        assert phase in captured.err, phase
+
+
+def test_evaluate_shows_its_progress_unless_told_not_to(tmp_path, capsys):
+    logs = str(tmp_path / "logs")
+    assert main(["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-f", logs, "-params", "n_episodes:20",
+                 "--no-eval", "--no-progress"]) == 0
+    assert capsys.readouterr().err == ""
+    evaluate = ["evaluate", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-f", logs, "--n-episodes", "2",
+                "--horizon", "100"]
+    assert main(evaluate) == 0
+    assert "evaluating DiscretePendulum-v0: " in capsys.readouterr().err
+    assert main([*evaluate, "--no-progress"]) == 0
+    assert capsys.readouterr().err == ""
 
 
 def test_train_dqn_from_the_shipped_yaml(tmp_path):
