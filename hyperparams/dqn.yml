@@ -1,6 +1,7 @@
 # SB3 DQN (Q-learning with experience replay, deep MLP Q-network) in rl-zoo's format, keyed by env id.
 # The linear-basis variant (the thesis's Q-learning/ER) is hyperparams/dqn_linear.yml.
-# "measured": sb3-adelta train --algo dqn --env ID, then 10 test episodes (seed 1).
+# "measured": sb3-adelta train --algo dqn --env ID, then 10 test episodes (seed 1). Every entry trains with
+# sb3-adelta train and with rl_zoo3's train (-conf "$(sb3-adelta hyperparams dqn)").
 AdaptiveDeltaPendulum-v0:   # measured: 30000 steps → 10 of 10 test episodes balance 3000 steps, mean |F| 16.5 N
   n_timesteps: 30000
   policy: MlpPolicy
@@ -42,7 +43,10 @@ DiscreteBicycle-v0:         # measured: 100000 steps (~100 s) → 10 of 10 stay 
   policy_kwargs: {net_arch: [64, 64]}
 AdaptiveDeltaBicycle-v0:    # measured (reproduce bicycle-comparison, 5 seeds × 50 rides of 72000 steps): goal from 3 of 5 seeds, 59.6 % of rides; crash 40 % (without the mirrored buffer: fell after 1694 steps)
   n_timesteps: 100000
-  replay_buffer_class: MirroredReplayBuffer  # each transition with its mirror image (the mirror of the training env)
+  # each transition with its mirror image: the class spelt as rl_zoo3 evaluates it, the mirror named (rl_zoo3
+  # does not fill it in)
+  replay_buffer_class: importlib.import_module('sb3_adelta.learners.buffers').MirroredReplayBuffer
+  replay_buffer_kwargs: {mirror: AdaptiveDeltaBicycle-v0}
   policy: MlpPolicy
   learning_rate: 0.001
   buffer_size: 100000

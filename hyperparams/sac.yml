@@ -1,4 +1,5 @@
-# SB3 SAC, the continuous baseline, in rl-zoo's format, keyed by env id.
+# SB3 SAC, the continuous baseline, in rl-zoo's format, keyed by env id. Every entry trains with
+# sb3-adelta train and with rl_zoo3's train (-conf "$(sb3-adelta hyperparams sac)").
 ContinuousPendulum-v0:       # measured: 20000 steps → 10 of 10 test episodes balance 3000 steps, mean |u| 5.8 N
   n_timesteps: 20000
   policy: MlpPolicy
@@ -13,7 +14,10 @@ ContinuousPendulum-v0:       # measured: 20000 steps → 10 of 10 test episodes 
   policy_kwargs: {net_arch: [64, 64]}
 ContinuousBicycle-v0:        # measured (reproduce bicycle-comparison, 5 seeds × 50 rides of 72000 steps): stays up from 1 of 5 seeds, never at the goal; crash 80 % (without the mirrored buffer: fell after 1407 steps)
   n_timesteps: 20000
-  replay_buffer_class: MirroredReplayBuffer  # each transition with its mirror image (the mirror of the training env)
+  # each transition with its mirror image: the class spelt as rl_zoo3 evaluates it, the mirror named (rl_zoo3
+  # does not fill it in)
+  replay_buffer_class: importlib.import_module('sb3_adelta.learners.buffers').MirroredReplayBuffer
+  replay_buffer_kwargs: {mirror: ContinuousBicycle-v0}
   policy: MlpPolicy
   learning_rate: 0.0003
   buffer_size: 100000

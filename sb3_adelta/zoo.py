@@ -2,9 +2,10 @@
 
 A run of ``--algo A --env ID`` lives in ``LOGDIR/A/ID_<n>/``: the model ``ID.zip``, and in
 ``ID/`` the resolved ``config.yml``, the CLI ``args.yml`` and the ``command`` that made it.
-Config files are read with ``yaml.safe_load``; nothing is evaluated as code. Every file of a run is
-written atomically (:func:`sb3_adelta.files.write_atomic`: a symlink at its name is replaced, never
-followed), the JSON ones strictly (:func:`sb3_adelta.files.write_json`).
+Config files are read with ``yaml.safe_load``; nothing is evaluated as code, and a class an entry names
+is looked up among the spellings of :func:`sb3_adelta.rl_zoo.named_class_spellings`. Every file of a
+run is written atomically (:func:`sb3_adelta.files.write_atomic`: a symlink at its name is replaced,
+never followed), the JSON ones strictly (:func:`sb3_adelta.files.write_json`).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import yaml
 from sb3_adelta.envs.checks import is_int
 from sb3_adelta.files import make_folder, read_regular, refuse_symlink, write_atomic, write_json
 from sb3_adelta.registration import ENV_IDS, env_spec  # noqa: F401  (ENV_IDS: read as zoo.ENV_IDS)
+from sb3_adelta.rl_zoo import named_class, named_classes, rl_zoo_spelling
 
 ALGOS = ("lspi", "fqi", "dqn", "sac")
 
@@ -129,24 +131,44 @@ def _check_values(algo: str, hp: dict[str, Any]) -> None:
                         (isinstance(value, float) and not math.isfinite(value))):
             raise ValueError(f"{algo} hyperparameter {name} must be a finite number (like its default {default!r}), "
                              f"got {value!r} (YAML reads 1e5 without a dot as text: write 1.0e5)")
-    if hp.get("policy_kwargs") and algo in ("dqn", "sac"):
-        valid = _policy_parameters(algo, hp.get("policy", "MlpPolicy"))
-        unknown = sorted(set(hp["policy_kwargs"]) - valid)
+    if "replay_buffer_class" in hp:
+        replay_buffer_class(hp["replay_buffer_class"])
+    if algo in ("dqn", "sac"):
+        policy = hp.get("policy", "MlpPolicy")
+        cls = policy_class(algo, policy)
+        valid = _policy_parameters(cls)
+        unknown = sorted(set(hp.get("policy_kwargs") or {}) - valid)
         if unknown:
-            raise ValueError(f"unknown policy_kwargs {unknown} for {hp.get('policy', 'MlpPolicy')}; valid: "
-                             f"{', '.join(sorted(valid))}")
+            alias = policy if isinstance(policy, str) and policy in algo_class(algo).policy_aliases else cls.__name__
+            raise ValueError(f"unknown policy_kwargs {unknown} for {alias}; valid: {', '.join(sorted(valid))}")
 
 
-def _policy_parameters(algo: str, policy: Any) -> set[str]:
-    """The keyword parameters of a policy class's constructor, through the ``**kwargs`` it passes on."""
-    if policy == "LinearDQNPolicy":
-        from sb3_adelta.learners.dqn_linear import LinearDQNPolicy
+def replay_buffer_class(value: Any) -> type:
+    """The class a YAML ``replay_buffer_class`` names (a class passed in from Python is taken as it is)."""
+    cls = value if isinstance(value, type) else named_class("replay_buffer_class", value)
+    if cls is None:
+        valid = [f"{c.__name__} (for rl_zoo3 too: {rl_zoo_spelling(c)})" for c in named_classes("replay_buffer_class")]
+        raise ValueError(f"unknown replay_buffer_class {value!r}; valid: {', '.join(valid)}")
+    return cls
 
-        policy = LinearDQNPolicy
+
+def policy_class(algo: str, value: Any) -> type:
+    """The policy class a DQN or SAC entry's ``policy`` names: an alias of the algorithm (``MlpPolicy``, ...)
+    or, for DQN, LinearDQNPolicy (for rl_zoo3 too: ``sb3_adelta.learners.dqn_linear.LinearDQNPolicy``)."""
     aliases = algo_class(algo).policy_aliases
-    if isinstance(policy, str) and policy not in aliases:
-        raise ValueError(f"unknown {algo} policy {policy!r}; valid: {', '.join([*aliases, 'LinearDQNPolicy'])}")
-    cls = aliases.get(policy, policy) if isinstance(policy, str) else policy
+    if isinstance(value, type):
+        return value
+    if isinstance(value, str) and value in aliases:
+        return aliases[value]
+    cls = named_class("policy", value) if algo == "dqn" else None
+    if cls is None:
+        ours = [f"{c.__module__}.{c.__name__}" for c in named_classes("policy")] if algo == "dqn" else []
+        raise ValueError(f"unknown {algo} policy {value!r}; valid: {', '.join([*aliases, *ours])}")
+    return cls
+
+
+def _policy_parameters(cls: type) -> set[str]:
+    """The keyword parameters of a policy class's constructor, through the ``**kwargs`` it passes on."""
     names: set[str] = set()
     for klass in cls.__mro__:  # each __init__ that takes **kwargs hands them on to the next
         if "__init__" not in vars(klass):
@@ -220,10 +242,7 @@ def make_model(algo: str, env_id: str, hyperparams: dict[str, Any], seed: int | 
     n_timesteps, env_kwargs, policy, hp = _split(algo, hyperparams)
     if algo in ("dqn", "sac"):
         limit_torch_threads()
-    if policy == "LinearDQNPolicy":
-        from sb3_adelta.learners.dqn_linear import LinearDQNPolicy
-
-        policy = LinearDQNPolicy
+        policy = policy_class(algo, policy)
     env = gym.make(env_id, **env_kwargs)
     if "replay_buffer_class" in hp:
         hp["replay_buffer_class"], hp["replay_buffer_kwargs"] = _replay_buffer(
@@ -233,33 +252,17 @@ def make_model(algo: str, env_id: str, hyperparams: dict[str, Any], seed: int | 
     return model, n_timesteps, env_kwargs
 
 
-REPLAY_BUFFERS = ("ReplayBuffer", "MirroredReplayBuffer")
-# the same buffers under the dotted names rl-zoo's YAML uses (it imports them; we only look them up)
-_DOTTED_BUFFERS = {"stable_baselines3.common.buffers.ReplayBuffer": "ReplayBuffer",
-                   "sb3_adelta.learners.buffers.MirroredReplayBuffer": "MirroredReplayBuffer",
-                   "sb3_adelta.MirroredReplayBuffer": "MirroredReplayBuffer"}
-
-
 def _replay_buffer(name: Any, kwargs: dict[str, Any] | None, env: gym.Env) -> tuple[type, dict[str, Any]]:
-    """A YAML ``replay_buffer_class`` name as the class (looked up, never evaluated), and its kwargs;
-    the mirrored buffer gets the training env's mirror unless the YAML names one."""
-    from stable_baselines3.common.buffers import ReplayBuffer
-
+    """A YAML ``replay_buffer_class`` as the class, and its kwargs; the mirrored buffer gets the training
+    env's mirror unless the YAML states one (rl_zoo3 does not fill it in: the shipped YAML states it)."""
+    from sb3_adelta.frontends.symmetry import mirror_of
     from sb3_adelta.learners.buffers import MirroredReplayBuffer
 
-    if not isinstance(name, str):
-        return name, dict(kwargs or {})
-    name = _DOTTED_BUFFERS.get(name, name)
-    if name not in REPLAY_BUFFERS:
-        raise ValueError(f"unknown replay_buffer_class {name!r}; valid: {', '.join(REPLAY_BUFFERS)} "
-                         f"(or {', '.join(_DOTTED_BUFFERS)})")
+    cls = replay_buffer_class(name)
     kwargs = dict(kwargs or {})
-    if name == "MirroredReplayBuffer":
-        from sb3_adelta.frontends.symmetry import mirror_of
-
+    if issubclass(cls, MirroredReplayBuffer):
         kwargs.setdefault("mirror", mirror_of(env).config())
-        return MirroredReplayBuffer, kwargs
-    return ReplayBuffer, kwargs
+    return cls, kwargs
 
 
 def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: int | None = None,

@@ -385,7 +385,7 @@ def test_rl_zoos_float_timesteps_and_every_shipped_policy_kwarg_are_accepted():
     assert hp["n_timesteps"] == 100000 and type(hp["n_timesteps"]) is int
     linear = resolve("dqn", "AdaptiveDeltaPendulum-v0", conf="hyperparams/dqn_linear.yml",
                      params={"policy_kwargs": {"basis": "thesis", "zero_init": True, "net_arch": []}})
-    assert linear["policy"] == "LinearDQNPolicy"  # its own kwargs and those it hands on to DQNPolicy
+    assert linear["policy"] == "sb3_adelta.learners.dqn_linear.LinearDQNPolicy"  # its own kwargs and DQNPolicy's
     with pytest.raises(ValueError, match=r"unknown policy_kwargs \['a0'\] for LinearDQNPolicy; valid: .*basis"):
         resolve("dqn", "AdaptiveDeltaPendulum-v0", conf="hyperparams/dqn_linear.yml",
                 params={"policy_kwargs": {"a0": 1}})

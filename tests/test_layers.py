@@ -30,6 +30,7 @@ LAYERS = (
     "sb3_adelta.linear",
     "sb3_adelta.learners",
     "sb3_adelta.evaluation",
+    "sb3_adelta.rl_zoo",
     "sb3_adelta.zoo",
     "sb3_adelta.export",
     "sb3_adelta.experiments",
