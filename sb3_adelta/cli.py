@@ -156,7 +156,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
         algo, env_id, exp_id = parse_run_spec(spec)
         run = zoo.find_run(args.log_folder, algo, env_id, exp_id)
         config = zoo.run_config(run, env_id)
-        model = zoo.load_model(algo, run, env_id, config.get("env_kwargs") or {})
+        model = zoo.load_model(algo, run, env_id, config)
         label = f"{algo} {env_id.removesuffix('-v0')}"
         traces.append(plots.record(model, env_id, config.get("env_kwargs"), args.horizon, args.seed, label))
         runs.append(run)
@@ -177,7 +177,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     run = zoo.find_run(args.log_folder, args.algo, args.env, args.exp_id)
     config = zoo.run_config(run, args.env)
-    model = zoo.load_model(args.algo, run, args.env, config["env_kwargs"])
+    model = zoo.load_model(args.algo, run, args.env, config, raw_observations=True)  # the C takes raw ones
     env = zoo.make_checked_env(args.env, config["env_kwargs"])
     try:
         exported = export_c(model, env, args.out, args.name, args.numeric, verify=args.verify)

@@ -2,10 +2,12 @@
 
 A run of ``--algo A --env ID`` lives in ``LOGDIR/A/ID_<n>/``: the model ``ID.zip``, and in
 ``ID/`` the resolved ``config.yml``, the CLI ``args.yml`` and the ``command`` that made it.
-Config files are read with ``yaml.safe_load``; nothing is evaluated as code, and a class an entry names
-is looked up among the spellings of :func:`sb3_adelta.rl_zoo.named_class_spellings`. Every file of a
-run is written atomically (:func:`sb3_adelta.files.write_atomic`: a symlink at its name is replaced,
-never followed), the JSON ones strictly (:func:`sb3_adelta.files.write_json`).
+Hyperparameter files are read with ``yaml.safe_load``, a run's YAML with a safe loader that also reads
+the OrderedDict rl_zoo3 writes (:mod:`sb3_adelta.rl_zoo`, as its ``vecnormalize.pkl``); nothing is
+evaluated as code, and a class an entry names is looked up among the spellings of
+:func:`sb3_adelta.rl_zoo.named_class_spellings`. Every file of a run is written atomically
+(:func:`sb3_adelta.files.write_atomic`: a symlink at its name is replaced, never followed), the JSON
+ones strictly (:func:`sb3_adelta.files.write_json`).
 """
 
 from __future__ import annotations
@@ -27,7 +29,14 @@ import yaml
 from sb3_adelta.envs.checks import is_int
 from sb3_adelta.files import make_folder, read_regular, refuse_symlink, write_atomic, write_json
 from sb3_adelta.registration import ENV_IDS, env_spec  # noqa: F401  (ENV_IDS: read as zoo.ENV_IDS)
-from sb3_adelta.rl_zoo import named_class, named_classes, rl_zoo_spelling
+from sb3_adelta.rl_zoo import (
+    NormalizedPredictor,
+    load_run_yaml,
+    load_vec_normalize,
+    named_class,
+    named_classes,
+    rl_zoo_spelling,
+)
 
 ALGOS = ("lspi", "fqi", "dqn", "sac")
 
@@ -343,18 +352,34 @@ def find_run(log_folder: str | os.PathLike, algo: str, env_id: str, exp_id: int 
 
 
 def run_config(run: Path, env_id: str) -> dict[str, Any]:
-    """The resolved ``config.yml`` a run was trained with, checked (its ``env_kwargs`` a mapping)."""
-    path = run / env_id / "config.yml"
+    """The resolved hyperparameters a run was trained with (its ``config.yml``, ours or rl_zoo3's), with
+    ``env_kwargs`` those its env was made with: ``args.yml``'s (rl_zoo3's ``--env-kwargs``) where it has
+    them, else ``config.yml``'s, as rl_zoo3's enjoy reads them."""
+    meta = run / env_id
+    config = _run_yaml(meta / "config.yml", run)
+    args = _run_yaml(meta / "args.yml", run) if (meta / "args.yml").exists() else {}
+    env_kwargs = args.get("env_kwargs")
+    where = meta / "args.yml"
+    if env_kwargs is None:
+        env_kwargs, where = config.get("env_kwargs") or {}, meta / "config.yml"
+    if not isinstance(env_kwargs, dict):
+        raise ValueError(f"{where}: env_kwargs must be a mapping, got {env_kwargs!r}")
+    for key in ("env_wrapper", "vec_env_wrapper", "frame_stack"):  # rl_zoo3's: the env would not be the id's own
+        if config.get(key):
+            raise ValueError(f"{meta / 'config.yml'}: the run was trained with {key} {config[key]!r}; sb3-adelta "
+                             "evaluates a run on its id's own env and does not rebuild wrappers")
+    return {**config, "env_kwargs": env_kwargs}
+
+
+def _run_yaml(path: Path, run: Path) -> dict[str, Any]:
+    """One of a run's YAML files (:func:`sb3_adelta.rl_zoo.load_run_yaml`), a mapping."""
     try:
-        config = yaml.safe_load(_read_yaml_text(path, "run's config.yml"))
+        value = load_run_yaml(_read_yaml_text(path, f"run's {path.name}"), str(path))
     except FileNotFoundError:
         raise ValueError(f"{run} is not a complete run: it has no {path.relative_to(run)}") from None
-    except yaml.YAMLError as err:
-        raise ValueError(f"{path} is not valid YAML: {_one_line(err)}") from err
-    config = config or {}
-    if not isinstance(config, dict) or not isinstance(config.get("env_kwargs") or {}, dict):
-        raise ValueError(f"{path} must be a mapping whose env_kwargs is a mapping")
-    return {**config, "env_kwargs": config.get("env_kwargs") or {}}
+    if not isinstance(value, dict):
+        raise ValueError(f"{path} must be a mapping of names to values, got {type(value).__name__}")
+    return value
 
 
 MAX_YAML_BYTES = 1 << 22  # a hyperparameter table or a run's config: a few KB each
@@ -373,10 +398,24 @@ def _one_line(err: Exception) -> str:
     return " ".join(str(err).split())
 
 
-def load_model(algo: str, run: Path, env_id: str, env_kwargs: dict[str, Any]) -> Any:
-    """The model of a run folder, loaded with the run's env: its spaces are checked against the model's,
-    and a linear Q's finiteness on the env's own observation box."""
-    return algo_class(algo).load(run / f"{env_id}.zip", env=make_checked_env(env_id, env_kwargs))
+def load_model(algo: str, run: Path, env_id: str, config: dict[str, Any], raw_observations: bool = False) -> Any:
+    """The model of a run folder, loaded with the run's env (``config``: :func:`run_config`): its spaces are
+    checked against the model's, and a linear Q's finiteness on the env's own observation box. A run trained
+    behind rl_zoo3's ``normalize`` predicts through its saved statistics (``vecnormalize.pkl``, read by
+    :func:`sb3_adelta.rl_zoo.load_vec_normalize`); with ``raw_observations`` (the C export) it is refused."""
+    env = make_checked_env(env_id, config["env_kwargs"])
+    model = algo_class(algo).load(run / f"{env_id}.zip", env=env)
+    if not config.get("normalize"):
+        return model
+    stats = run / env_id / "vecnormalize.pkl"
+    if raw_observations:
+        raise ValueError(f"{run} was trained on normalized observations (normalize: {config['normalize']!r}); "
+                         "only a model of the env's raw observations can be exported to C")
+    if not stats.exists():
+        raise ValueError(f"{run} was trained with normalize: {config['normalize']!r} but has no "
+                         f"{stats.relative_to(run)} with the statistics")
+    normalizer = load_vec_normalize(stats, env.observation_space.shape)
+    return model if normalizer is None else NormalizedPredictor(model, normalizer)
 
 
 def evaluate(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", exp_id: int = 0,
@@ -388,9 +427,9 @@ def evaluate(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", exp
     from sb3_adelta.learners.progress import EvaluationProgress
 
     run = find_run(log_folder, algo, env_id, exp_id)
-    env_kwargs = run_config(run, env_id)["env_kwargs"]
-    model = load_model(algo, run, env_id, env_kwargs)
-    venv = gym.make_vec(env_id, num_envs=n_episodes, **env_kwargs)
+    config = run_config(run, env_id)
+    model = load_model(algo, run, env_id, config)
+    venv = gym.make_vec(env_id, num_envs=n_episodes, **config["env_kwargs"])
     results = evaluate_episodes(model, venv, seed=seed, horizon=horizon,
                                 progress=EvaluationProgress(f"evaluating {env_id}") if progress else None)
     summary = results.summary()

@@ -1,4 +1,4 @@
-"""The real rl-baselines3-zoo trains every shipped entry as sb3-adelta does.
+"""The real rl-baselines3-zoo trains every shipped entry, and sb3-adelta reads what it writes.
 
 rl_zoo3 runs in a worker process (tests/rl_zoo_worker.py), imported once there: importing it patches
 gymnasium's TimeLimit for the whole process, so it is never imported by sb3_adelta or by these tests.
@@ -6,19 +6,30 @@ gymnasium's TimeLimit for the whole process, so it is never imported by sb3_adel
 
 from __future__ import annotations
 
+import io
 import json
+import os
+import pickle
 import select
 import subprocess
 import sys
+from collections import OrderedDict
 from importlib import resources
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
+import yaml
+from stable_baselines3 import DQN
+from stable_baselines3.common.running_mean_std import RunningMeanStd
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from sb3_adelta import mirror_of, zoo
+from sb3_adelta.cli import main
+from sb3_adelta.evaluation.episodes import evaluate_episodes
 from sb3_adelta.learners.buffers import MirroredReplayBuffer
-from sb3_adelta.rl_zoo import named_class, rl_zoo_spelling
+from sb3_adelta.rl_zoo import load_run_yaml, load_vec_normalize, named_class, rl_zoo_spelling
 
 WORKER = Path(__file__).with_name("rl_zoo_worker.py")
 SHIPPED = resources.files("sb3_adelta.hyperparams")
@@ -70,8 +81,11 @@ def test_rl_zoo3_trains_every_shipped_entry_as_sb3_adelta_does(algo, name, env_i
     logs = tmp_path / "logs"
     # rl_zoo3's own train, as README says, with training from the 50th step on
     rl_zoo3(zoo_argv(algo, env_id, logs, "--gym-packages", "sb3_adelta", "-params", "learning_starts:50", conf=conf))
-    theirs = zoo.algo_class(algo).load(logs / algo / f"{env_id}_1" / f"{env_id}.zip")
+    run = logs / algo / f"{env_id}_1"
+    config = zoo.run_config(run, env_id)
+    theirs = zoo.load_model(algo, run, env_id, config)
     entry = zoo.resolve(algo, env_id, conf, params={"learning_starts": 50}, n_timesteps=int(STEPS))
+    assert config["env_kwargs"] == entry["env_kwargs"]
     ours, _, _ = zoo.make_model(algo, env_id, entry, seed=0)
     assert theirs.num_timesteps == int(STEPS) and theirs._n_updates > 0  # it trained on its buffer
     assert type(theirs.policy) is type(ours.policy)
@@ -83,6 +97,60 @@ def test_rl_zoo3_trains_every_shipped_entry_as_sb3_adelta_does(algo, name, env_i
     for key in set(entry) - {"n_timesteps", "env_kwargs", "policy", "replay_buffer_class", "replay_buffer_kwargs",
                              "learning_rate"}:
         assert repr(getattr(theirs, key)) == repr(getattr(ours, key)), key
+
+
+def test_evaluate_plot_and_export_read_an_rl_zoo3_run(rl_zoo3, tmp_path, capsys):
+    logs = tmp_path / "logs"
+    rl_zoo3(zoo_argv("dqn", PENDULUM, logs, "--gym-packages", "sb3_adelta", "--env-kwargs", "noise:5.0",
+                     conf=str(SHIPPED.joinpath("dqn.yml"))))
+    run = logs / "dqn" / f"{PENDULUM}_1"
+    assert "OrderedDict" in (run / PENDULUM / "config.yml").read_text()  # what safe_load cannot read
+    assert main(["evaluate", "--algo", "dqn", "--env", PENDULUM, "-f", str(logs), "--n-episodes", "7",
+                 "--horizon", "60"]) == 0
+    metrics = json.loads((run / "metrics.json").read_text())
+    # the run's env has rl_zoo3's --env-kwargs (args.yml): the same numbers as an evaluation made by hand
+    model = DQN.load(run / f"{PENDULUM}.zip")
+    expected = evaluate_episodes(model, gym.make_vec(PENDULUM, num_envs=7, noise=5.0), seed=0, horizon=60).summary()
+    assert metrics["episodes"] == 7 and metrics == pytest.approx(json.loads(json.dumps(dict(expected))))
+    capsys.readouterr()
+    assert main(["plot", "--algo", "dqn", "--env", PENDULUM, "-f", str(logs), "--horizon", "60"]) == 0
+    wrote = [Path(line.split(" ", 1)[1]) for line in capsys.readouterr().out.splitlines() if line.startswith("wrote")]
+    assert len(wrote) == 3 and all(p.parent == run / "plots" and p.stat().st_size > 0 for p in wrote)
+    # a deep MLP is no linear Q: export refuses, naming what it takes
+    assert main(["export", "--algo", "dqn", "--env", PENDULUM, "-f", str(logs), "--out", str(tmp_path / "c")]) == 2
+    assert "LinearDQNPolicy" in capsys.readouterr().err
+    # a linear Q trained by rl_zoo3 exports
+    rl_zoo3(zoo_argv("dqn", PENDULUM, logs, "--gym-packages", "sb3_adelta", conf=str(SHIPPED.joinpath(
+        "dqn_linear.yml"))))
+    assert main(["export", "--algo", "dqn", "--env", PENDULUM, "-f", str(logs), "--out", str(tmp_path / "c")]) == 0
+    assert (tmp_path / "c" / "adelta.c").stat().st_size > 0
+
+
+def test_a_normalized_rl_zoo3_run_is_evaluated_through_its_saved_statistics(rl_zoo3, tmp_path, capsys):
+    conf = tmp_path / "norm.yml"
+    conf.write_text(f"{PENDULUM}:\n  n_timesteps: 300\n  policy: MlpPolicy\n  learning_starts: 50\n"
+                    "  normalize: true\n  env_kwargs: {noise: 5.0}\n")
+    logs = tmp_path / "logs"
+    rl_zoo3(zoo_argv("dqn", PENDULUM, logs, "--gym-packages", "sb3_adelta", conf=str(conf)))
+    run = logs / "dqn" / f"{PENDULUM}_1"
+    assert main(["evaluate", "--algo", "dqn", "--env", PENDULUM, "-f", str(logs), "--n-episodes", "5",
+                 "--horizon", "60"]) == 0
+    metrics = json.loads((run / "metrics.json").read_text())
+    venv = gym.make_vec(PENDULUM, num_envs=5, noise=5.0)
+    stats = VecNormalize.load(str(run / PENDULUM / "vecnormalize.pkl"), DummyVecEnv([lambda: gym.make(PENDULUM)]))
+    model = DQN.load(run / f"{PENDULUM}.zip")
+
+    class Normalized:  # SB3's own normalization of the observations, as the model saw them in training
+        def predict(self, obs, deterministic=False):
+            return model.predict(stats.normalize_obs(obs), deterministic=deterministic)
+
+    expected = evaluate_episodes(Normalized(), venv, seed=0, horizon=60).summary()
+    assert metrics == pytest.approx(json.loads(json.dumps(dict(expected))))
+    raw = evaluate_episodes(model, gym.make_vec(PENDULUM, num_envs=5, noise=5.0), seed=0, horizon=60).summary()
+    assert raw["mean_abs_action"] != expected["mean_abs_action"]  # the statistics change what it does
+    capsys.readouterr()
+    assert main(["export", "--algo", "dqn", "--env", PENDULUM, "-f", str(logs), "--out", str(tmp_path / "c")]) == 2
+    assert "normalized observations" in capsys.readouterr().err and not (tmp_path / "c").exists()
 
 
 # ------------------------------------------------------------------ the class spellings, without rl_zoo3
@@ -120,3 +188,147 @@ def test_the_shipped_mirrored_entries_name_their_mirror_for_both_routes():
         obs = model.observation_space.sample()
         assert np.array_equal(model.replay_buffer.mirror.observations(obs[None]),
                               mirror_of(env_id).observations(obs[None]))
+
+
+# ------------------------------------------------------------------ a run's YAML, without rl_zoo3
+
+
+def test_a_runs_yaml_reads_the_ordered_dict_and_tuple_rl_zoo3_writes():
+    written = yaml.dump(OrderedDict([("b", 1), ("a", OrderedDict([("x", (1, "step"))])), ("c", None)]))
+    assert "!!python/object/apply:collections.OrderedDict" in written and "!!python/tuple" in written
+    assert load_run_yaml(written, "config.yml") == {"b": 1, "a": {"x": (1, "step")}, "c": None}
+    assert load_run_yaml("a: 1\n", "config.yml") == {"a": 1}
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("a: 1\nb: !!python/object/apply:os.system [touch {marker}]\n", "line 2: the tag tag:yaml.org,2002:python/"
+                                                                       "object/apply:os.system is not read"),
+        ("a: !!python/name:os.system ''\n", "line 1: the tag tag:yaml.org,2002:python/name:os.system is not read"),
+        ("!!python/object/apply:collections.OrderedDict\nargs: [[[a, 1]]]\n", "line 1: an OrderedDict must be"),
+        ("!!python/object/apply:collections.OrderedDict\n- [a, 1]\n", "each item of an OrderedDict must be"),
+        ("!!python/object/apply:collections.OrderedDict\n- [[a, 1], [a, 2]]\n", "without repeats, got 'a'"),
+        ("!!python/object/apply:collections.OrderedDict\n- [[[x], 1]]\n", "key must be a text"),
+        ("a: [1, 2\n", "config.yml, line 2"),
+    ],
+)
+def test_a_runs_yaml_refuses_every_other_tag_naming_the_line(text, message, tmp_path):
+    marker = tmp_path / "ran"
+    with pytest.raises(ValueError, match="^config.yml") as err:
+        load_run_yaml(text.format(marker=marker), "config.yml")
+    assert message in str(err.value) and not marker.exists()
+
+
+def write_rl_zoo3_run(logs: Path, config: dict, args: dict, algo: str = "dqn", env_id: str = PENDULUM) -> Path:
+    """A run folder laid out as rl_zoo3 lays it out, written as it writes it (yaml.dump of OrderedDicts)."""
+    meta = logs / algo / f"{env_id}_1" / env_id
+    meta.mkdir(parents=True)
+    (meta / "config.yml").write_text(yaml.dump(OrderedDict(sorted(config.items()))))
+    (meta / "args.yml").write_text(yaml.dump(OrderedDict(sorted({"algo": algo, "env": env_id, **args}.items()))))
+    return meta.parent
+
+
+def test_run_config_takes_env_kwargs_from_args_then_config_as_rl_zoo3_does(tmp_path):
+    run = write_rl_zoo3_run(tmp_path / "a", {"policy": "MlpPolicy", "env_kwargs": {"noise": 1.0}},
+                            {"env_kwargs": {"noise": 5.0}})
+    assert zoo.run_config(run, PENDULUM)["env_kwargs"] == {"noise": 5.0}
+    run = write_rl_zoo3_run(tmp_path / "b", {"policy": "MlpPolicy", "env_kwargs": {"noise": 1.0}}, {"env_kwargs": None})
+    assert zoo.run_config(run, PENDULUM)["env_kwargs"] == {"noise": 1.0}
+    run = write_rl_zoo3_run(tmp_path / "c", {"policy": "MlpPolicy", "env_wrapper": "gymnasium.wrappers.FlattenObs"},
+                            {"env_kwargs": None})
+    with pytest.raises(ValueError, match="trained with env_wrapper 'gymnasium.wrappers.FlattenObs'"):
+        zoo.run_config(run, PENDULUM)
+    run = write_rl_zoo3_run(tmp_path / "d", {"policy": "MlpPolicy", "normalize": True}, {"env_kwargs": None})
+    DQN("MlpPolicy", PENDULUM).save(run / f"{PENDULUM}.zip")
+    with pytest.raises(ValueError, match="normalize: True but has no .*vecnormalize.pkl"):
+        zoo.load_model("dqn", run, PENDULUM, zoo.run_config(run, PENDULUM))
+
+
+# ------------------------------------------------------------------ a saved VecNormalize, without rl_zoo3
+
+
+@pytest.fixture
+def vec_normalize():
+    """A VecNormalize of the pendulum that has seen 50 steps, and its statistics."""
+    stats = VecNormalize(DummyVecEnv([lambda: gym.make(PENDULUM)]), clip_obs=3.0)
+    stats.reset()
+    for _ in range(50):
+        stats.step(np.array([stats.action_space.sample()]))
+    return stats
+
+
+@pytest.mark.parametrize("protocol", [3, 4, 5])
+def test_a_saved_vec_normalize_normalizes_as_sb3_does(vec_normalize, protocol, tmp_path):
+    path = tmp_path / "vecnormalize.pkl"
+    if protocol == pickle.DEFAULT_PROTOCOL:
+        vec_normalize.save(str(path))  # SB3's own writer
+    else:
+        path.write_bytes(pickle.dumps(vec_normalize, protocol=protocol))
+    normalizer = load_vec_normalize(path, (3,))
+    obs = np.random.default_rng(0).normal(scale=5.0, size=(100, 3)).astype(np.float32)
+    assert np.array_equal(normalizer(obs), vec_normalize.normalize_obs(obs))
+    vec_normalize.norm_obs = False
+    path.write_bytes(pickle.dumps(vec_normalize))
+    assert load_vec_normalize(path, (3,)) is None  # it normalizes rewards only
+
+
+class _Reduce:
+    """Pickles as ``call(*args)``: what a hostile pickle can ask the loader to run."""
+
+    def __init__(self, call, *args):
+        self.call, self.args = call, args
+
+    def __reduce__(self):
+        return self.call, self.args
+
+
+def test_a_vec_normalize_pickle_that_names_anything_else_runs_nothing(vec_normalize, tmp_path):
+    marker = tmp_path / "ran"
+    path = tmp_path / "vecnormalize.pkl"
+    path.write_bytes(pickle.dumps(_Reduce(os.system, f"touch {marker}")))
+    with pytest.raises(ValueError, match="names posix.system, which a VecNormalize file does not hold"):
+        load_vec_normalize(path, (3,))
+    vec_normalize.obs_rms = _Reduce(RunningMeanStd, 1e-4, (1 << 20, 1 << 20))  # 8 TB if it were built
+    path.write_bytes(pickle.dumps(vec_normalize))
+    with pytest.raises(ValueError, match="obs_rms must be one RunningMeanStd"):
+        load_vec_normalize(path, (3,))
+    path.write_bytes(pickle.dumps(_Reduce(np.ndarray, (1 << 40,), "O")))  # numpy's class is no callable here
+    with pytest.raises(ValueError, match="is not a VecNormalize file"):
+        load_vec_normalize(path, (3,))
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda v: setattr(v.obs_rms, "mean", np.zeros(4)), r"obs_rms.mean must be a finite float array of the "
+                                                            r"observation's shape \(3,\), got float64 array of shape"),
+        (lambda v: setattr(v.obs_rms, "var", np.array([1.0, np.nan, 1.0])), "obs_rms.var must be"),
+        (lambda v: setattr(v.obs_rms, "var", np.array([1.0, -1.0, 1.0])), "and >= 0"),
+        (lambda v: setattr(v, "clip_obs", float("inf")), "clip_obs must be a finite number > 0, got inf"),
+        (lambda v: setattr(v, "epsilon", 0.0), "epsilon must be a finite number > 0"),
+        (lambda v: setattr(v, "norm_obs", "yes"), "norm_obs must be True or False"),
+        (lambda v: setattr(v.obs_rms, "mean", np.zeros(3, dtype=object)), "numpy.dtype"),
+    ],
+)
+def test_a_vec_normalize_with_bad_statistics_is_refused_naming_the_field(vec_normalize, change, message, tmp_path):
+    change(vec_normalize)
+    path = tmp_path / "vecnormalize.pkl"
+    path.write_bytes(pickle.dumps(vec_normalize))
+    with pytest.raises(ValueError, match=message):
+        load_vec_normalize(path, (3,))
+
+
+def test_a_vec_normalize_file_is_bounded_and_whole(vec_normalize, tmp_path):
+    path = tmp_path / "vecnormalize.pkl"
+    data = pickle.dumps(vec_normalize)
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(ValueError, match="is not a VecNormalize file that SB3 wrote"):
+        load_vec_normalize(path, (3,))
+    path.write_bytes(pickle.dumps(io.BytesIO()))  # a class of the standard library is no exception
+    with pytest.raises(ValueError, match="names _io.BytesIO"):
+        load_vec_normalize(path, (3,))
+    path.write_bytes(b"\x80\x04" + b"N" * (1 << 21))
+    with pytest.raises(ValueError, match="more than the 1048576 bytes a VecNormalize file may have"):
+        load_vec_normalize(path, (3,))
