@@ -3,7 +3,10 @@
 # pendulum and 50 on the bicycle, the number of random episodes learn(0) collects, the bicycle's
 # collection); an entry states only what it changes, and why. symmetry: mirror fits each sample set
 # together with its mirror image (docs/reproductions.md, "Mirror symmetry").
+# n_timesteps: 0 (a key rl_zoo3 needs) lets learn(0) collect the thesis's number of episodes; every
+# entry trains with sb3-adelta train and with python -m sb3_adelta.rl_zoo (rl_zoo3's train).
 AdaptiveDeltaPendulum-v0:   # thesis §5.1.7
+  n_timesteps: 0
   # With the mirror, Δ0 = 16 levels and a ridge of 0.1 lower the median |F| at ±50 and ±100 N against the
   # registered Δ0 = 32 without ridge (docs/reproductions.md has the measurement).
   symmetry: mirror
@@ -11,10 +14,13 @@ AdaptiveDeltaPendulum-v0:   # thesis §5.1.7
   env_kwargs:
     initial_delta: 16.0
 DiscretePendulum-v0:
+  n_timesteps: 0
   symmetry: mirror
 AdaptiveDeltaBicycle-v0:    # thesis §5.2.2
+  n_timesteps: 0
   # with the mirror every policy reaches the goal; the samples alone 62.5 % (the thesis: "not
   # satisfactory"); 1024 collection rows make the collection faster
   symmetry: mirror
   collection_envs: 1024
-DiscreteBicycle-v0: {}
+DiscreteBicycle-v0:
+  n_timesteps: 0

@@ -3,7 +3,10 @@
 # bicycle's 15-step random-start collection) and the id's own controller (Δ0 = 32 levels); an entry
 # states only what it changes, and why. symmetry: mirror fits each sample set together with its mirror
 # image (docs/reproductions.md, "Mirror symmetry").
+# n_timesteps: 0 (a key rl_zoo3 needs) lets learn(0) collect the thesis's number of episodes; every
+# entry trains with sb3-adelta train and with python -m sb3_adelta.rl_zoo (rl_zoo3's train).
 AdaptiveDeltaPendulum-v0:   # thesis §5.1.2/§5.1.5: 50 N, 256 levels, K = 2, basis 1 + 3×3×3 RBF
+  n_timesteps: 0
   # With the mirror, Δ0 = 16 levels and a ridge of 0.03 balance every sample set at ±50 N with a lower
   # median |F| than the registered Δ0 = 32 without ridge (docs/reproductions.md has the measurement).
   symmetry: mirror
@@ -11,12 +14,15 @@ AdaptiveDeltaPendulum-v0:   # thesis §5.1.2/§5.1.5: 50 N, 256 levels, K = 2, b
   env_kwargs:
     initial_delta: 16.0
 DiscretePendulum-v0:        # the 3-action baseline (Lagoudakis & Parr), basis 1 + 3×3 RBF
+  n_timesteps: 0
   symmetry: mirror
 AdaptiveDeltaBicycle-v0:    # thesis §5.2.1: 15000 random 15-step episodes, 29-term basis
+  n_timesteps: 0
   # 1024 collection rows make the collection faster (4 s instead of 8 s at 15000 episodes).
   symmetry: mirror
   collection_envs: 1024
 DiscreteBicycle-v0:         # LSPI's 5-action bicycle, 20-term basis
+  n_timesteps: 0
   # with the thesis's reward the policies fall within ~700 steps; Lagoudakis & Parr's reward rides to
   # the goal (docs/reproductions.md)
   symmetry: mirror

@@ -1,4 +1,4 @@
-"""What rl-baselines3-zoo reads and writes, handled without running anything a file says.
+"""rl-baselines3-zoo's side of a run, read without running anything it wrote, and its train with LSPI and FQI.
 
 A YAML entry names a class (``replay_buffer_class``, DQN's ``policy``) in a spelling both readers resolve:
 rl_zoo3 evaluates a ``replay_buffer_class`` text in its own module and imports a dotted ``policy``;
@@ -10,15 +10,23 @@ A run that rl_zoo3 trained holds YAML that ``yaml.dump`` wrote (``config.yml`` a
 constructs those two tags and the tuple tag and nothing else (no import, no call); :func:`load_vec_normalize`
 unpickles with stand-ins for every class a VecNormalize pickle names, so no code of the file's choosing
 runs, and keeps only the observation statistics, checked.
+
+``python -m sb3_adelta.rl_zoo ARGS`` is ``python -m rl_zoo3.train ARGS`` with ``lspi`` and ``fqi`` among
+its ``--algo`` choices and the shipped ``hyperparams/<algo>.yml`` as the default ``-conf``. rl_zoo3 is
+imported only there: importing it patches gymnasium's ``TimeLimit`` for the whole process.
 """
 
 from __future__ import annotations
 
+import argparse
 import io
 import math
 import os
 import pickle
+import sys
 from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -28,7 +36,7 @@ from numpy.typing import NDArray
 from sb3_adelta.files import read_regular
 
 __all__ = ["MAX_VECNORMALIZE_BYTES", "NormalizedPredictor", "ObservationNormalizer", "load_run_yaml",
-           "load_vec_normalize", "named_class", "named_class_spellings", "named_classes", "rl_zoo_spelling"]
+           "load_vec_normalize", "main", "named_class", "named_class_spellings", "named_classes", "rl_zoo_spelling"]
 
 # ------------------------------------------------------------------ the YAML of a run
 
@@ -283,3 +291,50 @@ def load_vec_normalize(path: str | os.PathLike, observation_shape: tuple[int, ..
             raise ValueError(f"{path}: {field} must be a finite number > 0, got {value!r}")
         numbers[field] = float(value)
     return ObservationNormalizer(arrays["mean"], arrays["var"], numbers["epsilon"], numbers["clip_obs"])
+
+
+# ------------------------------------------------------------------ python -m sb3_adelta.rl_zoo
+
+SHIPPED = ("lspi", "fqi", "dqn", "sac")  # the --algo values with a shipped hyperparams/<algo>.yml
+
+
+def zoo_algorithm(cls: type) -> type:
+    """``cls`` (LSPI or FQI) taking the ``device`` keyword rl_zoo3 builds every algorithm with. It keeps the
+    class's name, so the model file it saves loads with ``cls`` itself."""
+
+    def __init__(self: Any, *args: Any, device: Any = "auto", **kwargs: Any) -> None:
+        if device not in ("auto", "cpu"):  # LSPI and FQI fit with numpy
+            raise ValueError(f"{cls.__name__} fits on the CPU: device must be 'auto' or 'cpu', got {device!r}")
+        cls.__init__(self, *args, **kwargs)
+
+    return type(cls.__name__, (cls,), {"__init__": __init__, "__module__": __name__, "__qualname__": cls.__name__,
+                                       "__doc__": cls.__doc__})
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run rl_zoo3's train on ``argv`` (default: the command line), with lspi and fqi among its algorithms and
+    the shipped ``hyperparams/<algo>.yml`` unless ``-conf`` names a file."""
+    import rl_zoo3.train
+    from rl_zoo3.utils import ALGOS
+
+    from sb3_adelta.learners.fqi import FQI
+    from sb3_adelta.learners.lspi import LSPI
+
+    ALGOS.update({"lspi": zoo_algorithm(LSPI), "fqi": zoo_algorithm(FQI)})
+    args = list(sys.argv[1:] if argv is None else argv)
+    known = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    known.add_argument("--algo", default=None)
+    known.add_argument("-conf", "--conf-file", default=None)
+    seen, _ = known.parse_known_args(args)
+    if seen.conf_file is None and seen.algo in SHIPPED:
+        args += ["-conf", str(resources.files("sb3_adelta.hyperparams").joinpath(f"{seen.algo}.yml"))]
+    previous = sys.argv
+    sys.argv = [f"{Path(sys.executable).name} -m sb3_adelta.rl_zoo", *args]  # rl_zoo3's train parses sys.argv
+    try:
+        rl_zoo3.train.train()
+    finally:
+        sys.argv = previous
+
+
+if __name__ == "__main__":
+    main()

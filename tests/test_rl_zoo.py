@@ -24,12 +24,13 @@ import yaml
 from stable_baselines3 import DQN
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+from threadpoolctl import threadpool_limits
 
 from sb3_adelta import mirror_of, zoo
 from sb3_adelta.cli import main
 from sb3_adelta.evaluation.episodes import evaluate_episodes
 from sb3_adelta.learners.buffers import MirroredReplayBuffer
-from sb3_adelta.rl_zoo import load_run_yaml, load_vec_normalize, named_class, rl_zoo_spelling
+from sb3_adelta.rl_zoo import load_run_yaml, load_vec_normalize, named_class, rl_zoo_spelling, zoo_algorithm
 
 WORKER = Path(__file__).with_name("rl_zoo_worker.py")
 SHIPPED = resources.files("sb3_adelta.hyperparams")
@@ -38,23 +39,28 @@ STEPS = "200"  # a few hundred steps: every piece is built, filled and trained o
 
 
 def shipped_entries() -> list[tuple[str, str, str]]:
-    """(algo, file, env id) of every entry of every shipped file of an algorithm rl_zoo3 has."""
-    files = {"dqn": "dqn", "dqn_linear": "dqn", "sac": "sac"}
+    """(algo, file, env id) of every entry of every shipped file of an algorithm rl_zoo3 trains (dqn, sac: its
+    own train; lspi, fqi: python -m sb3_adelta.rl_zoo)."""
+    files = {"dqn": "dqn", "dqn_linear": "dqn", "sac": "sac", "lspi": "lspi", "fqi": "fqi"}
     return [(algo, name, env_id) for name, algo in files.items()
             for env_id in zoo.load_table(algo, SHIPPED.joinpath(f"{name}.yml"))]
 
 
 @pytest.fixture(scope="module")
 def rl_zoo3(tmp_path_factory):
-    """``rl_zoo3(argv)``: run rl_zoo3's train in the worker; fails the test with its output unless it succeeds."""
+    """``rl_zoo3(argv, via="rl_zoo3")``: run rl_zoo3's train (or ``python -m sb3_adelta.rl_zoo``) in the worker;
+    fails the test with its output unless it succeeds."""
     folder = tmp_path_factory.mktemp("rl_zoo3")
+    # one BLAS thread, as the sweep's workers: on shared cores, threads spinning on LSPI's small systems
+    # made a 200-sample bicycle fit take 25 s instead of 0.1 s
+    one = dict.fromkeys(("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"), "1")
     worker = subprocess.Popen([sys.executable, str(WORKER)], cwd=folder, stdin=subprocess.PIPE,
-                              stdout=subprocess.PIPE, text=True)
+                              stdout=subprocess.PIPE, text=True, env={**os.environ, **one})
     jobs = iter(range(1 << 30))
 
-    def run(argv: list[str]) -> None:
+    def run(argv: list[str], via: str = "rl_zoo3") -> None:
         log = folder / f"job{next(jobs)}.log"
-        worker.stdin.write(json.dumps({"argv": argv, "log": str(log)}) + "\n")
+        worker.stdin.write(json.dumps({"via": via, "argv": argv, "log": str(log)}) + "\n")
         worker.stdin.flush()
         ready, _, _ = select.select([worker.stdout], [], [], 600)
         answer = worker.stdout.readline() if ready else ""
@@ -76,17 +82,30 @@ def zoo_argv(algo: str, env_id: str, logs: Path, *extra: str, conf: str | None =
 
 
 @pytest.mark.parametrize("algo, name, env_id", shipped_entries())
+@pytest.mark.filterwarnings("ignore:LSTDQ. the system is singular")  # 200 bicycle samples span too little
 def test_rl_zoo3_trains_every_shipped_entry_as_sb3_adelta_does(algo, name, env_id, rl_zoo3, tmp_path):
     conf = str(SHIPPED.joinpath(f"{name}.yml"))
     logs = tmp_path / "logs"
-    # rl_zoo3's own train, as README says, with training from the 50th step on
-    rl_zoo3(zoo_argv(algo, env_id, logs, "--gym-packages", "sb3_adelta", "-params", "learning_starts:50", conf=conf))
+    if algo in ("dqn", "sac"):  # rl_zoo3's own train, as README says, with training from the 50th step on
+        rl_zoo3(zoo_argv(algo, env_id, logs, "--gym-packages", "sb3_adelta", "-params", "learning_starts:50",
+                         conf=conf))
+        params = {"learning_starts": 50}
+    else:
+        rl_zoo3(zoo_argv(algo, env_id, logs), via="sb3_adelta")  # the shipped file is its default -conf
+        params = {}
     run = logs / algo / f"{env_id}_1"
     config = zoo.run_config(run, env_id)
     theirs = zoo.load_model(algo, run, env_id, config)
-    entry = zoo.resolve(algo, env_id, conf, params={"learning_starts": 50}, n_timesteps=int(STEPS))
+    entry = zoo.resolve(algo, env_id, conf, params=params, n_timesteps=int(STEPS))
     assert config["env_kwargs"] == entry["env_kwargs"]
-    ours, _, _ = zoo.make_model(algo, env_id, entry, seed=0)
+    ours, n_timesteps, _ = zoo.make_model(algo, env_id, entry, seed=0)
+    if algo in ("lspi", "fqi"):  # the same samples and fit: the same Q, bit for bit
+        with threadpool_limits(1):  # as in the worker
+            ours.learn(n_timesteps)
+        assert theirs.num_timesteps == ours.num_timesteps >= int(STEPS)
+        mine, zoos = ours.policy.q.arrays(), theirs.policy.q.arrays()
+        assert mine.keys() == zoos.keys() and all(np.array_equal(mine[k], zoos[k]) for k in mine)
+        return
     assert theirs.num_timesteps == int(STEPS) and theirs._n_updates > 0  # it trained on its buffer
     assert type(theirs.policy) is type(ours.policy)
     assert theirs.replay_buffer_class is ours.replay_buffer_class
@@ -151,6 +170,19 @@ def test_a_normalized_rl_zoo3_run_is_evaluated_through_its_saved_statistics(rl_z
     capsys.readouterr()
     assert main(["export", "--algo", "dqn", "--env", PENDULUM, "-f", str(logs), "--out", str(tmp_path / "c")]) == 2
     assert "normalized observations" in capsys.readouterr().err and not (tmp_path / "c").exists()
+
+
+@pytest.mark.filterwarnings("ignore:LSTDQ. the system is singular")  # 100 samples span too little
+def test_lspi_and_fqi_take_rl_zoo3s_device_and_save_as_themselves(tmp_path):
+    from sb3_adelta import FQI, LSPI
+
+    for cls in (LSPI, FQI):
+        zoo_cls = zoo_algorithm(cls)
+        model = zoo_cls(env=PENDULUM, device="auto", seed=0).learn(100)
+        model.save(tmp_path / "model")
+        assert zoo_cls.__name__ == cls.__name__ and cls.load(tmp_path / "model").num_timesteps == model.num_timesteps
+        with pytest.raises(ValueError, match=f"{cls.__name__} fits on the CPU: device must be 'auto' or 'cpu'"):
+            zoo_cls(env=PENDULUM, device="cuda")
 
 
 # ------------------------------------------------------------------ the class spellings, without rl_zoo3
