@@ -315,6 +315,8 @@ class BicyclePlant:
         self.closest = self.distance.copy()
         self.success_step = np.full(n, -1, dtype=np.int64)
         self.steps = np.zeros(n, dtype=np.int64)
+        # (τ, d) last commanded (noise excluded), N·m and m; held as the step's two arrays, stacked on request
+        self._commanded = (np.zeros(n), np.zeros(n))
 
     def parse_options(self, options: dict[str, Any] | None, n: int | None = None) -> Start:
         """The start that ``reset(options=...)`` asks for n rows (a kind and an optional state)."""
@@ -344,12 +346,15 @@ class BicyclePlant:
         self.closest[rows] = self.distance[rows]
         self.success_step[rows] = -1
         self.steps[rows] = 0
+        for column in self._commanded:
+            column[rows] = 0.0
 
     def keep_rows(self, rows: NDArray) -> None:
         """Keep only ``rows`` (indices): batched rollouts drop the rows whose episode ended."""
         self.state = BicycleState(*(v[rows] for v in self.state))
         self.omega_d_dot, self.distance, self.closest = self.omega_d_dot[rows], self.distance[rows], self.closest[rows]
         self.success_step, self.steps = self.success_step[rows], self.steps[rows]
+        self._commanded = (self._commanded[0][rows], self._commanded[1][rows])
         self.n = len(self.steps)
 
     def step(
@@ -359,6 +364,7 @@ class BicyclePlant:
         Displacement noise is drawn for the ``live`` rows only (None: all)."""
         cfg = self.config
         torque, displacement = cfg.controls(actions, self.n)
+        self._commanded = (torque, displacement)
         if cfg.noise > 0.0:
             displacement = displacement + live_noise(cfg.draw_noise, rng, self.n, live)
         reward, fallen, at_goal = self.advance(torque, displacement)
@@ -393,6 +399,10 @@ class BicyclePlant:
     def angle(self) -> NDArray[np.float64]:
         """The lean ω as the env observes it (float32), for the mean signed angle."""
         return self.state.omega.astype(np.float32).astype(np.float64)
+
+    def commanded(self) -> NDArray[np.float64]:
+        """(τ, d) of every row as last commanded, N·m and m (noise excluded; 0 after a start), (n, 2)."""
+        return np.stack(self._commanded, axis=1)
 
     def info(self, fallen: NDArray[np.bool_]) -> dict[str, NDArray]:
         """The per-row ``info`` arrays of the envs (copies)."""
@@ -502,7 +512,8 @@ class BicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     Reaching the goal sets `info["is_success"]` (and `info["success_step"]`, the step it first
     happened) but by default rides on: the thesis reports balancing steps, steps to the goal and
     closest distance separately. `info` also holds `distance`, `closest_distance`, the
-    `front_tyre` and `back_tyre` positions (m) and `fell`.
+    `front_tyre` and `back_tyre` positions (m) and `fell`, and after a step `action`: the commanded
+    (τ, d) in N·m and m, whatever `action_units` (what `sb3_adelta`'s evaluations report).
 
     ## Arguments
 
@@ -574,7 +585,8 @@ class BicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         reward, terminated, fallen = self.plant.step(action, self.np_random)
         if self.render_mode is not None:
             self._path.append((float(self.plant.state.xf[0]), float(self.plant.state.yf[0])))
-        return self.plant.observation()[0], float(reward[0]), bool(terminated[0]), False, self._info(fallen)
+        info = {**self._info(fallen), "action": self.plant.commanded()[0]}
+        return self.plant.observation()[0], float(reward[0]), bool(terminated[0]), False, info
 
     def _info(self, fallen: NDArray[np.bool_]) -> dict[str, Any]:
         """The plant's info of the one row, as Python scalars (the positions as arrays)."""
@@ -619,11 +631,15 @@ class BicycleVectorEnv(NextStepAutoresetVectorEnv):
         return start[0], None
 
     def _step_info(self, crashed: NDArray[np.bool_], live: NDArray[np.bool_]) -> dict[str, Any]:
-        info = self.plant.info(crashed)
-        return {**info, **{f"_{k}": live for k in list(info)}}
+        return self._masked({**self.plant.info(crashed), "action": self.plant.commanded()}, live)
 
     def _reset_info(self) -> dict[str, Any]:
-        return self._step_info(np.zeros(self.num_envs, dtype=np.bool_), self._all.copy())
+        return self._masked(self.plant.info(np.zeros(self.num_envs, dtype=np.bool_)), self._all.copy())
+
+    @staticmethod
+    def _masked(info: dict[str, Any], live: NDArray[np.bool_]) -> dict[str, Any]:
+        """``info`` with gymnasium's ``_<key>`` mask of the rows each entry holds."""
+        return {**info, **{f"_{k}": live for k in list(info)}}
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         if self.render_mode is None:

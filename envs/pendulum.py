@@ -234,6 +234,7 @@ class PendulumPlant:
         self.theta, self.theta_dot = np.zeros(n), np.zeros(n)
         self.steps = np.zeros(n, dtype=np.int64)  # steps since each row's start
         self.force = np.zeros(n)  # the force last applied (commanded + noise), N; 0 after a start
+        self.commanded = np.zeros(n)  # the force last commanded (noise excluded), N; 0 after a start
 
     @property
     def n(self) -> int:
@@ -251,6 +252,7 @@ class PendulumPlant:
         self.theta[rows], self.theta_dot[rows] = state[:, 0], state[:, 1]
         self.steps[rows] = 0
         self.force[rows] = 0.0
+        self.commanded[rows] = 0.0
 
     def step(
         self, actions: Any, rng: Any, live: NDArray[np.bool_] | None = None
@@ -258,14 +260,14 @@ class PendulumPlant:
         """Apply a batch of actions (n, 1) to every row; returns reward, terminated and crashed (the pole
         fell: the same array as terminated). Noise is drawn for the ``live`` rows only (None: all)."""
         cfg = self.config
-        force = cfg.forces(actions, self.n)
+        commanded = force = cfg.forces(actions, self.n)
         if cfg.noise > 0.0:
-            force += live_noise(cfg.draw_noise, rng, self.n, live)
+            force = commanded + live_noise(cfg.draw_noise, rng, self.n, live)
         self.theta, self.theta_dot, reward, terminated = pendulum_transition(
             self.theta, self.theta_dot, force, cfg.dt, cfg.substeps, cfg.reward
         )
         self.steps += 1
-        self.force = force
+        self.force, self.commanded = force, commanded
         return reward, terminated, terminated
 
     def observation(self) -> NDArray[np.float32]:
@@ -281,7 +283,7 @@ class PendulumPlant:
     def keep_rows(self, rows: NDArray[np.int64]) -> None:
         """Keep only ``rows`` (indices): batched rollouts drop the rows whose episode ended."""
         self.theta, self.theta_dot = self.theta[rows], self.theta_dot[rows]
-        self.steps, self.force = self.steps[rows], self.force[rows]
+        self.steps, self.force, self.commanded = self.steps[rows], self.force[rows], self.commanded[rows]
 
 
 def _draw_frame(theta: float, force: float, max_force: float) -> NDArray[np.uint8]:
@@ -363,7 +365,8 @@ class PendulumEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | `action_units` | str   | `"normalized"` | `"normalized"` ([−1, 1]) or `"physical"` (N)       |
     | `render_mode`  | str   | `None`         | `"rgb_array"` draws cart, pole and force           |
 
-    `info["force"]` is the force actually applied (commanded + noise), N.
+    `info["action"]` is the commanded force in newtons, shape (1,), whatever `action_units` (what
+    `sb3_adelta`'s evaluations report); `info["force"]` the force actually applied (commanded + noise), N.
 
     ```python
     >>> import gymnasium as gym, sb3_adelta
@@ -439,7 +442,7 @@ class PendulumEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             raise gym.error.ResetNeeded("Call reset() before step().")
         reward, terminated, _ = self.plant.step(action, self.np_random)
         return (self.plant.observation()[0], float(reward[0]), bool(terminated[0]), False,
-                {"force": float(self.plant.force[0])})
+                {"force": float(self.plant.force[0]), "action": self.plant.commanded[:1].copy()})
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
@@ -499,7 +502,8 @@ class PendulumVectorEnv(NextStepAutoresetVectorEnv):
         return None
 
     def _step_info(self, crashed: NDArray[np.bool_], live: NDArray[np.bool_]) -> dict[str, Any]:
-        return {"force": self.plant.force, "_force": live}
+        return {"force": self.plant.force, "_force": live, "action": self.plant.commanded[:, None].copy(),
+                "_action": live.copy()}
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         if self.render_mode is None:

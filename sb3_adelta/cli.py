@@ -13,7 +13,7 @@ from typing import Any, NoReturn
 import gymnasium as gym
 import yaml
 
-from sb3_adelta.evaluation.episodes import evaluate_episodes
+from sb3_adelta.evaluation.episodes import ActionVariables, evaluate_episodes
 from sb3_adelta.files import make_folder
 from sb3_adelta.learners.pd_rule import DeltaPDPolicy
 from sb3_adelta.registration import ENV_IDS, PENDULUM, PENDULUM_HORIZON, env_ids, env_spec
@@ -111,7 +111,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     def announce(step: int, summary: dict[str, float], at_end: bool) -> None:
         write(f"evaluated {'at the end' if at_end else f'at {unit} {step:,}'} ({int(summary['episodes'])} episodes, "
               f"logged as eval/*): success rate {summary['success']:.2f}, balancing steps "
-              f"{summary['balancing_steps']:.0f}, mean |action| {summary['mean_abs_action']:.4g}")
+              f"{summary['balancing_steps']:.0f}, mean |action| {ActionVariables.of(args.env).describe(summary)}")
 
     run = zoo.train(args.algo, args.env, args.log_folder, args.seed, args.tensorboard_log, eval_freq,
                     not args.no_progress, hp, argv=["sb3-adelta", *args.argv], eval_at_end=not args.no_eval,
@@ -132,9 +132,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     run, summary = zoo.evaluate(args.algo, args.env, args.log_folder, args.exp_id, args.n_episodes, args.horizon,
                                 args.seed, progress=not args.no_progress)
     print(f"{args.algo} on {args.env} ({run}), {int(summary['episodes'])} episodes (± 95 % CI):")
-    from sb3_adelta.experiments.plots import metric_units
-
-    units = metric_units(args.env)
+    units = summary.units
     for key, value in summary.items():
         if key != "episodes" and not key.endswith("_ci"):
             label = f"{key} ({units[key]})" if key in units else key

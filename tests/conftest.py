@@ -6,6 +6,7 @@ import json
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import sb3_adelta  # noqa: F401  (registers the ids)
@@ -31,3 +32,34 @@ def fitted_lspi():
         return cache[key]
 
     return fit
+
+
+class ConstantPolicy:
+    """A policy that takes one action on every row of a vector env."""
+
+    def __init__(self, action: Any) -> None:
+        self.action = np.asarray(action)
+
+    def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+        return np.repeat(self.action[None], len(obs), axis=0), None
+
+
+@pytest.fixture(scope="session")
+def constant_policies():
+    """Per id of ours: (a constant policy, env kwargs, the physical action it holds, the physical bounds):
+    F in N on the pendulum, (τ N·m, d m) on the bicycle. The adaptive-delta controller starts at A0 and
+    keeps deciding "increase", which holds it at the top of its range."""
+    from sb3_adelta.registration import ENV_IDS
+
+    force = 25.0  # N
+    top = tuple(float(b) for b in np.float32([2.0, 0.02]))  # the bicycle's float32 box top (τ, d)
+    cases = {
+        "AdaptiveDeltaPendulum-v0": (1, {"max_force": force, "initial_action": force}, (force,), (force,)),
+        "DiscretePendulum-v0": (3, {"n_actions": 5}, (force,), (50.0,)),  # the actions −50, −25, 0, 25, 50 N
+        "ContinuousPendulum-v0": ([0.5], {}, (force,), (50.0,)),  # SAC's [−1, 1] for ±50 N
+        "AdaptiveDeltaBicycle-v0": (3, {"initial_action": top}, top, (2.0, 0.02)),  # both variables increase
+        "DiscreteBicycle-v0": (8, {"actions": "grid9"}, (2.0, 0.02), (2.0, 0.02)),  # Randløv's (+τ, +d)
+        "ContinuousBicycle-v0": ([0.5, -0.5], {}, (1.0, -0.01), (2.0, 0.02)),
+    }
+    assert set(cases) == set(ENV_IDS), "every id of ours needs a case"
+    return {env_id: (ConstantPolicy(action), *rest) for env_id, (action, *rest) in cases.items()}

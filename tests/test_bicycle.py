@@ -895,7 +895,8 @@ def test_info_keys_and_closest_distance():
     assert closest[0] == distances[0]
     for _ in range(300):
         obs, r, term, trunc, info = env.step(np.float32([0.05, 0.0]))
-        assert set(info) == INFO_KEYS
+        assert set(info) == INFO_KEYS | {"action"}  # a step also reports the commanded (τ, d)
+        np.testing.assert_allclose(info["action"], [0.05 * 2.0, 0.0], rtol=1e-6)  # physical, from [-1, 1]
         assert type(info["distance"]) is float and type(info["closest_distance"]) is float
         assert type(info["is_success"]) is bool and type(info["success_step"]) is int
         assert type(info["fell"]) is bool and info["fell"] == term

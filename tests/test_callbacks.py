@@ -1,12 +1,17 @@
 """The same eval/ tags reach TensorBoard from LSPI, DQN and SAC runs."""
 
+import json
+from types import SimpleNamespace
+
 import gymnasium as gym
 import pytest
 from stable_baselines3 import DQN, SAC
+from stable_baselines3.common.logger import configure
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from sb3_adelta import LSPI
 from sb3_adelta.evaluation.callbacks import EpisodeMetricsCallback
+from sb3_adelta.registration import CONTINUOUS, ENV_IDS, env_spec
 
 COMMON = {"eval/success", "eval/balancing_steps", "eval/mean_abs_action", "eval/action_tv_per_second",
           "eval/switch_rate", "eval/caps_smoothness", "eval/mean_action", "eval/mean_angle"}
@@ -69,3 +74,49 @@ def test_train_evaluates_by_default_and_logs_distinct_points(algo, env_id, extra
         assert steps == [iterations[-1]] and iterations == list(range(1, len(iterations) + 1))
     else:  # every 300 env steps, then at the end
         assert steps == [300, 600]
+
+
+def _held(values, held):
+    """The per-variable entries of a summary (or of a run's scalars) against the held physical action: F
+    under the bare name; τ and d under ``_tau`` and ``_d``, with no bare name averaging N·m with m."""
+    if len(held) == 1:
+        assert values["mean_abs_action"] == pytest.approx(held[0]) and values["mean_action"] == pytest.approx(held[0])
+    else:
+        assert "mean_abs_action" not in values and "mean_action" not in values
+        for name, value in zip(("tau", "d"), held, strict=True):
+            assert values[f"mean_action_{name}"] == pytest.approx(value, rel=1e-6)
+            assert values[f"mean_abs_action_{name}"] == pytest.approx(abs(value), rel=1e-6)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_a_constant_policy_is_logged_in_physical_units(env_id, constant_policies, tmp_path):
+    policy, kwargs, held, _ = constant_policies[env_id]
+    model = SimpleNamespace(predict=policy.predict, logger=configure(str(tmp_path), ["tensorboard"]))
+    callback = EpisodeMetricsCallback(gym.make_vec(env_id, num_envs=3, **kwargs), horizon=100)
+    callback.init_callback(model)
+    callback.evaluate()
+    model.logger.close()
+    acc = EventAccumulator(str(tmp_path), size_guidance={"scalars": 0})
+    acc.Reload()
+    scalars = {tag.removeprefix("eval/"): acc.Scalars(tag)[-1].value for tag in acc.Tags()["scalars"]}
+    _held(scalars, held)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_a_runs_evaluations_json_is_in_physical_units(env_id, constant_policies, tmp_path, monkeypatch, capsys):
+    from sb3_adelta.cli import main
+    from sb3_adelta.evaluation import callbacks
+
+    policy, kwargs, held, _ = constant_policies[env_id]
+    evaluate = callbacks.evaluate_episodes
+    monkeypatch.setattr(callbacks, "evaluate_episodes", lambda model, env, **kw: evaluate(policy, env, **kw))
+    algo, budget = ("sac", ["-n", "20"]) if env_spec(env_id).front_end == CONTINUOUS else \
+        ("lspi", ["-params", "n_episodes:50"])
+    env_kwargs = [f"{k}:{json.dumps(v)}" for k, v in kwargs.items()]  # JSON is YAML
+    assert main(["train", "--algo", algo, "--env", env_id, "-f", str(tmp_path), "--no-progress",
+                 "--env-kwargs", "max_episode_steps:100", *env_kwargs, *budget]) == 0
+    (run,) = (tmp_path / algo).iterdir()
+    (last,) = json.loads((run / "evaluations.json").read_text())
+    _held(last, held)
+    said = f"{abs(held[0]):.4g} N" if len(held) == 1 else f"tau {abs(held[0]):.4g} N·m, d {abs(held[1]):.4g} m"
+    assert capsys.readouterr().out.rstrip().endswith(f"mean |action| {said}")  # printed with its units

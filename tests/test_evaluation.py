@@ -9,6 +9,7 @@ import pytest
 
 from sb3_adelta.evaluation.episodes import DELTA_BINS, EpisodeMetrics, Summary, evaluate_episodes, mean_ci
 from sb3_adelta.learners.pd_rule import DeltaPDPolicy
+from sb3_adelta.registration import ENV_IDS
 
 
 def reference(env_id, policy, seed, horizon, gamma, bins, **kwargs):
@@ -198,3 +199,45 @@ def test_results_with_a_policy_axis():
     assert one.summary(0) == one.summary()
     with pytest.raises(ValueError, match="p must"):
         one.policy(1)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_a_constant_policy_is_reported_in_physical_units(env_id, constant_policies):
+    # 25 N is 25 N on every pendulum id, SAC's 0.5 of ±50 N included; (τ, d) in N·m and m on the bicycle
+    policy, kwargs, held, bounds = constant_policies[env_id]
+    res = evaluate_episodes(policy, gym.make_vec(env_id, num_envs=3, **kwargs), seed=0, horizon=100)
+    np.testing.assert_allclose(res.mean_action, np.broadcast_to(held, res.mean_action.shape), rtol=1e-6)
+    np.testing.assert_allclose(res.mean_abs_action, np.abs(res.mean_action), rtol=0)
+    np.testing.assert_array_equal(res.action_tv_per_second, 0.0)
+    np.testing.assert_allclose(res.action_bin_edges[:, [0, -1]], np.stack([-np.array(bounds), bounds], 1), rtol=1e-6)
+    summary = res.summary()
+    if len(held) == 1:  # F in N
+        assert summary["mean_abs_action"] == pytest.approx(held[0]) and summary.units["mean_abs_action"] == "N"
+        assert summary.units["action_tv_per_second"] == "N/s"
+    else:  # τ in N·m and d in m, each under its own key: their units differ, so they are not averaged
+        assert summary["mean_action_tau"] == pytest.approx(held[0])
+        assert summary["mean_action_d"] == pytest.approx(held[1])
+        assert summary["mean_abs_action_d"] == pytest.approx(abs(held[1]))
+        assert summary.units["mean_abs_action_tau"] == "N·m" and summary.units["mean_abs_action_d"] == "m"
+        assert "mean_abs_action" not in summary and "mean_abs_action_tau_ci" in summary
+
+
+def test_a_foreign_env_reports_its_own_box_action_in_its_own_units(constant_policies):
+    Constant = type(constant_policies["ContinuousPendulum-v0"][0])  # the constant policy's class
+    env = gym.make_vec("Pendulum-v1", num_envs=2, vectorization_mode="sync")  # Box(−2, 2) N·m of torque
+    res = evaluate_episodes(Constant(np.float32([1.5])), env, seed=0, horizon=20)
+    np.testing.assert_allclose(res.mean_abs_action, 1.5)
+    np.testing.assert_array_equal(res.action_bin_edges[:, [0, -1]], [[-2.0, 2.0]])
+    summary = res.summary()
+    assert summary["mean_abs_action"] == pytest.approx(1.5) and summary.units["mean_abs_action"] == "env units"
+
+
+def test_our_id_without_its_action_report_is_refused(constant_policies):
+    class DropAction(gym.vector.VectorWrapper):
+        def step(self, actions):
+            obs, r, term, trunc, info = self.env.step(actions)
+            return obs, r, term, trunc, {k: v for k, v in info.items() if k not in ("action", "_action")}
+
+    env = DropAction(gym.make_vec("ContinuousPendulum-v0", num_envs=2))
+    with pytest.raises(ValueError, match="ContinuousPendulum-v0's step info must hold 'action'"):
+        evaluate_episodes(constant_policies["ContinuousPendulum-v0"][0], env, seed=0, horizon=5)

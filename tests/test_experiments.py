@@ -387,6 +387,8 @@ def test_comparison_at_quick_scale(tmp_path, monkeypatch):
     # the point of the thesis: the adaptive-delta controller uses far less force, far more smoothly
     assert ad["mean_abs_action"][0] < three["mean_abs_action"][0]
     assert ad["action_tv_per_second"][0] < three["action_tv_per_second"][0]
+    sac = summary["controllers"]["continuous (SAC)"]
+    assert sac["mean_abs_action"][0] is None or 0 < sac["mean_abs_action"][0] <= 50  # N, within ±50 N
 
     # the (controller, seed) pairs are sweep units: a killed comparison reruns only what is missing
     results = report.parent / "results.jsonl"

@@ -5,8 +5,9 @@ continuous agents, each tag named as its metric in the summary: ``eval/success``
 ``eval/action_tv_per_second``, ``eval/switch_rate``, ``eval/caps_smoothness``, ``eval/discounted_return``,
 the bias of the controller (``eval/mean_action``, signed, and ``eval/mean_angle``, the signed mean
 angle of the plant: its lean), plus ``eval/steps_to_goal`` and ``eval/closest_distance`` on the
-bicycle, and the histograms
-``eval/action_values`` and ``eval/delta`` (log2 Δ, adaptive-delta envs only).
+bicycle, and the histograms ``eval/action_values`` (the first action variable) and ``eval/delta``
+(log2 Δ, adaptive-delta envs only). The action metrics are in physical units on our ids, one tag per
+variable on the bicycle (``eval/mean_abs_action_tau`` in N·m, ``eval/mean_abs_action_d`` in m).
 """
 
 from __future__ import annotations
@@ -20,6 +21,10 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_adelta.envs.checks import is_int
 from sb3_adelta.evaluation.episodes import EpisodeResults, Summary, evaluate_episodes
+
+# The summary's metrics logged as eval/* (a per-variable metric once per action variable), in this order
+LOGGED = ("success", "balancing_steps", "mean_abs_action", "mean_action", "mean_angle", "action_tv_per_second",
+          "switch_rate", "caps_smoothness", "discounted_return", "crashed", "steps_to_goal", "closest_distance")
 
 
 class EpisodeMetricsCallback(BaseCallback):
@@ -70,11 +75,10 @@ class EpisodeMetricsCallback(BaseCallback):
                                     progress=self.progress)
         self.last_results, self._evaluated_at = results, self.n_calls
         summary = results.summary()
-        for key in ("success", "balancing_steps", "mean_abs_action", "mean_action", "mean_angle",
-                    "action_tv_per_second", "switch_rate", "caps_smoothness", "discounted_return", "crashed",
-                    "steps_to_goal", "closest_distance"):
-            if key in summary and np.isfinite(summary[key]):
-                self.logger.record(f"eval/{key}", summary[key])
+        for metric in LOGGED:
+            for key in results.action_variables.keys(metric):
+                if key in summary and np.isfinite(summary[key]):
+                    self.logger.record(f"eval/{key}", summary[key])
         self.logger.record("eval/action_values", _samples(results.action_histogram, results.action_bin_edges))
         if results.delta_histogram is not None:
             self.logger.record("eval/delta", _samples(results.delta_histogram, None))
@@ -82,7 +86,7 @@ class EpisodeMetricsCallback(BaseCallback):
         self.evaluations.append((int(self.num_timesteps), summary))
         if self.verbose:
             print(f"eval at {self.num_timesteps}: success {summary['success']:.2f}, "
-                  f"mean |action| {summary['mean_abs_action']:.4g}")
+                  f"mean |action| {results.action_variables.describe(summary)}")
         return summary
 
 

@@ -17,7 +17,13 @@ there. :meth:`EpisodeResults.summary` gives means with 95 % confidence intervals
 names as the per-episode fields (``success`` is then the success fraction, ``crashed`` the crash
 fraction, ``action_tv_per_second`` the mean total variation per second).
 
-Definitions, for an episode of T steps, applied actions A_1 … A_T (per variable, physical units),
+The applied action is in physical units on every id of ours (the pendulum's F in N, the bicycle's τ in
+N·m and d in m, from the env's ``info["action"]``, whatever the env's ``action_units``); on any other env
+it is the Box action in that env's own units (:class:`ActionVariables`). A per-variable metric on several
+variables is summarised per variable (``mean_abs_action_tau``, ``mean_abs_action_d``): the variables'
+units differ, so they are not averaged.
+
+Definitions, for an episode of T steps, applied actions A_1 … A_T (per variable),
 A_0 the action at reset when the env reports it (else A_1), increments d_t = A_t − A_{t−1}, control
 period dt and action range R = high − low:
 
@@ -31,7 +37,7 @@ period dt and action range R = high − low:
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -42,6 +48,7 @@ from numpy.typing import NDArray
 
 from sb3_adelta.envs.checks import is_int, require_int
 from sb3_adelta.evaluation.stats import mean_ci
+from sb3_adelta.registration import find_env_spec
 
 DELTA_BINS = 21  # histogram of log2 Δ: bins for Δ = 1, 2, 4, … 2^20 levels
 
@@ -54,7 +61,11 @@ class Predictor(Protocol):
 
 
 class Summary(dict):
-    """Means over episodes (``<name>_ci``: the confidence half-width), keyed by the per-episode field names."""
+    """Means over episodes (``<name>_ci``: the confidence half-width), keyed by the per-episode field names
+    (per action variable ``<name>_<variable>`` where there are several); :attr:`units` maps a key to its
+    unit."""
+
+    units: dict[str, str]
 
 
 # The per-episode fields of a results file record (``EpisodeResults.policy``), in the order they are written.
@@ -65,6 +76,64 @@ RECORD_FIELDS = ("balancing_steps", "crashed", "success", "mean_abs_action", "me
 SUMMARY_FIELDS = ("success", "crashed", "balancing_steps", "mean_abs_action", "mean_action", "episode_return",
                   "discounted_return", "action_tv_per_second", "switch_rate", "mean_squared_action_rate",
                   "caps_smoothness", "steps_to_goal", "closest_distance", "mean_angle")
+# The metrics with one value per action variable.
+PER_VARIABLE = ("mean_abs_action", "mean_action", "action_tv_per_second", "switch_rate", "mean_squared_action_rate")
+FOREIGN_UNITS = "env units"  # the unit of an action not known to our id table: the env's own
+
+
+@dataclass(frozen=True)
+class ActionVariables:
+    """The applied action's variables as an evaluation names them and states their units.
+
+    :param names: one per variable: the summary keys a per-variable metric ``<metric>_<name>`` (the bare
+        metric name for a single variable).
+    :param units: their physical units (on one of our ids, from its record); None on any other env, whose
+        actions are reported in its own units.
+    """
+
+    names: tuple[str, ...]
+    units: tuple[str, ...] | None = None
+
+    @classmethod
+    def of(cls, env: Any, n_vars: int | None = None) -> ActionVariables:
+        """The variables of one of our ids (an id, or an env or vector env made from one: its record's
+        action variables), else ``n_vars`` variables named by their index, in the env's own units."""
+        record = find_env_spec(env)
+        if record is not None:
+            return cls(tuple(v.name for v in record.actions), tuple(v.unit for v in record.actions))
+        if n_vars is None:
+            raise ValueError(f"env {env!r} is not one of our ids: give n_vars, its number of action variables")
+        return cls.by_index(require_int("n_vars", n_vars))
+
+    @classmethod
+    def by_index(cls, n_vars: int) -> ActionVariables:
+        """``n_vars`` variables named by their index, in an env's own units."""
+        return cls(tuple(str(j) for j in range(n_vars)))
+
+    def keys(self, metric: str) -> tuple[str, ...]:
+        """The summary keys of ``metric``: one per variable for a per-variable metric on several variables."""
+        if metric not in PER_VARIABLE or len(self.names) == 1:
+            return (metric,)
+        return tuple(f"{metric}_{name}" for name in self.names)
+
+    def metric_units(self) -> dict[str, str]:
+        """The unit of each summary key that has one."""
+        out = {"balancing_steps": "steps", "steps_to_goal": "steps", "closest_distance": "m", "mean_angle": "rad"}
+        for j, _ in enumerate(self.names):
+            unit = FOREIGN_UNITS if self.units is None else self.units[j]
+            for metric, of_metric in (("mean_abs_action", unit), ("mean_action", unit),
+                                      ("action_tv_per_second", f"{unit}/s"),
+                                      ("mean_squared_action_rate", f"({unit}/s)²"), ("switch_rate", "per step")):
+                out[self.keys(metric)[j]] = of_metric
+        return out
+
+    def describe(self, summary: Mapping[str, float], metric: str = "mean_abs_action") -> str:
+        """A per-variable metric of a summary with its units: ``25 N``, or ``tau 2 N·m, d 0.02 m``."""
+        units = self.metric_units()
+        parts = [f"{summary[key]:.4g} {units[key]}" for key in self.keys(metric)]
+        if len(parts) == 1:
+            return parts[0]
+        return ", ".join(f"{name} {part}" for name, part in zip(self.names, parts, strict=True))
 
 
 @dataclass
@@ -91,6 +160,14 @@ class EpisodeResults:
     mean_angle: NDArray[np.float64] | None = None  # signed mean angle, rad: the lean
     extra: dict[str, Any] = field(default_factory=dict)
     has_policy_axis: bool = False  # the first axis is the policy (the batched rollout)
+    variables: ActionVariables | None = None  # the action's names and units (None: named by index, env units)
+
+    @property
+    def action_variables(self) -> ActionVariables:
+        """The action's variables (by index, in the env's own units, when the evaluation did not say)."""
+        if self.variables is not None:
+            return self.variables
+        return ActionVariables.by_index(self.mean_abs_action.shape[-1])
 
     @property
     def n_policies(self) -> int:
@@ -111,6 +188,7 @@ class EpisodeResults:
         if self.has_policy_axis and p is None:
             raise ValueError(f"p must name one of the {self.n_policies} policies, got None")
         record = self.policy(0 if p is None else p)
+        variables = self.action_variables
         out = Summary(episodes=float(len(record["balancing_steps"])))
         for name in SUMMARY_FIELDS:
             values = record.get(name)
@@ -118,9 +196,12 @@ class EpisodeResults:
                 continue
             if name == "steps_to_goal":
                 values = values[values >= 0] if (values >= 0).any() else np.array([np.nan])
-            if values.ndim == 2:
-                values = values.mean(axis=1)
-            out[name], out[f"{name}_ci"] = mean_ci(values, confidence)
+            # per variable: (episodes, n_vars) → one column per key
+            columns = values.T if values.ndim == 2 else values[None]
+            for key, column in zip(variables.keys(name), columns, strict=True):
+                out[key], out[f"{key}_ci"] = mean_ci(column, confidence)
+        units = variables.metric_units()
+        out.units = {key: units[key] for key in out if key in units}
         return out
 
 
@@ -137,12 +218,13 @@ class EpisodeMetrics:
     :param action_bins: bins of the action histogram over [low, high] (None: no histogram).
     :param delta: also a histogram of log2 Δ (from :meth:`update`'s ``delta``).
     :param angle: also the mean signed angle (from :meth:`update`'s ``angle``).
+    :param variables: the action's names and units, for the results' summaries (None: by index, env units).
     """
 
     def __init__(self, n: int, low: NDArray, high: NDArray, dt: float, gamma: float,
                  initial: NDArray | None = None, action_bins: int | None = None, delta: bool = False,
-                 angle: bool = True) -> None:
-        self.n, self.dt, self.gamma, self.action_bins = n, dt, gamma, action_bins
+                 angle: bool = True, variables: ActionVariables | None = None) -> None:
+        self.n, self.dt, self.gamma, self.action_bins, self.variables = n, dt, gamma, action_bins, variables
         self.low, self.high = np.asarray(low, np.float64).reshape(-1), np.asarray(high, np.float64).reshape(-1)
         self.width = np.where(self.high > self.low, self.high - self.low, 1.0)
         n_vars = len(self.low)
@@ -252,6 +334,7 @@ class EpisodeMetrics:
             closest_distance=shaped(out.get("closest")),
             mean_angle=shaped(out["angle"] / per_step[:, 0]) if "angle" in out else None,
             has_policy_axis=n_policies is not None,
+            variables=self.variables,
         )
 
 
@@ -269,13 +352,15 @@ def evaluate_episodes(
     """Run the first episode of every row of ``env`` (so ``num_envs`` episodes) to its end.
 
     Rows that end keep stepping (the env auto-resets them) but no longer count, so the cost is
-    one batched ``predict`` and one vector ``step`` per time step. The applied action is read
-    from ``info["action"]`` (our front ends report it), else taken from the Box action; Δ from
-    ``info["delta"]`` when present.
+    one batched ``predict`` and one vector ``step`` per time step. On our ids the applied action is
+    the env's ``info["action"]``, in physical units (N; N·m and m); on any other env it is
+    ``info["action"]`` where a front end reports the Box action it passed on, else the Box action
+    itself, in the env's own units. Δ comes from ``info["delta"]`` when present.
 
     :param horizon: stop after this many steps (default: the env's own time limit).
     :param gamma: discount of ``discounted_return``.
-    :param action_bins: bins of the action histograms over the base env's action range.
+    :param action_bins: bins of the action histograms over the action's range (on our ids the
+        physical bounds, else the base env's Box).
     :param options: reset options (e.g. the bicycle's ``{"start": "standard"}``).
     :param progress: called after every step as ``progress(steps, horizon, episodes_done, num_envs)``
         (:class:`sb3_adelta.learners.progress.EvaluationProgress` shows it).
@@ -287,13 +372,19 @@ def evaluate_episodes(
     require_int("action_bins", action_bins)
     dt = float(getattr(env.unwrapped, "dt", 1.0))
     obs, info = env.reset(seed=seed, options=options)
-    low, high = _action_range(env)
+    record = find_env_spec(env)
+    low, high = action_range(env)
+    variables = ActionVariables.of(env, len(low))
     angle_index = env.metadata.get("angle_index")
     metrics = EpisodeMetrics(n, low, high, dt, gamma, initial=_applied(info, None, n) if "action" in info else None,
-                             action_bins=action_bins, delta="delta" in info, angle=angle_index is not None)
+                             action_bins=action_bins, delta="delta" in info, angle=angle_index is not None,
+                             variables=variables)
     for t in range(limit):
         actions, _ = model.predict(obs, deterministic=deterministic)
         obs, rewards, terminated, truncated, info = env.step(actions)
+        if record is not None and "action" not in info:  # the Box action of our continuous ids is not physical
+            raise ValueError(f"env {record.id}'s step info must hold 'action', the applied action in physical "
+                             f"units; got the keys {sorted(info)}")
         rows = metrics.ids  # the env's rows whose first episode still runs
         metrics.update(t, _applied(info, actions, n)[rows], np.asarray(rewards, dtype=np.float64)[rows],
                        angle=None if angle_index is None else np.asarray(obs)[rows, angle_index].astype(np.float64),
@@ -332,7 +423,7 @@ def _as_2d(x: Any, n: int) -> NDArray[np.float64]:
 
 
 def _applied(info: dict[str, Any], actions: Any, n: int) -> NDArray[np.float64]:
-    """The applied action per row, shape (n, n_vars)."""
+    """The applied action per row, shape (n, n_vars): the env's report, else the Box action itself."""
     return _as_2d(info["action"] if "action" in info else actions, n)
 
 
@@ -343,8 +434,14 @@ def _reached(info: dict[str, Any], n: int) -> NDArray[np.bool_]:
     return np.zeros(n, dtype=np.bool_)
 
 
-def _action_range(env: gym.vector.VectorEnv) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Bounds of the applied (base env) action per variable."""
+def action_range(env: gym.vector.VectorEnv) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Bounds of the applied action per variable, what both evaluators measure against: on one of our
+    ids the physical bounds under the env's kwargs (its record's), else the base env's Box."""
+    record = find_env_spec(env)
+    if record is not None:
+        spec = getattr(env, "spec", None) or getattr(env.unwrapped, "spec", None)
+        bounds = np.array(record.action_bounds(**(spec.kwargs if spec is not None else {})), dtype=np.float64)
+        return -bounds, bounds
     space = getattr(env.unwrapped, "single_action_space", None)
     if isinstance(space, spaces.Box):
         return space.low.astype(np.float64).reshape(-1), space.high.astype(np.float64).reshape(-1)

@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from sb3_adelta.envs.bicycle import BicyclePlant, BicycleVectorEnv
 from sb3_adelta.envs.checks import is_int, require_int
 from sb3_adelta.envs.pendulum import PendulumPlant, PendulumVectorEnv
-from sb3_adelta.evaluation.episodes import EpisodeMetrics, EpisodeResults
+from sb3_adelta.evaluation.episodes import ActionVariables, EpisodeMetrics, EpisodeResults, action_range
 from sb3_adelta.evaluation.memory import retain_freed_memory
 from sb3_adelta.frontends.batched import ActionTableFrontEnd, AdaptiveDeltaFrontEnd
 from sb3_adelta.linear.basis import Basis
@@ -302,8 +302,9 @@ def _rollout(venv: gym.vector.VectorEnv, native: Any, q_of: _LinearQ | _PolicyQ,
     bicycle = isinstance(native, BicycleVectorEnv)
     plant = _plant(native, n, streams, options)
     front = _front_end(venv, n)
-    space = native.single_action_space
-    metrics = EpisodeMetrics(n, space.low, space.high, float(native.dt), episodes.gamma, initial=front.initial)
+    # the discrete ids' plants act in physical units: the front end's actions are the applied action
+    metrics = EpisodeMetrics(n, *action_range(venv), float(native.dt), episodes.gamma, initial=front.initial,
+                             variables=ActionVariables.of(venv))
     # a policy's rows are the block starts[p]:starts[p + 1] (compaction keeps their order)
     starts = np.arange(n_policies + 1) * n_episodes
     live = np.arange(n_policies)  # the policies with running rows

@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import gymnasium as gym
-import numpy as np
 
 from sb3_adelta.files import write_atomic
 from sb3_adelta.registration import env_spec
@@ -124,9 +123,7 @@ def comparison_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, 
         model.learn(n_timesteps, progress_bar=False)
         venv = gym.make_vec(env_id, num_envs=config["n_test"], vectorization_mode="vector_entry_point", **env_kwargs)
         try:
-            r = evaluate_episodes(model, venv, seed=10_000 + u.repeat, horizon=config["horizon"])
-            # physical units per unit of the base env's action (SAC acts in [-1, 1]; the others physically)
-            scale = np.array(env_spec(env_id).action_scales(**env_kwargs), dtype=np.float64)
+            r = evaluate_episodes(model, venv, seed=10_000 + u.repeat, horizon=config["horizon"])  # physical units
         finally:
             venv.close()
         up = ~r.crashed & (r.balancing_steps >= config["horizon"])  # stayed up for the whole horizon
@@ -134,10 +131,9 @@ def comparison_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, 
                                "success": float(r.success.mean()), "crashed": float(r.crashed.mean())}
         any_up = bool(up.any())
         for j, key in enumerate(config["variables"]):
-            for metric, values, unit in (("mean_abs_action", r.mean_abs_action, scale[j]),
-                                         ("action_tv_per_second", r.action_tv_per_second, scale[j]),
-                                         ("switch_rate", r.switch_rate, 1.0)):
-                rec[_column(metric, key)] = float(values[up, j].mean()) * unit if any_up else None
+            for metric, values in (("mean_abs_action", r.mean_abs_action),
+                                   ("action_tv_per_second", r.action_tv_per_second), ("switch_rate", r.switch_rate)):
+                rec[_column(metric, key)] = float(values[up, j].mean()) if any_up else None
         rec["caps_smoothness"] = float(r.caps_smoothness[up].mean()) if any_up else None
         rec["seconds"] = time.perf_counter() - started
         records.append(rec)
