@@ -1,4 +1,4 @@
-"""The same eval/ tags reach TensorBoard from LSPI, DQN and SAC runs."""
+"""The same eval/ tags reach TensorBoard from LSPI, DQN and SAC runs, SB3's names for SB3's metrics."""
 
 import json
 from types import SimpleNamespace
@@ -6,15 +6,21 @@ from types import SimpleNamespace
 import gymnasium as gym
 import pytest
 from stable_baselines3 import DQN, SAC
+from stable_baselines3.common.callbacks import EvalCallback
 from stable_baselines3.common.logger import configure
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from sb3_adelta import LSPI
 from sb3_adelta.evaluation.callbacks import EpisodeMetricsCallback
 from sb3_adelta.registration import CONTINUOUS, ENV_IDS, env_spec
 
-COMMON = {"eval/success", "eval/balancing_steps", "eval/mean_abs_action", "eval/action_tv_per_second",
-          "eval/switch_rate", "eval/caps_smoothness", "eval/mean_action", "eval/mean_angle"}
+SB3_TAGS = {"eval/mean_reward", "eval/mean_ep_length", "eval/success_rate"}  # what SB3's EvalCallback logs
+COMMON = SB3_TAGS | {"eval/crashed", "eval/discounted_return", "eval/mean_abs_action", "eval/action_tv_per_second",
+                     "eval/switch_rate", "eval/caps_smoothness", "eval/mean_action", "eval/mean_angle"}
+# our summary's names for SB3's three metrics: each quantity reaches TensorBoard under one name only
+ALIASES = {"eval/episode_return", "eval/balancing_steps", "eval/success"}
 
 
 def _tags(log_dir):
@@ -41,11 +47,33 @@ def test_every_algorithm_logs_the_same_eval_tags(make_model, env_id, steps, tmp_
     callback = EpisodeMetricsCallback(gym.make_vec(env_id, num_envs=3), eval_freq=100, horizon=50)
     model.learn(steps, callback=callback)
     scalars, histograms, acc = _tags(tmp_path)
-    assert COMMON <= scalars
+    assert COMMON <= scalars and not ALIASES & scalars
     assert "eval/action_values" in histograms
     assert ("eval/delta" in histograms) == env_id.startswith("AdaptiveDelta")
-    assert acc.Scalars("eval/balancing_steps")[-1].value == pytest.approx(callback.last_results.balancing_steps.mean())
+    results = callback.last_results
+    assert acc.Scalars("eval/mean_reward")[-1].value == pytest.approx(results.episode_return.mean(), rel=1e-6)
+    assert acc.Scalars("eval/mean_ep_length")[-1].value == pytest.approx(results.balancing_steps.mean())
+    assert acc.Scalars("eval/success_rate")[-1].value == pytest.approx(results.success.mean())
     assert acc.Scalars("eval/mean_angle")[-1].value == pytest.approx(callback.last_results.mean_angle.mean(), abs=1e-7)
+
+
+@pytest.mark.parametrize("make_model", [
+    lambda env, log: LSPI(env=env, tensorboard_log=log, seed=0, n_episodes=100),
+    lambda env, log: DQN("MlpPolicy", env, learning_starts=50, tensorboard_log=log, seed=0),
+], ids=["lspi", "dqn"])
+def test_sb3s_eval_tags_are_ours(make_model, tmp_path):
+    # SB3's own EvalCallback, on an env that reports info["is_success"] (the bicycle), logs its three names
+    env_id, kwargs = "DiscreteBicycle-v0", {"max_episode_steps": 30}
+    sb3 = make_model(gym.make(env_id, **kwargs), str(tmp_path / "sb3"))
+    evaluator = EvalCallback(DummyVecEnv([lambda: Monitor(gym.make(env_id, **kwargs))]), n_eval_episodes=2,
+                             eval_freq=1 if isinstance(sb3, LSPI) else 100)
+    sb3.learn(200, callback=evaluator)
+    theirs = {tag for tag in _tags(tmp_path / "sb3")[0] if tag.startswith("eval/")}
+    assert theirs == SB3_TAGS
+    ours = make_model(gym.make(env_id, **kwargs), str(tmp_path / "ours"))
+    ours.learn(200, callback=EpisodeMetricsCallback(gym.make_vec(env_id, num_envs=2, **kwargs), eval_freq=100))
+    scalars = _tags(tmp_path / "ours")[0]
+    assert theirs <= scalars and not ALIASES & scalars
 
 
 def test_bad_arguments():
@@ -67,7 +95,7 @@ def test_train_evaluates_by_default_and_logs_distinct_points(algo, env_id, extra
     out = capsys.readouterr().out
     assert "evaluated at the end (10 episodes, logged as eval/*): success rate" in out
     _, _, acc = _tags(tmp_path / "tb")
-    steps = [e.step for e in acc.Scalars("eval/success")]
+    steps = [e.step for e in acc.Scalars("eval/success_rate")]
     assert len(steps) == len(set(steps)) >= 1
     if algo == "lspi":  # every eval/ and train/ point on the fitting iteration
         iterations = [e.step for e in acc.Scalars("train/weight_change")]

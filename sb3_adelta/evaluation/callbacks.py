@@ -1,13 +1,21 @@
 """An SB3 callback that evaluates with :func:`~sb3_adelta.evaluation.episodes.evaluate_episodes` and logs the
-same tags for every algorithm, so one TensorBoard compares 3-action, adaptive-delta and
-continuous agents, each tag named as its metric in the summary: ``eval/success`` (the success fraction),
-``eval/crashed`` (the crash fraction), ``eval/balancing_steps``, ``eval/mean_abs_action``,
-``eval/action_tv_per_second``, ``eval/switch_rate``, ``eval/caps_smoothness``, ``eval/discounted_return``,
-the bias of the controller (``eval/mean_action``, signed, and ``eval/mean_angle``, the signed mean
-angle of the plant: its lean), plus ``eval/steps_to_goal`` and ``eval/closest_distance`` on the
-bicycle, and the histograms ``eval/action_values`` (the first action variable) and ``eval/delta``
-(log2 Δ, adaptive-delta envs only). The action metrics are in physical units on our ids, one tag per
-variable on the bicycle (``eval/mean_abs_action_tau`` in N·m, ``eval/mean_abs_action_d`` in m).
+same tags for every algorithm, so one TensorBoard compares 3-action, adaptive-delta and continuous
+agents, and compares them with any SB3 or rl_zoo3 run.
+
+What SB3's ``EvalCallback`` logs has SB3's name: ``eval/mean_reward`` (the mean undiscounted episode
+return, the summary's ``episode_return``), ``eval/mean_ep_length`` (``balancing_steps``: an episode
+ends when the plant fails or at the horizon) and ``eval/success_rate`` (``success``). SB3 takes
+success from the last ``info["is_success"]`` of an episode and logs it only for envs that report one;
+here it is the summary's success fraction, logged on every env: the bicycle reached the goal (its
+``info["is_success"]`` at the end), the pendulum balanced for the whole horizon (it reports no
+``is_success``). The rest keep their summary names: ``eval/crashed`` (the crash fraction),
+``eval/discounted_return``, ``eval/mean_abs_action``, ``eval/action_tv_per_second``,
+``eval/switch_rate``, ``eval/caps_smoothness``, the bias of the controller (``eval/mean_action``,
+signed, and ``eval/mean_angle``, the signed mean angle of the plant: its lean), plus
+``eval/steps_to_goal`` and ``eval/closest_distance`` on the bicycle, and the histograms
+``eval/action_values`` (the first action variable) and ``eval/delta`` (log2 Δ, adaptive-delta envs
+only). The action metrics are in physical units on our ids, one tag per variable on the bicycle
+(``eval/mean_abs_action_tau`` in N·m, ``eval/mean_abs_action_d`` in m).
 """
 
 from __future__ import annotations
@@ -22,9 +30,12 @@ from stable_baselines3.common.callbacks import BaseCallback
 from sb3_adelta.envs.checks import is_int
 from sb3_adelta.evaluation.episodes import EpisodeResults, Summary, evaluate_episodes
 
+# SB3's EvalCallback names, for the summary's metrics that are SB3's concepts
+SB3_NAMES = {"episode_return": "mean_reward", "balancing_steps": "mean_ep_length", "success": "success_rate"}
 # The summary's metrics logged as eval/* (a per-variable metric once per action variable), in this order
-LOGGED = ("success", "balancing_steps", "mean_abs_action", "mean_action", "mean_angle", "action_tv_per_second",
-          "switch_rate", "caps_smoothness", "discounted_return", "crashed", "steps_to_goal", "closest_distance")
+LOGGED = ("episode_return", "balancing_steps", "success", "crashed", "discounted_return", "mean_abs_action",
+          "mean_action", "mean_angle", "action_tv_per_second", "switch_rate", "caps_smoothness", "steps_to_goal",
+          "closest_distance")
 
 
 class EpisodeMetricsCallback(BaseCallback):
@@ -78,7 +89,7 @@ class EpisodeMetricsCallback(BaseCallback):
         for metric in LOGGED:
             for key in results.action_variables.keys(metric):
                 if key in summary and np.isfinite(summary[key]):
-                    self.logger.record(f"eval/{key}", summary[key])
+                    self.logger.record(f"eval/{SB3_NAMES.get(key, key)}", summary[key])
         self.logger.record("eval/action_values", _samples(results.action_histogram, results.action_bin_edges))
         if results.delta_histogram is not None:
             self.logger.record("eval/delta", _samples(results.delta_histogram, None))
