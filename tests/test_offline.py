@@ -1,5 +1,7 @@
 """Sample sets through Farama Minari and back: the same fit, the env recovered with its kwargs."""
 
+import re
+
 import gymnasium as gym
 import minari
 import numpy as np
@@ -104,3 +106,42 @@ def test_a_minari_dataset_whose_files_are_gone_is_one_error(tmp_path):
     shutil.rmtree(tmp_path / "datasets" / "test")
     with pytest.raises(ValueError, match="the Minari dataset 'test/pendulum/gone-v0' could not be read"):
         from_minari(dataset)
+
+
+def test_to_minari_fills_the_metadata_minari_asks_for_without_a_warning():
+    import getpass
+    import warnings
+
+    samples = FQI(env="DiscretePendulum-v0", seed=0).collect(n_episodes=3)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        dataset = to_minari(samples, "test/pendulum/quiet-v0", "DiscretePendulum-v0")
+    assert [str(w.message) for w in caught if issubclass(w.category, UserWarning)] == []
+    stored = minari.load_dataset("test/pendulum/quiet-v0").storage.metadata
+    assert stored["author"] == {getpass.getuser()} and next(iter(stored["author_email"])).startswith(
+        getpass.getuser() + "@")
+    assert stored["code_permalink"].startswith("sb3-adelta ") and dataset.total_episodes == 3
+    given = to_minari(samples, "test/pendulum/given-v0", "DiscretePendulum-v0", **META).storage.metadata
+    assert given["author"] == {META["author"]} and given["code_permalink"] == META["code_permalink"]  # given wins
+
+
+def test_to_minari_refuses_an_existing_dataset_unless_told_to_overwrite(tmp_path):
+    first = FQI(env="DiscretePendulum-v0", seed=0).collect(n_episodes=3)
+    second = FQI(env="DiscretePendulum-v0", seed=1).collect(n_episodes=5)
+    to_minari(first, "test/pendulum/again-v0", "DiscretePendulum-v0", **META)
+    folder = tmp_path / "datasets" / "test" / "pendulum" / "again-v0"
+    with pytest.raises(ValueError, match=re.escape(f"the Minari dataset 'test/pendulum/again-v0' already exists in "
+                                                   f"{folder}; pass overwrite=True to replace it")):
+        to_minari(second, "test/pendulum/again-v0", "DiscretePendulum-v0", **META)
+    assert minari.load_dataset("test/pendulum/again-v0").total_episodes == 3  # left as it was
+    broken = FQI(env="DiscretePendulum-v0", seed=2).collect(n_episodes=2)
+    broken.next_obs[0] += 1.0  # the first episode is no chain of steps: refused before anything is removed
+    with pytest.raises(ValueError, match="is not a chain of steps"):
+        to_minari(broken, "test/pendulum/again-v0", "DiscretePendulum-v0", overwrite=True, **META)
+    assert minari.load_dataset("test/pendulum/again-v0").total_episodes == 3
+    replaced = to_minari(second, "test/pendulum/again-v0", "DiscretePendulum-v0", overwrite=True, **META)
+    assert replaced.total_episodes == minari.load_dataset("test/pendulum/again-v0").total_episodes == 5
+    with pytest.raises(ValueError, match=r"dataset_id must be Minari's \(namespace/\)name-v<version>.*'no version'"):
+        to_minari(first, "no version", "DiscretePendulum-v0", **META)
+    with pytest.raises(TypeError, match="overwrite must be True or False"):
+        to_minari(first, "test/pendulum/again-v0", "DiscretePendulum-v0", overwrite="yes", **META)

@@ -9,7 +9,12 @@ such a set (the episodes of :meth:`~sb3_adelta.learners.linear_q.LinearQAlgorith
 
 from __future__ import annotations
 
+import getpass
+import importlib.metadata
+import shutil
+import socket
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -29,19 +34,29 @@ def _minari() -> Any:
 
 
 def to_minari(transitions: Transitions, dataset_id: str, env: str | gym.Env | gym.envs.registration.EnvSpec,
-              env_kwargs: dict[str, Any] | None = None, **metadata: Any) -> Any:
+              env_kwargs: dict[str, Any] | None = None, overwrite: bool = False, **metadata: Any) -> Any:
     """Save the episodes of ``transitions`` as the Minari dataset ``dataset_id`` and return it.
 
+    The dataset is written to Minari's local folder: ``$MINARI_DATASETS_PATH/<dataset_id>``, by default
+    ``~/.minari/datasets/<dataset_id>``.
+
     :param transitions: samples with ``episode_ids`` (as collected), each episode's rows in time order.
+    :param dataset_id: Minari's ``(namespace/)name-v<version>``, e.g. ``"pendulum/random-v0"``.
     :param env: the env (or id, or spec) they were collected on; stored so the dataset recovers it.
     :param env_kwargs: the id's kwargs, when ``env`` is an id.
-    :param metadata: passed to ``minari.create_dataset_from_buffers`` (``author``, ``algorithm_name``, ...).
+    :param overwrite: replace a local dataset of the same id; without it such a dataset is a ValueError.
+    :param metadata: passed to ``minari.create_dataset_from_buffers`` (``author``, ``author_email``,
+        ``code_permalink``, ``algorithm_name``, ``description``, ...). What Minari asks for and is not
+        given is filled in: the author is the login name, the email ``login@host`` (as git does without
+        a configured identity: pass your own for a dataset you share), the code this package and its
+        version.
     """
     minari = _minari()
     from minari.data_collector import EpisodeBuffer
 
     if transitions.episode_ids is None:
         raise ValueError("to_minari needs transitions with episode_ids (as collect() and collect_random() give)")
+    path = _dataset_folder(dataset_id, overwrite)
     if isinstance(env, str):
         env = gym.make(env, **(env_kwargs or {}))
     ids = transitions.episode_ids
@@ -63,7 +78,59 @@ def to_minari(transitions: Transitions, dataset_id: str, env: str | gym.Env | gy
     metadata.setdefault("algorithm_name", "uniformly random actions")
     metadata.setdefault("description", f"{len(buffers)} episodes of uniformly random actions (sb3-adelta samples)")
     metadata.setdefault("eval_env", env)
-    return minari.create_dataset_from_buffers(dataset_id, buffers, env=env, **metadata)
+    for key, value in _provenance().items():  # Minari warns about each of these that is missing
+        metadata.setdefault(key, value)
+    _remove(path)  # only now: a refused episode leaves the old dataset in place
+    try:
+        return minari.create_dataset_from_buffers(dataset_id, buffers, env=env, **metadata)
+    except BaseException:  # a half-written dataset would make every later call say "already exists"
+        shutil.rmtree(path, ignore_errors=True)
+        raise
+
+
+def _dataset_folder(dataset_id: str, overwrite: bool) -> Path:
+    """Where Minari writes ``dataset_id``: a malformed id, or an existing dataset without ``overwrite``, is
+    a ValueError naming it."""
+    from minari.dataset.minari_dataset import parse_dataset_id
+    from minari.storage.datasets_root_dir import get_dataset_path
+
+    if not isinstance(overwrite, bool):
+        raise TypeError(f"overwrite must be True or False, got {overwrite!r}")
+    if not isinstance(dataset_id, str):
+        raise TypeError(f"dataset_id must be a string like 'pendulum/random-v0', got {dataset_id!r}")
+    try:
+        parse_dataset_id(dataset_id)
+    except ValueError:
+        raise ValueError(f"dataset_id must be Minari's (namespace/)name-v<version>, e.g. 'pendulum/random-v0', "
+                         f"got {dataset_id!r}") from None
+    path = Path(get_dataset_path(dataset_id))
+    if (path.exists() or path.is_symlink()) and not overwrite:
+        raise ValueError(f"the Minari dataset {dataset_id!r} already exists in {path}; pass overwrite=True to "
+                         "replace it, or choose another name or version (the folder is $MINARI_DATASETS_PATH, "
+                         "by default ~/.minari/datasets)")
+    return path
+
+
+def _remove(path: Path) -> None:
+    """Remove an old dataset's folder (a symlink itself, never what it points to)."""
+    if path.is_symlink() or path.is_file():
+        path.unlink()
+    elif path.exists():
+        shutil.rmtree(path)
+
+
+def _provenance() -> dict[str, str]:
+    """Who and what made a dataset, as Minari asks for it: the login name, ``login@host`` and this package."""
+    try:
+        user = getpass.getuser()
+    except (KeyError, OSError):  # no login name (a container's uid without a passwd entry)
+        user = "unknown"
+    try:
+        version = importlib.metadata.version("sb3-adelta")
+    except importlib.metadata.PackageNotFoundError:  # a checkout on the path, not installed
+        version = "unreleased"
+    return {"author": user, "author_email": f"{user}@{socket.gethostname()}",
+            "code_permalink": f"sb3-adelta {version} (sb3_adelta.learners.offline.to_minari)"}
 
 
 def is_minari_dataset(data: Any) -> bool:
