@@ -262,7 +262,7 @@ def parse_sizes(text: str) -> list[int]:
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Train and evaluate over sizes × repeats, resumably; print the per-size means with CIs."""
     from sb3_adelta.experiments import plots
-    from sb3_adelta.experiments.reports import write_summary
+    from sb3_adelta.experiments.reports import interval_text, write_summary
     from sb3_adelta.experiments.sweep import aggregate, load_records, run_sweep
     from sb3_adelta.experiments.units import sweep_config, sweep_work
 
@@ -277,7 +277,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print(f"{args.algo} on {args.env}: {path}")
     print("  " + f"{'episodes':>9s} " + " ".join(f"{plots.metric_label(m, args.env)[:24]:>24s}" for m in metrics))
     for size, row in sorted(agg.items()):
-        print("  " + f"{size:9d} " + " ".join(f"{row[m]:13.4g} ± {row[m + '_ci']:8.2g}" for m in metrics))
+        print("  " + f"{size:9d} " + " ".join(f"{interval_text(row, m):>24s}" for m in metrics))
     write_summary(args.out, agg)
     for m in ("success", "balancing_steps"):
         plots.plot_sweep(agg, m, Path(args.out) / f"{m}.png", f"{args.algo} on {args.env}", horizon=config["horizon"]

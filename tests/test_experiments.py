@@ -107,6 +107,12 @@ def test_cli_sweep_resumes_and_extends(tmp_path, capsys):
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "success" in printed and "±" in printed
+    from sb3_adelta.evaluation.stats import wilson_interval
+
+    for size, row in json.loads((out / "summary.json").read_text())["aggregate"].items():
+        low, high = wilson_interval(row["success"], row["units"])  # a fraction: never beyond [0, 1]
+        assert (row["success_low"], row["success_high"]) == (low, high)
+        assert f"{row['success']:.4g} [{low:.3g}, {high:.3g}]" in printed, (size, printed)
     first = (out / "results.jsonl").read_text()
     assert len(first.splitlines()) == 6
     assert main(argv) == 0  # nothing left to do: the file is unchanged

@@ -208,11 +208,14 @@ def test_variants_report_marks_the_differences_whose_ci_excludes_zero():
     header = "| variant | success | always | mean \\|τ\\| (N·m) | mean \\|d\\| (m) | total variation of τ (N·m/s) |"
     assert header in text
     rows = {line.split(" | ")[0][2:]: line for line in text.splitlines() if line.startswith("| ")}
-    assert "| rougher | 1 ± 0 | 3 / 3 | 1 ± 0 | 0.01 ± 0 | 31 ± 2.5 |" in text  # the values table
+    from sb3_adelta.evaluation.stats import wilson_interval
+
+    three, one = (f"1 [{low:.3g}, {high:.3g}]" for low, high in (wilson_interval(1.0, 3), wilson_interval(1.0, 1)))
+    assert f"| rougher | {three} | 3 / 3 | 1 ± 0 | 0.01 ± 0 | 31 ± 2.5 |" in text  # the values table
     assert "**+20 ± 3.5**" in rows["rougher"]  # the differences table keeps the last row per label
     assert "+0.333 ± 6.7" in rows["alike"] and "**" not in rows["alike"].split(" | ")[5]
     assert text.count("| yardstick |") == 2  # its success and its values; no row of differences from itself
-    assert "| alone | 1 (one policy) | 1 / 1 | 1 (one policy) |" in text  # one policy has no CI: nothing is bold
+    assert f"| alone | {one} | 1 / 1 | 1 (one policy) |" in text  # one policy has no t interval: nothing is bold
     assert "+79 (no CI)" in rows["alone"] and "**" not in rows["alone"]
 
 
@@ -236,3 +239,92 @@ def test_a_reproduction_report_tells_its_setting_beside_its_numbers():
     assert "| mean_abs_action | median 2.0000" in text  # ours beside the thesis's 3.1367
     assert "## The 2 policies at 1000 episodes" in text and "## The same policies on the training env" in text
     assert text.endswith("![success](success.png)\n")
+
+
+def test_the_wilson_interval_inverts_the_score_test_and_stays_within_zero_and_one():
+    from scipy import stats
+
+    from sb3_adelta.evaluation.stats import wilson_interval
+
+    z = stats.norm.ppf(0.975)
+    for n in (1, 2, 3, 5, 20, 1000):
+        for k in range(n + 1) if n < 100 else (0, 1, 500, 999, 1000):
+            p = k / n
+            low, high = wilson_interval(p, n)
+            assert 0.0 <= low <= p <= high <= 1.0
+            for bound in (low, high):  # the p0 whose score statistic |p − p0| / √(p0 (1 − p0) / n) is z
+                if 0.0 < bound < 1.0:
+                    assert (p - bound) ** 2 == pytest.approx(z * z * bound * (1 - bound) / n, rel=1e-9, abs=1e-15)
+            assert (low == 0.0) == (k == 0) and (high == 1.0) == (k == n)
+    assert all(np.isnan(wilson_interval(float("nan"), 3)))
+    for p, n, message in ((1.5, 3, r"p must be a fraction in \[0, 1\], got 1.5"), (0.5, 0, "n must be a whole number"),
+                          (0.5, 2.5, "n must be a whole number")):
+        with pytest.raises(ValueError, match=message):
+            wilson_interval(p, n)
+
+
+def _three_sets(size=15000):
+    """Three sample sets at one size: two always succeed, one never (a t interval gives 0.6667 ± 1.4)."""
+    records = [_record(size, [s] * 4, 2.0, 0.0, 0.0) for s in (True, True, False)]
+    for r in records:
+        r["balancing_steps"] = [size if s else 100 for s in r["success"]]
+    return records
+
+
+def test_success_and_crash_fractions_get_the_wilson_interval_in_the_tables_and_bands():
+    from types import SimpleNamespace
+
+    from sb3_adelta.evaluation.stats import aggregate, wilson_interval
+    from sb3_adelta.experiments.reports import (
+        ReproductionResults,
+        ReproductionSetting,
+        our_numbers,
+        study_report,
+        write_report,
+    )
+    from sb3_adelta.experiments.reproduce import REPRODUCTIONS
+
+    records = _three_sets()
+    agg = aggregate(records)
+    row = agg[15000]
+    assert row["success"] + row["success_ci"] > 1  # what mean ± half-width would print
+    low, high = wilson_interval(2 / 3, 3)
+    assert (row["success_low"], row["success_high"]) == (low, high)
+    assert (row["crashed_low"], row["crashed_high"]) == wilson_interval(1 / 3, 3)
+    assert "balancing_steps_low" not in row and "mean_abs_action_low" not in row  # not fractions: mean ± t
+    wilson = f"0.6667 [{low:.3g}, {high:.3g}]"
+
+    rep = REPRODUCTIONS["bicycle-lspi"]
+    ours = our_numbers(rep, records, agg)
+    assert ours["success"][0] == f"0.6667 [{low:.4f}, {high:.4f}]"
+    text = write_report(ReproductionSetting(rep, rep.quick, quick=True, symmetry=True),
+                        ReproductionResults(records, agg, ours), [], 1.0)
+    assert wilson in text and "0.6667 ± " not in text and "Wilson interval" in text
+    crash_low, crash_high = wilson_interval(1 / 3, 3)
+    assert f"0.3333 [{crash_low:.3g}, {crash_high:.3g}]" in text
+
+    study = SimpleNamespace(name="s", title="t")
+    assert wilson in study_report(study, True, [("K = 2", "pendulum-lspi-50", records, agg)], [], 1.0)
+
+    curve = plots.sweep_curve(agg, "success", bounds=(0.0, 1.0))
+    assert (curve.low[0], curve.high[0]) == (low, high)
+    steps = plots.sweep_curve(agg, "balancing_steps", bounds=(0.0, 15000.0))
+    assert steps.low[0] == max(0.0, row["balancing_steps"] - row["balancing_steps_ci"])
+
+
+def test_the_variants_table_gives_success_its_wilson_interval():
+    from types import SimpleNamespace
+
+    from sb3_adelta.evaluation.stats import aggregate, wilson_interval
+    from sb3_adelta.experiments.reports import variants_report
+
+    records = [_variant_record(100, [s] * 2, 10.0 + i, 0.5) for i, s in enumerate((True, True, False))]
+    metrics = {"AdaptiveDeltaBicycle-v0": {"only": variant_metrics(records, 100)}}
+    low, high = wilson_interval(2 / 3, 3)
+    assert metrics["AdaptiveDeltaBicycle-v0"]["only"]["success_interval"] == [low, high]
+    group = [("only", "bicycle-variant-only", records, aggregate(records))]
+    text = variants_report(SimpleNamespace(name="v", title="t"), True, {"AdaptiveDeltaBicycle-v0": group}, metrics,
+                           {"AdaptiveDeltaBicycle-v0": []}, 1.0)
+    assert f"| only | 0.667 [{low:.3g}, {high:.3g}] |" in text  # the success curve's table
+    assert f"| only | 0.6667 [{low:.3g}, {high:.3g}] | 2 / 3 |" in text  # the values table
+    assert "0.6667 ± " not in text and "0.667 ± " not in text

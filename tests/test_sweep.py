@@ -678,7 +678,7 @@ def test_aggregate_against_hand_computed_values():
     assert b["steps_to_goal_units"] == 0 and math.isnan(b["steps_to_goal"])
     assert "closest_distance" not in b
     only = aggregate(RECORDS, metrics=["success"], confidence=0.9)
-    assert set(only[10]) == {"units", "success", "success_ci"}
+    assert set(only[10]) == {"units", "success", "success_ci", "success_low", "success_high"}  # a fraction: Wilson
     assert only[10]["success_ci"] == pytest.approx(2.9199855803537242 * 0.25 / math.sqrt(3))
 
 

@@ -6,11 +6,13 @@ written by :mod:`sb3_adelta.experiments.reports`.
 
 A sweep record (:mod:`sb3_adelta.experiments.store`) holds per-episode lists under the per-episode metric names
 (``"success": [true, false, ...]``); a unit's value of a metric is its mean over the episodes (and
-over action variables), and a size's value the mean over its units with a confidence interval.
+over action variables), and a size's value the mean over its units with a confidence interval: the
+Student-t interval, or for a fraction (:data:`FRACTION_METRICS`) the Wilson interval, which stays in [0, 1].
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -19,14 +21,17 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = [
-    "DEFAULT_METRICS", "VARIANT_METRICS", "Spread", "aggregate", "difference", "episode_means", "mean_ci",
-    "policy_spreads", "success_distribution", "unit_means", "variant_metrics",
+    "DEFAULT_METRICS", "FRACTION_METRICS", "VARIANT_METRICS", "Spread", "aggregate", "difference", "episode_means",
+    "mean_ci", "policy_spreads", "success_distribution", "unit_means", "variant_metrics", "wilson_interval",
 ]
 
 DEFAULT_METRICS = (
     "success", "balancing_steps", "crashed", "steps_to_goal", "closest_distance", "discounted_return",
     "mean_abs_action",
 )
+
+# per-episode booleans: a unit's mean and a size's mean are fractions in [0, 1]
+FRACTION_METRICS = ("success", "crashed")
 
 
 def mean_ci(values: ArrayLike, confidence: float = 0.95) -> tuple[float, float]:
@@ -40,6 +45,27 @@ def mean_ci(values: ArrayLike, confidence: float = 0.95) -> tuple[float, float]:
         return float(x[0]), 0.0
     half = stats.t.ppf(0.5 + confidence / 2, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x))
     return float(x.mean()), float(half)
+
+
+def wilson_interval(p: float, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """The Wilson score interval (low, high) of a fraction ``p`` of ``n`` trials, within [0, 1] for every
+    ``p`` and ``n`` (mean ± a t or normal half-width is not: 2 of 3 gives 0.67 ± 1.4).
+
+    For the mean of ``n`` fractions in [0, 1] (a size's units, each the fraction of its episodes) it is
+    conservative: a variable in [0, 1] with mean p has variance at most p(1 − p). NaN ``p`` gives NaN."""
+    from scipy import stats
+
+    if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
+        raise ValueError(f"n must be a whole number of trials >= 1, got {n!r}")
+    if math.isnan(p):
+        return float("nan"), float("nan")
+    if not 0.0 <= p <= 1.0:
+        raise ValueError(f"p must be a fraction in [0, 1], got {p!r}")
+    z2 = float(stats.norm.ppf(0.5 + confidence / 2)) ** 2
+    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
+    half = math.sqrt(z2 * p * (1 - p) / n + z2 * z2 / (4 * n * n)) / (1 + z2 / n)
+    # at p = 0 or 1 the bound is 0 or 1 exactly; rounding must not put it a hair outside
+    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 def unit_means(values: list[Any], metric: str) -> np.ndarray:
@@ -71,7 +97,8 @@ def aggregate(
     records: list[dict], metrics: Sequence[str] = DEFAULT_METRICS, confidence: float = 0.95
 ) -> dict[int, dict[str, float]]:
     """Per size: for each metric the mean over units of each unit's episode mean, and the half-width
-    of its Student-t confidence interval ("<metric>", "<metric>_ci"), plus "units" (the count).
+    of its Student-t confidence interval ("<metric>", "<metric>_ci"), plus "units" (the count); a fraction
+    (:data:`FRACTION_METRICS`) also has its Wilson interval over the units ("<metric>_low", "<metric>_high").
 
     A record holds per-episode lists under the metric's names ("success": [true, false, ...]);
     mean_abs_action may hold a list per action variable per episode (the variables are averaged);
@@ -93,6 +120,8 @@ def aggregate(
                 means = means[~np.isnan(means)]  # units that never reached the goal contribute nothing
                 row["steps_to_goal_units"] = len(means)
             row[m], row[f"{m}_ci"] = mean_ci(means, confidence)
+            if m in FRACTION_METRICS:
+                row[f"{m}_low"], row[f"{m}_high"] = wilson_interval(row[m], len(means), confidence)
         out[size] = row
     return out
 
@@ -160,8 +189,9 @@ def variant_metrics(records: list[dict[str, Any]], size: int, confidence: float 
     """At one training-set size, each as [mean, CI half-width] over policies: the success fraction of all
     policies and, over those that succeeded in every test episode (their count under ``"always"``), the
     per-variable mean |action|, total variation per second and switch rate, and the |lean| of an episode
-    (mrad). A metric is None where no policy succeeded in every episode, and its CI half-width None where
-    only one did (one policy gives no interval)."""
+    (mrad); the success fraction's Wilson interval is ``"success_interval"`` ([low, high]). A metric is None
+    where no policy succeeded in every episode, and its CI half-width None where only one did (one policy
+    gives no interval)."""
 
     def ci(values: Any) -> list[float | None]:
         m, h = mean_ci(values, confidence)
@@ -171,6 +201,8 @@ def variant_metrics(records: list[dict[str, Any]], size: int, confidence: float 
     ok = [r for r in recs if all(r["success"])]
     out: dict[str, Any] = {"policies": len(recs), "always": len(ok),
                            "success": ci(episode_means(recs, "success"))}
+    if recs:  # a fraction: its Wilson interval over the policies, as for a sweep's sizes
+        out["success_interval"] = list(wilson_interval(out["success"][0], len(recs), confidence))
     for name in VARIANT_METRICS:  # (policies, variables): each policy's mean over its episodes
         per = np.array([np.asarray(r[name], dtype=np.float64).reshape(len(r["success"]), -1).mean(axis=0)
                         for r in ok])

@@ -165,12 +165,18 @@ class Curve:
 
 def sweep_curve(agg: dict[int, dict[str, float]], metric: str, label: str = "mean",
                 bounds: tuple[float, float] = (-np.inf, np.inf)) -> Curve:
-    """The metric's mean per size with its 95 % CI, the band clipped to the values it can take (a
-    success probability stays in [0, 1], balancing steps within the horizon)."""
+    """The metric's mean per size with its 95 % CI: a fraction's Wilson interval where the aggregate has
+    one (``<metric>_low``, ``<metric>_high``), else mean ± the half-width clipped to the values the metric
+    can take (balancing steps within the horizon)."""
+    rows = [agg[s] for s in sorted(agg)]
     sizes = np.array(sorted(agg), dtype=np.float64)
-    mean = np.array([agg[s].get(metric, np.nan) for s in sorted(agg)], dtype=np.float64)
-    ci = np.nan_to_num(np.array([agg[s].get(f"{metric}_ci", np.nan) for s in sorted(agg)], dtype=np.float64))
-    return Curve(label, sizes, mean, np.clip(mean - ci, *bounds), np.clip(mean + ci, *bounds))
+    mean = np.array([r.get(metric, np.nan) for r in rows], dtype=np.float64)
+    ci = np.nan_to_num(np.array([r.get(f"{metric}_ci", np.nan) for r in rows], dtype=np.float64))
+    low, high = np.clip(mean - ci, *bounds), np.clip(mean + ci, *bounds)
+    wilson = np.array([f"{metric}_low" in r for r in rows], dtype=bool)
+    low[wilson] = [r[f"{metric}_low"] for r in rows if f"{metric}_low" in r]
+    high[wilson] = [r[f"{metric}_high"] for r in rows if f"{metric}_low" in r]
+    return Curve(label, sizes, mean, low, high)
 
 
 def plot_curves(curves: list[Curve], path: str | Path, title: str, ylabel: str, band: str = "95 % CI",

@@ -12,6 +12,9 @@ Every command writes ``summary.json`` through :func:`write_summary`, in one layo
     {"aggregate": {"<size>": {"units": n, "<metric>": mean, "<metric>_ci": half-width, ...}, ...},
      ...}    # further sections: "ours", "policies", "reference" (reproduce), "controllers" (comparisons)
 
+A success or crash fraction also has its Wilson interval, ``"<metric>_low"`` and ``"<metric>_high"``, which
+the tables print (:func:`interval_text`) and the figures draw.
+
 It is strict JSON, written atomically: a mean of nothing (no unit reached the goal) is null.
 """
 
@@ -32,6 +35,17 @@ SPREAD_LABELS = {
     "mean_abs_action": "mean \\|F\\| (N)", "mean_angle": "lean: mean angle (mrad)",
     "episode_lean": "\\|lean\\| of an episode (mrad)", "mean_action": "mean signed F (N)",
 }
+
+
+def interval_text(row: dict[str, Any], metric: str, value: str = ".4g", spread: str = ".2g",
+                  bounds: str = ".3g") -> str:
+    """A mean from a per-size row (:func:`~sb3_adelta.evaluation.stats.aggregate`) with its 95 % interval, as
+    every table prints it: a fraction with its Wilson interval, ``0.6667 [0.208, 0.939]`` (never beyond
+    [0, 1]), any other metric ``mean ± half-width``."""
+    mean = row[metric]
+    if f"{metric}_low" in row:
+        return f"{mean:{value}} [{row[f'{metric}_low']:{bounds}}, {row[f'{metric}_high']:{bounds}}]"
+    return f"{mean:{value}} ± {row[f'{metric}_ci']:{spread}}"
 
 
 def _spread_table(spreads: dict[str, Spread | None], balancing: int, total: int, bicycle: bool) -> list[str]:
@@ -77,8 +91,7 @@ def our_numbers(reproduction: Any, records: list[dict[str, Any]], agg: dict[int,
                            "smallest size with mean success ≥ 95 %")
         else:
             size = 15000 if 15000 in agg else largest
-            m, ci = agg[size][metric], agg[size][f"{metric}_ci"]
-            out[metric] = (f"{m:.4f} ± {ci:.4f}", f"at {size} episodes")
+            out[metric] = (interval_text(agg[size], metric, ".4f", ".4f", ".4f"), f"at {size} episodes")
     return out
 
 
@@ -95,7 +108,7 @@ def _per_size_table(records: list[dict[str, Any]], agg: dict[int, dict[str, floa
         row = agg[size]
         cells = [str(size), str(int(row["units"]))]
         for m in metrics:
-            cells.append(f"{row[m]:.4g} ± {row[m + '_ci']:.2g}" if m in row else "n/a")
+            cells.append(interval_text(row, m) if m in row else "n/a")
         spreads = policy_spreads(records, size)
         ok = spreads["mean_abs_action"]
         cells.append(str(ok.n if ok else 0))
@@ -103,8 +116,9 @@ def _per_size_table(records: list[dict[str, Any]], agg: dict[int, dict[str, floa
             lean = spreads.get("episode_lean")
             cells += [f"{ok.median:.4g}" if ok else "n/a", f"{lean.median:.3g}" if lean else "n/a"]
         lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "Means over sample sets with 95 % confidence half-widths (Student t); the last columns are over "
-              "the policies that succeeded in every test episode.", ""]
+    lines += ["", "Means over sample sets with 95 % confidence intervals: ± the Student-t half-width, [low, high] the "
+              "Wilson interval of a success or crash fraction; the last columns are over the policies that "
+              "succeeded in every test episode.", ""]
     return lines
 
 
@@ -199,11 +213,11 @@ def study_report(study: Any, quick: bool, members: list[tuple[str, str, list[dic
         cells = [str(size)]
         for _, _, records, agg in members:
             ok = policy_spreads(records, size)["mean_abs_action"] if size in agg else None
-            cells += [f"{agg[size]['success']:.4g} ± {agg[size]['success_ci']:.2g}" if size in agg else "n/a",
+            cells += [interval_text(agg[size], "success") if size in agg else "n/a",
                       f"{ok.median:.4g}" if ok else "n/a"]
         lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "Success: mean over sample sets ± 95 % CI; \\|F\\|: median over the policies that succeeded in "
-              "every test episode.", "", *[f"![{p.stem}]({p.name})" for p in figures]]
+    lines += ["", "Success: mean over sample sets [95 % Wilson interval]; \\|F\\|: median over the policies that "
+              "succeeded in every test episode.", "", *[f"![{p.stem}]({p.name})" for p in figures]]
     return "\n".join(lines) + "\n"
 
 
@@ -218,6 +232,9 @@ def _variant_cells(m: dict[str, Any], ref: dict[str, Any] | None, n_vars: int) -
     for v, r in zip(values, refs, strict=True):
         if v is None or (ref is not None and r is None):
             cells.append("n/a")
+        elif ref is None and v is m["success"] and "success_interval" in m:
+            low, high = m["success_interval"]
+            cells.append(interval_text({"success": v[0], "success_low": low, "success_high": high}, "success"))
         elif ref is None:
             cells.append(f"{v[0]:.4g} ± {v[1]:.2g}" if v[1] is not None else f"{v[0]:.4g} (one policy)")
         else:
@@ -244,11 +261,12 @@ def variants_report(study: Any, quick: bool, groups: dict[str, list[tuple[str, s
         actions = env_spec(env_id).actions
         size = max(group[0][3])
         sizes = sorted(group[0][3])
-        lines += [f"## {env_id}", "", "Success (mean over sample sets ± 95 % CI) against training episodes:", "",
+        lines += [f"## {env_id}", "", "Success (mean over sample sets [95 % Wilson interval]) against training "
+                  "episodes:", "",
                   "| variant | " + " | ".join(str(s) for s in sizes) + " |", "|---|" + "---|" * len(sizes)]
         for label, _, _, agg in group:
             lines.append(f"| {label} | " + " | ".join(
-                f"{agg[s]['success']:.3g} ± {agg[s]['success_ci']:.2g}" if s in agg else "n/a" for s in sizes) + " |")
+                interval_text(agg[s], "success", ".3g") if s in agg else "n/a" for s in sizes) + " |")
         header = ["variant", "success", "always"]
         for title in ("mean \\|{s}\\| ({u})", "total variation of {s} ({u}/s)", "switch rate of {s}"):
             header += [title.format(s=a.symbol, u=a.unit) for a in actions]
@@ -265,7 +283,8 @@ def variants_report(study: Any, quick: bool, groups: dict[str, list[tuple[str, s
                 diffs.append("| " + " | ".join([label, cells[0], f"{m['always'] - ref['always']:+d}", *cells[1:]])
                              + " |")
         lines += ["", f"At {size} episodes. Success over all policies; the other columns over the policies that "
-                  "succeeded in every test episode (always: how many of all), mean ± 95 % CI over policies:", "",
+                  "succeeded in every test episode (always: how many of all), mean ± 95 % CI over policies (success: "
+                  "[95 % Wilson interval]):", "",
                   *table, "", f"The same as differences from {group[0][0]} (bold where the 95 % CI of the difference, "
                   "√(h₁² + h₂²), excludes 0):", "", *diffs, "", *[f"![{p.stem}]({p.name})" for p in figures[env_id]],
                   ""]
