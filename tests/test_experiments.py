@@ -389,12 +389,12 @@ def test_comparison_at_quick_scale(tmp_path, monkeypatch):
         assert label in text
     summary = json.loads((report.parent / "summary.json").read_text())
     ad, three = summary["controllers"]["adaptive delta (LSPI)"], summary["controllers"]["3 actions (LSPI)"]
-    assert ad["success"][0] > 0.5 and three["success"][0] > 0.5
+    assert ad["success"] > 0.5 and three["success"] > 0.5
     # the point of the thesis: the adaptive-delta controller uses far less force, far more smoothly
-    assert ad["mean_abs_action"][0] < three["mean_abs_action"][0]
-    assert ad["action_tv_per_second"][0] < three["action_tv_per_second"][0]
+    assert ad["mean_abs_action"] < three["mean_abs_action"]
+    assert ad["action_tv_per_second"] < three["action_tv_per_second"]
     sac = summary["controllers"]["continuous (SAC)"]
-    assert sac["mean_abs_action"][0] is None or 0 < sac["mean_abs_action"][0] <= 50  # N, within ±50 N
+    assert sac.get("mean_abs_action") is None or 0 < sac["mean_abs_action"] <= 50  # N, within ±50 N
 
     # the (controller, seed) pairs are sweep units: a killed comparison reruns only what is missing
     results = report.parent / "results.jsonl"
@@ -424,11 +424,11 @@ def test_bicycle_comparison_at_quick_scale(tmp_path):
     assert "mean \\|τ\\| (N·m)" in text and "switch rate of d" in text
     summary = json.loads((report.parent / "summary.json").read_text())["controllers"]
     ad = summary["adaptive delta (LSPI)"]
-    assert ad["crashed"][0] < 0.5  # LSPI with the mirror rides the 3000 steps
-    assert 0 < ad["mean_abs_action_tau"][0] < 2 and 0 < ad["mean_abs_action_d"][0] < 0.02  # physical units
+    assert ad["crashed"] < 0.5  # LSPI with the mirror rides the 3000 steps
+    assert 0 < ad["mean_abs_action_tau"] < 2 and 0 < ad["mean_abs_action_d"] < 0.02  # physical units
     five = summary["5 actions (LSPI)"]
-    assert five["crashed"][0] < 0.5  # with Lagoudakis & Parr's reward and the mirror it stays up too
-    assert five["mean_abs_action_tau"][0] < ad["mean_abs_action_tau"][0]  # it steers by d: τ is 0 or ±2, mostly 0
+    assert five["crashed"] < 0.5  # with Lagoudakis & Parr's reward and the mirror it stays up too
+    assert five["mean_abs_action_tau"] < ad["mean_abs_action_tau"]  # it steers by d: τ is 0 or ±2, mostly 0
 
 
 def test_episode_lists_on_the_command_line(capsys):

@@ -126,20 +126,46 @@ def test_summary_and_figures_replace_a_symlink_and_leave_its_target_alone(tmp_pa
 
 
 def test_comparison_rows_average_each_controller_over_its_seeds():
+    from sb3_adelta.evaluation.stats import wilson_interval
     from sb3_adelta.experiments.comparisons import COMPARISONS, comparison_rows
 
     comp = COMPARISONS["pendulum-comparison"]
     new = [{"size": i, "repeat": r, "seed": 0, "success": 1.0 - 0.5 * r, "crashed": 0.5 * r,
             "mean_abs_action": 2.0 + i + r, "action_tv_per_second": 10.0 * i + r, "switch_rate": 0.1 * r,
-            "caps_smoothness": None if r else 0.3} for i in (1, 2, 3) for r in (0, 1)]
+            "caps_smoothness": None if r else 0.3} for i in (1, 2, 3) for r in (0, 1, 2)]
     rows = comparison_rows(comp, new, n_seeds=2)
     assert list(rows) == [c.label for c in comp.controllers]
-    assert list(rows["3 actions (LSPI)"]) == ["success", "crashed", "mean_abs_action", "action_tv_per_second",
-                                              "switch_rate", "caps_smoothness"]
-    assert rows["3 actions (LSPI)"]["mean_abs_action"][0] == 4.5  # seeds 0 and 1 of controller 2: 4 and 5 N
-    assert rows["adaptive delta (LSPI)"]["caps_smoothness"] == (0.3, 0.0)  # None: no episode stayed up
+    three = rows["3 actions (LSPI)"]
+    assert three["seeds"] == 2 and all(three[f"{m}_seeds"] == 2 for m in comp.metrics[:-1])
+    assert three["mean_abs_action"] == 4.5  # seeds 0 and 1 of controller 2: 4 and 5 N
+    assert (three["success_low"], three["success_high"]) == wilson_interval(0.75, 2)  # a fraction: over the seeds
+    ad = rows["adaptive delta (LSPI)"]
+    assert ad["caps_smoothness"] == 0.3 and ad["caps_smoothness_seeds"] == 1  # None: no episode stayed up
 
 
+def test_a_comparison_table_says_how_many_seeds_gave_a_value():
+    from sb3_adelta.evaluation.stats import wilson_interval
+    from sb3_adelta.experiments.comparisons import COMPARISONS, comparison_rows
+    from sb3_adelta.experiments.reports import comparison_report
+
+    comp = COMPARISONS["bicycle-comparison"]
+    smooth = [m for m in comp.metrics if m not in ("success", "crashed")]
+
+    def record(i, r, up):  # controller i, seed r; ``up``: some episode stayed up, so it has smoothness values
+        return {"size": i, "repeat": r, "seed": 0, "success": 0.0 if i == 3 else 1.0, "crashed": 1.0 if i == 3 else 0.0,
+                **{m: (1.0 + r if up else None) for m in smooth}}
+
+    records = [record(i, r, up=i != 3 or r == 0) for i in range(1, 5) for r in range(5)]
+    records = [r for r in records if r["size"] != 4] + [record(4, r, up=False) for r in range(5)]
+    text = comparison_report(comp, False, comparison_rows(comp, records, 5), 1.0)
+    assert "nan" not in text
+    rows = {line.split(" | ")[0][2:]: line.split(" | ") for line in text.splitlines() if line.startswith("| ")}
+    never = rows["adaptive delta (DQN)"]  # no seed had an episode that stayed up
+    assert never[3:] == ["— (0 of 5 seeds)"] * (len(smooth) - 1) + ["— (0 of 5 seeds) |"]
+    sac = rows["continuous (SAC)"]  # one seed did: its value, without an interval
+    low, high = wilson_interval(0.0, 5)
+    assert sac[1] == f"0 [{low:.3g}, {high:.3g}]" and sac[3] == "1 (1 of 5 seeds)"
+    assert rows["adaptive delta (LSPI)"][3] == "3 ± 2"  # every seed gave one: no count
 def test_the_registry_names_its_fields():
     from sb3_adelta.experiments.comparisons import COMPARISONS
     from sb3_adelta.experiments.reproduce import REPRODUCTIONS, STUDIES
@@ -328,3 +354,4 @@ def test_the_variants_table_gives_success_its_wilson_interval():
     assert f"| only | 0.667 [{low:.3g}, {high:.3g}] |" in text  # the success curve's table
     assert f"| only | 0.6667 [{low:.3g}, {high:.3g}] | 2 / 3 |" in text  # the values table
     assert "0.6667 ± " not in text and "0.667 ± " not in text
+

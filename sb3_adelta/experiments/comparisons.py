@@ -156,16 +156,22 @@ def comparison_config(comp: Comparison, quick: bool) -> dict[str, Any]:
             "variables": [key for key, _, _ in comp.variables], "n_test": n_test, "horizon": horizon}
 
 
-def comparison_rows(comp: Comparison, records: list[dict[str, Any]],
-                    n_seeds: int) -> dict[str, dict[str, tuple[float, float]]]:
-    """Per controller label, per metric: the mean over its first ``n_seeds`` seeds and the 95 % CI."""
-    from sb3_adelta.evaluation.stats import mean_ci
+def comparison_rows(comp: Comparison, records: list[dict[str, Any]], n_seeds: int) -> dict[str, dict[str, float]]:
+    """Per controller label, its first ``n_seeds`` seeds as one row in the layout of a per-size aggregate
+    (:func:`~sb3_adelta.evaluation.stats.aggregate`): ``"seeds"`` (how many ran) and per metric the mean over
+    the seeds that gave a value (``"<m>"``), its 95 % CI (``"<m>_ci"``; the success and crash fractions also
+    their Wilson interval, ``"<m>_low"`` and ``"<m>_high"``) and how many seeds gave one (``"<m>_seeds"``):
+    the smoothness metrics come from the episodes that stayed up, so a seed none of whose episodes did gives
+    none. A metric that no seed gave has its count, 0, only."""
+    from sb3_adelta.evaluation.stats import aggregate
 
     rows = {}
     for i, (label, _, _) in enumerate(comp.controllers, 1):
         mine = [r for r in records if r["size"] == i and r["repeat"] < n_seeds]
-        values = {m: [r[m] for r in mine if r[m] is not None] for m in comp.metrics}
-        rows[label] = {m: mean_ci(v) if v else (float("nan"), float("nan")) for m, v in values.items()}
+        given = [{k: v for k, v in r.items() if v is not None} for r in mine]  # None: no episode stayed up
+        row = aggregate(given, comp.metrics)[i] if mine else {}
+        rows[label] = {"seeds": len(mine), **{k: v for k, v in row.items() if k != "units"},
+                       **{f"{m}_seeds": sum(r[m] is not None for r in mine) for m in comp.metrics}}
     return rows
 
 

@@ -291,8 +291,18 @@ def variants_report(study: Any, quick: bool, groups: dict[str, list[tuple[str, s
     return "\n".join(lines)
 
 
-def comparison_report(comp: Any, quick: bool, rows: dict[str, dict[str, tuple[float, float]]],
-                      elapsed: float) -> str:
+def _seeds_cell(row: dict[str, Any], metric: str) -> str:
+    """A comparison's cell: the value with its interval, and how many of the seeds gave it where not all did
+    (``— (0 of 5 seeds)`` where none did; one seed gives a value but no interval)."""
+    given, seeds = row[f"{metric}_seeds"], row["seeds"]
+    of = f"({given} of {seeds} seed{'s' if seeds != 1 else ''})"
+    if given == 0:
+        return f"— {of}"
+    text = interval_text(row, metric) if given > 1 or f"{metric}_low" in row else f"{row[metric]:.4g}"
+    return text if given == seeds else f"{text} {of}"
+
+
+def comparison_report(comp: Any, quick: bool, rows: dict[str, dict[str, float]], elapsed: float) -> str:
     """The text of a comparison's ``report.md`` (``comp``: a :class:`~sb3_adelta.experiments.comparisons.Comparison`,
     ``rows``: :func:`~sb3_adelta.experiments.comparisons.comparison_rows`)."""
     scale = comp.quick if quick else comp.full
@@ -306,13 +316,14 @@ def comparison_report(comp: Any, quick: bool, rows: dict[str, dict[str, tuple[fl
         f"{scale.seeds} seeds with the shipped hyperparams/<algo>.yml"
         + "".join(f", {algo} {steps} steps" for algo, steps in comp.quick_timesteps.items() if quick)
         + f", tested on {scale.test_episodes} episodes of {scale.horizon} steps. Smoothness is averaged over the "
-        f"episodes that stayed up for the whole horizon; ± is the 95 % CI over seeds. {elapsed:.0f} s for the units "
-        "run in this call.",
+        f"episodes that stayed up for the whole horizon; ± is the 95 % t-interval over seeds, [low, high] the "
+        "Wilson interval of a success or crash fraction, and a value that not every seed gave says how many did. "
+        f"{elapsed:.0f} s for the units run in this call.",
         "",
         "| " + " | ".join(header) + " |", "|" + "---|" * len(header),
     ]
     for label, v in rows.items():
-        cells = [f"{v[m][0]:.4g} ± {v[m][1]:.2g}" for m in comp.metrics]
+        cells = [_seeds_cell(v, m) for m in comp.metrics]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines += ["", comp.notes, ""]
     return "\n".join(lines)
