@@ -355,3 +355,23 @@ def test_the_variants_table_gives_success_its_wilson_interval():
     assert f"| only | 0.6667 [{low:.3g}, {high:.3g}] | 2 / 3 |" in text  # the values table
     assert "0.6667 ± " not in text and "0.667 ± " not in text
 
+
+def test_the_histogram_figure_leaves_out_the_delta_panel_where_there_is_no_delta(tmp_path):
+    import matplotlib.image
+
+    rng = np.random.default_rng(0)
+    steps = 200
+    base = dict(dt=0.02, theta=rng.normal(size=steps), theta_dot=rng.normal(size=steps), force=rng.normal(size=steps))
+    with_delta = plots.Trace("adaptive delta", delta=2.0 ** rng.integers(0, 6, steps), **base)
+    without = plots.Trace("continuous", delta=np.full(steps, np.nan), **base)  # what SAC's trace holds
+
+    def histograms(trace, folder):
+        path = next(p for p in plots.plot_run(trace, tmp_path / folder) if p.name == "force_delta_histograms.png")
+        image = matplotlib.image.imread(path)[..., :3]
+        return image, (image < 0.9).any(axis=(0, 2))  # which pixel columns hold anything but white
+
+    both, drawn_both = histograms(with_delta, "both")
+    alone, drawn_alone = histograms(without, "alone")
+    assert alone.shape[1] < both.shape[1]  # one panel: no room kept for the missing one
+    right = drawn_alone[int(0.6 * len(drawn_alone)):]  # the right part of the figure is drawn on, not left blank
+    assert right.mean() > 0.3 and drawn_both[int(0.6 * len(drawn_both)):].mean() > 0.3

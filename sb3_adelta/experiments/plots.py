@@ -2,7 +2,7 @@
 
 For one pendulum episode of a saved model: the angle over time (Fig. A.1), angular velocity and
 acceleration over time (A.2), and the histograms of the applied force, with the mean |F| in the
-title, and of Δ (A.3).
+title, and of Δ where the controller has one (A.3).
 """
 
 from __future__ import annotations
@@ -83,16 +83,17 @@ def plot_run(trace: Trace, out_dir: str | Path) -> list[Path]:
     axes[1].set(xlabel=f"step ({trace.dt:g} s)", ylabel="θ̈ (rad/s²)")
     paths.append(_save(fig, out / "velocity_acceleration.png"))
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
+    # a front end without Δ (k actions, continuous actions) reports NaN: its figure has the force panel only
+    has_delta = bool(np.all(np.isfinite(trace.delta)))
+    fig, axes = plt.subplots(1, 2 if has_delta else 1, figsize=(10 if has_delta else 5.5, 3.5), squeeze=False)
+    axes = axes[0]
     axes[0].hist(trace.force, bins=51)
     axes[0].set(xlabel="applied force (N)", ylabel="steps",
                 title=f"mean force magnitude: {np.nanmean(np.abs(trace.force)):.4f} N")
-    if np.all(np.isfinite(trace.delta)):
+    if has_delta:
         values, counts = np.unique(trace.delta, return_counts=True)
         axes[1].bar([str(int(v)) for v in values], counts)
         axes[1].set(xlabel="Δ (levels)", ylabel="steps", title="use of deltas")
-    else:
-        axes[1].set_axis_off()
     paths.append(_save(fig, out / "force_delta_histograms.png"))
     return paths
 
