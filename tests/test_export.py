@@ -178,6 +178,7 @@ def test_export_command_and_the_example_host_drive_an_episode_through_a_pipe(num
                  "--out", str(out), "--numeric", numeric, *(["--verify"] if numeric == "float32" else [])]) == 0
     printed = capsys.readouterr().out
     assert f"wrote {out / 'adelta.c'}" in printed
+    assert sorted(p.name for p in out.iterdir()) == ["adelta.c", "adelta.h"]  # the compiled check leaves nothing
     if numeric == "float32":
         assert "of 100000 states of real episodes as Python" in printed and "closed loop, 20 episodes" in printed
     host = tmp_path / "controller"
@@ -411,11 +412,19 @@ def test_the_export_replaces_a_symlink_at_its_names_and_leaves_the_target_alone(
     assert target.read_text() == "keep me"
     for path in (exported.header, exported.source):
         assert not path.is_symlink() and path.is_file() and "adelta" in path.read_text()
-    lib = compile_shared(exported)
-    lib.path.unlink()
-    lib.path.symlink_to(target)  # the compiled library's name, taken over the same way
-    again = compile_shared(exported)
-    assert target.read_text() == "keep me" and not again.path.is_symlink() and again.path.stat().st_size > 0
+    compile_shared(exported)  # the library is built and loaded outside the output folder
+    assert target.read_text() == "keep me" and sorted(p.name for p in out.iterdir()) == ["adelta.c", "adelta.h"]
+
+
+@pytest.mark.parametrize("numeric", BUILDS)
+def test_a_verified_export_leaves_only_the_exported_files_in_its_folder(numeric, tmp_path):
+    env = gym.make("AdaptiveDeltaPendulum-v0")
+    out = tmp_path / "out"
+    exported = export_c(zero_policy(env), env, out, numeric=numeric, verify=True)
+    assert exported.verification.passed
+    assert sorted(p.name for p in out.iterdir()) == ["adelta.c", "adelta.h"]
+    again = export_c(zero_policy(env, seed=1), env, out, numeric=numeric, verify=True)  # rewritten in place
+    assert again.verification.passed and sorted(p.name for p in out.iterdir()) == ["adelta.c", "adelta.h"]
 
 
 @pytest.mark.parametrize("scale", [1e-300, 1e300])

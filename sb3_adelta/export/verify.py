@@ -28,7 +28,6 @@ from sb3_adelta.evaluation.rollout import RowStreams, episode_keys, evaluate_lin
 from sb3_adelta.export.csource import ExportedC
 from sb3_adelta.export.fixedpoint import fixed_q_bound
 from sb3_adelta.export.float32 import float32_q_bound
-from sb3_adelta.files import write_atomic
 
 __all__ = ["CFLAGS", "MIN_AGREEMENT", "NO_FLOATING_POINT", "Agreement", "CLibrary", "ClosedLoop", "Verification",
            "VerificationError", "closed_loop", "compile_library", "decision_agreement", "verify_export"]
@@ -39,7 +38,8 @@ MAX_ACTION_GAP = 0.02  # closed loop: mean |action| of C and Python within 2 %
 
 
 class CLibrary:
-    """An exported controller loaded with ctypes: ``new_states(n)`` and the five C calls, by name."""
+    """An exported controller loaded with ctypes: ``new_states(n)`` and the five C calls, by name; ``path``
+    is the file it was loaded from (which :func:`compile_library` removes once loaded)."""
 
     def __init__(self, path: str | Path, exported: ExportedC) -> None:
         self.path, self.exported, self._lib = Path(path), exported, ctypes.CDLL(str(path))
@@ -103,8 +103,11 @@ NO_FLOATING_POINT = "-mgeneral-regs-only"  # gcc and clang: any floating-point r
 
 
 def compile_library(exported: ExportedC, cc: str | None = None, flags: tuple[str, ...] | None = None) -> CLibrary:
-    """Compile the exported source into a shared library beside it and load it; by default with
-    :data:`CFLAGS`, and the fixed-point build also with :data:`NO_FLOATING_POINT`, which proves it has none."""
+    """Compile the exported source into a shared library and load it; by default with :data:`CFLAGS`, and
+    the fixed-point build also with :data:`NO_FLOATING_POINT`, which proves it has none.
+
+    The library is built in a private temporary folder, removed once it is loaded (a loaded library stays
+    mapped): the export's folder holds the exported files only."""
     if flags is None:
         flags = (*CFLAGS, NO_FLOATING_POINT) if exported.numeric == "fixed" else CFLAGS
     compiler = cc or shutil.which("cc") or shutil.which("gcc")
@@ -112,17 +115,15 @@ def compile_library(exported: ExportedC, cc: str | None = None, flags: tuple[str
         raise FileNotFoundError("no C compiler (cc or gcc) on the PATH: install gcc, or pass cc=, to compile the "
                                 "exported code")
     # named after the source's hash: a process cannot load two libraries from one path (dlopen hands back
-    # the first), so an export rewritten in place gets a new file
+    # the first), so an export rewritten in place gets a new name even where a folder name comes round again
     digest = hashlib.sha1(exported.source.read_bytes() + " ".join(flags).encode()).hexdigest()[:12]
-    path = exported.source.with_name(f"lib{exported.name}-{digest}.so")
-    with tempfile.TemporaryDirectory() as tmp:  # the linker would write through a symlink at the name
-        built = Path(tmp) / path.name
-        result = subprocess.run([compiler, *flags, "-shared", "-fPIC", "-o", str(built), str(exported.source), "-lm"],
+    with tempfile.TemporaryDirectory(prefix="sb3-adelta-", ignore_cleanup_errors=True) as tmp:
+        path = Path(tmp) / f"lib{exported.name}-{digest}.so"
+        result = subprocess.run([compiler, *flags, "-shared", "-fPIC", "-o", str(path), str(exported.source), "-lm"],
                                 capture_output=True, text=True)
         if result.returncode != 0:
             raise RuntimeError(f"{compiler} could not compile {exported.source}:\n{result.stderr}")
-        write_atomic(path, built.read_bytes())
-    return CLibrary(path, exported)
+        return CLibrary(path, exported)
 
 
 def _plant_rows(env_id: str, env_kwargs: dict[str, Any], n: int, streams: Any) -> Any:
