@@ -189,8 +189,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def _print_export(args: argparse.Namespace, run: Path, exported: Any, verification: Any) -> None:
-    print(f"{args.algo} on {args.env} ({run}): {exported.obs_dim} observation floats in, {exported.n_vars} "
-          f"action(s) out, {exported.n_actions} decisions")
+    print(f"{args.algo} on {args.env} ({run}): {exported.interface}")
     print(f"wrote {exported.header}\nwrote {exported.source}")
     for line in verification.summary() if verification is not None else ():
         print(line)

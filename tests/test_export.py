@@ -178,6 +178,8 @@ def test_export_command_and_the_example_host_drive_an_episode_through_a_pipe(num
                  "--out", str(out), "--numeric", numeric, *(["--verify"] if numeric == "float32" else [])]) == 0
     printed = capsys.readouterr().out
     assert f"wrote {out / 'adelta.c'}" in printed
+    takes = "int32, Q formats ADELTA_OBS_FRAC" if numeric == "fixed" else "float"
+    assert f"2 observation entries in ({takes}), 1 action(s) out" in printed  # the build's own types
     assert sorted(p.name for p in out.iterdir()) == ["adelta.c", "adelta.h"]  # the compiled check leaves nothing
     if numeric == "float32":
         assert "of 100000 states of real episodes as Python" in printed and "closed loop, 20 episodes" in printed
@@ -747,3 +749,19 @@ def test_the_skew_table_is_the_controllers_a_at_every_level(numeric, tmp_path):
     controller = env.get_wrapper_attr("front_end").controller
     with pytest.raises(ValueError, match=r"grid levels in \[0, 511\]"):
         controller.action_at([[512]])
+
+
+@pytest.mark.parametrize("numeric", BUILDS)
+def test_the_export_says_what_its_build_takes_and_gives(numeric, tmp_path):
+    env = gym.make("AdaptiveDeltaBicycle-v0")
+    exported = export_c(zero_policy(env), env, tmp_path, "bike", numeric=numeric)
+    header = exported.header.read_text()
+    text = exported.interface
+    assert text.startswith(f"{exported.obs_dim} observation entries in (")
+    assert f"{exported.n_vars} action(s) out" in text
+    if numeric == "fixed":  # int32 in the Q formats the header declares
+        assert "float" not in text and "const int32_t obs[BIKE_OBS_DIM]" in header
+        for macro in ("BIKE_OBS_FRAC", "BIKE_ACTION_FRAC"):
+            assert macro in text and f"#define {macro} " in header
+    else:
+        assert "int32" not in text and "const float obs[BIKE_OBS_DIM]" in header

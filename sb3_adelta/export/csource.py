@@ -72,7 +72,8 @@ class ExportSpec:
 
 @dataclass(frozen=True)
 class ExportedC:
-    """The written files and what a caller must size: ``obs_dim`` floats in, ``n_vars`` out."""
+    """The written files and what a caller must size: ``obs_dim`` observation entries in, ``n_vars`` actions
+    out (float, or int32 in Q formats in the fixed-point build: :attr:`interface`)."""
 
     header: Path
     source: Path
@@ -88,6 +89,17 @@ class ExportedC:
     integer_path: bool = True  # False: the float path (factors that are not powers of two), float32 build only
     n_levels: int = 256  # R, the controller's resolution
     verification: Any = None  # with export_c(verify=True): its :class:`sb3_adelta.export.verify.Verification`
+
+    @property
+    def interface(self) -> str:
+        """What the C step takes and gives, in the header's terms (one line, as ``sb3-adelta export`` prints it)."""
+        if self.numeric == "fixed":
+            prefix = self.name.upper()
+            takes, gives = (f"int32, Q formats {prefix}_OBS_FRAC", f"int32, Q formats {prefix}_ACTION_FRAC")
+        else:
+            takes, gives = "float", "float, physical units"
+        return (f"{self.obs_dim} observation entries in ({takes}), {self.n_vars} action(s) out ({gives}), "
+                f"{self.n_actions} decisions")
 
 
 def c_floats(values: Any, what: str, normal: bool = False) -> str:
