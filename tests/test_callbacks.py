@@ -147,4 +147,5 @@ def test_a_runs_evaluations_json_is_in_physical_units(env_id, constant_policies,
     (last,) = json.loads((run / "evaluations.json").read_text())
     _held(last, held)
     said = f"{abs(held[0]):.4g} N" if len(held) == 1 else f"tau {abs(held[0]):.4g} N·m, d {abs(held[1]):.4g} m"
-    assert capsys.readouterr().out.rstrip().endswith(f"mean |action| {said}")  # printed with its units
+    (line,) = [line for line in capsys.readouterr().out.splitlines() if line.startswith("evaluated at the end")]
+    assert line.endswith(f"mean |action| {said}")  # printed with its units
