@@ -125,18 +125,28 @@ def cmd_train(args: argparse.Namespace) -> int:
 EVAL_FREQ = {"dqn": 25_000, "sac": 25_000}
 
 
+FRACTIONS = ("success", "crashed")  # summary keys that are fractions of episodes
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """Evaluate a saved run: print the metrics table and write metrics.json."""
     from sb3_adelta import zoo
 
     run, summary = zoo.evaluate(args.algo, args.env, args.log_folder, args.exp_id, args.n_episodes, args.horizon,
                                 args.seed, progress=not args.no_progress)
-    print(f"{args.algo} on {args.env} ({run}), {int(summary['episodes'])} episodes (± 95 % CI):")
+    from sb3_adelta.evaluation.stats import wilson_interval
+
+    episodes = int(summary["episodes"])
+    print(f"{args.algo} on {args.env} ({run}), {episodes} episodes (95 % intervals; of the fractions, Wilson's):")
     units = summary.units
     for key, value in summary.items():
         if key != "episodes" and not key.endswith("_ci"):
             label = f"{key} ({units[key]})" if key in units else key
-            print(f"  {label:38s} {value:12.4f} ± {summary[key + '_ci']:.4f}")
+            if key in FRACTIONS:  # per-episode outcomes: an interval within [0, 1], never mean ± 1.4
+                low, high = wilson_interval(value, episodes)
+                print(f"  {label:38s} {value:12.4f} [{low:.4f}, {high:.4f}]")
+            else:
+                print(f"  {label:38s} {value:12.4f} ± {summary[key + '_ci']:.4f}")
     print(f"wrote {run / 'metrics.json'}")
     return 0
 

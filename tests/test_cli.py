@@ -37,6 +37,11 @@ def test_train_then_evaluate_lspi(tmp_path, capsys):
     assert "success " in out and "mean_abs_action (N)" in out and "action_tv_per_second (N/s)" in out
     metrics = json.loads((run / "metrics.json").read_text())
     assert metrics["episodes"] == 4 and 0 <= metrics["success"] <= 1 and metrics["balancing_steps"] <= 200
+    # the fractions of 4 episodes get Wilson's interval, within [0, 1] (mean ± t half-width is not)
+    for key in ("success", "crashed"):
+        line = next(line for line in out.splitlines() if line.split()[0] == key)
+        low, high = (float(x) for x in line.split("[")[1].rstrip("]").split(","))
+        assert 0.0 <= low <= float(line.split()[1]) <= high <= 1.0 and high - low > 0.3, line
 
 
 SECONDS = r"\(\d+\.\d s\)"  # the elapsed time that ends every plain progress line
