@@ -1,7 +1,9 @@
 """Fit time of LSPI and FQI on the thesis's sample-set sizes.
 
 Run: ``python benchmarks/bench_learners.py [--repeats 5]``. LSPI is forced to run all 20
-iterations (ε → 0) so sizes compare; FQI runs 20 (pendulum) / 50 (bicycle) iterations as in the
+iterations (ε = 0: a settled policy repeats its weights exactly, a change of 0 is not < 0) so sizes
+compare, and is timed against a reference LSTDQ that rebuilds Φᵀ Φ' from fresh gathers every
+iteration, round-robin in the same run ("ratio" = reference / current); FQI runs 20 (pendulum) / 50 (bicycle) iterations as in the
 thesis. Times are medians; "prepare" (basis evaluation and sorting) is reported separately from
 the iterations. Samples come from random-policy collection on the registered ids.
 """
@@ -13,10 +15,11 @@ import statistics
 import time
 
 import gymnasium as gym
+import numpy as np
 
 import sb3_adelta  # noqa: F401  (registers the ids)
 from sb3_adelta.learners.fqi import fqi_linear
-from sb3_adelta.learners.lspi import lspi
+from sb3_adelta.learners.lspi import LSTDQ, lspi
 from sb3_adelta.linear.basis import basis_for_env
 from sb3_adelta.linear.features import prepare
 from sb3_adelta.linear.transitions import collect_random
@@ -31,6 +34,48 @@ def median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
+def median_times(fns, repeats: int) -> list[float]:
+    """Medians of round-robin repeats, so load on the machine hits every function alike."""
+    times: list[list[float]] = [[] for _ in fns]
+    for _ in range(repeats):
+        for fn, out in zip(fns, times, strict=True):
+            start = time.perf_counter()
+            fn()
+            out.append(time.perf_counter() - start)
+    return [statistics.median(t) for t in times]
+
+
+class ReferenceLSTDQ(LSTDQ):
+    """LSTDQ that rebuilds every block of Φᵀ Φ' with fresh boolean gathers for each policy."""
+
+    def evaluate(self, next_actions):
+        if next_actions is None:
+            return super().evaluate(None)
+        p, k, n_act = self.p, self.p.k, self.p.n_actions
+        C = np.zeros((k * n_act, k * n_act))
+        for a in range(n_act):
+            lo, hi = p.bounds[a], p.bounds[a + 1]
+            rows = slice(a * k, (a + 1) * k)
+            rest = self.H[a].copy()
+            F, F_next, chosen = p.F[lo:hi], p.F_next[lo:hi], next_actions[lo:hi]
+            for a_next in range(n_act - 1):
+                pick = chosen == a_next
+                block = F[pick].T @ F_next[pick]
+                C[rows, a_next * k : (a_next + 1) * k] = block
+                rest -= block
+            C[rows, (n_act - 1) * k :] = rest
+        return self._solve(C)
+
+
+def reference_lspi(prepared, gamma: float, n_iterations: int) -> np.ndarray:
+    """:func:`lspi`'s loop from the uniform policy with :class:`ReferenceLSTDQ`, no stopping rule."""
+    solver, policy = ReferenceLSTDQ(prepared, gamma), None
+    for _ in range(n_iterations):
+        w = solver.evaluate(policy)
+        policy = np.argmax(prepared.F_next @ w.reshape(prepared.n_actions, -1).T, axis=1)
+    return w
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=5)
@@ -42,7 +87,8 @@ def main() -> None:
         ("AdaptiveDeltaBicycle-v0", {"max_episode_steps": 15}, {"start": "random"}, 225_000, 50),
     ]
     print(f"median of {args.repeats} repeats")
-    print(f"{'env':26s} {'samples':>8s} {'features':>8s} {'prepare':>9s} {'LSPI x20':>9s} {'FQI':>12s}")
+    print(f"{'env':26s} {'samples':>8s} {'features':>8s} {'prepare':>9s} {'LSPI x20':>9s} {'ref x20':>9s} "
+          f"{'ratio':>6s} {'FQI':>12s}")
     for env_id, make_kwargs, options, n, fqi_iterations in cases:
         env = gym.make_vec(env_id, num_envs=256, **make_kwargs)
         transitions = collect_random(env, n_transitions=n, options=options, seed=0)
@@ -50,10 +96,17 @@ def main() -> None:
         n_actions = int(env.single_action_space.n)
         prepared = prepare(transitions, basis, n_actions)
         t_prepare = median_time(lambda: prepare(transitions, basis, n_actions), args.repeats)  # noqa: B023
-        t_lspi = median_time(lambda: lspi(prepared, 0.95, epsilon=1e-300, max_iterations=20), args.repeats)  # noqa: B023
+        w, log, _ = lspi(prepared, 0.95, epsilon=0.0, max_iterations=20)
+        assert len(log) == 20 and np.array_equal(w, reference_lspi(prepared, 0.95, 20))
+        t_lspi, t_ref = median_times(
+            [lambda: lspi(prepared, 0.95, epsilon=0.0, max_iterations=20),  # noqa: B023
+             lambda: reference_lspi(prepared, 0.95, 20)],  # noqa: B023
+            args.repeats,
+        )
         t_fqi = median_time(lambda: fqi_linear(prepared, 0.95, fqi_iterations), args.repeats)  # noqa: B023
         features = basis.n_features * n_actions
-        print(f"{env_id:26s} {n:8d} {features:8d} {t_prepare:8.3f}s {t_lspi:8.3f}s {t_fqi:8.3f}s x{fqi_iterations}")
+        print(f"{env_id:26s} {n:8d} {features:8d} {t_prepare:8.3f}s {t_lspi:8.3f}s {t_ref:8.3f}s {t_ref / t_lspi:5.1f}x "
+              f"{t_fqi:8.3f}s x{fqi_iterations}")
 
 
 if __name__ == "__main__":

@@ -5,6 +5,8 @@ proportion to its probability, LSTDQ must return Q^π exactly and linear FQI mus
 iteration, step by step. The chain walks are Lagoudakis & Parr's (2003): L/R succeed w.p. 0.9.
 """
 
+import dataclasses
+import functools
 import json
 import re
 import warnings
@@ -235,6 +237,104 @@ def test_lspi_callback_can_stop_early():
     P, r, T = chain(4, rewarded=(1, 2))
     w, log, converged = lspi(prepare(exact_samples(P, r, T), OneHot(4), 2), GAMMA, on_iteration=lambda e, w: False)
     assert len(log) == 1 and not converged
+
+
+# ------------------------------------------------------------------ LSTDQ's reused products
+def reference_lstdq(p, gamma, ridge, next_actions):
+    """LSTDQ built from scratch for each policy (a fresh boolean gather per block, the last block as
+    Σ φ(s) φ(s')ᵀ minus the others): what the reused products must equal."""
+    k, n_act = p.k, p.n_actions
+    G = np.zeros((k * n_act, k * n_act))
+    b, C = np.zeros(k * n_act), np.zeros_like(G)
+    for a in range(n_act):
+        lo, hi = p.bounds[a], p.bounds[a + 1]
+        rows = slice(a * k, (a + 1) * k)
+        F, F_next = p.F[lo:hi], p.F_next[lo:hi]
+        G[rows, rows], b[rows], rest = F.T @ F, F.T @ p.rewards[lo:hi], F.T @ F_next
+        if next_actions is None:
+            C[rows] = np.tile(rest / n_act, (1, n_act))
+            continue
+        for a_next in range(n_act - 1):
+            pick = next_actions[lo:hi] == a_next
+            C[rows, a_next * k : (a_next + 1) * k] = F[pick].T @ F_next[pick]
+            rest = rest - C[rows, a_next * k : (a_next + 1) * k]
+        C[rows, (n_act - 1) * k :] = rest
+    A = G - gamma * C + ridge * np.eye(len(G))
+    try:
+        w = np.linalg.solve(A, b)
+        if np.all(np.isfinite(w)) and np.linalg.cond(A) < 1e12:
+            return w
+    except np.linalg.LinAlgError:
+        pass
+    return np.linalg.lstsq(A, b, rcond=None)[0]
+
+
+def reference_lspi(p, gamma, ridge, n_iterations):
+    """Policy iteration from the uniform policy with :func:`reference_lstdq`, no stopping rule."""
+    policy, weights = None, []
+    for _ in range(n_iterations):
+        w = reference_lstdq(p, gamma, ridge, policy)
+        policy = np.argmax(p.F_next @ w.reshape(p.n_actions, -1).T, axis=1)
+        weights.append(w)
+    return weights
+
+
+@functools.cache
+def thesis_samples(env_id):
+    """6000 random-policy samples of the adaptive-delta pendulum or bicycle with the env's basis."""
+    kwargs, options = ({"max_episode_steps": 15}, {"start": "random"}) if "Bicycle" in env_id else ({}, {})
+    t = collect_random(gym.make_vec(env_id, num_envs=64, **kwargs), n_transitions=6000, options=options, seed=3)
+    env = gym.make(env_id)
+    return prepare(t, basis_for_env(env), int(env.action_space.n))
+
+
+def assert_close(got, want):
+    scale = np.abs(want).max()
+    assert np.abs(got - want).max() <= 1e-12 * scale, (np.abs(got - want).max(), scale)
+
+
+@pytest.mark.parametrize("env_id", ["AdaptiveDeltaPendulum-v0", "AdaptiveDeltaBicycle-v0"])
+@pytest.mark.parametrize("ridge", [0.0, 1e-3])
+def test_lspi_weights_equal_lstdq_built_from_scratch_every_iteration(env_id, ridge):
+    p = thesis_samples(env_id)
+    iterates = []
+    _, log, _ = lspi(p, 0.95, epsilon=0.0, max_iterations=20, ridge=ridge,
+                     on_iteration=lambda entry, w: iterates.append(w.copy()))
+    assert len(log) == 20
+    assert any(e.policy_changes == 0 for e in log) and any(e.policy_changes > 0 for e in log[1:])
+    for got, want in zip(iterates, reference_lspi(p, 0.95, ridge, 20), strict=True):
+        assert_close(got, want)
+
+
+def test_lstdq_rebuilds_exactly_the_blocks_whose_policy_changed():
+    p = thesis_samples("AdaptiveDeltaBicycle-v0")
+    rng = np.random.default_rng(0)
+    n, n_act = len(p.rewards), p.n_actions
+    first = rng.integers(0, n_act, n)
+    only_last_block = first.copy()
+    only_last_block[p.bounds[-2] :] = rng.integers(0, n_act, n - p.bounds[-2])
+    one_sample = only_last_block.copy()
+    one_sample[p.bounds[1]] = (one_sample[p.bounds[1]] + 1) % n_act
+    solver = LSTDQ(p, 0.95)
+    # after the uniform policy every block must be rebuilt, even for a policy seen before
+    for policy in (first, only_last_block, only_last_block, one_sample, None, one_sample, first):
+        assert_close(solver.evaluate(policy), reference_lstdq(p, 0.95, 0.0, policy))
+    mutated = first.copy()
+    w = solver.evaluate(mutated)
+    mutated[:] = 0  # the solver keeps its own copy of the policy it built for
+    assert_close(solver.evaluate(first), w)
+
+
+def test_singular_lstdq_falls_back_to_the_same_least_squares_weights():
+    base = thesis_samples("AdaptiveDeltaPendulum-v0")
+    F, F_next = base.F.copy(), base.F_next.copy()
+    F[:, 1], F_next[:, 1] = F[:, 0], F_next[:, 0]  # two equal features: A is singular
+    p = dataclasses.replace(base, F=F, F_next=F_next)
+    iterates = []
+    with pytest.warns(UserWarning, match="singular"):
+        lspi(p, 0.95, epsilon=0.0, max_iterations=8, on_iteration=lambda entry, w: iterates.append(w.copy()))
+    for got, want in zip(iterates, reference_lspi(p, 0.95, 0.0, 8), strict=True):
+        assert_close(got, want)
 
 
 # ------------------------------------------------------------------ SB3 interface: helpers and fixtures

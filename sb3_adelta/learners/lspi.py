@@ -36,7 +36,10 @@ class LSTDQ:
     """LSTDQ (Lagoudakis & Parr 2003, thesis Fig. 2.2) on a prepared sample set.
 
     A = Φᵀ(Φ − γΦ') + ridge·I, b = Φᵀr, w = A⁻¹b, with Φ' the features of (s', π(s')).
-    ΦᵀΦ and Φᵀr do not depend on the policy and are computed once.
+    ΦᵀΦ, Φᵀr and each action's Σ φ(s) φ(s')ᵀ do not depend on the policy and are computed once.
+    Φᵀ Φ' is kept between calls: an action's rows of it are rebuilt only when the policy changed
+    at one of that action's samples, so the iterations after policy iteration has settled cost a
+    solve each.
     """
 
     def __init__(self, prepared: Prepared, gamma: float, ridge: float = 0.0) -> None:
@@ -44,30 +47,47 @@ class LSTDQ:
         self.G, self.b = block_gram(prepared)
         p = prepared
         self.H = [p.F[lo:hi].T @ p.F_next[lo:hi] for lo, hi in zip(p.bounds[:-1], p.bounds[1:], strict=True)]
+        K = p.k * p.n_actions
+        self._C = np.zeros((K, K))
+        # The policy the rows of _C were built for, per action block (None: not built for a policy).
+        self._built: list[NDArray[np.int64] | None] = [None] * p.n_actions
+        # Gather buffers for one action's samples with a given next action: reused, because a fresh
+        # array of this size per block and iteration costs more in page faults than the product.
+        rows = int(np.diff(p.bounds).max()) if p.n_actions else 0
+        self._s_buf, self._next_buf = np.empty((rows, p.k)), np.empty((rows, p.k))
 
     def evaluate(self, next_actions: NDArray[np.int64] | None) -> NDArray[np.float64]:
         """Weights of Q^π for the policy that takes ``next_actions`` at the samples' s'
         (None: the uniformly random policy, which takes each action with probability 1/A)."""
-        p, k, n_act = self.p, self.p.k, self.p.n_actions
+        p, k, n_act, C = self.p, self.p.k, self.p.n_actions, self._C
         # Φᵀ Φ' has block (a, a') = Σ over samples with action a and π(s') = a' of φ(s) φ(s')ᵀ.
         # Within action a's rows: pick the samples with π(s') = a' and take one k×k product; the
         # last block is the precomputed Σ φ(s) φ(s')ᵀ minus the others.
-        C = np.zeros((k * n_act, k * n_act))
         if next_actions is None:  # E[φ(s', a')] over a uniform a': every block is Σ φ(s) φ(s')ᵀ / A
             for a in range(n_act):
                 C[a * k : (a + 1) * k] = np.tile(self.H[a] / n_act, (1, n_act))
+            self._built = [None] * n_act
             return self._solve(C)
-        for a in range(n_act):  # per action block (A² − A small products per iteration)
+        next_actions = np.asarray(next_actions)
+        for a in range(n_act):  # per action block (A² − A small products per changed block)
             lo, hi = p.bounds[a], p.bounds[a + 1]
+            chosen, built = next_actions[lo:hi], self._built[a]
+            if built is not None and np.array_equal(chosen, built):
+                continue  # same policy on these samples: same rows, to the bit
             rows = slice(a * k, (a + 1) * k)
             rest = self.H[a].copy()
-            F, F_next, chosen = p.F[lo:hi], p.F_next[lo:hi], next_actions[lo:hi]
+            F, F_next = p.F[lo:hi], p.F_next[lo:hi]
             for a_next in range(n_act - 1):
                 pick = chosen == a_next
-                block = F[pick].T @ F_next[pick]
+                m = int(np.count_nonzero(pick))
+                s_rows, next_rows = self._s_buf[:m], self._next_buf[:m]
+                np.compress(pick, F, axis=0, out=s_rows)
+                np.compress(pick, F_next, axis=0, out=next_rows)
+                block = s_rows.T @ next_rows
                 C[rows, a_next * k : (a_next + 1) * k] = block
                 rest -= block
             C[rows, (n_act - 1) * k :] = rest
+            self._built[a] = chosen.copy()
         return self._solve(C)
 
     def _solve(self, C: NDArray[np.float64]) -> NDArray[np.float64]:
