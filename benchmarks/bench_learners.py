@@ -46,16 +46,17 @@ def median_times(fns, repeats: int) -> list[float]:
 
 
 class ReferenceLSTDQ(LSTDQ):
-    """LSTDQ that rebuilds every block of Φᵀ Φ' with fresh boolean gathers for each policy."""
+    """LSTDQ that rebuilds every block of Φᵀ Φ' with fresh boolean gathers and solves for each policy."""
 
     def evaluate(self, next_actions):
-        if next_actions is None:
-            return super().evaluate(None)
         p, k, n_act = self.p, self.p.k, self.p.n_actions
         C = np.zeros((k * n_act, k * n_act))
         for a in range(n_act):
             lo, hi = p.bounds[a], p.bounds[a + 1]
             rows = slice(a * k, (a + 1) * k)
+            if next_actions is None:
+                C[rows] = np.tile(self.H[a] / n_act, (1, n_act))
+                continue
             rest = self.H[a].copy()
             F, F_next, chosen = p.F[lo:hi], p.F_next[lo:hi], next_actions[lo:hi]
             for a_next in range(n_act - 1):
@@ -64,7 +65,8 @@ class ReferenceLSTDQ(LSTDQ):
                 C[rows, a_next * k : (a_next + 1) * k] = block
                 rest -= block
             C[rows, (n_act - 1) * k :] = rest
-        return self._solve(C)
+        A = self.G - self.gamma * C
+        return np.linalg.solve(A, self.b) if np.linalg.cond(A) < 1e12 else np.linalg.lstsq(A, self.b, rcond=None)[0]
 
 
 def reference_lspi(prepared, gamma: float, n_iterations: int) -> np.ndarray:

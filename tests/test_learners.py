@@ -270,13 +270,16 @@ def reference_lstdq(p, gamma, ridge, next_actions):
 
 
 def reference_lspi(p, gamma, ridge, n_iterations):
-    """Policy iteration from the uniform policy with :func:`reference_lstdq`, no stopping rule."""
-    policy, weights = None, []
+    """Policy iteration from the uniform policy with :func:`reference_lstdq`, no stopping rule:
+    every iterate's weights and how many greedy actions changed."""
+    policy, weights, changes = None, [], []
     for _ in range(n_iterations):
         w = reference_lstdq(p, gamma, ridge, policy)
-        policy = np.argmax(p.F_next @ w.reshape(p.n_actions, -1).T, axis=1)
+        new_policy = np.argmax(p.F_next @ w.reshape(p.n_actions, -1).T, axis=1)
+        changes.append(len(new_policy) if policy is None else int((new_policy != policy).sum()))
         weights.append(w)
-    return weights
+        policy = new_policy
+    return weights, changes
 
 
 @functools.cache
@@ -302,7 +305,9 @@ def test_lspi_weights_equal_lstdq_built_from_scratch_every_iteration(env_id, rid
                      on_iteration=lambda entry, w: iterates.append(w.copy()))
     assert len(log) == 20
     assert any(e.policy_changes == 0 for e in log) and any(e.policy_changes > 0 for e in log[1:])
-    for got, want in zip(iterates, reference_lspi(p, 0.95, ridge, 20), strict=True):
+    weights, changes = reference_lspi(p, 0.95, ridge, 20)
+    assert [e.policy_changes for e in log] == changes
+    for got, want in zip(iterates, weights, strict=True):
         assert_close(got, want)
 
 
@@ -322,7 +327,8 @@ def test_lstdq_rebuilds_exactly_the_blocks_whose_policy_changed():
     mutated = first.copy()
     w = solver.evaluate(mutated)
     mutated[:] = 0  # the solver keeps its own copy of the policy it built for
-    assert_close(solver.evaluate(first), w)
+    w[:] = 0  # and of the solution it returns again for the same policy
+    assert_close(solver.evaluate(first), reference_lstdq(p, 0.95, 0.0, first))
 
 
 def test_singular_lstdq_falls_back_to_the_same_least_squares_weights():
@@ -331,9 +337,14 @@ def test_singular_lstdq_falls_back_to_the_same_least_squares_weights():
     F[:, 1], F_next[:, 1] = F[:, 0], F_next[:, 0]  # two equal features: A is singular
     p = dataclasses.replace(base, F=F, F_next=F_next)
     iterates = []
-    with pytest.warns(UserWarning, match="singular"):
-        lspi(p, 0.95, epsilon=0.0, max_iterations=8, on_iteration=lambda entry, w: iterates.append(w.copy()))
-    for got, want in zip(iterates, reference_lspi(p, 0.95, 0.0, 8), strict=True):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        _, log, _ = lspi(p, 0.95, epsilon=0.0, max_iterations=8,
+                         on_iteration=lambda entry, w: iterates.append(w.copy()))
+    assert [str(c.message) for c in caught] == ["LSTDQ: the system is singular or ill-conditioned; using least squares"] * 8
+    weights, changes = reference_lspi(p, 0.95, 0.0, 8)
+    assert [e.policy_changes for e in log] == changes and 0 in changes  # a settled policy warns again
+    for got, want in zip(iterates, weights, strict=True):
         assert_close(got, want)
 
 

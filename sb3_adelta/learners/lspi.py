@@ -20,16 +20,20 @@ from sb3_adelta.linear.transitions import Transitions
 __all__ = ["LSPI", "LSTDQ", "lspi"]
 
 
-def _solve(A: NDArray[np.float64], b: NDArray[np.float64], what: str) -> NDArray[np.float64]:
-    """Solve A w = b; if A is singular, fall back to least squares with a warning."""
+_SINGULAR = "{}: the system is singular or ill-conditioned; using least squares"
+
+
+def _solve(A: NDArray[np.float64], b: NDArray[np.float64], what: str) -> tuple[NDArray[np.float64], bool]:
+    """Solve A w = b; if A is singular, fall back to least squares with a warning. Returns w and
+    whether it fell back."""
     try:
         w = np.linalg.solve(A, b)
         if np.all(np.isfinite(w)) and np.linalg.cond(A) < 1e12:
-            return w
+            return w, False
     except np.linalg.LinAlgError:
         pass
-    warnings.warn(f"{what}: the system is singular or ill-conditioned; using least squares", stacklevel=3)
-    return np.linalg.lstsq(A, b, rcond=None)[0]
+    warnings.warn(_SINGULAR.format(what), stacklevel=3)
+    return np.linalg.lstsq(A, b, rcond=None)[0], True
 
 
 class LSTDQ:
@@ -38,8 +42,8 @@ class LSTDQ:
     A = Φᵀ(Φ − γΦ') + ridge·I, b = Φᵀr, w = A⁻¹b, with Φ' the features of (s', π(s')).
     ΦᵀΦ, Φᵀr and each action's Σ φ(s) φ(s')ᵀ do not depend on the policy and are computed once.
     Φᵀ Φ' is kept between calls: an action's rows of it are rebuilt only when the policy changed
-    at one of that action's samples, so the iterations after policy iteration has settled cost a
-    solve each.
+    at one of that action's samples, and when no row changed the last solution is returned, so the
+    iterations after policy iteration has settled cost a comparison of policies each.
     """
 
     def __init__(self, prepared: Prepared, gamma: float, ridge: float = 0.0) -> None:
@@ -55,6 +59,7 @@ class LSTDQ:
         # array of this size per block and iteration costs more in page faults than the product.
         rows = int(np.diff(p.bounds).max()) if p.n_actions else 0
         self._s_buf, self._next_buf = np.empty((rows, p.k)), np.empty((rows, p.k))
+        self._solution: tuple[NDArray[np.float64], bool] | None = None  # w of _C, and whether it fell back
 
     def evaluate(self, next_actions: NDArray[np.int64] | None) -> NDArray[np.float64]:
         """Weights of Q^π for the policy that takes ``next_actions`` at the samples' s'
@@ -67,8 +72,8 @@ class LSTDQ:
             for a in range(n_act):
                 C[a * k : (a + 1) * k] = np.tile(self.H[a] / n_act, (1, n_act))
             self._built = [None] * n_act
-            return self._solve(C)
-        next_actions = np.asarray(next_actions)
+            return self._solve(C, rebuilt=True)
+        next_actions, rebuilt = np.asarray(next_actions), False
         for a in range(n_act):  # per action block (A² − A small products per changed block)
             lo, hi = p.bounds[a], p.bounds[a + 1]
             chosen, built = next_actions[lo:hi], self._built[a]
@@ -87,14 +92,21 @@ class LSTDQ:
                 C[rows, a_next * k : (a_next + 1) * k] = block
                 rest -= block
             C[rows, (n_act - 1) * k :] = rest
-            self._built[a] = chosen.copy()
-        return self._solve(C)
+            self._built[a], rebuilt = chosen.copy(), True
+        return self._solve(C, rebuilt)
 
-    def _solve(self, C: NDArray[np.float64]) -> NDArray[np.float64]:
+    def _solve(self, C: NDArray[np.float64], rebuilt: bool) -> NDArray[np.float64]:
+        if not rebuilt and self._solution is not None:  # the same system: the same solution, to the bit
+            w, fell_back = self._solution
+            if fell_back:
+                warnings.warn(_SINGULAR.format("LSTDQ"), stacklevel=3)
+            return w.copy()
         A = self.G - self.gamma * C
         if self.ridge:
             A[np.diag_indices_from(A)] += self.ridge
-        return _solve(A, self.b, "LSTDQ")
+        w, fell_back = _solve(A, self.b, "LSTDQ")
+        self._solution = (w.copy(), fell_back)
+        return w
 
 
 def lspi(
@@ -127,7 +139,9 @@ def lspi(
     policy = None if w0 is None else greedy(prepared.F_next, w, prepared.n_actions)
     for it in range(1, max_iterations + 1):
         w_new = solver.evaluate(policy)
-        new_policy = greedy(prepared.F_next, w_new, prepared.n_actions)
+        # the same weights have the same greedy policy: skip the n × A products once it has settled
+        same = policy is not None and np.array_equal(w_new, w)
+        new_policy = policy if same else greedy(prepared.F_next, w_new, prepared.n_actions)
         changes = len(new_policy) if policy is None else int((new_policy != policy).sum())
         entry = IterationLog(it, float(np.linalg.norm(w_new - w)), changes)
         log.append(entry)
