@@ -2,10 +2,11 @@
 
 Run: ``python benchmarks/bench_learners.py [--repeats 5]``. LSPI is forced to run all 20
 iterations (ε = 0: a settled policy repeats its weights exactly, a change of 0 is not < 0) so sizes
-compare, and is timed against a reference LSTDQ that rebuilds Φᵀ Φ' from fresh gathers every
-iteration, round-robin in the same run ("ratio" = reference / current); FQI runs 20 (pendulum) / 50 (bicycle) iterations as in the
-thesis. Times are medians; "prepare" (basis evaluation and sorting) is reported separately from
-the iterations. Samples come from random-policy collection on the registered ids.
+compare, and is timed against a reference LSTDQ that rebuilds Φᵀ Φ' from fresh gathers and solves
+every iteration, round-robin in the same run ("ratio" = reference / current; the weights are checked
+equal). FQI runs 20 (pendulum) / 50 (bicycle) iterations as in the thesis. Times are medians;
+"prepare" (basis evaluation and sorting) is reported separately from the iterations. Samples come
+from random-policy collection on the registered ids.
 """
 
 from __future__ import annotations
@@ -90,7 +91,7 @@ def main() -> None:
     ]
     print(f"median of {args.repeats} repeats")
     print(f"{'env':26s} {'samples':>8s} {'features':>8s} {'prepare':>9s} {'LSPI x20':>9s} {'ref x20':>9s} "
-          f"{'ratio':>6s} {'FQI':>12s}")
+          f"{'ratio':>6s} {'settled':>7s} {'FQI':>12s}")
     for env_id, make_kwargs, options, n, fqi_iterations in cases:
         env = gym.make_vec(env_id, num_envs=256, **make_kwargs)
         transitions = collect_random(env, n_transitions=n, options=options, seed=0)
@@ -100,6 +101,8 @@ def main() -> None:
         t_prepare = median_time(lambda: prepare(transitions, basis, n_actions), args.repeats)  # noqa: B023
         w, log, _ = lspi(prepared, 0.95, epsilon=0.0, max_iterations=20)
         assert len(log) == 20 and np.array_equal(w, reference_lspi(prepared, 0.95, 20))
+        # the iteration after which the policy stayed the same (what the reuse saves), or "-"
+        settled = next((str(e.iteration) for e in log if e.policy_changes == 0), "-")
         t_lspi, t_ref = median_times(
             [lambda: lspi(prepared, 0.95, epsilon=0.0, max_iterations=20),  # noqa: B023
              lambda: reference_lspi(prepared, 0.95, 20)],  # noqa: B023
@@ -107,8 +110,8 @@ def main() -> None:
         )
         t_fqi = median_time(lambda: fqi_linear(prepared, 0.95, fqi_iterations), args.repeats)  # noqa: B023
         features = basis.n_features * n_actions
-        print(f"{env_id:26s} {n:8d} {features:8d} {t_prepare:8.3f}s {t_lspi:8.3f}s {t_ref:8.3f}s {t_ref / t_lspi:5.1f}x "
-              f"{t_fqi:8.3f}s x{fqi_iterations}")
+        print(f"{env_id:26s} {n:8d} {features:8d} {t_prepare:8.3f}s {t_lspi:8.3f}s {t_ref:8.3f}s "
+              f"{t_ref / t_lspi:5.1f}x {settled:>7s} {t_fqi:8.3f}s x{fqi_iterations}")
 
 
 if __name__ == "__main__":

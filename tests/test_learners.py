@@ -341,7 +341,8 @@ def test_singular_lstdq_falls_back_to_the_same_least_squares_weights():
         warnings.simplefilter("always")
         _, log, _ = lspi(p, 0.95, epsilon=0.0, max_iterations=8,
                          on_iteration=lambda entry, w: iterates.append(w.copy()))
-    assert [str(c.message) for c in caught] == ["LSTDQ: the system is singular or ill-conditioned; using least squares"] * 8
+    message = "LSTDQ: the system is singular or ill-conditioned; using least squares"
+    assert [str(c.message) for c in caught] == [message] * 8
     weights, changes = reference_lspi(p, 0.95, 0.0, 8)
     assert [e.policy_changes for e in log] == changes and 0 in changes  # a settled policy warns again
     for got, want in zip(iterates, weights, strict=True):
