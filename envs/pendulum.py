@@ -6,11 +6,17 @@ keep rows). The single env (:class:`PendulumEnv`, one row), the native vector en
 (:class:`PendulumVectorEnv`, next-step autoreset) and ``sb3_adelta.evaluation.rollout`` all step a
 ``PendulumPlant``. The adaptive-delta and 3-action front ends registered by ``sb3_adelta`` are
 wrappers around these envs (same physics, different action front end).
+
+The equations are written once, generic in their ``sin``/``cos``: numpy's for arrays, the math
+module's for the single env's one row (:meth:`PendulumPlant.step_row`), where numpy's per-call cost
+on 1-element arrays would dominate a step. Both run the same operations in the same order, so the
+one-row path gives the batched path's floats bit for bit.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any, Literal
 
 import gymnasium as gym
@@ -58,11 +64,16 @@ def angular_acceleration(theta: NDArray, theta_dot: NDArray, u: NDArray) -> NDAr
     return _angular_acceleration(theta, theta_dot, ALPHA * u)
 
 
-def _angular_acceleration(theta: NDArray, theta_dot: NDArray, alpha_u: NDArray) -> NDArray:
-    """:func:`angular_acceleration` given α·u (computed once per step, not once per RK4 stage)."""
+def _angular_acceleration(
+    theta: Any, theta_dot: Any, alpha_u: Any, sin_fn: Callable[[Any], Any] = np.sin,
+    cos_fn: Callable[[Any], Any] = np.cos,
+) -> Any:
+    """:func:`angular_acceleration` given α·u (computed once per step, not once per RK4 stage), on
+    arrays (numpy's sin/cos) or Python floats (``math.sin``/``math.cos``)."""
     # Written in place on a few temporaries: this runs 4× per step on every row, and numpy's
-    # cost at 1k rows is per operation. sin(2θ)/2 = sin θ cos θ saves a transcendental.
-    sin, cos = np.sin(theta), np.cos(theta)
+    # cost at 1k rows is per operation (on floats the in-place operators rebind, same results).
+    # sin(2θ)/2 = sin θ cos θ saves a transcendental.
+    sin, cos = sin_fn(theta), cos_fn(theta)
     coupling = theta_dot * theta_dot
     coupling *= _AML
     coupling *= sin
@@ -81,17 +92,25 @@ def rk4_step(
     theta: NDArray, theta_dot: NDArray, u: NDArray, dt: float, substeps: int = 1
 ) -> tuple[NDArray, NDArray]:
     """Advance (θ, θ̇) by ``dt`` with ``substeps`` classical RK4 steps, the force u held constant."""
+    return _rk4(theta, theta_dot, u, dt, substeps, np.sin, np.cos)
+
+
+def _rk4(
+    theta: Any, theta_dot: Any, u: Any, dt: float, substeps: int, sin_fn: Callable[[Any], Any],
+    cos_fn: Callable[[Any], Any],
+) -> tuple[Any, Any]:
+    """:func:`rk4_step` on arrays or Python floats, given the matching ``sin``/``cos``."""
     h = dt / substeps
     alpha_u = ALPHA * u
     for _ in range(substeps):  # a handful of substeps, each vectorised over the whole batch
         # state derivative is (θ̇, θ̈): the k*_t are velocities, the k*_w accelerations
-        k1_w = _angular_acceleration(theta, theta_dot, alpha_u)
+        k1_w = _angular_acceleration(theta, theta_dot, alpha_u, sin_fn, cos_fn)
         k2_t = theta_dot + (0.5 * h) * k1_w
-        k2_w = _angular_acceleration(theta + (0.5 * h) * theta_dot, k2_t, alpha_u)
+        k2_w = _angular_acceleration(theta + (0.5 * h) * theta_dot, k2_t, alpha_u, sin_fn, cos_fn)
         k3_t = theta_dot + (0.5 * h) * k2_w
-        k3_w = _angular_acceleration(theta + (0.5 * h) * k2_t, k3_t, alpha_u)
+        k3_w = _angular_acceleration(theta + (0.5 * h) * k2_t, k3_t, alpha_u, sin_fn, cos_fn)
         k4_t = theta_dot + h * k3_w
-        k4_w = _angular_acceleration(theta + h * k3_t, k4_t, alpha_u)
+        k4_w = _angular_acceleration(theta + h * k3_t, k4_t, alpha_u, sin_fn, cos_fn)
         k2_t += k3_t
         k2_t *= 2.0
         k2_t += theta_dot
@@ -127,6 +146,18 @@ def pendulum_transition(
         r[:] = 0.0
     r[terminated] = -1.0
     return theta, theta_dot, r, terminated
+
+
+def _transition_row(
+    theta: float, theta_dot: float, u: float, dt: float, substeps: int, reward: str
+) -> tuple[float, float, float, bool]:
+    """:func:`pendulum_transition` of one row in Python floats (the same operations, math's sin/cos)."""
+    theta, theta_dot = _rk4(theta, theta_dot, u, dt, substeps, math.sin, math.cos)
+    r = abs(theta)
+    terminated = not r <= FALL_ANGLE or not math.isfinite(theta_dot)  # NaN ends the episode too
+    if terminated:
+        return theta, theta_dot, -1.0, True
+    return theta, theta_dot, r * (-2.0 / math.pi) if reward == "thesis" else 0.0, False
 
 
 _ACTION_UNITS = ("normalized", "physical")
@@ -187,6 +218,15 @@ class PendulumConfig:
         if not (a.min() >= -bound and a.max() <= bound):  # NaN fails both comparisons
             raise ValueError(f"action must lie in [{-bound}, {bound}] ({self.action_units}), got {a[:, 0]}")
         return a[:, 0] * self.force_scale
+
+    def force_row(self, action: Any) -> float:
+        """:meth:`forces` of one row as a float (shape (1,) or (1, 1)); anything else gets its error."""
+        a = np.asarray(action, dtype=np.float64)
+        if a.size == 1 and 1 <= a.ndim <= 2:
+            u = float(a.reshape(-1)[0])
+            if -self._bound <= u <= self._bound:  # NaN fails: the batch check below raises
+                return u * self.force_scale
+        return float(self.forces(action, 1)[0])
 
     def draw_noise(self, rng: Any, n: int) -> NDArray[np.float64] | float:
         """Uniform force noise in [−noise, noise] for n rows (no draw at all when noise is off)."""
@@ -269,6 +309,26 @@ class PendulumPlant:
         self.steps += 1
         self.force, self.commanded = force, commanded
         return reward, terminated, terminated
+
+    def step_row(self, action: Any, rng: Any) -> tuple[float, bool]:
+        """:meth:`step` of a one-row plant in Python floats (numpy's per-call cost dominates one row);
+        returns reward and terminated, bit for bit those of :meth:`step`."""
+        cfg = self.config
+        commanded = force = cfg.force_row(action)
+        if cfg.noise > 0.0:
+            force = commanded + rng.uniform(-cfg.noise, cfg.noise)  # the same draw as size=1
+        try:
+            theta, theta_dot, reward, terminated = _transition_row(
+                float(self.theta[0]), float(self.theta_dot[0]), force, cfg.dt, cfg.substeps, cfg.reward
+            )
+        except ValueError:  # math.sin(inf) raises where numpy gives NaN: a diverged state takes the batch path
+            th, thd, r, t = pendulum_transition(self.theta, self.theta_dot, np.array([force]), cfg.dt,
+                                                cfg.substeps, cfg.reward)
+            theta, theta_dot, reward, terminated = th[0], thd[0], float(r[0]), bool(t[0])
+        self.theta[0], self.theta_dot[0] = theta, theta_dot
+        self.steps[0] += 1
+        self.force[0], self.commanded[0] = force, commanded
+        return reward, terminated
 
     def observation(self) -> NDArray[np.float32]:
         """(θ, θ̇) of every row, float32 (n, 2)."""
@@ -440,9 +500,10 @@ class PendulumEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         if not self._started:
             raise gym.error.ResetNeeded("Call reset() before step().")
-        reward, terminated, _ = self.plant.step(action, self.np_random)
-        return (self.plant.observation()[0], float(reward[0]), bool(terminated[0]), False,
-                {"force": float(self.plant.force[0]), "action": self.plant.commanded[:1].copy()})
+        reward, terminated = self.plant.step_row(action, self.np_random)
+        plant = self.plant
+        obs = np.array((plant.theta[0], plant.theta_dot[0]), dtype=np.float32)
+        return obs, reward, terminated, False, {"force": float(plant.force[0]), "action": plant.commanded.copy()}
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:

@@ -688,3 +688,66 @@ def test_render_rgb_array():
     assert len(frames) == 2
     np.testing.assert_array_equal(frames[0], right)
     np.testing.assert_array_equal(frames[1], left)
+
+
+# --------------------------------------------------------------------------- one-row path
+
+
+@pytest.mark.parametrize("reward, substeps", [("thesis", 1), ("lspi", 3)])
+def test_one_row_transition_is_the_batched_one_bit_for_bit(reward, substeps):
+    from sb3_adelta.envs.pendulum import _transition_row
+
+    rng = np.random.default_rng(40)
+    n = 20_000  # states well past the fall angle and fast spins too
+    theta, theta_dot, u = rng.uniform(-2.0, 2.0, n), rng.uniform(-20.0, 20.0, n), rng.uniform(-60.0, 60.0, n)
+    th, thd, r, term = pendulum_transition(theta, theta_dot, u, 0.02, substeps, reward)
+    rows = [_transition_row(a, b, c, 0.02, substeps, reward)
+            for a, b, c in zip(theta.tolist(), theta_dot.tolist(), u.tolist(), strict=True)]
+    np.testing.assert_array_equal(np.array([row[0] for row in rows]), th)
+    np.testing.assert_array_equal(np.array([row[1] for row in rows]), thd)
+    np.testing.assert_array_equal(np.array([row[2] for row in rows]), r)
+    np.testing.assert_array_equal(np.array([row[3] for row in rows]), term)
+    assert term.any() and not term.all()
+
+
+def test_single_env_long_stream_equals_the_batched_plant():
+    from sb3_adelta.envs.pendulum import PendulumPlant
+
+    env = PendulumEnv(noise=10.0)
+    plant = PendulumPlant(env.config, 1)
+    actions = np.random.default_rng(41).uniform(-1.0, 1.0, size=(6_000, 1)).astype(np.float32)
+    obs, _ = env.reset(seed=42)
+    plant_rng, episodes = np.random.default_rng(42), 0
+    plant.start(plant_rng, np.arange(1))  # the same draws as reset(seed=42)
+    np.testing.assert_array_equal(plant.observation()[0], obs)
+    for a in actions:
+        obs, r, term, trunc, info = env.step(a)
+        reward, terminated, _ = plant.step(a[None], plant_rng)
+        np.testing.assert_array_equal(plant.observation()[0], obs)
+        assert (float(reward[0]), bool(terminated[0]), trunc) == (r, term, False)
+        assert info["force"] == plant.force[0] and info["action"].tolist() == plant.commanded.tolist()
+        if term:
+            episodes += 1
+            obs, _ = env.reset()
+            plant.start(plant_rng, np.arange(1))
+    assert episodes >= 10
+
+
+def test_single_env_steps_a_diverged_state_as_the_batched_plant():
+    env = PendulumEnv(noise=0.0)
+    env.reset(seed=0)
+    env.state = (np.inf, 0.0)  # math.sin(inf) raises; the batched path gives NaN and ends the episode
+    with np.errstate(invalid="ignore"):
+        obs, r, term, _, _ = env.step(np.zeros(1, dtype=np.float32))
+    assert np.isnan(obs).all() and (r, term) == (-1.0, True)
+
+
+@pytest.mark.parametrize("action", [np.zeros(2), np.zeros((1, 2)), np.array([np.nan]), np.array([[1.5]]), 0.5])
+def test_single_env_rejects_actions_as_the_batched_plant(action):
+    env = PendulumEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must") as single:
+        env.step(action)
+    with pytest.raises(ValueError, match="action must") as batched:
+        env.config.forces(action, 1)
+    assert str(single.value) == str(batched.value)
