@@ -1,8 +1,9 @@
-"""Env throughput: native vector pendulum and bicycle vs SyncVectorEnv, CartPole reference, front-end overhead.
+"""Env throughput: native vector pendulum and bicycle vs SyncVectorEnv, CartPole reference, front-end overhead;
+and the single env's step time through ``gym.make`` against gymnasium's Pendulum-v1.
 
-Run: ``python benchmarks/bench_envs.py [--num-envs 1024] [--steps 2000] [--repeats 5]``.
-Prints env-steps/s (median over repeats) and ratios measured in this one run. Actions are drawn
-in advance so the timing is the env's own.
+Run: ``python benchmarks/bench_envs.py [--num-envs 1024] [--steps 2000] [--repeats 5] [--single-steps 5000]``.
+Prints env-steps/s (median over repeats), single-env µs per step, and ratios measured in this one run.
+Actions are drawn in advance so the timing is the env's own.
 """
 
 from __future__ import annotations
@@ -29,14 +30,55 @@ def time_block(env: gym.vector.VectorEnv, actions: np.ndarray) -> float:
     return actions.shape[0] * env.num_envs / (time.perf_counter() - start)
 
 
+def time_single(env: gym.Env, actions: np.ndarray) -> float:
+    """µs per step of one pass of a single env through ``actions``; an ended episode is reset (timed
+    too: rare, as a training loop does)."""
+    start = time.perf_counter()
+    for a in actions:
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            env.reset()
+    return (time.perf_counter() - start) / len(actions) * 1e6
+
+
+def bench_single(steps: int, repeats: int, progress: bool) -> None:
+    """Single-env steps through gym.make (its wrappers included) and their ratio to Pendulum-v1's."""
+    rng = np.random.default_rng(1)
+    cases = {
+        "Pendulum-v1 (gymnasium, reference)": rng.uniform(-2, 2, size=(steps, 1)).astype(np.float32),
+        "ContinuousPendulum-v0": rng.uniform(-1, 1, size=(steps, 1)).astype(np.float32),
+        "AdaptiveDeltaPendulum-v0": rng.integers(0, 2, size=steps),
+        "ContinuousBicycle-v0": rng.uniform(-1, 1, size=(steps, 2)).astype(np.float32),
+        "AdaptiveDeltaBicycle-v0": rng.integers(0, 4, size=steps),
+    }
+    envs = {name: gym.make(name.split()[0]) for name in cases}
+    for name, env in envs.items():
+        env.reset(seed=0)
+        env.step(cases[name][0])  # warm-up (and the env checker's first-step checks)
+    samples: dict[str, list[float]] = {name: [] for name in cases}
+    with tqdm(total=repeats * len(envs), desc="single env", unit="case", disable=not progress,
+              file=sys.stderr) as bar:
+        for _ in range(repeats):
+            for name, env in envs.items():
+                samples[name].append(time_single(env, cases[name]))
+                bar.update()
+    times = {name: statistics.median(v) for name, v in samples.items()}
+    base = times["Pendulum-v1 (gymnasium, reference)"]
+    print(f"single env through gym.make, {steps} steps, median of {repeats} round-robin repeats")
+    for name, t in times.items():
+        print(f"  {name:42s} {t:8.1f} µs/step {t / base:6.2f}x Pendulum-v1")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--num-envs", type=int, default=1024)
     parser.add_argument("--steps", type=int, default=2000, help="vector steps per repeat (native envs)")
     parser.add_argument("--sync-steps", type=int, default=20, help="vector steps per repeat (SyncVectorEnv)")
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--single-steps", type=int, default=5000, help="steps per repeat (single envs)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args()
+    bench_single(args.single_steps, args.repeats, not args.no_progress)
     n, rng = args.num_envs, np.random.default_rng(0)
     boxes = rng.uniform(-1, 1, size=(args.steps, n, 1)).astype(np.float32)
     newtons = 50.0 * boxes
