@@ -316,7 +316,7 @@ class PendulumPlant:
         cfg = self.config
         commanded = force = cfg.force_row(action)
         if cfg.noise > 0.0:
-            force = commanded + rng.uniform(-cfg.noise, cfg.noise)  # the same draw as size=1
+            force = commanded + float(cfg.draw_noise(rng, 1)[0])
         try:
             theta, theta_dot, reward, terminated = _transition_row(
                 float(self.theta[0]), float(self.theta_dot[0]), force, cfg.dt, cfg.substeps, cfg.reward

@@ -78,3 +78,20 @@ def test_bicycle_plant_bookkeeping_and_per_row_states():
     plant = BicyclePlant(venv.config, 3)
     assert plant.success_step.dtype == np.int64 and np.all(plant.success_step == -1)
     assert plant.closest.dtype == np.float64 and plant.closest.shape == (3,)
+
+
+@pytest.mark.parametrize("make, action", [(PendulumEnv, np.zeros(1, np.float32)),
+                                          (BicycleEnv, np.zeros(2, np.float32))])
+def test_the_single_env_draws_noise_through_the_plants_rng_interface(make, action):
+    env = make()
+    env.reset(seed=0)
+    seen = []
+
+    class Recorder:  # only uniform(low, high, size), as the plants document
+        def uniform(self, low, high, size):
+            seen.append(size)
+            return np.full(size, 0.001)
+
+    env._np_random = Recorder()
+    env.step(action)
+    assert seen == [1]
