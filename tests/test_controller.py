@@ -241,3 +241,24 @@ def test_invalid_decisions_raise(e):
 def test_invalid_n_rows_raise():
     with pytest.raises(ValueError, match="n_rows"):
         AdaptiveDelta(-1.0, 1.0).reset(0)
+
+
+def test_step_row_checks_its_input_and_needs_one_row():
+    ctrl = AdaptiveDelta(-1.0, 1.0)
+    with pytest.raises(ValueError, match="e must be 1 decisions"):
+        ctrl.step_row([0])
+    with pytest.raises(ValueError, match="magnitude must be 1 integers"):
+        ctrl.step_row([1], magnitude=[1])
+    ctrl.reset(2)
+    with pytest.raises(ValueError, match="one row"):
+        ctrl.step_row([1])
+
+
+def test_step_row_keeps_the_batched_step_views():
+    """A view of A taken before a one-row step keeps its value, as it does across a batched step."""
+    rows, batched = AdaptiveDelta([-1.0, 0.0], [1.0, 5.0]), AdaptiveDelta([-1.0, 0.0], [1.0, 5.0])
+    before_row, before_batched = rows.A, batched.A
+    rows.step_row([1, -1])
+    batched.step([[1, -1]])
+    assert before_row.tobytes() == before_batched.tobytes()
+    assert rows.A.tobytes() == batched.A.tobytes() and rows.e_prev.tolist() == [[1, -1]]

@@ -16,7 +16,8 @@ from sb3_adelta import (
     DiscreteActionSetVectorWrapper,
     DiscreteActionSetWrapper,
 )
-from sb3_adelta.frontends.batched import decode_decisions
+from sb3_adelta.control.config import AdaptiveDeltaConfig
+from sb3_adelta.frontends.batched import AdaptiveDeltaFrontEnd, decode_decisions
 
 
 class RecorderEnv(gym.Env):
@@ -254,3 +255,96 @@ def test_front_ends_are_public_and_make_fresh_n_row_copies():
     three.keep_rows(np.array([0, 2]))
     with pytest.raises(ValueError, match="2 integer"):
         three.step(np.array([0, 1, 1]))
+
+
+# Every variant of the controller and the decision space, for the one-row path against the batched one.
+ROW_VARIANTS = [
+    {},
+    {"integer_path": False},
+    {"K": 1.5},
+    {"K_up": 4.0, "K_down": 2.0},
+    {"K_up": 1.5, "K_down": 3.0, "delta_min": 0.5},
+    {"run_length": 3},
+    {"run_length": 4, "K": 1.7},
+    {"magnitudes": (1, 4, 16)},
+    {"magnitudes": (1, 2.5), "K": 1.3},
+    {"decisions": "one-at-a-time"},
+    {"decisions": "one-at-a-time", "magnitudes": (1, 3), "K": 1.5},
+    {"action_space": "multibinary", "observe": ("action", "delta", "e_prev")},
+    {"skew": ("mu-law", 255.0)},
+    {"skew": ("power", 2.0), "K": 1.5},
+    {"mode": "constant", "initial_delta": 4.0},
+    {"mode": "constant", "initial_delta": 2.5, "run_length": 3},
+    {"initial_action": (0.3, 7.1, -0.2), "K": 2.0, "observe": ("delta", "e_prev")},
+]
+
+
+@pytest.mark.parametrize("index, settings", list(enumerate(ROW_VARIANTS)),
+                         ids=[",".join(f"{k}={v}" for k, v in s.items()) or "default" for s in ROW_VARIANTS])
+def test_step_row_matches_the_batched_step_bit_for_bit(index, settings):
+    """Thousands of random decisions, resets and reads through the array views: the one-row path gives the
+    batched path's A, Δ, e_prev, level, base actions and observations exactly."""
+    action_space = spaces.Box(np.array([-2.0, 0.0, -1.0], np.float32), np.array([2.0, 10.0, 3.0], np.float32))
+    observation_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+    settings = dict(settings)
+    integer_path = settings.pop("integer_path", None)
+    config = AdaptiveDeltaConfig.make(resolution=64, **settings)
+    batched = AdaptiveDeltaFrontEnd(action_space, observation_space, config)
+    row = AdaptiveDeltaFrontEnd(action_space, observation_space, config)
+    if integer_path is not None:
+        for fe in (batched, row):
+            fe.controller = AdaptiveDelta(action_space.low, action_space.high, config, integer_path=integer_path)
+    rng = np.random.default_rng(index)
+    multibinary = row.decision_space == "multibinary"
+    obs = rng.standard_normal(2).astype(np.float32)
+    for t in range(3000):
+        if multibinary:
+            action = rng.integers(0, 2, size=3)
+        else:
+            action = int(rng.integers(row.n_actions)) if t % 3 else rng.integers(row.n_actions)  # int and np.int64
+        a_batched = batched.step(np.asarray(action)[None] if multibinary else action)[0]
+        a_row = row.step_row(action)
+        assert a_row.dtype == a_batched.dtype and a_row.tobytes() == a_batched.tobytes(), t
+        assert row.observation_row(obs).tobytes() == batched.observation(obs[None])[0].tobytes(), t
+        assert row.info_row(a_row)["delta"].tobytes() == batched.info(a_batched[None])["delta"][0].tobytes()
+        if t % 97 == 0:  # read the array views mid-stream: the row's state is written back to them
+            for name in ("A", "delta", "e_prev", "level"):
+                assert getattr(row.controller, name).tobytes() == getattr(batched.controller, name).tobytes()
+        if t % 211 == 0:  # a batched step on the row's controller, then the row path again
+            assert row.step(action).tobytes() == batched.step(action).tobytes()
+        if t % 503 == 0:
+            batched.controller.reset(1)
+            row.controller.reset(1)
+        obs = rng.standard_normal(2).astype(np.float32)
+    for name in ("A", "delta", "e_prev", "level"):
+        assert getattr(row.controller, name).tobytes() == getattr(batched.controller, name).tobytes()
+
+
+def test_wrapper_step_is_the_batched_front_end_step():
+    """AdaptiveDeltaWrapper (one-row path) and the vector wrapper (batched path) on Pendulum agree exactly,
+    observation and info, over episodes with resets."""
+    env = AdaptiveDeltaWrapper(gym.make("Pendulum-v1", max_episode_steps=50), observe=("action", "delta", "e_prev"))
+    vec = AdaptiveDeltaVectorWrapper(SyncVectorEnv([lambda: gym.make("Pendulum-v1", max_episode_steps=50)],
+                                                   autoreset_mode=AutoresetMode.DISABLED),
+                                     observe=("action", "delta", "e_prev"))
+    rng = np.random.default_rng(3)
+    for episode in range(4):
+        obs, info = env.reset(seed=episode)
+        vobs, vinfo = vec.reset(seed=episode)
+        assert obs.tobytes() == vobs[0].tobytes()
+        for _ in range(50):
+            a = int(rng.integers(2))
+            obs, reward, _, truncated, info = env.step(a)
+            vobs, vreward, _, _, vinfo = vec.step(np.array([a]))
+            assert obs.tobytes() == vobs[0].tobytes() and reward == vreward[0]
+            assert info["action"].tobytes() == vinfo["action"][0].tobytes()
+            assert info["delta"].tobytes() == vinfo["delta"][0].tobytes()
+        assert truncated
+
+
+@pytest.mark.parametrize("action", [2, -1, 1.0, np.array([0, 1])])
+def test_step_row_refuses_a_bad_action_as_the_batched_step_does(action):
+    env = AdaptiveDeltaWrapper(gym.make("Pendulum-v1"))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(action)

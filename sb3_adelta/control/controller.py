@@ -157,6 +157,8 @@ class AdaptiveDelta:
         self._run = np.zeros(shape, dtype=np.int64)  # equal decisions in a row so far (CVSD)
         self._A = self._level_to_A(self._level)
         self._A0 = self._A[0].copy()
+        self._row: list[list] | None = None  # the one row's state as Python numbers (see step_row)
+        self._row_ahead = False  # True while the row holds steps the arrays do not
         return self.A
 
     def reset_rows(self, rows: ArrayLike) -> None:
@@ -168,6 +170,7 @@ class AdaptiveDelta:
                 raise ValueError(f"rows mask must have shape ({self.n_rows},), got {rows.shape}")
         elif not np.issubdtype(rows.dtype, np.integer) or np.any((rows < -self.n_rows) | (rows >= self.n_rows)):
             raise ValueError(f"rows must be a boolean mask or indices in [0, {self.n_rows}), got {rows!r}")
+        self._drop_row()
         self._reset_rows(rows)
 
     def fresh(self, n_rows: int) -> AdaptiveDelta:
@@ -181,6 +184,7 @@ class AdaptiveDelta:
         rows = np.asarray(rows)
         if not np.issubdtype(rows.dtype, np.integer) or np.any((rows < 0) | (rows >= self.n_rows)):
             raise ValueError(f"rows must be indices in [0, {self.n_rows}), got {rows!r}")
+        self._drop_row()
         self._level, self._delta, self._e_prev, self._run, self._A = (
             self._level[rows], self._delta[rows], self._e_prev[rows], self._run[rows], self._A[rows]
         )
@@ -242,21 +246,25 @@ class AdaptiveDelta:
     @property
     def A(self) -> NDArray[np.float64]:
         """Current action, physical units, shape ``(n_rows, n_vars)`` (read-only view)."""
+        self._sync_arrays()
         return _read_only(self._A)
 
     @property
     def level(self) -> NDArray:
         """Current action as a grid level in [0, R − 1] (read-only)."""
+        self._sync_arrays()
         return _read_only(self._level if self.integer_path else self._level + self._centre)
 
     @property
     def delta(self) -> NDArray[np.float64]:
         """Current Δ in levels, shape ``(n_rows, n_vars)`` (a float64 copy)."""
+        self._sync_arrays()
         return self._delta.astype(np.float64)
 
     @property
     def e_prev(self) -> NDArray[np.int64]:
         """Last decision per variable (0 right after reset), read-only view."""
+        self._sync_arrays()
         return _read_only(self._e_prev)
 
     # ------------------------------------------------------------------ step
@@ -271,6 +279,7 @@ class AdaptiveDelta:
         others keep A, Δ and e_prev (deciding one variable at a time, thesis §4.4).
         ``magnitude``: per row and variable, the index of the multiplier in ``magnitudes`` (default 0).
         """
+        self._drop_row()
         if active is not None:
             return self._step_some(e, active, validate, magnitude)
         mult = self._multiplier(magnitude, validate)
@@ -348,6 +357,102 @@ class AdaptiveDelta:
         """Δ_n on the float path: K^m looked up for m in {−1, 0, +1} (1/K_down, 1, K_up), then clipped."""
         self._delta *= self._k_pow[m + 1]
         _clip(self._delta, self.delta_min, self.delta_max)
+
+    # ------------------------------------------------------------------ one row
+    def step_row(self, e: list[int], active: list[bool] | None = None, magnitude: list[int] | None = None,
+                 validate: bool = True) -> list[float]:
+        """:meth:`step` of a one-row controller in Python numbers, for a single env: bit for bit the same
+        A, Δ and e_prev, without numpy's per-call cost. ``e``: n_vars decisions ±1; ``active``: which
+        variables decide (None: all); ``magnitude``: their multiplier indices (None: 0). Returns A.
+
+        ``validate=False`` skips the checks, for the front end's decoders (which made the lists)."""
+        if self._row is None:
+            self._load_row()
+        n = self.n_vars
+        if validate:
+            if len(e) != n or any(v not in (-1, 1) for v in e):
+                raise ValueError(f"e must be {n} decisions -1 (decrease) or +1 (increase), got {e!r}")
+            if active is not None and len(active) != n:
+                raise ValueError(f"active must be {n} booleans (one per action variable), got {active!r}")
+            if magnitude is not None and (len(magnitude) != n or any(
+                    type(m) is not int or not 0 <= m < len(self.magnitudes) for m in magnitude)):
+                raise ValueError(f"magnitude must be {n} integers in [0, {len(self.magnitudes)}), got {magnitude!r}")
+            e = [int(v) for v in e]
+        level, delta, shift, e_prev, run, A = self._row
+        integer, adaptive, run_length = self.integer_path, self.mode != "constant", self.run_length
+        mults = self._row_multipliers
+        for j in range(n):
+            if active is not None and not active[j]:
+                continue  # an inactive variable keeps A, Δ, e_prev and its run
+            ej, ep = e[j], e_prev[j]
+            if run_length == 2:
+                m = ej * ep
+            else:  # CVSD, as _run_exponent
+                run[j] = r = run[j] + 1 if ej == ep else 1
+                m = 0 if ep == 0 else (1 if r >= run_length else -1)
+            if adaptive:
+                if integer:
+                    s = min(max(shift[j] + self._row_moves[m + 1], self._shift_min), self._shift_max)
+                    shift[j], delta[j] = s, 1 << s
+                else:
+                    delta[j] = min(max(delta[j] * self._row_k_pow[m + 1], self.delta_min), self.delta_max)
+            e_prev[j] = ej
+            move = ej * delta[j] * mults[0 if magnitude is None else magnitude[j]]  # as _step: (e·Δ)·mult
+            level[j] = x = min(max(level[j] + move, self._row_bounds[0]), self._row_bounds[1])
+            if self.skew is None:
+                if integer:
+                    x = x - self._centre
+                centre, unit = self._centre, self._row_unit[j]
+                A[j] = (x + centre) * unit + self._row_low[j] if x <= 0 else self._row_high[j] - (centre - x) * unit
+        if self.skew is not None:
+            x = np.array([level], dtype=np.float64)
+            A[:] = self._skewed(x - self._centre if integer else x)[0].tolist()
+        self._row_ahead = True
+        return A
+
+    def row_state(self) -> tuple[list[float], list[float], list[int]]:
+        """A, Δ (as floats) and e_prev of a one-row controller, as lists (the caller must not change them)."""
+        if self._row is None:
+            self._load_row()
+        level, delta, shift, e_prev, run, A = self._row
+        return A, delta if not self.integer_path else [float(d) for d in delta], e_prev
+
+    def _load_row(self) -> None:
+        """The one row's state from the arrays, as Python numbers, and the constants step_row uses."""
+        if self.n_rows != 1:
+            raise ValueError(f"step_row needs a controller of one row, this one has {self.n_rows}; use step")
+        self._row = [self._level[0].tolist(), self._delta[0].tolist(),
+                     self._shift[0].tolist() if self.integer_path else None,
+                     self._e_prev[0].tolist(), self._run[0].tolist(), self._A[0].tolist()]
+        self._row_ahead = False
+        self._row_bounds = tuple(self._level_bounds)
+        self._row_unit, self._row_low, self._row_high = self._unit.tolist(), self.low.tolist(), self.high.tolist()
+        self._row_multipliers = self._multipliers.tolist()
+        if self.integer_path:
+            self._row_moves = self._shift_moves.tolist()
+        else:
+            self._row_k_pow = self._k_pow.tolist()
+
+    def _sync_arrays(self) -> None:
+        """Write the one row's state back to the arrays, as :meth:`_step` leaves them (A and e_prev new
+        arrays, level and Δ in place), so the array views behave the same on either path."""
+        if not self._row_ahead:
+            return
+        level, delta, shift, e_prev, run, A = self._row
+        self._level[0] = level
+        self._delta[0] = delta
+        if self.integer_path:
+            self._shift[0] = shift
+        self._e_prev = np.array([e_prev], dtype=np.int64)
+        if self.run_length != 2:
+            self._run = np.array([run], dtype=np.int64)
+        self._A = np.array([A], dtype=np.float64)
+        self._row_ahead = False
+
+    def _drop_row(self) -> None:
+        """Bring the arrays up to date and forget the row: the arrays are about to change."""
+        self._sync_arrays()
+        self._row = None
 
     def __repr__(self) -> str:
         return (

@@ -207,6 +207,59 @@ class AdaptiveDeltaFrontEnd:
         self.controller.step(e, validate=False, active=active, magnitude=magnitude)
         return self.base_action()
 
+    def step_row(self, action: Any) -> NDArray:
+        """:meth:`step` for one row (a single env) in Python numbers: the base env's action, shape ``shape``.
+
+        An integer action of a ``Discrete`` space is decoded here; anything else goes through the batched
+        decoders (and their checks). Bit for bit what :meth:`step` gives, at a fraction of its cost."""
+        active = magnitude = None
+        n, base = self.n_vars, 2 * self.n_magnitudes
+        if (isinstance(action, (int, np.integer)) and self.decision_space == "discrete"
+                and 0 <= action < self.action_space.n):
+            a = int(action)
+            if self.decisions == "one-at-a-time":
+                variable, digit = divmod(a, base)
+                m, up = divmod(digit, 2)
+                e = [1] * n
+                e[variable] = 2 * up - 1
+                active = [j == variable for j in range(n)]
+                magnitude = None if base == 2 else [m] * n
+            elif base == 2:
+                e = [1 if a >> (n - 1 - j) & 1 else -1 for j in range(n)]
+            else:
+                digits = [a // base ** (n - 1 - j) % base for j in range(n)]
+                e, magnitude = [2 * (d & 1) - 1 for d in digits], [d >> 1 for d in digits]
+        else:  # arrays, multibinary, bad input: the batched decoders check and decode
+            if self.decisions == "one-at-a-time":
+                e_, active_, magnitude_ = decode_one_at_a_time(action, n, self.n_magnitudes)
+                active = active_[0].tolist()
+            elif self.n_magnitudes > 1:
+                e_, magnitude_ = decode_magnitudes(action, n, self.n_magnitudes)
+            else:
+                e_, magnitude_ = decode_decisions(action, n, self.decision_space), None
+            if len(e_) != 1:
+                raise ValueError(f"expected 1 action, got {np.shape(action)}")
+            e, magnitude = e_[0].tolist(), None if magnitude_ is None else magnitude_[0].tolist()
+        A = self.controller.step_row(e, active, magnitude, validate=False)
+        return np.array(A, dtype=self.base_dtype).reshape(self.base_shape)
+
+    def observation_row(self, obs: NDArray) -> NDArray:
+        """:meth:`observation` of one row: a base observation (d,) followed by the observed controller state."""
+        obs = np.asarray(obs)
+        if obs.ndim != 1:
+            return self.observation(obs[None])[0]
+        A, delta, e_prev = self.controller.row_state()
+        state = {"action": A, "delta": delta, "e_prev": e_prev}
+        d = obs.shape[0]
+        out = np.empty(d + self.n_vars * len(self.observe), dtype=self.observation_space.dtype)
+        out[:d] = obs
+        out[d:] = [v for name in self.observe for v in state[name]]
+        return out
+
+    def info_row(self, base_action: NDArray) -> dict[str, NDArray]:
+        """:meth:`info` of one row: ``action`` as given to the base env and Δ per variable."""
+        return {"action": base_action, "delta": np.array(self.controller.row_state()[1], dtype=np.float64)}
+
     def base_action(self) -> NDArray:
         """The controller's A as a batch of base-env actions."""
         return self.controller.A.reshape((-1, *self.base_shape)).astype(self.base_dtype)

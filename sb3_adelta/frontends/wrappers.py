@@ -98,12 +98,14 @@ class AdaptiveDeltaWrapper(_AdaptiveDeltaWrapper, gym.Wrapper, gym.utils.RecordC
         return self._observe(obs), {**info, **self._info(self.front_end.base_action())}
 
     def step(self, action: Any) -> tuple[NDArray, Any, bool, bool, dict]:
-        base_action = self.front_end.step(action)
-        obs, reward, terminated, truncated, info = self.env.step(base_action[0])
-        return self._observe(obs), reward, terminated, truncated, {**info, **self._info(base_action)}
+        # the one-row path in Python numbers: numpy's per-call cost would dominate a single env's step
+        front_end = self.front_end
+        base_action = front_end.step_row(action)
+        obs, reward, terminated, truncated, info = self.env.step(base_action)
+        return front_end.observation_row(obs), reward, terminated, truncated, {**info, **front_end.info_row(base_action)}
 
     def _observe(self, obs: NDArray) -> NDArray:
-        return self.front_end.observation(np.asarray(obs)[None])[0]
+        return self.front_end.observation_row(obs)
 
     def _info(self, base_action: NDArray) -> dict[str, NDArray]:
         return {k: v[0] for k, v in self.front_end.info(base_action).items()}
