@@ -379,8 +379,7 @@ class AdaptiveDelta:
                 raise ValueError(f"magnitude must be {n} integers in [0, {len(self.magnitudes)}), got {magnitude!r}")
             e = [int(v) for v in e]
         level, delta, shift, e_prev, run, A = self._row
-        integer, adaptive, run_length = self.integer_path, self.mode != "constant", self.run_length
-        mults = self._row_multipliers
+        integer, adaptive, run_length, mults, lo, hi, centre = self._row_constants
         for j in range(n):
             if active is not None and not active[j]:
                 continue  # an inactive variable keeps A, Δ, e_prev and its run
@@ -398,11 +397,11 @@ class AdaptiveDelta:
                     delta[j] = min(max(delta[j] * self._row_k_pow[m + 1], self.delta_min), self.delta_max)
             e_prev[j] = ej
             move = ej * delta[j] * mults[0 if magnitude is None else magnitude[j]]  # as _step: (e·Δ)·mult
-            level[j] = x = min(max(level[j] + move, self._row_bounds[0]), self._row_bounds[1])
+            level[j] = x = min(max(level[j] + move, lo), hi)
             if self.skew is None:
                 if integer:
-                    x = x - self._centre
-                centre, unit = self._centre, self._row_unit[j]
+                    x = x - centre
+                unit = self._row_unit[j]
                 A[j] = (x + centre) * unit + self._row_low[j] if x <= 0 else self._row_high[j] - (centre - x) * unit
         if self.skew is not None:
             x = np.array([level], dtype=np.float64)
@@ -425,9 +424,9 @@ class AdaptiveDelta:
                      self._shift[0].tolist() if self.integer_path else None,
                      self._e_prev[0].tolist(), self._run[0].tolist(), self._A[0].tolist()]
         self._row_ahead = False
-        self._row_bounds = tuple(self._level_bounds)
+        self._row_constants = (self.integer_path, self.mode != "constant", self.run_length,
+                               self._multipliers.tolist(), *self._level_bounds, self._centre)
         self._row_unit, self._row_low, self._row_high = self._unit.tolist(), self.low.tolist(), self.high.tolist()
-        self._row_multipliers = self._multipliers.tolist()
         if self.integer_path:
             self._row_moves = self._shift_moves.tolist()
         else:

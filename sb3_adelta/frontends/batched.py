@@ -85,6 +85,14 @@ def decode_magnitudes(actions: NDArray, n_vars: int, n_magnitudes: int) -> tuple
 
 
 MAX_JOINT_VARIABLES = 16  # Discrete(2**16) joint decisions; beyond, MultiBinary(n)
+ROW_TABLE_SIZE = 4096  # a Discrete action space up to this size is decoded once, into a table, for step_row
+
+
+def _row_of(decoded: tuple, action: Any) -> tuple[list[int], list[bool] | None, list[int] | None]:
+    """Row 0 of decoded decisions, active mask and magnitudes as lists; one action must have been given."""
+    if len(decoded[0]) != 1:
+        raise ValueError(f"expected 1 action, got {np.shape(action)}")
+    return tuple(None if x is None else x[0].tolist() for x in decoded)  # type: ignore[return-value]
 
 
 
@@ -156,6 +164,14 @@ class AdaptiveDeltaFrontEnd:
         high = np.concatenate([observation_space.high] + [bounds[o][1] for o in self.observe]).astype(dtype)
         self.observation_space = spaces.Box(low, high, dtype=dtype)
         self.base_mirror_observation = observation_map(mirror_observation, observation_space)
+        # what step_row and observation_row need, fixed for the front end's life
+        k = int(self.action_space.n) if decision_space == "discrete" else 0
+        self._row_table: list[tuple] = []  # per action its decisions, active mask and magnitudes as lists
+        if 0 < k <= ROW_TABLE_SIZE:
+            columns = [[None] * k if x is None else x.tolist() for x in self._decode(np.arange(k))]
+            self._row_table = list(zip(*columns))
+        self._row_flat = self.base_shape == (n,)
+        self._row_observe_action = self.observe == ("action",)
 
     def mirror(self, base_env: Any) -> Mirror:
         """The mirror of the wrapped env, derived from the base env's.
@@ -194,67 +210,48 @@ class AdaptiveDeltaFrontEnd:
 
     def step(self, actions: Any) -> NDArray:
         """Decode a batch of actions, step the controller; the base env's actions (batch, *shape)."""
-        active = magnitude = None
-        if self.decisions == "one-at-a-time":
-            e, active, magnitude = decode_one_at_a_time(actions, self.n_vars, self.n_magnitudes)
-        elif self.n_magnitudes > 1:
-            e, magnitude = decode_magnitudes(actions, self.n_vars, self.n_magnitudes)
-        else:
-            e = decode_decisions(actions, self.n_vars, self.decision_space)
+        e, active, magnitude = self._decode(actions)
         if len(e) != self.controller.n_rows:
             raise ValueError(f"expected {self.controller.n_rows} action(s), got {np.shape(actions)}")
         # the decoders made e: ±1 int64, one row per action
         self.controller.step(e, validate=False, active=active, magnitude=magnitude)
         return self.base_action()
 
+    def _decode(self, actions: Any) -> tuple[NDArray[np.int64], NDArray[np.bool_] | None, NDArray[np.int64] | None]:
+        """A batch of actions as decisions e, the active mask and the magnitude indices (None: all, 0)."""
+        if self.decisions == "one-at-a-time":
+            return decode_one_at_a_time(actions, self.n_vars, self.n_magnitudes)
+        if self.n_magnitudes > 1:
+            e, magnitude = decode_magnitudes(actions, self.n_vars, self.n_magnitudes)
+            return e, None, magnitude
+        return decode_decisions(actions, self.n_vars, self.decision_space), None, None
+
     def step_row(self, action: Any) -> NDArray:
         """:meth:`step` for one row (a single env) in Python numbers: the base env's action, shape ``shape``.
 
-        An integer action of a ``Discrete`` space is decoded here; anything else goes through the batched
-        decoders (and their checks). Bit for bit what :meth:`step` gives, at a fraction of its cost."""
-        active = magnitude = None
-        n, base = self.n_vars, 2 * self.n_magnitudes
-        if (isinstance(action, (int, np.integer)) and self.decision_space == "discrete"
-                and 0 <= action < self.action_space.n):
-            a = int(action)
-            if self.decisions == "one-at-a-time":
-                variable, digit = divmod(a, base)
-                m, up = divmod(digit, 2)
-                e = [1] * n
-                e[variable] = 2 * up - 1
-                active = [j == variable for j in range(n)]
-                magnitude = None if base == 2 else [m] * n
-            elif base == 2:
-                e = [1 if a >> (n - 1 - j) & 1 else -1 for j in range(n)]
-            else:
-                digits = [a // base ** (n - 1 - j) % base for j in range(n)]
-                e, magnitude = [2 * (d & 1) - 1 for d in digits], [d >> 1 for d in digits]
-        else:  # arrays, multibinary, bad input: the batched decoders check and decode
-            if self.decisions == "one-at-a-time":
-                e_, active_, magnitude_ = decode_one_at_a_time(action, n, self.n_magnitudes)
-                active = active_[0].tolist()
-            elif self.n_magnitudes > 1:
-                e_, magnitude_ = decode_magnitudes(action, n, self.n_magnitudes)
-            else:
-                e_, magnitude_ = decode_decisions(action, n, self.decision_space), None
-            if len(e_) != 1:
-                raise ValueError(f"expected 1 action, got {np.shape(action)}")
-            e, magnitude = e_[0].tolist(), None if magnitude_ is None else magnitude_[0].tolist()
-        A = self.controller.step_row(e, active, magnitude, validate=False)
-        return np.array(A, dtype=self.base_dtype).reshape(self.base_shape)
+        An integer action of a ``Discrete`` space of at most ``ROW_TABLE_SIZE`` actions is looked up in a
+        table the batched decoders made; anything else goes through them (and their checks). Bit for bit
+        what :meth:`step` gives, at a fraction of its cost."""
+        if isinstance(action, (int, np.integer)) and 0 <= action < len(self._row_table):
+            e, active, magnitude = self._row_table[action]
+        else:  # arrays, multibinary, large spaces, bad input: the batched decoders check and decode
+            e, active, magnitude = _row_of(self._decode(action), action)
+        A = np.array(self.controller.step_row(e, active, magnitude, validate=False), dtype=self.base_dtype)
+        return A if self._row_flat else A.reshape(self.base_shape)
 
     def observation_row(self, obs: NDArray) -> NDArray:
         """:meth:`observation` of one row: a base observation (d,) followed by the observed controller state."""
         obs = np.asarray(obs)
-        if obs.ndim != 1:
+        if obs.ndim != 1 or obs.dtype.kind != "f" or obs.dtype.itemsize > 8:
             return self.observation(obs[None])[0]
         A, delta, e_prev = self.controller.row_state()
-        state = {"action": A, "delta": delta, "e_prev": e_prev}
-        d = obs.shape[0]
-        out = np.empty(d + self.n_vars * len(self.observe), dtype=self.observation_space.dtype)
-        out[:d] = obs
-        out[d:] = [v for name in self.observe for v in state[name]]
-        return out
+        if self._row_observe_action:
+            values = obs.tolist() + A
+        else:
+            state = {"action": A, "delta": delta, "e_prev": e_prev}
+            values = obs.tolist() + [v for name in self.observe for v in state[name]]
+        # float16/32/64 values are exact as Python floats, so one cast gives what observation() gives
+        return np.array(values, dtype=self.observation_space.dtype)
 
     def info_row(self, base_action: NDArray) -> dict[str, NDArray]:
         """:meth:`info` of one row: ``action`` as given to the base env and Δ per variable."""
