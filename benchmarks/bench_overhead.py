@@ -60,10 +60,11 @@ def main() -> None:
     rng = np.random.default_rng(0)
     decisions = rng.integers(0, 2, size=args.steps)
     forces = [np.array([2.0 * d - 1.0], dtype=np.float32) for d in decisions]  # what the env is given
+    ints = [int(d) for d in decisions]
     envs = {
         "Pendulum-v1": (gym.make("Pendulum-v1"), forces),
-        "AdaptiveDeltaWrapper(Pendulum-v1)": (AdaptiveDeltaWrapper(gym.make("Pendulum-v1")), [int(d) for d in decisions]),
-        "  the same, batched numpy path": (_BatchedPathWrapper(gym.make("Pendulum-v1")), [int(d) for d in decisions]),
+        "AdaptiveDeltaWrapper(Pendulum-v1)": (AdaptiveDeltaWrapper(gym.make("Pendulum-v1")), ints),
+        "  the same, batched numpy path": (_BatchedPathWrapper(gym.make("Pendulum-v1")), ints),
     }
     for env, _ in envs.values():
         env.reset(seed=0)
@@ -74,12 +75,13 @@ def main() -> None:
                 times[name].append(_time_episode(env, actions[start:start + 200]))
     env_step, wrapper_step, batched_step = (float(np.median(t)) for t in times.values())
     print(f"one step, medians over episodes of 200 steps ({args.repeats} × {args.steps} steps each):")
-    for name, value in zip(times, (env_step, wrapper_step, batched_step)):
+    for name, value in zip(times, (env_step, wrapper_step, batched_step), strict=True):
         print(f"  {name:36s} {value * 1e6:7.2f} µs")
     overhead = wrapper_step - env_step
     print(f"  {'overhead of the wrapper':36s} {overhead * 1e6:7.2f} µs   {overhead / env_step:5.2f}× the env's step")
     batched = batched_step - env_step
-    print(f"  {'  overhead of the batched path':36s} {batched * 1e6:7.2f} µs   {batched / env_step:5.2f}× the env's step"
+    print(f"  {'  overhead of the batched path':36s} {batched * 1e6:7.2f} µs   "
+          f"{batched / env_step:5.2f}× the env's step"
           f"   ({batched / overhead:4.1f}× the wrapper's)")
 
     if args.dqn_repeats < 1:

@@ -169,7 +169,7 @@ class AdaptiveDeltaFrontEnd:
         self._row_table: list[tuple] = []  # per action its decisions, active mask and magnitudes as lists
         if 0 < k <= ROW_TABLE_SIZE:
             columns = [[None] * k if x is None else x.tolist() for x in self._decode(np.arange(k))]
-            self._row_table = list(zip(*columns))
+            self._row_table = list(zip(*columns, strict=True))
         self._row_flat = self.base_shape == (n,)
         self._row_observe_action = self.observe == ("action",)
 
