@@ -46,10 +46,7 @@ def record(model: Any, env_id: str, env_kwargs: dict[str, Any] | None = None, ho
         action, _ = model.predict(obs, deterministic=True)
         obs, _, terminated, truncated, info = env.step(action)
         theta, theta_dot = env.unwrapped.state
-        if "action" in info:  # a front end reports the force it gave the plant
-            force = float(np.ravel(info["action"])[0])
-        else:  # the continuous id is the plant itself: its action is the commanded force
-            force = float(env.unwrapped.config.forces(np.ravel(action), 1)[0])
+        force = float(np.ravel(info["action"])[0])  # every id reports its commanded force, in N
         delta = float(np.ravel(info.get("delta", [np.nan]))[0])
         rows.append((theta, theta_dot, force, delta))
         if terminated or truncated:
