@@ -298,8 +298,8 @@ def test_step_row_matches_the_batched_step_bit_for_bit(index, settings):
     multibinary = row.decision_space == "multibinary"
     obs = rng.standard_normal(2).astype(np.float32)
     for t in range(3000):
-        if multibinary:
-            action = rng.integers(0, 2, size=3)
+        if multibinary:  # as SB3's Bernoulli policies give them (float32) every other step
+            action = rng.integers(0, 2, size=3).astype(np.float32 if t % 2 else np.int64)
         else:
             action = int(rng.integers(row.n_actions)) if t % 3 else rng.integers(row.n_actions)  # int and np.int64
         a_batched = batched.step(np.asarray(action)[None] if multibinary else action)[0]
@@ -318,6 +318,19 @@ def test_step_row_matches_the_batched_step_bit_for_bit(index, settings):
         obs = rng.standard_normal(2).astype(np.float32)
     for name in ("A", "delta", "e_prev", "level"):
         assert getattr(row.controller, name).tobytes() == getattr(batched.controller, name).tobytes()
+
+
+def test_ppo_trains_on_multibinary_decisions():
+    """SB3's PPO samples MultiBinary actions as float32 0s and 1s: the wrapper takes them (and refuses
+    other numbers, naming the action)."""
+    from stable_baselines3 import PPO
+
+    env = AdaptiveDeltaWrapper(gym.make("Pendulum-v1"), action_space="multibinary")
+    PPO("MlpPolicy", env, n_steps=64, batch_size=32, n_epochs=1, device="cpu", seed=0).learn(128)
+    env.reset(seed=0)
+    for bad in (np.array([0.5], np.float32), np.array([1, 0]), np.array(["1"])):
+        with pytest.raises(ValueError, match="action"):
+            env.step(bad)
 
 
 def test_wrapper_step_is_the_batched_front_end_step():

@@ -36,12 +36,12 @@ def decode_decisions(actions: NDArray, n_vars: int, action_space: str) -> NDArra
     ``"discrete"``: index of ``Discrete(2**n)``, bits most-significant first, bit 1 = increase
     (n = 2: 0 = (−1, −1), 1 = (−1, +1), 2 = (+1, −1), 3 = (+1, +1)). ``"multibinary"``: 1 = increase.
     """
-    a = _indices(actions, 1 << n_vars if action_space == "discrete" else 2, action_space)
     if action_space == "multibinary":
-        bits = a.reshape(-1, n_vars)
+        bits = _bits(actions, n_vars)
     elif n_vars == 1:
-        bits = a.reshape(-1, 1)
+        bits = _indices(actions, 2, action_space).reshape(-1, 1)
     else:
+        a = _indices(actions, 1 << n_vars, action_space)
         # as (n_vars, batch), so the shifts broadcast along the batch (numpy's inner loop), then
         # rows × variables in C order like the controller's own arrays (mixed orders iterate slowly)
         bits = np.ascontiguousarray(((a.reshape(1, -1) >> np.arange(n_vars - 1, -1, -1)[:, None]) & 1).T)
@@ -59,6 +59,18 @@ def _indices(actions: Any, limit: int, what: str) -> NDArray[np.int64]:
     if a.size and a.view(np.uint64).max() >= limit:  # a negative index viewed as unsigned is huge
         raise ValueError(f"action must be an integer in [0, {limit}) per {what} action, got {a}")
     return a
+
+
+def _bits(actions: Any, n_vars: int) -> NDArray[np.int64]:
+    """A batch of ``MultiBinary(n_vars)`` actions as int64 rows of 0/1. Floats count when they are exactly
+    0 or 1: SB3's Bernoulli policies (PPO, A2C) sample MultiBinary actions as float32, and gymnasium's
+    ``MultiBinary.contains`` accepts them."""
+    a = np.asarray(actions)
+    if a.dtype.kind not in "iubf":
+        raise ValueError(f"action must hold 0s and 1s, got {a!r} of dtype {a.dtype}")
+    if a.size % n_vars or not np.all((a == 0) | (a == 1)):
+        raise ValueError(f"action must be {n_vars} bits (0 or 1) per multibinary action, got {a}")
+    return a.reshape(-1, n_vars).astype(np.int64)
 
 
 def decode_one_at_a_time(actions: NDArray, n_vars: int, n_magnitudes: int = 1
