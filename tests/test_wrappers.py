@@ -16,6 +16,7 @@ from sb3_adelta import (
     DiscreteActionSetVectorWrapper,
     DiscreteActionSetWrapper,
 )
+from sb3_adelta.control import controller as controller_module
 from sb3_adelta.control.config import AdaptiveDeltaConfig
 from sb3_adelta.frontends.batched import AdaptiveDeltaFrontEnd, decode_decisions
 
@@ -318,6 +319,28 @@ def test_step_row_matches_the_batched_step_bit_for_bit(index, settings):
         obs = rng.standard_normal(2).astype(np.float32)
     for name in ("A", "delta", "e_prev", "level"):
         assert getattr(row.controller, name).tobytes() == getattr(batched.controller, name).tobytes()
+
+
+@pytest.mark.parametrize("settings", [{}, {"run_length": 3}, {"skew": ("mu-law", 255.0)}])
+def test_step_row_remembers_a_bounded_number_of_states(monkeypatch, settings):
+    """The one-row path's memory of states stops growing at ROW_STATES, and the steps stay the batched
+    path's, bit for bit, whether they are remembered, new or beyond the memory."""
+    monkeypatch.setattr(controller_module, "ROW_STATES", 40)
+    space = spaces.Box(np.array([-2.0, -1.0], np.float32), np.array([2.0, 3.0], np.float32))
+    config = AdaptiveDeltaConfig.make(resolution=32, **settings)
+    row = AdaptiveDeltaFrontEnd(space, spaces.Box(-1.0, 1.0, shape=(1,)), config)
+    twin = row.fresh(1)  # shares the memory, as every copy fresh() makes does
+    batched = [AdaptiveDeltaFrontEnd(space, spaces.Box(-1.0, 1.0, shape=(1,)), config) for _ in range(2)]
+    rng = np.random.default_rng(7)
+    for t in range(4000):
+        for fe, reference in zip((row, twin), batched, strict=True):
+            action = int(rng.integers(4)) if t < 2000 else int(rng.integers(2)) * 3  # later: states seen
+            assert fe.step_row(action).tobytes() == reference.step(action)[0].tobytes(), t
+            if t % 300 == 0:
+                fe.controller.reset(1)
+                reference.controller.reset(1)
+    assert len(row.controller._row_states) == 40
+    assert len(row.controller._row_memo) > 0
 
 
 def test_ppo_trains_on_multibinary_decisions():

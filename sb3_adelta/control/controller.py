@@ -31,7 +31,9 @@ from numpy.typing import ArrayLike, NDArray
 from sb3_adelta.control.config import AdaptiveDeltaConfig
 from sb3_adelta.envs.checks import require_int
 
-__all__ = ["AdaptiveDelta"]
+__all__ = ["AdaptiveDelta", "ROW_STATES"]
+
+ROW_STATES = 1 << 13  # the one-row path remembers at most this many controller states (a few MB)
 
 
 
@@ -89,6 +91,12 @@ class AdaptiveDelta:
             )
         self.integer_path = bool(integer_path)
         self._set_up_path(level0)
+        # The one-row path's memory of states and their successors (integer path only; see step_row). It
+        # depends on the settings alone, so the copies fresh() makes share it.
+        self._row_states: list[tuple] = []
+        self._row_index: dict[tuple, int] = {}
+        self._row_memo: dict[int, int] | None = {} if self.integer_path else None
+        self._row_sid: int | None = None
         self.reset(1)
 
     def _initial_level(self, initial_action: ArrayLike | None) -> NDArray[np.float64]:
@@ -157,7 +165,7 @@ class AdaptiveDelta:
         self._run = np.zeros(shape, dtype=np.int64)  # equal decisions in a row so far (CVSD)
         self._A = self._level_to_A(self._level)
         self._A0 = self._A[0].copy()
-        self._row: list[list] | None = None  # the one row's state as Python numbers (see step_row)
+        self._row: tuple | None = None  # the one row's state as Python numbers (see step_row)
         self._row_ahead = False  # True while the row holds steps the arrays do not
         return self.A
 
@@ -360,14 +368,28 @@ class AdaptiveDelta:
 
     # ------------------------------------------------------------------ one row
     def step_row(self, e: list[int], active: list[bool] | None = None, magnitude: list[int] | None = None,
-                 validate: bool = True) -> list[float]:
+                 validate: bool = True, code: int | None = None) -> list[float]:
         """:meth:`step` of a one-row controller in Python numbers, for a single env: bit for bit the same
         A, Δ and e_prev, without numpy's per-call cost. ``e``: n_vars decisions ±1; ``active``: which
-        variables decide (None: all); ``magnitude``: their multiplier indices (None: 0). Returns A.
+        variables decide (None: all); ``magnitude``: their multiplier indices (None: 0). Returns A (a list
+        the caller must not change).
 
-        ``validate=False`` skips the checks, for the front end's decoders (which made the lists)."""
-        if self._row is None:
-            self._load_row()
+        ``validate=False`` skips the checks, for the front end's decoders (which made the lists).
+        ``code``: an int in [0, 2**16) that names these decisions for the caller, always the same code for
+        the same (e, active, magnitude) (the front end passes its action index). On the integer path the
+        row then remembers each state's successor under each code, so a step seen before costs one lookup
+        (the states are finite: levels, shift exponents and e_prev are integers in fixed ranges)."""
+        row = self._row
+        if row is None:
+            row = self._load_row()
+        memo = self._row_memo
+        if code is not None and memo is not None and self._row_sid is not None:
+            sid = memo.get(self._row_sid << 16 | code)
+            if sid is not None:
+                self._row_sid = sid
+                self._row = row = self._row_states[sid]
+                self._row_ahead = True
+                return row[5]
         n = self.n_vars
         if validate:
             if len(e) != n or any(v not in (-1, 1) for v in e):
@@ -378,7 +400,9 @@ class AdaptiveDelta:
                     type(m) is not int or not 0 <= m < len(self.magnitudes) for m in magnitude)):
                 raise ValueError(f"magnitude must be {n} integers in [0, {len(self.magnitudes)}), got {magnitude!r}")
             e = [int(v) for v in e]
-        level, delta, shift, e_prev, run, A = self._row
+        # new lists: a remembered state is never changed (the float path, which remembers none, steps in place)
+        level, delta, shift, e_prev, run, A, _ = row if memo is None else [
+            None if x is None else list(x) for x in row]
         integer, adaptive, run_length, mults, lo, hi, centre = self._row_constants
         for j in range(n):
             if active is not None and not active[j]:
@@ -406,38 +430,61 @@ class AdaptiveDelta:
         if self.skew is not None:
             x = np.array([level], dtype=np.float64)
             A[:] = self._skewed(x - self._centre if integer else x)[0].tolist()
+        self._row = row = self._new_row(level, delta, shift, e_prev, run, A)
+        if memo is not None:
+            previous, self._row_sid = self._row_sid, self._intern(row)
+            if code is not None and previous is not None and self._row_sid is not None:
+                memo[previous << 16 | code] = self._row_sid
         self._row_ahead = True
         return A
 
     def row_state(self) -> tuple[list[float], list[float], list[int]]:
         """A, Δ (as floats) and e_prev of a one-row controller, as lists (the caller must not change them)."""
-        if self._row is None:
-            self._load_row()
-        level, delta, shift, e_prev, run, A = self._row
-        return A, delta if not self.integer_path else [float(d) for d in delta], e_prev
+        row = self._row if self._row is not None else self._load_row()
+        return row[5], row[6], row[3]
 
-    def _load_row(self) -> None:
+    def _new_row(self, level: list, delta: list, shift: list | None, e_prev: list, run: list, A: list) -> tuple:
+        """The one row's state: level, Δ, shift, e_prev, run, A and Δ as floats (what the front end shows)."""
+        return (level, delta, shift, e_prev, run, A, [float(d) for d in delta] if self.integer_path else delta)
+
+    def _intern(self, row: tuple) -> int | None:
+        """The number of the row's state among those remembered: a new number for a new state while fewer
+        than ``ROW_STATES`` are remembered, None for a new one after that (the memory only grows, so the
+        copies fresh() makes may share it)."""
+        # CVSD's run counter matters only up to run_length (r >= run_length gives the same steps after)
+        run = row[4] if self.run_length == 2 else [min(r, self.run_length) for r in row[4]]
+        key = (*row[0], *row[2], *row[3], *run)
+        sid = self._row_index.get(key)
+        if sid is None and len(self._row_states) < ROW_STATES:
+            sid = self._row_index[key] = len(self._row_states)
+            self._row_states.append(row)
+        return sid
+
+    def _load_row(self) -> tuple:
         """The one row's state from the arrays, as Python numbers, and the constants step_row uses."""
         if self.n_rows != 1:
             raise ValueError(f"step_row needs a controller of one row, this one has {self.n_rows}; use step")
-        self._row = [self._level[0].tolist(), self._delta[0].tolist(),
-                     self._shift[0].tolist() if self.integer_path else None,
-                     self._e_prev[0].tolist(), self._run[0].tolist(), self._A[0].tolist()]
+        self._row = row = self._new_row(
+            self._level[0].tolist(), self._delta[0].tolist(), self._shift[0].tolist() if self.integer_path else None,
+            self._e_prev[0].tolist(), self._run[0].tolist(), self._A[0].tolist())
         self._row_ahead = False
         self._row_constants = (self.integer_path, self.mode != "constant", self.run_length,
                                self._multipliers.tolist(), *self._level_bounds, self._centre)
         self._row_unit, self._row_low, self._row_high = self._unit.tolist(), self.low.tolist(), self.high.tolist()
         if self.integer_path:
             self._row_moves = self._shift_moves.tolist()
+            self._row_sid = self._intern(row)
         else:
             self._row_k_pow = self._k_pow.tolist()
+            self._row_sid = None
+        return row
 
     def _sync_arrays(self) -> None:
         """Write the one row's state back to the arrays, as :meth:`_step` leaves them (A and e_prev new
         arrays, level and Δ in place), so the array views behave the same on either path."""
         if not self._row_ahead:
             return
-        level, delta, shift, e_prev, run, A = self._row
+        level, delta, shift, e_prev, run, A, _ = self._row
         self._level[0] = level
         self._delta[0] = delta
         if self.integer_path:

@@ -100,6 +100,10 @@ MAX_JOINT_VARIABLES = 16  # Discrete(2**16) joint decisions; beyond, MultiBinary
 ROW_TABLE_SIZE = 4096  # a Discrete action space up to this size is decoded once, into a table, for step_row
 
 
+# the types of an integer action the one-row path looks up (a float or a bool goes through the checks)
+_ROW_INTEGERS = frozenset({int, np.int8, np.int16, np.int32, np.int64, np.uint8, np.uint16, np.uint32, np.uint64})
+
+
 def _row_of(decoded: tuple, action: Any) -> tuple[list[int], list[bool] | None, list[int] | None]:
     """Row 0 of decoded decisions, active mask and magnitudes as lists; one action must have been given."""
     if len(decoded[0]) != 1:
@@ -178,12 +182,14 @@ class AdaptiveDeltaFrontEnd:
         self.base_mirror_observation = observation_map(mirror_observation, observation_space)
         # what step_row and observation_row need, fixed for the front end's life
         k = int(self.action_space.n) if decision_space == "discrete" else 0
-        self._row_table: list[tuple] = []  # per action its decisions, active mask and magnitudes as lists
+        # per action its decisions, active mask and magnitudes as lists, and the action as the controller's code
+        self._row_table: dict[int, tuple] = {}
         if 0 < k <= ROW_TABLE_SIZE:
             columns = [[None] * k if x is None else x.tolist() for x in self._decode(np.arange(k))]
-            self._row_table = list(zip(*columns, strict=True))
+            self._row_table = dict(enumerate(zip(*columns, range(k), strict=True)))
         self._row_flat = self.base_shape == (n,)
         self._row_observe_action = self.observe == ("action",)
+        self._row_observation_dtype = self.observation_space.dtype
 
     def mirror(self, base_env: Any) -> Mirror:
         """The mirror of the wrapped env, derived from the base env's.
@@ -242,20 +248,35 @@ class AdaptiveDeltaFrontEnd:
         """:meth:`step` for one row (a single env) in Python numbers: the base env's action, shape ``shape``.
 
         An integer action of a ``Discrete`` space of at most ``ROW_TABLE_SIZE`` actions is looked up in a
-        table the batched decoders made; anything else goes through them (and their checks). Bit for bit
-        what :meth:`step` gives, at a fraction of its cost."""
-        if isinstance(action, (int, np.integer)) and 0 <= action < len(self._row_table):
-            e, active, magnitude = self._row_table[action]
-        else:  # arrays, multibinary, large spaces, bad input: the batched decoders check and decode
-            e, active, magnitude = _row_of(self._decode(action), action)
-        A = np.array(self.controller.step_row(e, active, magnitude, validate=False), dtype=self.base_dtype)
-        return A if self._row_flat else A.reshape(self.base_shape)
+        table the batched decoders made, and a ``MultiBinary`` array of 0s and 1s is read as Python numbers;
+        anything else goes through the batched decoders (and their checks). Bit for bit what :meth:`step`
+        gives, at a fraction of its cost."""
+        entry = self._row_table.get(action) if type(action) in _ROW_INTEGERS else None
+        if entry is None:
+            entry = self._row_bits(action) if self.decision_space == "multibinary" else None
+            if entry is None:  # arrays, large spaces, bad input: the batched decoders check and decode
+                entry = (*_row_of(self._decode(action), action), None)
+        e, active, magnitude, code = entry
+        A = self.controller.step_row(e, active, magnitude, False, code)
+        return np.array(A, dtype=self.base_dtype) if self._row_flat else np.array(A, self.base_dtype).reshape(
+            self.base_shape)
+
+    def _row_bits(self, action: Any) -> tuple | None:
+        """A ``MultiBinary`` action of one row as (e, None, None, code), or None when it is not n bits."""
+        if type(action) is not np.ndarray or action.shape != (self.n_vars,) or action.dtype.kind not in "iubf":
+            return None
+        bits = action.tolist()
+        code = 0
+        for b in bits:
+            if b != 0 and b != 1:
+                return None
+            code = code << 1 | (b == 1)
+        return [1 if b else -1 for b in bits], None, None, code if self.n_vars <= 16 else None
 
     def observation_row(self, obs: NDArray) -> NDArray:
         """:meth:`observation` of one row: a base observation (d,) followed by the observed controller state."""
-        obs = np.asarray(obs)
-        if obs.ndim != 1 or obs.dtype.kind != "f" or obs.dtype.itemsize > 8:
-            return self.observation(obs[None])[0]
+        if type(obs) is not np.ndarray or obs.ndim != 1 or obs.dtype.char not in "efd":
+            return self.observation(np.asarray(obs)[None])[0]
         A, delta, e_prev = self.controller.row_state()
         if self._row_observe_action:
             values = obs.tolist() + A
@@ -263,11 +284,15 @@ class AdaptiveDeltaFrontEnd:
             state = {"action": A, "delta": delta, "e_prev": e_prev}
             values = obs.tolist() + [v for name in self.observe for v in state[name]]
         # float16/32/64 values are exact as Python floats, so one cast gives what observation() gives
-        return np.array(values, dtype=self.observation_space.dtype)
+        return np.array(values, dtype=self._row_observation_dtype)
 
     def info_row(self, base_action: NDArray) -> dict[str, NDArray]:
         """:meth:`info` of one row: ``action`` as given to the base env and Δ per variable."""
-        return {"action": base_action, "delta": np.array(self.controller.row_state()[1], dtype=np.float64)}
+        return {"action": base_action, "delta": self.delta_row()}
+
+    def delta_row(self) -> NDArray[np.float64]:
+        """Δ per variable of one row, in levels (a new float64 array, as :meth:`info` gives)."""
+        return np.array(self.controller.row_state()[1], dtype=np.float64)
 
     def base_action(self) -> NDArray:
         """The controller's A as a batch of base-env actions."""

@@ -102,7 +102,7 @@ class AdaptiveDeltaWrapper(_AdaptiveDeltaWrapper, gym.Wrapper, gym.utils.RecordC
         front_end = self.front_end
         base_action = front_end.step_row(action)
         obs, reward, terminated, truncated, info = self.env.step(base_action)
-        info = {**info, **front_end.info_row(base_action)}
+        info = {**info, "action": base_action, "delta": front_end.delta_row()}
         return front_end.observation_row(obs), reward, terminated, truncated, info
 
     def _observe(self, obs: NDArray) -> NDArray:
