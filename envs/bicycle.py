@@ -8,11 +8,19 @@ keep rows). The single env (:class:`BicycleEnv`, one row), the native vector env
 ``BicyclePlant``. The adaptive-delta and k-action front ends registered by ``sb3_adelta`` wrap
 these envs. Differences from the original: float64 throughout (the original
 mixes float and double) and π to full precision.
+
+The equations are written once, generic in the elementary functions they are passed (``sin``,
+``atan2``, ``where``, ...): numpy's for arrays, the math module's for the single env's one row
+(:meth:`BicyclePlant.step_row`), where numpy's per-call cost on 1-element arrays would dominate a
+step. Both run the same operations in the same order, so the one-row path gives the batched path's
+floats bit for bit; a row that stops being finite is stepped by the batched path.
 """
 
 from __future__ import annotations
 
 import math
+import operator
+from collections.abc import Callable
 from typing import Any, Literal, NamedTuple
 
 import gymnasium as gym
@@ -72,7 +80,10 @@ MIRROR = {"observation": {"sign": [-1.0] * 6}, "action": {"sign": [-1.0, -1.0]}}
 
 
 class BicycleState(NamedTuple):
-    """Batched state: handlebar θ, lean ω, tyre contact points, heading ψ (angle to the y-axis)."""
+    """Batched state: handlebar θ, lean ω, tyre contact points, heading ψ (angle to the y-axis).
+
+    The fields are arrays of rows, or the Python floats of one row (the single env's step).
+    """
 
     theta: NDArray
     theta_dot: NDArray
@@ -85,6 +96,46 @@ class BicycleState(NamedTuple):
     psi: NDArray
 
 
+def _sign(x: float) -> float:
+    """np.sign of one float: ±1.0, 0.0 for ±0.0, NaN for NaN."""
+    return 1.0 if x > 0.0 else -1.0 if x < 0.0 else 0.0 if x == 0.0 else x
+
+
+def _select(condition: bool, a: float, b: float) -> float:
+    """np.where of one row."""
+    return a if condition else b
+
+
+class _Maths(NamedTuple):
+    """The elementary functions the equations are written in, passed to them: numpy's ufuncs for a
+    batch of rows, the math module's on the floats of one row (the single env's step, where numpy's
+    per-call cost on 1-element arrays would dominate). math's sin, cos, tan, atan, asin, atan2 and
+    sqrt give numpy's float64 results bit for bit (tests compare them on many random states), and
+    Python's min/max/abs agree with np.minimum/np.maximum/np.abs on finite floats; a row that stops
+    being finite takes the batched path, whose NaN and inf semantics math does not share."""
+
+    sin: Callable[[Any], Any]
+    cos: Callable[[Any], Any]
+    tan: Callable[[Any], Any]
+    atan: Callable[[Any], Any]
+    asin: Callable[[Any], Any]
+    atan2: Callable[[Any, Any], Any]
+    sqrt: Callable[[Any], Any]
+    abs: Callable[[Any], Any]
+    sign: Callable[[Any], Any]
+    minimum: Callable[[Any, Any], Any]
+    maximum: Callable[[Any, Any], Any]
+    where: Callable[[Any, Any, Any], Any]
+    any: Callable[[Any], bool]
+    not_: Callable[[Any], Any]
+
+
+_NUMPY = _Maths(np.sin, np.cos, np.tan, np.arctan, np.arcsin, np.arctan2, np.sqrt, np.abs, np.sign, np.minimum,
+                np.maximum, np.where, np.any, np.logical_not)
+_FLOATS = _Maths(math.sin, math.cos, math.tan, math.atan, math.asin, math.atan2, math.sqrt, abs, _sign, min, max,
+                 _select, bool, operator.not_)
+
+
 def bicycle_step(
     s: BicycleState, torque: NDArray, displacement: NDArray, dt: float = DT
 ) -> tuple[BicycleState, NDArray]:
@@ -92,25 +143,33 @@ def bicycle_step(
 
     Returns the new state and ω̈ (computed from the state before the step, as the original).
     """
+    return _bicycle_step(s, torque, displacement, dt, _NUMPY)
+
+
+def _bicycle_step(s: BicycleState, torque: Any, displacement: Any, dt: float, m: _Maths) -> tuple[BicycleState, Any]:
+    """:func:`bicycle_step` on arrays (``m`` numpy's functions) or one row's floats (math's)."""
     theta, theta_dot, omega, omega_dot = s.theta, s.theta_dot, s.omega, s.omega_dot
     # Inverse turning radii of front tyre, back tyre and centre of mass (the original divides by
     # the radii; inverses avoid 1/0). At θ = 0 the original uses "a large number" for all three
     # radii, which we keep: it moves the tyres by ~1e-9 rad per step.
-    tan_theta = np.abs(np.tan(theta))
-    inv_rf = np.abs(np.sin(theta)) / L
+    tan_theta = m.abs(m.tan(theta))
+    inv_rf = m.abs(m.sin(theta)) / L
     inv_rb = tan_theta / L
-    # 1/r_CM = 1/sqrt((l − c)² + l²/tan²θ) = |tan θ| / sqrt((l − c)² tan²θ + l²)
-    inv_rcm = tan_theta / np.sqrt((L - C) ** 2 * tan_theta**2 + L**2)
+    # 1/r_CM = 1/sqrt((l − c)² + l²/tan²θ) = |tan θ| / sqrt((l − c)² tan²θ + l²); x*x, not x**2,
+    # which on Python floats raises OverflowError where numpy gives inf
+    inv_rcm = tan_theta / m.sqrt((L - C) ** 2 * (tan_theta * tan_theta) + L**2)
     straight = theta == 0.0
-    if straight.any():  # rare once moving: skip three selects on every other step
-        inv_rf[straight] = inv_rb[straight] = inv_rcm[straight] = 1.0 / LARGE_RADIUS
+    if m.any(straight):  # rare once moving: skip three selects on every other step
+        inv_rf = m.where(straight, 1.0 / LARGE_RADIUS, inv_rf)
+        inv_rb = m.where(straight, 1.0 / LARGE_RADIUS, inv_rb)
+        inv_rcm = m.where(straight, 1.0 / LARGE_RADIUS, inv_rcm)
 
     # Main physics equations.
-    phi = omega + np.arctan(displacement / H)  # total lean including the rider's displacement
+    phi = omega + m.atan(displacement / H)  # total lean including the rider's displacement
     omega_d_dot = (
-        H * M * G * np.sin(phi)
-        - np.cos(phi)
-        * (I_DC * SIGMA_DOT * theta_dot + np.sign(theta) * V**2 * (M_D * R * (inv_rf + inv_rb) + M * H * inv_rcm))
+        H * M * G * m.sin(phi)
+        - m.cos(phi)
+        * (I_DC * SIGMA_DOT * theta_dot + m.sign(theta) * V**2 * (M_D * R * (inv_rf + inv_rb) + M * H * inv_rcm))
     ) / I_BIKE
     theta_d_dot = (torque - I_DV * omega_dot * SIGMA_DOT) / I_DL
 
@@ -118,66 +177,86 @@ def bicycle_step(
     omega_dot = omega_dot + omega_d_dot * dt
     omega = omega + omega_dot * dt
     theta_dot = theta_dot + theta_d_dot * dt
-    theta = theta + theta_dot * dt
-    np.maximum(theta, -HANDLEBAR_LIMIT, out=theta)  # the handlebar stops at ±80°
-    np.minimum(theta, HANDLEBAR_LIMIT, out=theta)
+    theta = m.minimum(m.maximum(theta + theta_dot * dt, -HANDLEBAR_LIMIT), HANDLEBAR_LIMIT)  # stops at ±80°
 
     # New tyre positions: each advances v·dt along its heading plus half the chord's turn.
     psi = s.psi
     step = V * dt
     front = psi + theta  # the front tyre's heading
-    front += _half_chord_angle((0.5 * step) * inv_rf, front)
-    xf = s.xf - step * np.sin(front)
-    yf = s.yf + step * np.cos(front)
-    turn_b = _half_chord_angle((0.5 * step) * inv_rb, psi)
-    xb = s.xb - step * np.sin(psi + turn_b)
-    yb = s.yb + step * np.cos(psi + turn_b)
+    front += _half_chord_angle((0.5 * step) * inv_rf, front, m)
+    xf = s.xf - step * m.sin(front)
+    yf = s.yf + step * m.cos(front)
+    turn_b = _half_chord_angle((0.5 * step) * inv_rb, psi, m)
+    xb = s.xb - step * m.sin(psi + turn_b)
+    yb = s.yb + step * m.cos(psi + turn_b)
 
     # Round-off changes the bicycle's length over many steps: pull the back tyre to l away.
-    length = np.sqrt((xf - xb) ** 2 + (yf - yb) ** 2)
-    fix = np.abs(length - L) > 0.01
-    if fix.any():
-        xb = np.where(fix, xb + (xb - xf) * (L - length) / length, xb)
-        yb = np.where(fix, yb + (yb - yf) * (L - length) / length, yb)
+    dx, dy = xf - xb, yf - yb
+    length = m.sqrt(dx * dx + dy * dy)
+    fix = m.abs(length - L) > 0.01
+    if m.any(fix):
+        xb = m.where(fix, xb + (xb - xf) * (L - length) / length, xb)
+        yb = m.where(fix, yb + (yb - yf) * (L - length) / length, yb)
 
-    return BicycleState(theta, theta_dot, omega, omega_dot, xf, yf, xb, yb, _heading(xf, yf, xb, yb)), omega_d_dot
+    psi = _heading(xf, yf, xb, yb, m)
+    return BicycleState(theta, theta_dot, omega, omega_dot, xf, yf, xb, yb, psi), omega_d_dot
 
 
-def _half_chord_angle(x: NDArray, direction: NDArray) -> NDArray:
+def _half_chord_angle(x: Any, direction: Any, m: _Maths) -> Any:
     """sign(direction)·asin(x), with the original's π/2 where x > 1 (asin(min(x, 1)) is exactly that)."""
-    return np.sign(direction) * np.arcsin(np.minimum(x, 1.0))
+    return m.sign(direction) * m.asin(m.minimum(x, 1.0))
 
 
-def _heading(xf: NDArray, yf: NDArray, xb: NDArray, yb: NDArray) -> NDArray:
+def _heading(xf: Any, yf: Any, xb: Any, yb: Any, m: _Maths) -> Any:
     """ψ, the bicycle's angle to the y-axis (xf = xb − l sin ψ, yf = yb + l cos ψ).
 
     The original's piecewise formula (atan((xb−xf)/(yf−yb)) when yf > yb, else
     sign(xb−xf)·π/2 − atan((yf−yb)/(xb−xf)), π when straight south) is atan2(xb − xf, yf − yb).
     """
-    return np.arctan2(xb - xf, yf - yb)
+    return m.atan2(xb - xf, yf - yb)
+
+
+def _fallen(omega: Any, m: _Maths) -> Any:
+    """|ω| > π/15, written so that a state that stops being finite (NaN) falls too."""
+    return m.not_(m.abs(omega) <= FALL_ANGLE)
 
 
 def distance_to_goal(xf: NDArray, yf: NDArray) -> NDArray:
     """The original's distance from the front tyre to the goal circle: sqrt(max(0, d² − r²)),
     the tangent length, which is 0 exactly when the front tyre is inside the goal."""
-    d2 = (GOAL[0] - xf) ** 2 + (GOAL[1] - yf) ** 2
-    return np.sqrt(np.maximum(0.0, d2 - GOAL_RADIUS**2))
+    return _distance_to_goal(xf, yf, _NUMPY)
+
+
+def _distance_to_goal(xf: Any, yf: Any, m: _Maths) -> Any:
+    """:func:`distance_to_goal` on arrays or one row's floats."""
+    gx, gy = GOAL[0] - xf, GOAL[1] - yf
+    return m.sqrt(m.maximum(0.0, (gx * gx + gy * gy) - GOAL_RADIUS**2))
 
 
 def angle_to_goal(xf: NDArray, yf: NDArray, xb: NDArray, yb: NDArray) -> NDArray:
     """Signed angle (rad, in [−π, π]) from the heading (back → front tyre) to the direction to the
     goal; positive when the goal is to the left (counter-clockwise)."""
+    return _angle_to_goal(xf, yf, xb, yb, _NUMPY)
+
+
+def _angle_to_goal(xf: Any, yf: Any, xb: Any, yb: Any, m: _Maths) -> Any:
+    """:func:`angle_to_goal` on arrays or one row's floats."""
     hx, hy = xf - xb, yf - yb
     gx, gy = GOAL[0] - xf, GOAL[1] - yf
-    return np.arctan2(hx * gy - hy * gx, hx * gx + hy * gy)
+    return m.atan2(hx * gy - hy * gx, hx * gx + hy * gy)
 
 
 def randlov_angle_to_goal(xf: NDArray, yf: NDArray, xb: NDArray, yb: NDArray) -> NDArray:
     """The original's ``calc_angle_to_goal``: cos-based, 0 facing the goal, ±2 facing away."""
+    return _randlov_angle_to_goal(xf, yf, xb, yb, _NUMPY)
+
+
+def _randlov_angle_to_goal(xf: Any, yf: Any, xb: Any, yb: Any, m: _Maths) -> Any:
+    """:func:`randlov_angle_to_goal` on arrays or one row's floats."""
     gx, gy = GOAL[0] - xf, GOAL[1] - yf
-    scalar = ((xf - xb) * gx + (yf - yb) * gy) / (L * np.sqrt(gx**2 + gy**2))
+    scalar = ((xf - xb) * gx + (yf - yb) * gy) / (L * m.sqrt(gx * gx + gy * gy))
     cross = (yb - yf) * gx + (xf - xb) * gy
-    return np.where(cross <= 0, scalar - 1.0, np.abs(scalar - 1.0))
+    return m.where(cross <= 0, scalar - 1.0, m.abs(scalar - 1.0))
 
 
 def standard_start(n: int) -> BicycleState:
@@ -190,12 +269,13 @@ def _place(s: BicycleState, heading: NDArray) -> BicycleState:
     """Turn the frame about the back tyre to heading ψ (angle to the y-axis)."""
     xf = s.xb - L * np.sin(heading)
     yf = s.yb + L * np.cos(heading)
-    return s._replace(xf=xf, yf=yf, psi=_heading(xf, yf, s.xb, s.yb))
+    return s._replace(xf=xf, yf=yf, psi=_heading(xf, yf, s.xb, s.yb, _NUMPY))
 
 
 _REWARDS = ("thesis", "lspi", "randlov")
 _ACTION_UNITS = ("normalized", "physical")
 _STARTS = ("standard", "random")
+_ROW_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))  # widened to float64 exactly by tolist()
 
 
 class BicycleConfig:
@@ -232,6 +312,7 @@ class BicycleConfig:
         box = np.ones(2) if action_units == "normalized" else self.bound
         self.action_space = spaces.Box(-box.astype(np.float32), box.astype(np.float32), dtype=np.float32)
         self._box = box
+        self._box_row, self._scale_row = tuple(box.tolist()), tuple(self.scale.tolist())
         high = np.array([HANDLEBAR_LIMIT, np.inf, math.pi / 2, np.inf, np.inf, math.pi], dtype=np.float32)
         self.observation_space = spaces.Box(-high, high, dtype=np.float32)
 
@@ -246,24 +327,38 @@ class BicycleConfig:
             raise ValueError(f"action must lie in [-{self._box}, {self._box}] ({self.action_units}), got {a}")
         return a[:, 0] * self.scale[0], a[:, 1] * self.scale[1]  # contiguous columns for the physics
 
+    def controls_row(self, action: Any) -> tuple[float, float]:
+        """:meth:`controls` of one row as floats; anything but a float ndarray of shape (2,) inside the
+        box takes :meth:`controls` itself (its checks and its errors)."""
+        if type(action) is np.ndarray and action.shape == (2,) and action.dtype in _ROW_DTYPES:
+            t, d = action.tolist()  # float32 and float64 widen to Python floats exactly
+            (box_t, box_d), (scale_t, scale_d) = self._box_row, self._scale_row
+            if abs(t) <= box_t and abs(d) <= box_d:  # NaN fails
+                return t * scale_t, d * scale_d
+        torque, displacement = self.controls(action, 1)
+        return float(torque[0]), float(displacement[0])
+
     def draw_noise(self, rng: Any, n: int) -> NDArray[np.float64] | float:
         """Uniform displacement noise in [−noise, noise] (no draw when off)."""
         return 0.0 if self.noise == 0.0 else rng.uniform(-self.noise, self.noise, size=n)
 
     def reward_fn(
-        self, s: BicycleState, omega_prev: NDArray, last_distance: NDArray, distance: NDArray, fallen: NDArray
+        self, s: BicycleState, omega_prev: NDArray, last_distance: NDArray, distance: NDArray, fallen: NDArray,
+        m: _Maths = _NUMPY,
     ) -> NDArray[np.float64]:
-        """Reward of a step that ended in state ``s``."""
+        """Reward of a step that ended in state ``s``: arrays of rows, or one row's floats with ``m``
+        math's functions."""
         progress = last_distance - distance
         if self.reward == "thesis":
             # The thesis prints −(240/π)·ω; |ω| is what "penalises large angles" means (ω < 0 is
             # as bad as ω > 0, and a signed term would reward leaning one way).
-            return -(240.0 / math.pi) * np.abs(s.omega) + 1.2 * progress / (V * DT)
+            return -(240.0 / math.pi) * m.abs(s.omega) + 1.2 * progress / (V * DT)
         if self.reward == "lspi":
-            return (15.0 * omega_prev / math.pi) ** 2 - (15.0 * s.omega / math.pi) ** 2 + 0.01 * progress
-        angle = randlov_angle_to_goal(s.xf, s.yf, s.xb, s.yb)
-        r = np.where(distance < 1e-3, 0.01, (0.95 - angle**2) * 0.0001)
-        return np.where(fallen, -1.0, r)
+            before, after = 15.0 * omega_prev / math.pi, 15.0 * s.omega / math.pi
+            return before * before - after * after + 0.01 * progress
+        angle = _randlov_angle_to_goal(s.xf, s.yf, s.xb, s.yb, m)
+        r = m.where(distance < 1e-3, 0.01, (0.95 - angle * angle) * 0.0001)
+        return m.where(fallen, -1.0, r)
 
 
 Start = tuple[str, "NDArray | None"]  # ("standard" | "random", (θ, θ̇, ω, ω̇) per row or None)
@@ -378,7 +473,7 @@ class BicyclePlant:
         self.distance = distance_to_goal(self.state.xf, self.state.yf)
         np.minimum(self.closest, self.distance, out=self.closest)
         self.steps += 1
-        fallen = ~(np.abs(self.state.omega) <= FALL_ANGLE)  # a state that stops being finite (NaN) falls too
+        fallen = _fallen(self.state.omega, _NUMPY)
         at_goal = self.distance == 0.0
         first = at_goal & (self.success_step < 0)
         self.success_step[first] = self.steps[first]
@@ -386,6 +481,65 @@ class BicyclePlant:
         if not np.all(np.isfinite(reward)):  # a state that stopped being finite: it fell, as from the fall angle
             reward[~np.isfinite(reward)] = self.config.fall_reward
         return reward, fallen, at_goal
+
+    def step_row(self, action: Any, rng: Any) -> tuple[float, bool, bool]:
+        """:meth:`step` of a one-row plant on Python floats, through the same equations with math's
+        functions (numpy's per-call cost dominates one row); returns reward, terminated and fallen,
+        bit for bit those of :meth:`step`."""
+        cfg = self.config
+        torque, commanded = cfg.controls_row(action)
+        displacement = commanded + float(cfg.draw_noise(rng, 1)[0]) if cfg.noise > 0.0 else commanded
+        s = BicycleState(*[v.item() for v in self.state])
+        last_distance = self.distance.item()
+        try:
+            new, omega_d_dot = _bicycle_step(s, torque, displacement, DT, _FLOATS)
+            distance = _distance_to_goal(new.xf, new.yf, _FLOATS)
+            fallen = _fallen(new.omega, _FLOATS)
+            reward = cfg.reward_fn(new, s.omega, last_distance, distance, fallen, _FLOATS)
+            finite = math.isfinite(sum(new) + omega_d_dot + distance + reward)  # any NaN or inf makes the sum one
+        except (ValueError, ArithmeticError):  # math raises where numpy gives inf or NaN (sin(inf), x/0)
+            finite = False
+        if not finite:  # a state that stops being finite: the batched path, with numpy's semantics
+            reward_, fallen_, at_goal_ = self.advance(np.array([torque]), np.array([displacement]))
+            reward, fallen, at_goal = reward_.item(), bool(fallen_[0]), bool(at_goal_[0])
+        else:
+            for column, value in zip(self.state, new, strict=True):
+                column[0] = value
+            self.omega_d_dot[0], self.distance[0] = omega_d_dot, distance
+            if distance < self.closest[0]:
+                self.closest[0] = distance
+            self.steps[0] += 1
+            at_goal = distance == 0.0
+            if at_goal and self.success_step[0] < 0:
+                self.success_step[0] = self.steps[0]
+        self._commanded[0][0], self._commanded[1][0] = torque, commanded
+        return reward, fallen or (at_goal and cfg.terminate_at_goal), fallen
+
+    def observation_row(self) -> NDArray[np.float32]:
+        """:meth:`observation` of a one-row plant, shape (6,), on the row's floats."""
+        theta, theta_dot, omega, omega_dot, xf, yf, xb, yb, _ = (v.item() for v in self.state)
+        values = (theta, theta_dot, omega, omega_dot, self.omega_d_dot.item())
+        if not math.isfinite(sum(values) + xf + yf + xb + yb):  # inf and NaN: numpy's semantics, as the step
+            return self.observation()[0]
+        return np.array((*values, _angle_to_goal(xf, yf, xb, yb, _FLOATS)), dtype=np.float32)
+
+    def info_row(self, fallen: bool) -> dict[str, Any]:
+        """:meth:`info` of a one-row plant as Python scalars (the tyre positions as arrays (2,))."""
+        s = self.state
+        success_step = self.success_step.item()
+        return {
+            "distance": self.distance.item(),
+            "closest_distance": self.closest.item(),
+            "front_tyre": np.array((s.xf[0], s.yf[0])),
+            "back_tyre": np.array((s.xb[0], s.yb[0])),
+            "is_success": success_step >= 0,
+            "success_step": success_step,
+            "fell": fallen,
+        }
+
+    def commanded_row(self) -> NDArray[np.float64]:
+        """:meth:`commanded` of a one-row plant, shape (2,)."""
+        return np.array((self._commanded[0][0], self._commanded[1][0]))
 
     def observation(self) -> NDArray[np.float32]:
         """(θ, θ̇, ω, ω̇, ω̈, angle to the goal) of every row, float32 (n, 6)."""
@@ -577,21 +731,17 @@ class BicycleEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.plant.start(self.np_random, np.arange(1), self.plant.parse_options(options))
         self._started = True
         self._path = [(float(self.plant.state.xf[0]), float(self.plant.state.yf[0]))]
-        return self.plant.observation()[0], self._info(np.zeros(1, dtype=np.bool_))
+        return self.plant.observation_row(), self.plant.info_row(False)
 
     def step(self, action: NDArray[np.float32]) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         if not self._started:
             raise gym.error.ResetNeeded("Call reset() before step().")
-        reward, terminated, fallen = self.plant.step(action, self.np_random)
+        plant = self.plant
+        reward, terminated, fallen = plant.step_row(action, self.np_random)
         if self.render_mode is not None:
-            self._path.append((float(self.plant.state.xf[0]), float(self.plant.state.yf[0])))
-        info = {**self._info(fallen), "action": self.plant.commanded()[0]}
-        return self.plant.observation()[0], float(reward[0]), bool(terminated[0]), False, info
-
-    def _info(self, fallen: NDArray[np.bool_]) -> dict[str, Any]:
-        """The plant's info of the one row, as Python scalars (the positions as arrays)."""
-        scalar = {"distance": float, "closest_distance": float, "is_success": bool, "success_step": int, "fell": bool}
-        return {k: scalar[k](v[0]) if k in scalar else v[0] for k, v in self.plant.info(fallen).items()}
+            self._path.append((plant.state.xf.item(), plant.state.yf.item()))
+        return plant.observation_row(), reward, terminated, False, {**plant.info_row(fallen),
+                                                                      "action": plant.commanded_row()}
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:

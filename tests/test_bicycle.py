@@ -499,13 +499,16 @@ def test_randlov_reward():
 
 
 def _spy(monkeypatch):
+    """Record (τ, d) as arrays of rows at the equations, which the batch and the single env's one row share."""
     seen = []
+    equations = bicycle_module._bicycle_step
 
-    def spy(s, torque, displacement, dt=DT):
-        seen.append((np.array(torque, dtype=np.float64), np.array(displacement, dtype=np.float64)))
-        return bicycle_step(s, torque, displacement, dt)
+    def spy(s, torque, displacement, dt, m):
+        seen.append((np.atleast_1d(np.array(torque, dtype=np.float64)),
+                     np.atleast_1d(np.array(displacement, dtype=np.float64))))
+        return equations(s, torque, displacement, dt, m)
 
-    monkeypatch.setattr(bicycle_module, "bicycle_step", spy)
+    monkeypatch.setattr(bicycle_module, "_bicycle_step", spy)
     return seen
 
 
