@@ -306,8 +306,9 @@ def test_step_row_matches_the_batched_step_bit_for_bit(index, settings):
         a_batched = batched.step(np.asarray(action)[None] if multibinary else action)[0]
         a_row = row.step_row(action)
         assert a_row.dtype == a_batched.dtype and a_row.tobytes() == a_batched.tobytes(), t
-        assert row.observation_row(obs).tobytes() == batched.observation(obs[None])[0].tobytes(), t
-        assert row.info_row(a_row)["delta"].tobytes() == batched.info(a_batched[None])["delta"][0].tobytes()
+        observation, delta = row.observe_row(obs)
+        assert observation.tobytes() == batched.observation(obs[None])[0].tobytes(), t
+        assert delta.tobytes() == batched.info(a_batched[None])["delta"][0].tobytes(), t
         if t % 97 == 0:  # read the array views mid-stream: the row's state is written back to them
             for name in ("A", "delta", "e_prev", "level"):
                 assert getattr(row.controller, name).tobytes() == getattr(batched.controller, name).tobytes()

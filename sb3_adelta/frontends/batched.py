@@ -187,9 +187,10 @@ class AdaptiveDeltaFrontEnd:
         if 0 < k <= ROW_TABLE_SIZE:
             columns = [[None] * k if x is None else x.tolist() for x in self._decode(np.arange(k))]
             self._row_table = dict(enumerate(zip(*columns, range(k), strict=True)))
-        self._row_flat = self.base_shape == (n,)
-        self._row_observe_action = self.observe == ("action",)
-        self._row_observation_dtype = self.observation_space.dtype
+        self._row_obs_shape = observation_space.shape
+        self._row_obs_size = observation_space.shape[0]
+        self._row_outputs: dict[int, tuple] = {}  # per state the controller numbers, see _row_output
+        self._row_outputs_of: AdaptiveDelta | None = None
 
     def mirror(self, base_env: Any) -> Mirror:
         """The mirror of the wrapped env, derived from the base env's.
@@ -257,9 +258,32 @@ class AdaptiveDeltaFrontEnd:
             if entry is None:  # arrays, large spaces, bad input: the batched decoders check and decode
                 entry = (*_row_of(self._decode(action), action), None)
         e, active, magnitude, code = entry
-        A = self.controller.step_row(e, active, magnitude, False, code)
-        return np.array(A, dtype=self.base_dtype) if self._row_flat else np.array(A, self.base_dtype).reshape(
-            self.base_shape)
+        self.controller.step_row(e, active, magnitude, False, code)
+        return self._row_output()[0].copy()
+
+    def _row_output(self) -> tuple[NDArray, NDArray, NDArray[np.float64]]:
+        """The one row's base action, observation template (the base observation's place left 0, then the
+        observed controller state) and Δ, as read-only arrays: made once per controller state the
+        controller remembers (copying an array costs a fraction of making one from Python numbers)."""
+        controller = self.controller
+        A, delta, e_prev, number = controller.row_state()
+        if number is not None:
+            if controller is not self._row_outputs_of:  # another controller numbers its states anew
+                self._row_outputs, self._row_outputs_of = {}, controller
+            out = self._row_outputs.get(number)
+            if out is not None:
+                return out
+        state = {"action": A, "delta": delta, "e_prev": e_prev}
+        tail = [v for name in self.observe for v in state[name]]
+        out = (np.array(A, dtype=self.base_dtype).reshape(self.base_shape),
+               # float16/32/64 values are exact as Python floats, so one cast gives what observation() gives
+               np.array([0.0] * self._row_obs_size + tail, dtype=self.observation_space.dtype),
+               np.array(delta, dtype=np.float64))
+        for array in out:
+            array.flags.writeable = False
+        if number is not None:
+            self._row_outputs[number] = out
+        return out
 
     def _row_bits(self, action: Any) -> tuple | None:
         """A ``MultiBinary`` action of one row as (e, None, None, code), or None when it is not n bits."""
@@ -275,24 +299,17 @@ class AdaptiveDeltaFrontEnd:
 
     def observation_row(self, obs: NDArray) -> NDArray:
         """:meth:`observation` of one row: a base observation (d,) followed by the observed controller state."""
-        if type(obs) is not np.ndarray or obs.ndim != 1 or obs.dtype.char not in "efd":
-            return self.observation(np.asarray(obs)[None])[0]
-        A, delta, e_prev = self.controller.row_state()
-        if self._row_observe_action:
-            values = obs.tolist() + A
-        else:
-            state = {"action": A, "delta": delta, "e_prev": e_prev}
-            values = obs.tolist() + [v for name in self.observe for v in state[name]]
-        # float16/32/64 values are exact as Python floats, so one cast gives what observation() gives
-        return np.array(values, dtype=self._row_observation_dtype)
+        return self.observe_row(obs)[0]
 
-    def info_row(self, base_action: NDArray) -> dict[str, NDArray]:
-        """:meth:`info` of one row: ``action`` as given to the base env and Δ per variable."""
-        return {"action": base_action, "delta": self.delta_row()}
-
-    def delta_row(self) -> NDArray[np.float64]:
-        """Δ per variable of one row, in levels (a new float64 array, as :meth:`info` gives)."""
-        return np.array(self.controller.row_state()[1], dtype=np.float64)
+    def observe_row(self, obs: NDArray) -> tuple[NDArray, NDArray[np.float64]]:
+        """:meth:`observation_row` and Δ per variable (a new float64 array, as :meth:`info` gives), in one go:
+        a single env's step needs both."""
+        _, template, delta = self._row_output()
+        if type(obs) is not np.ndarray or obs.shape != self._row_obs_shape or obs.dtype.char not in "efd":
+            return self.observation(np.asarray(obs).reshape(1, -1))[0], delta.copy()
+        observation = template.copy()
+        observation[: self._row_obs_size] = obs  # float16/32/64 to the observation's dtype: observation()'s cast
+        return observation, delta.copy()
 
     def base_action(self) -> NDArray:
         """The controller's A as a batch of base-env actions."""

@@ -102,8 +102,8 @@ class AdaptiveDeltaWrapper(_AdaptiveDeltaWrapper, gym.Wrapper, gym.utils.RecordC
         front_end = self.front_end
         base_action = front_end.step_row(action)
         obs, reward, terminated, truncated, info = self.env.step(base_action)
-        info = {**info, "action": base_action, "delta": front_end.delta_row()}
-        return front_end.observation_row(obs), reward, terminated, truncated, info
+        observation, delta = front_end.observe_row(obs)
+        return observation, reward, terminated, truncated, {**info, "action": base_action, "delta": delta}
 
     def _observe(self, obs: NDArray) -> NDArray:
         return self.front_end.observation_row(obs)
