@@ -20,6 +20,9 @@ import numpy as np
 
 from sb3_adelta import AdaptiveDeltaWrapper
 
+TARGET_OVERHEAD = 0.30  # what the wrapper may add to a step, as a fraction of Pendulum-v1's own step
+TARGET_DQN = 0.95  # DQN's training speed with the wrapper, as a fraction of DiscretizeAction's
+
 
 class _BatchedPathWrapper(AdaptiveDeltaWrapper):
     """AdaptiveDeltaWrapper stepping its one row through the batched numpy path, for comparison."""
@@ -78,7 +81,8 @@ def main() -> None:
     for name, value in zip(times, (env_step, wrapper_step, batched_step), strict=True):
         print(f"  {name:36s} {value * 1e6:7.2f} µs")
     overhead = wrapper_step - env_step
-    print(f"  {'overhead of the wrapper':36s} {overhead * 1e6:7.2f} µs   {overhead / env_step:5.2f}× the env's step")
+    print(f"  {'overhead of the wrapper':36s} {overhead * 1e6:7.2f} µs   {overhead / env_step:5.2f}× the env's step"
+          f"   (target <= {TARGET_OVERHEAD:.2f}×: {'met' if overhead / env_step <= TARGET_OVERHEAD else 'not met'})")
     batched = batched_step - env_step
     print(f"  {'  overhead of the batched path':36s} {batched * 1e6:7.2f} µs   "
           f"{batched / env_step:5.2f}× the env's step"
@@ -101,7 +105,8 @@ def main() -> None:
     print(f"DQN('MlpPolicy') training, one torch thread, medians of {args.dqn_repeats} × {args.dqn_steps} steps:")
     print(f"  {'AdaptiveDeltaWrapper':36s} {ours:7.0f} steps/s")
     print(f"  {'DiscretizeAction(bins=2)':36s} {theirs:7.0f} steps/s")
-    print(f"  ratio AdaptiveDeltaWrapper / DiscretizeAction: {ours / theirs:5.3f}×")
+    print(f"  ratio AdaptiveDeltaWrapper / DiscretizeAction: {ours / theirs:5.3f}×"
+          f"   (target >= {TARGET_DQN:.2f}×: {'met' if ours / theirs >= TARGET_DQN else 'not met'})")
 
 
 if __name__ == "__main__":
