@@ -139,7 +139,7 @@ def bicycle_kernels() -> tuple[Callable, Callable, Callable]:
     step, distance_fn, fallen_fn, reward_fn = (jitted[k] for k in ("_bicycle_step", "_distance_to_goal", "_fallen",
                                                                     "reward_fn"))
     m = _numba_maths()
-    State, Config = B.BicycleState, _Config  # noqa: N806
+    State, Config = B.BicycleState, _Config
 
     @numba.njit
     def advance_rows(reward, x, torque, displacement, dt, out_x, out_wdd, last_distance, out_distance, out_reward,
@@ -232,6 +232,14 @@ def bicycle_outputs(advance: Callable, cfg: Any, stream: BicycleStream) -> Itera
         again = stream.restarts[t % len(stream.restarts)]
         s = B.BicycleState(*(np.where(fallen, a, v) for a, v in zip(again, s, strict=True)))
         distance = np.where(fallen, B.distance_to_goal(again.xf, again.yf), distance)
+
+
+if numba is not None:
+    @numba.njit
+    def sine_rows(x: np.ndarray, out: np.ndarray) -> None:
+        """math.sin of every element, as the compiled row functions call it."""
+        for i in range(x.size):
+            out[i] = math.sin(x[i])
 
 
 # ---------------------------------------------------------------------------------------------- checks
@@ -402,6 +410,15 @@ def main() -> int:
             row_rate = rates["pendulum numba row"]
             print(f"  pendulum one row, the compiled _transition_row called from Python: {row_rate / 1e6:.3f} M/s "
                   f"({row_rate / rates['pendulum floats']:.2f}x the floats)")
+
+    # what bounds both paths at large batches: a sine per element, numpy's loop against libm's (numba's)
+    x = np.random.default_rng(8).uniform(-0.3, 0.3, size=args.env_rows)
+    out = np.empty_like(x)
+    sine_rows(x, out)
+    sines = round_robin({"numpy": chain(lambda _: np.sin(x, out=out), None, 200, x.size),
+                         "numba": chain(lambda _: sine_rows(x, out), None, 200, x.size)}, args.repeats)
+    print(f"  a sine per element ({x.size} elements): numpy {1e9 / sines['numpy']:.1f} ns, numba (libm) "
+          f"{1e9 / sines['numba']:.1f} ns; a pendulum row-step takes 8 sines and cosines (4 RK4 stages)")
 
     # the native vector envs' full step, with the batched physics swapped for the numba loop
     n = args.env_rows
