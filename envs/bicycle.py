@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from ._autoreset import NextStepAutoresetVectorEnv, live_noise
 from ._render import Canvas
-from .checks import is_real, require_choice, require_int, require_speeds
+from .checks import is_real, real_array, require_choice, require_int, require_speeds
 
 __all__ = [
     "BicycleState",
@@ -318,7 +318,7 @@ class BicycleConfig:
 
     def controls(self, actions: Any, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Check a batch of actions (n, 2); return torque and commanded displacement."""
-        a = np.asarray(actions, dtype=np.float64)
+        a = real_array("action", actions)
         if a.shape == (2,) and n == 1:
             a = a[None]
         if a.shape != (n, 2):
@@ -377,7 +377,7 @@ def _parse_options(options: dict[str, Any] | None, n: int) -> Start:
         raise ValueError(f"options['start'] must be one of {_STARTS}, got {start!r}")
     state = options.get("state")
     if state is not None:
-        state = np.asarray(state, dtype=np.float64)
+        state = real_array("options['state']", state)
         if state.shape[-1:] != (4,) or state.ndim > 2 or not np.all(np.isfinite(state)):
             raise ValueError(f"options['state'] must be finite (theta, theta_dot, omega, omega_dot), got {state!r}")
         if state.ndim == 2 and state.shape[0] != n:

@@ -21,6 +21,15 @@ def is_int(x: Any) -> bool:
     return isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
 
 
+def real_array(name: str, value: Any) -> np.ndarray:
+    """``value`` as a float64 array, if it holds real numbers (bools, integers, floats); else a ValueError
+    naming ``name``: a complex number would lose its imaginary part, a string would be parsed."""
+    a = np.asarray(value)
+    if a.dtype.kind not in "biuf":
+        raise ValueError(f"{name} must hold real numbers, got {value!r} of dtype {a.dtype}")
+    return a.astype(np.float64, copy=False)
+
+
 def require_int(name: str, value: Any, minimum: int = 1, allow_none: bool = False) -> int | None:
     """``value`` as an int, if it is an integer >= ``minimum`` (or None, if allowed); else a ValueError
     naming ``name``."""

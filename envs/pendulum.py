@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._autoreset import NextStepAutoresetVectorEnv, live_noise
 from ._render import Canvas
-from .checks import FLOAT32_MAX, is_real, require_choice, require_int, require_speeds
+from .checks import FLOAT32_MAX, is_real, real_array, require_choice, require_int, require_speeds
 
 __all__ = [
     "GRAVITY",
@@ -209,7 +209,7 @@ class PendulumConfig:
 
     def forces(self, actions: Any, n: int) -> NDArray[np.float64]:
         """Check a batch of actions of shape (n, 1) and return the commanded force in newtons."""
-        a = np.asarray(actions, dtype=np.float64)
+        a = real_array("action", actions)
         if a.shape == (n,):
             a = a[:, None]
         if a.shape != (n, 1):
@@ -221,9 +221,8 @@ class PendulumConfig:
 
     def force_row(self, action: Any) -> float:
         """:meth:`forces` of one row as a float (shape (1,) or (1, 1)); anything else gets its error."""
-        a = np.asarray(action, dtype=np.float64)
-        if a.size == 1 and 1 <= a.ndim <= 2:
-            u = float(a.reshape(-1)[0])
+        if type(action) is np.ndarray and action.dtype.char in "fd" and action.size == 1 and 1 <= action.ndim <= 2:
+            u = action.item()  # float32 and float64 widen to a Python float exactly
             if -self._bound <= u <= self._bound:  # NaN fails: the batch check below raises
                 return u * self.force_scale
         return float(self.forces(action, 1)[0])
@@ -248,7 +247,7 @@ class PendulumConfig:
             raise ValueError(f"options may hold 'state', got {sorted(unknown)}")
         if not options or "state" not in options:
             return None
-        state = np.asarray(options["state"], dtype=np.float64)
+        state = real_array("options['state']", options["state"])
         if state.shape == (2,):
             state = np.broadcast_to(state, (n, 2))
         if state.shape != (n, 2) or not np.all(np.isfinite(state)):
@@ -485,7 +484,10 @@ class PendulumEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     @state.setter
     def state(self, value: ArrayLike) -> None:
-        self.plant.theta[0], self.plant.theta_dot[0] = np.asarray(value, dtype=np.float64)
+        state = real_array("state", value)
+        if state.shape != (2,):  # not-finite values are allowed: a step ends the episode on them
+            raise ValueError(f"state must be two real numbers (theta, theta_dot), got {value!r}")
+        self.plant.theta[0], self.plant.theta_dot[0] = state
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

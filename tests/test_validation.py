@@ -76,6 +76,31 @@ def test_reset_states_beyond_a_physical_bound_are_refused(env_id, state):
         gym.make(env_id).reset(options={"state": state})
 
 
+@pytest.mark.parametrize("env_id,action", [
+    ("ContinuousPendulum-v0", np.array([0.5 + 1e-3j])),
+    ("ContinuousPendulum-v0", np.array(["0.5"])),
+    ("ContinuousBicycle-v0", np.array([0.1 + 0j, 0.0])),
+    ("ContinuousBicycle-v0", np.array(["0.1", "0"])),
+])
+@pytest.mark.parametrize("vector", [False, True])
+def test_complex_or_text_actions_are_refused_not_cast(env_id, action, vector):
+    """A complex action would lose its imaginary part and a string would be parsed: both are refused."""
+    env = gym.make_vec(env_id, num_envs=1) if vector else gym.make(env_id)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must hold real numbers"):
+        env.step(action[None] if vector else action)
+
+
+@pytest.mark.parametrize("value", [(0.1 + 1j, 0.0), ("0.1", "0"), (0.1, 0.0, 0.0)])
+def test_a_pendulum_state_set_by_hand_is_checked(value):
+    env = gym.make("ContinuousPendulum-v0").unwrapped
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="state must"):
+        env.state = value
+    with pytest.raises(ValueError, match="options\\['state'\\] must"):
+        env.reset(options={"state": value})
+
+
 @pytest.mark.parametrize("env_id", ["DiscretePendulum-v0", "AdaptiveDeltaPendulum-v0", "DiscreteBicycle-v0"])
 def test_unknown_reset_options_are_refused_by_every_env(env_id):
     with pytest.raises(ValueError, match="options"):
