@@ -1,8 +1,10 @@
 """Env throughput: native vector pendulum and bicycle vs SyncVectorEnv, CartPole reference, front-end overhead;
 and the single env's step time through ``gym.make`` against gymnasium's Pendulum-v1.
 
-Run: ``python benchmarks/bench_envs.py [--num-envs 1024] [--steps 2000] [--repeats 5] [--single-steps 5000]``.
-Prints env-steps/s (median over repeats), single-env µs per step, and ratios measured in this one run.
+Run: ``python benchmarks/bench_envs.py [--num-envs 256 1024 4096] [--steps N] [--repeats 5] [--single-steps 5000]``.
+Prints env-steps/s (median over repeats) per size, single-env µs per step, ratios measured in this one run and
+whether the targets are met (the native pendulum >= 8 M env-steps/s at 1024 envs, the adaptive-delta front end
+<= 15 % of the time per step).
 Actions are drawn in advance so the timing is the env's own.
 """
 
@@ -69,29 +71,26 @@ def bench_single(steps: int, repeats: int, progress: bool) -> None:
         print(f"  {name:42s} {t:8.1f} µs/step {t / base:6.2f}x Pendulum-v1")
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--num-envs", type=int, default=1024)
-    parser.add_argument("--steps", type=int, default=2000, help="vector steps per repeat (native envs)")
-    parser.add_argument("--sync-steps", type=int, default=20, help="vector steps per repeat (SyncVectorEnv)")
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--single-steps", type=int, default=5000, help="steps per repeat (single envs)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    args = parser.parse_args()
-    bench_single(args.single_steps, args.repeats, not args.no_progress)
-    n, rng = args.num_envs, np.random.default_rng(0)
-    boxes = rng.uniform(-1, 1, size=(args.steps, n, 1)).astype(np.float32)
+NATIVE_TARGET = 8e6  # env-steps/s of the native vector pendulum at TARGET_SIZE envs
+TARGET_SIZE = 1024
+OVERHEAD_TARGET = 0.15  # the adaptive-delta front end's time per step over the same physics
+
+
+def bench_vector(n: int, steps: int, sync_steps: int, repeats: int, progress: bool) -> None:
+    """The native vector envs at ``n`` envs: env-steps/s, ratios and whether the targets are met."""
+    rng = np.random.default_rng(0)
+    boxes = rng.uniform(-1, 1, size=(steps, n, 1)).astype(np.float32)
     newtons = 50.0 * boxes
-    decisions = rng.integers(0, 2, size=(args.steps, n))
-    boxes2 = rng.uniform(-1, 1, size=(args.steps, n, 2)).astype(np.float32)
+    decisions = rng.integers(0, 2, size=(steps, n))
+    boxes2 = rng.uniform(-1, 1, size=(steps, n, 2)).astype(np.float32)
     physical2 = (boxes2 * np.array([2.0, 0.02], dtype=np.float32)).astype(np.float32)
-    decisions4 = rng.integers(0, 4, size=(args.steps, n))
+    decisions4 = rng.integers(0, 4, size=(steps, n))
 
     cases: dict[str, tuple[Callable[[], gym.vector.VectorEnv], np.ndarray]] = {
         "native vector ContinuousPendulum": (lambda: gym.make_vec("ContinuousPendulum-v0", num_envs=n), boxes),
         "SyncVectorEnv ContinuousPendulum": (
             lambda: gym.make_vec("ContinuousPendulum-v0", num_envs=n, vectorization_mode="sync"),
-            boxes[: args.sync_steps],
+            boxes[:sync_steps],
         ),
         "native vector pendulum (newtons)": (
             lambda: sb3_adelta.envs.PendulumVectorEnv(n, action_units="physical"), newtons
@@ -103,7 +102,7 @@ def main() -> None:
         "native vector ContinuousBicycle": (lambda: gym.make_vec("ContinuousBicycle-v0", num_envs=n), boxes2),
         "SyncVectorEnv ContinuousBicycle": (
             lambda: gym.make_vec("ContinuousBicycle-v0", num_envs=n, vectorization_mode="sync"),
-            boxes2[: args.sync_steps],
+            boxes2[:sync_steps],
         ),
         "native vector bicycle (physical units)": (
             lambda: sb3_adelta.envs.BicycleVectorEnv(n, action_units="physical"), physical2
@@ -118,26 +117,52 @@ def main() -> None:
         env.step(cases[name][1][0])  # warm-up
     # Round-robin repeats: every case sees the same machine conditions; medians per case.
     samples: dict[str, list[float]] = {name: [] for name in cases}
-    with tqdm(total=args.repeats * len(envs), desc="timing", unit="case", disable=args.no_progress,
+    with tqdm(total=repeats * len(envs), desc=f"timing {n} envs", unit="case", disable=not progress,
               file=sys.stderr) as bar:  # on stderr: the numbers on stdout stay clean
-        for _ in range(args.repeats):
+        for _ in range(repeats):
             for name, env in envs.items():
                 samples[name].append(time_block(env, cases[name][1]))
                 bar.update()
     rates = {name: statistics.median(v) for name, v in samples.items()}
-    print(f"num_envs={n}, median of {args.repeats} round-robin repeats")
+    print(f"num_envs={n}, {steps} steps, median of {repeats} round-robin repeats")
     for name, rate in rates.items():
         print(f"  {name:42s} {rate / 1e6:8.3f} M env-steps/s")
     native, sync = rates["native vector ContinuousPendulum"], rates["SyncVectorEnv ContinuousPendulum"]
     base, adelta = rates["native vector pendulum (newtons)"], rates["native vector AdaptiveDeltaPendulum"]
+    overhead = base / adelta - 1
     print(f"  native / SyncVectorEnv:            {native / sync:8.1f}x")
     print(f"  native / CartPoleVectorEnv:        {native / rates['gymnasium CartPoleVectorEnv (reference)']:8.2f}x")
-    print(f"  adaptive-delta front-end overhead: {base / adelta - 1:8.1%} (time per step vs the same physics)")
+    print(f"  adaptive-delta front-end overhead: {overhead:8.1%} (time per step vs the same physics)")
     bike, bike_sync = rates["native vector ContinuousBicycle"], rates["SyncVectorEnv ContinuousBicycle"]
     bike_base = rates["native vector bicycle (physical units)"]
     bike_adelta = rates["native vector AdaptiveDeltaBicycle"]
     print(f"  bicycle native / SyncVectorEnv:    {bike / bike_sync:8.1f}x")
     print(f"  bicycle front-end overhead:        {bike_base / bike_adelta - 1:8.1%}")
+    slowest = min(native, base)  # both spellings of the native pendulum must reach the target
+    if n == TARGET_SIZE:
+        met = "met" if slowest >= NATIVE_TARGET else "not met"
+        print(f"  target >= {NATIVE_TARGET / 1e6:g} M at {TARGET_SIZE} (native pendulum, both action units): "
+              f"{slowest / 1e6:.3f} M, {met}")
+    print(f"  target <= {OVERHEAD_TARGET:.0%} front-end overhead: {overhead:.1%}, "
+          f"{'met' if overhead <= OVERHEAD_TARGET else 'not met'}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--num-envs", type=int, nargs="+", default=[256, 1024, 4096], help="one or more sizes")
+    parser.add_argument("--steps", type=int, default=None,
+                        help="vector steps per repeat (native envs); default 2 M env-steps / num_envs")
+    parser.add_argument("--sync-steps", type=int, default=20, help="vector steps per repeat (SyncVectorEnv)")
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--single-steps", type=int, default=5000, help="steps per repeat (single envs)")
+    parser.add_argument("--no-single", action="store_true", help="skip the single envs")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = parser.parse_args()
+    if not args.no_single:
+        bench_single(args.single_steps, args.repeats, not args.no_progress)
+    for n in args.num_envs:
+        steps = args.steps if args.steps is not None else max(100, 2_000_000 // n)
+        bench_vector(n, steps, min(args.sync_steps, steps), args.repeats, not args.no_progress)
 
 
 if __name__ == "__main__":
