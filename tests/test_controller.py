@@ -262,3 +262,34 @@ def test_step_row_keeps_the_batched_step_views():
     batched.step([[1, -1]])
     assert before_row.tobytes() == before_batched.tobytes()
     assert rows.A.tobytes() == batched.A.tobytes() and rows.e_prev.tolist() == [[1, -1]]
+
+
+def test_a_handed_over_decision_array_becomes_e_prev_and_steps_as_a_copied_one():
+    rng = np.random.default_rng(3)
+    copied, handed = AdaptiveDelta(-1.0, 1.0, resolution=64), AdaptiveDelta(-1.0, 1.0, resolution=64)
+    copied.reset(5)
+    handed.reset(5)
+    for _ in range(200):
+        e = rng.choice([-1, 1], size=(5, 1))
+        np.testing.assert_array_equal(copied.step(e, validate=False), handed.step(e, validate=False, copy=False))
+        assert np.shares_memory(handed.e_prev, e) and not np.shares_memory(copied.e_prev, e)
+    np.testing.assert_array_equal(copied.delta, handed.delta)
+
+
+@pytest.mark.parametrize("kwargs", [
+    dict(resolution=256), dict(resolution=17, delta_max=4.0, initial_action=[-2.0, 10.0]),
+    dict(resolution=65, delta_max=64.0, skew=("power", 2.0)),  # computed, not tabulated
+])
+def test_the_batched_step_gives_the_grid_formula_of_its_levels(kwargs):
+    # A of an integer-path step (looked up in a table) is action_at of the level, on every row
+    ctrl = AdaptiveDelta([-2.0, 0.0], [2.0, 10.0], **kwargs)
+    ctrl.reset(64)
+    rng = np.random.default_rng(4)
+    seen = set()
+    for t in range(300):
+        A = ctrl.step(rng.choice([-1, 1], size=(64, 2)))
+        np.testing.assert_array_equal(A, ctrl.action_at(ctrl.level))
+        seen.update(ctrl.level[:, 0].tolist())
+        if t % 7 == 0:
+            ctrl.reset_rows(rng.integers(0, 64, size=5))
+    assert {0.0, float(kwargs["resolution"] - 1)} <= {float(x) for x in seen}  # both bounds were reached

@@ -385,3 +385,67 @@ def test_step_row_refuses_a_bad_action_as_the_batched_step_does(action):
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action"):
         env.step(action)
+
+
+class RandomLengthEnv(RecorderEnv):
+    """RecorderEnv with ``n_vars`` action variables whose episodes end after a random 1–60 steps."""
+
+    def __init__(self, n_vars=2):
+        super().__init__()
+        low, high = np.array([-2.0, 0.0, -1.0], np.float32), np.array([2.0, 10.0, 3.0], np.float32)
+        self.action_space = spaces.Box(low[:n_vars], high[:n_vars])
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = super().reset(seed=seed, options=options)
+        self.length = int(self.np_random.integers(1, 61))
+        return obs, info
+
+
+@pytest.mark.parametrize("n_vars, settings", [
+    (1, {"initial_delta": 32.0}),  # the registered pendulum's: the integer path's table, one variable
+    (2, {}),  # the table of two variables
+    (3, {"resolution": 101, "K": 1.5}),  # the float path
+    (2, {"observe": ("action", "delta", "e_prev"), "action_space": "multibinary"}),
+])
+def test_vector_wrapper_rows_equal_single_wrappers_on_a_long_stream(n_vars, settings):
+    # the vector wrapper's batched controller against single wrappers' one-row path (Python numbers)
+    n, steps = 12, 400
+    vec = AdaptiveDeltaVectorWrapper(SyncVectorEnv([lambda: RandomLengthEnv(n_vars) for _ in range(n)]), **settings)
+    singles = [AdaptiveDeltaWrapper(RandomLengthEnv(n_vars), **settings) for _ in range(n)]
+    obs, _ = vec.reset(seed=7)
+    np.testing.assert_array_equal(obs, np.stack([s.reset(seed=7 + i)[0] for i, s in enumerate(singles)]))
+    rng = np.random.default_rng(1)
+    done, resets = np.zeros(n, bool), 0
+    for _ in range(steps):
+        actions = rng.integers(0, 2, size=(n, n_vars)) if "action_space" in settings else \
+            rng.integers(0, 2**n_vars, size=n)
+        obs, _, terms, truncs, info = vec.step(actions)
+        for i, s in enumerate(singles):
+            if done[i]:  # next-step autoreset: this step only reset row i
+                o, inf = s.reset()
+                resets += 1
+            else:
+                o, _, term, _, inf = s.step(actions[i])
+                assert term == terms[i]
+                np.testing.assert_array_equal(info["action"][i], inf["action"])  # (ignored on a reset)
+            np.testing.assert_array_equal(obs[i], o)
+            np.testing.assert_array_equal(info["delta"][i], inf["delta"])
+        done = terms | truncs
+    assert resets > 100  # the stream went through many autoresets
+
+
+def test_vector_wrapper_returns_arrays_the_next_step_leaves_alone():
+    # as gymnasium's vector envs (copy=True): what a step returns is the caller's to keep
+    vec = AdaptiveDeltaVectorWrapper(SyncVectorEnv([lambda: RandomLengthEnv(2) for _ in range(4)]),
+                                     observe=("action", "delta", "e_prev"))
+    obs, _ = vec.reset(seed=0)
+    kept = []
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        out = vec.step(rng.integers(0, 4, size=4))
+        kept.append((out, [np.copy(x) for x in out[:4]], {k: np.copy(v) for k, v in out[4].items()}))
+    for (obs, rewards, terms, truncs, info), arrays, info_copy in kept:
+        for got, want in zip((obs, rewards, terms, truncs), arrays, strict=True):
+            np.testing.assert_array_equal(got, want)
+        for key, value in info_copy.items():
+            np.testing.assert_array_equal(info[key], value)

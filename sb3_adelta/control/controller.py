@@ -35,6 +35,8 @@ __all__ = ["AdaptiveDelta", "ROW_STATES"]
 
 ROW_STATES = 1 << 13  # the one-row path remembers at most this many controller states (a few MB)
 
+A_TABLE_SIZE = 1 << 20  # the integer path tabulates A per level up to this many levels × variables (8 MB)
+
 
 
 def _is_power_of_two(x: float) -> bool:
@@ -141,6 +143,12 @@ class AdaptiveDelta:
             self._k_pow = np.array([1.0 / self.K_down, 1.0, self.K_up])
         # the multipliers as the path's number type, looked up by the decision's magnitude index
         self._multipliers = np.array(self.magnitudes, dtype=np.int64 if self.integer_path else np.float64)
+        # On the integer path A is a function of the level alone: a step looks it up in a table made by
+        # _level_to_A (the same floats), one take instead of a dozen array operations. A skewed grid is
+        # computed, so that every A comes from one evaluation of the skew on the same kind of array.
+        self._A_table: NDArray[np.float64] | None = None
+        self._A_offsets: NDArray[np.int64] | None = None
+        self._tabulate = self.integer_path and self.skew is None and self.resolution * self.n_vars <= A_TABLE_SIZE
         # The Δ rule is fixed for the controller's life: pick it once, not on every step.
         # (Stored unbound, so a shallow copy made by :meth:`fresh` steps its own arrays.)
         if self.mode == "constant":
@@ -176,7 +184,8 @@ class AdaptiveDelta:
         if rows.dtype == np.bool_:
             if rows.shape != (self.n_rows,):
                 raise ValueError(f"rows mask must have shape ({self.n_rows},), got {rows.shape}")
-        elif not np.issubdtype(rows.dtype, np.integer) or np.any((rows < -self.n_rows) | (rows >= self.n_rows)):
+        elif not np.issubdtype(rows.dtype, np.integer) or rows.size and (
+                rows.min() < -self.n_rows or rows.max() >= self.n_rows):
             raise ValueError(f"rows must be a boolean mask or indices in [0, {self.n_rows}), got {rows!r}")
         self._drop_row()
         self._reset_rows(rows)
@@ -205,7 +214,8 @@ class AdaptiveDelta:
             self._shift[rows] = self._shift0
         self._delta[rows] = self.initial_delta
         self._e_prev[rows] = 0
-        self._run[rows] = 0
+        if self.run_length != 2:  # with runs of 2 the count is never read nor written: it stays 0
+            self._run[rows] = 0
         self._A[rows] = self._A0
 
     def action_at(self, level: ArrayLike) -> NDArray[np.float64]:
@@ -277,7 +287,7 @@ class AdaptiveDelta:
 
     # ------------------------------------------------------------------ step
     def step(self, e: ArrayLike, validate: bool = True, active: ArrayLike | None = None,
-             magnitude: ArrayLike | None = None) -> NDArray[np.float64]:
+             magnitude: ArrayLike | None = None, copy: bool = True) -> NDArray[np.float64]:
         """Apply decisions ``e`` (shape ``(n_rows, n_vars)``, values ±1); return the new A (read-only).
 
         The controller keeps its own copy of ``e`` as e_prev, so the caller may reuse its array.
@@ -286,12 +296,16 @@ class AdaptiveDelta:
         ``active``: a boolean ``(n_rows, n_vars)`` mask of the variables that decide this step; the
         others keep A, Δ and e_prev (deciding one variable at a time, thesis §4.4).
         ``magnitude``: per row and variable, the index of the multiplier in ``magnitudes`` (default 0).
+        ``copy=False`` (with ``validate=False``) keeps ``e`` itself as e_prev, for a caller that made it
+        for this step and hands it over (the front ends' decoders): one array copy less per step.
         """
         self._drop_row()
         if active is not None:
             return self._step_some(e, active, validate, magnitude)
         mult = self._multiplier(magnitude, validate)
         if not validate:
+            if not copy and isinstance(e, np.ndarray) and e.dtype == np.int64:
+                return self._step(e, mult)
             return self._step(np.array(e, dtype=np.int64), mult)  # np.array copies: e_prev is ours
         e = np.asarray(e)
         if e.shape != self._level.shape:
@@ -328,8 +342,21 @@ class AdaptiveDelta:
             e *= mult
         self._level += e
         _clip(self._level, *self._level_bounds)  # A_n clipped to [Amin, Amax] (levels [0, R − 1])
-        self._A = self._level_to_A(self._level)  # A_n in physical units; Δ_n and e_n stay as state
+        self._A = self._level_A()  # A_n in physical units; Δ_n and e_n stay as state
         return self.A
+
+    def _level_A(self) -> NDArray[np.float64]:
+        """A of the current levels (a new array): looked up in the integer path's table, else computed."""
+        if not self._tabulate:
+            return self._level_to_A(self._level)
+        if self._A_table is None:  # made on the first batched step: a single env never needs it
+            R = self.resolution
+            levels = np.broadcast_to(np.arange(R, dtype=np.int64)[:, None], (R, self.n_vars))
+            self._A_table = np.ascontiguousarray(self._level_to_A(levels).T).reshape(-1)  # variable-major
+            self._A_offsets = np.arange(self.n_vars, dtype=np.int64) * R
+        if self.n_vars == 1:
+            return self._A_table.take(self._level)
+        return self._A_table.take(self._level + self._A_offsets)
 
     def _step_some(self, e: ArrayLike, active: ArrayLike, validate: bool,
                    magnitude: ArrayLike | None) -> NDArray[np.float64]:
@@ -343,7 +370,7 @@ class AdaptiveDelta:
         self.step(np.where(keep, 1, e), validate=validate, magnitude=magnitude)  # inactive ones are put back
         for name, old in before.items():
             np.copyto(getattr(self, name), old, where=keep)
-        self._A = self._level_to_A(self._level)
+        self._A = self._level_A()
         return self.A
 
     def _run_exponent(self, e: NDArray[np.int64]) -> NDArray[np.int64]:

@@ -96,6 +96,7 @@ def decode_magnitudes(actions: NDArray, n_vars: int, n_magnitudes: int) -> tuple
     return 2 * up - 1, magnitude
 
 
+_STATE = {"action": "A", "delta": "delta", "e_prev": "e_prev"}  # observed name -> controller attribute
 MAX_JOINT_VARIABLES = 16  # Discrete(2**16) joint decisions; beyond, MultiBinary(n)
 ROW_TABLE_SIZE = 4096  # a Discrete action space up to this size is decoded once, into a table, for step_row
 
@@ -232,8 +233,8 @@ class AdaptiveDeltaFrontEnd:
         e, active, magnitude = self._decode(actions)
         if len(e) != self.controller.n_rows:
             raise ValueError(f"expected {self.controller.n_rows} action(s), got {np.shape(actions)}")
-        # the decoders made e: ±1 int64, one row per action
-        self.controller.step(e, validate=False, active=active, magnitude=magnitude)
+        # the decoders made e for this step: ±1 int64, one row per action, handed over as e_prev
+        self.controller.step(e, validate=False, active=active, magnitude=magnitude, copy=False)
         return self.base_action()
 
     def _decode(self, actions: Any) -> tuple[NDArray[np.int64], NDArray[np.bool_] | None, NDArray[np.int64] | None]:
@@ -350,9 +351,8 @@ class AdaptiveDeltaFrontEnd:
         out = np.empty((obs.shape[0], d + k * len(self.observe)), dtype=self.observation_space.dtype)
         for j in range(d):  # per feature column: numpy copies a narrow 2-D block row by row, slowly
             out[:, j] = obs[:, j]
-        state = {"action": c.A, "delta": c.delta, "e_prev": c.e_prev}
-        for i, name in enumerate(self.observe):
-            out[:, d + i * k : d + (i + 1) * k] = state[name]
+        for i, name in enumerate(self.observe):  # only the observed state is read: Δ's getter copies
+            out[:, d + i * k : d + (i + 1) * k] = getattr(c, _STATE[name])
         return out
 
     def info(self, base_action: NDArray) -> dict[str, NDArray]:

@@ -161,9 +161,10 @@ class AdaptiveDeltaVectorWrapper(_AdaptiveDeltaWrapper, VectorWrapper):
     def step(self, actions: Any) -> tuple[NDArray, NDArray, NDArray, NDArray, dict]:
         base_actions = self.front_end.step(actions)
         obs, rewards, terminations, truncations, info = self.env.step(base_actions)
-        if self._autoreset == AutoresetMode.NEXT_STEP and self._prev_done.any():
-            # These rows were reset by the env this step (their action was ignored): restart them too.
-            self.front_end.reset_rows(np.flatnonzero(self._prev_done))
+        if self._autoreset == AutoresetMode.NEXT_STEP:
+            resetting = self._prev_done.nonzero()[0]  # few per step: indices, not a mask
+            if len(resetting):  # these rows were reset by the env this step (their action was ignored)
+                self.front_end.reset_rows(resetting)
         self._prev_done = np.logical_or(terminations, truncations)
         return self.front_end.observation(obs), rewards, terminations, truncations, {**info, **self._info(base_actions)}
 
