@@ -293,3 +293,22 @@ def test_the_batched_step_gives_the_grid_formula_of_its_levels(kwargs):
         if t % 7 == 0:
             ctrl.reset_rows(rng.integers(0, 64, size=5))
     assert {0.0, float(kwargs["resolution"] - 1)} <= {float(x) for x in seen}  # both bounds were reached
+
+
+def test_unchecked_reset_rows_resets_as_the_checked_one():
+    checked, unchecked = AdaptiveDelta(-1.0, 1.0, resolution=64), AdaptiveDelta(-1.0, 1.0, resolution=64)
+    rng = np.random.default_rng(5)
+    for ctrl in (checked, unchecked):
+        ctrl.reset(8)
+    for _ in range(100):
+        e = rng.choice([-1, 1], size=(8, 1))
+        checked.step(e)
+        unchecked.step(e)
+        rows = rng.permutation(8)[: rng.integers(0, 4)]
+        checked.reset_rows(rows)
+        unchecked.reset_rows(rows, validate=False)
+        np.testing.assert_array_equal(checked.A, unchecked.A)
+        np.testing.assert_array_equal(checked.delta, unchecked.delta)
+        np.testing.assert_array_equal(checked.e_prev, unchecked.e_prev)
+    with pytest.raises(ValueError, match="rows"):
+        checked.reset_rows([8])

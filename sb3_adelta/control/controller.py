@@ -177,11 +177,14 @@ class AdaptiveDelta:
         self._row_ahead = False  # True while the row holds steps the arrays do not
         return self.A
 
-    def reset_rows(self, rows: ArrayLike) -> None:
+    def reset_rows(self, rows: ArrayLike, validate: bool = True) -> None:
         """Reset only some rows (e.g. the sub-envs that autoreset): ``rows`` is a boolean mask of
-        length ``n_rows`` or row indices."""
+        length ``n_rows`` or row indices. ``validate=False`` skips the checks, for a caller that made
+        the indices itself (the vector wrapper's autoreset rows, from ``nonzero()``)."""
         rows = np.asarray(rows)
-        if rows.dtype == np.bool_:
+        if not validate:
+            pass
+        elif rows.dtype == np.bool_:
             if rows.shape != (self.n_rows,):
                 raise ValueError(f"rows mask must have shape ({self.n_rows},), got {rows.shape}")
         elif not np.issubdtype(rows.dtype, np.integer) or rows.size and (

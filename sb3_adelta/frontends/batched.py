@@ -337,9 +337,10 @@ class AdaptiveDeltaFrontEnd:
         new.controller = self.controller.fresh(n_rows)
         return new
 
-    def reset_rows(self, rows: ArrayLike) -> None:
-        """Restart the controller of ``rows`` (a mask or indices): their envs were reset."""
-        self.controller.reset_rows(rows)
+    def reset_rows(self, rows: ArrayLike, validate: bool = True) -> None:
+        """Restart the controller of ``rows`` (a mask or indices): their envs were reset.
+        ``validate=False``: the caller made the indices (see :meth:`AdaptiveDelta.reset_rows`)."""
+        self.controller.reset_rows(rows, validate)
 
     def keep_rows(self, rows: NDArray) -> None:
         """Keep only ``rows`` (indices): the batched rollout drops the rows whose episode ended."""

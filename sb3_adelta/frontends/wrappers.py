@@ -164,7 +164,7 @@ class AdaptiveDeltaVectorWrapper(_AdaptiveDeltaWrapper, VectorWrapper):
         if self._autoreset == AutoresetMode.NEXT_STEP:
             resetting = self._prev_done.nonzero()[0]  # few per step: indices, not a mask
             if len(resetting):  # these rows were reset by the env this step (their action was ignored)
-                self.front_end.reset_rows(resetting)
+                self.front_end.reset_rows(resetting, validate=False)
         self._prev_done = np.logical_or(terminations, truncations)
         return self.front_end.observation(obs), rewards, terminations, truncations, {**info, **self._info(base_actions)}
 
