@@ -31,7 +31,7 @@ def live_noise(
     if live is None:
         return draw(rng, n)
     noise = np.zeros(n)
-    noise[live] = draw(rng, int(live.sum()))
+    noise[live] = draw(rng, np.count_nonzero(live))
     return noise
 
 
@@ -79,7 +79,7 @@ class NextStepAutoresetVectorEnv(VectorEnv):
     ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
         if self.needs_reset:
             raise gym.error.ResetNeeded("Call reset() before step().")
-        resetting = np.flatnonzero(self.prev_done)  # few per step: indices, not a mask
+        resetting = self.prev_done.nonzero()[0]  # few per step: indices, not a mask
         live = None
         if len(resetting):
             live = self._all.copy()

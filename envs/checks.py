@@ -21,13 +21,14 @@ def is_int(x: Any) -> bool:
     return isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
 
 
-def real_array(name: str, value: Any) -> np.ndarray:
-    """``value`` as a float64 array, if it holds real numbers (bools, integers, floats); else a ValueError
-    naming ``name``: a complex number would lose its imaginary part, a string would be parsed."""
+def real_array(name: str, value: Any, copy: bool = False) -> np.ndarray:
+    """``value`` as a float64 array (a new one if ``copy``), if it holds real numbers (bools, integers,
+    floats); else a ValueError naming ``name``: a complex number would lose its imaginary part, a string
+    would be parsed."""
     a = np.asarray(value)
     if a.dtype.kind not in "biuf":
         raise ValueError(f"{name} must hold real numbers, got {value!r} of dtype {a.dtype}")
-    return a.astype(np.float64, copy=False)
+    return a.astype(np.float64, copy=copy)
 
 
 def require_int(name: str, value: Any, minimum: int = 1, allow_none: bool = False) -> int | None:

@@ -101,16 +101,27 @@ def _rk4(
 ) -> tuple[Any, Any]:
     """:func:`rk4_step` on arrays or Python floats, given the matching ``sin``/``cos``."""
     h = dt / substeps
+    half = 0.5 * h
     alpha_u = ALPHA * u
     for _ in range(substeps):  # a handful of substeps, each vectorised over the whole batch
-        # state derivative is (θ̇, θ̈): the k*_t are velocities, the k*_w accelerations
+        # state derivative is (θ̇, θ̈): the k*_t are velocities, the k*_w accelerations. Each
+        # x + c·y is written (y·c) += x: one new array instead of two (addition commutes exactly)
         k1_w = _angular_acceleration(theta, theta_dot, alpha_u, sin_fn, cos_fn)
-        k2_t = theta_dot + (0.5 * h) * k1_w
-        k2_w = _angular_acceleration(theta + (0.5 * h) * theta_dot, k2_t, alpha_u, sin_fn, cos_fn)
-        k3_t = theta_dot + (0.5 * h) * k2_w
-        k3_w = _angular_acceleration(theta + (0.5 * h) * k2_t, k3_t, alpha_u, sin_fn, cos_fn)
-        k4_t = theta_dot + h * k3_w
-        k4_w = _angular_acceleration(theta + h * k3_t, k4_t, alpha_u, sin_fn, cos_fn)
+        k2_t = k1_w * half
+        k2_t += theta_dot
+        at = theta_dot * half
+        at += theta
+        k2_w = _angular_acceleration(at, k2_t, alpha_u, sin_fn, cos_fn)
+        k3_t = k2_w * half
+        k3_t += theta_dot
+        at = k2_t * half
+        at += theta
+        k3_w = _angular_acceleration(at, k3_t, alpha_u, sin_fn, cos_fn)
+        k4_t = k3_w * h
+        k4_t += theta_dot
+        at = k3_t * h
+        at += theta
+        k4_w = _angular_acceleration(at, k4_t, alpha_u, sin_fn, cos_fn)
         k2_t += k3_t
         k2_t *= 2.0
         k2_t += theta_dot
@@ -119,8 +130,11 @@ def _rk4(
         k2_w *= 2.0
         k2_w += k1_w
         k2_w += k4_w
-        theta = theta + (h / 6.0) * k2_t
-        theta_dot = theta_dot + (h / 6.0) * k2_w
+        k2_t *= h / 6.0
+        k2_t += theta
+        k2_w *= h / 6.0
+        k2_w += theta_dot
+        theta, theta_dot = k2_t, k2_w
     return theta, theta_dot
 
 
@@ -138,13 +152,14 @@ def pendulum_transition(
     """
     theta, theta_dot = rk4_step(theta, theta_dot, u, dt, substeps)
     r = np.abs(theta)
-    terminated = ~(r <= FALL_ANGLE)  # written so that a state that stops being finite (NaN) ends too
-    terminated |= ~np.isfinite(theta_dot)
+    standing = r <= FALL_ANGLE  # written so that a state that stops being finite (NaN) ends too
+    standing &= np.isfinite(theta_dot)
+    terminated = ~standing
     if reward == "thesis":
         r *= -2.0 / math.pi
     else:
         r[:] = 0.0
-    r[terminated] = -1.0
+    np.copyto(r, -1.0, where=terminated)
     return theta, theta_dot, r, terminated
 
 
@@ -209,7 +224,7 @@ class PendulumConfig:
 
     def forces(self, actions: Any, n: int) -> NDArray[np.float64]:
         """Check a batch of actions of shape (n, 1) and return the commanded force in newtons."""
-        a = real_array("action", actions)
+        a = real_array("action", actions, copy=True)  # a copy: the plant keeps the force it returns
         if a.shape == (n,):
             a = a[:, None]
         if a.shape != (n, 1):
@@ -217,7 +232,10 @@ class PendulumConfig:
         bound = self._bound
         if not (a.min() >= -bound and a.max() <= bound):  # NaN fails both comparisons
             raise ValueError(f"action must lie in [{-bound}, {bound}] ({self.action_units}), got {a[:, 0]}")
-        return a[:, 0] * self.force_scale
+        force = a.reshape(-1)
+        if self.force_scale != 1.0:  # newtons need no scaling: x · 1.0 is x
+            force *= self.force_scale
+        return force
 
     def force_row(self, action: Any) -> float:
         """:meth:`forces` of one row as a float (shape (1,) or (1, 1)); anything else gets its error."""

@@ -751,3 +751,99 @@ def test_single_env_rejects_actions_as_the_batched_plant(action):
     with pytest.raises(ValueError, match="action must") as batched:
         env.config.forces(action, 1)
     assert str(single.value) == str(batched.value)
+
+
+# --------------------------------------------------------------------------- a frozen batched step
+# The vector env's step as its arithmetic stood when first measured, operation for operation (the
+# package's may reorder its temporaries, never its floating-point operations): a fixed second answer.
+
+def _frozen_acc(theta, theta_dot, alpha_u):
+    aml = (1.0 / (M_POLE + M_CART)) * M_POLE * L
+    sin, cos = np.sin(theta), np.cos(theta)
+    coupling = theta_dot * theta_dot * aml * sin
+    coupling = (coupling + alpha_u) * cos
+    num = sin * G - coupling
+    den = cos * cos * -aml + 4.0 * L / 3.0
+    return num / den
+
+
+def _frozen_rk4(theta, theta_dot, u, dt, substeps):
+    h = dt / substeps
+    alpha_u = (1.0 / (M_POLE + M_CART)) * u
+    for _ in range(substeps):
+        k1_w = _frozen_acc(theta, theta_dot, alpha_u)
+        k2_t = theta_dot + (0.5 * h) * k1_w
+        k2_w = _frozen_acc(theta + (0.5 * h) * theta_dot, k2_t, alpha_u)
+        k3_t = theta_dot + (0.5 * h) * k2_w
+        k3_w = _frozen_acc(theta + (0.5 * h) * k2_t, k3_t, alpha_u)
+        k4_t = theta_dot + h * k3_w
+        k4_w = _frozen_acc(theta + h * k3_t, k4_t, alpha_u)
+        sum_t = ((k2_t + k3_t) * 2.0 + theta_dot) + k4_t
+        sum_w = ((k2_w + k3_w) * 2.0 + k1_w) + k4_w
+        theta, theta_dot = theta + (h / 6.0) * sum_t, theta_dot + (h / 6.0) * sum_w
+    return theta, theta_dot
+
+
+class FrozenPendulumVector:
+    """n rows stepped by the frozen arithmetic, with next-step autoreset, drawing as the env draws."""
+
+    def __init__(self, n, max_episode_steps, noise, reward, substeps, scale, init_range=0.2):
+        self.n, self.max_steps, self.noise, self.reward = n, max_episode_steps, noise, reward
+        self.substeps, self.scale, self.init_range = substeps, scale, init_range
+
+    def reset(self, seed):
+        from gymnasium.utils.seeding import np_random
+        self.rng = np_random(seed)[0]
+        start = self.rng.uniform(-self.init_range, self.init_range, size=(self.n, 2))
+        self.theta, self.theta_dot = start[:, 0].copy(), start[:, 1].copy()
+        self.steps, self.done = np.zeros(self.n, np.int64), np.zeros(self.n, bool)
+        return np.stack([self.theta, self.theta_dot], axis=1).astype(np.float32)
+
+    def step(self, actions):
+        rows, live = np.flatnonzero(self.done), ~self.done
+        commanded = np.asarray(actions, np.float64).reshape(self.n) * self.scale
+        force = commanded
+        if self.noise > 0:
+            noise = np.zeros(self.n)
+            noise[live] = self.rng.uniform(-self.noise, self.noise, size=int(live.sum()))
+            force = commanded + noise
+        self.theta, self.theta_dot = _frozen_rk4(self.theta, self.theta_dot, force, 0.02, self.substeps)
+        fell = ~((np.abs(self.theta) <= math.pi / 2) & np.isfinite(self.theta_dot))
+        reward = np.where(fell, -1.0, np.abs(self.theta) * (-2.0 / math.pi) if self.reward == "thesis" else 0.0)
+        self.steps += 1
+        if len(rows):
+            start = self.rng.uniform(-self.init_range, self.init_range, size=(len(rows), 2))
+            self.theta[rows], self.theta_dot[rows], self.steps[rows] = start[:, 0], start[:, 1], 0
+            reward[rows], fell[rows] = 0.0, False
+            force, commanded = force.copy(), commanded.copy()
+            force[rows] = commanded[rows] = 0.0
+        truncated = self.steps >= self.max_steps
+        self.done = fell | truncated
+        obs = np.stack([self.theta, self.theta_dot], axis=1).astype(np.float32)
+        return obs, reward, fell, truncated, {"force": force, "action": commanded[:, None], "_force": live}
+
+
+@pytest.mark.parametrize("units, noise, reward, substeps", [
+    ("physical", 10.0, "thesis", 1), ("normalized", 10.0, "lspi", 2), ("normalized", 0.0, "thesis", 1),
+])
+def test_vector_env_long_stream_equals_the_frozen_arithmetic(units, noise, reward, substeps):
+    n, steps = 48, 1500
+    venv = PendulumVectorEnv(n, max_episode_steps=60, noise=noise, reward=reward, substeps=substeps,
+                             action_units=units)
+    bound = 50.0 if units == "physical" else 1.0
+    frozen = FrozenPendulumVector(n, 60, noise, reward, substeps, 1.0 if units == "physical" else 50.0)
+    np.testing.assert_array_equal(venv.reset(seed=3)[0], frozen.reset(3))
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(steps):
+        actions = rng.uniform(-bound, bound, size=(n, 1)).astype(np.float32)
+        got, want = venv.step(actions), frozen.step(actions)
+        for g, w in zip(got[:4], want[:4], strict=True):
+            np.testing.assert_array_equal(g, w)
+            assert g.dtype == w.dtype
+        for key, w in want[4].items():
+            np.testing.assert_array_equal(got[4][key], w)
+        np.testing.assert_array_equal(venv.theta.view(np.int64), frozen.theta.view(np.int64))  # to the bit
+        np.testing.assert_array_equal(venv.theta_dot.view(np.int64), frozen.theta_dot.view(np.int64))
+        ends += int(got[2].sum() + got[3].sum())
+    assert ends > 500  # falls and truncations: the stream went through many autoresets
