@@ -312,3 +312,14 @@ def test_unchecked_reset_rows_resets_as_the_checked_one():
         np.testing.assert_array_equal(checked.e_prev, unchecked.e_prev)
     with pytest.raises(ValueError, match="rows"):
         checked.reset_rows([8])
+
+
+def test_a_handed_over_strided_decision_array_is_copied_and_rows_still_reset():
+    ctrl = AdaptiveDelta(-1.0, 1.0, resolution=64)
+    ctrl.reset(4)
+    wide = np.array([[1, 7], [-1, 7], [1, 7], [-1, 7]], dtype=np.int64)
+    ctrl.step(wide[:, :1], validate=False, copy=False)  # a strided view: the controller keeps a copy
+    assert not np.shares_memory(ctrl.e_prev, wide)
+    ctrl.reset_rows(np.array([1, 3]))
+    np.testing.assert_array_equal(ctrl.e_prev, [[1], [0], [1], [0]])
+    np.testing.assert_array_equal(ctrl.A[[1, 3]], np.broadcast_to(AdaptiveDelta(-1.0, 1.0, resolution=64).A, (2, 1)))

@@ -212,6 +212,9 @@ class AdaptiveDelta:
             self._shift = self._shift[rows]
 
     def _reset_rows(self, rows: NDArray) -> None:
+        if self.n_vars == 1 and rows.dtype != np.bool_:  # indices into 1-D views: a third of the 2-D cost
+            self._reset_flat(rows)
+            return
         self._level[rows] = self._level0
         if self.integer_path:
             self._shift[rows] = self._shift0
@@ -220,6 +223,18 @@ class AdaptiveDelta:
         if self.run_length != 2:  # with runs of 2 the count is never read nor written: it stays 0
             self._run[rows] = 0
         self._A[rows] = self._A0
+
+    def _reset_flat(self, rows: NDArray) -> None:
+        """:meth:`_reset_rows` of a one-variable controller, by row indices (the state arrays are all
+        C-contiguous, so ``reshape(-1)`` is a view)."""
+        self._level.reshape(-1)[rows] = self._level0[0]
+        if self.integer_path:
+            self._shift.reshape(-1)[rows] = self._shift0
+        self._delta.reshape(-1)[rows] = self.initial_delta
+        self._e_prev.reshape(-1)[rows] = 0
+        if self.run_length != 2:
+            self._run.reshape(-1)[rows] = 0
+        self._A.reshape(-1)[rows] = self._A0[0]
 
     def action_at(self, level: ArrayLike) -> NDArray[np.float64]:
         """A in physical units at grid levels in [0, R − 1] (shape ``(rows, n_vars)``), computed as a step
@@ -307,7 +322,7 @@ class AdaptiveDelta:
             return self._step_some(e, active, validate, magnitude)
         mult = self._multiplier(magnitude, validate)
         if not validate:
-            if not copy and isinstance(e, np.ndarray) and e.dtype == np.int64:
+            if not copy and isinstance(e, np.ndarray) and e.dtype == np.int64 and e.flags.c_contiguous:
                 return self._step(e, mult)
             return self._step(np.array(e, dtype=np.int64), mult)  # np.array copies: e_prev is ours
         e = np.asarray(e)
