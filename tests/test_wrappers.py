@@ -449,3 +449,15 @@ def test_vector_wrapper_returns_arrays_the_next_step_leaves_alone():
             np.testing.assert_array_equal(got, want)
         for key, value in info_copy.items():
             np.testing.assert_array_equal(info[key], value)
+
+
+@pytest.mark.parametrize("n_vars", [1, 2, 5, 8, 9])
+def test_decisions_of_every_joint_index_are_its_bits(n_vars):
+    # up to 8 variables a table decodes, beyond it the shifts: both give the bits, MSB first, as ±1
+    indices = np.arange(1 << n_vars)
+    want = [[1 if (j >> (n_vars - 1 - i)) & 1 else -1 for i in range(n_vars)] for j in indices.tolist()]
+    e = decode_decisions(indices[::-1], n_vars, "discrete")
+    assert e.dtype == np.int64 and e.flags.c_contiguous and e.flags.writeable
+    np.testing.assert_array_equal(e, want[::-1])
+    e[:] = 0  # the decoded array is the caller's: the table behind it is unchanged
+    np.testing.assert_array_equal(decode_decisions(indices, n_vars, "discrete"), want)

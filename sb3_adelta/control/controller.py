@@ -31,6 +31,11 @@ from numpy.typing import ArrayLike, NDArray
 from sb3_adelta.control.config import AdaptiveDeltaConfig
 from sb3_adelta.envs.checks import require_int
 
+try:  # the clip ufunc itself (numpy >= 2 keeps it in _core, numpy 1 in core)
+    from numpy._core.umath import clip as _clip_ufunc
+except ImportError:  # pragma: no cover - numpy 1
+    from numpy.core.umath import clip as _clip_ufunc
+
 __all__ = ["AdaptiveDelta", "ROW_STATES"]
 
 ROW_STATES = 1 << 13  # the one-row path remembers at most this many controller states (a few MB)
@@ -576,9 +581,9 @@ def _check_range(low: ArrayLike, high: ArrayLike) -> tuple[NDArray[np.float64], 
 
 
 def _clip(a: np.ndarray, lo: float, hi: float) -> None:
-    """In-place clip; two ufunc calls cost a fraction of ``np.clip``'s wrapper overhead."""
-    np.maximum(a, lo, out=a)
-    np.minimum(a, hi, out=a)
+    """In-place clip by the ufunc behind ``np.clip``: one pass, without the wrapper's overhead (which
+    costs more than the pass at a few thousand rows); min(max(a, lo), hi), as np.clip gives."""
+    _clip_ufunc(a, lo, hi, out=a)
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:

@@ -11,6 +11,7 @@ object serves the single wrapper, the vector wrapper (one row per sub-env) and t
 from __future__ import annotations
 
 import copy
+import functools
 from typing import Any
 
 import gymnasium as gym
@@ -37,17 +38,29 @@ def decode_decisions(actions: NDArray, n_vars: int, action_space: str) -> NDArra
     (n = 2: 0 = (−1, −1), 1 = (−1, +1), 2 = (+1, −1), 3 = (+1, +1)). ``"multibinary"``: 1 = increase.
     """
     if action_space == "multibinary":
-        bits = _bits(actions, n_vars)
-    elif n_vars == 1:
-        bits = _indices(actions, 2, action_space).reshape(-1, 1)
-    else:
-        a = _indices(actions, 1 << n_vars, action_space)
-        # as (n_vars, batch), so the shifts broadcast along the batch (numpy's inner loop), then
-        # rows × variables in C order like the controller's own arrays (mixed orders iterate slowly)
-        bits = np.ascontiguousarray(((a.reshape(1, -1) >> np.arange(n_vars - 1, -1, -1)[:, None]) & 1).T)
-    e = bits * 2  # a fresh array: the controller keeps it as e_prev
+        return _SIGNS.take(_bits(actions, n_vars))  # a fresh array: the controller keeps it as e_prev
+    a = _indices(actions, 1 << n_vars, action_space)
+    if n_vars <= DECISION_TABLE_VARIABLES:  # row j of the table is the decisions of index j
+        return _decision_table(n_vars).take(a, axis=0)
+    # as (n_vars, batch), so the shifts broadcast along the batch (numpy's inner loop), then
+    # rows × variables in C order like the controller's own arrays (mixed orders iterate slowly)
+    bits = np.ascontiguousarray(((a.reshape(1, -1) >> np.arange(n_vars - 1, -1, -1)[:, None]) & 1).T)
+    e = bits * 2
     e -= 1
     return e
+
+
+_SIGNS = np.array([-1, 1], dtype=np.int64)  # bit → decision
+DECISION_TABLE_VARIABLES = 8  # up to 2**8 joint decisions are decoded by one lookup in a table
+
+
+@functools.cache
+def _decision_table(n_vars: int) -> NDArray[np.int64]:
+    """The decisions of every joint index of ``Discrete(2**n_vars)``, shape (2**n_vars, n_vars) (read-only)."""
+    bits = (np.arange(1 << n_vars)[:, None] >> np.arange(n_vars - 1, -1, -1)) & 1
+    table = _SIGNS.take(bits)
+    table.flags.writeable = False
+    return table
 
 
 def _indices(actions: Any, limit: int, what: str) -> NDArray[np.int64]:
