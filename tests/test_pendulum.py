@@ -847,3 +847,19 @@ def test_vector_env_long_stream_equals_the_frozen_arithmetic(units, noise, rewar
         np.testing.assert_array_equal(venv.theta_dot.view(np.int64), frozen.theta_dot.view(np.int64))
         ends += int(got[2].sum() + got[3].sum())
     assert ends > 500  # falls and truncations: the stream went through many autoresets
+
+
+def test_vector_env_returns_arrays_the_next_step_leaves_alone():
+    # as gymnasium's vector envs (SyncVectorEnv's copy=True, CartPoleVectorEnv): a step's arrays are the caller's
+    venv = PendulumVectorEnv(8, max_episode_steps=5, action_units="physical")
+    venv.reset(seed=0)
+    rng = np.random.default_rng(0)
+    kept = []
+    for _ in range(30):
+        out = venv.step(rng.uniform(-50, 50, size=(8, 1)).astype(np.float32))
+        kept.append((out, [np.copy(x) for x in out[:4]], {k: np.copy(v) for k, v in out[4].items()}))
+    for (*arrays, info), copies, info_copy in kept:
+        for got, want in zip(arrays, copies, strict=True):
+            np.testing.assert_array_equal(got, want)
+        for key, value in info_copy.items():
+            np.testing.assert_array_equal(info[key], value)
