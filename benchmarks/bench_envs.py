@@ -152,7 +152,8 @@ def main() -> None:
     parser.add_argument("--num-envs", type=int, nargs="+", default=[256, 1024, 4096], help="one or more sizes")
     parser.add_argument("--steps", type=int, default=None,
                         help="vector steps per repeat (native envs); default 2 M env-steps / num_envs")
-    parser.add_argument("--sync-steps", type=int, default=20, help="vector steps per repeat (SyncVectorEnv)")
+    parser.add_argument("--sync-steps", type=int, default=None,
+                        help="vector steps per repeat (SyncVectorEnv); default 20480 env-steps / num_envs, at least 5")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--single-steps", type=int, default=5000, help="steps per repeat (single envs)")
     parser.add_argument("--no-single", action="store_true", help="skip the single envs")
@@ -162,7 +163,8 @@ def main() -> None:
         bench_single(args.single_steps, args.repeats, not args.no_progress)
     for n in args.num_envs:
         steps = args.steps if args.steps is not None else max(100, 2_000_000 // n)
-        bench_vector(n, steps, min(args.sync_steps, steps), args.repeats, not args.no_progress)
+        sync_steps = args.sync_steps if args.sync_steps is not None else max(5, 20480 // n)
+        bench_vector(n, steps, min(sync_steps, steps), args.repeats, not args.no_progress)
 
 
 if __name__ == "__main__":
