@@ -18,7 +18,7 @@ from sb3_adelta import (
 )
 from sb3_adelta.control import controller as controller_module
 from sb3_adelta.control.config import AdaptiveDeltaConfig
-from sb3_adelta.frontends.batched import AdaptiveDeltaFrontEnd, decode_decisions
+from sb3_adelta.frontends.batched import AdaptiveDeltaFrontEnd, decode_decisions, decode_one_at_a_time
 
 
 class RecorderEnv(gym.Env):
@@ -461,3 +461,13 @@ def test_decisions_of_every_joint_index_are_its_bits(n_vars):
     np.testing.assert_array_equal(e, want[::-1])
     e[:] = 0  # the decoded array is the caller's: the table behind it is unchanged
     np.testing.assert_array_equal(decode_decisions(indices, n_vars, "discrete"), want)
+
+
+@pytest.mark.parametrize("bad", [[-1], [0, 6], [np.iinfo(np.int64).min], [3, -4]])
+def test_decoders_refuse_an_index_out_of_range(bad):
+    # Discrete(4) (a power of two: checked by the OR of the indices) and Discrete(6) (by their maximum)
+    with pytest.raises(ValueError, match=r"\[0, 4\)"):
+        decode_decisions(np.array(bad), 2, "discrete")
+    with pytest.raises(ValueError, match=r"\[0, 6\)"):
+        decode_one_at_a_time(np.array(bad), 3)
+    np.testing.assert_array_equal(decode_decisions(np.array([0, 3]), 2, "discrete"), [[-1, -1], [1, 1]])

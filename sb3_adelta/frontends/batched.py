@@ -69,7 +69,12 @@ def _indices(actions: Any, limit: int, what: str) -> NDArray[np.int64]:
     if a.dtype.kind not in "iub":
         raise ValueError(f"action must hold integers, got {a!r} of dtype {a.dtype}")
     a = a.astype(np.int64, copy=False).reshape(-1)
-    if a.size and a.view(np.uint64).max() >= limit:  # a negative index viewed as unsigned is huge
+    if a.size and (
+        # below a power of two, the OR of the indices is in range iff each is (a negative one sets the
+        # sign bit): one integer reduction numpy vectorises, where uint64's max is a scalar loop
+        not 0 <= np.bitwise_or.reduce(a) < limit if limit & (limit - 1) == 0
+        else a.view(np.uint64).max() >= limit  # a negative index viewed as unsigned is huge
+    ):
         raise ValueError(f"action must be an integer in [0, {limit}) per {what} action, got {a}")
     return a
 
