@@ -103,7 +103,9 @@ class AdaptiveDelta:
         self._row_states: list[tuple] = []
         self._row_index: dict[tuple, int] = {}
         self._row_memo: dict[int, int] | None = {} if self.integer_path else None
-        self._row_sid: int | None = None
+        # The number of the one row's state among those remembered (None: not remembered, or no row loaded):
+        # the same number means the same state for this controller and the copies fresh() makes. Read it only.
+        self.row_number: int | None = None
         self.reset(1)
 
     def _initial_level(self, initial_action: ArrayLike | None) -> NDArray[np.float64]:
@@ -179,6 +181,7 @@ class AdaptiveDelta:
         self._A = self._level_to_A(self._level)
         self._A0 = self._A[0].copy()
         self._row: tuple | None = None  # the one row's state as Python numbers (see step_row)
+        self.row_number = None
         self._row_ahead = False  # True while the row holds steps the arrays do not
         return self.A
 
@@ -433,10 +436,10 @@ class AdaptiveDelta:
         if row is None:
             row = self._load_row()
         memo = self._row_memo
-        if code is not None and memo is not None and self._row_sid is not None:
-            sid = memo.get(self._row_sid << 16 | code)
+        if code is not None and memo is not None and self.row_number is not None:
+            sid = memo.get(self.row_number << 16 | code)
             if sid is not None:
-                self._row_sid = sid
+                self.row_number = sid
                 self._row = row = self._row_states[sid]
                 self._row_ahead = True
                 return row[5]
@@ -482,9 +485,9 @@ class AdaptiveDelta:
             A[:] = self._skewed(x - self._centre if integer else x)[0].tolist()
         self._row = row = self._new_row(level, delta, shift, e_prev, run, A)
         if memo is not None:
-            previous, self._row_sid = self._row_sid, self._intern(row)
-            if code is not None and previous is not None and self._row_sid is not None:
-                memo[previous << 16 | code] = self._row_sid
+            previous, self.row_number = self.row_number, self._intern(row)
+            if code is not None and previous is not None and self.row_number is not None:
+                memo[previous << 16 | code] = self.row_number
         self._row_ahead = True
         return A
 
@@ -493,7 +496,7 @@ class AdaptiveDelta:
         the number of the state among those the row remembers (None: not remembered): the same number means
         the same state, for the life of this controller and the copies :meth:`fresh` makes."""
         row = self._row if self._row is not None else self._load_row()
-        return row[5], row[6], row[3], self._row_sid
+        return row[5], row[6], row[3], self.row_number
 
     def _new_row(self, level: list, delta: list, shift: list | None, e_prev: list, run: list, A: list) -> tuple:
         """The one row's state: level, Δ, shift, e_prev, run, A and Δ as floats (what the front end shows)."""
@@ -525,10 +528,10 @@ class AdaptiveDelta:
         self._row_unit, self._row_low, self._row_high = self._unit.tolist(), self.low.tolist(), self.high.tolist()
         if self.integer_path:
             self._row_moves = self._shift_moves.tolist()
-            self._row_sid = self._intern(row)
+            self.row_number = self._intern(row)
         else:
             self._row_k_pow = self._k_pow.tolist()
-            self._row_sid = None
+            self.row_number = None
         return row
 
     def _sync_arrays(self) -> None:
@@ -551,6 +554,7 @@ class AdaptiveDelta:
         """Bring the arrays up to date and forget the row: the arrays are about to change."""
         self._sync_arrays()
         self._row = None
+        self.row_number = None
 
     def __repr__(self) -> str:
         return (

@@ -277,8 +277,10 @@ class AdaptiveDeltaFrontEnd:
             if entry is None:  # arrays, large spaces, bad input: the batched decoders check and decode
                 entry = (*_row_of(self._decode(action), action), None)
         e, active, magnitude, code = entry
-        self.controller.step_row(e, active, magnitude, False, code)
-        return self._row_output()[0].copy()
+        controller = self.controller
+        controller.step_row(e, active, magnitude, False, code)
+        out = self._row_outputs.get(controller.row_number) if controller is self._row_outputs_of else None
+        return (out or self._row_output())[0].copy()
 
     def _row_output(self) -> tuple[NDArray, NDArray, NDArray[np.float64]]:
         """The one row's base action, observation template (the base observation's place left 0, then the
@@ -323,7 +325,9 @@ class AdaptiveDeltaFrontEnd:
     def observe_row(self, obs: NDArray) -> tuple[NDArray, NDArray[np.float64]]:
         """:meth:`observation_row` and Δ per variable (a new float64 array, as :meth:`info` gives), in one go:
         a single env's step needs both."""
-        _, template, delta = self._row_output()
+        controller = self.controller
+        out = self._row_outputs.get(controller.row_number) if controller is self._row_outputs_of else None
+        _, template, delta = out or self._row_output()
         if type(obs) is not np.ndarray or obs.shape != self._row_obs_shape or obs.dtype.char not in "efd":
             return self.observation(np.asarray(obs).reshape(1, -1))[0], delta.copy()
         observation = template.copy()

@@ -102,8 +102,9 @@ class AdaptiveDeltaWrapper(_AdaptiveDeltaWrapper, gym.Wrapper, gym.utils.RecordC
         front_end = self.front_end
         base_action = front_end.step_row(action)
         obs, reward, terminated, truncated, info = self.env.step(base_action)
-        observation, delta = front_end.observe_row(obs)
-        return observation, reward, terminated, truncated, {**info, "action": base_action, "delta": delta}
+        observation, info["delta"] = front_end.observe_row(obs)
+        info["action"] = base_action  # in place, as gymnasium's own wrappers add their keys
+        return observation, reward, terminated, truncated, info
 
     def _observe(self, obs: NDArray) -> NDArray:
         return self.front_end.observation_row(obs)
