@@ -25,6 +25,8 @@ from sb3_adelta.linear.basis import basis_for_env
 from sb3_adelta.linear.features import prepare
 from sb3_adelta.linear.transitions import collect_random
 
+TARGET_SAMPLES, TARGET_SECONDS = 30_000, 0.100  # LSPI's 20 iterations on the pendulum's 30k samples
+
 
 def median_time(fn, repeats: int) -> float:
     times = []
@@ -89,6 +91,7 @@ def main() -> None:
         ("AdaptiveDeltaPendulum-v0", {}, {}, 100_000, 20),
         ("AdaptiveDeltaBicycle-v0", {"max_episode_steps": 15}, {"start": "random"}, 225_000, 50),
     ]
+    target_line = ""
     print(f"median of {args.repeats} repeats")
     print(f"{'env':26s} {'samples':>8s} {'features':>8s} {'prepare':>9s} {'LSPI x20':>9s} {'ref x20':>9s} "
           f"{'ratio':>6s} {'settled':>7s} {'FQI':>12s}")
@@ -112,6 +115,10 @@ def main() -> None:
         features = basis.n_features * n_actions
         print(f"{env_id:26s} {n:8d} {features:8d} {t_prepare:8.3f}s {t_lspi:8.3f}s {t_ref:8.3f}s "
               f"{t_ref / t_lspi:5.1f}x {settled:>7s} {t_fqi:8.3f}s x{fqi_iterations}")
+        if n == TARGET_SAMPLES and env_id.startswith("AdaptiveDeltaPendulum"):
+            target_line = (f"target <= {TARGET_SECONDS * 1e3:.0f} ms for LSPI x20 on {n} samples x {features} "
+                           f"features: {t_lspi * 1e3:.0f} ms, {'met' if t_lspi <= TARGET_SECONDS else 'not met'}")
+    print(target_line)
 
 
 if __name__ == "__main__":
