@@ -182,3 +182,29 @@ def test_errors_name_the_parameter(call, name):
     with pytest.raises(ValueError) as info:
         call()
     assert name in str(info.value)
+
+
+class _ShiftedActions(gym.Env):
+    """A Discrete(3, start=-1) env: actions -1, 0, 1."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, shape=(2,))
+    action_space = gym.spaces.Discrete(3, start=-1)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.zeros(2, np.float32), {}
+
+    def step(self, action):
+        assert self.action_space.contains(action)
+        return np.zeros(2, np.float32), 0.0, False, False, {}
+
+
+@pytest.mark.parametrize("algorithm", [LSPI, FQI])
+def test_a_discrete_space_that_does_not_start_at_zero_is_refused(algorithm):
+    """Q's columns are the actions 0 .. n - 1: a shifted Discrete would be indexed wrongly, so it is named."""
+    with pytest.raises(TypeError, match="actions 0 .. n − 1"):
+        algorithm(env=_ShiftedActions())
+    from sb3_adelta.linear.transitions import collect_random
+
+    with pytest.raises(TypeError, match="actions 0 .. n − 1"):
+        collect_random(gym.vector.SyncVectorEnv([_ShiftedActions]), n_transitions=4)

@@ -155,6 +155,9 @@ class LinearQAlgorithm(BaseAlgorithm):
         if not isinstance(self.action_space, spaces.Discrete):
             raise TypeError(f"{type(self).__name__} needs a Discrete action space, got "
                             f"{describe_space(self.action_space)}")
+        if int(self.action_space.start) != 0:  # Q's columns and the greedy action are indices 0 .. n − 1
+            raise TypeError(f"{type(self).__name__} needs a Discrete action space of actions 0 .. n − 1, got "
+                            f"{self.action_space}")
         shape = getattr(self.observation_space, "shape", None)  # None for Dict, Tuple and other composites
         if shape is None or len(shape) != 1:
             raise TypeError(f"{type(self).__name__} needs a flat observation space (a Box of shape (d,)), got "

@@ -130,8 +130,9 @@ def collect_random(
     target = n_transitions if n_transitions is not None else n_episodes
     if not is_int(target) or target < 1:
         raise ValueError(f"n_transitions / n_episodes must be an integer >= 1, got {target!r}")
-    if not isinstance(env.single_action_space, gym.spaces.Discrete):
-        raise TypeError(f"collect_random needs a Discrete action space, got {env.single_action_space}")
+    if not isinstance(env.single_action_space, gym.spaces.Discrete) or int(env.single_action_space.start) != 0:
+        raise TypeError(f"collect_random needs a Discrete action space of actions 0 .. n − 1, got "
+                        f"{env.single_action_space}")
     from gymnasium.vector import AutoresetMode
 
     if env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP) != AutoresetMode.NEXT_STEP:
