@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from sb3_adelta import AdaptiveDelta
+from sb3_adelta.control import controller as controller_module
 
 
 def fig_4_4(decisions, A0, delta0, K, delta_min, delta_max, A_res, A_min, A_max):
@@ -264,9 +265,12 @@ def test_step_row_keeps_the_batched_step_views():
     assert rows.A.tobytes() == batched.A.tobytes() and rows.e_prev.tolist() == [[1, -1]]
 
 
-def test_a_handed_over_decision_array_becomes_e_prev_and_steps_as_a_copied_one():
+@pytest.mark.parametrize("integer_path", [True, False])
+def test_a_handed_over_decision_array_becomes_e_prev_and_steps_as_a_copied_one(integer_path, monkeypatch):
+    # the arithmetic path (a step by the transition table keeps no decision array: see test_state_table.py)
+    monkeypatch.setattr(controller_module, "TABLE_SIZE", 0)
     rng = np.random.default_rng(3)
-    copied, handed = AdaptiveDelta(-1.0, 1.0, resolution=64), AdaptiveDelta(-1.0, 1.0, resolution=64)
+    copied, handed = (AdaptiveDelta(-1.0, 1.0, resolution=64, integer_path=integer_path) for _ in range(2))
     copied.reset(5)
     handed.reset(5)
     for _ in range(200):

@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from sb3_adelta.control.config import AdaptiveDeltaConfig
+from sb3_adelta.control.state_table import TABLE_SIZE, StateTable
 from sb3_adelta.envs.checks import require_int
 
 try:  # the clip ufunc itself (numpy >= 2 keeps it in _core, numpy 1 in core)
@@ -41,7 +42,6 @@ __all__ = ["AdaptiveDelta", "ROW_STATES"]
 ROW_STATES = 1 << 13  # the one-row path remembers at most this many controller states (a few MB)
 
 A_TABLE_SIZE = 1 << 20  # the integer path tabulates A per level up to this many levels × variables (8 MB)
-
 
 
 def _is_power_of_two(x: float) -> bool:
@@ -60,6 +60,11 @@ class AdaptiveDelta:
     :param integer_path: ``None`` picks the integer path (level index and shift exponent,
         §4.3) whenever it is exact: K = 2, power-of-two Δmin, Δmax, initial Δ and an initial
         action on the grid. ``True`` demands it, ``False`` forces the float path.
+
+    On the integer path with A tabulated (no skew), batched steps run as a finite-state machine: each row
+    and variable holds the number of its state, and a step looks up the successor in a table that
+    :mod:`~sb3_adelta.control.state_table` made by running this arithmetic once on every state
+    (:meth:`state_table`, :meth:`step_codes`). The array views are made from the numbers when read.
     """
 
     def __init__(
@@ -156,6 +161,19 @@ class AdaptiveDelta:
         self._A_table: NDArray[np.float64] | None = None
         self._A_offsets: NDArray[np.int64] | None = None
         self._tabulate = self.integer_path and self.skew is None and self.resolution * self.n_vars <= A_TABLE_SIZE
+        # With A tabulated the state of a variable is finite and small enough to number: batched steps then
+        # look up each row's successor (see state_table.py). The table is built on the first batched step
+        # and shared by the copies fresh() makes (it depends on the settings alone).
+        self.n_codes = 2 * len(self.magnitudes) + 1
+        self._table: StateTable | None = None
+        if self._tabulate:
+            table = StateTable(self.resolution, (self._shift_min, self._shift_max), self.run_length,
+                               len(self.magnitudes), self.n_vars)
+            if table.size <= TABLE_SIZE:
+                self._table = table
+                self._entry0 = table.entries_of(table.state_of(
+                    self._level0[None], np.full((1, self.n_vars), self._shift0), np.zeros((1, self.n_vars),
+                                                                                           dtype=np.int64), 0))
         # The Δ rule is fixed for the controller's life: pick it once, not on every step.
         # (Stored unbound, so a shallow copy made by :meth:`fresh` steps its own arrays.)
         if self.mode == "constant":
@@ -170,6 +188,14 @@ class AdaptiveDelta:
         """Start ``n_rows`` fresh rows (e_prev = 0, Δ and A at their initial values); return A."""
         require_int("n_rows", n_rows)
         shape = (int(n_rows), self.n_vars)
+        self._row: tuple | None = None  # the one row's state as Python numbers (see step_row)
+        self.row_number = None
+        self._row_ahead = False  # True while the row holds steps the batched state does not
+        if self._table is not None:  # the state is the entries; the arrays are made when read
+            self._entries: NDArray[np.int64] | None = np.broadcast_to(self._entry0, shape).copy()
+            self._stale = True
+            return self.A
+        self._entries = None
         self._level = np.broadcast_to(self._level0, shape).copy()
         if self.integer_path:
             self._shift = np.full(shape, self._shift0, dtype=np.int64)
@@ -180,9 +206,6 @@ class AdaptiveDelta:
         self._run = np.zeros(shape, dtype=np.int64)  # equal decisions in a row so far (CVSD)
         self._A = self._level_to_A(self._level)
         self._A0 = self._A[0].copy()
-        self._row: tuple | None = None  # the one row's state as Python numbers (see step_row)
-        self.row_number = None
-        self._row_ahead = False  # True while the row holds steps the arrays do not
         return self.A
 
     def reset_rows(self, rows: ArrayLike, validate: bool = True) -> None:
@@ -213,6 +236,9 @@ class AdaptiveDelta:
         if not np.issubdtype(rows.dtype, np.integer) or np.any((rows < 0) | (rows >= self.n_rows)):
             raise ValueError(f"rows must be indices in [0, {self.n_rows}), got {rows!r}")
         self._drop_row()
+        if self._entries is not None:
+            self._entries, self._stale = self._entries[rows], True
+            return
         self._level, self._delta, self._e_prev, self._run, self._A = (
             self._level[rows], self._delta[rows], self._e_prev[rows], self._run[rows], self._A[rows]
         )
@@ -220,6 +246,13 @@ class AdaptiveDelta:
             self._shift = self._shift[rows]
 
     def _reset_rows(self, rows: NDArray) -> None:
+        if self._entries is not None:
+            if self.n_vars == 1 and rows.dtype != np.bool_:  # indices into a 1-D view: faster than 2-D
+                self._entries.reshape(-1)[rows] = self._entry0[0, 0]
+            else:
+                self._entries[rows] = self._entry0[0]
+            self._stale = True
+            return
         if self.n_vars == 1 and rows.dtype != np.bool_:  # indices into 1-D views: a third of the 2-D cost
             self._reset_flat(rows)
             return
@@ -285,7 +318,7 @@ class AdaptiveDelta:
     @property
     def n_rows(self) -> int:
         """Number of independent rows (e.g. sub-environments)."""
-        return self._level.shape[0]
+        return (self._level if self._entries is None else self._entries).shape[0]
 
     @property
     def A(self) -> NDArray[np.float64]:
@@ -323,37 +356,116 @@ class AdaptiveDelta:
         others keep A, Δ and e_prev (deciding one variable at a time, thesis §4.4).
         ``magnitude``: per row and variable, the index of the multiplier in ``magnitudes`` (default 0).
         ``copy=False`` (with ``validate=False``) keeps ``e`` itself as e_prev, for a caller that made it
-        for this step and hands it over (the front ends' decoders): one array copy less per step.
+        for this step and hands it over (the front ends' decoders): one array copy less per step (on the
+        arithmetic path; a step by the transition table keeps no array of the caller's).
         """
         self._drop_row()
         if active is not None:
-            return self._step_some(e, active, validate, magnitude)
-        mult = self._multiplier(magnitude, validate)
-        if not validate:
-            if not copy and isinstance(e, np.ndarray) and e.dtype == np.int64 and e.flags.c_contiguous:
-                return self._step(e, mult)
-            return self._step(np.array(e, dtype=np.int64), mult)  # np.array copies: e_prev is ours
+            keep = ~np.asarray(active, dtype=np.bool_)
+            if keep.shape != (self.n_rows, self.n_vars):
+                raise ValueError(f"active must be a boolean mask of shape (n_rows, n_vars) = "
+                                 f"{(self.n_rows, self.n_vars)}, got {keep.shape}")
+            if self._entries is None:
+                return self._step_some(e, keep, validate, magnitude)
+            e = np.where(keep, 1, e)  # as _step_some: an inactive variable's decision is not looked at
+        if validate:
+            self._check_magnitude(magnitude)
+            e = self._check_e(e)
+        if self._entries is not None:  # by the transition table: the codes of the decisions
+            self.step_codes(self.decision_codes(e, None if active is None else ~keep, magnitude))
+            return _read_only(self._table.A.take(self._entries))
+        mult = self._multiplier(magnitude)
+        if validate or copy or not (isinstance(e, np.ndarray) and e.dtype == np.int64 and e.flags.c_contiguous):
+            e = np.array(e, dtype=np.int64)  # np.array copies: e_prev is ours
+        return self._step(e, mult)
+
+    def _check_e(self, e: ArrayLike) -> NDArray:
+        """``e`` as an array, checked: shape (n_rows, n_vars), numbers −1 or +1."""
         e = np.asarray(e)
-        if e.shape != self._level.shape:
-            raise ValueError(f"e must have shape (n_rows, n_vars) = {self._level.shape}, got {e.shape}")
+        if e.shape != (self.n_rows, self.n_vars):
+            raise ValueError(f"e must have shape (n_rows, n_vars) = {(self.n_rows, self.n_vars)}, got {e.shape}")
         if e.dtype.kind not in "iuf":
             raise ValueError(f"e must hold numbers -1 or +1, got dtype {e.dtype}")
         if not np.all((e == 1) | (e == -1)):
             raise ValueError(f"e must contain only -1 (decrease) or +1 (increase), got {np.unique(e)}")
-        return self._step(e.astype(np.int64), mult)  # astype copies: e_prev is ours
+        return e
 
-    def _multiplier(self, magnitude: ArrayLike | None, validate: bool) -> NDArray | None:
+    def _check_magnitude(self, magnitude: ArrayLike | None) -> None:
+        """Magnitude indices must be integers in [0, M) of shape (n_rows, n_vars) (None: index 0)."""
+        if magnitude is None:
+            return
+        m = np.asarray(magnitude)
+        if m.shape != (self.n_rows, self.n_vars) or m.dtype.kind not in "iu" or m.size and (
+                m.min() < 0 or m.max() >= len(self.magnitudes)):
+            raise ValueError(f"magnitude must be integers in [0, {len(self.magnitudes)}) of shape "
+                             f"{(self.n_rows, self.n_vars)}, got {m!r}")
+
+    def _multiplier(self, magnitude: ArrayLike | None) -> NDArray | None:
         """The multipliers of the magnitude indices (None: index 0; None back when it is all 1)."""
         if magnitude is None:
             return None if self.magnitudes[0] == 1 else self._multipliers[0]
-        m = np.asarray(magnitude)
-        if validate and (m.shape != self._level.shape or m.dtype.kind not in "iu" or m.size and (
-                m.min() < 0 or m.max() >= len(self.magnitudes))):
-            raise ValueError(f"magnitude must be integers in [0, {len(self.magnitudes)}) of shape "
-                             f"{self._level.shape}, got {m!r}")
         if len(self.magnitudes) == 1 and self.magnitudes[0] == 1:
             return None
-        return self._multipliers[m]
+        return self._multipliers[np.asarray(magnitude)]
+
+    def decision_codes(self, e: ArrayLike, active: ArrayLike | None = None,
+                       magnitude: ArrayLike | None = None) -> NDArray[np.int64]:
+        """The code of each decision, as :meth:`step_codes` takes them: ``2 m + 1`` increases by magnitude
+        index m, ``2 m`` decreases, ``n_codes − 1`` keeps a variable that does not decide (``active`` False).
+        The arguments are those of :meth:`step`, unchecked."""
+        codes = (np.asarray(e) > 0).astype(np.int64)
+        if magnitude is not None:
+            codes += 2 * np.asarray(magnitude, dtype=np.int64)
+        if active is not None:
+            codes = np.where(active, codes, self.n_codes - 1)
+        return codes
+
+    def step_codes(self, codes: NDArray[np.int64]) -> NDArray[np.int64] | None:
+        """:meth:`step` by decision codes (int64, shape ``(n_rows, n_vars)``, values in [0, n_codes), as
+        :meth:`decision_codes` makes them; not checked). With a transition table (:meth:`state_table`) a
+        step is one lookup per row and variable, and the new entries are returned (the caller must not
+        change them); else None, after the arithmetic of :meth:`step`."""
+        self._drop_row()
+        table = self.state_table()
+        if table is None:
+            magnitude, up = np.divmod(codes, 2)
+            active = codes != self.n_codes - 1
+            self.step(np.where(up == 1, 1, -1), validate=False, active=None if active.all() else active,
+                      magnitude=None if len(self.magnitudes) == 1 else np.minimum(magnitude, len(self.magnitudes) - 1))
+            return None
+        entries = self._entries + codes
+        self._entries = entries = table.T.take(entries)
+        self._stale = True
+        return entries
+
+    def state_table(self, build: bool = True) -> StateTable | None:
+        """The transition table of batched steps and its per-entry A, Δ and e_prev (built on the first
+        call; ``build=False``: None until built), or None where the state is not tabulated (float path,
+        skewed grid, too many states)."""
+        table = self._table
+        if table is not None and table.T is None:
+            if not build:
+                return None
+            table.build(self._successors, self._A_by_level().reshape(self.n_vars, self.resolution))
+        return table
+
+    @property
+    def entries(self) -> NDArray[np.int64] | None:
+        """The state of each row and variable as its entry in :meth:`state_table` (the caller must not
+        change it), or None without a table."""
+        self._sync_state()
+        return self._entries
+
+    def _successors(self, level: NDArray[np.int64], shift: NDArray[np.int64], e_prev: NDArray[np.int64],
+                    run: NDArray[np.int64], e: NDArray[np.int64], magnitude: int) -> tuple[NDArray[np.int64], ...]:
+        """One :meth:`_step` of rows of single-variable states (shape (N, 1)), all with decision ``e`` and
+        magnitude index ``magnitude``: the arithmetic the transition table records."""
+        rows = copy.copy(self)  # the settings, with arrays of its own (a copy without a table steps by _step)
+        rows._table, rows._entries, rows._row_ahead, rows._tabulate = None, None, False, False
+        rows._level, rows._shift, rows._e_prev, rows._run = level.copy(), shift.copy(), e_prev.copy(), run.copy()
+        rows._delta = np.left_shift(1, rows._shift)
+        rows._step(e.copy(), rows._multiplier(np.full(e.shape, magnitude)))
+        return rows._level, rows._shift, rows._e_prev, rows._run
 
     def _step(self, e: NDArray[np.int64], mult: NDArray | None = None) -> NDArray[np.float64]:
         """Thesis Fig. 4.4 on every row and variable at once; ``e`` is a ±1 int64 array we own."""
@@ -371,26 +483,28 @@ class AdaptiveDelta:
         self._A = self._level_A()  # A_n in physical units; Δ_n and e_n stay as state
         return self.A
 
+    def _A_by_level(self) -> NDArray[np.float64]:
+        """The integer path's table of A per variable and level (variable-major, flat), made by
+        _level_to_A (the same floats) on first use: a single env never needs it."""
+        if self._A_table is None:
+            R = self.resolution
+            levels = np.broadcast_to(np.arange(R, dtype=np.int64)[:, None], (R, self.n_vars))
+            self._A_table = np.ascontiguousarray(self._level_to_A(levels).T).reshape(-1)
+            self._A_offsets = np.arange(self.n_vars, dtype=np.int64) * R
+        return self._A_table
+
     def _level_A(self) -> NDArray[np.float64]:
         """A of the current levels (a new array): looked up in the integer path's table, else computed."""
         if not self._tabulate:
             return self._level_to_A(self._level)
-        if self._A_table is None:  # made on the first batched step: a single env never needs it
-            R = self.resolution
-            levels = np.broadcast_to(np.arange(R, dtype=np.int64)[:, None], (R, self.n_vars))
-            self._A_table = np.ascontiguousarray(self._level_to_A(levels).T).reshape(-1)  # variable-major
-            self._A_offsets = np.arange(self.n_vars, dtype=np.int64) * R
+        table = self._A_by_level()
         if self.n_vars == 1:
-            return self._A_table.take(self._level)
-        return self._A_table.take(self._level + self._A_offsets)
+            return table.take(self._level)
+        return table.take(self._level + self._A_offsets)
 
-    def _step_some(self, e: ArrayLike, active: ArrayLike, validate: bool,
+    def _step_some(self, e: ArrayLike, keep: NDArray[np.bool_], validate: bool,
                    magnitude: ArrayLike | None) -> NDArray[np.float64]:
-        """A step of the ``active`` variables only: the others' state is put back as it was."""
-        keep = ~np.asarray(active, dtype=np.bool_)
-        if keep.shape != self._level.shape:
-            raise ValueError(f"active must be a boolean mask of shape (n_rows, n_vars) = {self._level.shape}, "
-                             f"got {keep.shape}")
+        """A step of the variables ``keep`` does not mark: the others' state is put back as it was."""
         names = ("_level", "_delta", "_e_prev", "_run") + (("_shift",) if self.integer_path else ())
         before = {name: getattr(self, name).copy() for name in names}
         self.step(np.where(keep, 1, e), validate=validate, magnitude=magnitude)  # inactive ones are put back
@@ -519,6 +633,7 @@ class AdaptiveDelta:
         """The one row's state from the arrays, as Python numbers, and the constants step_row uses."""
         if self.n_rows != 1:
             raise ValueError(f"step_row needs a controller of one row, this one has {self.n_rows}; use step")
+        self._sync_arrays()
         self._row = row = self._new_row(
             self._level[0].tolist(), self._delta[0].tolist(), self._shift[0].tolist() if self.integer_path else None,
             self._e_prev[0].tolist(), self._run[0].tolist(), self._A[0].tolist())
@@ -535,8 +650,22 @@ class AdaptiveDelta:
         return row
 
     def _sync_arrays(self) -> None:
-        """Write the one row's state back to the arrays, as :meth:`_step` leaves them (A and e_prev new
-        arrays, level and Δ in place), so the array views behave the same on either path."""
+        """Bring the state arrays up to date (the array views read them): the one row's steps, and with a
+        transition table the arrays of the entries."""
+        self._sync_state()
+        if self._entries is not None and self._stale:
+            table = self._table
+            level, shift, e_prev, run = table.parts(table.states_of(self._entries))
+            self._level, self._shift, self._e_prev, self._run = level, shift, e_prev, run
+            self._delta = np.left_shift(1, shift)
+            # before the first batched step (reset) there is no table yet: A from the levels, as reset gives it
+            self._A = self._level_to_A(level) if table.A is None else table.A.take(self._entries)
+            self._stale = False
+
+    def _sync_state(self) -> None:
+        """Write the one row's state back to the batched state, as :meth:`_step` leaves the arrays (A and
+        e_prev new arrays, level and Δ in place), so the array views behave the same on either path; with a
+        transition table the row's entries follow from the arrays."""
         if not self._row_ahead:
             return
         level, delta, shift, e_prev, run, A, _ = self._row
@@ -548,11 +677,15 @@ class AdaptiveDelta:
         if self.run_length != 2:
             self._run = np.array([run], dtype=np.int64)
         self._A = np.array([A], dtype=np.float64)
+        if self._entries is not None:
+            table = self._table
+            self._entries = table.entries_of(table.state_of(self._level, self._shift, self._e_prev, self._run))
+            self._stale = False
         self._row_ahead = False
 
     def _drop_row(self) -> None:
-        """Bring the arrays up to date and forget the row: the arrays are about to change."""
-        self._sync_arrays()
+        """Bring the batched state up to date and forget the row: it is about to change."""
+        self._sync_state()
         self._row = None
         self.row_number = None
 

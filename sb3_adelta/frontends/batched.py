@@ -117,6 +117,7 @@ def decode_magnitudes(actions: NDArray, n_vars: int, n_magnitudes: int) -> tuple
 _STATE = {"action": "A", "delta": "delta", "e_prev": "e_prev"}  # observed name -> controller attribute
 MAX_JOINT_VARIABLES = 16  # Discrete(2**16) joint decisions; beyond, MultiBinary(n)
 ROW_TABLE_SIZE = 4096  # a Discrete action space up to this size is decoded once, into a table, for step_row
+CODE_TABLE_SIZE = 1 << 20  # a Discrete space's codes (actions × variables) are looked up up to this many
 
 
 # the types of an integer action the one-row path looks up (a float or a bool goes through the checks)
@@ -210,6 +211,8 @@ class AdaptiveDeltaFrontEnd:
         self._row_obs_size = observation_space.shape[0]
         self._row_outputs: dict[int, tuple] = {}  # per state the controller numbers, see _row_output
         self._row_outputs_of: AdaptiveDelta | None = None
+        self._code_table: NDArray[np.int64] | bool | None = None  # see _codes (None: not made yet)
+        self._outputs_of: tuple | None = None  # the controller's table and _entry_outputs of it
 
     def mirror(self, base_env: Any) -> Mirror:
         """The mirror of the wrapped env, derived from the base env's.
@@ -248,12 +251,60 @@ class AdaptiveDeltaFrontEnd:
 
     def step(self, actions: Any) -> NDArray:
         """Decode a batch of actions, step the controller; the base env's actions (batch, *shape)."""
+        c = self.controller
+        outputs = self._entry_outputs()
+        if outputs is not None:  # by the controller's transition table: the actions' codes, one lookup
+            codes = self._codes(actions)
+            if len(codes) != c.n_rows:
+                raise ValueError(f"expected {c.n_rows} action(s), got {np.shape(actions)}")
+            entries = c.step_codes(codes)
+            return outputs[0].take(entries).reshape((-1, *self.base_shape))
         e, active, magnitude = self._decode(actions)
-        if len(e) != self.controller.n_rows:
-            raise ValueError(f"expected {self.controller.n_rows} action(s), got {np.shape(actions)}")
+        if len(e) != c.n_rows:
+            raise ValueError(f"expected {c.n_rows} action(s), got {np.shape(actions)}")
         # the decoders made e for this step: ±1 int64, one row per action, handed over as e_prev
-        self.controller.step(e, validate=False, active=active, magnitude=magnitude, copy=False)
+        c.step(e, validate=False, active=active, magnitude=magnitude, copy=False)
         return self.base_action()
+
+    def _codes(self, actions: Any) -> NDArray[np.int64]:
+        """A batch of actions as the controller's decision codes, shape (batch, n_vars): a ``Discrete``
+        index is looked up in the codes of every index (made once by the decoders), else decoded."""
+        if self._code_table is None:
+            self._code_table = self._make_code_table()
+        table = self._code_table
+        if table is False:
+            return self.controller.decision_codes(*self._decode(actions))
+        a = _indices(actions, self.n_actions, "one-at-a-time" if self.decisions == "one-at-a-time" else "discrete")
+        return a[:, None] if table is True else table.take(a, axis=0)
+
+    def _make_code_table(self) -> NDArray[np.int64] | bool:
+        """The codes of each ``Discrete`` index, rows by index; True when code = index (one variable),
+        False without a table (``MultiBinary``, or too many indices)."""
+        if self.decision_space != "discrete" or self.n_actions * self.n_vars > CODE_TABLE_SIZE:
+            return False
+        table = self.controller.decision_codes(*self._decode(np.arange(self.n_actions)))
+        if table.shape[1] == 1 and np.array_equal(table[:, 0], np.arange(self.n_actions)):
+            return True
+        table.flags.writeable = False
+        return table
+
+    def _entry_outputs(self, build: bool = True) -> tuple[NDArray, list[NDArray], NDArray[np.float64]] | None:
+        """Per entry of the controller's transition table: the base action (its dtype), each observed
+        quantity (the observation's dtype) and Δ (float64); None when the controller has no table (or,
+        with ``build=False``, has not built it: a single env never needs it). Made once per table, by the
+        casts :meth:`base_action`, :meth:`observation` and :meth:`info` make."""
+        table = self.controller.state_table(build)
+        if table is None:
+            return None
+        made = self._outputs_of
+        if made is not None and made[0] is table:
+            return made[1]
+        per_entry = {"action": table.A, "delta": table.delta, "e_prev": table.e_prev}
+        dtype = self.observation_space.dtype
+        outputs = (table.A.astype(self.base_dtype), [per_entry[name].astype(dtype) for name in self.observe],
+                   table.delta)
+        self._outputs_of = (table, outputs)
+        return outputs
 
     def _decode(self, actions: Any) -> tuple[NDArray[np.int64], NDArray[np.bool_] | None, NDArray[np.int64] | None]:
         """A batch of actions as decisions e, the active mask and the magnitude indices (None: all, 0)."""
@@ -374,13 +425,21 @@ class AdaptiveDeltaFrontEnd:
         out = np.empty((obs.shape[0], d + k * len(self.observe)), dtype=self.observation_space.dtype)
         for j in range(d):  # per feature column: numpy copies a narrow 2-D block row by row, slowly
             out[:, j] = obs[:, j]
+        outputs = self._entry_outputs(build=False)
+        if outputs is not None:  # each observed quantity by one lookup of the entries
+            entries = c.entries
+            for i, observed in enumerate(outputs[1]):
+                out[:, d + i * k : d + (i + 1) * k] = observed.take(entries)
+            return out
         for i, name in enumerate(self.observe):  # only the observed state is read: Δ's getter copies
             out[:, d + i * k : d + (i + 1) * k] = getattr(c, _STATE[name])
         return out
 
     def info(self, base_action: NDArray) -> dict[str, NDArray]:
         """``action``: what the base env was given; ``delta``: Δ per variable, in levels."""
-        return {"action": base_action, "delta": self.controller.delta}
+        outputs = self._entry_outputs(build=False)
+        delta = self.controller.delta if outputs is None else outputs[2].take(self.controller.entries)
+        return {"action": base_action, "delta": delta}
 
 
 class ActionTableFrontEnd:
