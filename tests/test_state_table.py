@@ -1,5 +1,6 @@
 """Batched steps by the transition table (sb3_adelta/control/state_table.py) against the controller's arithmetic."""
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium import spaces
@@ -181,3 +182,31 @@ def test_a_table_above_the_size_limit_is_not_built(monkeypatch):
     assert c.step(np.ones((3, 3))).shape == (3, 3) and c.step_codes(np.zeros((3, 3), dtype=np.int64)) is None
     monkeypatch.setattr(controller_module, "TABLE_SIZE", small.size)
     assert AdaptiveDelta(ACTION_SPACE.low, ACTION_SPACE.high, config).state_table() is not None
+
+
+@pytest.mark.parametrize("env_id, n_actions", [("AdaptiveDeltaPendulum-v0", 2), ("AdaptiveDeltaBicycle-v0", 4)])
+def test_the_vector_wrapper_steps_by_the_table_as_by_the_arithmetic(env_id, n_actions, monkeypatch):
+    """The registered ids' native vector envs, through episode ends (next-step autoreset): observations,
+    rewards, ends and every info entry (its masks too) are the arithmetic's."""
+    envs = []
+    for limit in (controller_module.TABLE_SIZE, 0):
+        monkeypatch.setattr(controller_module, "TABLE_SIZE", limit)
+        envs.append(gym.make_vec(env_id, num_envs=5))
+    tabled, reference = envs
+    assert reference.controller.state_table() is None
+    rng = np.random.default_rng(7)
+    (obs, info), (obs2, info2) = (env.reset(seed=3) for env in envs)
+    assert obs.tobytes() == obs2.tobytes() and info["delta"].tobytes() == info2["delta"].tobytes()
+    ends = 0
+    for t in range(700):
+        actions = rng.integers(n_actions, size=5)
+        outputs = [env.step(actions) for env in envs]
+        (obs, reward, terminated, truncated, info), (obs2, reward2, terminated2, truncated2, info2) = outputs
+        assert obs.tobytes() == obs2.tobytes() and reward.tobytes() == reward2.tobytes(), t
+        assert (terminated == terminated2).all() and (truncated == truncated2).all(), t
+        assert info.keys() == info2.keys() and {"action", "delta", "_action", "_delta"} <= info.keys()
+        for key in info:
+            assert np.asarray(info[key]).tobytes() == np.asarray(info2[key]).tobytes(), (t, key)
+        ends += int(terminated.sum() + truncated.sum())
+    assert ends > 0  # the autoreset was exercised
+    assert tabled.controller.entries is not None

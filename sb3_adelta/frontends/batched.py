@@ -170,6 +170,7 @@ class AdaptiveDeltaFrontEnd:
             raise TypeError(f"AdaptiveDeltaWrapper needs a float Box action space, got dtype {action_space.dtype}: "
                             "the grid's levels between low and high are not integers")
         self.base_shape = action_space.shape
+        self._flat_base = len(self.base_shape) == 1  # a batch of A is a batch of base actions as it is
         self.base_dtype = action_space.dtype
         self.config = config
         self.controller = AdaptiveDelta(action_space.low.reshape(-1), action_space.high.reshape(-1), config)
@@ -257,8 +258,8 @@ class AdaptiveDeltaFrontEnd:
             codes = self._codes(actions)
             if len(codes) != c.n_rows:
                 raise ValueError(f"expected {c.n_rows} action(s), got {np.shape(actions)}")
-            entries = c.step_codes(codes)
-            return outputs[0].take(entries).reshape((-1, *self.base_shape))
+            base_actions = outputs[0].take(c.step_codes(codes))  # (batch, n_vars)
+            return base_actions if self._flat_base else base_actions.reshape((-1, *self.base_shape))
         e, active, magnitude = self._decode(actions)
         if len(e) != c.n_rows:
             raise ValueError(f"expected {c.n_rows} action(s), got {np.shape(actions)}")

@@ -157,21 +157,26 @@ class AdaptiveDeltaVectorWrapper(_AdaptiveDeltaWrapper, VectorWrapper):
             mask = np.asarray(mask, dtype=np.bool_)
             self.controller.reset_rows(mask)
             self._prev_done[mask] = False
-        return self.front_end.observation(obs), {**info, **self._info(self.front_end.base_action())}
+        return self.front_end.observation(obs), self._info(self.front_end.base_action(), info)
 
     def step(self, actions: Any) -> tuple[NDArray, NDArray, NDArray, NDArray, dict]:
-        base_actions = self.front_end.step(actions)
+        front_end = self.front_end
+        base_actions = front_end.step(actions)
         obs, rewards, terminations, truncations, info = self.env.step(base_actions)
         if self._autoreset == AutoresetMode.NEXT_STEP:
             resetting = self._prev_done.nonzero()[0]  # few per step: indices, not a mask
             if len(resetting):  # these rows were reset by the env this step (their action was ignored)
-                self.front_end.reset_rows(resetting, validate=False)
+                front_end.reset_rows(resetting, validate=False)
         self._prev_done = np.logical_or(terminations, truncations)
-        return self.front_end.observation(obs), rewards, terminations, truncations, {**info, **self._info(base_actions)}
+        return front_end.observation(obs), rewards, terminations, truncations, self._info(base_actions, info)
 
-    def _info(self, base_actions: NDArray) -> dict[str, NDArray]:
-        info = self.front_end.info(base_actions)
-        return {**info, **{f"_{k}": self._all.copy() for k in info}}
+    def _info(self, base_actions: NDArray, info: dict | None = None) -> dict[str, NDArray]:
+        """The env's ``info`` (None: none) with the front end's entries and their ``_`` masks (all set)."""
+        ours = self.front_end.info(base_actions)
+        merged = {**info, **ours} if info else ours  # ours is a new dict: it may take the masks
+        for key in tuple(ours):
+            merged["_" + key] = self._all.copy()
+        return merged
 
 
 class _ActionTableWrapper:
