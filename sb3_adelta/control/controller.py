@@ -425,15 +425,18 @@ class AdaptiveDelta:
         :meth:`decision_codes` makes them; not checked). With a transition table (:meth:`state_table`) a
         step is one lookup per row and variable, and the new entries are returned (the caller must not
         change them); else None, after the arithmetic of :meth:`step`."""
-        self._drop_row()
-        table = self.state_table()
-        if table is None:
+        if self._row_ahead:
+            self._sync_state()
+        self._row = None  # as _drop_row
+        table = self._table
+        if table is None or table.T is None and self.state_table() is None:
             magnitude, up = np.divmod(codes, 2)
             active = codes != self.n_codes - 1
             self.step(np.where(up == 1, 1, -1), validate=False, active=None if active.all() else active,
                       magnitude=None if len(self.magnitudes) == 1 else np.minimum(magnitude, len(self.magnitudes) - 1))
             return None
-        entries = self._entries + codes
+        entries = self._entries * table.n_codes
+        entries += codes
         self._entries = entries = table.T.take(entries)
         self._stale = True
         return entries

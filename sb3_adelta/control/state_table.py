@@ -9,8 +9,9 @@ function, so the table is bit for bit that arithmetic, not a second transcriptio
 A decision *code* is ``2 m + up`` (magnitude index m, up = 1 for an increase) or the identity code
 ``2 M`` of a variable that does not decide this step (one-at-a-time decisions). The transitions are the
 same for every variable; the tables are laid out per variable anyway, so that one index, the *entry*
-``n_codes · (variable · n_states + state)``, reads A (which differs per variable) as well as the
-successor: a step is ``entries = T.take(entries + codes)``.
+``variable · n_states + state``, reads A (which differs per variable) as well as the successor: a step
+is ``entries = T.take(entries · n_codes + codes)``. The tables are kept small (one value per entry, not
+per entry and code), as they share the cache with the plant's step.
 
 Only numpy is imported here, as in the controller.
 """
@@ -39,8 +40,8 @@ class StateTable:
     :param n_magnitudes: M, the number of step multipliers.
     :param n_vars: the number of action variables.
 
-    After :meth:`build`: ``T`` (the successor entry of entry + code), ``A`` (float64), ``delta`` (Δ in
-    levels, float64) and ``e_prev`` (int64) per entry, all flat and read-only.
+    After :meth:`build`: ``T`` (the successor entry of entry · n_codes + code), ``A`` (float64), ``delta``
+    (Δ in levels, float64) and ``e_prev`` (int64) per entry, all flat and read-only.
     """
 
     def __init__(self, resolution: int, shift_bounds: tuple[int, int], run_length: int, n_magnitudes: int,
@@ -52,7 +53,7 @@ class StateTable:
         self.n_codes = 2 * n_magnitudes + 1  # the last one keeps the state (a variable that does not decide)
         self.n_states = resolution * self.n_shifts * 3 * self.n_runs
         self.n_vars = n_vars
-        self.size = n_vars * self.n_states * self.n_codes
+        self.size = n_vars * self.n_states * self.n_codes  # of T
         self._offsets = np.arange(n_vars, dtype=np.int64) * self.n_states  # variable j's states follow j − 1's
         self.T: NDArray[np.int64] | None = None
         self.A: NDArray[np.float64] | None = None
@@ -75,11 +76,11 @@ class StateTable:
 
     def entries_of(self, state: NDArray[np.int64]) -> NDArray[np.int64]:
         """The entries of states, shape ``(rows, n_vars)``: column j is variable j."""
-        return (state + self._offsets) * self.n_codes
+        return state + self._offsets
 
     def states_of(self, entries: NDArray[np.int64]) -> NDArray[np.int64]:
         """The states of entries (inverse of :meth:`entries_of`)."""
-        return entries // self.n_codes - self._offsets
+        return entries - self._offsets
 
     def build(self, successors: Successors, A_by_level: NDArray[np.float64]) -> None:
         """Make the tables: ``successors`` steps rows of single-variable states by the controller's
@@ -94,12 +95,12 @@ class StateTable:
             e = np.full((N, 1), 2 * up - 1, dtype=np.int64)
             following[:, code] = self.state_of(*successors(level, shift, e_prev, run, e, magnitude))[:, 0]
         following[:, -1] = state
-        # entry n_codes·(j·N + s) + code → n_codes·(j·N + s'): the same successors in each variable's block
-        T = (following[None] + self._offsets[:, None, None]) * n_codes
+        # (j·N + s)·n_codes + code → j·N + s': the same successors in each variable's block
+        T = following[None] + self._offsets[:, None, None]
         level, shift, e_prev = level[:, 0], shift[:, 0], e_prev[:, 0]
-        self.A = np.repeat(A_by_level[:, level].reshape(-1), n_codes)
-        self.delta = np.tile(np.repeat(np.left_shift(1, shift).astype(np.float64), n_codes), self.n_vars)
-        self.e_prev = np.tile(np.repeat(e_prev, n_codes), self.n_vars)
+        self.A = A_by_level[:, level].reshape(-1)
+        self.delta = np.tile(np.left_shift(1, shift).astype(np.float64), self.n_vars)
+        self.e_prev = np.tile(e_prev, self.n_vars)
         for table in (self.A, self.delta, self.e_prev):
             table.flags.writeable = False
         T = T.reshape(-1)

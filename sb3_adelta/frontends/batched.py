@@ -65,10 +65,12 @@ def _decision_table(n_vars: int) -> NDArray[np.int64]:
 
 def _indices(actions: Any, limit: int, what: str) -> NDArray[np.int64]:
     """A batch of action indices as int64, each checked to lie in [0, limit)."""
-    a = np.asarray(actions)
-    if a.dtype.kind not in "iub":
-        raise ValueError(f"action must hold integers, got {a!r} of dtype {a.dtype}")
-    a = a.astype(np.int64, copy=False).reshape(-1)
+    a = actions
+    if type(a) is not np.ndarray or a.dtype != np.int64 or a.ndim != 1:  # a policy's batch usually is
+        a = np.asarray(a)
+        if a.dtype.kind not in "iub":
+            raise ValueError(f"action must hold integers, got {a!r} of dtype {a.dtype}")
+        a = a.astype(np.int64, copy=False).reshape(-1)
     if a.size and (
         # below a power of two, the OR of the indices is in range iff each is (a negative one sets the
         # sign bit): one integer reduction numpy vectorises, where uint64's max is a scalar loop
