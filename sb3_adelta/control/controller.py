@@ -425,9 +425,7 @@ class AdaptiveDelta:
         :meth:`decision_codes` makes them; not checked). With a transition table (:meth:`state_table`) a
         step is one lookup per row and variable, and the new entries are returned (the caller must not
         change them); else None, after the arithmetic of :meth:`step`."""
-        if self._row_ahead:
-            self._sync_state()
-        self._row = None  # as _drop_row
+        self._drop_row()
         table = self._table
         if table is None or table.T is None and self.state_table() is None:
             magnitude, up = np.divmod(codes, 2)
