@@ -32,6 +32,24 @@ def time_block(env: gym.vector.VectorEnv, actions: np.ndarray) -> float:
     return actions.shape[0] * env.num_envs / (time.perf_counter() - start)
 
 
+def interleaved_overhead(base: gym.vector.VectorEnv, base_actions: np.ndarray, env: gym.vector.VectorEnv,
+                         actions: np.ndarray, blocks: int = 150, block: int = 20) -> float:
+    """The time per step of ``env`` over that of ``base``, minus 1, from the CPU time of alternating blocks of
+    ``block`` steps: the 25th percentile of each env's blocks, the ones other work disturbed least, so both
+    envs are timed under the same conditions (a shared machine moves medians of long runs by tens of %)."""
+    times: tuple[list[float], list[float]] = ([], [])
+    span = len(actions) - block
+    for b in range(blocks):
+        start = (b * block) % span if span > 0 else 0
+        for timed, (e, acts) in zip(times, ((base, base_actions), (env, actions)), strict=True):
+            t0 = time.process_time()
+            for a in acts[start:start + block]:
+                e.step(a)
+            timed.append(time.process_time() - t0)
+    base_time, env_time = (float(np.percentile(t, 25)) for t in times)
+    return env_time / base_time - 1
+
+
 def time_single(env: gym.Env, actions: np.ndarray) -> float:
     """µs per step of one pass of a single env through ``actions``; an ended episode is reset (timed
     too: rare, as a training loop does)."""
@@ -143,8 +161,13 @@ def bench_vector(n: int, steps: int, sync_steps: int, repeats: int, progress: bo
         met = "met" if slowest >= NATIVE_TARGET else "not met"
         print(f"  target >= {NATIVE_TARGET / 1e6:g} M at {TARGET_SIZE} (native pendulum, both action units): "
               f"{slowest / 1e6:.3f} M, {met}")
-    print(f"  target <= {OVERHEAD_TARGET:.0%} front-end overhead: {overhead:.1%}, "
-          f"{'met' if overhead <= OVERHEAD_TARGET else 'not met'}")
+    interleaved = interleaved_overhead(envs["native vector pendulum (newtons)"], newtons,
+                                       envs["native vector AdaptiveDeltaPendulum"], decisions)
+    print(f"  front-end overhead, interleaved:   {interleaved:8.1%} (CPU time, 25th percentile of 150 blocks "
+          "of 20 steps each)")
+    print(f"  target <= {OVERHEAD_TARGET:.0%} front-end overhead: median {overhead:.1%}, "
+          f"{'met' if overhead <= OVERHEAD_TARGET else 'not met'}; interleaved {interleaved:.1%}, "
+          f"{'met' if interleaved <= OVERHEAD_TARGET else 'not met'}")
 
 
 def main() -> None:
