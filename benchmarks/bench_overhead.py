@@ -38,10 +38,10 @@ class _BatchedPathWrapper(AdaptiveDeltaWrapper):
 def _time_episode(env: gym.Env, actions: list) -> float:
     """Seconds per step over one episode's ``actions`` (the reset before it is not timed)."""
     env.reset()
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for a in actions:
         env.step(a)
-    return (time.perf_counter() - start) / len(actions)
+    return (time.perf_counter() - start) / len(actions), (time.process_time() - cpu) / len(actions)
 
 
 def _dqn_rate(make_env, steps: int, seed: int) -> float:
@@ -72,10 +72,13 @@ def main() -> None:
     for env, _ in envs.values():
         env.reset(seed=0)
     times: dict[str, list[float]] = {name: [] for name in envs}
+    cpu_times: dict[str, list[float]] = {name: [] for name in envs}
     for _ in range(args.repeats):
         for start in range(0, args.steps, 200):  # round robin by episode (Pendulum-v1 truncates at 200 steps)
             for name, (env, actions) in envs.items():
-                times[name].append(_time_episode(env, actions[start:start + 200]))
+                wall, cpu = _time_episode(env, actions[start:start + 200])
+                times[name].append(wall)
+                cpu_times[name].append(cpu)
     env_step, wrapper_step, batched_step = (float(np.median(t)) for t in times.values())
     print(f"one step, medians over episodes of 200 steps ({args.repeats} × {args.steps} steps each):")
     for name, value in zip(times, (env_step, wrapper_step, batched_step), strict=True):
@@ -83,6 +86,11 @@ def main() -> None:
     overhead = wrapper_step - env_step
     print(f"  {'overhead of the wrapper':36s} {overhead * 1e6:7.2f} µs   {overhead / env_step:5.2f}× the env's step"
           f"   (target <= {TARGET_OVERHEAD:.2f}×: {'met' if overhead / env_step <= TARGET_OVERHEAD else 'not met'})")
+    # the episodes other work disturbed least: CPU time at its 25th percentile (a shared machine moves medians)
+    env_cpu, wrapper_cpu = (float(np.percentile(cpu_times[name], 25)) for name in list(envs)[:2])
+    quiet = wrapper_cpu / env_cpu - 1
+    print(f"  {'  the same in CPU time, 25th pct.':36s} {(wrapper_cpu - env_cpu) * 1e6:7.2f} µs   {quiet:5.2f}× the "
+          f"env's step   (target <= {TARGET_OVERHEAD:.2f}×: {'met' if quiet <= TARGET_OVERHEAD else 'not met'})")
     batched = batched_step - env_step
     print(f"  {'  overhead of the batched path':36s} {batched * 1e6:7.2f} µs   "
           f"{batched / env_step:5.2f}× the env's step"
