@@ -4,7 +4,7 @@ Run: ``python benchmarks/bench_numba.py [--sizes 1 256 1024 4096] [--repeats 5] 
 numba is an optional evaluation: without it the script says so and exits 0.
 
 Nothing is transcribed a second time. The package's own one-row functions (the pendulum's
-``_transition_row`` with its ``_rk4`` and ``_angular_acceleration``; the bicycle's ``_bicycle_step``,
+``_transition_row`` with its ``_rk4``, ``_stage`` and ``_angular_acceleration``; the bicycle's ``_bicycle_step``,
 ``_distance_to_goal``, ``_fallen`` and ``BicycleConfig.reward_fn`` on the elementary functions of
 ``_FLOATS``) are compiled by ``numba.njit`` from their own code objects, with their module's globals
 pointing at the compiled versions of each other. A loop over the rows of a batch, written here, calls
@@ -71,7 +71,7 @@ def patched(module: types.ModuleType, name: str, value: Any) -> Iterator[None]:
 def pendulum_kernels() -> tuple[Callable, Callable]:
     """The numba row loop over the package's ``_transition_row`` (and a Python wrapper with
     ``pendulum_transition``'s signature and outputs)."""
-    row = jit_family(P, ["_angular_acceleration", "_rk4", "_transition_row"])["_transition_row"]
+    row = jit_family(P, ["_angular_acceleration", "_stage", "_rk4", "_transition_row"])["_transition_row"]
 
     @numba.njit
     def rows(theta, theta_dot, u, dt, substeps, reward, out_theta, out_theta_dot, out_r, out_t):

@@ -95,6 +95,16 @@ def rk4_step(
     return _rk4(theta, theta_dot, u, dt, substeps, np.sin, np.cos)
 
 
+def _stage(theta: Any, theta_dot: Any, k_t: Any, k_w: Any, c: float) -> tuple[Any, Any]:
+    """The point an RK4 stage is evaluated at: (θ + c·k_t, θ̇ + c·k_w), each x + c·y written (y·c) += x (one
+    new array instead of two; addition commutes exactly)."""
+    at = k_t * c
+    at += theta
+    at_dot = k_w * c
+    at_dot += theta_dot
+    return at, at_dot
+
+
 def _rk4(
     theta: Any, theta_dot: Any, u: Any, dt: float, substeps: int, sin_fn: Callable[[Any], Any],
     cos_fn: Callable[[Any], Any],
@@ -104,23 +114,13 @@ def _rk4(
     half = 0.5 * h
     alpha_u = ALPHA * u
     for _ in range(substeps):  # a handful of substeps, each vectorised over the whole batch
-        # state derivative is (θ̇, θ̈): the k*_t are velocities, the k*_w accelerations. Each
-        # x + c·y is written (y·c) += x: one new array instead of two (addition commutes exactly)
+        # state derivative is (θ̇, θ̈): the k*_t are velocities, the k*_w accelerations
         k1_w = _angular_acceleration(theta, theta_dot, alpha_u, sin_fn, cos_fn)
-        k2_t = k1_w * half
-        k2_t += theta_dot
-        at = theta_dot * half
-        at += theta
+        at, k2_t = _stage(theta, theta_dot, theta_dot, k1_w, half)
         k2_w = _angular_acceleration(at, k2_t, alpha_u, sin_fn, cos_fn)
-        k3_t = k2_w * half
-        k3_t += theta_dot
-        at = k2_t * half
-        at += theta
+        at, k3_t = _stage(theta, theta_dot, k2_t, k2_w, half)
         k3_w = _angular_acceleration(at, k3_t, alpha_u, sin_fn, cos_fn)
-        k4_t = k3_w * h
-        k4_t += theta_dot
-        at = k3_t * h
-        at += theta
+        at, k4_t = _stage(theta, theta_dot, k3_t, k3_w, h)
         k4_w = _angular_acceleration(at, k4_t, alpha_u, sin_fn, cos_fn)
         k2_t += k3_t
         k2_t *= 2.0
