@@ -606,12 +606,11 @@ class AdaptiveDelta:
         self._row_ahead = True
         return A
 
-    def row_state(self) -> tuple[list[float], list[float], list[int], int | None]:
-        """A, Δ (as floats) and e_prev of a one-row controller, as lists (the caller must not change them), and
-        the number of the state among those the row remembers (None: not remembered): the same number means
-        the same state, for the life of this controller and the copies :meth:`fresh` makes."""
+    def row_state(self) -> tuple[list[float], list[float], list[int]]:
+        """A, Δ (as floats) and e_prev of a one-row controller, as lists (the caller must not change them);
+        :attr:`row_number` then numbers the state."""
         row = self._row if self._row is not None else self._load_row()
-        return row[5], row[6], row[3], self.row_number
+        return row[5], row[6], row[3]
 
     def _new_row(self, level: list, delta: list, shift: list | None, e_prev: list, run: list, A: list) -> tuple:
         """The one row's state: level, Δ, shift, e_prev, run, A and Δ as floats (what the front end shows)."""

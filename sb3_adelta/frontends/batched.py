@@ -331,17 +331,20 @@ class AdaptiveDeltaFrontEnd:
             if entry is None:  # arrays, large spaces, bad input: the batched decoders check and decode
                 entry = (*_row_of(self._decode(action), action), None)
         e, active, magnitude, code = entry
-        controller = self.controller
-        controller.step_row(e, active, magnitude, False, code)
-        out = self._row_outputs.get(controller.row_number) if controller is self._row_outputs_of else None
-        return (out or self._row_output())[0].copy()
+        self.controller.step_row(e, active, magnitude, False, code)
+        return self._row_output()[0].copy()
 
     def _row_output(self) -> tuple[NDArray, NDArray, NDArray[np.float64]]:
         """The one row's base action, observation template (the base observation's place left 0, then the
         observed controller state) and Δ, as read-only arrays: made once per controller state the
         controller remembers (copying an array costs a fraction of making one from Python numbers)."""
         controller = self.controller
-        A, delta, e_prev, number = controller.row_state()
+        if controller is self._row_outputs_of:  # a remembered state: one lookup (row_number is None otherwise)
+            out = self._row_outputs.get(controller.row_number)
+            if out is not None:
+                return out
+        A, delta, e_prev = controller.row_state()  # loads the row (and its number) if it is not loaded
+        number = controller.row_number
         if number is not None:
             if controller is not self._row_outputs_of:  # another controller numbers its states anew
                 self._row_outputs, self._row_outputs_of = {}, controller
@@ -379,9 +382,7 @@ class AdaptiveDeltaFrontEnd:
     def observe_row(self, obs: NDArray) -> tuple[NDArray, NDArray[np.float64]]:
         """:meth:`observation_row` and Δ per variable (a new float64 array, as :meth:`info` gives), in one go:
         a single env's step needs both."""
-        controller = self.controller
-        out = self._row_outputs.get(controller.row_number) if controller is self._row_outputs_of else None
-        _, template, delta = out or self._row_output()
+        _, template, delta = self._row_output()
         if type(obs) is not np.ndarray or obs.shape != self._row_obs_shape or obs.dtype.char not in "efd":
             return self.observation(np.asarray(obs).reshape(1, -1))[0], delta.copy()
         observation = template.copy()
