@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from sb3_adelta.files import read_regular
 
-__all__ = ["MAX_VECNORMALIZE_BYTES", "NormalizedPredictor", "ObservationNormalizer", "load_run_yaml",
+__all__ = ["MAX_VECNORMALIZE_BYTES", "ObservationNormalizer", "load_run_yaml",
            "load_vec_normalize", "main", "named_class", "named_class_spellings", "named_classes", "rl_zoo_spelling"]
 
 # ------------------------------------------------------------------ the YAML of a run
@@ -45,14 +45,14 @@ _TUPLE = "tag:yaml.org,2002:python/tuple"
 
 
 class _RunLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` and the two tags ``yaml.dump`` writes for rl_zoo3's records: an OrderedDict
-    (a one-argument apply of a list of [key, value] pairs, built as a dict) and a tuple."""
+    """``yaml.SafeLoader`` and the tags ``yaml.dump`` writes for rl_zoo3's records: an OrderedDict (a one-argument
+    apply of a list of [key, value] pairs, built as a dict), a tuple, and a class by name (read as the name)."""
 
 
 def _undefined(loader: _RunLoader, node: yaml.Node) -> Any:
     raise yaml.constructor.ConstructorError(
-        None, None, f"the tag {node.tag} is not read (a run's YAML may hold plain YAML and the OrderedDict and "
-        "tuple that rl_zoo3 writes, nothing that imports or calls Python)", node.start_mark)
+        None, None, f"the tag {node.tag} is not read (a run's YAML may hold plain YAML and the OrderedDict, tuple "
+        "and class names that rl_zoo3 writes, nothing that imports or calls Python)", node.start_mark)
 
 
 def _ordered_dict(loader: _RunLoader, node: yaml.Node) -> dict[str, Any]:
@@ -81,7 +81,17 @@ def _tuple(loader: _RunLoader, node: yaml.Node) -> tuple[Any, ...]:
     return tuple(loader.construct_sequence(node, deep=True))
 
 
+def _python_name(loader: _RunLoader, suffix: str, node: yaml.Node) -> str:
+    # rl_zoo3 saves the policy_kwargs SB3 wrote into (A2C adds its optimizer class): kept as the dotted name,
+    # never imported
+    if not (isinstance(node, yaml.ScalarNode) and node.value == "" and suffix.replace(".", "").replace("_", "").isalnum()):
+        raise yaml.constructor.ConstructorError(None, None, "a !!python/name must name a class and hold nothing else",
+                                                node.start_mark)
+    return suffix
+
+
 _RunLoader.add_constructor(_ORDERED_DICT, _ordered_dict)
+_RunLoader.add_multi_constructor("tag:yaml.org,2002:python/name:", _python_name)
 _RunLoader.add_constructor(_TUPLE, _tuple)
 _RunLoader.add_constructor(None, _undefined)  # every other tag
 
@@ -90,7 +100,7 @@ def load_run_yaml(text: str, where: str) -> Any:
     """``text`` (a run's ``config.yml`` or ``args.yml``, ours or rl_zoo3's) as plain values; any failure is one
     ValueError naming ``where`` and the line."""
     try:
-        return yaml.load(text, Loader=_RunLoader)  # a SafeLoader with two data-only tags
+        return yaml.load(text, Loader=_RunLoader)  # a SafeLoader with data-only tags
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
         line = f", line {mark.line + 1}" if mark is not None else ""
@@ -209,6 +219,8 @@ _GLOBALS: dict[tuple[str, str], Any] = {
     **{(numeric, "_frombuffer"): _frombuffer for numeric in ("numpy._core.numeric", "numpy.core.numeric")},
     # the spaces and the random generator the wrapper holds: not needed (the run's env has them)
     **dict.fromkeys([("gymnasium.spaces.box", "Box"), ("gymnasium.spaces.discrete", "Discrete"),
+                     ("gymnasium.spaces.multi_binary", "MultiBinary"),
+                     ("gymnasium.spaces.multi_discrete", "MultiDiscrete"),
                      ("numpy.random._pickle", "__generator_ctor"), ("numpy.random._pickle", "__bit_generator_ctor"),
                      ("numpy.random._pcg64", "PCG64"), ("numpy.random.bit_generator", "SeedSequence"),
                      ("numpy.random.bit_generator", "__pyx_unpickle_SeedSequence")], _Stub),
@@ -236,18 +248,6 @@ class ObservationNormalizer:
     def __call__(self, obs: NDArray) -> NDArray[np.float32]:
         return np.clip((obs - self.mean) / np.sqrt(self.var + self.epsilon), -self.clip_obs,
                        self.clip_obs).astype(np.float32)
-
-
-class NormalizedPredictor:
-    """A model trained behind VecNormalize, predicting on the raw observations of the run's env."""
-
-    def __init__(self, model: Any, normalizer: ObservationNormalizer) -> None:
-        self.model = model
-        self.normalizer = normalizer
-
-    def predict(self, observation: NDArray, state: Any = None, episode_start: Any = None,
-                deterministic: bool = False) -> tuple[Any, Any]:
-        return self.model.predict(self.normalizer(observation), state, episode_start, deterministic)
 
 
 def load_vec_normalize(path: str | os.PathLike, observation_shape: tuple[int, ...]) -> ObservationNormalizer | None:
@@ -295,7 +295,7 @@ def load_vec_normalize(path: str | os.PathLike, observation_shape: tuple[int, ..
 
 # ------------------------------------------------------------------ python -m sb3_adelta.rl_zoo
 
-SHIPPED = ("lspi", "fqi", "dqn", "sac")  # the --algo values with a shipped hyperparams/<algo>.yml
+SHIPPED = ("lspi", "fqi", "dqn", "sac", "ppo", "a2c")  # the --algo values with a shipped hyperparams/<algo>.yml
 
 
 def zoo_algorithm(cls: type) -> type:

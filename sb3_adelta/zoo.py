@@ -12,10 +12,13 @@ ones strictly (:func:`sb3_adelta.files.write_json`).
 
 from __future__ import annotations
 
+import ast
+import copy
 import inspect
 import io
 import math
 import os
+import pickle
 import shlex
 import sys
 from collections.abc import Callable
@@ -29,8 +32,8 @@ import yaml
 from sb3_adelta.envs.checks import is_int
 from sb3_adelta.files import make_folder, read_regular, refuse_symlink, write_atomic, write_json
 from sb3_adelta.registration import ENV_IDS, env_spec  # noqa: F401  (ENV_IDS: read as zoo.ENV_IDS)
+from sb3_adelta.evaluation.episodes import NormalizedPredictor
 from sb3_adelta.rl_zoo import (
-    NormalizedPredictor,
     load_run_yaml,
     load_vec_normalize,
     named_class,
@@ -38,7 +41,8 @@ from sb3_adelta.rl_zoo import (
     rl_zoo_spelling,
 )
 
-ALGOS = ("lspi", "fqi", "dqn", "sac")
+ALGOS = ("lspi", "fqi", "dqn", "sac", "ppo", "a2c")
+SB3_ALGOS = ("dqn", "sac", "ppo", "a2c")  # SB3's own classes: torch networks, SB3's policy aliases
 
 
 def algo_class(algo: str) -> type:
@@ -51,14 +55,10 @@ def algo_class(algo: str) -> type:
         from sb3_adelta.learners.fqi import FQI
 
         return FQI
-    if algo == "dqn":
-        from stable_baselines3 import DQN
+    if algo in SB3_ALGOS:
+        import stable_baselines3
 
-        return DQN
-    if algo == "sac":
-        from stable_baselines3 import SAC
-
-        return SAC
+        return getattr(stable_baselines3, algo.upper())
     raise ValueError(f"unknown algorithm {algo!r}; valid: {', '.join(ALGOS)}")
 
 
@@ -111,6 +111,9 @@ def resolve(algo: str, env_id: str, conf: Any = None, params: dict[str, Any] | N
     if unknown:
         raise ValueError(f"unknown {algo} hyperparameters {sorted(unknown)}; valid: {', '.join(sorted(valid))}")
     hp["n_timesteps"] = _check_n_timesteps(hp["n_timesteps"])
+    if "n_envs" in hp:
+        hp["n_envs"] = _n_envs(hp["n_envs"])
+    normalize_kwargs(hp.get("normalize", False), hp.get("gamma"))
     _check_values(algo, hp)
     check_env_kwargs(env_id, hp["env_kwargs"])
     return hp
@@ -142,7 +145,7 @@ def _check_values(algo: str, hp: dict[str, Any]) -> None:
                              f"got {value!r} (YAML reads 1e5 without a dot as text: write 1.0e5)")
     if "replay_buffer_class" in hp:
         replay_buffer_class(hp["replay_buffer_class"])
-    if algo in ("dqn", "sac"):
+    if algo in SB3_ALGOS:
         policy = hp.get("policy", "MlpPolicy")
         cls = policy_class(algo, policy)
         valid = _policy_parameters(cls)
@@ -162,7 +165,7 @@ def replay_buffer_class(value: Any) -> type:
 
 
 def policy_class(algo: str, value: Any) -> type:
-    """The policy class a DQN or SAC entry's ``policy`` names: an alias of the algorithm (``MlpPolicy``, ...)
+    """The policy class an SB3 algorithm's entry's ``policy`` names: an alias of the algorithm (``MlpPolicy``, ...)
     or, for DQN, LinearDQNPolicy (for rl_zoo3 too: ``sb3_adelta.learners.dqn_linear.LinearDQNPolicy``)."""
     aliases = algo_class(algo).policy_aliases
     if isinstance(value, type):
@@ -196,7 +199,9 @@ def hyperparameter_names(algo: str) -> set[str]:
     names = set(inspect.signature(cls.__init__).parameters)
     if algo in ("lspi", "fqi"):
         names |= _learner_parameters(algo)
-    return names - {"self", "env", "args", "kwargs", "_init_setup_model", "seed", "tensorboard_log", "policy"}
+    names -= {"self", "env", "args", "kwargs", "_init_setup_model", "seed", "tensorboard_log", "policy"}
+    # rl-zoo's keys: the envs stepped side by side, and SB3's VecNormalize around them
+    return names | {"n_envs", "normalize"} if algo in SB3_ALGOS else names
 
 
 def make_checked_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
@@ -222,12 +227,47 @@ def _learner_parameters(algo: str) -> set[str]:
 
 
 def _split(algo: str, hyperparams: dict[str, Any]) -> tuple[int, dict[str, Any], str, dict[str, Any]]:
-    """An entry as (n_timesteps, env_kwargs, policy name, the algorithm's own kwargs)."""
+    """An entry as (n_timesteps, env_kwargs, policy name, the algorithm's own kwargs and ``n_envs``)."""
     hp = dict(hyperparams)
     n_timesteps = _check_n_timesteps(hp.pop("n_timesteps", 0))
     env_kwargs = hp.pop("env_kwargs", {}) or {}
     policy = hp.pop("policy", "LinearQPolicy" if algo in ("lspi", "fqi") else "MlpPolicy")
     return n_timesteps, env_kwargs, policy, hp
+
+
+def _n_envs(value: Any) -> int:
+    """An entry's ``n_envs``: an integer >= 1."""
+    if not is_int(value) or not 1 <= value <= MAX_ENVS:
+        raise ValueError(f"n_envs must be an integer in [1, {MAX_ENVS}], got {value!r}")
+    return int(value)
+
+
+MAX_ENVS = 4096
+NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon")
+
+
+def normalize_kwargs(value: Any, gamma: Any = None) -> dict[str, Any] | None:
+    """What an entry's ``normalize`` asks of SB3's ``VecNormalize``: None for ``false``; for ``true`` or a mapping
+    of its keyword arguments (or that mapping as the text rl-zoo's files hold, ``"{'norm_obs': True}"``), the
+    keyword arguments, with the entry's ``gamma`` for the reward's discounting as rl-zoo gives it."""
+    if value is False or value is None:
+        return None
+    kwargs: Any = {} if value is True else value
+    if isinstance(value, str):
+        try:
+            kwargs = ast.literal_eval(value.strip())
+        except (ValueError, SyntaxError):
+            kwargs = None
+    if not isinstance(kwargs, dict) or not set(kwargs) <= set(NORMALIZE_KEYS):
+        raise ValueError(f"normalize must be true, false or a mapping of VecNormalize's {', '.join(NORMALIZE_KEYS)}, "
+                         f"got {value!r}")
+    for key, v in kwargs.items():
+        flag = key.startswith("norm_")
+        if (not isinstance(v, bool)) if flag else (isinstance(v, bool) or not isinstance(v, (int, float))
+                                                    or not 0 < v < math.inf):
+            raise ValueError(f"normalize: {key} must be {'true or false' if flag else 'a finite number > 0'}, "
+                             f"got {v!r}")
+    return {**kwargs, "gamma": gamma} if gamma is not None else dict(kwargs)
 
 
 def limit_torch_threads() -> int:
@@ -247,12 +287,23 @@ def limit_torch_threads() -> int:
 
 def make_model(algo: str, env_id: str, hyperparams: dict[str, Any], seed: int | None = None,
                tensorboard_log: str | None = None) -> tuple[Any, int, dict[str, Any]]:
-    """The algorithm built from a resolved entry: (model, n_timesteps, env_kwargs)."""
-    n_timesteps, env_kwargs, policy, hp = _split(algo, hyperparams)
-    if algo in ("dqn", "sac"):
+    """The algorithm built from a resolved entry: (model, n_timesteps, env_kwargs). The entry is not changed
+    (SB3 writes into the ``policy_kwargs`` it is given: A2C adds its optimizer class)."""
+    n_timesteps, env_kwargs, policy, hp = _split(algo, copy.deepcopy(hyperparams))
+    if algo in SB3_ALGOS:
         limit_torch_threads()
         policy = policy_class(algo, policy)
-    env = gym.make(env_id, **env_kwargs)
+    n_envs = _n_envs(hp.pop("n_envs", 1))
+    normalize = normalize_kwargs(hp.pop("normalize", False), hp.get("gamma"))
+    if n_envs == 1 and normalize is None:
+        env = gym.make(env_id, **env_kwargs)
+    else:  # as rl-zoo builds them: SB3's DummyVecEnv of Monitor-wrapped envs, seeded seed, seed + 1, ...
+        from stable_baselines3.common.env_util import make_vec_env
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        env = make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs)
+        if normalize is not None:
+            env = VecNormalize(env, **normalize)
     if "replay_buffer_class" in hp:
         hp["replay_buffer_class"], hp["replay_buffer_kwargs"] = _replay_buffer(
             hp["replay_buffer_class"], hp.get("replay_buffer_kwargs"), env
@@ -310,10 +361,13 @@ def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: 
     model_file = io.BytesIO()  # SB3's and our save write into a file object; the run gets it atomically
     model.save(model_file)
     write_atomic(run / f"{env_id}.zip", model_file.getvalue())
+    normalize = model.get_vec_normalize_env()
     if metrics is not None:
         write_json(run / "evaluations.json", [{"step": step, **summary} for step, summary in metrics.evaluations])
     meta = run / env_id
     refuse_symlink(meta).mkdir(exist_ok=True)  # a folder linked elsewhere would take the files there
+    if normalize is not None:  # the statistics, where and as rl_zoo3 saves them (VecNormalize.save pickles the same)
+        write_atomic(meta / "vecnormalize.pkl", pickle.dumps(normalize))
     config = {"n_timesteps": n_timesteps, "policy": policy,
               "env_kwargs": env_kwargs, **hp}
     write_atomic(meta / "config.yml", yaml.safe_dump(_plain(config), sort_keys=True))

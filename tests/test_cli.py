@@ -92,7 +92,7 @@ def test_train_dqn_prints_its_periodic_evaluations_and_its_steps(tmp_path, capsy
         (["evaluate", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-f", "nowhere"], "no lspi run"),
         (["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-params", "gamma:2"], "gamma"),
         (["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-params", "n_episodes:-3"], "n_episodes"),
-        (["plot", "--compare", "ppo:DiscretePendulum-v0"], "unknown algorithm 'ppo'; valid: lspi"),
+        (["plot", "--compare", "td3:DiscretePendulum-v0"], "unknown algorithm 'td3'; valid: lspi"),
         (["plot", "--compare", "lspi:DiscreteBicycle-v0"], "env must be one of AdaptiveDeltaPendulum-v0"),
         (["plot", "--compare", "lspi:DiscretePendulum-v0:x"], "exp_id must be a non-negative integer"),
         (["plot"], "give --algo and --env"),
@@ -293,12 +293,70 @@ def test_train_dqn_from_the_shipped_yaml(tmp_path):
     assert (logs / "dqn" / "AdaptiveDeltaPendulum-v0_1" / "AdaptiveDeltaPendulum-v0.zip").exists()
 
 
+@pytest.mark.parametrize("algo", ["ppo", "a2c"])
+@pytest.mark.parametrize("env_id", ["AdaptiveDeltaPendulum-v0", "AdaptiveDeltaBicycle-v0"])
+def test_ppo_and_a2c_train_on_multibinary_decisions_behind_vec_normalize(algo, env_id, tmp_path, capsys):
+    from gymnasium import spaces
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from sb3_adelta import zoo
+    from sb3_adelta.evaluation.episodes import NormalizedPredictor, evaluate_episodes
+
+    logs = tmp_path / "logs"
+    assert main(["train", "--algo", algo, "--env", env_id, "-f", str(logs), "-n", "64", "--no-progress",
+                 "-params", "n_steps:16", "n_envs:2", *(["batch_size:16"] if algo == "ppo" else [])]) == 0
+    run = logs / algo / f"{env_id}_1"
+    config = zoo.run_config(run, env_id)
+    # the entry as the YAML states it: SB3 wrote A2C's optimizer class into its policy_kwargs, not into ours
+    assert config["policy_kwargs"] == {"net_arch": [64, 64]} and config["n_envs"] == 2
+    assert config["env_kwargs"] == {"action_space": "multibinary"} and config["normalize"]["norm_obs"] is True
+    model = zoo.load_model(algo, run, env_id, config)
+    assert isinstance(model, NormalizedPredictor)
+    n_vars = len(env_spec(env_id).actions)
+    assert model.model.action_space == spaces.MultiBinary(n_vars) and model.model.num_timesteps == 64
+    # the saved statistics are the training env's: its normalization of an observation is what predicts
+    stats = VecNormalize.load(str(run / env_id / "vecnormalize.pkl"), zoo.make_model(
+        algo, env_id, zoo.resolve(algo, env_id, params={"n_envs": 2}), seed=0)[0].get_env().venv)
+    obs = np.array([zoo.make_checked_env(env_id, config["env_kwargs"]).reset(seed=3)[0]])
+    assert np.array_equal(model.normalizer(obs), stats.normalize_obs(obs))
+    assert not np.array_equal(stats.obs_rms.var, np.ones_like(stats.obs_rms.var))  # it was updated by training
+    venv = zoo.make_checked_env(env_id, config["env_kwargs"])  # the run's env: the decisions apply
+    result = evaluate_episodes(model, __import__("gymnasium").make_vec(env_id, num_envs=2, **config["env_kwargs"]),
+                               seed=0, horizon=20)
+    assert result.balancing_steps.shape == (2,) and np.all(result.balancing_steps >= 1)
+    venv.close()
+    capsys.readouterr()
+    assert main(["evaluate", "--algo", algo, "--env", env_id, "-f", str(logs), "--n-episodes", "2",
+                 "--horizon", "20", "--no-progress"]) == 0
+
+
+def test_normalize_and_n_envs_are_checked_naming_the_key():
+    from sb3_adelta import zoo
+
+    assert zoo.normalize_kwargs(False) is None and zoo.normalize_kwargs(True, 0.9) == {"gamma": 0.9}
+    # rl-zoo's files hold the mapping as text
+    assert zoo.normalize_kwargs("{'norm_obs': True, 'norm_reward': False}") == {"norm_obs": True,
+                                                                                "norm_reward": False}
+    for bad in ("yes", {"norm_obs": 1}, {"clip_obs": -1.0}, {"clip_obs": float("inf")}, {"training": False}, 3):
+        with pytest.raises(ValueError, match="normalize"):
+            zoo.normalize_kwargs(bad)
+    for bad in (0, -2, 2.5, "8", 10**6):
+        with pytest.raises(ValueError, match="n_envs must be an integer"):
+            zoo.resolve("ppo", "AdaptiveDeltaPendulum-v0", params={"n_envs": bad})
+    with pytest.raises(ValueError, match="normalize: clip_obs"):
+        zoo.resolve("ppo", "AdaptiveDeltaPendulum-v0", params={"normalize": {"clip_obs": 0}})
+    with pytest.raises(ValueError, match="unknown lspi hyperparameters \\['n_envs'\\]"):
+        zoo.resolve("lspi", "AdaptiveDeltaPendulum-v0", params={"n_envs": 2})
+
+
 def test_every_registered_id_has_an_entry_where_the_algorithm_applies():
     from sb3_adelta import zoo
 
     discrete = [e for e in zoo.ENV_IDS if not e.startswith("Continuous")]
     continuous = [e for e in zoo.ENV_IDS if e.startswith("Continuous")]
-    for algo, ids in (("lspi", discrete), ("fqi", discrete), ("dqn", discrete), ("sac", continuous)):
+    adaptive = [e for e in zoo.ENV_IDS if e.startswith("AdaptiveDelta")]
+    for algo, ids in (("lspi", discrete), ("fqi", discrete), ("dqn", discrete), ("sac", continuous),
+                      ("ppo", adaptive), ("a2c", adaptive)):
         table = zoo.load_table(algo)
         assert sorted(table) == sorted(ids), algo
         for env_id in ids:

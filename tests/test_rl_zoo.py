@@ -20,6 +20,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch as th
 import yaml
 from stable_baselines3 import DQN
 from stable_baselines3.common.running_mean_std import RunningMeanStd
@@ -28,7 +29,7 @@ from threadpoolctl import threadpool_limits
 
 from sb3_adelta import mirror_of, zoo
 from sb3_adelta.cli import main
-from sb3_adelta.evaluation.episodes import evaluate_episodes
+from sb3_adelta.evaluation.episodes import NormalizedPredictor, evaluate_episodes
 from sb3_adelta.learners.buffers import MirroredReplayBuffer
 from sb3_adelta.rl_zoo import load_run_yaml, load_vec_normalize, named_class, rl_zoo_spelling, zoo_algorithm
 
@@ -41,7 +42,7 @@ STEPS = "200"  # a few hundred steps: every piece is built, filled and trained o
 def shipped_entries() -> list[tuple[str, str, str]]:
     """(algo, file, env id) of every entry of every shipped file of an algorithm rl_zoo3 trains (dqn, sac: its
     own train; lspi, fqi: python -m sb3_adelta.rl_zoo)."""
-    files = {"dqn": "dqn", "dqn_linear": "dqn", "sac": "sac", "lspi": "lspi", "fqi": "fqi"}
+    files = {"dqn": "dqn", "dqn_linear": "dqn", "sac": "sac", "ppo": "ppo", "a2c": "a2c", "lspi": "lspi", "fqi": "fqi"}
     return [(algo, name, env_id) for name, algo in files.items()
             for env_id in zoo.load_table(algo, SHIPPED.joinpath(f"{name}.yml"))]
 
@@ -90,12 +91,19 @@ def test_rl_zoo3_trains_every_shipped_entry_as_sb3_adelta_does(algo, name, env_i
         rl_zoo3(zoo_argv(algo, env_id, logs, "--gym-packages", "sb3_adelta", "-params", "learning_starts:50",
                          conf=conf))
         params = {"learning_starts": 50}
+    elif algo in ("ppo", "a2c"):  # rollouts of 25 steps in each of 8 envs: one update in 200 steps
+        params = {"n_steps": 25, **({"batch_size": 40} if algo == "ppo" else {})}
+        rl_zoo3(zoo_argv(algo, env_id, logs, "--gym-packages", "sb3_adelta", "-params",
+                         *(f"{k}:{v}" for k, v in params.items()), conf=conf))
     else:
         rl_zoo3(zoo_argv(algo, env_id, logs), via="sb3_adelta")  # the shipped file is its default -conf
         params = {}
     run = logs / algo / f"{env_id}_1"
     config = zoo.run_config(run, env_id)
     theirs = zoo.load_model(algo, run, env_id, config)
+    if algo in ("ppo", "a2c"):  # trained behind VecNormalize: it predicts through rl_zoo3's saved statistics
+        assert isinstance(theirs, NormalizedPredictor)
+        theirs = theirs.model
     entry = zoo.resolve(algo, env_id, conf, params=params, n_timesteps=int(STEPS))
     assert config["env_kwargs"] == entry["env_kwargs"]
     ours, n_timesteps, _ = zoo.make_model(algo, env_id, entry, seed=0)
@@ -108,6 +116,11 @@ def test_rl_zoo3_trains_every_shipped_entry_as_sb3_adelta_does(algo, name, env_i
         return
     assert theirs.num_timesteps == int(STEPS) and theirs._n_updates > 0  # it trained on its buffer
     assert type(theirs.policy) is type(ours.policy)
+    if algo in ("ppo", "a2c"):  # the same envs behind the same normalization, rl_zoo3's statistics saved
+        assert config["n_envs"] == ours.n_envs == entry["n_envs"] and theirs.action_space == ours.action_space
+        for key in set(entry) - {"n_timesteps", "env_kwargs", "policy", "learning_rate", "n_envs", "normalize"}:
+            assert repr(getattr(theirs, key)) == repr(getattr(ours, key)), key
+        return
     assert theirs.replay_buffer_class is ours.replay_buffer_class
     assert theirs.replay_buffer_kwargs == ours.replay_buffer_kwargs
     if "replay_buffer_class" in entry:  # a shipped mirrored entry states the mirror, as rl_zoo3 needs
@@ -230,6 +243,9 @@ def test_a_runs_yaml_reads_the_ordered_dict_and_tuple_rl_zoo3_writes():
     assert "!!python/object/apply:collections.OrderedDict" in written and "!!python/tuple" in written
     assert load_run_yaml(written, "config.yml") == {"b": 1, "a": {"x": (1, "step")}, "c": None}
     assert load_run_yaml("a: 1\n", "config.yml") == {"a": 1}
+    # the optimizer class SB3's A2C writes into the policy_kwargs rl_zoo3 saves: its name, not the class
+    written = yaml.dump({"policy_kwargs": {"optimizer_class": th.optim.RMSprop}})
+    assert load_run_yaml(written, "config.yml") == {"policy_kwargs": {"optimizer_class": "torch.optim.rmsprop.RMSprop"}}
 
 
 @pytest.mark.parametrize(
@@ -237,7 +253,8 @@ def test_a_runs_yaml_reads_the_ordered_dict_and_tuple_rl_zoo3_writes():
     [
         ("a: 1\nb: !!python/object/apply:os.system [touch {marker}]\n", "line 2: the tag tag:yaml.org,2002:python/"
                                                                        "object/apply:os.system is not read"),
-        ("a: !!python/name:os.system ''\n", "line 1: the tag tag:yaml.org,2002:python/name:os.system is not read"),
+        ("a: !!python/name:os.system 'x'\n", "line 1: a !!python/name must name a class and hold nothing else"),
+        ("a: !!python/name:os.system() ''\n", "line 1: a !!python/name must name a class"),
         ("!!python/object/apply:collections.OrderedDict\nargs: [[[a, 1]]]\n", "line 1: an OrderedDict must be"),
         ("!!python/object/apply:collections.OrderedDict\n- [a, 1]\n", "each item of an OrderedDict must be"),
         ("!!python/object/apply:collections.OrderedDict\n- [[a, 1], [a, 2]]\n", "without repeats, got 'a'"),

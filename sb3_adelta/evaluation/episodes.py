@@ -60,6 +60,19 @@ class Predictor(Protocol):
     ) -> tuple[Any, Any]: ...
 
 
+class NormalizedPredictor:
+    """A model trained behind SB3's ``VecNormalize``, predicting on raw observations: ``normalizer`` maps them
+    as the training env did (``VecNormalize.normalize_obs`` while it trains, saved statistics after)."""
+
+    def __init__(self, model: Predictor, normalizer: Callable[[NDArray], NDArray]) -> None:
+        self.model = model
+        self.normalizer = normalizer
+
+    def predict(self, observation: NDArray, state: Any = None, episode_start: Any = None,
+                deterministic: bool = False) -> tuple[Any, Any]:
+        return self.model.predict(self.normalizer(observation), state, episode_start, deterministic)
+
+
 class Summary(dict):
     """Means over episodes (``<name>_ci``: the confidence half-width), keyed by the per-episode field names
     (per action variable ``<name>_<variable>`` where there are several); :attr:`units` maps a key to its

@@ -10,7 +10,6 @@ written by :func:`sb3_adelta.experiments.reports.comparison_report`.
 
 from __future__ import annotations
 
-import copy
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -90,11 +89,13 @@ COMPARISONS: dict[str, Comparison] = {c.name: c for c in [
         controllers=(Controller("adaptive delta (LSPI)", "lspi", "AdaptiveDeltaBicycle-v0"),
                      Controller("5 actions (LSPI)", "lspi", "DiscreteBicycle-v0"),
                      Controller("continuous (SAC)", "sac", "ContinuousBicycle-v0"),
-                     Controller("adaptive delta (DQN)", "dqn", "AdaptiveDeltaBicycle-v0")),
+                     Controller("adaptive delta (DQN)", "dqn", "AdaptiveDeltaBicycle-v0"),
+                     Controller("adaptive delta (PPO)", "ppo", "AdaptiveDeltaBicycle-v0"),
+                     Controller("adaptive delta (A2C)", "a2c", "AdaptiveDeltaBicycle-v0")),
         variables=_variables("AdaptiveDeltaBicycle-v0"),
         quick=ComparisonScale(seeds=2, test_episodes=4, horizon=3000),
         full=ComparisonScale(seeds=5, test_episodes=50, horizon=72000),
-        quick_timesteps={"sac": 2000, "dqn": 2000},
+        quick_timesteps={"sac": 2000, "dqn": 2000, "ppo": 2048, "a2c": 2048},
         notes="Noise ±0.02 m on d, starts upright heading north, the goal 1 km east. Success is reaching the "
               "goal; the thesis compares no baselines on the bicycle."),
 ]}
@@ -117,9 +118,7 @@ def comparison_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, 
     for u in units:
         label, algo, env_id = config["controllers"][u.size - 1]
         started = time.perf_counter()
-        # a deep copy: SB3 writes into policy_kwargs, and the config is shared by the units of a chunk
-        hyperparams = copy.deepcopy(config["hyperparams"][u.size - 1])
-        model, n_timesteps, env_kwargs = zoo.make_model(algo, env_id, hyperparams, u.repeat)
+        model, n_timesteps, env_kwargs = zoo.make_model(algo, env_id, config["hyperparams"][u.size - 1], u.repeat)
         model.learn(n_timesteps, progress_bar=False)
         venv = gym.make_vec(env_id, num_envs=config["n_test"], vectorization_mode="vector_entry_point", **env_kwargs)
         try:

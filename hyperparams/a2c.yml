@@ -1,0 +1,26 @@
+# SB3 A2C on the adaptive-delta ids' MultiBinary decisions (one bit per action variable, 1 = increase),
+# in rl-zoo's format, keyed by env id: the front end serves any discrete-action learner, A2C's Bernoulli
+# policy included. Every entry trains with sb3-adelta train and with rl_zoo3's train
+# (-conf "$(sb3-adelta hyperparams a2c)"). The observations are normalized, as for PPO (hyperparams/ppo.yml).
+AdaptiveDeltaPendulum-v0:    # measured: 100000 steps → every test episode falls within ~30 steps (also with n_steps 5–128, Adam, normalized advantages, 300000 steps): not tuned yet
+  n_timesteps: 100000
+  env_kwargs: {action_space: multibinary}
+  normalize: {norm_obs: true, norm_reward: false}
+  n_envs: 8
+  policy: MlpPolicy
+  learning_rate: 0.0007
+  n_steps: 8
+  gamma: 0.98
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64]}
+AdaptiveDeltaBicycle-v0:     # measured: 200000 steps → every test episode falls within ~60 steps (not tuned yet)
+  n_timesteps: 200000
+  env_kwargs: {action_space: multibinary}
+  normalize: {norm_obs: true, norm_reward: false}
+  n_envs: 8
+  policy: MlpPolicy
+  learning_rate: 0.0007
+  n_steps: 8
+  gamma: 0.98
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64]}

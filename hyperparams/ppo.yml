@@ -1,0 +1,36 @@
+# SB3 PPO on the adaptive-delta ids' MultiBinary decisions (one bit per action variable, 1 = increase),
+# in rl-zoo's format, keyed by env id: the front end serves any discrete-action learner, PPO's Bernoulli
+# policy included. Every entry trains with sb3-adelta train and with rl_zoo3's train
+# (-conf "$(sb3-adelta hyperparams ppo)"). The observations are normalized (VecNormalize, as rl-zoo's
+# `normalize`): the applied action A is in newtons (±50) beside radians, which saturates PPO's tanh layers
+# (without it: no test episode balanced after 100000 steps).
+AdaptiveDeltaPendulum-v0:    # measured: 100000 steps → 10 of 10 test episodes (seed 1) balance 15000 steps, mean |F| 2.55 N
+  n_timesteps: 100000
+  env_kwargs: {action_space: multibinary}
+  normalize: {norm_obs: true, norm_reward: false}
+  n_envs: 8
+  policy: MlpPolicy
+  learning_rate: 0.001
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64]}
+AdaptiveDeltaBicycle-v0:     # measured: 200000 steps → every test episode falls within ~50 steps (not tuned yet)
+  n_timesteps: 200000
+  env_kwargs: {action_space: multibinary}
+  normalize: {norm_obs: true, norm_reward: false}
+  n_envs: 8
+  policy: MlpPolicy
+  learning_rate: 0.001
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64]}
