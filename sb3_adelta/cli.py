@@ -186,7 +186,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     run = zoo.find_run(args.log_folder, args.algo, args.env, args.exp_id)
     config = zoo.run_config(run, args.env)
     model = zoo.load_model(args.algo, run, args.env, config, raw_observations=True)  # the C takes raw ones
-    env = zoo.make_checked_env(args.env, config["env_kwargs"])
+    env = zoo.make_checked_env(args.env, config["env_kwargs"], config.get("env_wrapper"))
     try:
         exported = export_c(model, env, args.out, args.name, args.numeric, verify=args.verify)
     except VerificationError as err:  # what was written and measured, then the one-line error

@@ -84,7 +84,8 @@ def _tuple(loader: _RunLoader, node: yaml.Node) -> tuple[Any, ...]:
 def _python_name(loader: _RunLoader, suffix: str, node: yaml.Node) -> str:
     # rl_zoo3 saves the policy_kwargs SB3 wrote into (A2C adds its optimizer class): kept as the dotted name,
     # never imported
-    if not (isinstance(node, yaml.ScalarNode) and node.value == "" and suffix.replace(".", "").replace("_", "").isalnum()):
+    dotted = suffix.replace(".", "").replace("_", "")
+    if not (isinstance(node, yaml.ScalarNode) and node.value == "" and dotted.isalnum()):
         raise yaml.constructor.ConstructorError(None, None, "a !!python/name must name a class and hold nothing else",
                                                 node.start_mark)
     return suffix
@@ -112,7 +113,14 @@ def load_run_yaml(text: str, where: str) -> Any:
 # ------------------------------------------------------------------ the classes a YAML entry names
 
 def named_classes(key: str) -> tuple[type, ...]:
-    """The classes a YAML ``replay_buffer_class`` or ``policy`` may name, besides SB3's policy aliases."""
+    """The classes a YAML ``replay_buffer_class``, ``policy`` or ``env_wrapper`` may name, besides SB3's policy
+    aliases."""
+    if key == "env_wrapper":
+        from gymnasium.wrappers import DiscretizeAction
+
+        from sb3_adelta.frontends.wrappers import AdaptiveDeltaWrapper, DiscreteActionSetWrapper
+
+        return AdaptiveDeltaWrapper, DiscreteActionSetWrapper, DiscretizeAction
     if key == "replay_buffer_class":
         from stable_baselines3.common.buffers import ReplayBuffer
 
@@ -131,9 +139,12 @@ def rl_zoo_spelling(cls: type) -> str:
 
 
 def named_class_spellings(cls: type) -> tuple[str, ...]:
-    """How a YAML entry may name ``cls``: its name; its dotted path (what rl_zoo3 imports for ``policy``);
-    :func:`rl_zoo_spelling`; an sb3-adelta class also through the package, ``sb3_adelta.<name>``."""
-    modules = [cls.__module__, *(["sb3_adelta"] if cls.__module__.startswith("sb3_adelta.") else [])]
+    """How a YAML entry may name ``cls``: its name; its dotted path (what rl_zoo3 imports for ``policy`` and
+    ``env_wrapper``), also through each package above that exports it (``sb3_adelta.<name>``); and
+    :func:`rl_zoo_spelling` of each."""
+    # the module that defines it, and every package above it that exports it (gymnasium.wrappers.DiscretizeAction)
+    parents = [cls.__module__.rsplit(".", k)[0] for k in range(1, cls.__module__.count(".") + 1)]
+    modules = [cls.__module__, *(m for m in parents if getattr(sys.modules.get(m), cls.__name__, None) is cls)]
     return (cls.__name__, *(f"{module}.{cls.__name__}" for module in modules),
             *(f"importlib.import_module({q}{module}{q}).{cls.__name__}" for module in modules for q in "'\""))
 

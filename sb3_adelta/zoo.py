@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import ast
 import copy
+import functools
 import inspect
 import io
 import math
@@ -30,9 +31,9 @@ import gymnasium as gym
 import yaml
 
 from sb3_adelta.envs.checks import is_int
+from sb3_adelta.evaluation.episodes import NormalizedPredictor
 from sb3_adelta.files import make_folder, read_regular, refuse_symlink, write_atomic, write_json
 from sb3_adelta.registration import ENV_IDS, env_spec  # noqa: F401  (ENV_IDS: read as zoo.ENV_IDS)
-from sb3_adelta.evaluation.episodes import NormalizedPredictor
 from sb3_adelta.rl_zoo import (
     load_run_yaml,
     load_vec_normalize,
@@ -115,7 +116,7 @@ def resolve(algo: str, env_id: str, conf: Any = None, params: dict[str, Any] | N
         hp["n_envs"] = _n_envs(hp["n_envs"])
     normalize_kwargs(hp.get("normalize", False), hp.get("gamma"))
     _check_values(algo, hp)
-    check_env_kwargs(env_id, hp["env_kwargs"])
+    check_env_kwargs(env_id, hp["env_kwargs"], hp.get("env_wrapper"))
     return hp
 
 
@@ -200,22 +201,64 @@ def hyperparameter_names(algo: str) -> set[str]:
     if algo in ("lspi", "fqi"):
         names |= _learner_parameters(algo)
     names -= {"self", "env", "args", "kwargs", "_init_setup_model", "seed", "tensorboard_log", "policy"}
-    # rl-zoo's keys: the envs stepped side by side, and SB3's VecNormalize around them
-    return names | {"n_envs", "normalize"} if algo in SB3_ALGOS else names
+    # rl-zoo's keys: the envs stepped side by side, the wrappers around each and SB3's VecNormalize around them
+    return names | {"n_envs", "normalize", "env_wrapper"} if algo in SB3_ALGOS else names
 
 
-def make_checked_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
-    """``gym.make(env_id, **env_kwargs)``, with a misspelt or bad env kwarg reported now, naming it, and
-    not by a traceback from deep inside training (or from every worker of a sweep)."""
+def env_wrappers(value: Any) -> list[tuple[type, dict[str, Any]]]:
+    """An entry's ``env_wrapper`` in rl-zoo's forms (a class, ``{class: kwargs}``, or a list of them, applied in
+    order) as (class, kwargs) pairs; a class is one of :func:`~sb3_adelta.rl_zoo.named_classes` ``("env_wrapper")``,
+    looked up by its spellings, never imported from the text."""
+    if value is None:
+        return []
+    pairs = []
+    for item in value if isinstance(value, list) else [value]:
+        name, kwargs = (item, {}) if isinstance(item, str) else (
+            next(iter(item.items())) if isinstance(item, dict) and len(item) == 1 else (None, None))
+        kwargs = {} if kwargs is None and name is not None else kwargs
+        cls = named_class("env_wrapper", name)
+        if cls is None or not isinstance(kwargs, dict) or not all(isinstance(k, str) for k in kwargs):
+            valid = [f"{c.__name__} ({c.__module__.split('.')[0]})" for c in named_classes("env_wrapper")]
+            raise ValueError(f"env_wrapper must be a class name, {{name: kwargs}} or a list of them, with a name from "
+                             f"{', '.join(valid)}; got {item!r}")
+        pairs.append((cls, dict(kwargs)))
+    return pairs
+
+
+def _wrap(env: gym.Env, wrappers: list[tuple[type, dict[str, Any]]]) -> gym.Env:
+    for cls, kwargs in wrappers:
+        env = cls(env, **kwargs)
+    return env
+
+
+def make_checked_env(env_id: str, env_kwargs: dict[str, Any], env_wrapper: Any = None) -> gym.Env:
+    """``gym.make(env_id, **env_kwargs)`` inside the entry's ``env_wrapper`` (:func:`env_wrappers`), with a
+    misspelt or bad env kwarg or wrapper argument reported now, naming it, and not by a traceback from deep
+    inside training (or from every worker of a sweep)."""
+    wrappers = env_wrappers(env_wrapper)
     try:
-        return gym.make(env_id, **env_kwargs)
+        env = gym.make(env_id, **env_kwargs)
     except (TypeError, ValueError) as err:
         raise ValueError(f"env_kwargs {env_kwargs} for {env_id}: {_one_line(err)}") from err
+    try:
+        return _wrap(env, wrappers)
+    except (TypeError, ValueError, AssertionError) as err:  # gymnasium's wrappers check by assert
+        raise ValueError(f"env_wrapper {env_wrapper!r} on {env_id}: {_one_line(err) or type(err).__name__}") from err
 
 
-def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any]) -> None:
+def make_vec(env_id: str, num_envs: int, env_kwargs: dict[str, Any], env_wrapper: Any = None) -> gym.vector.VectorEnv:
+    """``num_envs`` copies of an entry's env side by side (for evaluation): the id's native vector env, or
+    gymnasium's ``SyncVectorEnv`` of the wrapped env where the entry has an ``env_wrapper``."""
+    wrappers = env_wrappers(env_wrapper)
+    if not wrappers:
+        return gym.make_vec(env_id, num_envs=num_envs, **env_kwargs)
+    make = [functools.partial(cls, **kwargs) for cls, kwargs in wrappers]
+    return gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="sync", wrappers=make, **env_kwargs)
+
+
+def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any], env_wrapper: Any = None) -> None:
     """:func:`make_checked_env`, for the check alone."""
-    make_checked_env(env_id, env_kwargs).close()
+    make_checked_env(env_id, env_kwargs, env_wrapper).close()
 
 
 def _learner_parameters(algo: str) -> set[str]:
@@ -295,13 +338,15 @@ def make_model(algo: str, env_id: str, hyperparams: dict[str, Any], seed: int | 
         policy = policy_class(algo, policy)
     n_envs = _n_envs(hp.pop("n_envs", 1))
     normalize = normalize_kwargs(hp.pop("normalize", False), hp.get("gamma"))
+    wrappers = env_wrappers(hp.pop("env_wrapper", None))
     if n_envs == 1 and normalize is None:
-        env = gym.make(env_id, **env_kwargs)
+        env = _wrap(gym.make(env_id, **env_kwargs), wrappers)
     else:  # as rl-zoo builds them: SB3's DummyVecEnv of Monitor-wrapped envs, seeded seed, seed + 1, ...
         from stable_baselines3.common.env_util import make_vec_env
         from stable_baselines3.common.vec_env import VecNormalize
 
-        env = make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs)
+        env = make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs,
+                           wrapper_class=functools.partial(_wrap, wrappers=wrappers) if wrappers else None)
         if normalize is not None:
             env = VecNormalize(env, **normalize)
     if "replay_buffer_class" in hp:
@@ -347,7 +392,8 @@ def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: 
     callbacks: list[Any] = []
     metrics = None
     if eval_freq or eval_at_end:
-        metrics = EpisodeMetricsCallback(gym.make_vec(env_id, num_envs=10, **env_kwargs), eval_freq=eval_freq or None,
+        metrics = EpisodeMetricsCallback(make_vec(env_id, 10, env_kwargs, hp.get("env_wrapper")),
+                                         eval_freq=eval_freq or None,
                                          progress=EvaluationProgress() if progress else None)
         callbacks.append(metrics)
         if on_evaluation is not None:
@@ -418,10 +464,14 @@ def run_config(run: Path, env_id: str) -> dict[str, Any]:
         env_kwargs, where = config.get("env_kwargs") or {}, meta / "config.yml"
     if not isinstance(env_kwargs, dict):
         raise ValueError(f"{where}: env_kwargs must be a mapping, got {env_kwargs!r}")
-    for key in ("env_wrapper", "vec_env_wrapper", "frame_stack"):  # rl_zoo3's: the env would not be the id's own
+    for key in ("vec_env_wrapper", "frame_stack"):  # rl_zoo3's: the env would not be the id's own
         if config.get(key):
             raise ValueError(f"{meta / 'config.yml'}: the run was trained with {key} {config[key]!r}; sb3-adelta "
-                             "evaluates a run on its id's own env and does not rebuild wrappers")
+                             "rebuilds a run's env_wrapper only, not vector-env wrappers")
+    try:
+        env_wrappers(config.get("env_wrapper"))
+    except ValueError as err:
+        raise ValueError(f"{meta / 'config.yml'}: {err}") from None
     return {**config, "env_kwargs": env_kwargs}
 
 
@@ -457,7 +507,7 @@ def load_model(algo: str, run: Path, env_id: str, config: dict[str, Any], raw_ob
     checked against the model's, and a linear Q's finiteness on the env's own observation box. A run trained
     behind rl_zoo3's ``normalize`` predicts through its saved statistics (``vecnormalize.pkl``, read by
     :func:`sb3_adelta.rl_zoo.load_vec_normalize`); with ``raw_observations`` (the C export) it is refused."""
-    env = make_checked_env(env_id, config["env_kwargs"])
+    env = make_checked_env(env_id, config["env_kwargs"], config.get("env_wrapper"))
     model = algo_class(algo).load(run / f"{env_id}.zip", env=env)
     if not config.get("normalize"):
         return model
@@ -483,7 +533,7 @@ def evaluate(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", exp
     run = find_run(log_folder, algo, env_id, exp_id)
     config = run_config(run, env_id)
     model = load_model(algo, run, env_id, config)
-    venv = gym.make_vec(env_id, num_envs=n_episodes, **config["env_kwargs"])
+    venv = make_vec(env_id, n_episodes, config["env_kwargs"], config.get("env_wrapper"))
     results = evaluate_episodes(model, venv, seed=seed, horizon=horizon,
                                 progress=EvaluationProgress(f"evaluating {env_id}") if progress else None)
     summary = results.summary()

@@ -454,3 +454,42 @@ def test_rl_zoos_float_timesteps_and_every_shipped_policy_kwarg_are_accepted():
                 params={"policy_kwargs": {"a0": 1}})
     with pytest.raises(ValueError, match="n_timesteps"):
         resolve("dqn", "AdaptiveDeltaPendulum-v0", params={"n_timesteps": 2.5})
+
+
+def test_an_entry_wraps_its_env_in_rl_zoos_env_wrapper(tmp_path, capsys):
+    """gymnasium's DiscretizeAction around the continuous pendulum: the static grid a DQN user would pick."""
+    from sb3_adelta import zoo
+
+    conf = tmp_path / "grid.yml"
+    conf.write_text(yaml.safe_dump({"ContinuousPendulum-v0": {
+        "n_timesteps": 200, "policy": "MlpPolicy", "learning_starts": 50, "policy_kwargs": {"net_arch": [16]},
+        "env_wrapper": [{"gymnasium.wrappers.DiscretizeAction": {"bins": 5}}]}}))
+    logs = tmp_path / "logs"
+    assert main(["train", "--algo", "dqn", "--env", "ContinuousPendulum-v0", "-conf", str(conf), "-f", str(logs),
+                 "--no-progress"]) == 0
+    run = logs / "dqn" / "ContinuousPendulum-v0_1"
+    config = zoo.run_config(run, "ContinuousPendulum-v0")
+    assert config["env_wrapper"] == [{"gymnasium.wrappers.DiscretizeAction": {"bins": 5}}]
+    model = zoo.load_model("dqn", run, "ContinuousPendulum-v0", config)
+    assert model.action_space.n == 5
+    venv = zoo.make_vec("ContinuousPendulum-v0", 3, {}, config["env_wrapper"])
+    venv.reset(seed=0)
+    _, _, _, _, info = venv.step(np.array([0, 2, 4]))
+    # the centres of 5 equal bins of [-1, 1] (-0.8, -0.4, 0, 0.4, 0.8), times ±50 N
+    assert np.allclose(info["action"].ravel(), [-40.0, 0.0, 40.0], atol=1e-4)
+    capsys.readouterr()
+    assert main(["evaluate", "--algo", "dqn", "--env", "ContinuousPendulum-v0", "-f", str(logs), "--n-episodes", "2",
+                 "--horizon", "10", "--no-progress"]) == 0
+
+
+@pytest.mark.parametrize("wrapper, message", [
+    ("os.system", "env_wrapper must be a class name"),
+    ({"DiscretizeAction": 3}, "env_wrapper must be a class name"),
+    ([{"DiscretizeAction": {"bins": 5}, "AdaptiveDeltaWrapper": {}}], "env_wrapper must be a class name"),
+    ({"DiscretizeAction": {"nope": 1}}, "env_wrapper {'DiscretizeAction': {'nope': 1}} on ContinuousPendulum-v0: "),
+])
+def test_a_bad_env_wrapper_is_refused_naming_it(wrapper, message):
+    from sb3_adelta import zoo
+
+    with pytest.raises(ValueError, match=re.escape(message)):
+        zoo.resolve("sac", "ContinuousPendulum-v0", params={"env_wrapper": wrapper})

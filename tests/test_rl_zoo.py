@@ -286,7 +286,10 @@ def test_run_config_takes_env_kwargs_from_args_then_config_as_rl_zoo3_does(tmp_p
     assert zoo.run_config(run, PENDULUM)["env_kwargs"] == {"noise": 1.0}
     run = write_rl_zoo3_run(tmp_path / "c", {"policy": "MlpPolicy", "env_wrapper": "gymnasium.wrappers.FlattenObs"},
                             {"env_kwargs": None})
-    with pytest.raises(ValueError, match="trained with env_wrapper 'gymnasium.wrappers.FlattenObs'"):
+    with pytest.raises(ValueError, match="config.yml: env_wrapper must be .* got 'gymnasium.wrappers.FlattenObs'"):
+        zoo.run_config(run, PENDULUM)  # a wrapper not in the table is not rebuilt (nor imported)
+    run = write_rl_zoo3_run(tmp_path / "e", {"policy": "MlpPolicy", "frame_stack": 4}, {"env_kwargs": None})
+    with pytest.raises(ValueError, match="trained with frame_stack 4; sb3-adelta rebuilds a run's env_wrapper only"):
         zoo.run_config(run, PENDULUM)
     run = write_rl_zoo3_run(tmp_path / "d", {"policy": "MlpPolicy", "normalize": True}, {"env_kwargs": None})
     DQN("MlpPolicy", PENDULUM).save(run / f"{PENDULUM}.zip")

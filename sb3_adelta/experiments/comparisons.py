@@ -15,8 +15,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
-import gymnasium as gym
-
 from sb3_adelta.files import write_atomic
 from sb3_adelta.registration import env_spec
 
@@ -120,7 +118,7 @@ def comparison_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, 
         started = time.perf_counter()
         model, n_timesteps, env_kwargs = zoo.make_model(algo, env_id, config["hyperparams"][u.size - 1], u.repeat)
         model.learn(n_timesteps, progress_bar=False)
-        venv = gym.make_vec(env_id, num_envs=config["n_test"], vectorization_mode="vector_entry_point", **env_kwargs)
+        venv = zoo.make_vec(env_id, config["n_test"], env_kwargs, config["hyperparams"][u.size - 1].get("env_wrapper"))
         try:
             r = evaluate_episodes(model, venv, seed=10_000 + u.repeat, horizon=config["horizon"])  # physical units
         finally:
