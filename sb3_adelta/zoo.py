@@ -392,8 +392,10 @@ def train(algo: str, env_id: str, log_folder: str | os.PathLike = "logs", seed: 
     callbacks: list[Any] = []
     metrics = None
     if eval_freq or eval_at_end:
+        # a callback step of n_envs envs is n_envs env steps: every eval_freq env steps, as rl-zoo counts them
+        calls = max(eval_freq // model.n_envs, 1) if eval_freq and algo in SB3_ALGOS else eval_freq
         metrics = EpisodeMetricsCallback(make_vec(env_id, 10, env_kwargs, hp.get("env_wrapper")),
-                                         eval_freq=eval_freq or None,
+                                         eval_freq=calls or None,
                                          progress=EvaluationProgress() if progress else None)
         callbacks.append(metrics)
         if on_evaluation is not None:

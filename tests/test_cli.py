@@ -304,8 +304,11 @@ def test_ppo_and_a2c_train_on_multibinary_decisions_behind_vec_normalize(algo, e
 
     logs = tmp_path / "logs"
     assert main(["train", "--algo", algo, "--env", env_id, "-f", str(logs), "-n", "64", "--no-progress",
-                 "-params", "n_steps:16", "n_envs:2", *(["batch_size:16"] if algo == "ppo" else [])]) == 0
+                 "--eval-freq", "32", "-params", "n_steps:16", "n_envs:2",
+                 *(["batch_size:16"] if algo == "ppo" else [])]) == 0
     run = logs / algo / f"{env_id}_1"
+    # every 32 env steps, of 2 envs stepped side by side
+    assert [e["step"] for e in json.loads((run / "evaluations.json").read_text())] == [32, 64]
     config = zoo.run_config(run, env_id)
     # the entry as the YAML states it: SB3 wrote A2C's optimizer class into its policy_kwargs, not into ours
     assert config["policy_kwargs"] == {"net_arch": [64, 64]} and config["n_envs"] == 2
