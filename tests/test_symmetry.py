@@ -277,6 +277,43 @@ def test_bad_mirrors_are_refused_against_the_spaces():
         Mirror({"sign": [1, -1], "index": [1, 0]}, {"permutation": [1, 0]})  # (x, y) ↦ (y, −x) is a rotation
 
 
+def test_multidiscrete_mirrors_permute_each_variables_choices():
+    space, obs = gym.spaces.MultiDiscrete([3, 2]), gym.spaces.Box(-1, 1, (2,))
+    m = Mirror([-1, -1], {"permutations": [[2, 1, 0], [0, 1]]}).check(obs, space)
+    assert Mirror.from_config(m.config()) == m and m.config()["action"] == {"permutations": [[2, 1, 0], [0, 1]]}
+    batch = np.array([[[0, 1], [1, 0]], [[2, 0], [2, 1]]])  # any leading shape
+    np.testing.assert_array_equal(m.actions(batch), [[[2, 1], [1, 0]], [[0, 0], [0, 1]]])
+    np.testing.assert_array_equal(m.actions(m.actions(batch)), batch)
+    with pytest.raises(ValueError, match=r"action_permutations\[1\] must be an involution"):
+        Mirror([-1, -1], action_permutations=[[2, 1, 0], [1, 2, 0]])
+    with pytest.raises(ValueError, match=r"one permutation per variable of \[3, 3\] choices"):
+        m.check(obs, gym.spaces.MultiDiscrete([3, 3]))
+    with pytest.raises(ValueError, match="start 0"):
+        m.check(obs, gym.spaces.MultiDiscrete([3, 2], start=[1, 1]))
+    with pytest.raises(ValueError, match="needs an affine action map"):
+        m.check(obs, gym.spaces.MultiBinary(2))
+    with pytest.raises(ValueError, match=r"entry j in \[0, \[3, 2\]\[j\]\)"):
+        m.actions(np.array([[0, 2]]))
+
+
+@pytest.mark.parametrize("multidiscrete", [True, False])
+def test_gymnasiums_discretize_action_reverses_a_reflected_variables_bins(multidiscrete):
+    """Under the bicycle's mirror (τ, d) ↦ (−τ, −d), bin i of k goes to k − 1 − i: the image of an action's
+    bin centres is the centres of its image, on the MultiDiscrete and the flat Discrete spelling."""
+    env = gym.wrappers.DiscretizeAction(gym.make("ContinuousBicycle-v0"), (3, 4), multidiscrete=multidiscrete)
+    m = mirror_of(env)
+    base = mirror_of(env.env)
+    actions = (np.stack(np.meshgrid(np.arange(3), np.arange(4), indexing="ij"), -1).reshape(-1, 2) if multidiscrete
+               else np.arange(12))
+    images = m.actions(actions)
+    for a, image in zip(actions, images, strict=True):
+        np.testing.assert_allclose(env.action(image), base.action_map(env.action(a)), atol=1e-6)  # float32 centres
+    assert m.observation == base.observation and not np.array_equal(images, actions)
+    swapped = Mirror(base.observation, {"sign": [-1, -1], "index": [1, 0]})  # a swap of variables has no bin map
+    with pytest.raises(ValueError, match="in place"):
+        sb3_adelta.frontends.symmetry.discretized_mirror(swapped, env)
+
+
 def test_transitions_mirrored_and_augmented():
     venv = gym.make_vec("AdaptiveDeltaPendulum-v0", num_envs=8, vectorization_mode="vector_entry_point")
     t = collect_random(venv, n_episodes=20, seed=0)

@@ -10,8 +10,10 @@ A :class:`Mirror` is two maps:
 
 - on observations, a signed permutation with an offset, ``x ↦ offset + sign · x[index]``
   (:class:`AffineMap`); the pendulum's is (θ, θ̇) ↦ (−θ, −θ̇);
-- on actions, a permutation of the indices of a ``Discrete`` space (``a ↦ permutation[a]``), or an
-  :class:`AffineMap` for ``Box`` and ``MultiBinary`` actions (the pendulum's force: F ↦ −F).
+- on actions, a permutation of the indices of a ``Discrete`` space (``a ↦ permutation[a]``), an
+  :class:`AffineMap` for ``Box`` and ``MultiBinary`` actions (the pendulum's force: F ↦ −F; a reflected
+  variable's bit b ↦ 1 − b), or for ``MultiDiscrete`` actions a permutation of each variable's choices
+  (``a_j ↦ permutations[j][a_j]``: a reflected variable's k bins i ↦ k − 1 − i).
 
 Both must be involutions (m(m(x)) = x) that map the spaces onto themselves; a map that is not is
 refused with a ``ValueError``. Mirrors are plain data (:meth:`Mirror.config`), so learners save them in
@@ -20,7 +22,8 @@ their model files and YAML files can spell them out.
 Where a mirror comes from (:func:`mirror_of`): the base environments declare theirs in
 ``metadata["mirror"]`` (in :meth:`Mirror.config`'s format), and the action front ends derive their
 own from it: the adaptive-delta wrapper reflects each action level A to Amin + Amax − A (and flips
-the decisions), the k-action wrapper permutes its table. Only numpy and gymnasium are imported here.
+the decisions), the k-action wrapper permutes its table, and gymnasium's ``DiscretizeAction`` reverses a
+reflected variable's bins. Only numpy and gymnasium are imported here.
 """
 
 from __future__ import annotations
@@ -33,8 +36,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["AffineMap", "Mirror", "base_mirror", "concatenate", "mirror_of", "observation_map", "reflection",
-           "requested_mirror", "table_mirror"]
+__all__ = ["AffineMap", "Mirror", "base_mirror", "concatenate", "discretized_mirror", "mirror_of", "observation_map",
+           "reflection", "requested_mirror", "table_mirror"]
 
 
 def _vector(name: str, values: Any, size: int | None = None) -> NDArray[np.float64]:
@@ -61,6 +64,13 @@ def _permutation(name: str, values: Any, size: int | None = None) -> NDArray[np.
     if not np.array_equal(x[x], np.arange(len(x))):
         raise ValueError(f"{name} must be an involution (applying it twice gives the identity), got {x.tolist()}")
     return x
+
+
+def _permutations(values: Any) -> tuple[NDArray[np.int64], ...]:
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__len__") or len(values) == 0:
+        raise ValueError(f"action_permutations must be a non-empty list of permutations, one per variable, got "
+                         f"{values!r}")
+    return tuple(_permutation(f"action_permutations[{j}]", p) for j, p in enumerate(values))
 
 
 class AffineMap:
@@ -148,22 +158,36 @@ class Mirror:
 
     :param observation: an :class:`AffineMap`, its config dict, or a list of signs.
     :param action: for ``Box`` / ``MultiBinary`` actions an :class:`AffineMap` (or its config); for
-        ``Discrete`` actions a dict ``{"permutation": [...]}`` or pass ``action_permutation``.
+        ``Discrete`` actions a dict ``{"permutation": [...]}`` or pass ``action_permutation``; for
+        ``MultiDiscrete`` actions a dict ``{"permutations": [[...], ...]}`` or pass ``action_permutations``.
     :param action_permutation: the mirrored index of each discrete action.
+    :param action_permutations: per action variable of a ``MultiDiscrete`` space, the mirrored index of each
+        of its choices (each an involution).
     """
 
-    def __init__(self, observation: Any, action: Any = None, action_permutation: Sequence[int] | None = None) -> None:
+    def __init__(self, observation: Any, action: Any = None, action_permutation: Sequence[int] | None = None,
+                 action_permutations: Sequence[Sequence[int]] | None = None) -> None:
         self.observation = AffineMap.from_config(observation, "observation")
-        if isinstance(action, dict) and "permutation" in action:
-            if set(action) != {"permutation"} or action_permutation is not None:
-                raise ValueError(f"action must be {{'permutation': [...]}} or an affine map, got {action!r}")
-            action_permutation, action = action["permutation"], None
-        if (action is None) == (action_permutation is None):
-            raise ValueError("give exactly one of action (an affine map, for Box or MultiBinary actions) or "
-                             "action_permutation (for Discrete actions)")
+        for key in ("permutation", "permutations"):
+            if isinstance(action, dict) and key in action:
+                if set(action) != {key} or action_permutation is not None or action_permutations is not None:
+                    raise ValueError(f"action must be {{'permutation': [...]}}, {{'permutations': [[...], ...]}} or "
+                                     f"an affine map, got {action!r}")
+                if key == "permutation":
+                    action_permutation, action = action["permutation"], None
+                else:
+                    action_permutations, action = action["permutations"], None
+        if sum(x is not None for x in (action, action_permutation, action_permutations)) != 1:
+            raise ValueError("give exactly one of action (an affine map, for Box or MultiBinary actions), "
+                             "action_permutation (for Discrete actions) or action_permutations (for MultiDiscrete "
+                             "actions)")
         self.action_map = None if action is None else AffineMap.from_config(action, "action")
         self.action_permutation = (None if action_permutation is None
                                    else _permutation("action_permutation", action_permutation))
+        self.action_permutations = None if action_permutations is None else _permutations(action_permutations)
+        if self.action_permutations is not None:  # padded to (n, max k): one fancy index maps a batch
+            k = max(len(p) for p in self.action_permutations)
+            self._choice_table = np.stack([np.pad(p, (0, k - len(p))) for p in self.action_permutations])
 
     # ------------------------------------------------------------------ applying
     def observations(self, obs: ArrayLike) -> NDArray:
@@ -171,7 +195,16 @@ class Mirror:
         return self.observation(obs)
 
     def actions(self, actions: ArrayLike) -> NDArray:
-        """m(a) for one action or a batch: discrete indices of any shape, or Box / MultiBinary rows."""
+        """m(a) for one action or a batch: discrete indices of any shape, or Box / MultiBinary / MultiDiscrete
+        rows."""
+        if self.action_permutations is not None:
+            a = np.asarray(actions)
+            nvec = np.array([len(p) for p in self.action_permutations])
+            bad = a.dtype.kind not in "iu" or a.shape[-1:] != nvec.shape
+            if bad or (a.size and (np.any(a < 0) or np.any(a >= nvec))):
+                raise ValueError(f"MultiDiscrete actions must be rows of {len(nvec)} integers, entry j in "
+                                 f"[0, {nvec.tolist()}[j]), got {a!r}")
+            return self._choice_table[np.arange(len(nvec)), a].astype(a.dtype, copy=False)
         if self.action_permutation is None:
             a = np.asarray(actions)
             out = self.action_map(a)  # type: ignore[misc]
@@ -197,10 +230,19 @@ class Mirror:
             if self.action_permutation is None or len(self.action_permutation) != action_space.n:
                 raise ValueError(f"a Discrete({action_space.n}) action space needs an action permutation of "
                                  f"{action_space.n} indices, got {self._action_config()}")
+        elif isinstance(action_space, spaces.MultiDiscrete):
+            nvec = action_space.nvec
+            sizes = None if self.action_permutations is None else [len(p) for p in self.action_permutations]
+            if nvec.ndim != 1 or np.any(action_space.start != 0):
+                raise ValueError(f"mirrors support MultiDiscrete action spaces with a flat nvec and start 0, got "
+                                 f"{action_space}")
+            if sizes != nvec.tolist():
+                raise ValueError(f"a MultiDiscrete({nvec.tolist()}) action space needs one permutation per variable "
+                                 f"of {nvec.tolist()} choices, got {self._action_config()}")
         elif isinstance(action_space, (spaces.Box, spaces.MultiBinary)):
             if self.action_map is None:
                 raise ValueError(f"a {type(action_space).__name__} action space needs an affine action map, "
-                                 f"got a permutation {self.action_permutation.tolist()}")  # type: ignore[union-attr]
+                                 f"got {self._action_config()}")
             low, high = ((action_space.low, action_space.high) if isinstance(action_space, spaces.Box)
                          else (np.zeros(action_space.n), np.ones(action_space.n)))
             size = int(np.prod(np.shape(low)))
@@ -208,11 +250,14 @@ class Mirror:
                 raise ValueError(f"the action map {self.action_map.config()} does not map the action space "
                                  f"{action_space} onto itself")
         else:
-            raise ValueError(f"mirrors support Discrete, Box and MultiBinary action spaces, got {action_space}")
+            raise ValueError(f"mirrors support Discrete, Box, MultiBinary and MultiDiscrete action spaces, got "
+                             f"{action_space}")
         return self
 
     # ------------------------------------------------------------------ plain data
     def _action_config(self) -> dict[str, Any]:
+        if self.action_permutations is not None:
+            return {"permutations": [p.tolist() for p in self.action_permutations]}
         if self.action_permutation is not None:
             return {"permutation": self.action_permutation.tolist()}
         return self.action_map.config()  # type: ignore[union-attr]
@@ -258,6 +303,8 @@ def mirror_of(env: Any) -> Mirror:
     while True:
         if isinstance(getattr(type(node), "mirror", None), property):
             return node.mirror
+        if isinstance(node, gym.wrappers.DiscretizeAction):
+            return discretized_mirror(mirror_of(node.env), node)
         inner = getattr(node, "env", None)
         if isinstance(node, (gym.Wrapper, gym.vector.VectorWrapper)) and inner is not None:
             if _spaces(node) != _spaces(inner):
@@ -271,6 +318,32 @@ def mirror_of(env: Any) -> Mirror:
                              "env, mirror_observation=...) or pass a sb3_adelta.frontends.symmetry.Mirror")
         observation_space, action_space = _spaces(node)
         return Mirror.from_config(declared).check(observation_space, action_space)
+
+
+def discretized_mirror(base: Mirror, env: gym.wrappers.DiscretizeAction) -> Mirror:
+    """The mirror of gymnasium's ``DiscretizeAction`` over an env whose mirror is ``base``: the bins of a
+    variable are symmetric in its bounds, so a reflected variable's k bins map i ↦ k − 1 − i and a kept
+    one's stay; as a permutation per variable (``multidiscrete=True``) or of the flat index.
+
+    :raises ValueError: if ``base`` maps the Box action with anything but a sign per variable (a swap of
+        variables or an offset that is not a reflection within the bounds).
+    """
+    act = base.action_map
+    if act is None or not np.array_equal(act.index, np.arange(act.size)):
+        raise ValueError(f"DiscretizeAction's mirror needs the base env's mirror to reflect or keep each action "
+                         f"variable in place, got {base}")
+    reflected = act.sign < 0
+    if not np.allclose(act.offset, np.where(reflected, env.low + env.high, 0.0)):
+        raise ValueError(f"DiscretizeAction's mirror needs each reflected variable mirrored within its bounds "
+                         f"(offset low + high), got {base}")
+    bins = [np.arange(k)[::-1] if r else np.arange(k) for k, r in zip(env.bins.tolist(), reflected, strict=True)]
+    if env.multidiscrete:
+        mirror = Mirror(base.observation, action_permutations=bins)
+    else:  # the flat index is row-major over the variables' bins, as the wrapper unflattens it
+        grids = np.unravel_index(np.arange(int(np.prod(env.bins))), tuple(env.bins.tolist()))
+        images = tuple(b[g] for b, g in zip(bins, grids, strict=True))
+        mirror = Mirror(base.observation, action_permutation=np.ravel_multi_index(images, tuple(env.bins.tolist())))
+    return mirror.check(env.observation_space, env.action_space)
 
 
 def requested_mirror(symmetry: Any, env: Any = None) -> Mirror | None:
