@@ -122,7 +122,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 # rl-zoo evaluates step-based learners periodically (its default: every 25000 steps); LSPI and FQI
 # fit in a few iterations, and are evaluated at the end
-EVAL_FREQ = {"dqn": 25_000, "sac": 25_000, "ppo": 25_000, "a2c": 25_000}
+EVAL_FREQ = {"dqn": 25_000, "sac": 25_000, "ppo": 25_000, "a2c": 25_000, "decqn": 25_000}
 
 
 FRACTIONS = ("success", "crashed")  # summary keys that are fractions of episodes

@@ -1,4 +1,4 @@
-"""rl-baselines3-zoo's side of a run, read without running anything it wrote, and its train with LSPI and FQI.
+"""rl-baselines3-zoo's side of a run, read without running anything it wrote, and its train with LSPI, FQI and DecQN.
 
 A YAML entry names a class (``replay_buffer_class``, DQN's ``policy``) in a spelling both readers resolve:
 rl_zoo3 evaluates a ``replay_buffer_class`` text in its own module and imports a dotted ``policy``;
@@ -11,8 +11,8 @@ constructs those two tags and the tuple tag and nothing else (no import, no call
 unpickles with stand-ins for every class a VecNormalize pickle names, so no code of the file's choosing
 runs, and keeps only the observation statistics, checked.
 
-``python -m sb3_adelta.rl_zoo ARGS`` is ``python -m rl_zoo3.train ARGS`` with ``lspi`` and ``fqi`` among
-its ``--algo`` choices and the shipped ``hyperparams/<algo>.yml`` as the default ``-conf``. rl_zoo3 is
+``python -m sb3_adelta.rl_zoo ARGS`` is ``python -m rl_zoo3.train ARGS`` with ``lspi``, ``fqi`` and ``decqn``
+among its ``--algo`` choices and the shipped ``hyperparams/<algo>.yml`` as the default ``-conf``. rl_zoo3 is
 imported only there: importing it patches gymnasium's ``TimeLimit`` for the whole process.
 """
 
@@ -127,9 +127,10 @@ def named_classes(key: str) -> tuple[type, ...]:
         from sb3_adelta.learners.buffers import MirroredReplayBuffer
 
         return ReplayBuffer, MirroredReplayBuffer
+    from sb3_adelta.learners.decqn import LinearDecQNPolicy
     from sb3_adelta.learners.dqn_linear import LinearDQNPolicy
 
-    return (LinearDQNPolicy,)
+    return LinearDQNPolicy, LinearDecQNPolicy
 
 
 def rl_zoo_spelling(cls: type) -> str:
@@ -306,7 +307,8 @@ def load_vec_normalize(path: str | os.PathLike, observation_shape: tuple[int, ..
 
 # ------------------------------------------------------------------ python -m sb3_adelta.rl_zoo
 
-SHIPPED = ("lspi", "fqi", "dqn", "sac", "ppo", "a2c")  # the --algo values with a shipped hyperparams/<algo>.yml
+# the --algo values with a shipped hyperparams/<algo>.yml
+SHIPPED = ("lspi", "fqi", "dqn", "sac", "ppo", "a2c", "decqn")
 
 
 def zoo_algorithm(cls: type) -> type:
@@ -323,15 +325,16 @@ def zoo_algorithm(cls: type) -> type:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Run rl_zoo3's train on ``argv`` (default: the command line), with lspi and fqi among its algorithms and
+    """Run rl_zoo3's train on ``argv`` (default: the command line), with lspi, fqi and decqn among its algorithms and
     the shipped ``hyperparams/<algo>.yml`` unless ``-conf`` names a file."""
     import rl_zoo3.train
     from rl_zoo3.utils import ALGOS
 
+    from sb3_adelta.learners.decqn import DecQN
     from sb3_adelta.learners.fqi import FQI
     from sb3_adelta.learners.lspi import LSPI
 
-    ALGOS.update({"lspi": zoo_algorithm(LSPI), "fqi": zoo_algorithm(FQI)})
+    ALGOS.update({"lspi": zoo_algorithm(LSPI), "fqi": zoo_algorithm(FQI), "decqn": DecQN})
     args = list(sys.argv[1:] if argv is None else argv)
     known = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
     known.add_argument("--algo", default=None)

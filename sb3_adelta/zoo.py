@@ -42,8 +42,9 @@ from sb3_adelta.rl_zoo import (
     rl_zoo_spelling,
 )
 
-ALGOS = ("lspi", "fqi", "dqn", "sac", "ppo", "a2c")
-SB3_ALGOS = ("dqn", "sac", "ppo", "a2c")  # SB3's own classes: torch networks, SB3's policy aliases
+ALGOS = ("lspi", "fqi", "dqn", "sac", "ppo", "a2c", "decqn")
+# SB3 algorithms (SB3's own classes, and DecQN, a DQN): torch networks, policy aliases
+SB3_ALGOS = ("dqn", "sac", "ppo", "a2c", "decqn")
 
 
 def algo_class(algo: str) -> type:
@@ -56,6 +57,10 @@ def algo_class(algo: str) -> type:
         from sb3_adelta.learners.fqi import FQI
 
         return FQI
+    if algo == "decqn":
+        from sb3_adelta.learners.decqn import DecQN
+
+        return DecQN
     if algo in SB3_ALGOS:
         import stable_baselines3
 
@@ -167,17 +172,28 @@ def replay_buffer_class(value: Any) -> type:
 
 def policy_class(algo: str, value: Any) -> type:
     """The policy class an SB3 algorithm's entry's ``policy`` names: an alias of the algorithm (``MlpPolicy``, ...)
-    or, for DQN, LinearDQNPolicy (for rl_zoo3 too: ``sb3_adelta.learners.dqn_linear.LinearDQNPolicy``)."""
+    or one of ours: for DQN LinearDQNPolicy (for rl_zoo3 too: ``sb3_adelta.learners.dqn_linear.LinearDQNPolicy``),
+    for DecQN LinearDecQNPolicy."""
     aliases = algo_class(algo).policy_aliases
     if isinstance(value, type):
         return value
     if isinstance(value, str) and value in aliases:
         return aliases[value]
-    cls = named_class("policy", value) if algo == "dqn" else None
-    if cls is None:
-        ours = [f"{c.__module__}.{c.__name__}" for c in named_classes("policy")] if algo == "dqn" else []
+    cls = named_class("policy", value)
+    if cls is None or cls not in _our_policies(algo):
+        ours = [f"{c.__module__}.{c.__name__}" for c in _our_policies(algo)]
         raise ValueError(f"unknown {algo} policy {value!r}; valid: {', '.join([*aliases, *ours])}")
     return cls
+
+
+def _our_policies(algo: str) -> list[type]:
+    """Our policy classes an entry of ``algo`` may name: DQN's have one output per joint action, DecQN's one head
+    per action variable."""
+    if algo not in ("dqn", "decqn"):
+        return []
+    from sb3_adelta.learners.decqn import DecQNPolicy
+
+    return [c for c in named_classes("policy") if issubclass(c, DecQNPolicy) == (algo == "decqn")]
 
 
 def _policy_parameters(cls: type) -> set[str]:

@@ -352,6 +352,28 @@ def test_normalize_and_n_envs_are_checked_naming_the_key():
         zoo.resolve("lspi", "AdaptiveDeltaPendulum-v0", params={"n_envs": 2})
 
 
+def test_train_and_evaluate_decqn_on_multibinary_decisions(tmp_path, capsys):
+    """The command of the docs: the env kwargs make the decisions MultiBinary(2), DecQN gives each its head; the
+    run's config records them, and evaluate rebuilds the same env for the saved model."""
+    from sb3_adelta.learners.decqn import DecQN
+
+    logs = tmp_path / "logs"
+    assert main(["train", "--algo", "decqn", "--env", "AdaptiveDeltaBicycle-v0", "--env-kwargs",
+                 "action_space:multibinary", "-n", "300", "-f", str(logs), "-params", "learning_starts:100",
+                 "--no-eval", "--no-progress"]) == 0
+    run = logs / "decqn" / "AdaptiveDeltaBicycle-v0_1"
+    config = yaml.safe_load((run / "AdaptiveDeltaBicycle-v0" / "config.yml").read_text())
+    assert config["env_kwargs"] == {"action_space": "multibinary"} and config["n_timesteps"] == 300
+    model = DecQN.load(run / "AdaptiveDeltaBicycle-v0.zip")
+    assert model.num_timesteps == 300 and model.q_net.q_net[-1].out_features == 4  # two heads of two
+    assert main(["evaluate", "--algo", "decqn", "--env", "AdaptiveDeltaBicycle-v0", "-f", str(logs),
+                 "--n-episodes", "2", "--horizon", "50", "--no-progress"]) == 0
+    assert json.loads((run / "metrics.json").read_text())["episodes"] == 2
+    # the shipped entries are the adaptive-delta ids, with MultiBinary decisions
+    assert main(["train", "--algo", "decqn", "--env", "DiscretePendulum-v0"]) == 2
+    assert "the decqn hyperparameters have no entry for 'DiscretePendulum-v0'" in capsys.readouterr().err
+
+
 def test_every_registered_id_has_an_entry_where_the_algorithm_applies():
     from sb3_adelta import zoo
 
@@ -359,7 +381,7 @@ def test_every_registered_id_has_an_entry_where_the_algorithm_applies():
     continuous = [e for e in zoo.ENV_IDS if e.startswith("Continuous")]
     adaptive = [e for e in zoo.ENV_IDS if e.startswith("AdaptiveDelta")]
     for algo, ids in (("lspi", discrete), ("fqi", discrete), ("dqn", discrete), ("sac", continuous),
-                      ("ppo", adaptive), ("a2c", adaptive)):
+                      ("ppo", adaptive), ("a2c", adaptive), ("decqn", adaptive)):
         table = zoo.load_table(algo)
         assert sorted(table) == sorted(ids), algo
         for env_id in ids:
@@ -369,6 +391,8 @@ def test_every_registered_id_has_an_entry_where_the_algorithm_applies():
                 algo in ("lspi", "fqi") and env_spec(env_id).n_episodes > 0)
     pendulums = [e for e in discrete if "Pendulum" in e]
     assert sorted(zoo.load_table("dqn", "hyperparams/dqn_linear.yml")) == sorted(pendulums)
+    for env_id in adaptive:  # DecQN's heads are the MultiBinary decisions'
+        assert zoo.resolve("decqn", env_id)["env_kwargs"] == {"action_space": "multibinary"}
 
 
 def test_linear_dqn_from_the_shipped_file_by_rl_zoo_spelling(tmp_path, monkeypatch):

@@ -41,8 +41,9 @@ STEPS = "200"  # a few hundred steps: every piece is built, filled and trained o
 
 def shipped_entries() -> list[tuple[str, str, str]]:
     """(algo, file, env id) of every entry of every shipped file of an algorithm rl_zoo3 trains (dqn, sac: its
-    own train; lspi, fqi: python -m sb3_adelta.rl_zoo)."""
-    files = {"dqn": "dqn", "dqn_linear": "dqn", "sac": "sac", "ppo": "ppo", "a2c": "a2c", "lspi": "lspi", "fqi": "fqi"}
+    own train; lspi, fqi, decqn: python -m sb3_adelta.rl_zoo)."""
+    files = {"dqn": "dqn", "dqn_linear": "dqn", "sac": "sac", "ppo": "ppo", "a2c": "a2c", "lspi": "lspi", "fqi": "fqi",
+             "decqn": "decqn"}
     return [(algo, name, env_id) for name, algo in files.items()
             for env_id in zoo.load_table(algo, SHIPPED.joinpath(f"{name}.yml"))]
 
@@ -95,6 +96,9 @@ def test_rl_zoo3_trains_every_shipped_entry_as_sb3_adelta_does(algo, name, env_i
         params = {"n_steps": 25, **({"batch_size": 40} if algo == "ppo" else {})}
         rl_zoo3(zoo_argv(algo, env_id, logs, "--gym-packages", "sb3_adelta", "-params",
                          *(f"{k}:{v}" for k, v in params.items()), conf=conf))
+    elif algo == "decqn":  # not among rl_zoo3's algorithms: python -m sb3_adelta.rl_zoo adds it
+        rl_zoo3(zoo_argv(algo, env_id, logs, "-params", "learning_starts:50"), via="sb3_adelta")
+        params = {"learning_starts": 50}
     else:
         rl_zoo3(zoo_argv(algo, env_id, logs), via="sb3_adelta")  # the shipped file is its default -conf
         params = {}
@@ -124,7 +128,8 @@ def test_rl_zoo3_trains_every_shipped_entry_as_sb3_adelta_does(algo, name, env_i
     assert theirs.replay_buffer_class is ours.replay_buffer_class
     assert theirs.replay_buffer_kwargs == ours.replay_buffer_kwargs
     if "replay_buffer_class" in entry:  # a shipped mirrored entry states the mirror, as rl_zoo3 needs
-        assert theirs.replay_buffer_class is MirroredReplayBuffer and ours.replay_buffer_kwargs["mirror"] == env_id
+        assert theirs.replay_buffer_class is MirroredReplayBuffer
+        assert ours.replay_buffer_kwargs["mirror"] == entry["replay_buffer_kwargs"]["mirror"]
     assert theirs.lr_schedule(1.0) == ours.lr_schedule(1.0)  # rl_zoo3 makes the rate a schedule
     for key in set(entry) - {"n_timesteps", "env_kwargs", "policy", "replay_buffer_class", "replay_buffer_kwargs",
                              "learning_rate"}:
@@ -219,6 +224,15 @@ def test_every_spelling_of_a_known_class_resolves_and_nothing_else_does():
     with pytest.raises(ValueError, match=r"unknown dqn policy 'os\.system'; valid: MlpPolicy.*"
                                          r"sb3_adelta\.learners\.dqn_linear\.LinearDQNPolicy"):
         zoo.resolve("dqn", PENDULUM, params={"policy": "os.system"})
+    from sb3_adelta.learners.decqn import LinearDecQNPolicy
+
+    assert zoo.policy_class("decqn", "sb3_adelta.learners.decqn.LinearDecQNPolicy") is LinearDecQNPolicy
+    assert zoo.policy_class("decqn", "LinearDecQNPolicy") is LinearDecQNPolicy
+    with pytest.raises(ValueError, match=r"unknown dqn policy 'LinearDecQNPolicy'; valid: .*LinearDQNPolicy$"):
+        zoo.policy_class("dqn", "LinearDecQNPolicy")  # one head per variable is not DQN's network
+    with pytest.raises(ValueError, match=r"unknown decqn policy 'LinearDQNPolicy'; valid: MlpPolicy, "
+                                         r"sb3_adelta\.learners\.decqn\.LinearDecQNPolicy$"):
+        zoo.policy_class("decqn", "LinearDQNPolicy")
     with pytest.raises(ValueError, match="unknown replay_buffer_class 'os.system'"):  # refused before building
         zoo.resolve("dqn", PENDULUM, params={"replay_buffer_class": "os.system"})
 
@@ -233,6 +247,11 @@ def test_the_shipped_mirrored_entries_name_their_mirror_for_both_routes():
         obs = model.observation_space.sample()
         assert np.array_equal(model.replay_buffer.mirror.observations(obs[None]),
                               mirror_of(env_id).observations(obs[None]))
+    # DecQN's decisions are MultiBinary: the entry spells out that front end's mirror (the id names Discrete(4)'s)
+    entry = zoo.resolve("decqn", "AdaptiveDeltaBicycle-v0", params={"buffer_size": 1000})
+    assert entry["replay_buffer_class"] == rl_zoo_spelling(MirroredReplayBuffer)
+    model, _, _ = zoo.make_model("decqn", "AdaptiveDeltaBicycle-v0", entry, seed=0)
+    assert model.replay_buffer.mirror == mirror_of(gym.make("AdaptiveDeltaBicycle-v0", action_space="multibinary"))
 
 
 # ------------------------------------------------------------------ a run's YAML, without rl_zoo3
