@@ -230,7 +230,7 @@ def test_malformed_or_missing_config_file(tmp_path, capsys):
     assert main(["train", "--algo", "lspi", "--env", "DiscretePendulum-v0", "-conf", str(tmp_path / "no.yml")]) == 2
     assert "no hyperparameter file" in capsys.readouterr().err
     with pytest.raises(SystemExit):  # argparse lists the valid choices
-        main(["train", "--algo", "ppo", "--env", "DiscretePendulum-v0"])
+        main(["train", "--algo", "td3", "--env", "DiscretePendulum-v0"])
     with pytest.raises(SystemExit):
         main(["train", "--algo", "lspi", "--env", "CartPole-v1"])
 
