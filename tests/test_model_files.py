@@ -509,10 +509,12 @@ def test_the_untampered_files_still_load(lspi_file, trees_file):
     assert isinstance(model.policy.ensemble, TreeEnsemble) and model.predict(obs)[0].shape == (2,)
 
 
-@pytest.mark.parametrize("name", ["lspi_pendulum", "lspi_bicycle", "fqi_linear_pendulum", "fqi_trees_pendulum"])
+@pytest.mark.parametrize("name", ["lspi_pendulum", "lspi_bicycle", "fqi_linear_pendulum", "fqi_trees_pendulum",
+                                  "lspi_decoupled_bicycle"])
 def test_model_files_written_by_the_first_layout_still_load(name):
-    # tests/data/model_files holds files written before the package was split into subpackages, with the
-    # Q-values they gave: the file format is a contract, whatever moves inside the package
+    # tests/data/model_files holds files written before the package was split into subpackages, and the
+    # first file of a decoupled Q, with the Q-values they gave: the file format is a contract, whatever
+    # moves inside the package
     from pathlib import Path
 
     folder = Path(__file__).parent / "data" / "model_files"

@@ -109,11 +109,16 @@ def _front_end(venv: gym.vector.VectorEnv, n: int) -> AdaptiveDeltaFrontEnd | Ac
 
 def linear_weights(model: Any) -> tuple[Basis, NDArray[np.float64], NDArray[np.float64]]:
     """(basis, weights (n_actions, k), bias (n_actions,)) of LSPI/FQI (linear), a LinearQPolicy, or
-    SB3 DQN with :class:`~sb3_adelta.learners.dqn_linear.LinearDQNPolicy`."""
+    SB3 DQN with :class:`~sb3_adelta.learners.dqn_linear.LinearDQNPolicy`. A decoupled Q gives the joint
+    weights of the same Q (:meth:`~sb3_adelta.linear.qfunctions.DecoupledLinearQ.joint_weights`), whose
+    argmax is the heads' (but where two joint Q-values are within rounding)."""
     policy = getattr(model, "policy", model)
     if hasattr(policy, "weights") and hasattr(policy, "basis"):
         if getattr(model, "regressor", "linear") != "linear":
             raise ValueError(f"model must be linear in its features, got regressor={model.regressor!r}")
+        q = getattr(policy, "q", None)
+        if hasattr(q, "joint_weights"):
+            return policy.basis, q.joint_weights(), np.zeros(policy.n_actions)
         w = np.asarray(policy.weights, dtype=np.float64).reshape(policy.n_actions, -1)
         return policy.basis, w, np.zeros(policy.n_actions)
     q_net = getattr(policy, "q_net", None)

@@ -22,7 +22,16 @@ from sb3_adelta.envs.checks import require_int
 from sb3_adelta.learners.linear_q import LinearQAlgorithm
 from sb3_adelta.learners.policies import LinearQPolicy, TreeQPolicy
 from sb3_adelta.linear.features import Prepared
-from sb3_adelta.linear.qfunctions import IterationLog, LinearQ, LinearRegression, Regression, TreeEnsemble, TreeQ
+from sb3_adelta.linear.qfunctions import (
+    DecoupledLinearQ,
+    DecoupledRegression,
+    IterationLog,
+    LinearQ,
+    LinearRegression,
+    Regression,
+    TreeEnsemble,
+    TreeQ,
+)
 from sb3_adelta.linear.transitions import Transitions
 from sb3_adelta.registration import EnvIdSpec
 
@@ -64,11 +73,13 @@ def fqi_linear(
     n_iterations: int = 20,
     ridge: float = 0.0,
     on_iteration: Callable[[IterationLog, NDArray[np.float64]], bool | None] | None = None,
+    decoupled: bool = False,
 ) -> tuple[NDArray[np.float64], list[IterationLog]]:
     """Fitted Q Iteration with least-squares regression on the basis (thesis Fig. 2.1):
-    Q_{i+1} = argmin_w ‖Φw − (r + γ max_a' Q_i(s', a'))‖² (:class:`~sb3_adelta.linear.qfunctions.LinearRegression`).
+    Q_{i+1} = argmin_w ‖Φw − (r + γ max_a' Q_i(s', a'))‖² (:class:`~sb3_adelta.linear.qfunctions.LinearRegression`;
+    ``decoupled=True``: on the per-head features, :class:`~sb3_adelta.linear.qfunctions.DecoupledRegression`).
     Returns the weights and the per-iteration log."""
-    regression = LinearRegression(prepared, ridge)
+    regression = DecoupledRegression(prepared, ridge) if decoupled else LinearRegression(prepared, ridge)
     w, log = fitted_q_iteration(regression, gamma, n_iterations, on_iteration)
     return (regression.weights if w is None else w), log
 
@@ -81,6 +92,8 @@ class FQI(LinearQAlgorithm):
     :param regressor: ``"linear"`` (least squares on the basis) or ``"extra_trees"``.
     :param n_estimators: trees of the extra-trees regressor (Ernst et al.: 50).
     :param min_samples_split: smallest node that is split (Ernst et al.'s n_min = 2).
+    ``decoupled=True`` (a parameter of the base) regresses a decoupled linear Q on the per-head features, with
+    the target r + γ Σ_j max_b φ(s')·w_{j, b}; it needs ``regressor="linear"``.
     Other parameters: see :class:`~sb3_adelta.learners.linear_q.LinearQAlgorithm`.
     """
 
@@ -118,8 +131,14 @@ class FQI(LinearQAlgorithm):
         return Q_FUNCTIONS[regressor]
 
     @classmethod
-    def _q_class(cls, hyperparameters: dict[str, Any]) -> type[LinearQ] | type[TreeQ]:
-        return cls.q_function_class(hyperparameters.get("regressor", "linear"))
+    def _q_class(cls, hyperparameters: dict[str, Any]) -> type[LinearQ] | type[DecoupledLinearQ] | type[TreeQ]:
+        q_class = cls.q_function_class(hyperparameters.get("regressor", "linear"))
+        if hyperparameters.get("decoupled", False):
+            if q_class is not LinearQ:
+                raise ValueError(f"decoupled=True fits a decoupled linear Q: it needs regressor='linear', got "
+                                 f"{hyperparameters.get('regressor')!r}")
+            return DecoupledLinearQ
+        return q_class
 
     def _max_iterations(self) -> int:
         return int(self.n_iterations)

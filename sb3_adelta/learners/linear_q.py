@@ -36,8 +36,9 @@ from sb3_adelta.frontends.symmetry import Mirror, requested_mirror
 from sb3_adelta.learners.policies import LinearQPolicy, unfitted_policy
 from sb3_adelta.learners.progress import Progress
 from sb3_adelta.linear.basis import Basis, basis_from_config, make_basis
+from sb3_adelta.linear.features import n_heads
 from sb3_adelta.linear.modelfile import ArraySpec, ModelArchive, ModelFileError, save_archive
-from sb3_adelta.linear.qfunctions import IterationLog, LinearQ, TreeQ
+from sb3_adelta.linear.qfunctions import DecoupledLinearQ, IterationLog, LinearQ, TreeQ
 from sb3_adelta.linear.transitions import Transitions, collect_random
 from sb3_adelta.registration import EnvIdSpec, find_env_spec
 
@@ -74,6 +75,11 @@ class LinearQAlgorithm(BaseAlgorithm):
         mirror the env declares (:func:`~sb3_adelta.frontends.symmetry.mirror_of`), a
         :class:`~sb3_adelta.frontends.symmetry.Mirror` or its config dict; None or False for none. Saved
         resolved (as the mirror's config), so a loaded model needs no env to know it.
+    :param decoupled: fit a decoupled Q (:class:`~sb3_adelta.linear.qfunctions.DecoupledLinearQ`) instead of
+        one weight block per joint action: the env's ``Discrete(2^n)`` index is read as n bits (most
+        significant first: on the adaptive-delta ids one increase/decrease decision per action variable, in
+        the id's order) and Q(s, a) = Σ_j φ(s)·w_{j, a_j}; the greedy action maximises each head on its
+        own and ``predict`` returns the joint index. Needs a linear Q and 2^n actions.
     """
 
     policy_aliases: ClassVar[dict[str, type]] = {"LinearQPolicy": LinearQPolicy}  # type: ignore[assignment]
@@ -81,7 +87,7 @@ class LinearQAlgorithm(BaseAlgorithm):
     _fitting: Progress | None = None  # inside fit(progress_bar=True): the iterations shown
     _hyperparameters: ClassVar[tuple[str, ...]] = (
         "gamma", "ridge", "n_episodes", "collection_envs", "collection_max_episode_steps", "collection_options",
-        "symmetry",
+        "symmetry", "decoupled",
     )
 
     def __init__(
@@ -96,6 +102,7 @@ class LinearQAlgorithm(BaseAlgorithm):
         collection_max_episode_steps: int | None = None,
         collection_options: dict[str, Any] | None = None,
         symmetry: bool | str | dict | Mirror | None = None,
+        decoupled: bool = False,
         tensorboard_log: str | None = None,
         verbose: int = 0,
         seed: int | None = None,
@@ -111,13 +118,18 @@ class LinearQAlgorithm(BaseAlgorithm):
             if value is not None:
                 require_int(name, value)
         require_int("collection_envs", collection_envs)
+        if not isinstance(decoupled, (bool, np.bool_)):
+            raise TypeError(f"decoupled must be True or False, got {decoupled!r}")
         if collection_options is not None and not isinstance(collection_options, dict):
             raise ValueError(f"collection_options must be a dict or None, got {collection_options!r}")
         env, env_spaces = model_env(env)
         if env_spaces is not None and not isinstance(env_spaces[1], spaces.Discrete):
+            hint = ("decoupled=True reads the joint Discrete(2^n) decisions as n bits: make the adaptive-delta env "
+                    "with action_space='discrete' (the default)" if decoupled and isinstance(
+                        env_spaces[1], (spaces.MultiBinary, spaces.MultiDiscrete))
+                    else "wrap a Box-action env in sb3_adelta.AdaptiveDeltaWrapper")
             raise TypeError(f"{type(self).__name__} needs an env with a Discrete action space, got "
-                            f"{describe_space(env_spaces[1])}; wrap a Box-action env in "
-                            "sb3_adelta.AdaptiveDeltaWrapper")
+                            f"{describe_space(env_spaces[1])}; {hint}")
         super().__init__(
             policy=LinearQPolicy,  # type: ignore[arg-type]
             env=env,
@@ -143,6 +155,7 @@ class LinearQAlgorithm(BaseAlgorithm):
         self._id_defaults(spec)
         self._basis_arg = basis
         self._symmetry_arg = symmetry
+        self.decoupled = bool(decoupled)
         self.training_log: list[IterationLog] = []
         if _init_setup_model:
             self._setup_model()
@@ -174,6 +187,8 @@ class LinearQAlgorithm(BaseAlgorithm):
             self.mirror.check(self.observation_space, self.action_space)
         self.symmetry = None if self.mirror is None else self.mirror.config()  # what is saved
         q_class = self._q_class({name: getattr(self, name) for name in self._hyperparameters})
+        if q_class is DecoupledLinearQ:
+            n_heads(int(self.action_space.n))  # a ValueError naming decoupled for a count that is not 2^n
         self.policy = unfitted_policy(q_class, basis, int(self.action_space.n))  # type: ignore[assignment]
         self.policy.q.check_finite(self.observation_space)  # a basis that overflows on the box, before any fit
         self.set_random_seed(self.seed)
@@ -192,7 +207,7 @@ class LinearQAlgorithm(BaseAlgorithm):
 
     @property
     def weights(self) -> NDArray[np.float64]:
-        """The Q weights, blocks of ``basis.n_features`` per action."""
+        """The Q weights, blocks of ``basis.n_features`` per action (decoupled: per head and choice)."""
         return self.policy.weights  # type: ignore[attr-defined]
 
     def predict(
@@ -211,9 +226,9 @@ class LinearQAlgorithm(BaseAlgorithm):
 
     # ------------------------------------------------------------------ learning
     @classmethod
-    def _q_class(cls, hyperparameters: dict[str, Any]) -> type[LinearQ] | type[TreeQ]:
+    def _q_class(cls, hyperparameters: dict[str, Any]) -> type[LinearQ] | type[DecoupledLinearQ] | type[TreeQ]:
         """The Q-function class a model of these hyperparameters fits (ValueError if there is none)."""
-        return LinearQ
+        return DecoupledLinearQ if hyperparameters.get("decoupled", False) else LinearQ
 
     @abstractmethod
     def _max_iterations(self) -> int:

@@ -13,11 +13,21 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_adelta.envs.checks import require_int
 from sb3_adelta.learners.linear_q import LinearQAlgorithm
-from sb3_adelta.linear.features import Prepared, block_gram, greedy, prepare
-from sb3_adelta.linear.qfunctions import IterationLog
+from sb3_adelta.linear.features import (
+    Prepared,
+    block_gram,
+    decoupled_gram,
+    decoupled_greedy,
+    fitted_heads,
+    greedy,
+    head_indicators,
+    n_heads,
+    prepare,
+)
+from sb3_adelta.linear.qfunctions import IterationLog, expand_heads
 from sb3_adelta.linear.transitions import Transitions
 
-__all__ = ["LSPI", "LSTDQ", "lspi"]
+__all__ = ["LSPI", "LSTDQ", "DecoupledLSTDQ", "lspi"]
 
 
 _SINGULAR = "{}: the system is singular or ill-conditioned; using least squares"
@@ -109,6 +119,78 @@ class LSTDQ:
         return w
 
 
+class DecoupledLSTDQ:
+    """LSTDQ for a decoupled Q (:class:`~sb3_adelta.linear.qfunctions.DecoupledLinearQ`) on a prepared sample set.
+
+    The features of (s, a) are the per-head blocks φ(s) ⊗ e_{a_j} of the fitted blocks
+    (:func:`~sb3_adelta.linear.features.fitted_heads`: n + 1 of them for Discrete(2^n)), Ψ; A = Ψᵀ(Ψ − γΨ')
+    + ridge·I, b = Ψᵀr. As in :class:`LSTDQ`, ΨᵀΨ, Ψᵀr and each joint action's Σ φ(s) φ(s')ᵀ are computed
+    once; Ψᵀ Ψ' is built per joint action a of the samples from one k×k product per fitted block its
+    samples' π(s') switches on (head 0's choice 1 as the rest of that Σ), kept between calls and rebuilt
+    only for the actions where the policy changed.
+    ``evaluate`` returns the weights laid out (head, choice, feature), the blocks held at zero included.
+    """
+
+    def __init__(self, prepared: Prepared, gamma: float, ridge: float = 0.0) -> None:
+        self.p, self.gamma, self.ridge = prepared, gamma, ridge
+        p, self.n = prepared, n_heads(prepared.n_actions)
+        self.Z = head_indicators(self.n)[:, fitted_heads(self.n)]  # (2^n, m): the fitted blocks of each action
+        m = self.Z.shape[1]
+        self.G, self.b = decoupled_gram(prepared)
+        self.H = [p.F[lo:hi].T @ p.F_next[lo:hi] for lo, hi in zip(p.bounds[:-1], p.bounds[1:], strict=True)]
+        # per joint action a: Σ over its samples of φ(s) ψ(s', π(s'))ᵀ, (k, m·k), and the policy it was built for
+        self._D = [np.zeros((p.k, m * p.k)) for _ in range(p.n_actions)]
+        self._built: list[NDArray[np.int64] | None] = [None] * p.n_actions
+        rows = int(np.diff(p.bounds).max())
+        self._s_buf, self._next_buf = np.empty((rows, p.k)), np.empty((rows, p.k))
+        self._solution: tuple[NDArray[np.float64], bool] | None = None
+
+    def evaluate(self, next_actions: NDArray[np.int64] | None) -> NDArray[np.float64]:
+        """Weights of Q^π for the policy that takes the joint ``next_actions`` at the samples' s' (None: the
+        uniformly random policy)."""
+        p, k, Z = self.p, self.p.k, self.Z
+        if next_actions is None:  # E[ψ(s', a')] over a uniform a' is the mean row of Z ⊗ φ(s')
+            self._D = [np.kron(Z.mean(axis=0)[None], H) for H in self.H]
+            self._built = [None] * p.n_actions
+            return self._solve(rebuilt=True)
+        next_actions, rebuilt = np.asarray(next_actions), False
+        switched = Z[next_actions] > 0  # (n_samples, m): the fitted blocks π(s') switches on
+        for a in range(p.n_actions):  # per joint action of the samples
+            lo, hi = p.bounds[a], p.bounds[a + 1]
+            chosen, built = next_actions[lo:hi], self._built[a]
+            if built is not None and np.array_equal(chosen, built):
+                continue  # same policy on these samples: the same block row, to the bit
+            F, F_next, D = p.F[lo:hi], p.F_next[lo:hi], self._D[a]
+            for q in range(Z.shape[1]):  # per fitted block (n + 1)
+                if q == 1:  # head 0's two choices split the samples: its choice 1 is the rest of Σ φ(s) φ(s')ᵀ
+                    D[:, k : 2 * k] = self.H[a] - D[:, :k]
+                    continue
+                pick = switched[lo:hi, q]
+                r = int(np.count_nonzero(pick))
+                s_rows, next_rows = self._s_buf[:r], self._next_buf[:r]
+                np.compress(pick, F, axis=0, out=s_rows)
+                np.compress(pick, F_next, axis=0, out=next_rows)
+                D[:, q * k : (q + 1) * k] = s_rows.T @ next_rows
+            self._built[a], rebuilt = chosen.copy(), True
+        return self._solve(rebuilt)
+
+    def _solve(self, rebuilt: bool) -> NDArray[np.float64]:
+        if not rebuilt and self._solution is not None:
+            w, fell_back = self._solution
+            if fell_back:
+                warnings.warn(_SINGULAR.format("LSTDQ"), stacklevel=3)
+            return w.copy()
+        # Ψᵀ Ψ': action a's block row D_a lands in every fitted block row a switches on
+        C = sum(np.kron(self.Z[a][:, None], D) for a, D in enumerate(self._D))
+        A = self.G - self.gamma * C
+        if self.ridge:
+            A[np.diag_indices_from(A)] += self.ridge
+        w, fell_back = _solve(A, self.b, "LSTDQ")
+        w = expand_heads(w, self.n, self.p.k)
+        self._solution = (w.copy(), fell_back)
+        return w
+
+
 def lspi(
     prepared: Prepared,
     gamma: float,
@@ -117,6 +199,7 @@ def lspi(
     ridge: float = 0.0,
     w0: NDArray[np.float64] | None = None,
     on_iteration: Callable[[IterationLog, NDArray[np.float64]], bool | None] | None = None,
+    decoupled: bool = False,
 ) -> tuple[NDArray[np.float64], list[IterationLog], bool]:
     """Policy iteration with LSTDQ (thesis Fig. 2.3): until ‖w − w'‖ < ε or ``max_iterations``.
 
@@ -131,17 +214,25 @@ def lspi(
     ``on_iteration(entry, weights)`` is told each step; returning False stops early. Returns the
     weights, the per-iteration log (the first entry counts every sample's greedy action as changed
     when it starts from the uniform policy) and whether it converged.
+
+    ``decoupled=True`` fits a decoupled Q on Discrete(2^n) (:class:`DecoupledLSTDQ`; weights laid out
+    (head, choice, feature), greedy per head).
     """
-    K = prepared.k * prepared.n_actions
+    if decoupled:
+        n = n_heads(prepared.n_actions)
+        K, solver = 2 * n * prepared.k, DecoupledLSTDQ(prepared, gamma, ridge)
+        improve = lambda w: decoupled_greedy(prepared.F_next, w, n)  # noqa: E731
+    else:
+        K, solver = prepared.k * prepared.n_actions, LSTDQ(prepared, gamma, ridge)
+        improve = lambda w: greedy(prepared.F_next, w, prepared.n_actions)  # noqa: E731
     w = np.zeros(K) if w0 is None else np.asarray(w0, dtype=np.float64).copy()
-    solver = LSTDQ(prepared, gamma, ridge)
     log: list[IterationLog] = []
-    policy = None if w0 is None else greedy(prepared.F_next, w, prepared.n_actions)
+    policy = None if w0 is None else improve(w)
     for it in range(1, max_iterations + 1):
         w_new = solver.evaluate(policy)
         # the same weights have the same greedy policy: skip the n × A products once it has settled
         same = policy is not None and np.array_equal(w_new, w)
-        new_policy = policy if same else greedy(prepared.F_next, w_new, prepared.n_actions)
+        new_policy = policy if same else improve(w_new)
         changes = len(new_policy) if policy is None else int((new_policy != policy).sum())
         entry = IterationLog(it, float(np.linalg.norm(w_new - w)), changes)
         log.append(entry)
@@ -184,11 +275,16 @@ class LSPI(LinearQAlgorithm):
 
     def _setup_model(self) -> None:
         super()._setup_model()
-        K = self.basis.n_features * int(self.action_space.n)
+        n_actions = int(self.action_space.n)
+        if self.decoupled:  # n + 1 fitted blocks (features.fitted_heads)
+            what, blocks = "(n_heads + 1)", n_heads(n_actions) + 1
+        else:
+            what, blocks = "n_actions", n_actions
+        K = self.basis.n_features * blocks
         if K > MAX_LSTDQ_UNKNOWNS:
-            raise ValueError(f"LSPI solves a dense system of n_features * n_actions unknowns, at most "
+            raise ValueError(f"LSPI solves a dense system of n_features * {what} unknowns, at most "
                              f"{MAX_LSTDQ_UNKNOWNS} (a {MAX_LSTDQ_UNKNOWNS}-square float64 matrix is 2 GiB); this "
-                             f"basis and action space give {self.basis.n_features} * {self.action_space.n} = {K}: "
+                             f"basis and action space give {self.basis.n_features} * {blocks} = {K}: "
                              "use fewer features or actions, or FQI")
 
     def _max_iterations(self) -> int:
@@ -201,7 +297,8 @@ class LSPI(LinearQAlgorithm):
 
         prepared = prepare(transitions, self.basis, int(self.action_space.n))
         weights, _, self.converged = lspi(
-            prepared, self.gamma, self.epsilon, self.max_iterations, self.ridge, on_iteration=on_iteration
+            prepared, self.gamma, self.epsilon, self.max_iterations, self.ridge, on_iteration=on_iteration,
+            decoupled=self.decoupled,
         )
         self.policy.weights = weights  # type: ignore[attr-defined]
         self.logger.record("train/converged", int(self.converged))

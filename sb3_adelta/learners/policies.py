@@ -12,9 +12,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sb3_adelta.linear.basis import Basis
-from sb3_adelta.linear.qfunctions import LinearQ, QFunction, TreeEnsemble, TreeQ
+from sb3_adelta.linear.qfunctions import DecoupledLinearQ, LinearQ, QFunction, TreeEnsemble, TreeQ
 
-__all__ = ["GreedyQPolicy", "LinearQPolicy", "TreeQPolicy", "unfitted_policy"]
+__all__ = ["GreedyQPolicy", "LinearQPolicy", "DecoupledQPolicy", "TreeQPolicy", "unfitted_policy"]
 
 
 class GreedyQPolicy:
@@ -61,6 +61,37 @@ class LinearQPolicy(GreedyQPolicy):
         self.q = LinearQ(self.q.basis, weights)
 
 
+class DecoupledQPolicy(GreedyQPolicy):
+    """Greedy policy of a decoupled linear Q (:class:`~sb3_adelta.linear.qfunctions.DecoupledLinearQ`): each
+    head's argmax on its own, returned as the joint index of ``Discrete(2^n)`` the env takes."""
+
+    q: DecoupledLinearQ
+
+    def __init__(self, basis: Basis, n_actions: int, weights: NDArray[np.float64] | None = None) -> None:
+        super().__init__(DecoupledLinearQ.zeros(basis, n_actions) if weights is None
+                         else DecoupledLinearQ(basis, weights, n_actions))
+
+    @property
+    def basis(self) -> Basis:
+        return self.q.basis
+
+    @property
+    def weights(self) -> NDArray[np.float64]:
+        """The Q weights, laid out (head, choice, feature)."""
+        return self.q.weights
+
+    @weights.setter
+    def weights(self, weights: NDArray[np.float64]) -> None:
+        self.q = DecoupledLinearQ(self.q.basis, weights, self.q.n_actions)
+
+    def predict(
+        self, observation: NDArray, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[NDArray[np.int64], None]:
+        """Greedy joint actions for one observation or a batch: n comparisons per row, not 2^n."""
+        actions = self.q.greedy(observation)
+        return (actions[0] if np.ndim(observation) == 1 else actions), None
+
+
 class TreeQPolicy(GreedyQPolicy):
     """Greedy policy of a tree-ensemble Q over inputs (s, a) (:class:`~sb3_adelta.linear.qfunctions.TreeQ`):
     ``forest`` is the fitted scikit-learn forest while training, ``ensemble`` the
@@ -94,8 +125,11 @@ class TreeQPolicy(GreedyQPolicy):
             self.q = TreeQ(ensemble, self.q.obs_dim, self.q.n_actions)
 
 
-def unfitted_policy(q_class: type[LinearQ] | type[TreeQ], basis: Basis, n_actions: int) -> GreedyQPolicy:
+def unfitted_policy(q_class: type[LinearQ] | type[DecoupledLinearQ] | type[TreeQ], basis: Basis,
+                    n_actions: int) -> GreedyQPolicy:
     """The greedy policy of a ``q_class`` Q before it is fitted (Q = 0)."""
     if q_class is TreeQ:  # trees regress on the raw (s, a): of the basis only its input size matters
         return TreeQPolicy(basis.obs_dim, n_actions)
+    if q_class is DecoupledLinearQ:
+        return DecoupledQPolicy(basis, n_actions)
     return LinearQPolicy(basis, n_actions)

@@ -4,6 +4,8 @@ A Q-function maps a batch of observations to Q(s, ·), shape ``(n, n_actions)``,
 arrays that :mod:`sb3_adelta.linear.modelfile` reads back with every size checked:
 
 - :class:`LinearQ`: Q(s, a) = φ(s)·w_a on a :class:`~sb3_adelta.linear.basis.Basis` (LSPI, linear FQI);
+- :class:`DecoupledLinearQ`: Q(s, a) = Σ_j φ(s)·w_{j, a_j}, one head per bit a_j of a ``Discrete(2^n)``
+  index (``decoupled=True``: one increase/decrease decision per adaptive-delta variable);
 - :class:`TreeQ`: Q(s, a) regressed on the inputs (s, a) by an ensemble of trees (Ernst et al.'s
   tree-based FQI): a fitted scikit-learn forest while training, a :class:`TreeEnsemble` of node
   arrays after loading (they predict the same values).
@@ -22,13 +24,23 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sb3_adelta.linear.basis import MAX_OBSERVATION, Basis, observation_batch, observation_magnitudes
-from sb3_adelta.linear.features import Prepared, argmax_rows, block_gram, prepare
+from sb3_adelta.linear.features import (
+    Prepared,
+    argmax_rows,
+    block_gram,
+    decoupled_gram,
+    decoupled_greedy,
+    fitted_heads,
+    head_indicators,
+    n_heads,
+    prepare,
+)
 from sb3_adelta.linear.modelfile import ArraySpec
 from sb3_adelta.linear.transitions import Transitions
 
-__all__ = ["QFunction", "LinearQ", "TreeQ", "TreeEnsemble", "IterationLog", "Backup", "Regression",
-           "LinearRegression", "TreeRegression", "TREE_ARRAYS", "MAX_ABS_Q", "MAX_TREE_DEPTH",
-           "MAX_WEIGHTS"]
+__all__ = ["QFunction", "LinearQ", "DecoupledLinearQ", "TreeQ", "TreeEnsemble", "IterationLog", "Backup", "Regression",
+           "LinearRegression", "DecoupledRegression", "TreeRegression", "expand_heads", "TREE_ARRAYS", "MAX_ABS_Q",
+           "MAX_TREE_DEPTH", "MAX_WEIGHTS"]
 
 TREE_ARRAYS = ("tree_left", "tree_right", "tree_feature", "tree_threshold", "tree_value", "tree_roots")
 # k·A, the weights of a linear Q (256 MiB of float64). LSTDQ solves a dense (k·A)² system, so an LSPI
@@ -190,6 +202,143 @@ class LinearRegression:
         q_next = w.reshape(A, p.k) @ p.F_next.T  # Q(s', ·) as (A, n), so the max and argmax run along rows
         policy = argmax_rows(q_next)
         backup = Backup(w, q_next.max(axis=0), float(np.linalg.norm(w - self.weights)),
+                        int((policy != self.policy).sum()))
+        self.weights, self.policy = w, policy
+        return backup
+
+
+class DecoupledLinearQ:
+    """Q(s, a) = Σ_j φ(s)·w_{j, a_j}: the index a of ``Discrete(2^n)`` read as n bits a_j, most significant
+    first (the adaptive-delta front end's order of its variables), one head of two blocks per bit.
+
+    ``weights`` are laid out (head, choice, feature): 2n blocks of ``basis.n_features``. The greedy action
+    maximises each head on its own (exact for a sum), so it costs n comparisons, not 2^n. The fits keep
+    choice 0 of heads 1 .. n − 1 at zero (:func:`~sb3_adelta.linear.features.fitted_heads`): the sum form
+    cannot tell a constant moved from one head to another, and this fixes the weights without changing Q.
+    """
+
+    def __init__(self, basis: Basis, weights: NDArray[np.float64], n_actions: int) -> None:
+        n = n_heads(int(n_actions))
+        weights = np.asarray(weights, float)
+        if weights.shape != (2 * n * basis.n_features,):
+            raise ValueError(f"weights must be {2 * n} blocks of {basis.n_features} floats (head, choice), "
+                             f"got shape {weights.shape}")
+        self.basis, self.weights, self.n_heads, self.n_actions = basis, weights, n, int(n_actions)
+
+    @classmethod
+    def zeros(cls, basis: Basis, n_actions: int) -> DecoupledLinearQ:
+        return cls(basis, np.zeros(cls.n_weights(basis, n_actions)), n_actions)
+
+    @staticmethod
+    def n_weights(basis: Basis, n_actions: int) -> int:
+        """2n·k for Discrete(2^n) (ValueError unless n_actions is a power of two >= 2)."""
+        return 2 * n_heads(int(n_actions)) * basis.n_features
+
+    @property
+    def head_weights(self) -> NDArray[np.float64]:
+        """The weights as (head, choice, feature)."""
+        return self.weights.reshape(self.n_heads, 2, -1)
+
+    def head_values(self, obs: NDArray) -> NDArray[np.float64]:
+        """Q_j(s, b) = φ(s)·w_{j, b} for every head j and choice b, shape (n, heads, 2)."""
+        return (self.basis.features(obs) @ self.weights.reshape(2 * self.n_heads, -1).T).reshape(-1, self.n_heads, 2)
+
+    def decisions(self, obs: NDArray) -> NDArray[np.int64]:
+        """Each head's greedy choice (1 where Q_j(s, 1) > Q_j(s, 0), ties to 0), shape (n, heads)."""
+        W = self.head_weights
+        return (self.basis.features(obs) @ (W[:, 1] - W[:, 0]).T > 0).astype(np.int64)
+
+    def greedy(self, obs: NDArray) -> NDArray[np.int64]:
+        """The joint index of every head's greedy choice, shape (n,)."""
+        return decoupled_greedy(self.basis.features(obs), self.weights, self.n_heads)
+
+    def joint_weights(self) -> NDArray[np.float64]:
+        """The same Q as a joint :class:`LinearQ`'s weights: w_a = Σ_j w_{j, a_j}, shape (2^n, k)."""
+        return head_indicators(self.n_heads) @ self.weights.reshape(2 * self.n_heads, -1)
+
+    def q_values(self, obs: NDArray) -> NDArray[np.float64]:
+        """Q(s, ·) for all 2^n joint actions, shape (n, 2^n)."""
+        return self.basis.features(obs) @ self.joint_weights().T
+
+    def check_finite(self, observation_space: Any) -> None:
+        """ValueError unless Q is finite on the observation box (as :meth:`LinearQ.check_finite`, with
+        Σ_j max_b Σ_i |w_{j,b,i}| · max|φ_i| as the bound)."""
+        bounds = self.basis.feature_bounds(observation_magnitudes(observation_space, self.basis.obs_dim))
+        if bounds is None:
+            return
+        LinearQ(self.basis, self.weights).check_finite(observation_space)  # the features and each block
+        with np.errstate(over="ignore"):
+            largest = float((np.abs(self.head_weights) @ bounds).max(axis=1).sum())
+        if not largest <= MAX_ABS_Q:
+            raise ValueError(f"weights can make |Q| as large as {largest:.3g} on the observation box, more "
+                             f"than {MAX_ABS_Q:g} (where float64 sums overflow)")
+
+    # ------------------------------------------------------------------ model files
+    def arrays(self) -> dict[str, NDArray]:
+        return {"weights": self.weights}
+
+    @staticmethod
+    def array_specs(basis: Basis, n_actions: int) -> dict[str, ArraySpec]:
+        """One array, ``weights``: 2n blocks of k floats for Discrete(2^n)."""
+        return {"weights": ArraySpec("f", (DecoupledLinearQ.n_weights(basis, n_actions),))}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, NDArray], basis: Basis, n_actions: int) -> DecoupledLinearQ:
+        """The Q of a model file's (checked) arrays; ValueError for weights it cannot use."""
+        weights, shape = arrays["weights"], (cls.n_weights(basis, n_actions),)
+        if weights.shape != shape or weights.dtype.kind != "f":
+            raise ValueError(f"weights must be {shape} floats, got {weights.shape} {weights.dtype}")
+        if not np.all(np.isfinite(weights)):
+            raise ValueError("weights must be finite (NaN or inf would make every Q-value NaN)")
+        return cls(basis, weights.astype(np.float64), n_actions)
+
+    @classmethod
+    def from_fit(cls, fitted: NDArray[np.float64], basis: Basis, n_actions: int) -> DecoupledLinearQ:
+        """The Q of a :class:`Backup`'s weights."""
+        return cls(basis, fitted, n_actions)
+
+    # ------------------------------------------------------------------ FQI
+    @staticmethod
+    def regression(transitions: Transitions, basis: Basis, n_actions: int, ridge: float = 0.0,
+                   **_: Any) -> DecoupledRegression:
+        """Least squares on the per-head features φ(s) ⊗ e_{a_j}: features evaluated once, sorted by action."""
+        return DecoupledRegression(prepare(transitions, basis, n_actions), ridge)
+
+
+def expand_heads(fitted: NDArray[np.float64], n: int, k: int) -> NDArray[np.float64]:
+    """The (head, choice, feature) weights of a decoupled fit's unknowns (the zero blocks filled in)."""
+    w = np.zeros((2 * n, k))
+    w[fitted_heads(n)] = fitted.reshape(-1, k)
+    return w.reshape(-1)
+
+
+class DecoupledRegression:
+    """Q_{i+1} = argmin ‖Ψw − target‖² on the per-head features Ψ of a prepared sample set; the target's
+    max over a' is Σ_j max_b φ(s')·w_{j, b}.
+
+    ΨᵀΨ (n + 1 blocks square, :func:`~sb3_adelta.linear.features.decoupled_gram`) is factorised once
+    (pseudo-inverse where it is singular), and every fit is one product with Ψᵀ target, built from one
+    k-vector product per joint action.
+    """
+
+    def __init__(self, prepared: Prepared, ridge: float = 0.0) -> None:
+        p = self.prepared = prepared
+        self.n = n_heads(p.n_actions)
+        G, _ = decoupled_gram(p)
+        self.inverse = np.linalg.pinv(G + ridge * np.eye(len(G)), hermitian=True)
+        self.Z = head_indicators(self.n)[:, fitted_heads(self.n)]
+        self.rewards, self.terminated = p.rewards, p.terminated
+        self.weights = np.zeros(2 * self.n * p.k)
+        self.policy = np.zeros(len(p.rewards), dtype=np.int64)
+
+    def fit(self, target: NDArray[np.float64], iteration: int) -> Backup:
+        p, n = self.prepared, self.n
+        rhs = sum(np.kron(self.Z[a], p.F[lo:hi].T @ target[lo:hi])  # per joint action
+                  for a, (lo, hi) in enumerate(zip(p.bounds[:-1], p.bounds[1:], strict=True)))
+        w = expand_heads(self.inverse @ rhs, n, p.k)
+        values = (p.F_next @ w.reshape(2 * n, -1).T).reshape(-1, n, 2)  # Q_j(s', b)
+        policy = decoupled_greedy(p.F_next, w, n)
+        backup = Backup(w, values.max(axis=2).sum(axis=1), float(np.linalg.norm(w - self.weights)),
                         int((policy != self.policy).sum()))
         self.weights, self.policy = w, policy
         return backup
