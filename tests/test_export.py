@@ -291,6 +291,37 @@ def test_the_float_path_exports_in_the_float32_build(tmp_path, fitted_lspi):
 
 
 @pytest.mark.parametrize("numeric", BUILDS)
+def test_a_decoupled_controller_decides_each_variable_with_its_own_head_as_python(numeric, tmp_path, fitted_lspi):
+    from sb3_adelta import FQI
+
+    env, lspi = fitted_lspi("AdaptiveDeltaBicycle-v0", 3000, decoupled=True)
+    models = [("dlspi", lspi, 2500)]
+    if numeric == "float32":  # a weak policy rides into states where the fixed build's polynomial terms saturate
+        models.append(("dfqi", FQI("LinearQPolicy", env, seed=0, n_iterations=10, decoupled=True).learn(
+            0, n_episodes=300), 500))
+    for name, model, steps in models:
+        exported = export_c(model, env, tmp_path, name, numeric=numeric)
+        text = exported.source.read_text()
+        assert "HEAD[2][N_FEATURES]" in text and "WEIGHT[" not in text  # two heads, not 3 joint rows
+        k = lspi.basis.n_features
+        assert exported.operations["decision"]["mul"] == 2 * k and exported.operations["decision"]["compare"] == 2
+        lib = compile_shared(exported)
+        agreement = decision_agreement(model, "AdaptiveDeltaBicycle-v0", {}, lib, rows=20, steps=steps)
+        assert agreement.rate >= (0.999 if numeric == "float32" else 0.995), name
+        assert agreement.worst_gap_over_bound <= 1.0, name
+
+
+@pytest.mark.parametrize("numeric", BUILDS)
+def test_a_decoupled_pendulum_controller_balances_as_the_python_policy_does(numeric, tmp_path, fitted_lspi):
+    env, model = fitted_lspi("AdaptiveDeltaPendulum-v0", 1000, decoupled=True)  # one head: the one variable
+    lib = compile_shared(export_c(model, env, tmp_path, "dpend", numeric=numeric))
+    result = closed_loop(model, "AdaptiveDeltaPendulum-v0", {}, lib, episodes=10, horizon=5000, seed=11)
+    np.testing.assert_array_equal(result.c_success, result.python_success)
+    assert result.c_success.all()
+    assert result.c_mean_abs_action == pytest.approx(result.python_mean_abs_action, rel=0.02)
+
+
+@pytest.mark.parametrize("numeric", BUILDS)
 def test_fqi_and_linear_dqn_models_export_too(numeric, tmp_path):
     from stable_baselines3 import DQN
 

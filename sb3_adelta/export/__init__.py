@@ -1,10 +1,12 @@
 """Export a learned controller as dependency-free C99: the features, the greedy decision and the
 adaptive-delta controller of Fig. 4.4 in one ``step(observation) → action`` call.
 
-:func:`export_c` writes ``NAME.h`` and ``NAME.c`` for a linear-Q model (LSPI, linear FQI, SB3 DQN with
-:class:`~sb3_adelta.learners.dqn_linear.LinearDQNPolicy`) on an adaptive-delta env (a registered id or any env
-behind :class:`~sb3_adelta.frontends.wrappers.AdaptiveDeltaWrapper`). The C code keeps all state in a struct the
-caller owns, allocates nothing and includes only ``<stdint.h>`` (and ``<math.h>`` for ``expf``)::
+:func:`export_c` writes ``NAME.h`` and ``NAME.c`` for a linear-Q model (LSPI, linear FQI, either of them
+``decoupled``, SB3 DQN with :class:`~sb3_adelta.learners.dqn_linear.LinearDQNPolicy`) on an adaptive-delta env
+(a registered id or any env behind :class:`~sb3_adelta.frontends.wrappers.AdaptiveDeltaWrapper`). The C code
+keeps all state in a struct the caller owns, allocates nothing and includes only ``<stdint.h>`` (and
+``<math.h>`` for ``expf``). A decoupled Q decides each bit of the index with its own head (n sums, not
+2^n − 1), and each bit is its variable's increase/decrease::
 
     NAME_state s;
     NAME_reset(&s);                  /* A = A0, Δ = Δ0, e_prev = 0 */
@@ -41,6 +43,7 @@ from sb3_adelta.export.csource import (
     check_controller,
     check_name,
     check_weights,
+    head_weights,
     level_type,
     skewed_actions,
 )
@@ -93,7 +96,10 @@ def export_c(model: Any, env: Any, out_dir: str | Path, name: str = "adelta",
                          f"{front.observation_space.shape[0]}")
     if not (np.all(np.isfinite(weights)) and np.all(np.isfinite(bias))):
         raise ValueError("the model's weights must be finite to be exported")
-    spec = ExportSpec(name, plant_dim, front, basis, weights, bias)
+    heads = head_weights(model)  # a decoupled Q: each head decides its bit of the index on its own
+    if heads is not None and not np.all(np.isfinite(heads)):
+        raise ValueError("the model's weights must be finite to be exported")
+    spec = ExportSpec(name, plant_dim, front, basis, weights, bias, heads)
     check_weights(spec)
     check_controller(spec)
     # every text is generated before anything is written: a refusal leaves the folder as it was

@@ -16,11 +16,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sb3_adelta.linear.basis import Basis, BicycleBasis, PolynomialBasis
+from sb3_adelta.linear.qfunctions import DecoupledLinearQ
 
 __all__ = ["FLOAT32_MAX", "FLOAT32_TINY", "MAX_NAME_LENGTH", "MAX_SKEW_TABLE", "STANDARD_HEADERS", "ExportSpec",
-           "ExportedC", "C_INT_RANGES", "c_doubles", "c_floats", "c_ints", "check_controller", "check_name",
-           "check_weights", "controller_core", "controller_operations", "decode_c", "factor_table_c", "level_type",
-           "polynomial_sources", "reset_c", "run_length_c", "skewed_actions", "state_struct", "weight_differences"]
+           "ExportedC", "C_INT_RANGES", "bound_weights", "c_doubles", "c_floats", "c_ints", "check_controller",
+           "check_name", "check_weights", "controller_core", "controller_operations", "decision_rows", "decode_c",
+           "factor_table_c", "head_weights", "level_type", "polynomial_sources", "reset_c", "run_length_c",
+           "skewed_actions", "state_struct", "weight_differences"]
 
 MAX_SKEW_TABLE = 4096  # a skewed grid is exported as a table of A per level: at most this many levels
 # C99 keeps 31 significant characters of an external name: NAME_action and NAME_decide stay within them
@@ -57,7 +59,9 @@ def check_name(name: object) -> str:
 
 @dataclass
 class ExportSpec:
-    """What one export writes: the C prefix, the plant's observation size, the front end and the policy."""
+    """What one export writes: the C prefix, the plant's observation size, the front end and the policy
+    (``weights``/``bias``: the joint Q's, (n_actions, k) and (n_actions,); ``heads``: a decoupled Q's
+    w_{j,1} − w_{j,0} per head, (n_heads, k), or None for a joint Q)."""
 
     name: str
     plant_dim: int
@@ -65,6 +69,7 @@ class ExportSpec:
     basis: Basis
     weights: NDArray[np.float64]
     bias: NDArray[np.float64]
+    heads: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         check_name(self.name)  # every C symbol is built on it
@@ -147,10 +152,10 @@ def c_ints(values: Any, ctype: str, what: str) -> str:
 
 
 def check_weights(s: ExportSpec) -> None:
-    """The weight differences w_a − w_0 and b_a − b_0 that both builds hold: finite, and the largest of
-    them within float32's normal range (below it float32 keeps too few bits of any of them; the
-    fixed-point formats are chosen from the same largest value)."""
-    w, b = weight_differences(s.weights, s.bias)
+    """The weight differences w_a − w_0 and b_a − b_0 that both builds hold (a decoupled Q: each head's
+    w_{j,1} − w_{j,0}): finite, and the largest of them within float32's normal range (below it float32
+    keeps too few bits of any of them; the fixed-point formats are chosen from the same largest value)."""
+    w, b = decision_rows(s)
     values = np.abs(np.concatenate([w.reshape(-1), b.reshape(-1)]))
     if not np.all(np.isfinite(values)):
         raise ValueError("the model's weight differences w_a - w_0 overflow float64; weights that large cannot be "
@@ -208,6 +213,33 @@ def weight_differences(weights: NDArray, bias: NDArray) -> tuple[NDArray[np.floa
     """Q_a − Q_0's weights and bias, in float64."""
     w, b = np.asarray(weights, dtype=np.float64), np.asarray(bias, dtype=np.float64)
     return w - w[0], b - b[0]
+
+
+def head_weights(model: Any) -> NDArray[np.float64] | None:
+    """Each head's w_{j,1} − w_{j,0} of a decoupled linear Q (:class:`~sb3_adelta.linear.qfunctions.DecoupledLinearQ`,
+    the model's or the policy's), shape (n_heads, k); None for any other model."""
+    q = getattr(getattr(model, "policy", model), "q", None)
+    if not isinstance(q, DecoupledLinearQ):
+        return None
+    W = q.head_weights
+    return W[:, 1] - W[:, 0]
+
+
+def decision_rows(s: ExportSpec) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The rows the C decision holds, in float64: the joint Q's w_a − w_0 and b_a − b_0 for a >= 1 (the
+    greedy action is the largest of 0 and these), or a decoupled Q's w_{j,1} − w_{j,0} per head with no
+    bias (head j's choice is 1 where its row's value is > 0)."""
+    if s.heads is not None:
+        return np.asarray(s.heads, dtype=np.float64), np.zeros(len(s.heads))
+    w, b = weight_differences(s.weights, s.bias)
+    return w[1:], b[1:]
+
+
+def bound_weights(heads: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Weights and bias whose differences from row 0 are the heads' rows: what the builds' Q bounds
+    (:func:`~sb3_adelta.export.float32.float32_q_bound`, :func:`~sb3_adelta.export.fixedpoint.fixed_q_bound`)
+    take to bound the error of every head's Q_j(s, 1) − Q_j(s, 0)."""
+    return np.vstack([np.zeros(heads.shape[1]), heads]), np.zeros(len(heads) + 1)
 
 
 def polynomial_sources(b: PolynomialBasis) -> list[int]:

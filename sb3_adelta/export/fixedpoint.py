@@ -14,8 +14,9 @@ observation ranges when the code is written and listed in the header:
   ≤ 2^-18), then a shift by the integer part; the grid products in Q30 with rounding.
 - **Polynomial features** in Q16: the scaled variables in Q16 (the bicycle's ψ̄ from ψ in ψ's format), each
   term a product of them in Q16, each step saturated to int32 (terms up to ±32768).
-- **The decision**: the weight differences w_a − w_0 in a format with |w_q| < 2^24, products φ · w summed
-  in int64 (shifted right when more than 128 features could overflow the sum), the bias in the sum's format.
+- **The decision**: the weight differences w_a − w_0 (a decoupled Q: each head's w_{j,1} − w_{j,0}) in a
+  format with |w_q| < 2^24, products φ · w summed in int64 (shifted right when more than 128 features could
+  overflow the sum), the bias in the sum's format.
 
 Right shifts of negative numbers are arithmetic (floor), as gcc, clang and the usual MCU compilers
 implement them. :func:`fixed_q_bound` bounds the error of Q_a − Q_0 against float64.
@@ -35,6 +36,7 @@ from sb3_adelta.export.csource import (
     c_ints,
     controller_core,
     controller_operations,
+    decision_rows,
     factor_table_c,
     polynomial_sources,
     skewed_actions,
@@ -91,8 +93,8 @@ def fixed_formats(s: ExportSpec) -> FixedFormats:
         action_frac = obs_frac[d : d + n]
     else:
         action_frac = tuple(_frac(max(abs(lo), abs(hi))) for lo, hi in zip(c.low, c.high, strict=True))
-    w, b = weight_differences(s.weights, s.bias)
-    largest = float(np.abs(w).max())
+    w, _ = decision_rows(s)
+    largest = float(np.abs(w).max(initial=0.0))
     weight_frac = 23 - math.ceil(math.log2(largest)) if largest > 0 else 0  # |w_q| ≤ 2^23
     k = s.basis.n_features
     product_shift = max(0, math.ceil(math.log2(k)) - 7)  # k · 2^31 · 2^24 >> shift < 2^62
@@ -240,8 +242,8 @@ def fixed_operations(s: ExportSpec) -> dict[str, dict[str, int]]:
     else:
         n_vars, mults = b.exponents.shape[1], int(b.exponents.sum())
         features = {"mul": n_vars + mults, "shift": n_vars + mults, "compare": 2 * (n_vars + mults)}
-    decision = {"mul": (n_actions - 1) * k, "add": (n_actions - 1) * k, "shift": (n_actions - 1) * k,
-                "compare": n_actions - 1}
+    rows = n_actions - 1 if s.heads is None else len(s.heads)  # the rows summed: actions 1.. or the heads
+    decision = {"mul": rows * k, "add": rows * k, "shift": rows * k, "compare": rows}
     # A from the level: 1 compare, 1 mul, 2 add, 1 division by the constant R − 1 per variable
     controller = {"int": controller_operations(s), "mul": f.n_vars, "add": 2 * f.n_vars, "div": f.n_vars,
                   "compare": f.n_vars}
@@ -334,11 +336,13 @@ def _polynomial_c(b: PolynomialBasis, f: FixedFormats) -> str:
 def _policy_c(s: ExportSpec, f: FixedFormats) -> str:
     fr, p, n, d = s.front, s.name, s.front.n_vars, s.plant_dim
     n_actions = int(fr.action_space.n)
-    w, b = weight_differences(s.weights, s.bias)
+    w, b = decision_rows(s)
     acc_frac = f.phi_frac + f.weight_frac - f.product_shift
-    wq = _q(w[1:], f.weight_frac, "WEIGHT (the weight differences w_a - w_0)", limit=2**24)
+    decoupled = s.heads is not None
+    wq = _q(w, f.weight_frac, "HEAD (each head's weight differences w_j1 - w_j0)" if decoupled
+            else "WEIGHT (the weight differences w_a - w_0)", limit=2**24)
     # the sum of k products below 2^62 and the bias below 2^61 stay within int64
-    bq = _q(b[1:], acc_frac, "BIAS (the model's bias differences, in the format of the sum beside its weights)",
+    bq = _q(b, acc_frac, "BIAS (the model's bias differences, in the format of the sum beside its weights)",
             limit=2**61)
     observed, offset = [], d
     for name in fr.observe:  # A, Δ, e_prev in their observation formats
@@ -353,21 +357,39 @@ def _policy_c(s: ExportSpec, f: FixedFormats) -> str:
             observed += [f"    for (j = 0; j < {n}; ++j)",
                          f"        x[{offset} + j] = s->e_prev[j] * ((int32_t)1 << {f.obs_frac[offset]});"]
         offset += n
-    rows = ", ".join("{" + c_ints(r, "int32_t", "WEIGHT") + "}" for r in wq)
-    return "\n".join([
-        f"/* Q_a - Q_0 for a >= 1 (weights in Q{f.weight_frac}, the sum in Q{acc_frac}) */",
-        f"static const int32_t WEIGHT[{n_actions - 1}][N_FEATURES] = {{{rows}}};",
-        f"static const int64_t BIAS[{n_actions - 1}] = {{{c_ints(bq, 'int64_t', 'BIAS')}}};", "",
+    prologue = [
         f"int32_t {p}_decide(const {p}_state *s, const int32_t obs[{d}]) {{",
         f"    int32_t x[{offset}], a[{n}], phi[N_FEATURES];",
-        "    int32_t j, k, action, choice = 0;", "    int64_t best = 0;",
+        f"    int32_t j, k, {'' if decoupled else 'action, '}choice = 0;",
+        *([] if decoupled else ["    int64_t best = 0;"]),
         f"    for (j = 0; j < {d}; ++j) x[j] = obs[j];",
-        f"    {p}_action(s, a);", *observed, "    (void)a;", "    features(x, phi);",
-        f"    for (action = 1; action < {n_actions}; ++action) {{  /* ties go to the lowest action */",
-        "        int64_t q = BIAS[action - 1];",
-        "        for (k = 0; k < N_FEATURES; ++k)",
-        f"            q += ((int64_t)phi[k] * WEIGHT[action - 1][k]) >> {f.product_shift};",
-        "        if (q > best) { best = q; choice = action; }", "    }", "    return choice;", "}", "",
+        f"    {p}_action(s, a);", *observed, "    (void)a;", "    features(x, phi);"]
+    if decoupled:
+        rows = ", ".join("{" + c_ints(r, "int32_t", "HEAD") + "}" for r in wq)
+        decide = [
+            "/* a decoupled Q: head j decides bit j of the decision index (the most significant first) by the sign",
+            f" * of Q_j(s, 1) - Q_j(s, 0) (weights in Q{f.weight_frac}, the sum in Q{acc_frac}) */",
+            f"static const int32_t HEAD[{len(wq)}][N_FEATURES] = {{{rows}}};", "",
+            *prologue,
+            f"    for (j = 0; j < {len(wq)}; ++j) {{  /* a tie goes to choice 0, as in Python */",
+            "        int64_t q = 0;",
+            "        for (k = 0; k < N_FEATURES; ++k)",
+            f"            q += ((int64_t)phi[k] * HEAD[j][k]) >> {f.product_shift};",
+            "        choice = 2 * choice + (q > 0);", "    }", "    return choice;", "}", ""]
+    else:
+        rows = ", ".join("{" + c_ints(r, "int32_t", "WEIGHT") + "}" for r in wq)
+        decide = [
+            f"/* Q_a - Q_0 for a >= 1 (weights in Q{f.weight_frac}, the sum in Q{acc_frac}) */",
+            f"static const int32_t WEIGHT[{n_actions - 1}][N_FEATURES] = {{{rows}}};",
+            f"static const int64_t BIAS[{n_actions - 1}] = {{{c_ints(bq, 'int64_t', 'BIAS')}}};", "",
+            *prologue,
+            f"    for (action = 1; action < {n_actions}; ++action) {{  /* ties go to the lowest action */",
+            "        int64_t q = BIAS[action - 1];",
+            "        for (k = 0; k < N_FEATURES; ++k)",
+            f"            q += ((int64_t)phi[k] * WEIGHT[action - 1][k]) >> {f.product_shift};",
+            "        if (q > best) { best = q; choice = action; }", "    }", "    return choice;", "}", ""]
+    return "\n".join([
+        *decide,
         f"void {p}_step({p}_state *s, const int32_t obs[{d}], int32_t action[{n}]) {{",
         f"    {p}_apply(s, {p}_decide(s, obs));", f"    {p}_action(s, action);", "}"])
 

@@ -23,6 +23,7 @@ from sb3_adelta.export.csource import (
     c_ints,
     controller_core,
     controller_operations,
+    decision_rows,
     decode_c,
     factor_table_c,
     level_type,
@@ -134,7 +135,10 @@ def float32_operations(s: ExportSpec) -> dict[str, dict[str, int]]:
         bicycle = isinstance(b, BicycleBasis)
         features = {"div": b.exponents.shape[1], "add": int(bicycle), "compare": 2 * int(bicycle),
                     "mul": int(b.exponents.sum())}
-    decision = {"mul": (n_actions - 1) * k, "add": (n_actions - 1) * (k + 1), "compare": n_actions - 1}
+    if s.heads is not None:  # one k-term sum and its sign per head
+        decision = {"mul": len(s.heads) * k, "add": len(s.heads) * k, "compare": len(s.heads)}
+    else:
+        decision = {"mul": (n_actions - 1) * k, "add": (n_actions - 1) * (k + 1), "compare": n_actions - 1}
     # A from the level in double: 1 compare, 1 multiply, 1 add per variable
     if f.controller.integer_path:
         controller = {"int": controller_operations(s), "double mul": f.n_vars, "double add": f.n_vars,
@@ -275,28 +279,49 @@ def _policy_c(s: ExportSpec) -> str:
         value = {"action": "a[j]", "delta": delta, "e_prev": "(float)s->e_prev[j]"}
         observed.append(f"    for (j = 0; j < {n}; ++j) x[{offset} + j] = {value[name]};")
         offset += n
-    w, b = weight_differences(s.weights, s.bias)
-    rows = ", ".join("{" + c_floats(r, "WEIGHT (the weight differences w_a - w_0)") + "}" for r in w[1:])
-    bias = c_floats(b[1:], "BIAS (the bias differences b_a - b_0)")
-    return "\n".join([
-        "/* Q_a - Q_0 for a >= 1: each action's weights less action 0's (the same greedy action; rounding",
-        " * scales with how much the actions differ, not with the part of Q they share; Q_0 - Q_0 = 0) */",
-        f"static const float WEIGHT[{n_actions - 1}][N_FEATURES] = {{{rows}}};",
-        f"static const float BIAS[{n_actions - 1}] = {{{bias}}};", "",
+    decoupled = s.heads is not None
+    w, b = decision_rows(s)
+    prologue = [
         f"int32_t {p}_decide(const {p}_state *s, const float obs[{s.plant_dim}]) {{",
-        f"    float x[{offset}], a[{n}], phi[N_FEATURES], best = 0.0f;",
-        "    int32_t j, k, action, choice = 0;",
+        f"    float x[{offset}], a[{n}], phi[N_FEATURES]{'' if decoupled else ', best = 0.0f'};",
+        f"    int32_t j, k, {'' if decoupled else 'action, '}choice = 0;",
         f"    for (j = 0; j < {s.plant_dim}; ++j) x[j] = obs[j];",
         f"    {p}_action(s, a);",
         *observed,
         "    (void)a;",
         "    features(x, phi);",
-        f"    for (action = 1; action < {n_actions}; ++action) {{  /* ties go to the lowest action, as in Python */",
-        "        float q = BIAS[action - 1];",
-        "        for (k = 0; k < N_FEATURES; ++k) q += phi[k] * WEIGHT[action - 1][k];",
-        "        if (q > best) { best = q; choice = action; }",
-        "    }",
-        "    return choice;", "}", "",
+    ]
+    if decoupled:
+        rows = ", ".join("{" + c_floats(r, "HEAD (each head's weight differences w_j1 - w_j0)") + "}" for r in w)
+        decide = [
+            "/* a decoupled Q: head j decides bit j of the decision index (the most significant first) by the sign",
+            " * of Q_j(s, 1) - Q_j(s, 0); each head's argmax on its own is the greedy action of their sum */",
+            f"static const float HEAD[{len(w)}][N_FEATURES] = {{{rows}}};", "",
+            *prologue,
+            f"    for (j = 0; j < {len(w)}; ++j) {{  /* a tie goes to choice 0, as in Python */",
+            "        float q = 0.0f;",
+            "        for (k = 0; k < N_FEATURES; ++k) q += phi[k] * HEAD[j][k];",
+            "        choice = 2 * choice + (q > 0.0f);",
+            "    }",
+            "    return choice;", "}", ""]
+    else:
+        rows = ", ".join("{" + c_floats(r, "WEIGHT (the weight differences w_a - w_0)") + "}" for r in w)
+        bias = c_floats(b, "BIAS (the bias differences b_a - b_0)")
+        decide = [
+            "/* Q_a - Q_0 for a >= 1: each action's weights less action 0's (the same greedy action; rounding",
+            " * scales with how much the actions differ, not with the part of Q they share; Q_0 - Q_0 = 0) */",
+            f"static const float WEIGHT[{n_actions - 1}][N_FEATURES] = {{{rows}}};",
+            f"static const float BIAS[{n_actions - 1}] = {{{bias}}};", "",
+            *prologue,
+            f"    for (action = 1; action < {n_actions}; ++action) {{"
+            "  /* ties go to the lowest action, as in Python */",
+            "        float q = BIAS[action - 1];",
+            "        for (k = 0; k < N_FEATURES; ++k) q += phi[k] * WEIGHT[action - 1][k];",
+            "        if (q > best) { best = q; choice = action; }",
+            "    }",
+            "    return choice;", "}", ""]
+    return "\n".join([
+        *decide,
         f"void {p}_step({p}_state *s, const float obs[{s.plant_dim}], float action[{n}]) {{",
         f"    {p}_apply(s, {p}_decide(s, obs));",
         f"    {p}_action(s, action);", "}"])

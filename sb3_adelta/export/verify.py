@@ -25,9 +25,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sb3_adelta.evaluation.rollout import RowStreams, episode_keys, evaluate_linear_policies, linear_weights
-from sb3_adelta.export.csource import ExportedC
+from sb3_adelta.export.csource import ExportedC, bound_weights, head_weights
 from sb3_adelta.export.fixedpoint import fixed_q_bound
 from sb3_adelta.export.float32 import float32_q_bound
+from sb3_adelta.linear.features import joint_bits, joint_index
 
 __all__ = ["CFLAGS", "MIN_AGREEMENT", "NO_FLOATING_POINT", "Agreement", "CLibrary", "ClosedLoop", "Verification",
            "VerificationError", "closed_loop", "compile_library", "decision_agreement", "verify_export"]
@@ -140,7 +141,9 @@ class Agreement:
 
     states: int
     same: int
-    worst_gap_over_bound: float  # max over disagreements of |Q_py − Q_c| / (2 · bound); ≤ 1 as it must be
+    # max over disagreements of |Q_py − Q_c| / (2 · bound) (a decoupled Q: of |Q_j(s, 1) − Q_j(s, 0)| / bound
+    # over the heads that disagree); ≤ 1 as it must be
+    worst_gap_over_bound: float
 
     @property
     def rate(self) -> float:
@@ -151,8 +154,11 @@ def decision_agreement(model: Any, env_id: str, env_kwargs: dict[str, Any], libr
                        steps: int = 5000, seed: int = 3) -> Agreement:
     """Python's greedy decisions drive ``rows`` episodes of the id's plant for ``steps`` steps (a fallen
     row restarts); on each state the C decision is compared with Python's, the C controller kept in
-    step with Python's decisions."""
+    step with Python's decisions. A decoupled Q's decision is each head's sign, compared head by head."""
     basis, w, b = linear_weights(model)
+    heads = head_weights(model)
+    if heads is not None:  # row 0 zero, row 1 + j head j's Q_j(s, 1) − Q_j(s, 0): the form the bounds take
+        w, b = bound_weights(heads)
     rng = np.random.default_rng(seed)
     plant = _plant_rows(env_id, env_kwargs, rows, rng)
     front = gym.make(env_id, **env_kwargs).get_wrapper_attr("front_end").fresh(rows)
@@ -162,13 +168,18 @@ def decision_agreement(model: Any, env_id: str, env_kwargs: dict[str, Any], libr
         plant_obs = np.ascontiguousarray(plant.observation(), dtype=np.float32)
         obs = front.observation(plant_obs)
         q = basis.q_values(obs, w) + b
-        py = q.argmax(axis=1)
+        py = q.argmax(axis=1) if heads is None else joint_index(q[:, 1:] > 0)  # as the policy's predict
         given = library.observation(plant_obs)
         c = np.array([library.decide(ctypes.byref(states[i]), floats(given[i])) for i in range(rows)])
         same += int(np.sum(c == py))
         bad = np.flatnonzero(c != py)
         if len(bad):
-            gap = np.abs(q[bad, py[bad]] - q[bad, c[bad]]) / (2 * library.q_bound(basis, w, b, obs[bad]))
+            bound = library.q_bound(basis, w, b, obs[bad])
+            if heads is None:
+                gap = np.abs(q[bad, py[bad]] - q[bad, c[bad]]) / (2 * bound)
+            else:  # a head that disagrees has C's sign against Python's: |Q_j(s, 1) − Q_j(s, 0)| within the bound
+                differ = joint_bits(c[bad], len(heads)) != joint_bits(py[bad], len(heads))
+                gap = np.where(differ, np.abs(q[bad, 1:]), 0.0).max(axis=1) / bound
             worst = max(worst, float(gap.max()))
         applied = front.step(py)
         for i, a in enumerate(py):
