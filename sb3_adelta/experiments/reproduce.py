@@ -189,6 +189,10 @@ REPRODUCTIONS: dict[str, Reproduction] = {r.name: r for r in [
                          "balancing_steps": (71231, "§5.2.1, 15000 episodes")}),
     Reproduction(name="bicycle-fqi", title="Fitted Q iteration (N = 50), adaptive delta bicycle (Figs 5.58–5.63)",
                  algo="fqi", env_id="AdaptiveDeltaBicycle-v0", full=_BICYCLE_FULL, quick=_BICYCLE_QUICK, thesis={}),
+    # not the thesis's: bicycle-lspi with one head per variable (τ, d) instead of one weight block per joint decision
+    Reproduction(name="bicycle-decoupled", title="LSPI with a decoupled Q (one head per variable), adaptive delta "
+                 "bicycle", algo="lspi", env_id="AdaptiveDeltaBicycle-v0", full=_BICYCLE_FULL, quick=_BICYCLE_QUICK,
+                 hyperparams={"decoupled": True}),
 ]}
 
 # The variants against Fig. 4.4 at equal training episodes, each on the LSPI setting of its domain's
