@@ -19,7 +19,7 @@ AdaptiveDeltaPendulum-v0:    # measured: 100000 steps → 10 of 10 test episodes
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64]}
-AdaptiveDeltaBicycle-v0:     # measured: 200000 steps → every test episode falls within ~50 steps (not tuned yet)
+AdaptiveDeltaBicycle-v0:     # measured: 200000 steps → every test episode falls within ~50 steps; 500000 steps with γ 0.99 and n_steps 1024: within ~80 (not solved yet)
   n_timesteps: 200000
   env_kwargs: {action_space: multibinary}
   normalize: {norm_obs: true, norm_reward: false}
