@@ -2,5 +2,7 @@
 
 from .bicycle import BicycleEnv, BicyclePlant, BicycleVectorEnv
 from .pendulum import PendulumEnv, PendulumPlant, PendulumVectorEnv
+from .pendulum_array import PendulumArrayEnv, PendulumArrayPlant, PendulumArrayVectorEnv
 
-__all__ = ["BicycleEnv", "BicyclePlant", "BicycleVectorEnv", "PendulumEnv", "PendulumPlant", "PendulumVectorEnv"]
+__all__ = ["BicycleEnv", "BicyclePlant", "BicycleVectorEnv", "PendulumEnv", "PendulumPlant", "PendulumVectorEnv",
+           "PendulumArrayEnv", "PendulumArrayPlant", "PendulumArrayVectorEnv"]

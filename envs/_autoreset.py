@@ -25,12 +25,14 @@ def live_noise(
     rng: Any,
     n: int,
     live: NDArray[np.bool_] | None,
+    columns: tuple[int, ...] = (),
 ) -> NDArray[np.float64] | float:
-    """Noise for n rows, drawn only for the ``live`` rows (None: all), so that one row of a vector
-    env reproduces the single env's stream: a row that autoresets this step draws nothing."""
+    """Noise for n rows (each of shape ``columns``: a plant with several inputs per row), drawn only for
+    the ``live`` rows (None: all), so that one row of a vector env reproduces the single env's stream: a
+    row that autoresets this step draws nothing."""
     if live is None:
         return draw(rng, n)
-    noise = np.zeros(n)
+    noise = np.zeros((n, *columns))
     noise[live] = draw(rng, np.count_nonzero(live))
     return noise
 

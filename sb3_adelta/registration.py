@@ -32,6 +32,12 @@ from sb3_adelta.envs.bicycle import MIRROR as BICYCLE_MIRROR
 from sb3_adelta.envs.checks import require_int
 from sb3_adelta.envs.pendulum import MIRROR as PENDULUM_MIRROR
 from sb3_adelta.envs.pendulum import PendulumEnv, PendulumVectorEnv
+from sb3_adelta.envs.pendulum_array import (
+    DEFAULT_PENDULUMS,
+    PendulumArrayEnv,
+    PendulumArrayVectorEnv,
+    array_mirror,
+)
 from sb3_adelta.frontends.symmetry import Mirror
 from sb3_adelta.frontends.wrappers import (
     AdaptiveDeltaVectorWrapper,
@@ -87,6 +93,19 @@ def make_adaptive_delta_pendulum_vector(num_envs: int = 1, **kwargs: Any) -> gym
     return AdaptiveDeltaVectorWrapper(PendulumVectorEnv(num_envs, action_units="physical", **physics), config)
 
 
+def make_adaptive_delta_pendulum_array(**kwargs: Any) -> gym.Env:
+    """``AdaptiveDeltaPendulumArray-v0``: increase/decrease of each of the n forces (``MultiBinary(n)``;
+    ``action_space="discrete"``: joint ``Discrete(2**n)``), obs (θ_1, θ̇_1, …, θ_n, θ̇_n, F_1, …, F_n)."""
+    config, physics = _adaptive_front("AdaptiveDeltaPendulumArray-v0", kwargs)
+    return AdaptiveDeltaWrapper(PendulumArrayEnv(action_units="physical", **physics), config)
+
+
+def make_adaptive_delta_pendulum_array_vector(num_envs: int = 1, **kwargs: Any) -> gym.vector.VectorEnv:
+    """Native vector version of ``AdaptiveDeltaPendulumArray-v0``."""
+    config, physics = _adaptive_front("AdaptiveDeltaPendulumArray-v0", kwargs)
+    return AdaptiveDeltaVectorWrapper(PendulumArrayVectorEnv(num_envs, action_units="physical", **physics), config)
+
+
 def make_discrete_pendulum(n_actions: int = 3, max_force: float = 50.0, **kwargs: Any) -> gym.Env:
     """``DiscretePendulum-v0``: the classic actions −F, 0, +F (``n_actions`` evenly spaced)."""
     env = PendulumEnv(max_force=max_force, action_units="physical", **kwargs)
@@ -133,8 +152,8 @@ def make_discrete_bicycle_vector(num_envs: int = 1, actions: str = "lspi5", **kw
 # ------------------------------------------------------------------ the table of ids
 # Everything the package decides by id reads these records: the CLI's choices, the thesis basis,
 # the collection defaults, report horizons and units (docs/architecture.md, "Everything about an id").
-PENDULUM, BICYCLE = "pendulum", "bicycle"
-DOMAINS = (PENDULUM, BICYCLE)
+PENDULUM, BICYCLE, PENDULUM_ARRAY = "pendulum", "bicycle", "pendulum_array"
+DOMAINS = (PENDULUM, BICYCLE, PENDULUM_ARRAY)
 ADAPTIVE_DELTA, K_ACTION, CONTINUOUS = "adaptive-delta", "k-action", "continuous"
 FRONT_ENDS = (ADAPTIVE_DELTA, K_ACTION, CONTINUOUS)
 
@@ -160,7 +179,7 @@ class ActionVariable:
 PENDULUM_ACTION_VARIABLES = (ActionVariable("F", "F", "N", 50.0, "max_force"),)
 BICYCLE_ACTION_VARIABLES = (ActionVariable("tau", "τ", "N·m", TORQUE_MAX),
                             ActionVariable("d", "d", "m", DISPLACEMENT_MAX))
-_PLANTS: dict[str, type[gym.Env]] = {PENDULUM: PendulumEnv, BICYCLE: BicycleEnv}
+_PLANTS: dict[str, type[gym.Env]] = {PENDULUM: PendulumEnv, BICYCLE: BicycleEnv, PENDULUM_ARRAY: PendulumArrayEnv}
 _PLANT_MIRRORS = {PENDULUM: PENDULUM_MIRROR, BICYCLE: BICYCLE_MIRROR}
 
 
@@ -170,14 +189,16 @@ class EnvIdSpec:
     which thesis basis it learns on and how the thesis collected its training samples.
 
     :param id: the gymnasium id.
-    :param domain: ``"pendulum"`` or ``"bicycle"``: the plant (``envs/pendulum.py``, ``envs/bicycle.py``).
+    :param domain: ``"pendulum"``, ``"bicycle"`` or ``"pendulum_array"``: the plant (``envs/pendulum.py``,
+        ``envs/bicycle.py``, ``envs/pendulum_array.py``: n pendulums).
     :param front_end: ``"adaptive-delta"`` (binary decisions → the controller), ``"k-action"`` (a table
         of k actions) or ``"continuous"`` (the plant's own Box action).
     :param horizon: the time limit in steps (5 minutes of the pendulum, 12 of the bicycle).
     :param entry_point: what ``gym.make`` calls; ``vector_entry_point``: what ``gym.make_vec`` calls.
-    :param actions: the plant's action variables.
-    :param plant_observation_size: entries of the plant's own observation (the adaptive-delta front end
-        appends A, one entry per action variable).
+    :param actions: the plant's action variables (of one pendulum of an array: the array has
+        :meth:`array_size` copies of them).
+    :param plant_observation_size: entries of the plant's own observation (of one pendulum of an array;
+        the adaptive-delta front end appends A, one entry per action variable).
     :param thesis_basis: the :func:`~sb3_adelta.linear.basis.make_basis` name of the thesis's basis for this id's
         observation (None: no thesis basis, the learners use the default one).
     :param plant_basis: the basis name for the plant's observation alone (adaptive delta with ``observe=()``).
@@ -191,6 +212,8 @@ class EnvIdSpec:
     :param gamma: the thesis's discount factor on this domain, LSPI's and FQI's default on this id.
     :param n_episodes: the thesis's number of random training episodes, what ``learn(0)`` collects.
     :param fqi_iterations: the thesis's number of FQI iterations N on this domain.
+    :param array_kwarg: the env kwarg that sets how many copies of the plant one env holds (the pendulum
+        array's ``n``), None for a single plant; ``array_default``: that kwarg's default.
     """
 
     id: str
@@ -210,16 +233,25 @@ class EnvIdSpec:
     gamma: float | None = None
     n_episodes: int | None = None
     fqi_iterations: int | None = None
+    array_kwarg: str | None = None
+    array_default: int = 1
 
     @property
     def discrete(self) -> bool:
-        """A Discrete action space (the ids LSPI, FQI and the sweeps take)."""
-        return self.front_end != CONTINUOUS
+        """A Discrete action space with the default kwargs (the ids LSPI, FQI and the sweeps take)."""
+        return self.front_end != CONTINUOUS and (self.controller is None or self.controller.action_space == "discrete")
+
+    def array_size(self, **env_kwargs: Any) -> int:
+        """How many copies of the plant the env ``gym.make(id, **env_kwargs)`` holds (1 for a single plant)."""
+        if self.array_kwarg is None:
+            return 1
+        return require_int(self.array_kwarg, env_kwargs.get(self.array_kwarg, self.array_default))
 
     @property
     def observation_size(self) -> int:
         """Entries of the id's observation with its default kwargs."""
-        return self.plant_observation_size + (len(self.actions) if self.front_end == ADAPTIVE_DELTA else 0)
+        per_copy = self.plant_observation_size + (len(self.actions) if self.front_end == ADAPTIVE_DELTA else 0)
+        return per_copy * self.array_size()
 
     @property
     def collection_options(self) -> dict[str, Any] | None:
@@ -227,9 +259,11 @@ class EnvIdSpec:
         return None if self.collection_start is None else {"start": self.collection_start}
 
     def action_bounds(self, **env_kwargs: Any) -> tuple[float, ...]:
-        """|a| ≤ bound per action variable, in physical units, of the env ``gym.make(id, **env_kwargs)``."""
-        return tuple(float(env_kwargs.get(v.bound_kwarg, v.bound)) if v.bound_kwarg else float(v.bound)
-                     for v in self.actions)
+        """|a| ≤ bound per action variable, in physical units, of the env ``gym.make(id, **env_kwargs)`` (an
+        array's variables copy by copy)."""
+        bounds = tuple(float(env_kwargs.get(v.bound_kwarg, v.bound)) if v.bound_kwarg else float(v.bound)
+                       for v in self.actions)
+        return bounds * self.array_size(**env_kwargs)
 
     def action_scales(self, **env_kwargs: Any) -> tuple[float, ...]:
         """Physical units per unit of the plant's action, per action variable (the bound when normalised)."""
@@ -238,7 +272,10 @@ class EnvIdSpec:
 
     @property
     def plant_mirror(self) -> Mirror:
-        """The plant's mirror (what its env declares in ``metadata["mirror"]``); the front ends derive theirs."""
+        """The plant's mirror (what its env declares in ``metadata["mirror"]``, with the default kwargs); the
+        front ends derive theirs. An array's flips every plant at once."""
+        if self.domain == PENDULUM_ARRAY:
+            return Mirror.from_config(array_mirror(self.array_size()))
         return Mirror.from_config(_PLANT_MIRRORS[self.domain])
 
     def basis_name(self, observation_space: gym.Space) -> str | None:
@@ -271,12 +308,17 @@ def _plant_high(domain: str) -> NDArray[np.float64]:
 _REGISTRATION = "sb3_adelta.registration"
 _PENDULUM = {"domain": PENDULUM, "horizon": PENDULUM_HORIZON, "actions": PENDULUM_ACTION_VARIABLES,
              "plant_observation_size": 2}
+_PENDULUM_ARRAY = {"domain": PENDULUM_ARRAY, "horizon": PENDULUM_HORIZON, "actions": PENDULUM_ACTION_VARIABLES,
+                   "plant_observation_size": 2, "array_kwarg": "n", "array_default": DEFAULT_PENDULUMS}
 _BICYCLE = {"domain": BICYCLE, "horizon": BICYCLE_HORIZON, "actions": BICYCLE_ACTION_VARIABLES,
             "plant_observation_size": 6}
 # How the thesis trains LSPI and FQI on each domain: γ = 0.95 and 1000 random episodes from near the
 # upright on the pendulum, 20 FQI iterations (§5.1); γ = 0.8 and 15000 random 15-step episodes from
 # random starts on the bicycle, 50 FQI iterations (§5.2).
 _PENDULUM_LEARNING = {"gamma": 0.95, "n_episodes": 1000, "fqi_iterations": 20}
+# The array decides n forces at once: beyond 16 variables Discrete(2**n) is refused, so MultiBinary(n) is its
+# default for every n (action_space="discrete" gives the joint decisions for small n).
+ADAPTIVE_DELTA_ARRAY_CONFIG = ADAPTIVE_DELTA_CONFIG.replace(action_space="multibinary")
 _BICYCLE_LEARNING = {"gamma": 0.8, "n_episodes": 15000, "fqi_iterations": 50,
                      "collection_max_episode_steps": 15, "collection_start": "random"}
 _SPECS = (
@@ -306,6 +348,16 @@ _SPECS = (
               entry_point="sb3_adelta.envs.bicycle:BicycleEnv",
               vector_entry_point="sb3_adelta.envs.bicycle:BicycleVectorEnv", action_units="normalized",
               **_BICYCLE),
+    # n pendulums: no thesis basis fits 2n inputs (the learners take default_basis); each pendulum learns
+    # on the thesis's pendulum settings
+    EnvIdSpec("AdaptiveDeltaPendulumArray-v0", front_end=ADAPTIVE_DELTA,
+              entry_point=f"{_REGISTRATION}:make_adaptive_delta_pendulum_array",
+              vector_entry_point=f"{_REGISTRATION}:make_adaptive_delta_pendulum_array_vector",
+              controller=ADAPTIVE_DELTA_ARRAY_CONFIG, **_PENDULUM_ARRAY, **_PENDULUM_LEARNING),
+    EnvIdSpec("ContinuousPendulumArray-v0", front_end=CONTINUOUS,
+              entry_point="sb3_adelta.envs.pendulum_array:PendulumArrayEnv",
+              vector_entry_point="sb3_adelta.envs.pendulum_array:PendulumArrayVectorEnv",
+              action_units="normalized", **_PENDULUM_ARRAY),
 )
 ENV_SPECS: Mapping[str, EnvIdSpec] = MappingProxyType({spec.id: spec for spec in _SPECS})
 ENV_IDS = tuple(ENV_SPECS)

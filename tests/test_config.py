@@ -92,7 +92,10 @@ def test_the_controller_the_wrappers_and_the_vector_wrapper_derive_from_one_conf
 def test_each_adaptive_delta_id_sets_its_delta0_once_in_its_record():
     for env_id in env_ids(front_end="adaptive-delta"):
         spec = env_spec(env_id)
-        assert spec.controller == AdaptiveDeltaConfig(initial_delta=32.0)
+        expected = AdaptiveDeltaConfig(initial_delta=32.0)
+        if spec.array_kwarg is not None:  # the pendulum array's n decisions: MultiBinary(n) for every n
+            expected = expected.replace(action_space="multibinary")
+        assert spec.controller == expected
         env = gym.make(env_id)
         assert env.get_wrapper_attr("front_end").config == spec.controller
         assert gym.make(env_id, K=1.5).get_wrapper_attr("controller").config == spec.controller.replace(K=1.5)

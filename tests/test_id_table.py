@@ -39,21 +39,26 @@ def test_a_record_describes_the_env_it_makes(env_id):
     env = gym.make(env_id)
     assert env.observation_space.shape == (spec.observation_size,)
     plant = env.unwrapped
-    assert plant.observation_space.shape == (spec.plant_observation_size,)
+    copies = spec.array_size()  # the pendulum array's n (1 for a single plant)
+    assert plant.observation_space.shape == (spec.plant_observation_size * copies,)
     assert plant.config.action_units == spec.action_units
     scales = np.array(spec.action_scales())
-    np.testing.assert_allclose(plant.action_space.high * scales, [v.bound for v in spec.actions])  # physical
+    assert len(scales) == len(spec.actions) * copies == plant.action_space.shape[0]
+    np.testing.assert_allclose(plant.action_space.high * scales, [v.bound for v in spec.actions] * copies)  # physical
     cases = [{}]
     if spec.front_end == "continuous":
         cases += [{"action_units": "physical"}, {"action_units": "normalized"}]
-    if spec.domain == "pendulum":
+    if spec.domain in ("pendulum", "pendulum_array"):
         cases += [{**kwargs, "max_force": 100.0} for kwargs in cases]
+    if spec.array_kwarg is not None:
+        cases += [{**kwargs, "n": 5} for kwargs in cases]
     for kwargs in cases:
         made = gym.make(env_id, **kwargs).unwrapped
         live = np.atleast_1d(getattr(made.config, "force_scale", None) or made.config.scale)  # what it multiplies by
-        np.testing.assert_array_equal(live, spec.action_scales(**kwargs))
+        assert len(spec.action_scales(**kwargs)) == made.action_space.shape[0]
+        np.testing.assert_array_equal(np.broadcast_to(live, made.action_space.shape), spec.action_scales(**kwargs))
         np.testing.assert_allclose(made.action_space.high * live, spec.action_bounds(**kwargs), rtol=1e-6)
-    assert isinstance(env.action_space, spaces.Discrete) == spec.discrete
+    assert isinstance(env.action_space, spaces.Discrete) == spec.discrete  # the array's default is MultiBinary
     assert spec.plant_mirror == Mirror.from_config(plant.metadata["mirror"])
     assert spec.front_end in registration.FRONT_ENDS and spec.domain in registration.DOMAINS
 
@@ -89,7 +94,8 @@ def test_find_env_spec_reads_any_kind_of_env():
 def test_env_ids_filters_the_table():
     assert env_ids() == ENV_IDS
     assert env_ids(domain="pendulum") == tuple(e for e in ENV_IDS if e.endswith("Pendulum-v0"))
-    assert env_ids(discrete=True) == tuple(e for e in ENV_IDS if not e.startswith("Continuous"))
+    assert env_ids(discrete=True) == tuple(e for e in ENV_IDS if not e.startswith("Continuous") and "Array" not in e)
+    assert env_ids(domain="pendulum_array") == ("AdaptiveDeltaPendulumArray-v0", "ContinuousPendulumArray-v0")
     assert env_ids(domain="bicycle", front_end="adaptive-delta") == ("AdaptiveDeltaBicycle-v0",)
     with pytest.raises(ValueError, match="domain"):
         env_ids(domain="cartpole")

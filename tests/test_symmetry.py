@@ -46,6 +46,10 @@ def test_mirror_of_mirror_is_the_identity_for_every_id(env_id):
         a = np.arange(env.action_space.n)
         np.testing.assert_array_equal(m.actions(m.actions(a)), a)
         assert not np.array_equal(m.actions(a), a)  # a mirror of a symmetric plant moves some action
+    elif isinstance(env.action_space, gym.spaces.MultiBinary):  # the pendulum array's decision bits
+        a = np.random.default_rng(1).integers(0, 2, size=(50, env.action_space.n))
+        np.testing.assert_array_equal(m.actions(m.actions(a)), a)
+        np.testing.assert_array_equal(m.actions(a), 1 - a)  # every pendulum flips, so every bit
     else:
         a = _states(env.action_space, 50, np.random.default_rng(1))
         np.testing.assert_array_equal(m.actions(m.actions(a)), a)
