@@ -60,6 +60,10 @@ def constant_policies():
         "AdaptiveDeltaBicycle-v0": (3, {"initial_action": top}, top, (2.0, 0.02)),  # both variables increase
         "DiscreteBicycle-v0": (8, {"actions": "grid9"}, (2.0, 0.02), (2.0, 0.02)),  # Randløv's (+τ, +d)
         "ContinuousBicycle-v0": ([0.5, -0.5], {}, (1.0, -0.01), (2.0, 0.02)),
+        # two pendulums, both forces held: their mean is the one F summarised (joint index 3 = both increase)
+        "AdaptiveDeltaPendulumArray-v0": (3, {"n": 2, "action_space": "discrete", "max_force": force,
+                                              "initial_action": force}, (force,), (force,)),
+        "ContinuousPendulumArray-v0": ([0.5, 0.5], {"n": 2}, (force,), (50.0,)),
     }
     assert set(cases) == set(ENV_IDS), "every id of ours needs a case"
     return {env_id: (ConstantPolicy(action), *rest) for env_id, (action, *rest) in cases.items()}

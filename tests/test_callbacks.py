@@ -141,8 +141,13 @@ def test_a_runs_evaluations_json_is_in_physical_units(env_id, constant_policies,
     algo, budget = ("sac", ["-n", "20"]) if env_spec(env_id).front_end == CONTINUOUS else \
         ("lspi", ["-params", "n_episodes:50"])
     env_kwargs = [f"{k}:{json.dumps(v)}" for k, v in kwargs.items()]  # JSON is YAML
+    conf = []
+    if env_spec(env_id).domain == "pendulum_array":  # no shipped entry: the learner's defaults
+        (tmp_path / "conf.yml").write_text(f"{env_id}:\n  n_timesteps: 0\n  policy: MlpPolicy\n" if algo == "sac"
+                                           else f"{env_id}:\n  n_timesteps: 0\n")
+        conf = ["-conf", str(tmp_path / "conf.yml")]
     assert main(["train", "--algo", algo, "--env", env_id, "-f", str(tmp_path), "--no-progress",
-                 "--env-kwargs", "max_episode_steps:100", *env_kwargs, *budget]) == 0
+                 "--env-kwargs", "max_episode_steps:100", *env_kwargs, *budget, *conf]) == 0
     (run,) = (tmp_path / algo).iterdir()
     (last,) = json.loads((run / "evaluations.json").read_text())
     _held(last, held)

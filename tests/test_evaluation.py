@@ -209,7 +209,9 @@ def test_a_constant_policy_is_reported_in_physical_units(env_id, constant_polici
     np.testing.assert_allclose(res.mean_action, np.broadcast_to(held, res.mean_action.shape), rtol=1e-6)
     np.testing.assert_allclose(res.mean_abs_action, np.abs(res.mean_action), rtol=0)
     np.testing.assert_array_equal(res.action_tv_per_second, 0.0)
-    np.testing.assert_allclose(res.action_bin_edges[:, [0, -1]], np.stack([-np.array(bounds), bounds], 1), rtol=1e-6)
+    edges = np.stack([-np.array(bounds), bounds], 1)  # per variable; the pendulum array's copies share F's
+    np.testing.assert_allclose(res.action_bin_edges[:, [0, -1]], np.broadcast_to(edges, (len(res.action_bin_edges), 2)),
+                               rtol=1e-6)
     summary = res.summary()
     if len(held) == 1:  # F in N
         assert summary["mean_abs_action"] == pytest.approx(held[0]) and summary.units["mean_abs_action"] == "N"

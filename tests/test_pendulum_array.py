@@ -13,6 +13,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import sb3_adelta  # noqa: F401  (registers the ids)
 from sb3_adelta.envs.pendulum import PendulumEnv
 from sb3_adelta.envs.pendulum_array import PendulumArrayEnv, PendulumArrayVectorEnv
+from sb3_adelta.evaluation.episodes import evaluate_episodes
 from sb3_adelta.frontends.symmetry import Mirror, mirror_of
 from sb3_adelta.linear.basis import basis_for_env, default_basis
 from sb3_adelta.registration import env_spec
@@ -260,3 +261,53 @@ def test_the_learners_get_the_generic_basis():
     env = gym.make("AdaptiveDeltaPendulumArray-v0", n=2, action_space="discrete")
     assert env_spec("AdaptiveDeltaPendulumArray-v0").basis_name(env.observation_space) is None
     assert basis_for_env(env).config() == default_basis(env.observation_space).config()
+
+
+class _BalanceFirst:
+    """Balances pendulum 0 with a PD rule on its force and pushes every other pendulum over."""
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        theta, theta_dot = obs[:, 0::2], obs[:, 1::2]
+        a = np.clip((200.0 * theta + 50.0 * theta_dot) / 50.0, -1.0, 1.0)
+        a[:, 1:] = 1.0
+        return a.astype(np.float32), None
+
+
+def test_evaluation_reports_the_fraction_of_pendulums_up():
+    venv = gym.make_vec("ContinuousPendulumArray-v0", num_envs=4, n=3, vectorization_mode="vector_entry_point")
+    results = evaluate_episodes(_BalanceFirst(), venv, seed=0, horizon=300)
+    np.testing.assert_array_equal(results.up_fraction, [1 / 3] * 4)  # pendulum 0 is up, 1 and 2 fell
+    assert not results.success.any() and not results.crashed.any()  # success needs every pendulum up
+    assert (results.balancing_steps == 300).all() and results.mean_abs_action.shape == (4, 3)
+    np.testing.assert_array_equal(results.mean_abs_action[:, 1:], 50.0)  # the commanded pushes, in N
+    summary = results.summary()
+    assert summary["up_fraction"] == pytest.approx(1 / 3)
+    assert summary["mean_abs_action"] == pytest.approx(results.mean_abs_action.mean())  # over pendulums
+    assert summary.units["mean_abs_action"] == "N" and "mean_abs_action_F" not in summary
+    # n = 1: the array is the pendulum, and balancing it is a success
+    one = gym.make_vec("ContinuousPendulumArray-v0", num_envs=2, n=1, vectorization_mode="vector_entry_point")
+    results = evaluate_episodes(_BalanceFirst(), one, seed=0, horizon=300)
+    assert results.success.all() and (results.up_fraction == 1.0).all()
+
+
+def test_evaluation_of_an_sb3_model_on_the_adaptive_delta_id():
+    from stable_baselines3 import PPO
+
+    venv = gym.make_vec("AdaptiveDeltaPendulumArray-v0", num_envs=3, n=4, vectorization_mode="vector_entry_point")
+    model = PPO("MlpPolicy", gym.make("AdaptiveDeltaPendulumArray-v0", n=4), n_steps=64, seed=0)
+    results = evaluate_episodes(model, venv, seed=1, horizon=2000)
+    ended = results.balancing_steps < 2000
+    assert ended.any() and (results.crashed == ended).all()  # an untrained policy drops all four
+    np.testing.assert_array_equal(results.up_fraction[ended], 0.0)
+    assert results.mean_abs_action.shape == (3, 4) and results.delta_histogram.shape[:2] == (3, 4)
+    assert 0.0 < results.summary()["mean_abs_action"] <= 50.0
+
+
+def test_the_batched_rollout_refuses_the_array():
+    from sb3_adelta.evaluation.rollout import evaluate_linear_policies
+
+    env = gym.make("AdaptiveDeltaPendulumArray-v0", action_space="discrete")
+    basis = default_basis(env.observation_space)
+    with pytest.raises(ValueError, match="pendulum array's ids are evaluated with evaluate_episodes"):
+        evaluate_linear_policies("AdaptiveDeltaPendulumArray-v0", np.zeros((1, 4 * basis.n_features)), basis, 2,
+                                 env_kwargs={"action_space": "discrete"})

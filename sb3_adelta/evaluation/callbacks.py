@@ -12,7 +12,9 @@ here it is the summary's success fraction, logged on every env: the bicycle reac
 ``eval/discounted_return``, ``eval/mean_abs_action``, ``eval/action_tv_per_second``,
 ``eval/switch_rate``, ``eval/caps_smoothness``, the bias of the controller (``eval/mean_action``,
 signed, and ``eval/mean_angle``, the signed mean angle of the plant: its lean), plus
-``eval/steps_to_goal`` and ``eval/closest_distance`` on the bicycle, and the histograms
+``eval/steps_to_goal`` and ``eval/closest_distance`` on the bicycle, ``eval/up_fraction`` on the pendulum
+array (the fraction of its pendulums up at the end; ``eval/mean_abs_action`` is there the mean over
+pendulums), and the histograms
 ``eval/action_values`` (the first action variable) and ``eval/delta`` (log2 Δ, adaptive-delta envs
 only). The action metrics are in physical units on our ids, one tag per variable on the bicycle
 (``eval/mean_abs_action_tau`` in N·m, ``eval/mean_abs_action_d`` in m).
@@ -35,7 +37,7 @@ SB3_NAMES = {"episode_return": "mean_reward", "balancing_steps": "mean_ep_length
 # The summary's metrics logged as eval/* (a per-variable metric once per action variable), in this order
 LOGGED = ("episode_return", "balancing_steps", "success", "crashed", "discounted_return", "mean_abs_action",
           "mean_action", "mean_angle", "action_tv_per_second", "switch_rate", "caps_smoothness", "steps_to_goal",
-          "closest_distance")
+          "closest_distance", "up_fraction")
 
 
 class EpisodeMetricsCallback(BaseCallback):

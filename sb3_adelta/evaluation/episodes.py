@@ -21,7 +21,10 @@ The applied action is in physical units on every id of ours (the pendulum's F in
 N·m and d in m, from the env's ``info["action"]``, whatever the env's ``action_units``); on any other env
 it is the Box action in that env's own units (:class:`ActionVariables`). A per-variable metric on several
 variables is summarised per variable (``mean_abs_action_tau``, ``mean_abs_action_d``): the variables'
-units differ, so they are not averaged.
+units differ, so they are not averaged. The pendulum array's n forces are copies of one variable: its
+summary pools them (``mean_abs_action`` is the mean |F| over pendulums), and ``up_fraction`` is the
+fraction of its pendulums still up when the episode ended (the per-pendulum success rate); the
+episode's ``success`` is then every pendulum balancing for the whole horizon.
 
 Definitions, for an episode of T steps, applied actions A_1 … A_T (per variable),
 A_0 the action at reset when the env reports it (else A_1), increments d_t = A_t − A_{t−1}, control
@@ -84,11 +87,11 @@ class Summary(dict):
 # The per-episode fields of a results file record (``EpisodeResults.policy``), in the order they are written.
 RECORD_FIELDS = ("balancing_steps", "crashed", "success", "mean_abs_action", "mean_action", "mean_angle",
                  "episode_return", "discounted_return", "action_tv_per_second", "switch_rate",
-                 "mean_squared_action_rate", "caps_smoothness", "steps_to_goal", "closest_distance")
+                 "mean_squared_action_rate", "caps_smoothness", "steps_to_goal", "closest_distance", "up_fraction")
 # The metrics of a summary, in the order they are printed.
 SUMMARY_FIELDS = ("success", "crashed", "balancing_steps", "mean_abs_action", "mean_action", "episode_return",
                   "discounted_return", "action_tv_per_second", "switch_rate", "mean_squared_action_rate",
-                  "caps_smoothness", "steps_to_goal", "closest_distance", "mean_angle")
+                  "caps_smoothness", "steps_to_goal", "closest_distance", "mean_angle", "up_fraction")
 # The metrics with one value per action variable.
 PER_VARIABLE = ("mean_abs_action", "mean_action", "action_tv_per_second", "switch_rate", "mean_squared_action_rate")
 FOREIGN_UNITS = "env units"  # the unit of an action not known to our id table: the env's own
@@ -102,10 +105,13 @@ class ActionVariables:
         metric name for a single variable).
     :param units: their physical units (on one of our ids, from its record); None on any other env, whose
         actions are reported in its own units.
+    :param copies: how many copies of the variables the action holds, copy by copy (the pendulum array's n
+        forces): a summary pools a per-variable metric over the copies (the mean over pendulums).
     """
 
     names: tuple[str, ...]
     units: tuple[str, ...] | None = None
+    copies: int = 1
 
     @classmethod
     def of(cls, env: Any, n_vars: int | None = None) -> ActionVariables:
@@ -113,7 +119,9 @@ class ActionVariables:
         action variables), else ``n_vars`` variables named by their index, in the env's own units."""
         record = find_env_spec(env)
         if record is not None:
-            return cls(tuple(v.name for v in record.actions), tuple(v.unit for v in record.actions))
+            # an array's copies: from the action's size where given, else from the kwargs the env was made with
+            copies = record.array_size(**_spec_kwargs(env)) if n_vars is None else n_vars // len(record.actions)
+            return cls(tuple(v.name for v in record.actions), tuple(v.unit for v in record.actions), copies)
         if n_vars is None:
             raise ValueError(f"env {env!r} is not one of our ids: give n_vars, its number of action variables")
         return cls.by_index(require_int("n_vars", n_vars))
@@ -171,6 +179,7 @@ class EpisodeResults:
     steps_to_goal: NDArray[np.int64] | None = None  # first step in the goal, −1 if never (bicycle)
     closest_distance: NDArray[np.float64] | None = None  # m (bicycle)
     mean_angle: NDArray[np.float64] | None = None  # signed mean angle, rad: the lean
+    up_fraction: NDArray[np.float64] | None = None  # pendulums still up at the end (pendulum array)
     extra: dict[str, Any] = field(default_factory=dict)
     has_policy_axis: bool = False  # the first axis is the policy (the batched rollout)
     variables: ActionVariables | None = None  # the action's names and units (None: named by index, env units)
@@ -209,6 +218,8 @@ class EpisodeResults:
                 continue
             if name == "steps_to_goal":
                 values = values[values >= 0] if (values >= 0).any() else np.array([np.nan])
+            if values.ndim == 2 and variables.copies > 1:  # copies of a variable: their mean per episode
+                values = values.reshape(len(values), variables.copies, -1).mean(axis=1)
             # per variable: (episodes, n_vars) → one column per key
             columns = values.T if values.ndim == 2 else values[None]
             for key, column in zip(variables.keys(name), columns, strict=True):
@@ -290,17 +301,18 @@ class EpisodeMetrics:
         hist += np.bincount(cells, minlength=hist.size).reshape(hist.shape)
 
     def end(self, t: int, done: NDArray[np.bool_], crashed: NDArray[np.bool_],
-            steps_to_goal: NDArray | None = None, closest: NDArray | None = None) -> NDArray[np.intp]:
+            steps_to_goal: NDArray | None = None, closest: NDArray | None = None,
+            up: NDArray | None = None) -> NDArray[np.intp]:
         """The rows with ``done`` ended at step t: write them out (with the bicycle's first step in the
-        goal and closest distance, where given) and drop them. Returns the rows kept, for the caller to
-        compact its own per-row state the same way."""
+        goal and closest distance, the pendulum array's fraction of pendulums up, where given) and drop
+        them. Returns the rows kept, for the caller to compact its own per-row state the same way."""
         cells = self.ids[done]
         out = self.out
         out["balancing_steps"][cells] = t + 1
         out["crashed"][cells] = crashed[done]
         for name, value in self.sums.items():
             out[name][cells] = value[done]
-        for name, value in (("steps_to_goal", steps_to_goal), ("closest", closest)):
+        for name, value in (("steps_to_goal", steps_to_goal), ("closest", closest), ("up", up)):
             if value is not None:
                 if name not in out:
                     out[name] = np.zeros(self.n, dtype=np.asarray(value).dtype)
@@ -321,6 +333,8 @@ class EpisodeMetrics:
         success = ~out["crashed"] & (steps >= limit)
         if "steps_to_goal" in out:
             success = out["steps_to_goal"] >= 0  # the bicycle succeeds by reaching the goal
+        if "up" in out:
+            success &= out["up"] == 1.0  # an array succeeds when every pendulum balanced to the end
 
         def shaped(x: NDArray | None) -> NDArray | None:
             if x is None or n_policies is None:
@@ -346,6 +360,7 @@ class EpisodeMetrics:
             steps_to_goal=shaped(out.get("steps_to_goal")),
             closest_distance=shaped(out.get("closest")),
             mean_angle=shaped(out["angle"] / per_step[:, 0]) if "angle" in out else None,
+            up_fraction=shaped(out.get("up")),
             has_policy_axis=n_policies is not None,
             variables=self.variables,
         )
@@ -368,7 +383,8 @@ def evaluate_episodes(
     one batched ``predict`` and one vector ``step`` per time step. On our ids the applied action is
     the env's ``info["action"]``, in physical units (N; N·m and m); on any other env it is
     ``info["action"]`` where a front end reports the Box action it passed on, else the Box action
-    itself, in the env's own units. Δ comes from ``info["delta"]`` when present.
+    itself, in the env's own units. Δ comes from ``info["delta"]`` when present, and the pendulum array's
+    fraction of pendulums up (``up_fraction``) from ``info["up"]``.
 
     :param horizon: stop after this many steps (default: the env's own time limit).
     :param gamma: discount of ``discounted_return``.
@@ -407,8 +423,9 @@ def evaluate_episodes(
         if done.any():
             crashed = (terminated & ~_reached(info, n))[rows]
             goal = (np.asarray(info["success_step"])[rows], np.asarray(info["closest_distance"], np.float64)[rows]) \
-                if "success_step" in info else ()
-            metrics.end(t, done, crashed, *goal)
+                if "success_step" in info else (None, None)
+            up = np.asarray(info["up"], dtype=np.float64).reshape(n, -1).mean(axis=1)[rows] if "up" in info else None
+            metrics.end(t, done, crashed, *goal, up=up)
         if progress is not None:
             progress(t + 1, limit, n - len(metrics.ids), n)
         if len(metrics.ids) == 0:
@@ -452,8 +469,7 @@ def action_range(env: gym.vector.VectorEnv) -> tuple[NDArray[np.float64], NDArra
     ids the physical bounds under the env's kwargs (its record's), else the base env's Box."""
     record = find_env_spec(env)
     if record is not None:
-        spec = getattr(env, "spec", None) or getattr(env.unwrapped, "spec", None)
-        bounds = np.array(record.action_bounds(**(spec.kwargs if spec is not None else {})), dtype=np.float64)
+        bounds = np.array(record.action_bounds(**_spec_kwargs(env)), dtype=np.float64)
         return -bounds, bounds
     space = getattr(env.unwrapped, "single_action_space", None)
     if isinstance(space, spaces.Box):
@@ -462,6 +478,16 @@ def action_range(env: gym.vector.VectorEnv) -> tuple[NDArray[np.float64], NDArra
     if isinstance(space, spaces.Box):
         return space.low.astype(np.float64).reshape(-1), space.high.astype(np.float64).reshape(-1)
     raise TypeError(f"cannot tell the applied action's range for {env}: no Box action space")
+
+
+def _spec_kwargs(env: Any) -> dict[str, Any]:
+    """The kwargs ``env`` was made with (its env spec's; none for an id given as a string)."""
+    if isinstance(env, str):
+        return {}
+    spec = getattr(env, "spec", None) or getattr(getattr(env, "unwrapped", None), "spec", None)
+    if spec is None and callable(getattr(env, "get_attr", None)):  # SB3's VecEnv: every sub-env is the same id
+        spec = env.get_attr("spec")[0]
+    return dict(spec.kwargs) if spec is not None else {}
 
 
 def _horizon(env: gym.vector.VectorEnv) -> int | None:

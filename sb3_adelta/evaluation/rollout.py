@@ -209,7 +209,8 @@ def _batched_env(env_id: str, env_kwargs: dict[str, Any] | None) -> tuple[gym.ve
     venv = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point", **(env_kwargs or {}))
     native = venv.unwrapped
     if not isinstance(native, (PendulumVectorEnv, BicycleVectorEnv)):
-        raise ValueError(f"env_id must be one of our pendulum or bicycle ids, got {env_id!r}")
+        raise ValueError(f"env_id must be one of our pendulum or bicycle ids, got {env_id!r} (the pendulum array's "
+                         f"ids are evaluated with evaluate_episodes)")
     return venv, native, _front_end(venv, 1).n_actions
 
 
