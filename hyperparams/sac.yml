@@ -28,3 +28,15 @@ ContinuousBicycle-v0:        # measured (reproduce bicycle-comparison, 5 seeds Ã
   train_freq: 1
   gradient_steps: 1
   policy_kwargs: {net_arch: [64, 64]}
+ContinuousPendulumArray-v0:  # the pendulum's entry for n pendulums (n: 2 by default; --env-kwargs n:17)
+  n_timesteps: 20000
+  policy: MlpPolicy
+  learning_rate: 0.0003
+  buffer_size: 100000
+  learning_starts: 1000
+  batch_size: 256
+  gamma: 0.98
+  tau: 0.01
+  train_freq: 1
+  gradient_steps: 1
+  policy_kwargs: {net_arch: [64, 64]}

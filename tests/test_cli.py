@@ -377,7 +377,8 @@ def test_train_and_evaluate_decqn_on_multibinary_decisions(tmp_path, capsys):
 def test_every_registered_id_has_an_entry_where_the_algorithm_applies():
     from sb3_adelta import zoo
 
-    discrete = [e for e in zoo.ENV_IDS if not e.startswith("Continuous")]
+    # LSPI, FQI and DQN take a Discrete action space: the pendulum array's MultiBinary(n) default is not one
+    discrete = [e for e in zoo.ENV_IDS if env_spec(e).discrete]
     continuous = [e for e in zoo.ENV_IDS if e.startswith("Continuous")]
     adaptive = [e for e in zoo.ENV_IDS if e.startswith("AdaptiveDelta")]
     for algo, ids in (("lspi", discrete), ("fqi", discrete), ("dqn", discrete), ("sac", continuous),
