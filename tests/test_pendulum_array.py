@@ -311,3 +311,17 @@ def test_the_batched_rollout_refuses_the_array():
     with pytest.raises(ValueError, match="pendulum array's ids are evaluated with evaluate_episodes"):
         evaluate_linear_policies("AdaptiveDeltaPendulumArray-v0", np.zeros((1, 4 * basis.n_features)), basis, 2,
                                  env_kwargs={"action_space": "discrete"})
+
+
+def test_the_record_gives_units_and_bounds_per_pendulum():
+    from sb3_adelta.experiments.plots import metric_label, metric_units
+
+    spec = env_spec("AdaptiveDeltaPendulumArray-v0")
+    assert spec.domain == "pendulum_array" and spec.horizon == 15000 and not spec.discrete
+    assert spec.action_bounds(n=3, max_force=20.0) == (20.0, 20.0, 20.0)
+    assert env_spec("ContinuousPendulumArray-v0").action_scales(n=2) == (50.0, 50.0)  # [-1, 1] for ±50 N
+    assert spec.observation_size == 3 * spec.array_default
+    assert metric_units("AdaptiveDeltaPendulumArray-v0")["mean_abs_action"] == "N"
+    assert metric_label("mean_abs_action", "ContinuousPendulumArray-v0") == "mean |F| (N)"
+    with pytest.raises(ValueError, match="n must be an integer >= 1"):
+        spec.action_bounds(n=0)
