@@ -1,10 +1,13 @@
 """Env throughput: native vector pendulum and bicycle vs SyncVectorEnv, CartPole reference, front-end overhead;
-and the single env's step time through ``gym.make`` against gymnasium's Pendulum-v1.
+the pendulum array at n pendulums; and the single env's step time through ``gym.make`` against gymnasium's
+Pendulum-v1.
 
-Run: ``python benchmarks/bench_envs.py [--num-envs 256 1024 4096] [--steps N] [--repeats 5] [--single-steps 5000]``.
+Run: ``python benchmarks/bench_envs.py [--num-envs 256 1024 4096] [--steps N] [--repeats 5] [--single-steps 5000]
+[--array-sizes 1 17]``.
 Prints env-steps/s (median over repeats) per size, single-env µs per step, ratios measured in this one run and
 whether the targets are met (the native pendulum >= 8 M env-steps/s at 1024 envs, the adaptive-delta front end
-<= 15 % of the time per step).
+<= 15 % of the time per step). The pendulum array's lines give env-steps/s and pendulum-steps/s (env-steps × n)
+against the native pendulum's, at the first of ``--num-envs``.
 Actions are drawn in advance so the timing is the env's own.
 """
 
@@ -170,6 +173,40 @@ def bench_vector(n: int, steps: int, sync_steps: int, repeats: int, progress: bo
           f"{'met' if interleaved <= OVERHEAD_TARGET else 'not met'}")
 
 
+def bench_array(num_envs: int, sizes: list[int], steps: int, repeats: int, progress: bool) -> None:
+    """The native vector pendulum array at n pendulums per env: env-steps/s, pendulum-steps/s and their ratio to
+    the native pendulum's (n = 1 is the pendulum itself, through the array's code)."""
+    rng = np.random.default_rng(2)
+    cases: dict[str, tuple[gym.vector.VectorEnv, np.ndarray, int]] = {
+        "native vector pendulum (newtons)": (sb3_adelta.envs.PendulumVectorEnv(num_envs, action_units="physical"),
+                                             rng.uniform(-50, 50, size=(steps, num_envs, 1)), 1),
+    }
+    for n in sizes:
+        cases[f"pendulum array n={n} (newtons)"] = (
+            sb3_adelta.envs.PendulumArrayVectorEnv(num_envs, n=n, action_units="physical"),
+            rng.uniform(-50, 50, size=(steps, num_envs, n)), n)
+        cases[f"AdaptiveDeltaPendulumArray n={n}"] = (
+            gym.make_vec("AdaptiveDeltaPendulumArray-v0", num_envs=num_envs, n=n),
+            rng.integers(0, 2, size=(steps, num_envs, n)), n)
+    for env, actions, _ in cases.values():
+        env.reset(seed=0)
+        env.step(actions[0])  # warm-up
+    samples: dict[str, list[float]] = {name: [] for name in cases}
+    with tqdm(total=repeats * len(cases), desc=f"pendulum array, {num_envs} envs", unit="case", disable=not progress,
+              file=sys.stderr) as bar:
+        for _ in range(repeats):
+            for name, (env, actions, _) in cases.items():
+                samples[name].append(time_block(env, actions))
+                bar.update()
+    rates = {name: statistics.median(v) for name, v in samples.items()}
+    base = rates["native vector pendulum (newtons)"]
+    print(f"pendulum array, num_envs={num_envs}, {steps} steps, median of {repeats} round-robin repeats")
+    for name, rate in rates.items():
+        n = cases[name][2]
+        print(f"  {name:42s} {rate / 1e6:8.3f} M env-steps/s {rate * n / 1e6:8.3f} M pendulum-steps/s "
+              f"{rate * n / base:6.2f}x the pendulum's")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--num-envs", type=int, nargs="+", default=[256, 1024, 4096], help="one or more sizes")
@@ -180,14 +217,21 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--single-steps", type=int, default=5000, help="steps per repeat (single envs)")
     parser.add_argument("--no-single", action="store_true", help="skip the single envs")
+    parser.add_argument("--no-vector", action="store_true", help="skip the pendulum and bicycle vector envs")
+    parser.add_argument("--array-sizes", type=int, nargs="*", default=[1, 17],
+                        help="pendulums per env of the pendulum array (none: skip it)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args()
     if not args.no_single:
         bench_single(args.single_steps, args.repeats, not args.no_progress)
-    for n in args.num_envs:
+    for n in [] if args.no_vector else args.num_envs:
         steps = args.steps if args.steps is not None else max(100, 2_000_000 // n)
         sync_steps = args.sync_steps if args.sync_steps is not None else max(5, 20480 // n)
         bench_vector(n, steps, min(sync_steps, steps), args.repeats, not args.no_progress)
+    if args.array_sizes:
+        n = args.num_envs[0]
+        steps = args.steps if args.steps is not None else max(100, 2_000_000 // n)
+        bench_array(n, args.array_sizes, max(20, steps // max(args.array_sizes)), args.repeats, not args.no_progress)
 
 
 if __name__ == "__main__":
