@@ -27,3 +27,13 @@ AdaptiveDeltaBicycle-v0:     # measured: 200000 steps → every test episode fal
   gamma: 0.98
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64]}
+AdaptiveDeltaPendulumArray-v0:  # the pendulum's entry (n: 2 by default; --env-kwargs n:17), which does not balance the pendulum either: not tuned yet
+  n_timesteps: 100000
+  normalize: {norm_obs: true, norm_reward: false}
+  n_envs: 8
+  policy: MlpPolicy
+  learning_rate: 0.0007
+  n_steps: 8
+  gamma: 0.98
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64]}
