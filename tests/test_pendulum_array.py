@@ -325,3 +325,14 @@ def test_the_record_gives_units_and_bounds_per_pendulum():
     assert metric_label("mean_abs_action", "ContinuousPendulumArray-v0") == "mean |F| (N)"
     with pytest.raises(ValueError, match="n must be an integer >= 1"):
         spec.action_bounds(n=0)
+
+
+def test_lspi_takes_the_joint_decisions_of_the_adaptive_delta_id():
+    from sb3_adelta import LSPI
+
+    with pytest.raises(TypeError, match="MultiBinary.*make the adaptive-delta env with action_space='discrete'"):
+        LSPI("LinearQPolicy", gym.make("AdaptiveDeltaPendulumArray-v0"))
+    model = LSPI("LinearQPolicy", gym.make("AdaptiveDeltaPendulumArray-v0", action_space="discrete"), seed=0)
+    assert model.gamma == env_spec("AdaptiveDeltaPendulumArray-v0").gamma  # the record's, the pendulum's
+    model.learn(0, n_episodes=10)
+    assert model.policy.n_actions == 4

@@ -124,9 +124,11 @@ class LinearQAlgorithm(BaseAlgorithm):
             raise ValueError(f"collection_options must be a dict or None, got {collection_options!r}")
         env, env_spaces = model_env(env)
         if env_spaces is not None and not isinstance(env_spaces[1], spaces.Discrete):
-            hint = ("decoupled=True reads the joint Discrete(2^n) decisions as n bits: make the adaptive-delta env "
-                    "with action_space='discrete' (the default)" if decoupled and isinstance(
-                        env_spaces[1], (spaces.MultiBinary, spaces.MultiDiscrete))
+            # MultiBinary is the adaptive-delta front end's other decision space: its joint decisions are Discrete
+            # (decoupled=True reads them as n bits)
+            hint = ("make the adaptive-delta env with action_space='discrete' (joint decisions"
+                    + ("; decoupled=True reads them as n bits)" if decoupled else ")")
+                    if isinstance(env_spaces[1], (spaces.MultiBinary, spaces.MultiDiscrete))
                     else "wrap a Box-action env in sb3_adelta.AdaptiveDeltaWrapper")
             raise TypeError(f"{type(self).__name__} needs an env with a Discrete action space, got "
                             f"{describe_space(env_spaces[1])}; {hint}")
