@@ -37,3 +37,33 @@ AdaptiveDeltaBicycle-v0:    # measured: 100000 steps (255 s of CPU) → 10 of 10
   exploration_fraction: 0.2
   exploration_final_eps: 0.02
   policy_kwargs: {net_arch: [64, 64]}
+AdaptiveDeltaPendulumArray-v0:   # the pendulum's entry for n pendulums (n: 2 by default; --env-kwargs n:17): one head per pendulum (reproduce scaling)
+  n_timesteps: 30000
+  env_kwargs: {action_space: multibinary}
+  policy: MlpPolicy
+  learning_rate: 0.001
+  buffer_size: 50000
+  learning_starts: 1000
+  batch_size: 64
+  gamma: 0.95
+  target_update_interval: 500
+  train_freq: 1
+  exploration_fraction: 0.2
+  exploration_final_eps: 0.02
+  n_steps: 3
+  policy_kwargs: {net_arch: [64, 64]}
+ContinuousPendulumArray-v0:      # the static grid a user would pick instead of the front end: gymnasium's DiscretizeAction, 5 bins per pendulum, one head each (reproduce scaling)
+  n_timesteps: 30000
+  env_wrapper: [{gymnasium.wrappers.DiscretizeAction: {bins: 5, multidiscrete: true}}]
+  policy: MlpPolicy
+  learning_rate: 0.001
+  buffer_size: 50000
+  learning_starts: 1000
+  batch_size: 64
+  gamma: 0.95
+  target_update_interval: 500
+  train_freq: 1
+  exploration_fraction: 0.2
+  exploration_final_eps: 0.02
+  n_steps: 3
+  policy_kwargs: {net_arch: [64, 64]}

@@ -58,3 +58,17 @@ AdaptiveDeltaBicycle-v0:    # measured (reproduce bicycle-comparison, 5 seeds ×
   exploration_fraction: 0.2
   exploration_final_eps: 0.02
   policy_kwargs: {net_arch: [64, 64]}
+AdaptiveDeltaPendulumArray-v0:   # the pendulum's entry for n pendulums on their joint Discrete(2^n) decisions (at most 16; reproduce scaling)
+  n_timesteps: 30000
+  env_kwargs: {action_space: discrete}
+  policy: MlpPolicy
+  learning_rate: 0.001
+  buffer_size: 50000
+  learning_starts: 1000
+  batch_size: 64
+  gamma: 0.95
+  target_update_interval: 500
+  train_freq: 1
+  exploration_fraction: 0.2
+  exploration_final_eps: 0.02
+  policy_kwargs: {net_arch: [64, 64]}

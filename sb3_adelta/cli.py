@@ -296,14 +296,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Run named thesis experiments; each writes figures and a report.md beside the thesis's numbers."""
-    from sb3_adelta.experiments.reproduce import COMPARISONS, NAMES, REPRODUCTIONS, STUDIES, run_reproduction
+    from sb3_adelta.experiments.reproduce import NAMES, run_reproduction, title_of
 
     names = list(NAMES)
     if args.list or not args.names:
         for name in names:
-            title = (REPRODUCTIONS[name].title if name in REPRODUCTIONS else STUDIES[name].title if name in STUDIES
-                     else COMPARISONS[name].title)
-            print(f"  {name:32s} {title}")
+            print(f"  {name:32s} {title_of(name)}")
         return 0
     chosen = names if args.names == ["all"] else args.names
     unknown = [n for n in chosen if n not in names]

@@ -381,8 +381,10 @@ def test_every_registered_id_has_an_entry_where_the_algorithm_applies():
     discrete = [e for e in zoo.ENV_IDS if env_spec(e).discrete]
     continuous = [e for e in zoo.ENV_IDS if e.startswith("Continuous")]
     adaptive = [e for e in zoo.ENV_IDS if e.startswith("AdaptiveDelta")]
-    for algo, ids in (("lspi", discrete), ("fqi", discrete), ("dqn", discrete), ("sac", continuous),
-                      ("ppo", adaptive), ("a2c", adaptive), ("decqn", adaptive)):
+    # DQN takes the array's joint decisions (action_space: discrete), DecQN the continuous array's static grid too
+    for algo, ids in (("lspi", discrete), ("fqi", discrete), ("dqn", [*discrete, "AdaptiveDeltaPendulumArray-v0"]),
+                      ("sac", continuous), ("ppo", adaptive), ("a2c", adaptive),
+                      ("decqn", [*adaptive, "ContinuousPendulumArray-v0"])):
         table = zoo.load_table(algo)
         assert sorted(table) == sorted(ids), algo
         for env_id in ids:

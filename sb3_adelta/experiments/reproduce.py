@@ -43,7 +43,7 @@ from sb3_adelta.registration import BICYCLE, env_spec
 __all__ = [
     "BICYCLE_VARIANTS", "COMPARISONS", "NAMES", "PENDULUM_VARIANTS", "REPRODUCTIONS", "SMOOTHNESS",
     "STUDIES", "Comparison", "Member", "Reproduction", "Scale", "Study", "Variant", "comparison_config",
-    "comparison_work", "folder_of", "run_comparison", "run_reproduction", "run_study", "scale_of",
+    "comparison_work", "folder_of", "run_comparison", "run_reproduction", "run_study", "scale_of", "title_of",
 ]
 
 
@@ -258,7 +258,18 @@ STUDIES: dict[str, Study] = {s.name: s for s in [
           members=(*_variant_members("pendulum", PENDULUM_VARIANTS), *_variant_members("bicycle", BICYCLE_VARIANTS)),
           variants=True),
 ]}
-NAMES = (*REPRODUCTIONS, *STUDIES, *COMPARISONS)
+SCALING_STUDY = "scaling"  # the learners against the number of action variables (experiments/scaling.py)
+NAMES = (*REPRODUCTIONS, *STUDIES, *COMPARISONS, SCALING_STUDY)
+
+
+def title_of(name: str) -> str:
+    """The one-line title of a reproduction, study or comparison."""
+    if name == SCALING_STUDY:
+        return "The learners against the number of action variables: n pendulums, n = 1 to 17"
+    every = {**REPRODUCTIONS, **STUDIES, **COMPARISONS}
+    if name not in every:
+        raise ValueError(f"unknown reproduction {name!r}; valid: {', '.join(NAMES)}")
+    return every[name].title
 
 
 def scale_of(reproduction: Reproduction, quick: bool) -> Scale:
@@ -341,6 +352,10 @@ def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproduct
 
     if name in COMPARISONS:
         return run_comparison(quick, out, progress, name, workers, backend)
+    if name == SCALING_STUDY:
+        from sb3_adelta.experiments.scaling import run_scaling
+
+        return run_scaling(quick, out, progress, workers, backend)
     if name in STUDIES:
         return run_study(STUDIES[name], quick, out, workers, backend, progress, base_seed)
     rep = _get(name)
