@@ -109,10 +109,12 @@ def _select(condition: bool, a: float, b: float) -> float:
 class _Maths(NamedTuple):
     """The elementary functions the equations are written in, passed to them: numpy's ufuncs for a
     batch of rows, the math module's on the floats of one row (the single env's step, where numpy's
-    per-call cost on 1-element arrays would dominate). math's sin, cos, tan, atan, asin, atan2 and
-    sqrt give numpy's float64 results bit for bit (tests compare them on many random states), and
-    Python's min/max/abs agree with np.minimum/np.maximum/np.abs on finite floats; a row that stops
-    being finite takes the batched path, whose NaN and inf semantics math does not share."""
+    per-call cost on 1-element arrays would dominate). math's sin, cos and sqrt give numpy's float64
+    results bit for bit; tan, atan, asin and atan2 are numpy's own ufuncs called on the row's floats,
+    because numpy's SIMD builds of them (AVX-512) differ from the C library's by an ulp on some inputs.
+    Python's min/max/abs agree with np.minimum/np.maximum/np.abs on finite floats. Tests compare every
+    function on many random states. A row that stops being finite takes the batched path, whose NaN and
+    inf semantics math does not share."""
 
     sin: Callable[[Any], Any]
     cos: Callable[[Any], Any]
@@ -132,8 +134,13 @@ class _Maths(NamedTuple):
 
 _NUMPY = _Maths(np.sin, np.cos, np.tan, np.arctan, np.arcsin, np.arctan2, np.sqrt, np.abs, np.sign, np.minimum,
                 np.maximum, np.where, np.any, np.logical_not)
-_FLOATS = _Maths(math.sin, math.cos, math.tan, math.atan, math.asin, math.atan2, math.sqrt, abs, _sign, min, max,
-                 _select, bool, operator.not_)
+def _on_floats(ufunc: np.ufunc) -> Callable[..., float]:
+    """numpy's ``ufunc`` on Python floats, as a float (a 0-d call runs the same loop as a batch)."""
+    return lambda *x: float(ufunc(*x))
+
+
+_FLOATS = _Maths(math.sin, math.cos, _on_floats(np.tan), _on_floats(np.arctan), _on_floats(np.arcsin),
+                 _on_floats(np.arctan2), math.sqrt, abs, _sign, min, max, _select, bool, operator.not_)
 
 
 def bicycle_step(
