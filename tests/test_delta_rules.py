@@ -285,14 +285,15 @@ def test_integer_and_float_paths_agree_on_a_skewed_grid():
 
 
 def test_a_users_skew_is_checked_and_only_an_odd_one_has_a_mirror():
-    cube = make_skew(lambda x: x**3, 256)
+    # x * x * x, not x**3: numpy's SIMD power (AVX-512) is not odd to the bit, a product is
+    cube = make_skew(lambda x: x * x * x, 256)
     assert cube.odd and cube.inverse(np.array([0.125]))[0] == pytest.approx(0.5, abs=1e-15)
     env = gym.make("AdaptiveDeltaPendulum-v0", skew=lambda x: (np.exp(x) - np.exp(-1)) * 2 / (np.e - np.exp(-1)) - 1)
     env.reset(seed=0)
     env.step(1)  # a skew that is not odd still controls the plant
     with pytest.raises(ValueError, match="not odd"):
         mirror_of(env)
-    mirror_of(gym.make("AdaptiveDeltaPendulum-v0", skew=lambda x: x**3))  # an odd one has its mirror
+    mirror_of(gym.make("AdaptiveDeltaPendulum-v0", skew=lambda x: x * x * x))  # an odd one has its mirror
 
 
 @pytest.mark.parametrize("skew, message", [
