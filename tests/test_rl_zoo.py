@@ -122,9 +122,13 @@ def test_rl_zoo3_trains_every_shipped_entry_as_sb3_adelta_does(algo, name, env_i
     assert type(theirs.policy) is type(ours.policy)
     if algo in ("ppo", "a2c"):  # the same envs behind the same normalization, rl_zoo3's statistics saved
         assert config["n_envs"] == ours.n_envs == entry["n_envs"] and theirs.action_space == ours.action_space
-        for key in set(entry) - {"n_timesteps", "env_kwargs", "policy", "learning_rate", "n_envs", "normalize"}:
+        # A2C keeps the optimizer use_rms_prop chose, not the flag
+        assert type(theirs.policy.optimizer) is type(ours.policy.optimizer)
+        for key in set(entry) - {"n_timesteps", "env_kwargs", "policy", "learning_rate", "n_envs", "normalize",
+                                 "use_rms_prop"}:
             assert repr(getattr(theirs, key)) == repr(getattr(ours, key)), key
         return
+    assert theirs.action_space == ours.action_space  # an env_wrapper's (DiscretizeAction's) too
     assert theirs.replay_buffer_class is ours.replay_buffer_class
     assert theirs.replay_buffer_kwargs == ours.replay_buffer_kwargs
     if "replay_buffer_class" in entry:  # a shipped mirrored entry states the mirror, as rl_zoo3 needs
@@ -132,7 +136,7 @@ def test_rl_zoo3_trains_every_shipped_entry_as_sb3_adelta_does(algo, name, env_i
         assert ours.replay_buffer_kwargs["mirror"] == entry["replay_buffer_kwargs"]["mirror"]
     assert theirs.lr_schedule(1.0) == ours.lr_schedule(1.0)  # rl_zoo3 makes the rate a schedule
     for key in set(entry) - {"n_timesteps", "env_kwargs", "policy", "replay_buffer_class", "replay_buffer_kwargs",
-                             "learning_rate"}:
+                             "learning_rate", "env_wrapper"}:
         assert repr(getattr(theirs, key)) == repr(getattr(ours, key)), key
 
 
