@@ -73,8 +73,7 @@ SCALING = Scaling(
                                                                                       "multidiscrete": True}}]}),
         Scheme("SAC", "sac", CONTINUOUS_ARRAY),
     ),
-    # SAC at half its entry's 20000 steps: at about 25 steps/s here it would otherwise be two thirds of the study
-    full=ScalingScale(ns=(1, 2, 4, 8, 17), seeds=2, test_episodes=10, horizon=3000, timesteps={"sac": 10_000}),
+    full=ScalingScale(ns=(1, 2, 4, 8, 17), seeds=3, test_episodes=10, horizon=3000, timesteps={}),
     quick=ScalingScale(ns=(1, 2), seeds=1, test_episodes=2, horizon=100,
                        timesteps={"dqn": 600, "decqn": 600, "sac": 300}),
 )
