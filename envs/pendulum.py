@@ -40,6 +40,7 @@ __all__ = [
     "pendulum_transition",
     "PendulumConfig",
     "PendulumPlant",
+    "PendulumRows",
     "PendulumEnv",
     "PendulumVectorEnv",
 ]
@@ -276,22 +277,21 @@ class PendulumConfig:
         return state.copy()
 
 
-class PendulumPlant:
-    """The cart-pole on n rows: (θ, θ̇) per row, started, stepped and compacted as whole arrays.
+class PendulumRows:
+    """What every pendulum plant keeps per row, as whole arrays: θ, θ̇, the force last applied (commanded +
+    noise) and last commanded (noise excluded), N (0 after a start), and the steps since each row's start;
+    started from given or random states and compacted. ``shape`` is a row's pendulums: () for one, (n,)
+    for an array of n.
 
     ``rng`` is anything with numpy's ``uniform(low, high, size)``: a ``np.random.Generator``, or
-    the rollout's per-row streams.
-
-    :param config: the env's validated settings.
-    :param n: number of rows.
+    the rollout's per-row streams. ``config`` has ``draw_start(rng, rows)`` and ``parse_state(options, rows)``.
     """
 
-    def __init__(self, config: PendulumConfig, n: int) -> None:
+    def __init__(self, config: Any, rows: int, shape: tuple[int, ...] = ()) -> None:
         self.config = config
-        self.theta, self.theta_dot = np.zeros(n), np.zeros(n)
-        self.steps = np.zeros(n, dtype=np.int64)  # steps since each row's start
-        self.force = np.zeros(n)  # the force last applied (commanded + noise), N; 0 after a start
-        self.commanded = np.zeros(n)  # the force last commanded (noise excluded), N; 0 after a start
+        self.theta, self.theta_dot = np.zeros((rows, *shape)), np.zeros((rows, *shape))
+        self.steps = np.zeros(rows, dtype=np.int64)
+        self.force, self.commanded = np.zeros((rows, *shape)), np.zeros((rows, *shape))
 
     @property
     def n(self) -> int:
@@ -299,17 +299,34 @@ class PendulumPlant:
         return len(self.theta)
 
     def parse_options(self, options: dict[str, Any] | None, n: int | None = None) -> NDArray[np.float64] | None:
-        """The start that ``reset(options=...)`` asks for n rows: given states (n, 2), or None (random)."""
+        """The start that ``reset(options=...)`` asks for n rows: given states (a (θ, θ̇) pair per pendulum),
+        or None (random)."""
         return self.config.parse_state(options, self.n if n is None else n)
 
     def start(self, rng: Any, rows: NDArray[np.int64], state: NDArray[np.float64] | None = None) -> None:
         """(Re)start ``rows`` (indices) at ``state`` (one row per index), or from random starts drawn from rng."""
         if state is None:
             state = self.config.draw_start(rng, len(rows))
-        self.theta[rows], self.theta_dot[rows] = state[:, 0], state[:, 1]
+        self.theta[rows], self.theta_dot[rows] = state[..., 0], state[..., 1]
         self.steps[rows] = 0
         self.force[rows] = 0.0
         self.commanded[rows] = 0.0
+
+    def keep_rows(self, rows: NDArray[np.int64]) -> None:
+        """Keep only ``rows`` (indices): batched rollouts drop the rows whose episode ended."""
+        self.theta, self.theta_dot = self.theta[rows], self.theta_dot[rows]
+        self.steps, self.force, self.commanded = self.steps[rows], self.force[rows], self.commanded[rows]
+
+
+class PendulumPlant(PendulumRows):
+    """The cart-pole on n rows: (θ, θ̇) per row, started, stepped and compacted as whole arrays.
+
+    :param config: the env's validated settings.
+    :param n: number of rows.
+    """
+
+    def __init__(self, config: PendulumConfig, n: int) -> None:
+        super().__init__(config, n)
 
     def step(
         self, actions: Any, rng: Any, live: NDArray[np.bool_] | None = None
@@ -356,11 +373,6 @@ class PendulumPlant:
     def angle(self) -> NDArray[np.float64]:
         """θ as the env observes it (float32), for the mean signed angle."""
         return self.theta.astype(np.float32).astype(np.float64)
-
-    def keep_rows(self, rows: NDArray[np.int64]) -> None:
-        """Keep only ``rows`` (indices): batched rollouts drop the rows whose episode ended."""
-        self.theta, self.theta_dot = self.theta[rows], self.theta_dot[rows]
-        self.steps, self.force, self.commanded = self.steps[rows], self.force[rows], self.commanded[rows]
 
 
 def _draw_frame(theta: float, force: float, max_force: float) -> NDArray[np.uint8]:

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from ._autoreset import NextStepAutoresetVectorEnv, live_noise
 from .checks import real_array, require_int, require_speeds
-from .pendulum import FALL_ANGLE, PendulumConfig, pendulum_transition
+from .pendulum import FALL_ANGLE, PendulumConfig, PendulumRows, pendulum_transition
 
 __all__ = ["DEFAULT_PENDULUMS", "array_mirror", "PendulumArrayConfig", "PendulumArrayPlant", "PendulumArrayEnv",
            "PendulumArrayVectorEnv"]
@@ -113,7 +113,7 @@ class PendulumArrayConfig:
         return state.copy()
 
 
-class PendulumArrayPlant:
+class PendulumArrayPlant(PendulumRows):
     """n pendulums on each of ``rows`` rows: θ, θ̇ of shape (rows, n), started, stepped and compacted as
     whole arrays (the protocol of ``PendulumPlant``).
 
@@ -126,32 +126,13 @@ class PendulumArrayPlant:
     """
 
     def __init__(self, config: PendulumArrayConfig, rows: int) -> None:
-        self.config = config
-        n = config.n
-        self.theta, self.theta_dot = np.zeros((rows, n)), np.zeros((rows, n))
-        self.up = np.ones((rows, n), dtype=np.bool_)  # the pendulums still standing
-        self.steps = np.zeros(rows, dtype=np.int64)  # steps since each row's start
-        self.force = np.zeros((rows, n))  # the force last applied (commanded + noise, 0 once fallen), N
-        self.commanded = np.zeros((rows, n))  # the force last commanded (noise excluded), N
-
-    @property
-    def n(self) -> int:
-        """Number of rows."""
-        return len(self.theta)
-
-    def parse_options(self, options: dict[str, Any] | None, n: int | None = None) -> NDArray[np.float64] | None:
-        """The start that ``reset(options=...)`` asks for n rows: given states (n, pendulums, 2), or None."""
-        return self.config.parse_state(options, self.n if n is None else n)
+        super().__init__(config, rows, (config.n,))  # the force applied is 0 for a fallen pendulum
+        self.up = np.ones((rows, config.n), dtype=np.bool_)  # the pendulums still standing
 
     def start(self, rng: Any, rows: NDArray[np.int64], state: NDArray[np.float64] | None = None) -> None:
         """(Re)start ``rows`` (indices) at ``state`` (one (n, 2) block per index), or from random starts."""
-        if state is None:
-            state = self.config.draw_start(rng, len(rows))
-        self.theta[rows], self.theta_dot[rows] = state[..., 0], state[..., 1]
+        super().start(rng, rows, state)
         self.up[rows] = True
-        self.steps[rows] = 0
-        self.force[rows] = 0.0
-        self.commanded[rows] = 0.0
 
     def step(
         self, actions: Any, rng: Any, live: NDArray[np.bool_] | None = None
@@ -191,9 +172,9 @@ class PendulumArrayPlant:
         return obs.reshape(self.n, -1)
 
     def keep_rows(self, rows: NDArray[np.int64]) -> None:
-        """Keep only ``rows`` (indices): batched rollouts drop the rows whose episode ended."""
-        self.theta, self.theta_dot, self.up = self.theta[rows], self.theta_dot[rows], self.up[rows]
-        self.steps, self.force, self.commanded = self.steps[rows], self.force[rows], self.commanded[rows]
+        """Keep only ``rows`` (indices), with whether each pendulum is up."""
+        super().keep_rows(rows)
+        self.up = self.up[rows]
 
 
 class PendulumArrayEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
