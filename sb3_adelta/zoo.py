@@ -229,9 +229,13 @@ def env_wrappers(value: Any) -> list[tuple[type, dict[str, Any]]]:
         return []
     pairs = []
     for item in value if isinstance(value, list) else [value]:
-        name, kwargs = (item, {}) if isinstance(item, str) else (
-            next(iter(item.items())) if isinstance(item, dict) and len(item) == 1 else (None, None))
-        kwargs = {} if kwargs is None and name is not None else kwargs
+        if isinstance(item, str):
+            name, kwargs = item, {}
+        elif isinstance(item, dict) and len(item) == 1:
+            (name, kwargs), = item.items()
+            kwargs = {} if kwargs is None else kwargs  # rl-zoo's `- Name:` with nothing after it
+        else:
+            name, kwargs = None, None
         cls = named_class("env_wrapper", name)
         if cls is None or not isinstance(kwargs, dict) or not all(isinstance(k, str) for k in kwargs):
             valid = [f"{c.__name__} ({c.__module__.split('.')[0]})" for c in named_classes("env_wrapper")]
