@@ -128,11 +128,13 @@ class PendulumArrayPlant(PendulumRows):
     def __init__(self, config: PendulumArrayConfig, rows: int) -> None:
         super().__init__(config, rows, (config.n,))  # the force applied is 0 for a fallen pendulum
         self.up = np.ones((rows, config.n), dtype=np.bool_)  # the pendulums still standing
+        self.rewards = np.zeros((rows, config.n))  # each pendulum's reward on the last step (0 after a start)
 
     def start(self, rng: Any, rows: NDArray[np.int64], state: NDArray[np.float64] | None = None) -> None:
         """(Re)start ``rows`` (indices) at ``state`` (one (n, 2) block per index), or from random starts."""
         super().start(rng, rows, state)
         self.up[rows] = True
+        self.rewards[rows] = 0.0
 
     def step(
         self, actions: Any, rng: Any, live: NDArray[np.bool_] | None = None
@@ -158,7 +160,7 @@ class PendulumArrayPlant(PendulumRows):
         self.theta, self.theta_dot = theta, theta_dot
         self.up &= ~fell
         self.steps += 1
-        self.force, self.commanded = force, commanded
+        self.force, self.commanded, self.rewards = force, commanded, reward
         row_reward = reward.sum(axis=1)
         if n > 1:  # the mean: the return's scale does not grow with n (x / 1 is x)
             row_reward /= n
@@ -174,7 +176,7 @@ class PendulumArrayPlant(PendulumRows):
     def keep_rows(self, rows: NDArray[np.int64]) -> None:
         """Keep only ``rows`` (indices), with whether each pendulum is up."""
         super().keep_rows(rows)
-        self.up = self.up[rows]
+        self.up, self.rewards = self.up[rows], self.rewards[rows]
 
 
 class PendulumArrayEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -207,7 +209,8 @@ class PendulumArrayEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     The mean over the pendulums of each pendulum's own reward: the pendulum's (`reward="thesis"`:
     −|2θ/π|, `"lspi"`: 0 while up; −1 on the step it falls), and −1 on every step after its fall.
-    The return's scale does not grow with n.
+    The return's scale does not grow with n. `info["rewards"]` (shape (n,)) holds each pendulum's own
+    reward, for learners that give each variable its own (`DecQN(head_rewards="rewards")`).
 
     ## Starting State
 
@@ -286,7 +289,8 @@ class PendulumArrayEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             raise gym.error.ResetNeeded("Call reset() before step().")
         plant = self.plant
         reward, terminated, _ = plant.step(action, self.np_random)
-        info = {"force": plant.force[0].copy(), "action": plant.commanded[0].copy(), "up": plant.up[0].copy()}
+        info = {"force": plant.force[0].copy(), "action": plant.commanded[0].copy(), "up": plant.up[0].copy(),
+                "rewards": plant.rewards[0].copy()}
         return plant.observation()[0], float(reward[0]), bool(terminated[0]), False, info
 
 
@@ -331,5 +335,6 @@ class PendulumArrayVectorEnv(NextStepAutoresetVectorEnv):
 
     def _step_info(self, crashed: NDArray[np.bool_], live: NDArray[np.bool_]) -> dict[str, Any]:
         return {"force": self.plant.force.copy(), "_force": live, "action": self.plant.commanded.copy(),
-                "_action": live.copy(), "up": self.plant.up.copy(), "_up": live.copy()}
+                "_action": live.copy(), "up": self.plant.up.copy(), "_up": live.copy(),
+                "rewards": self.plant.rewards.copy(), "_rewards": live.copy()}
 

@@ -17,7 +17,7 @@ from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
 import sb3_adelta
 from sb3_adelta import mirror_of
-from sb3_adelta.learners.buffers import MirroredReplayBuffer
+from sb3_adelta.learners.buffers import HeadRewardReplayBuffer, MirroredReplayBuffer
 from sb3_adelta.learners.decqn import DecQN, DecQNPolicy, LinearDecQNPolicy
 
 
@@ -51,13 +51,21 @@ class SeparableEnv(gym.Env):
         return self._s, {}
 
     def step(self, action):
-        return self._s, float(reward(self._s[None], np.asarray(action)[None], self.action_space)[0]), True, False, {}
+        r = float(reward(self._s[None], np.asarray(action)[None], self.action_space)[0])
+        info = {"rewards": head_rewards(self._s, np.asarray(action))} if isinstance(self.action_space,
+                                                                                     spaces.MultiBinary) else {}
+        return self._s, r, True, False, info
 
 
 def best_choices(s: np.ndarray, space: spaces.Space) -> np.ndarray:
     if isinstance(space, spaces.MultiBinary):
         return (W * s > 0).astype(np.int64)
     return np.minimum(((s + 1.0) / 2.0 * space.nvec).astype(np.int64), space.nvec - 1)
+
+
+def head_rewards(s: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """MultiBinary(3)'s reward per variable, (2 a_j − 1) W_j s_j: the reward is their sum."""
+    return ((2 * a - 1) * W * s).astype(np.float32)
 
 
 def reward(s: np.ndarray, a: np.ndarray, space: spaces.Space) -> np.ndarray:
@@ -308,6 +316,97 @@ def test_n_step_targets_use_sb3s_n_step_returns():
                 3 + 0.8 * 4 + 0.64 * 5,  # s_2: the episode ends at step 4, nothing bootstrapped
                 4 + 0.8 * 5]
     np.testing.assert_allclose(model.target_q_values(batch).numpy()[:, 0], expected, rtol=1e-5)
+
+
+def test_head_rewards_give_each_head_its_own_variables_value():
+    """One-step episodes with a reward per variable: each head's Q_j(s, b) converges to that variable's own
+    reward (2b − 1) W_j s_j, not only to the right argmax (the joint loss pins the heads' sum alone)."""
+    model = DecQN("MlpPolicy", SeparableEnv(spaces.MultiBinary(3)), head_rewards="rewards", aggregation="sum",
+                  learning_rate=5e-3, learning_starts=200, batch_size=64, train_freq=1, target_update_interval=100,
+                  exploration_fraction=0.3, seed=0, policy_kwargs={"net_arch": [64]}).learn(2000)
+    assert isinstance(model.replay_buffer, HeadRewardReplayBuffer)
+    s = np.random.default_rng(0).uniform(-0.9, 0.9, (200, 3)).astype(np.float32)
+    with th.no_grad():
+        q = model.q_net(th.as_tensor(s)).numpy()
+    expected = np.stack([-W * s, W * s], axis=2)  # (batch, head, b)
+    assert np.abs(q - expected).mean() < 0.1, np.abs(q - expected).mean()
+    far = np.all(np.abs(s) > 0.25, axis=1)
+    np.testing.assert_array_equal(model.predict(s[far], deterministic=True)[0], best_choices(s[far],
+                                                                                           spaces.MultiBinary(3)))
+
+
+def test_head_reward_targets_are_each_heads_own():
+    th.manual_seed(0)
+    model = perturbed(DecQN("MlpPolicy", SeparableEnv(spaces.MultiBinary(3)), gamma=0.9, head_rewards="rewards",
+                            seed=0))
+    rng = np.random.default_rng(2)
+    next_obs = rng.uniform(-1, 1, (6, 3)).astype(np.float32)
+    rewards, dones = rng.normal(size=(6, 3)).astype(np.float32), np.array([[0], [1], [0], [0], [1], [0]], np.float32)
+    batch = ReplayBufferSamples(th.zeros(6, 3), th.zeros(6, 3), th.as_tensor(next_obs), th.as_tensor(dones),
+                                th.as_tensor(rewards))
+    expected = rewards + 0.9 * (1 - dones) * heads(model.q_net_target, next_obs).max(axis=2)
+    np.testing.assert_allclose(model.target_q_values(batch).numpy(), expected, rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.parametrize("n_steps", [1, 3])
+def test_head_reward_returns_are_sb3s_n_step_returns_per_head(n_steps):
+    """Two envs, episodes ending by termination and by time limit: each head's return is cut where SB3's is,
+    and where the reward is the heads' mean so is SB3's return."""
+    space = spaces.MultiBinary(3)
+    buffer = HeadRewardReplayBuffer(80, spaces.Box(-1, 1, (2,)), space, device="cpu", n_envs=2, n_steps=n_steps,
+                                    gamma=0.8)
+    rng = np.random.default_rng(5)
+    ends = rng.random((25, 2)) < 0.2
+    timeouts = ends & (rng.random((25, 2)) < 0.5)
+    r = rng.normal(size=(25, 2, 3)).astype(np.float32)
+    for t in range(25):
+        infos = [{"rewards": r[t, e], "TimeLimit.truncated": bool(timeouts[t, e])} for e in range(2)]
+        buffer.add(np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 3)), r[t].mean(axis=1), ends[t], infos)
+    inds = np.arange(25)
+    np.random.seed(1)  # noqa: NPY002
+    samples = buffer._get_samples(inds)
+    np.random.seed(1)  # noqa: NPY002
+    envs = np.random.randint(0, 2, size=25)  # noqa: NPY002  (the env each sample was drawn from)
+    plain = NStepReplayBuffer(80, spaces.Box(-1, 1, (2,)), space, device="cpu", n_envs=2, n_steps=n_steps, gamma=0.8)
+    plain.rewards[:], plain.dones[:], plain.timeouts[:], plain.pos = buffer.rewards, buffer.dones, buffer.timeouts, 25
+    np.random.seed(1)  # noqa: NPY002
+    scalar = plain._get_samples(inds)
+    got = samples.rewards.numpy()
+    np.testing.assert_allclose(got.mean(axis=1), scalar.rewards.numpy()[:, 0], rtol=1e-5, atol=1e-6)
+    np.testing.assert_array_equal(samples.discounts.numpy(), scalar.discounts.numpy())
+    for i in range(25):  # the definition, step by step
+        e, total = envs[i], np.zeros(3)
+        for k in range(n_steps):
+            t = i + k
+            total += 0.8**k * r[t, e]
+            if ends[t, e] or t == 24:
+                break
+        np.testing.assert_allclose(got[i], total, rtol=1e-5, atol=1e-6)
+
+
+def test_head_rewards_are_refused_without_their_info_or_with_another_buffer():
+    env = SeparableEnv(spaces.MultiBinary(3))
+    with pytest.raises(ValueError, match="head_rewards must be an info key"):
+        DecQN("MlpPolicy", env, head_rewards="")
+    with pytest.raises(ValueError, match="replay_buffer_class MirroredReplayBuffer cannot be used with it"):
+        DecQN("MlpPolicy", env, head_rewards="rewards", replay_buffer_class=MirroredReplayBuffer)
+    with pytest.raises(ValueError, match=r"from info\['per_variable'\], which the env does not give"):
+        DecQN("MlpPolicy", env, head_rewards="per_variable", learning_starts=5).learn(10)
+    with pytest.raises(ValueError, match=r"info\['force'\] must hold one reward per action variable \(1\) .* "
+                                         r"got shape \(\)"):
+        DecQN("MlpPolicy", gym.make("AdaptiveDeltaPendulum-v0", action_space="multibinary"), head_rewards="force",
+              learning_starts=5).learn(10)
+
+
+def test_head_rewards_survive_save_and_load(tmp_path):
+    env = gym.make("AdaptiveDeltaPendulumArray-v0", n=3, action_space="multibinary")
+    model = DecQN("MlpPolicy", env, head_rewards="rewards", n_steps=3, **dqn_kwargs()).learn(120)
+    model.save(tmp_path / "decqn")
+    loaded = DecQN.load(tmp_path / "decqn", env=env)
+    assert loaded.head_rewards == "rewards" and isinstance(loaded.replay_buffer, HeadRewardReplayBuffer)
+    assert loaded.replay_buffer.n_steps == 3 and loaded.replay_buffer.reward_key == "rewards"
+    loaded.learn(60, reset_num_timesteps=False)
+    assert loaded.replay_buffer.head_rewards[:60].any()
 
 
 def test_decqn_is_a_public_name():

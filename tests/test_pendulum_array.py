@@ -109,6 +109,7 @@ def test_reward_is_the_mean_and_the_end_comes_when_all_fell():
         r0 = -1.0 if done0 else twin0.step(zero)[1]
         r1 = -1.0 if done1 else twin1.step(zero)[1]
         assert r == (r0 + r1) / 2
+        assert info["rewards"].tolist() == [r0, r1]  # each pendulum's own reward, of which r is the mean
         done0 |= r0 == -1.0
         done1 |= r1 == -1.0
         assert info["up"].tolist() == [not done0, not done1]
@@ -153,7 +154,7 @@ def _compare_rows(venv, envs, actions, vector_reset, single_resets):
             obs, r, term, _, info = env.step(a[i])
             np.testing.assert_array_equal(vobs[i], obs)
             assert vr[i] == r and vterm[i] == term
-            for key in ("up", "force", "action"):
+            for key in ("up", "force", "action", "rewards"):
                 np.testing.assert_array_equal(vinfo[key][i], info[key])
             running[i] = not term
             compared += 1

@@ -1,4 +1,4 @@
-"""An SB3 replay buffer that stores every transition together with its mirror image.
+"""SB3 replay buffers: every transition with its mirror image, and a reward per action variable.
 
 ``DQN(..., replay_buffer_class=MirroredReplayBuffer, replay_buffer_kwargs={"mirror": ...})`` gives
 deep or linear Q-learning with experience replay the same symmetry augmentation that LSPI and FQI
@@ -6,6 +6,10 @@ get from ``symmetry=`` (:mod:`sb3_adelta.frontends.symmetry`): every minibatch h
 together with its mirror image, so every gradient step is mirror-symmetric. A linear Q that starts
 symmetric (``LinearDQNPolicy(zero_init=True)``) then stays exactly symmetric and cannot lean to one
 side; drawn from the augmented set without the pairing, minibatch noise alone leaves a lean.
+
+``HeadRewardReplayBuffer`` keeps, beside the reward, one reward per action variable that the env reports in
+its info (``DecQN(..., head_rewards="rewards")``), so each of DecQN's heads can learn from its own variable's
+reward rather than from the mean of all of them.
 """
 
 from __future__ import annotations
@@ -15,13 +19,13 @@ from typing import Any
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.buffers import NStepReplayBuffer, ReplayBuffer
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_adelta.frontends.symmetry import Mirror, mirror_of
 
-__all__ = ["MirroredReplayBuffer"]
+__all__ = ["HeadRewardReplayBuffer", "MirroredReplayBuffer"]
 
 
 class MirroredReplayBuffer(ReplayBuffer):
@@ -96,3 +100,78 @@ class MirroredReplayBuffer(ReplayBuffer):
             self._normalize_reward(self.rewards[rows, cols].reshape(-1, 1), env),
         )
         return ReplayBufferSamples(*tuple(map(self.to_torch, data)))
+
+
+class HeadRewardReplayBuffer(NStepReplayBuffer):
+    """SB3's ``NStepReplayBuffer`` that also stores ``info[reward_key]``, one reward per action variable, and
+    samples those as ``rewards`` of shape (batch, n): each variable's n-step return (``n_steps=1``: its one-step
+    reward), cut at the same episode end as the scalar return SB3's buffer gives.
+
+    :param reward_key: the info key whose value is the step's reward per action variable, shape (n,) for an
+        action space of shape (n,).
+    Other parameters: as SB3's ``NStepReplayBuffer`` (``n_steps`` 1 or more).
+    """
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        device: th.device | str = "auto",
+        n_envs: int = 1,
+        optimize_memory_usage: bool = False,
+        handle_timeout_termination: bool = True,
+        reward_key: str = "rewards",
+        n_steps: int = 1,
+        gamma: float = 0.99,
+    ) -> None:
+        if not isinstance(reward_key, str) or not reward_key:
+            raise ValueError(f"reward_key must be an info key (a non-empty str), got {reward_key!r}")
+        if len(action_space.shape) != 1:
+            raise ValueError(f"HeadRewardReplayBuffer needs a 1-D action space (one reward per variable), got "
+                             f"{action_space} of shape {action_space.shape}")
+        super().__init__(buffer_size, observation_space, action_space, device, n_envs=n_envs,
+                         optimize_memory_usage=optimize_memory_usage,
+                         handle_timeout_termination=handle_timeout_termination, n_steps=n_steps, gamma=gamma)
+        self.reward_key = reward_key
+        self.head_rewards = np.zeros((self.buffer_size, self.n_envs, action_space.shape[0]), dtype=np.float32)
+
+    def add(
+        self,
+        obs: np.ndarray,
+        next_obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        done: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        n = self.head_rewards.shape[2]
+        try:  # one info dict per env: SB3's VecEnv gives a list
+            rewards = np.array([info[self.reward_key] for info in infos], dtype=np.float32)
+        except KeyError:
+            raise ValueError(f"HeadRewardReplayBuffer reads each step's reward per action variable from "
+                             f"info[{self.reward_key!r}], which the env does not give (keys: "
+                             f"{sorted(infos[0]) if infos else []})") from None
+        if rewards.shape != (self.n_envs, n):
+            raise ValueError(f"info[{self.reward_key!r}] must hold one reward per action variable ({n}) in "
+                             f"each of {self.n_envs} env(s), got shape {rewards.shape[1:]}")
+        self.head_rewards[self.pos] = rewards
+        super().add(obs, next_obs, action, reward, done, infos)
+
+    def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> ReplayBufferSamples:
+        """SB3's n-step samples with ``rewards`` replaced by the per-variable n-step returns (batch, n)."""
+        # the env of each sample drawn here and SB3's draw replayed from the same state, so both returns
+        # follow the same transitions without copying SB3's n-step bookkeeping
+        state = np.random.get_state()  # noqa: NPY002
+        envs = np.random.randint(0, self.n_envs, size=batch_inds.shape)  # noqa: NPY002
+        np.random.set_state(state)  # noqa: NPY002
+        samples = super()._get_samples(batch_inds, env)
+        steps = np.arange(self.n_steps)
+        rows, cols = (batch_inds[:, None] + steps) % self.buffer_size, envs[:, None]
+        # the steps SB3 summed: its discount is γ^k, k = the steps up to the first end (inclusive)
+        ended = (self.dones[rows, cols] + self.timeouts[rows, cols]) > 0
+        ended[:, -1] = True
+        ended |= rows == (self.pos - 1) % self.buffer_size  # the newest slot ends every return, as in SB3's
+        weights = (self.gamma ** steps) * (steps <= ended.argmax(axis=1)[:, None])
+        returns = np.einsum("bt,btn->bn", weights, self._normalize_reward(self.head_rewards[rows, cols], env))
+        return samples._replace(rewards=self.to_torch(returns.astype(np.float32)))

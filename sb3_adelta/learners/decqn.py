@@ -14,6 +14,7 @@ so DecQN learns n increase/decrease heads where DQN needs one joint ``Discrete(2
 
 from __future__ import annotations
 
+import warnings
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -30,6 +31,7 @@ from stable_baselines3.dqn.policies import DQNPolicy
 from torch import nn
 from torch.nn import functional as F
 
+from sb3_adelta.learners.buffers import HeadRewardReplayBuffer
 from sb3_adelta.learners.dqn_linear import LinearDQNPolicy
 
 __all__ = ["AGGREGATIONS", "DecQN", "DecQNPolicy", "DecQNetwork", "LinearDecQNPolicy", "decision_heads"]
@@ -161,6 +163,14 @@ class DecQN(DQN):
 
     :param aggregation: how the heads make Q(s, a): ``"mean"`` (DecQN's) or ``"sum"``.
     :param double_q: each head's next choice by the online network, valued by the target network.
+    :param head_rewards: an info key under which the env gives each step's reward per action variable (shape
+        (n,)), or None. Given, each head learns from its own variable's reward (reward decomposition, as in van
+        Seijen et al.'s Hybrid Reward Architecture): head j's target is r_j + γ^h (1 − done) max_b Q_target_j(s', b)
+        and the loss is the heads' own Huber losses, so one variable's reward is not drowned by the others'
+        (with n variables, a head sees its own reward at 1/n of the mean's scale). Where the reward is the
+        mean (``aggregation="mean"``) or sum of the r_j, the heads' targets aggregate to the joint target. The
+        transitions go to a :class:`~sb3_adelta.learners.buffers.HeadRewardReplayBuffer`, which does n-step
+        returns too.
     Other parameters: as SB3's ``DQN``.
     """
 
@@ -192,6 +202,7 @@ class DecQN(DQN):
         max_grad_norm: float = 10,
         aggregation: str = "mean",
         double_q: bool = False,
+        head_rewards: str | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -204,6 +215,8 @@ class DecQN(DQN):
             raise ValueError(f"aggregation must be one of {', '.join(map(repr, AGGREGATIONS))}, got {aggregation!r}")
         if not isinstance(double_q, (bool, np.bool_)):
             raise TypeError(f"double_q must be True or False, got {double_q!r}")
+        if head_rewards is not None and (not isinstance(head_rewards, str) or not head_rewards):
+            raise ValueError(f"head_rewards must be an info key (a non-empty str) or None, got {head_rewards!r}")
         # DQN's own constructor, but for the action spaces: DQN asserts Discrete, DecQN checks its own
         OffPolicyAlgorithm.__init__(
             self, policy, env, learning_rate, buffer_size, learning_starts, batch_size, tau, gamma, train_freq,
@@ -222,6 +235,7 @@ class DecQN(DQN):
         self.exploration_rate = 0.0
         self.aggregation = aggregation
         self.double_q = bool(double_q)
+        self.head_rewards = head_rewards
         if _init_setup_model:
             self._setup_model()
 
@@ -230,10 +244,21 @@ class DecQN(DQN):
         rb = self.replay_buffer_class
         if rb is NStepReplayBuffer and self.replay_buffer_kwargs.get("n_steps") == self.n_steps:
             self.replay_buffer_class = rb = None  # a loaded model's: SB3 makes it again from n_steps, as it first did
+        if self.head_rewards is not None:
+            if rb not in (None, HeadRewardReplayBuffer):
+                raise ValueError(f"head_rewards={self.head_rewards!r} stores transitions in HeadRewardReplayBuffer, "
+                                 f"so replay_buffer_class {rb.__name__} cannot be used with it: leave it unset")
+            self.replay_buffer_class = HeadRewardReplayBuffer  # n-step returns per head as well
+            self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "reward_key": self.head_rewards,
+                                         "n_steps": self.n_steps, "gamma": self.gamma}
+            rb = None
         if self.n_steps > 1 and rb is not None and not issubclass(rb, NStepReplayBuffer):
             raise ValueError(f"n_steps={self.n_steps} takes SB3's NStepReplayBuffer, which replay_buffer_class "
                              f"{rb.__name__} is not: leave replay_buffer_class unset, or n_steps=1")
-        super()._setup_model()
+        with warnings.catch_warnings():
+            # SB3 warns that a custom buffer ignores n_steps; the head-reward buffer was given it above
+            warnings.filterwarnings("ignore", message="`n_steps=.*is ignored", category=UserWarning)
+            super()._setup_model()
 
     # ------------------------------------------------------------------ acting
     def _uniform_actions(self, n_rows: int) -> NDArray:
@@ -275,7 +300,8 @@ class DecQN(DQN):
 
     def target_q_values(self, replay_data: ReplayBufferSamples) -> th.Tensor:
         """r + γ^h (1 − done) · aggregate_j max_b Q_target_j(s', b), (batch, 1); γ^h is the buffer's discount when
-        it gives one (n-step returns), else γ. With ``double_q`` head j's b is the online network's argmax."""
+        it gives one (n-step returns), else γ. With ``double_q`` head j's b is the online network's argmax. With
+        ``head_rewards`` the heads' own targets r_j + γ^h (1 − done) max_b Q_target_j(s', b), (batch, n)."""
         discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
         with th.no_grad():
             target = self.q_net_target(replay_data.next_observations)  # (batch, n, max k)
@@ -284,7 +310,9 @@ class DecQN(DQN):
                 next_values = target.gather(2, best).squeeze(2)
             else:
                 next_values = target.max(dim=2).values
-            return replay_data.rewards + (1 - replay_data.dones) * discounts * self.aggregate(next_values)
+            if self.head_rewards is None:
+                next_values = self.aggregate(next_values)
+            return replay_data.rewards + (1 - replay_data.dones) * discounts * next_values
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         self.policy.set_training_mode(True)
@@ -295,7 +323,7 @@ class DecQN(DQN):
             target_q_values = self.target_q_values(replay_data)
             units = self.q_net.unit_values(replay_data.observations)
             chosen = self.q_net.chosen_values(units, self.q_net.choices(replay_data.actions))
-            loss = F.smooth_l1_loss(self.aggregate(chosen), target_q_values)
+            loss = F.smooth_l1_loss(chosen if self.head_rewards else self.aggregate(chosen), target_q_values)
             losses.append(loss.item())
             self.policy.optimizer.zero_grad()
             loss.backward()
