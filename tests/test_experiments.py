@@ -431,6 +431,33 @@ def test_bicycle_comparison_at_quick_scale(tmp_path):
     assert five["mean_abs_action_tau"] < ad["mean_abs_action_tau"]  # it steers by d: τ is 0 or ±2, mostly 0
 
 
+def test_a_comparison_tests_a_normalized_model_through_its_training_statistics(monkeypatch):
+    """PPO's bicycle entry trains behind VecNormalize: its test episodes must see what training saw."""
+    from sb3_adelta.evaluation import episodes
+    from sb3_adelta.experiments.comparisons import COMPARISONS, comparison_config, comparison_work
+
+    config = comparison_config(COMPARISONS["bicycle-comparison"], quick=True)
+    ppo = next(i for i, (_, algo, _) in enumerate(config["controllers"], 1) if algo == "ppo")
+    assert config["hyperparams"][ppo - 1]["normalize"]
+    seen = []
+    evaluate = episodes.evaluate_episodes
+
+    def spy(model, venv, **kwargs):
+        seen.append(model)
+        return evaluate(model, venv, **kwargs)
+
+    monkeypatch.setattr(episodes, "evaluate_episodes", spy)
+    config = {**config, "n_test": 2, "horizon": 50}
+    rec, = comparison_work(config, [Unit(ppo, 0, 3)])
+    assert isinstance(seen[0], episodes.NormalizedPredictor) and 0 <= rec["crashed"] <= 1
+    trained = seen[0].model
+    obs = np.random.default_rng(0).normal(size=(64, 8)).astype(np.float32)
+    stats = trained.get_vec_normalize_env()
+    np.testing.assert_array_equal(seen[0].predict(obs, deterministic=True)[0],
+                                  trained.predict(stats.normalize_obs(obs), deterministic=True)[0])
+    assert episodes.acting(seen[0]) is seen[0]  # a model without VecNormalize acts as it is
+
+
 def test_episode_lists_on_the_command_line(capsys):
     import argparse
 

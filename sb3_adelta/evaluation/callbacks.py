@@ -30,7 +30,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_adelta.envs.checks import is_int
-from sb3_adelta.evaluation.episodes import EpisodeResults, NormalizedPredictor, Summary, evaluate_episodes
+from sb3_adelta.evaluation.episodes import EpisodeResults, Summary, acting, evaluate_episodes
 
 # SB3's EvalCallback names, for the summary's metrics that are SB3's concepts
 SB3_NAMES = {"episode_return": "mean_reward", "balancing_steps": "mean_ep_length", "success": "success_rate"}
@@ -84,10 +84,9 @@ class EpisodeMetricsCallback(BaseCallback):
 
     def evaluate(self) -> Summary:
         """Run the evaluation now, record it and return the summary."""
-        normalize = getattr(self.model, "get_vec_normalize_env", lambda: None)()
         # a model that trains behind VecNormalize sees the eval env through the training statistics of now
-        model = self.model if normalize is None else NormalizedPredictor(self.model, normalize.normalize_obs)
-        results = evaluate_episodes(model, self.eval_env, seed=self.seed, horizon=self.horizon, progress=self.progress)
+        results = evaluate_episodes(acting(self.model), self.eval_env, seed=self.seed, horizon=self.horizon,
+                                    progress=self.progress)
         self.last_results, self._evaluated_at = results, self.n_calls
         summary = results.summary()
         for metric in LOGGED:

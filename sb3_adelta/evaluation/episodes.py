@@ -76,6 +76,13 @@ class NormalizedPredictor:
         return self.model.predict(self.normalizer(observation), state, episode_start, deterministic)
 
 
+def acting(model: Any) -> Any:
+    """The model as it acts on the env's raw observations: through the statistics of the ``VecNormalize`` it
+    trains behind, as they are now (SB3's ``get_vec_normalize_env``), or itself."""
+    normalize = getattr(model, "get_vec_normalize_env", lambda: None)()
+    return model if normalize is None else NormalizedPredictor(model, normalize.normalize_obs)
+
+
 class Summary(dict):
     """Means over episodes (``<name>_ci``: the confidence half-width), keyed by the per-episode field names
     (per action variable ``<name>_<variable>`` where there are several); :attr:`units` maps a key to its

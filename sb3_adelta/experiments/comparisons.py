@@ -110,7 +110,7 @@ def comparison_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, 
     controller). The smoothness metrics are means over the test episodes that stayed up for the
     whole horizon (None when none did)."""
     from sb3_adelta import zoo
-    from sb3_adelta.evaluation.episodes import evaluate_episodes
+    from sb3_adelta.evaluation.episodes import acting, evaluate_episodes
 
     records = []
     for u in units:
@@ -120,7 +120,8 @@ def comparison_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, 
         model.learn(n_timesteps, progress_bar=False)
         venv = zoo.make_vec(env_id, config["n_test"], env_kwargs, config["hyperparams"][u.size - 1].get("env_wrapper"))
         try:
-            r = evaluate_episodes(model, venv, seed=10_000 + u.repeat, horizon=config["horizon"])  # physical units
+            # physical units; a model behind VecNormalize acts through its training statistics
+            r = evaluate_episodes(acting(model), venv, seed=10_000 + u.repeat, horizon=config["horizon"])
         finally:
             venv.close()
         up = ~r.crashed & (r.balancing_steps >= config["horizon"])  # stayed up for the whole horizon

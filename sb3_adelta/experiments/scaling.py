@@ -126,7 +126,7 @@ def scaling_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, Any
     """Train and test one cell per unit: ``unit.size`` numbers the cell (from 1), ``unit.repeat`` is the
     training seed (test seed ``10000 + repeat``: the same starts for every scheme at one n)."""
     from sb3_adelta import zoo
-    from sb3_adelta.evaluation.episodes import evaluate_episodes
+    from sb3_adelta.evaluation.episodes import acting, evaluate_episodes
 
     records = []
     for u in units:
@@ -145,7 +145,7 @@ def scaling_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, Any
         rec["update_seconds"] = _update_seconds(model)
         venv = zoo.make_vec(cell["env_id"], config["n_test"], env_kwargs, hp.get("env_wrapper"))
         try:
-            r = evaluate_episodes(model, venv, seed=10_000 + u.repeat, horizon=config["horizon"])
+            r = evaluate_episodes(acting(model), venv, seed=10_000 + u.repeat, horizon=config["horizon"])
         finally:
             venv.close()
         summary = r.summary()
