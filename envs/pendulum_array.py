@@ -22,14 +22,16 @@ from ._autoreset import NextStepAutoresetVectorEnv, live_noise
 from .checks import real_array, require_int, require_speeds
 from .pendulum import FALL_ANGLE, PendulumConfig, PendulumRows, pendulum_transition
 
-__all__ = ["DEFAULT_PENDULUMS", "array_mirror", "PendulumArrayConfig", "PendulumArrayPlant", "PendulumArrayEnv",
-           "PendulumArrayVectorEnv"]
+__all__ = ["DEFAULT_PENDULUMS", "FALLEN", "array_mirror", "PendulumArrayConfig", "PendulumArrayPlant",
+           "PendulumArrayEnv", "PendulumArrayVectorEnv"]
 
 DEFAULT_PENDULUMS = 2  # n when not given
 # The reward of a pendulum that has fallen, every step after its fall as on the fall itself: the worst a
 # pendulum can get, so that dropping a pole never pays (with reward="thesis" a standing pole costs up to 1
 # per step, and a fallen one giving 0 would be a gain).
 FALLEN_REWARD = -1.0
+# What becomes of a pendulum that falls while others stand: it starts again at once, or it stays down.
+FALLEN = ("restart", "stay")
 
 
 def array_mirror(n: int) -> dict[str, Any]:
@@ -51,8 +53,12 @@ class PendulumArrayConfig:
         init_range: float,
         substeps: int,
         action_units: str,
+        fallen: str = "restart",
     ) -> None:
         self.n = require_int("n", n)  # the number of pendulums per row
+        if fallen not in FALLEN:
+            raise ValueError(f"fallen must be one of {', '.join(map(repr, FALLEN))}, got {fallen!r}")
+        self.fallen = fallen
         # one pendulum's settings, checked by the pendulum's own config (which renders nothing here)
         self.pendulum = p = PendulumConfig(max_force, noise, dt, reward, init_range, substeps, action_units, None, [])
         self.max_force, self.noise, self.dt, self.reward = p.max_force, p.noise, p.dt, p.reward
@@ -117,9 +123,12 @@ class PendulumArrayPlant(PendulumRows):
     """n pendulums on each of ``rows`` rows: θ, θ̇ of shape (rows, n), started, stepped and compacted as
     whole arrays (the protocol of ``PendulumPlant``).
 
-    A pendulum that falls stays down: its state is frozen where it fell, its force is ignored (it gets
-    none, nor noise) and its reward is −1 on every step after its fall, as on the fall itself. A row's
-    reward is the mean of its pendulums' rewards; it terminates when all of them have fallen.
+    ``up`` says which pendulums have not fallen since the row's start; the row terminates when none is left.
+    A pendulum that falls gets −1 for the step. With ``fallen="restart"`` (and n > 1) it starts again at once
+    from a random start while the row goes on, so that it keeps giving a learner the same experience as the
+    single pendulum, which starts again at its fall. With ``fallen="stay"`` it stays down: its state is
+    frozen where it fell, its force is ignored (it gets none, nor noise) and its reward is −1 on every step
+    after its fall too. A row's reward is the mean of its pendulums' rewards.
 
     :param config: the env's validated settings.
     :param rows: number of rows.
@@ -141,12 +150,16 @@ class PendulumArrayPlant(PendulumRows):
     ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
         """Apply a batch of actions (rows, n); returns reward, terminated and crashed (every pendulum of the
         row has fallen: the same array as terminated). Noise is drawn for every pendulum of the ``live``
-        rows (None: all), standing or not, so that a pendulum's noise does not depend on the others."""
+        rows (None: all), standing or not, and with ``fallen="restart"`` a start for each of them after
+        it, used or not, so that a pendulum's noise and starts do not depend on the others."""
         cfg, rows, n = self.config, self.n, self.config.n
         commanded = force = cfg.forces(actions, rows)
         if cfg.noise > 0.0:
             force = commanded + live_noise(cfg.draw_noise, rng, rows, live, (n,))
-        down = ~self.up
+        # with one pendulum its fall ends the episode: nothing restarts, and the stream stays the pendulum's
+        restart = cfg.fallen == "restart" and n > 1
+        starts = live_noise(cfg.draw_start, rng, rows, live, (n, 2)) if restart else None
+        down = ~self.up & (cfg.fallen == "stay")
         # all rows × pendulums in one call of the pendulum's own step, as flat arrays
         theta, theta_dot, reward, fell = pendulum_transition(
             self.theta.reshape(-1), self.theta_dot.reshape(-1), force.reshape(-1), cfg.dt, cfg.substeps, cfg.reward
@@ -157,14 +170,17 @@ class PendulumArrayPlant(PendulumRows):
             np.copyto(theta_dot, self.theta_dot, where=down)
             np.copyto(reward, FALLEN_REWARD, where=down)
             force = np.where(down, 0.0, force)
-        self.theta, self.theta_dot = theta, theta_dot
         self.up &= ~fell
+        terminated = ~self.up.any(axis=1)
+        if restart and fell.any():  # the fallen of rows that go on start again; the step's reward stays −1
+            again = fell & ~terminated[:, None]
+            theta, theta_dot = np.where(again, starts[..., 0], theta), np.where(again, starts[..., 1], theta_dot)
+        self.theta, self.theta_dot = theta, theta_dot
         self.steps += 1
         self.force, self.commanded, self.rewards = force, commanded, reward
         row_reward = reward.sum(axis=1)
         if n > 1:  # the mean: the return's scale does not grow with n (x / 1 is x)
             row_reward /= n
-        terminated = ~self.up.any(axis=1)
         return row_reward, terminated, terminated
 
     def observation(self) -> NDArray[np.float32]:
@@ -191,8 +207,11 @@ class PendulumArrayEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     of a :class:`PendulumArrayPlant` (``env.plant``). With n = 1 it gives the single pendulum's
     trajectory bit for bit (same seed, same actions).
 
-    A pendulum that falls (|θ| > π/2) stays down: its state is frozen where it fell and its force is
-    ignored (``info["force"]`` is 0 for it).
+    A pendulum that falls (|θ| > π/2) while others stand starts again at once from a random start
+    (`fallen="restart"`, the default), so that each pendulum gives a learner the experience of the single
+    pendulum, which starts again at its fall, whatever n. With `fallen="stay"` it stays down instead: its
+    state is frozen where it fell and its force is ignored (`info["force"]` is 0 for it); a learner then
+    sees nothing of that pendulum but its fallen state until the last one falls.
 
     ## Action Space
 
@@ -203,35 +222,39 @@ class PendulumArrayEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ## Observation Space
 
     `Box((2n,), float32)`: (θ_1, θ̇_1, θ_2, θ̇_2, …, θ_n, θ̇_n), interleaved per pendulum, θ in
-    [−π, π] rad, θ̇ unbounded. A fallen pendulum shows its frozen state.
+    [−π, π] rad, θ̇ unbounded. A restarted pendulum shows its new start, a fallen one that stays
+    down its frozen state.
 
     ## Rewards
 
     The mean over the pendulums of each pendulum's own reward: the pendulum's (`reward="thesis"`:
-    −|2θ/π|, `"lspi"`: 0 while up; −1 on the step it falls), and −1 on every step after its fall.
-    The return's scale does not grow with n. `info["rewards"]` (shape (n,)) holds each pendulum's own
-    reward, for learners that give each variable its own (`DecQN(head_rewards="rewards")`).
+    −|2θ/π|, `"lspi"`: 0 while up; −1 on the step it falls); with `fallen="stay"` −1 on every step
+    after its fall too. The return's scale does not grow with n. `info["rewards"]` (shape (n,)) holds
+    each pendulum's own reward, for learners that give each variable its own (`DecQN(head_rewards="rewards")`).
 
     ## Starting State
 
     Each pendulum's θ and θ̇ uniform in (−`init_range`, `init_range`), drawn as the single pendulum
     draws them; `reset(options={"state": states})` with states of shape (n, 2) starts exactly there.
+    A restart draws from the same distribution: on every step each pendulum draws a start after its
+    noise, used or not, so that one pendulum's falls do not change another's noise.
 
     ## Episode End
 
-    1. Termination: every pendulum has fallen.
+    1. Termination: every pendulum has fallen at least once.
     2. Truncation: 15000 steps (5 minutes at 50 Hz) for the registered ids.
 
-    `info["up"]` (bool, shape (n,)) says which pendulums are still up: its mean at the end of an
-    episode is the per-pendulum success rate.
+    `info["up"]` (bool, shape (n,)) says which pendulums have not fallen since the episode's start: its
+    mean at the end of an episode is the per-pendulum success rate, in both modes.
 
     ## Arguments
 
     `n` (int >= 1, default 2): the number of pendulums; `max_force`, `noise`, `dt`, `reward`,
-    `init_range`, `substeps` and `action_units` as for the pendulum, per pendulum. No rendering.
+    `init_range`, `substeps` and `action_units` as for the pendulum, per pendulum; `fallen`
+    (`"restart"` or `"stay"`). No rendering.
 
     `info["action"]` is the commanded force per pendulum in newtons, shape (n,), whatever
-    `action_units`; `info["force"]` the force actually applied (commanded + noise; 0 once fallen).
+    `action_units`; `info["force"]` the force actually applied (commanded + noise; 0 once fallen with `fallen="stay"`).
 
     ## Vectorized environment
 
@@ -256,8 +279,10 @@ class PendulumArrayEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         init_range: float = 0.2,
         substeps: int = 1,
         action_units: Literal["normalized", "physical"] = "normalized",
+        fallen: Literal["restart", "stay"] = "restart",
     ) -> None:
-        self.config = PendulumArrayConfig(n, max_force, noise, dt, reward, init_range, substeps, action_units)
+        self.config = PendulumArrayConfig(n, max_force, noise, dt, reward, init_range, substeps, action_units,
+                                          fallen)
         self.metadata = {**self.metadata, "mirror": self.config.mirror}  # its size is this env's n
         self.action_space = self.config.action_space
         self.observation_space = self.config.observation_space
@@ -314,10 +339,12 @@ class PendulumArrayVectorEnv(NextStepAutoresetVectorEnv):
         init_range: float = 0.2,
         substeps: int = 1,
         action_units: Literal["normalized", "physical"] = "normalized",
+        fallen: Literal["restart", "stay"] = "restart",
     ) -> None:
         num_envs = require_int("num_envs", num_envs)
         max_episode_steps = require_int("max_episode_steps", max_episode_steps)
-        self.config = PendulumArrayConfig(n, max_force, noise, dt, reward, init_range, substeps, action_units)
+        self.config = PendulumArrayConfig(n, max_force, noise, dt, reward, init_range, substeps, action_units,
+                                          fallen)
         self.metadata = {**self.metadata, "mirror": self.config.mirror}
         self._setup(PendulumArrayPlant(self.config, num_envs), num_envs, max_episode_steps, self.config, None)
 

@@ -80,7 +80,7 @@ def test_a_pendulum_does_not_depend_on_the_others_actions():
 
 
 def test_a_fallen_pendulum_stays_frozen_and_ignores_its_force():
-    env = PendulumArrayEnv(n=3, noise=0.0)
+    env = PendulumArrayEnv(n=3, noise=0.0, fallen="stay")
     # pendulum 0 about to fall, 1 and 2 upright at rest
     env.reset(seed=0, options={"state": [(1.55, 3.0), (0.0, 0.0), (0.0, 0.0)]})
     push = np.array([-1.0, 0.0, 0.0], dtype=np.float32)  # pushes pendulum 0 further over
@@ -96,8 +96,36 @@ def test_a_fallen_pendulum_stays_frozen_and_ignores_its_force():
         assert r == pytest.approx(-1.0 / 3) and not term  # the fallen keep −1, the standing 0 at rest
 
 
+def test_a_fallen_pendulum_starts_again_at_once_while_the_others_stand():
+    env = PendulumArrayEnv(n=3, noise=0.0, init_range=0.1)
+    env.reset(seed=0, options={"state": [(1.55, 3.0), (0.0, 0.0), (0.0, 0.0)]})
+    twin = PendulumEnv(noise=0.0)  # what pendulum 0 does after its restart, on its own
+    obs, r, term, _, info = env.step(np.array([-1.0, 0.0, 0.0], dtype=np.float32))
+    assert info["up"].tolist() == [False, True, True] and not term
+    assert r == pytest.approx(-1.0 / 3) and info["rewards"].tolist() == [-1.0, 0.0, 0.0]  # −1 for the fall
+    assert np.all(np.abs(obs[:2]) < 0.1) and np.array_equal(obs[2:], np.zeros(4))  # a new start, within init_range
+    twin.reset(options={"state": (env.plant.theta[0, 0], env.plant.theta_dot[0, 0])})  # exactly there
+    for _ in range(5):  # it runs on, pushed and rewarded as the single pendulum; "up" remembers its fall
+        push = np.array([0.3, 0.0, 0.0], dtype=np.float32)
+        obs, r, term, _, info = env.step(push)
+        tobs, tr, _, _, _ = twin.step(push[:1])
+        np.testing.assert_array_equal(obs[:2], tobs)
+        assert info["rewards"][0] == tr and info["force"][0] == pytest.approx(15.0) and not info["up"][0] and not term
+    # the episode ends when every pendulum has fallen once; the last fall is not restarted
+    env.reset(seed=1, options={"state": [(0.0, 0.0), (1.55, 3.0), (1.55, 3.0)]})
+    obs, r, term, _, info = env.step(np.array([0.0, -1.0, -1.0], dtype=np.float32))
+    assert info["up"].tolist() == [True, False, False] and not term
+    for _ in range(1000):
+        obs, r, term, _, info = env.step(np.array([1.0, 0.0, 0.0], dtype=np.float32))  # pendulum 0 pushed over
+        if term:
+            break
+    assert term and not info["up"].any() and abs(obs[0]) > np.pi / 2  # shown fallen, as the pendulum ends
+    with pytest.raises(ValueError, match="fallen must be one of 'restart', 'stay', got 'respawn'"):
+        PendulumArrayEnv(fallen="respawn")
+
+
 def test_reward_is_the_mean_and_the_end_comes_when_all_fell():
-    env = PendulumArrayEnv(n=2, noise=0.0)
+    env = PendulumArrayEnv(n=2, noise=0.0, fallen="stay")
     env.reset(seed=0, options={"state": [(0.3, 0.0), (0.6, 0.0)]})
     twin0, twin1 = PendulumEnv(noise=0.0), PendulumEnv(noise=0.0)  # each pendulum on its own
     twin0.reset(options={"state": (0.3, 0.0)})
@@ -130,8 +158,9 @@ def test_single_env_rows_equal_the_vector_env(n):
     # three rows, noise off, a start per row: each row is its own single env
     starts = rng.uniform(-0.3, 0.3, size=(3, n, 2))
     actions = _forces(rng, steps, (3, n))
-    venv = PendulumArrayVectorEnv(num_envs=3, n=n, noise=0.0)
-    envs = [PendulumArrayEnv(n=n, noise=0.0) for _ in range(3)]
+    # (restarts would draw from the vector env's one generator: the rows stay down, as single envs can)
+    venv = PendulumArrayVectorEnv(num_envs=3, n=n, noise=0.0, fallen="stay")
+    envs = [PendulumArrayEnv(n=n, noise=0.0, fallen="stay") for _ in range(3)]
     _compare_rows(venv, envs, actions, {"options": {"state": starts}},
                   [{"options": {"state": starts[i]}} for i in range(3)])
 
@@ -166,7 +195,8 @@ def test_the_mirror_flips_every_pendulum_at_once():
     rng = np.random.default_rng(4)
     start = rng.uniform(-0.2, 0.2, size=(n, 2))
     actions = _forces(rng, steps, (n,))
-    env, image = PendulumArrayEnv(n=n, noise=0.0), PendulumArrayEnv(n=n, noise=0.0)
+    # fallen pendulums stay down: a restart's start is drawn, not mirrored
+    env, image = PendulumArrayEnv(n=n, noise=0.0, fallen="stay"), PendulumArrayEnv(n=n, noise=0.0, fallen="stay")
     declared = Mirror.from_config(env.metadata["mirror"])
     assert declared == Mirror.from_config({"observation": {"sign": [-1.0] * 2 * n}, "action": {"sign": [-1.0] * n}})
     assert env_spec("ContinuousPendulumArray-v0").plant_mirror == Mirror.from_config(
