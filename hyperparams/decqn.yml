@@ -37,9 +37,10 @@ AdaptiveDeltaBicycle-v0:    # measured: 100000 steps (255 s of CPU) → 10 of 10
   exploration_fraction: 0.2
   exploration_final_eps: 0.02
   policy_kwargs: {net_arch: [64, 64]}
-AdaptiveDeltaPendulumArray-v0:   # the pendulum's entry for n pendulums (n: 2 by default; --env-kwargs n:17): one head per pendulum (reproduce scaling)
+AdaptiveDeltaPendulumArray-v0:   # the pendulum's entry for n pendulums (n: 2 by default; --env-kwargs n:17): one head per pendulum, each learning from its own pendulum's reward (reproduce scaling)
   n_timesteps: 30000
   env_kwargs: {action_space: multibinary}
+  head_rewards: rewards  # info["rewards"]: each pendulum's own reward, for its own head
   policy: MlpPolicy
   learning_rate: 0.001
   buffer_size: 50000

@@ -23,15 +23,18 @@ def test_the_cells_cover_every_scheme_and_n_and_record_the_joint_refusal():
     grid = next(c for c in cells if c["scheme"] == "DiscretizeAction + DecQN" and c["n"] == 4)
     assert grid["hyperparams"]["env_wrapper"] == [{"gymnasium.wrappers.DiscretizeAction": {"bins": 5,
                                                                                          "multidiscrete": True}}]
+    # DecQN from the mean reward and from each pendulum's own (the shipped entry's)
+    heads = {c["scheme"]: c["hyperparams"].get("head_rewards") for c in cells if c["algo"] == "decqn" and c["n"] == 4}
+    assert heads == {"DecQN (mean reward)": None, scaling.TARGET_SCHEME: "rewards", "DiscretizeAction + DecQN": None}
     json.dumps(config)  # the sweep's manifest holds it
 
 
 def test_one_unit_trains_tests_and_times_its_updates_and_a_refused_cell_costs_nothing():
     config = scaling.scaling_config(quick=True)
     cells = config["cells"]
-    decqn = next(i for i, c in enumerate(cells, 1) if c["scheme"] == "DecQN" and c["n"] == 2)
+    decqn = next(i for i, c in enumerate(cells, 1) if c["scheme"] == scaling.TARGET_SCHEME and c["n"] == 2)
     rec, = scaling.scaling_work(config, [Unit(decqn, 0, 7)])
-    assert rec["scheme"] == "DecQN" and rec["n"] == 2 and rec["refused"] is None
+    assert rec["scheme"] == scaling.TARGET_SCHEME and rec["n"] == 2 and rec["refused"] is None
     assert 0.0 <= rec["up_fraction"] <= 1.0 and rec["success"] <= rec["up_fraction"]
     assert rec["mean_abs_action"] > 0 and rec["update_seconds"] > 0 and rec["train_seconds"] > 0
     # the online network (not its target copy): a torso and 2 heads of 2 decisions, 6 inputs (θ, θ̇ of 2
@@ -44,7 +47,8 @@ def test_one_unit_trains_tests_and_times_its_updates_and_a_refused_cell_costs_no
 
 
 def _records() -> tuple[dict, list[dict]]:
-    config = {"cells": [{"scheme": "DecQN", "n": 1, "refused": None}, {"scheme": "DecQN", "n": 17, "refused": None},
+    decqn = scaling.TARGET_SCHEME
+    config = {"cells": [{"scheme": decqn, "n": 1, "refused": None}, {"scheme": decqn, "n": 17, "refused": None},
                         {"scheme": "joint decisions (DQN)", "n": 17, "refused": "too many"}]}
     values = {1: (0.95, 0.002), 2: (0.80, 0.0025)}
     records = [{"size": size, "repeat": r, "up_fraction": up + 0.01 * (2 * r - 1), "success": up,
@@ -65,5 +69,5 @@ def test_rows_targets_and_report_from_known_records():
     assert goal["n"] == [1, 17] and goal["update_cost_ratio"] == pytest.approx(1.25)
     assert goal["up_fraction_drop"] == pytest.approx(0.15)
     text = scaling.scaling_report(False, rows, goal, 12.0)
-    assert "| DecQN | 17 | 0.80 ± 0.13 |" in text and "refused: too many" in text
+    assert f"| {scaling.TARGET_SCHEME} | 17 | 0.80 ± 0.13 |" in text and "refused: too many" in text
     assert "one update costs 1.25× (target ≤ 1.5×)" in text and "drops by 15 points (target ≤ 10)" in text

@@ -8,7 +8,8 @@ seeds with its shipped ``hyperparams/<algo>.yml`` entry for the array id and tes
 - joint decisions: DQN on ``Discrete(2^n)`` (the front end refuses more than 16 variables: that refusal is
   recorded, not assumed);
 - one variable at a time: DQN on ``Discrete(2n)``;
-- DecQN on ``MultiBinary(n)`` (one head of two decisions per variable);
+- DecQN on ``MultiBinary(n)`` (one head of two decisions per variable), learning from the mean reward, and
+  with each head learning from its own pendulum's reward (``head_rewards="rewards"``, the shipped entry);
 - gymnasium's ``DiscretizeAction(multidiscrete=True)`` on the continuous twin + DecQN (5 static bins per
   variable, the grid a user would pick instead of the front end);
 - SAC on the continuous twin.
@@ -34,6 +35,7 @@ __all__ = ["SCALING", "Scheme", "ScalingScale", "run_scaling", "scaling_config",
 ARRAY, CONTINUOUS_ARRAY = "AdaptiveDeltaPendulumArray-v0", "ContinuousPendulumArray-v0"
 METRICS = ("up_fraction", "success", "mean_abs_action", "action_tv_per_second", "parameters", "update_seconds",
            "train_seconds")
+TARGET_SCHEME = "DecQN (a reward per pendulum)"  # the scheme the targets are stated for
 UPDATE_REPEATS = 50  # gradient updates timed per unit (their median is the update's cost)
 
 
@@ -67,7 +69,8 @@ SCALING = Scaling(
     schemes=(
         Scheme("joint decisions (DQN)", "dqn", ARRAY, {"action_space": "discrete"}),
         Scheme("one at a time (DQN)", "dqn", ARRAY, {"action_space": "discrete", "decisions": "one-at-a-time"}),
-        Scheme("DecQN", "decqn", ARRAY, {"action_space": "multibinary"}),
+        Scheme("DecQN (mean reward)", "decqn", ARRAY, {"action_space": "multibinary"}, {"head_rewards": None}),
+        Scheme("DecQN (a reward per pendulum)", "decqn", ARRAY, {"action_space": "multibinary"}),
         Scheme("DiscretizeAction + DecQN", "decqn", CONTINUOUS_ARRAY,
                hyperparams={"env_wrapper": [{"gymnasium.wrappers.DiscretizeAction": {"bins": 5,
                                                                                       "multidiscrete": True}}]}),
@@ -172,8 +175,9 @@ def scaling_rows(config: dict[str, Any], records: list[dict[str, Any]], n_seeds:
 
 
 def targets(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """DecQN's cost per update and per-pendulum success at the largest n against n = 1 (None where not run)."""
-    mine = {r["n"]: r for r in rows if r["scheme"] == "DecQN" and r["seeds"]}
+    """DecQN's cost per update and per-pendulum success at the largest n against n = 1 (None where not run),
+    for the shipped entry (a reward per pendulum)."""
+    mine = {r["n"]: r for r in rows if r["scheme"] == TARGET_SCHEME and r["seeds"]}
     if len(mine) < 2:
         return {}
     small, large = mine[min(mine)], mine[max(mine)]
