@@ -361,19 +361,23 @@ def test_head_reward_returns_are_sb3s_n_step_returns_per_head(n_steps):
     r = rng.normal(size=(25, 2, 3)).astype(np.float32)
     for t in range(25):
         infos = [{"rewards": r[t, e], "TimeLimit.truncated": bool(timeouts[t, e])} for e in range(2)]
-        buffer.add(np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 3)), r[t].mean(axis=1), ends[t], infos)
+        obs = np.array([[t, e] for e in range(2)], dtype=np.float32)
+        buffer.add(obs, obs + 0.5, rng.integers(0, 2, (2, 3)), r[t].mean(axis=1), ends[t], infos)
     inds = np.arange(25)
     np.random.seed(1)  # noqa: NPY002
     samples = buffer._get_samples(inds)
     np.random.seed(1)  # noqa: NPY002
     envs = np.random.randint(0, 2, size=25)  # noqa: NPY002  (the env each sample was drawn from)
     plain = NStepReplayBuffer(80, spaces.Box(-1, 1, (2,)), space, device="cpu", n_envs=2, n_steps=n_steps, gamma=0.8)
-    plain.rewards[:], plain.dones[:], plain.timeouts[:], plain.pos = buffer.rewards, buffer.dones, buffer.timeouts, 25
+    for name in ("observations", "next_observations", "actions", "rewards", "dones", "timeouts"):
+        getattr(plain, name)[:] = getattr(buffer, name)
+    plain.pos = 25
     np.random.seed(1)  # noqa: NPY002
     scalar = plain._get_samples(inds)
     got = samples.rewards.numpy()
     np.testing.assert_allclose(got.mean(axis=1), scalar.rewards.numpy()[:, 0], rtol=1e-5, atol=1e-6)
-    np.testing.assert_array_equal(samples.discounts.numpy(), scalar.discounts.numpy())
+    for name in ("observations", "actions", "next_observations", "dones", "discounts"):  # all but rewards: SB3's
+        np.testing.assert_array_equal(getattr(samples, name).numpy(), getattr(scalar, name).numpy(), err_msg=name)
     for i in range(25):  # the definition, step by step
         e, total = envs[i], np.zeros(3)
         for k in range(n_steps):

@@ -159,19 +159,27 @@ class HeadRewardReplayBuffer(NStepReplayBuffer):
         super().add(obs, next_obs, action, reward, done, infos)
 
     def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> ReplayBufferSamples:
-        """SB3's n-step samples with ``rewards`` replaced by the per-variable n-step returns (batch, n)."""
-        # the env of each sample drawn here and SB3's draw replayed from the same state, so both returns
-        # follow the same transitions without copying SB3's n-step bookkeeping
-        state = np.random.get_state()  # noqa: NPY002
-        envs = np.random.randint(0, self.n_envs, size=batch_inds.shape)  # noqa: NPY002
-        np.random.set_state(state)  # noqa: NPY002
-        samples = super()._get_samples(batch_inds, env)
+        """SB3's n-step samples with ``rewards`` the per-variable n-step returns (batch, n).
+
+        Written out rather than built on SB3's: its env indices are drawn inside, and the heads' returns need
+        the same ones. The draws and the cut are SB3's: a return ends at the first done or time-limit
+        truncation, or at the newest slot, inclusive; it bootstraps unless it ended by termination."""
+        envs = np.random.randint(0, self.n_envs, size=batch_inds.shape)  # noqa: NPY002  (as SB3 draws them)
         steps = np.arange(self.n_steps)
         rows, cols = (batch_inds[:, None] + steps) % self.buffer_size, envs[:, None]
-        # the steps SB3 summed: its discount is γ^k, k = the steps up to the first end (inclusive)
         ended = (self.dones[rows, cols] + self.timeouts[rows, cols]) > 0
+        ended |= rows == (self.pos - 1) % self.buffer_size  # the newest slot: what follows is not stored yet
         ended[:, -1] = True
-        ended |= rows == (self.pos - 1) % self.buffer_size  # the newest slot ends every return, as in SB3's
-        weights = (self.gamma ** steps) * (steps <= ended.argmax(axis=1)[:, None])
+        last_step = ended.argmax(axis=1)
+        weights = (self.gamma ** steps) * (steps <= last_step[:, None])
         returns = np.einsum("bt,btn->bn", weights, self._normalize_reward(self.head_rewards[rows, cols], env))
-        return samples._replace(rewards=self.to_torch(returns.astype(np.float32)))
+        last = (batch_inds + last_step) % self.buffer_size
+        data = (
+            self._normalize_obs(self.observations[batch_inds, envs], env),
+            self.actions[batch_inds, envs],
+            self._normalize_obs(self.next_observations[last, envs], env),
+            (self.dones[last, envs] * (1.0 - self.timeouts[last, envs])).reshape(-1, 1),
+            returns,
+            (self.gamma ** (last_step + 1.0)).reshape(-1, 1),
+        )
+        return ReplayBufferSamples(*(self.to_torch(np.asarray(x, dtype=np.float32)) for x in data))
