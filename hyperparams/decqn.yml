@@ -37,7 +37,7 @@ AdaptiveDeltaBicycle-v0:    # measured: 100000 steps (255 s of CPU) → 10 of 10
   exploration_fraction: 0.2
   exploration_final_eps: 0.02
   policy_kwargs: {net_arch: [64, 64]}
-AdaptiveDeltaPendulumArray-v0:   # the pendulum's entry for n pendulums (n: 2 by default; --env-kwargs n:17): one head per pendulum, each learning from its own pendulum's reward (reproduce scaling)
+AdaptiveDeltaPendulumArray-v0:   # the pendulum's entry for n pendulums (n: 2 by default; --env-kwargs n:17): one head per pendulum, each learning from its own pendulum's reward. measured (reproduce scaling, 3 seeds, 30000 steps): n ≤ 4 every pendulum up in every test episode, n = 8 52 % of them, n = 17 none
   n_timesteps: 30000
   env_kwargs: {action_space: multibinary}
   head_rewards: rewards  # info["rewards"]: each pendulum's own reward, for its own head
