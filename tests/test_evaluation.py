@@ -7,7 +7,14 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from sb3_adelta.evaluation.episodes import DELTA_BINS, EpisodeMetrics, Summary, evaluate_episodes, mean_ci
+from sb3_adelta.evaluation.episodes import (
+    DELTA_BINS,
+    EpisodeMetrics,
+    Summary,
+    evaluate_episodes,
+    mean_ci,
+    spectral_smoothness,
+)
 from sb3_adelta.learners.pd_rule import DeltaPDPolicy
 from sb3_adelta.registration import ENV_IDS
 
@@ -243,3 +250,49 @@ def test_our_id_without_its_action_report_is_refused(constant_policies):
     env = DropAction(gym.make_vec("ContinuousPendulum-v0", num_envs=2))
     with pytest.raises(ValueError, match="ContinuousPendulum-v0's step info must hold 'action'"):
         evaluate_episodes(constant_policies["ContinuousPendulum-v0"][0], env, seed=0, horizon=5)
+
+
+def test_normalised_tv_and_effort_are_on_the_action_scaled_to_plus_minus_one():
+    # one row on [−2, 2]: A = 0, 2, −2 is x = 0, 1, −1; |Δx| = 0 (A_0 = A_1), 1, 2
+    metrics = EpisodeMetrics(1, np.array([-2.0]), np.array([2.0]), dt=0.05, gamma=1.0, trace_steps=3)
+    for t, a in enumerate((0.0, 2.0, -2.0)):
+        metrics.update(t, np.array([[a]]), np.zeros(1))
+    metrics.end(2, np.array([True]), np.array([False]))
+    r = metrics.results(limit=3)
+    np.testing.assert_allclose(r.normalized_tv, [3.0 / 3])
+    np.testing.assert_allclose(r.normalized_effort, [2.0 / 3])
+    np.testing.assert_allclose(r.action_tv_per_second[:, 0], [(2.0 + 4.0) / (3 * 0.05)])  # the same, in env units
+
+
+def test_caps_sm_is_the_frequency_weighted_one_sided_spectrum():
+    T = 64
+    t = np.arange(T)
+    k = 5  # a cosine at bin 5 has amplitude 1 there and nowhere else
+    cosine = np.cos(2 * np.pi * k * t / T)
+    toggle = 0.3 + 0.01 * (-1.0) ** t  # an idle delta modulator: the Nyquist bin, left out
+    ramp_up = np.linspace(-1, 1, T)  # not periodic: its jump back spreads over every bin
+    trace = np.stack([cosine, toggle, np.full(T, 0.7), ramp_up], axis=1)[:, :, None]
+    sm = spectral_smoothness(trace, np.full(4, T))
+    bins = T // 2
+    np.testing.assert_allclose(sm[0], (k / (bins - 1)) / bins)
+    np.testing.assert_allclose(sm[1:3], 0.0, atol=1e-12)
+    assert sm[3] > 0
+    # each episode over its own length; the variables' mean; too short to vary: 0
+    two = np.stack([cosine, -cosine], axis=1)[:, None, :]
+    np.testing.assert_allclose(spectral_smoothness(two, np.array([T])), sm[0])
+    half = spectral_smoothness(np.cos(2 * np.pi * 2 * t[:32] / 32)[:, None, None], np.array([32]))
+    np.testing.assert_allclose(half, (2 / 15) / 16)
+    np.testing.assert_array_equal(spectral_smoothness(trace, np.array([1, 2, 3, 1])), 0.0)
+
+
+def test_a_foreign_env_reports_the_normalised_metrics(constant_policies):
+    Constant = type(constant_policies["ContinuousPendulum-v0"][0])
+    res = evaluate_episodes(Constant(np.float32([1.0])), gym.make_vec("Pendulum-v1", num_envs=2,
+                                                                      vectorization_mode="sync"), seed=0)
+    np.testing.assert_array_equal(res.balancing_steps, 200)  # its own time limit
+    np.testing.assert_allclose(res.normalized_effort, 0.5)
+    np.testing.assert_array_equal(res.normalized_tv, 0.0)
+    np.testing.assert_allclose(res.caps_sm, 0.0, atol=1e-9)
+    summary = res.summary()
+    assert {"normalized_tv", "normalized_effort", "caps_sm"} <= set(summary)
+

@@ -10,7 +10,9 @@ here it is the summary's success fraction, logged on every env: the bicycle reac
 ``info["is_success"]`` at the end), the pendulum balanced for the whole horizon (it reports no
 ``is_success``). The rest keep their summary names: ``eval/crashed`` (the crash fraction),
 ``eval/discounted_return``, ``eval/mean_abs_action``, ``eval/action_tv_per_second``,
-``eval/switch_rate``, ``eval/caps_smoothness``, the bias of the controller (``eval/mean_action``,
+``eval/switch_rate``, ``eval/caps_smoothness``, on the action normalised to [−1, 1] ``eval/normalized_tv``
+(total variation per step), ``eval/normalized_effort`` (mean |action|) and ``eval/caps_sm`` (CAPS's spectral
+smoothness), the bias of the controller (``eval/mean_action``,
 signed, and ``eval/mean_angle``, the signed mean angle of the plant: its lean), plus
 ``eval/steps_to_goal`` and ``eval/closest_distance`` on the bicycle, ``eval/up_fraction`` on the pendulum
 array (the fraction of its pendulums up at the end; ``eval/mean_abs_action`` is there the mean over
@@ -22,6 +24,7 @@ only). The action metrics are in physical units on our ids, one tag per variable
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -36,14 +39,15 @@ from sb3_adelta.evaluation.episodes import EpisodeResults, Summary, acting, eval
 SB3_NAMES = {"episode_return": "mean_reward", "balancing_steps": "mean_ep_length", "success": "success_rate"}
 # The summary's metrics logged as eval/* (a per-variable metric once per action variable), in this order
 LOGGED = ("episode_return", "balancing_steps", "success", "crashed", "discounted_return", "mean_abs_action",
-          "mean_action", "mean_angle", "action_tv_per_second", "switch_rate", "caps_smoothness", "steps_to_goal",
-          "closest_distance", "up_fraction")
+          "mean_action", "mean_angle", "action_tv_per_second", "switch_rate", "caps_smoothness", "normalized_tv",
+          "normalized_effort", "caps_sm", "steps_to_goal", "closest_distance", "up_fraction")
 
 
 class EpisodeMetricsCallback(BaseCallback):
     """Every ``eval_freq`` calls of ``on_step`` (and at the end of training), run ``num_envs``
     evaluation episodes on ``eval_env`` (a vector env) and record the metrics; every evaluation's
-    summary is kept in :attr:`evaluations` as ``(num_timesteps, summary)``.
+    summary is kept in :attr:`evaluations` as ``(num_timesteps, summary)``, and :attr:`training_seconds` holds,
+    for each, the wall seconds of training until then (from the start of training, the evaluations left out).
 
     :param eval_env: a vector env, e.g. ``gym.make_vec(id, num_envs=20)``; its rows are the episodes.
     :param eval_freq: evaluate every this many callback steps (SB3 algorithms: env steps;
@@ -71,7 +75,12 @@ class EpisodeMetricsCallback(BaseCallback):
         self.progress = progress
         self.last_results: EpisodeResults | None = None
         self.evaluations: list[tuple[int, Summary]] = []
+        self.training_seconds: list[float] = []
         self._evaluated_at = -1
+        self._started, self._evaluating = time.perf_counter(), 0.0
+
+    def _on_training_start(self) -> None:
+        self._started, self._evaluating = time.perf_counter(), 0.0
 
     def _on_step(self) -> bool:
         if self.eval_freq is not None and self.n_calls % self.eval_freq == 0:
@@ -84,6 +93,8 @@ class EpisodeMetricsCallback(BaseCallback):
 
     def evaluate(self) -> Summary:
         """Run the evaluation now, record it and return the summary."""
+        began = time.perf_counter()
+        self.training_seconds.append(began - self._started - self._evaluating)
         # a model that trains behind VecNormalize sees the eval env through the training statistics of now
         results = evaluate_episodes(acting(self.model), self.eval_env, seed=self.seed, horizon=self.horizon,
                                     progress=self.progress)
@@ -98,6 +109,7 @@ class EpisodeMetricsCallback(BaseCallback):
             self.logger.record("eval/delta", _samples(results.delta_histogram, None))
         self.logger.dump(step=self.num_timesteps)
         self.evaluations.append((int(self.num_timesteps), summary))
+        self._evaluating += time.perf_counter() - began
         if self.verbose:
             print(f"eval at {self.num_timesteps}: success {summary['success']:.2f}, "
                   f"mean |action| {results.action_variables.describe(summary)}")

@@ -36,6 +36,16 @@ period dt and action range R = high − low:
 - mean squared action rate: Σ_t (d_t / dt)² / T
 - CAPS-style smoothness (the temporal term of Mysore et al. 2021, normalised): Σ_t ‖d_t / R‖₂ / T,
   0 for constant control, up to √n_vars for full-range jumps every step
+
+and, on the action normalised to [−1, 1] (x_t = 2 (A_t − low) / R − 1), averaged over the variables, the
+numbers that compare controllers across tasks whatever their units:
+
+- normalised total variation per step: Σ_t |x_t − x_{t−1}| / T (2 for a full-range jump every step)
+- normalised effort: Σ_t |x_t| / T
+- CAPS's spectral smoothness Sm (Mysore et al. 2021, as their code computes it): the one-sided amplitude
+  spectrum M_k = 2 |X_k| / T of the episode's x for the bins k = 0 … ⌊T/2⌋ − 1, weighted by the
+  frequency normalised to [0, 1] over those bins, Sm = mean_k M_k f_k. The Nyquist bin is left out, so an
+  idle delta modulator's ±Δ toggle scores 0 there: read Sm beside the total variation.
 """
 
 from __future__ import annotations
@@ -54,6 +64,7 @@ from sb3_adelta.evaluation.stats import mean_ci
 from sb3_adelta.registration import find_env_spec
 
 DELTA_BINS = 21  # histogram of log2 Δ: bins for Δ = 1, 2, 4, … 2^20 levels
+MAX_TRACE = 1 << 25  # actions kept for CAPS's Sm (float32: 128 MiB); a longer evaluation reports no Sm
 
 class Predictor(Protocol):
     """Anything with SB3's ``predict`` (SB3 models, our learners, hand-written policies)."""
@@ -94,11 +105,13 @@ class Summary(dict):
 # The per-episode fields of a results file record (``EpisodeResults.policy``), in the order they are written.
 RECORD_FIELDS = ("balancing_steps", "crashed", "success", "mean_abs_action", "mean_action", "mean_angle",
                  "episode_return", "discounted_return", "action_tv_per_second", "switch_rate",
-                 "mean_squared_action_rate", "caps_smoothness", "steps_to_goal", "closest_distance", "up_fraction")
+                 "mean_squared_action_rate", "caps_smoothness", "normalized_tv", "normalized_effort", "caps_sm",
+                 "steps_to_goal", "closest_distance", "up_fraction")
 # The metrics of a summary, in the order they are printed.
 SUMMARY_FIELDS = ("success", "crashed", "balancing_steps", "mean_abs_action", "mean_action", "episode_return",
                   "discounted_return", "action_tv_per_second", "switch_rate", "mean_squared_action_rate",
-                  "caps_smoothness", "steps_to_goal", "closest_distance", "mean_angle", "up_fraction")
+                  "caps_smoothness", "normalized_tv", "normalized_effort", "caps_sm", "steps_to_goal",
+                  "closest_distance", "mean_angle", "up_fraction")
 # The metrics with one value per action variable.
 PER_VARIABLE = ("mean_abs_action", "mean_action", "action_tv_per_second", "switch_rate", "mean_squared_action_rate")
 FOREIGN_UNITS = "env units"  # the unit of an action not known to our id table: the env's own
@@ -180,6 +193,9 @@ class EpisodeResults:
     switch_rate: NDArray[np.float64]  # (…, n_vars)
     mean_squared_action_rate: NDArray[np.float64]  # (…, n_vars)
     caps_smoothness: NDArray[np.float64]
+    normalized_tv: NDArray[np.float64] | None = None  # per step, of the action on [−1, 1], mean over variables
+    normalized_effort: NDArray[np.float64] | None = None  # mean |x| of the action on [−1, 1]
+    caps_sm: NDArray[np.float64] | None = None  # CAPS's spectral Sm (None: the trajectory was not kept)
     action_histogram: NDArray[np.int64] | None = None  # (…, n_vars, bins) counts of applied actions
     action_bin_edges: NDArray[np.float64] | None = None  # (n_vars, bins + 1)
     delta_histogram: NDArray[np.int64] | None = None  # (…, n_vars, DELTA_BINS) counts of log2 Δ
@@ -250,11 +266,14 @@ class EpisodeMetrics:
     :param delta: also a histogram of log2 Δ (from :meth:`update`'s ``delta``).
     :param angle: also the mean signed angle (from :meth:`update`'s ``angle``).
     :param variables: the action's names and units, for the results' summaries (None: by index, env units).
+    :param trace_steps: keep the normalised action of every step up to this many (steps, n, n_vars), for
+        CAPS's spectral Sm (None: no trajectory, no Sm).
     """
 
     def __init__(self, n: int, low: NDArray, high: NDArray, dt: float, gamma: float,
                  initial: NDArray | None = None, action_bins: int | None = None, delta: bool = False,
-                 angle: bool = True, variables: ActionVariables | None = None) -> None:
+                 angle: bool = True, variables: ActionVariables | None = None,
+                 trace_steps: int | None = None) -> None:
         self.n, self.dt, self.gamma, self.action_bins, self.variables = n, dt, gamma, action_bins, variables
         self.low, self.high = np.asarray(low, np.float64).reshape(-1), np.asarray(high, np.float64).reshape(-1)
         self.width = np.where(self.high > self.low, self.high - self.low, 1.0)
@@ -262,7 +281,8 @@ class EpisodeMetrics:
         self.ids = np.arange(n)
         self.prev = initial
         self.last_sign = np.zeros((n, n_vars))
-        names = ["returns", "discounted", "caps", *(["angle"] if angle else [])]
+        names = ["returns", "discounted", "caps", "ntv", "nabs", *(["angle"] if angle else [])]
+        self.trace = None if trace_steps is None else np.zeros((trace_steps, n, n_vars), dtype=np.float32)
         self.sums = {**{name: np.zeros((n, n_vars)) for name in ("abs", "signed", "tv", "sq", "switches")},
                      **{name: np.zeros(n) for name in names}}
         if action_bins is not None:
@@ -284,10 +304,15 @@ class EpisodeMetrics:
         self.prev = applied
         s["abs"] += np.abs(applied)
         s["signed"] += applied
+        x = 2.0 * (applied - self.low) / self.width - 1.0  # on [−1, 1]
+        s["nabs"] += np.abs(x).mean(axis=1)
+        if self.trace is not None and t < len(self.trace):
+            self.trace[t, self.ids] = x
         if angle is not None and "angle" in s:
             s["angle"] += angle
         abs_d, sq_d, caps_d, switched, self.last_sign = increment_terms(d, self.width, self.dt, self.last_sign)
         s["tv"] += abs_d
+        s["ntv"] += (2.0 * abs_d / self.width).mean(axis=1)
         s["sq"] += sq_d
         s["caps"] += caps_d
         s["switches"] += switched
@@ -361,6 +386,9 @@ class EpisodeMetrics:
             switch_rate=shaped(out["switches"] / per_step),
             mean_squared_action_rate=shaped(out["sq"] / per_step),
             caps_smoothness=shaped(out["caps"] / per_step[:, 0]),
+            normalized_tv=shaped(out["ntv"] / per_step[:, 0]),
+            normalized_effort=shaped(out["nabs"] / per_step[:, 0]),
+            caps_sm=None if self.trace is None else shaped(spectral_smoothness(self.trace, steps)),
             action_histogram=shaped(out.get("action_hist")),
             action_bin_edges=None if bins is None else np.linspace(self.low, self.high, bins + 1, axis=1),
             delta_histogram=shaped(out.get("delta_hist")),
@@ -406,7 +434,7 @@ def evaluate_episodes(
     if not is_int(limit) or limit < 1:
         raise ValueError(f"horizon must be an integer >= 1 (the env has no time limit), got {horizon!r}")
     require_int("action_bins", action_bins)
-    dt = float(getattr(env.unwrapped, "dt", 1.0))
+    dt = float(getattr(env.unwrapped, "dt", getattr(_first_plant(env), "dt", 1.0)))
     obs, info = env.reset(seed=seed, options=options)
     record = find_env_spec(env)
     low, high = action_range(env)
@@ -414,7 +442,7 @@ def evaluate_episodes(
     angle_index = env.metadata.get("angle_index")
     metrics = EpisodeMetrics(n, low, high, dt, gamma, initial=_applied(info, None, n) if "action" in info else None,
                              action_bins=action_bins, delta="delta" in info, angle=angle_index is not None,
-                             variables=variables)
+                             variables=variables, trace_steps=limit if limit * n * len(low) <= MAX_TRACE else None)
     for t in range(limit):
         actions, _ = model.predict(obs, deterministic=deterministic)
         obs, rewards, terminated, truncated, info = env.step(actions)
@@ -438,6 +466,22 @@ def evaluate_episodes(
         if len(metrics.ids) == 0:
             break
     return metrics.results(limit)
+
+
+def spectral_smoothness(trace: NDArray, lengths: NDArray[np.int64]) -> NDArray[np.float64]:
+    """CAPS's Sm per episode (module docstring) of a trajectory ``trace`` (steps, episodes, n_vars) of the action
+    on [−1, 1], episode e's first ``lengths[e]`` steps (one FFT per distinct length), mean over variables."""
+    lengths = np.minimum(np.asarray(lengths, dtype=np.int64), len(trace))
+    out = np.zeros(len(lengths))
+    for length in np.unique(lengths):  # episodes of one length share one batched FFT
+        bins = int(length) // 2
+        if bins < 2:  # a single bin is the mean (frequency 0): nothing varies
+            continue
+        episodes = np.flatnonzero(lengths == length)
+        spectrum = np.fft.rfft(trace[:length, episodes].astype(np.float64), axis=0)[:bins]
+        amplitude = 2.0 / length * np.abs(spectrum)
+        out[episodes] = np.einsum("k,kev->e", np.linspace(0.0, 1.0, bins), amplitude) / (bins * trace.shape[2])
+    return out
 
 
 def increment_terms(
@@ -479,12 +523,20 @@ def action_range(env: gym.vector.VectorEnv) -> tuple[NDArray[np.float64], NDArra
         bounds = np.array(record.action_bounds(**_spec_kwargs(env)), dtype=np.float64)
         return -bounds, bounds
     space = getattr(env.unwrapped, "single_action_space", None)
+    if not isinstance(space, spaces.Box) and _first_plant(env) is not None:
+        space = _first_plant(env).action_space
     if isinstance(space, spaces.Box):
         return space.low.astype(np.float64).reshape(-1), space.high.astype(np.float64).reshape(-1)
     space = env.single_action_space
     if isinstance(space, spaces.Box):
         return space.low.astype(np.float64).reshape(-1), space.high.astype(np.float64).reshape(-1)
     raise TypeError(f"cannot tell the applied action's range for {env}: no Box action space")
+
+
+def _first_plant(env: gym.vector.VectorEnv) -> gym.Env | None:
+    """The first sub-env's base env, under its wrappers, of gymnasium's ``SyncVectorEnv`` (None for another env)."""
+    envs = getattr(env.unwrapped, "envs", None)
+    return envs[0].unwrapped if envs else None
 
 
 def _spec_kwargs(env: Any) -> dict[str, Any]:
