@@ -16,7 +16,7 @@ import yaml
 from sb3_adelta.evaluation.episodes import ActionVariables, evaluate_episodes
 from sb3_adelta.files import make_folder
 from sb3_adelta.learners.pd_rule import DeltaPDPolicy
-from sb3_adelta.registration import ENV_IDS, PENDULUM, PENDULUM_HORIZON, env_ids, env_spec
+from sb3_adelta.registration import ENV_IDS, PENDULUM, PENDULUM_HORIZON, check_env_id, env_ids, env_spec, find_env_spec
 
 
 def load_hyperparams(algo: str, env_id: str) -> dict[str, Any]:
@@ -61,6 +61,26 @@ def _int_at_least(low: int):
 
 
 POSITIVE, NON_NEGATIVE = _int_at_least(1), _int_at_least(0)
+
+
+def _env_id(text: str) -> str:
+    """An argparse type: an id gym.make knows (ours, or any in gymnasium's registry)."""
+    try:
+        return check_env_id(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+_env_id.__name__ = "env id"
+
+
+def describe_effort(env_id: str, summary: dict[str, float]) -> str:
+    """A summary's mean |action| with its units: per variable of one of our ids, else per variable by index in the
+    env's own units."""
+    if find_env_spec(env_id) is not None:
+        return ActionVariables.of(env_id).describe(summary)
+    n_vars = sum(1 for key in summary if key.startswith("mean_abs_action") and not key.endswith("_ci"))
+    return ActionVariables.by_index(n_vars).describe(summary)
 
 
 def parse_run_spec(spec: str) -> tuple[str, str, int]:
@@ -111,7 +131,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     def announce(step: int, summary: dict[str, float], at_end: bool) -> None:
         write(f"evaluated {'at the end' if at_end else f'at {unit} {step:,}'} ({int(summary['episodes'])} episodes, "
               f"logged as eval/*): success rate {summary['success']:.2f}, balancing steps "
-              f"{summary['balancing_steps']:.0f}, mean |action| {ActionVariables.of(args.env).describe(summary)}")
+              f"{summary['balancing_steps']:.0f}, return {summary['episode_return']:.4g}, mean |action| "
+              f"{describe_effort(args.env, summary)}")
 
     run = zoo.train(args.algo, args.env, args.log_folder, args.seed, args.tensorboard_log, eval_freq,
                     not args.no_progress, hp, argv=["sb3-adelta", *args.argv], eval_at_end=not args.no_eval,
@@ -307,9 +328,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     unknown = [n for n in chosen if n not in names]
     if unknown:
         raise ValueError(f"unknown reproduction(s) {', '.join(unknown)}; valid: all, {', '.join(names)}")
+    if "suite" in chosen:  # every suite-<task> is part of it
+        chosen = [n for n in chosen if not n.startswith("suite-")]
     for name in chosen:
         report = run_reproduction(name, args.quick, args.out, args.workers, args.backend, not args.no_progress,
-                                  symmetry=not args.no_symmetry)
+                                  symmetry=not args.no_symmetry, sac=not args.no_sac)
         print(f"wrote {report}")
     return 0
 
@@ -341,7 +364,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     train = sub.add_parser("train", help="train an agent from rl-zoo-style YAML hyperparameters")
     train.add_argument("--algo", required=True, choices=ALGOS, help="the learner")
-    train.add_argument("--env", required=True, choices=ENV_IDS, help="a registered id")
+    train.add_argument("--env", required=True, type=_env_id, metavar="ENV",
+                       help=f"one of ours ({', '.join(ENV_IDS)}) or any gymnasium id with an entry in the YAML, "
+                            "e.g. Pendulum-v1 or Hopper-v5")
     train.add_argument("-conf", "--conf-file", dest="conf", default=None, help="YAML file (default: the shipped one)")
     train.add_argument("-params", "--hyperparams", dest="params", nargs="*", default=[], metavar="k:v",
                        help="override the YAML entry, e.g. gamma:0.9 n_episodes:500")
@@ -363,7 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     evaluate = sub.add_parser("evaluate", help="evaluate a saved run and write metrics.json")
     evaluate.add_argument("--algo", required=True, choices=ALGOS, help="the learner of the run")
-    evaluate.add_argument("--env", required=True, choices=ENV_IDS, help="the id of the run")
+    evaluate.add_argument("--env", required=True, type=_env_id, metavar="ENV", help="the id of the run")
     evaluate.add_argument("-f", "--log-folder", default="logs", help="where the runs are")
     evaluate.add_argument("--exp-id", type=NON_NEGATIVE, default=0, help="run number (0: the latest)")
     evaluate.add_argument("--n-episodes", type=POSITIVE, default=20, help="test episodes, run side by side")
@@ -438,6 +463,9 @@ def build_parser() -> argparse.ArgumentParser:
     repro.add_argument("--no-symmetry", action="store_true",
                        help="the thesis's protocol: the samples alone, no ridge, Δ0 = 32 levels (default: each "
                             "sample set with its mirror image, with the shipped YAML's settings)")
+    repro.add_argument("--no-sac", action="store_true",
+                       help="suite: leave SAC's units out (the slowest by far); a later run without the flag adds "
+                            "them to the same folder")
     repro.set_defaults(func=cmd_reproduce)
 
     hyper = sub.add_parser("hyperparams", help="print the path of the shipped YAML (for rl_zoo3's -conf)")

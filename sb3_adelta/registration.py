@@ -373,6 +373,30 @@ def env_spec(env_id: str) -> EnvIdSpec:
     return ENV_SPECS[env_id]
 
 
+# The optional extras that bring a gymnasium family's simulator, by the module its entry points live in
+EXTRAS = {"gymnasium.envs.mujoco": "mujoco", "gymnasium.envs.box2d": "box2d"}
+
+
+def check_env_id(env_id: Any) -> str:
+    """``env_id`` if ``gym.make`` knows it: one of our ids or any id in gymnasium's registry (its own tasks,
+    ``Pendulum-v1`` or ``Hopper-v5``, and whatever a user registered).
+
+    :raises ValueError: naming our ids and saying how to register one's own.
+    """
+    if isinstance(env_id, str) and (env_id in ENV_SPECS or env_id in gym.registry):
+        return env_id
+    raise ValueError(f"unknown env id {env_id!r}: not in gymnasium's registry; ours are {', '.join(ENV_IDS)}, "
+                     "and any registered gymnasium id works (gymnasium's own, like Pendulum-v1 or Hopper-v5, or "
+                     "one registered with gymnasium.register before the call)")
+
+
+def extra_of(env_id: str) -> str | None:
+    """The sb3-adelta extra that installs the simulator of a gymnasium id (``"mujoco"``, ``"box2d"``), or None."""
+    entry = gym.spec(env_id).entry_point if env_id in gym.registry else None
+    module = entry.split(":")[0] if isinstance(entry, str) else ""
+    return next((extra for prefix, extra in EXTRAS.items() if module.startswith(prefix)), None)
+
+
 def find_env_spec(env: Any) -> EnvIdSpec | None:
     """The record of whatever ``env`` was made from: an id, a gymnasium ``EnvSpec``, an env or vector env
     (through its wrappers), SB3's ``VecEnv``; None when it is not one of our ids (a user's own id or env)."""

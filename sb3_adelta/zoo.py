@@ -33,7 +33,12 @@ import yaml
 from sb3_adelta.envs.checks import is_int
 from sb3_adelta.evaluation.episodes import NormalizedPredictor
 from sb3_adelta.files import make_folder, read_regular, refuse_symlink, write_atomic, write_json
-from sb3_adelta.registration import ENV_IDS, env_spec  # noqa: F401  (ENV_IDS: read as zoo.ENV_IDS)
+from sb3_adelta.registration import (  # noqa: F401  (ENV_IDS: read as zoo.ENV_IDS)
+    ENV_IDS,
+    check_env_id,
+    extra_of,
+    find_env_spec,
+)
 from sb3_adelta.rl_zoo import (
     load_run_yaml,
     load_vec_normalize,
@@ -99,7 +104,7 @@ def resolve(algo: str, env_id: str, conf: Any = None, params: dict[str, Any] | N
     """The entry for ``env_id`` with the overrides applied, every key checked against the algorithm."""
     if algo not in ALGOS:
         raise ValueError(f"unknown algorithm {algo!r}; valid: {', '.join(ALGOS)}")
-    env_spec(env_id)  # a clear error for an id that is not ours
+    check_env_id(env_id)  # a clear error for an id gymnasium does not know
     table = load_table(algo, conf)
     if env_id not in table:
         raise ValueError(f"the {algo} hyperparameters have no entry for {env_id!r}; they have: {', '.join(table)}")
@@ -258,6 +263,10 @@ def make_checked_env(env_id: str, env_kwargs: dict[str, Any], env_wrapper: Any =
     wrappers = env_wrappers(env_wrapper)
     try:
         env = gym.make(env_id, **env_kwargs)
+    except gym.error.DependencyNotInstalled as err:  # MuJoCo or Box2D missing: say which extra brings it
+        extra = extra_of(env_id)
+        hint = f"; install it with pip install \"sb3-adelta[{extra}]\"" if extra else ""
+        raise ValueError(f"{env_id} needs a simulator that is not installed{hint} ({_one_line(err)})") from err
     except (TypeError, ValueError) as err:
         raise ValueError(f"env_kwargs {env_kwargs} for {env_id}: {_one_line(err)}") from err
     try:
@@ -268,8 +277,14 @@ def make_checked_env(env_id: str, env_kwargs: dict[str, Any], env_wrapper: Any =
 
 def make_vec(env_id: str, num_envs: int, env_kwargs: dict[str, Any], env_wrapper: Any = None) -> gym.vector.VectorEnv:
     """``num_envs`` copies of an entry's env side by side (for evaluation): the id's native vector env, or
-    gymnasium's ``SyncVectorEnv`` of the wrapped env where the entry has an ``env_wrapper``."""
+    gymnasium's ``SyncVectorEnv`` of the wrapped env where the entry has an ``env_wrapper``. On an id that is not
+    ours, each base env reports the Box action it is given (:class:`~sb3_adelta.frontends.wrappers.AppliedActionInfo`),
+    so the action is measured under any front end."""
+    from sb3_adelta.frontends.wrappers import AppliedActionInfo
+
     wrappers = env_wrappers(env_wrapper)
+    if find_env_spec(env_id) is None:
+        wrappers = [(AppliedActionInfo, {}), *wrappers]
     if not wrappers:
         return gym.make_vec(env_id, num_envs=num_envs, **env_kwargs)
     make = [functools.partial(cls, **kwargs) for cls, kwargs in wrappers]

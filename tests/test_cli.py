@@ -231,8 +231,13 @@ def test_malformed_or_missing_config_file(tmp_path, capsys):
     assert "no hyperparameter file" in capsys.readouterr().err
     with pytest.raises(SystemExit):  # argparse lists the valid choices
         main(["train", "--algo", "td3", "--env", "DiscretePendulum-v0"])
-    with pytest.raises(SystemExit):
-        main(["train", "--algo", "lspi", "--env", "CartPole-v1"])
+    with pytest.raises(SystemExit):  # not an id gymnasium knows
+        main(["train", "--algo", "lspi", "--env", "CartPole-v0x"])
+    capsys.readouterr()
+    # a gymnasium id the table has no entry for: the entries it has are named
+    assert main(["train", "--algo", "lspi", "--env", "CartPole-v1"]) == 2
+    assert "the lspi hyperparameters have no entry for 'CartPole-v1'; they have: AdaptiveDeltaPendulum-v0" in \
+        capsys.readouterr().err
 
 
 def test_plot_one_run_and_a_comparison(tmp_path, capsys):
@@ -386,7 +391,7 @@ def test_every_registered_id_has_an_entry_where_the_algorithm_applies():
                       ("sac", continuous), ("ppo", adaptive), ("a2c", adaptive),
                       ("decqn", [*adaptive, "ContinuousPendulumArray-v0"])):
         table = zoo.load_table(algo)
-        assert sorted(table) == sorted(ids), algo
+        assert sorted(e for e in table if e in zoo.ENV_IDS) == sorted(ids), algo
         for env_id in ids:
             hp = zoo.resolve(algo, env_id)  # every key is a valid hyperparameter of the algorithm
             # a count to train for: the entry's, or the thesis's that learn(0) collects on a registered id
@@ -523,3 +528,44 @@ def test_a_bad_env_wrapper_is_refused_naming_it(wrapper, message):
 
     with pytest.raises(ValueError, match=re.escape(message)):
         zoo.resolve("sac", "ContinuousPendulum-v0", params={"env_wrapper": wrapper})
+
+
+def test_train_and_evaluate_take_a_gymnasium_id_through_its_adaptive_delta_entry(tmp_path, capsys):
+    from stable_baselines3 import DQN
+
+    logs = str(tmp_path / "logs")
+    assert main(["train", "--algo", "dqn", "--env", "Pendulum-v1", "-n", "300", "-f", logs, "-params",
+                 "learning_starts:100", "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"^evaluated at the end \(10 episodes, logged as eval/\*\): .*, return -\d+.*, mean \|action\| "
+                     r"[\d.]+ env units$", out, re.M)
+    run = tmp_path / "logs" / "dqn" / "Pendulum-v1_1"
+    model = DQN.load(run / "Pendulum-v1.zip")
+    assert model.action_space.n == 2  # increase or decrease the torque: the front end, not the Box
+    assert main(["evaluate", "--algo", "dqn", "--env", "Pendulum-v1", "-f", logs, "--n-episodes", "3",
+                 "--no-progress"]) == 0
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["episodes"] == 3 and metrics["balancing_steps"] == 200  # its own time limit
+    assert {"normalized_tv", "caps_sm", "normalized_effort"} <= set(metrics)
+
+
+def test_an_unknown_id_and_a_missing_simulator_are_named(capsys, monkeypatch):
+    import gymnasium as gym
+
+    from sb3_adelta import zoo
+
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--algo", "dqn", "--env", "NoSuchTask-v0"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "unknown env id 'NoSuchTask-v0'" in err and "AdaptiveDeltaPendulum-v0" in err and "Hopper-v5" in err
+
+    def missing(*args, **kwargs):
+        raise gym.error.DependencyNotInstalled("MuJoCo is not installed, run `pip install \"gymnasium[mujoco]\"`")
+
+    monkeypatch.setattr(gym, "make", missing)
+    with pytest.raises(ValueError, match=r'Hopper-v5 needs a simulator that is not installed; install it with pip '
+                                         r'install "sb3-adelta\[mujoco\]"'):
+        zoo.check_env_kwargs("Hopper-v5", {})
+    with pytest.raises(ValueError, match=r'LunarLanderContinuous-v3 needs .*sb3-adelta\[box2d\]'):
+        zoo.check_env_kwargs("LunarLanderContinuous-v3", {})

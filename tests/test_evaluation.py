@@ -296,3 +296,16 @@ def test_a_foreign_env_reports_the_normalised_metrics(constant_policies):
     summary = res.summary()
     assert {"normalized_tv", "normalized_effort", "caps_sm"} <= set(summary)
 
+
+def test_a_static_grid_on_a_foreign_env_is_measured_by_the_box_action_it_applies():
+    from sb3_adelta import zoo
+
+    class Top:  # always the last of 5 bins: its centre, +1.6 N·m of torque (the range is ±2)
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.full(len(obs), 4), None
+
+    grid = [{"gymnasium.wrappers.DiscretizeAction": {"bins": 5}}]
+    res = evaluate_episodes(Top(), zoo.make_vec("Pendulum-v1", 2, {}, grid), seed=0, horizon=10)
+    np.testing.assert_allclose(res.mean_action, 1.6)  # the torque, not the bin index
+    np.testing.assert_allclose(res.normalized_effort, 0.8)
+    np.testing.assert_array_equal(res.normalized_tv, 0.0)

@@ -160,7 +160,12 @@ def _choices(parser, command, option="--env"):
 
 def test_cli_choices_come_from_the_table():
     parser = build_parser()
-    assert _choices(parser, "train") == _choices(parser, "evaluate") == ENV_IDS
+    for command in ("train", "evaluate"):  # ours or any id gymnasium knows, checked by the registry
+        args = parser.parse_args([command, "--algo", "dqn", "--env", "Hopper-v5"])
+        assert args.env == "Hopper-v5"
+        assert parser.parse_args([command, "--algo", "dqn", "--env", ENV_IDS[0]]).env == ENV_IDS[0]
+        with pytest.raises(SystemExit):
+            parser.parse_args([command, "--algo", "dqn", "--env", "Hopper-v99"])
     assert _choices(parser, "sweep") == env_ids(discrete=True)
     assert _choices(parser, "plot") == env_ids(domain="pendulum")
     assert set(_choices(parser, "demo")) <= set(ENV_IDS)

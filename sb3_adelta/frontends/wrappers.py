@@ -19,6 +19,7 @@ from sb3_adelta.frontends.batched import ActionTableFrontEnd, AdaptiveDeltaFront
 from sb3_adelta.frontends.symmetry import AffineMap, Mirror, observation_map, table_mirror
 
 __all__ = [
+    "AppliedActionInfo",
     "AdaptiveDeltaWrapper",
     "AdaptiveDeltaVectorWrapper",
     "DiscreteActionSetWrapper",
@@ -249,3 +250,13 @@ class DiscreteActionSetVectorWrapper(_ActionTableWrapper, VectorWrapper):
         applied = self.front_end.step(actions)
         obs, rewards, terminations, truncations, info = self.env.step(applied)
         return obs, rewards, terminations, truncations, {**info, "action": applied, "_action": self._all.copy()}
+
+
+class AppliedActionInfo(gym.Wrapper):
+    """Reports the Box action a base env is given as ``info["action"]`` (a float64 copy), so that an evaluation
+    measures the applied action under any discrete front end wrapped around it (gymnasium's ``DiscretizeAction``
+    included, which reports none). Wrap the base env itself, inside the front end."""
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, reward, terminated, truncated, {**info, "action": np.array(action, dtype=np.float64)}
