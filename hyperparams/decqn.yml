@@ -68,3 +68,37 @@ ContinuousPendulumArray-v0:      # the static grid a user would pick instead of 
   exploration_final_eps: 0.02
   n_steps: 3
   policy_kwargs: {net_arch: [64, 64]}
+# gymnasium's own tasks with three or more action variables: the adaptive-delta front end as the entry's
+# env_wrapper, one head per variable (reproduce suite; docs/suite.md); the static grid is hyperparams/decqn_discretize.yml.
+Hopper-v5:                 # the suite's adaptive-delta entry (reproduce suite-hopper; docs/suite.md)
+  n_timesteps: 500000
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
+  policy: MlpPolicy
+  learning_rate: 0.00063
+  buffer_size: 200000
+  learning_starts: 10000
+  batch_size: 128
+  gamma: 0.99
+  target_update_interval: 1000
+  train_freq: 4
+  gradient_steps: 1
+  exploration_fraction: 0.12
+  exploration_final_eps: 0.05
+  policy_kwargs: {net_arch: [256, 256]}
+  n_steps: 3  # DecQN's n-step returns (SB3's NStepReplayBuffer)
+HalfCheetah-v5:            # the suite's adaptive-delta entry (reproduce suite-halfcheetah; docs/suite.md)
+  n_timesteps: 500000
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
+  policy: MlpPolicy
+  learning_rate: 0.00063
+  buffer_size: 200000
+  learning_starts: 10000
+  batch_size: 128
+  gamma: 0.99
+  target_update_interval: 1000
+  train_freq: 4
+  gradient_steps: 1
+  exploration_fraction: 0.12
+  exploration_final_eps: 0.05
+  policy_kwargs: {net_arch: [256, 256]}
+  n_steps: 3  # DecQN's n-step returns (SB3's NStepReplayBuffer)

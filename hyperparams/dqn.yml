@@ -72,3 +72,93 @@ AdaptiveDeltaPendulumArray-v0:   # the pendulum's entry for n pendulums on their
   exploration_fraction: 0.2
   exploration_final_eps: 0.02
   policy_kwargs: {net_arch: [64, 64]}
+# gymnasium's own tasks: the adaptive-delta front end as the entry's env_wrapper, joint decisions for one or two
+# action variables (reproduce suite; docs/suite.md). The static grid a user would pick instead is
+# hyperparams/dqn_discretize.yml.
+Pendulum-v1:               # the suite's adaptive-delta entry (reproduce suite-pendulum; docs/suite.md)
+  n_timesteps: 20000
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32}}]
+  policy: MlpPolicy
+  learning_rate: 0.001
+  buffer_size: 50000
+  learning_starts: 1000
+  batch_size: 64
+  gamma: 0.98
+  target_update_interval: 500
+  train_freq: 1
+  exploration_fraction: 0.2
+  exploration_final_eps: 0.02
+  policy_kwargs: {net_arch: [64, 64]}
+MountainCarContinuous-v0:  # the suite's adaptive-delta entry (reproduce suite-mountaincar; docs/suite.md)
+  n_timesteps: 50000
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32}}]
+  policy: MlpPolicy
+  learning_rate: 0.001
+  buffer_size: 50000
+  learning_starts: 1000
+  batch_size: 64
+  gamma: 0.9999
+  target_update_interval: 500
+  train_freq: 1
+  exploration_fraction: 0.2
+  exploration_final_eps: 0.02
+  policy_kwargs: {net_arch: [64, 64]}
+LunarLanderContinuous-v3:  # the suite's adaptive-delta entry (reproduce suite-lunarlander; docs/suite.md)
+  n_timesteps: 300000
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32}}]
+  policy: MlpPolicy
+  learning_rate: 0.00063
+  buffer_size: 200000
+  learning_starts: 10000
+  batch_size: 128
+  gamma: 0.99
+  target_update_interval: 1000
+  train_freq: 4
+  gradient_steps: 1
+  exploration_fraction: 0.12
+  exploration_final_eps: 0.05
+  policy_kwargs: {net_arch: [256, 256]}
+InvertedPendulum-v5:       # the suite's adaptive-delta entry (reproduce suite-invertedpendulum; docs/suite.md)
+  n_timesteps: 50000
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32}}]
+  policy: MlpPolicy
+  learning_rate: 0.001
+  buffer_size: 50000
+  learning_starts: 1000
+  batch_size: 64
+  gamma: 0.99
+  target_update_interval: 500
+  train_freq: 1
+  exploration_fraction: 0.2
+  exploration_final_eps: 0.02
+  policy_kwargs: {net_arch: [64, 64]}
+InvertedDoublePendulum-v5: # the suite's adaptive-delta entry (reproduce suite-inverteddoublependulum; docs/suite.md)
+  n_timesteps: 200000
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32}}]
+  policy: MlpPolicy
+  learning_rate: 0.00063
+  buffer_size: 200000
+  learning_starts: 10000
+  batch_size: 128
+  gamma: 0.99
+  target_update_interval: 1000
+  train_freq: 4
+  gradient_steps: 1
+  exploration_fraction: 0.12
+  exploration_final_eps: 0.05
+  policy_kwargs: {net_arch: [256, 256]}
+Reacher-v5:                # the suite's adaptive-delta entry (reproduce suite-reacher; docs/suite.md)
+  n_timesteps: 200000
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32}}]
+  policy: MlpPolicy
+  learning_rate: 0.00063
+  buffer_size: 200000
+  learning_starts: 10000
+  batch_size: 128
+  gamma: 0.99
+  target_update_interval: 1000
+  train_freq: 4
+  gradient_steps: 1
+  exploration_fraction: 0.12
+  exploration_final_eps: 0.05
+  policy_kwargs: {net_arch: [256, 256]}

@@ -48,3 +48,125 @@ AdaptiveDeltaPendulumArray-v0:  # the pendulum's entry (n: 2 by default; --env-k
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64]}
+# gymnasium's own tasks: the adaptive-delta front end as the entry's env_wrapper, its MultiBinary decisions
+# (reproduce suite; docs/suite.md).
+Pendulum-v1:               # the suite's adaptive-delta PPO entry (reproduce suite-pendulum)
+  n_timesteps: 20000
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
+  normalize: {norm_obs: true, norm_reward: false}
+  n_envs: 8
+  policy: MlpPolicy
+  learning_rate: 0.001
+  n_steps: 64
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64]}
+MountainCarContinuous-v0:  # the suite's adaptive-delta PPO entry (reproduce suite-mountaincar)
+  n_timesteps: 50000
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
+  normalize: {norm_obs: true, norm_reward: false}
+  n_envs: 8
+  policy: MlpPolicy
+  learning_rate: 0.0003
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64]}
+LunarLanderContinuous-v3:  # the suite's adaptive-delta PPO entry (reproduce suite-lunarlander)
+  n_timesteps: 300000
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
+  normalize: {norm_obs: true, norm_reward: false}
+  n_envs: 8
+  policy: MlpPolicy
+  learning_rate: 0.0003
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64]}
+InvertedPendulum-v5:       # the suite's adaptive-delta PPO entry (reproduce suite-invertedpendulum)
+  n_timesteps: 50000
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
+  normalize: {norm_obs: true, norm_reward: false}
+  n_envs: 8
+  policy: MlpPolicy
+  learning_rate: 0.0003
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64]}
+InvertedDoublePendulum-v5: # the suite's adaptive-delta PPO entry (reproduce suite-inverteddoublependulum)
+  n_timesteps: 200000
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
+  normalize: {norm_obs: true, norm_reward: false}
+  n_envs: 8
+  policy: MlpPolicy
+  learning_rate: 0.0003
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64]}
+Reacher-v5:                # the suite's adaptive-delta PPO entry (reproduce suite-reacher)
+  n_timesteps: 200000
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
+  normalize: {norm_obs: true, norm_reward: false}
+  n_envs: 8
+  policy: MlpPolicy
+  learning_rate: 0.0003
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64]}
+Hopper-v5:                 # the suite's adaptive-delta PPO entry (reproduce suite-hopper)
+  n_timesteps: 500000
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
+  normalize: {norm_obs: true, norm_reward: false}
+  n_envs: 8
+  policy: MlpPolicy
+  learning_rate: 0.0003
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64]}
+HalfCheetah-v5:            # the suite's adaptive-delta PPO entry (reproduce suite-halfcheetah)
+  n_timesteps: 500000
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
+  normalize: {norm_obs: true, norm_reward: false}
+  n_envs: 8
+  policy: MlpPolicy
+  learning_rate: 0.0003
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64]}

@@ -42,8 +42,8 @@ STEPS = "200"  # a few hundred steps: every piece is built, filled and trained o
 def shipped_entries() -> list[tuple[str, str, str]]:
     """(algo, file, env id) of every entry of every shipped file of an algorithm rl_zoo3 trains (dqn, sac: its
     own train; lspi, fqi, decqn: python -m sb3_adelta.rl_zoo)."""
-    files = {"dqn": "dqn", "dqn_linear": "dqn", "sac": "sac", "ppo": "ppo", "a2c": "a2c", "lspi": "lspi", "fqi": "fqi",
-             "decqn": "decqn"}
+    files = {"dqn": "dqn", "dqn_linear": "dqn", "dqn_discretize": "dqn", "sac": "sac", "ppo": "ppo", "a2c": "a2c",
+             "lspi": "lspi", "fqi": "fqi", "decqn": "decqn", "decqn_discretize": "decqn"}
     return [(algo, name, env_id) for name, algo in files.items()
             for env_id in zoo.load_table(algo, SHIPPED.joinpath(f"{name}.yml"))]
 

@@ -178,9 +178,10 @@ def sweep_curve(agg: dict[int, dict[str, float]], metric: str, label: str = "mea
 
 
 def plot_curves(curves: list[Curve], path: str | Path, title: str, ylabel: str, band: str = "95 % CI",
-                ylim: tuple[float, float] | None = None) -> Path:
-    """Curves against training episodes, each with its band; a single size is drawn as points with
-    error bars (a band over one x is invisible)."""
+                ylim: tuple[float, float] | None = None, xlabel: str = "training episodes",
+                hlines: list[tuple[float, str]] = ()) -> Path:
+    """Curves against training episodes (or ``xlabel``), each with its band; a single size is drawn as points
+    with error bars (a band over one x is invisible); ``hlines``: (y, label) reference levels, dashed."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -198,7 +199,9 @@ def plot_curves(curves: list[Curve], path: str | Path, title: str, ylabel: str, 
             (line,) = ax.plot(c.sizes, c.value, marker="o", lw=1.2, label=name)
             ax.fill_between(c.sizes, c.low, c.high, alpha=0.25, color=line.get_color(),
                             label=band if c is curves[0] else None)
-    ax.set(xlabel="training episodes", ylabel=ylabel)
+    for j, (y, label) in enumerate(hlines):
+        ax.axhline(y, ls=("--", ":")[j % 2], lw=1, color="black", label=label)
+    ax.set(xlabel=xlabel, ylabel=ylabel)
     ax.set_title(_wrap(title), fontsize=10)
     if ylim is not None:
         ax.set_ylim(*ylim)

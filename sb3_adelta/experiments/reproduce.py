@@ -36,6 +36,7 @@ from sb3_adelta.experiments.reports import (
     write_report,
     write_summary,
 )
+from sb3_adelta.experiments.suite import TASKS
 from sb3_adelta.experiments.units import sweep_config, sweep_work
 from sb3_adelta.files import make_folder, write_atomic
 from sb3_adelta.registration import BICYCLE, env_spec
@@ -259,13 +260,20 @@ STUDIES: dict[str, Study] = {s.name: s for s in [
           variants=True),
 ]}
 SCALING_STUDY = "scaling"  # the learners against the number of action variables (experiments/scaling.py)
-NAMES = (*REPRODUCTIONS, *STUDIES, *COMPARISONS, SCALING_STUDY)
+SUITE = "suite"  # gymnasium's continuous-control tasks (experiments/suite.py): all of them, or suite-<task>
+SUITE_TASKS = tuple(f"{SUITE}-{task.slug}" for task in TASKS)
+NAMES = (*REPRODUCTIONS, *STUDIES, *COMPARISONS, SCALING_STUDY, SUITE, *SUITE_TASKS)
 
 
 def title_of(name: str) -> str:
     """The one-line title of a reproduction, study or comparison."""
     if name == SCALING_STUDY:
         return "The learners against the number of action variables: n pendulums, n = 1 to 17"
+    if name == SUITE:
+        return "The front end on gymnasium's 8 continuous-control tasks, against SAC and DiscretizeAction"
+    if name in SUITE_TASKS:
+        task = TASKS[SUITE_TASKS.index(name)]
+        return f"The suite on {task.env_id} alone: every controller, {task.seeds} seeds"
     every = {**REPRODUCTIONS, **STUDIES, **COMPARISONS}
     if name not in every:
         raise ValueError(f"unknown reproduction {name!r}; valid: {', '.join(NAMES)}")
@@ -341,12 +349,13 @@ def _spreads(records: list[dict[str, Any]], size: int) -> dict[str, dict[str, fl
 
 def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproductions", workers: int | None = None,
                      backend: str = "process", progress: bool = True, base_seed: int = 0,
-                     symmetry: bool = True) -> Path:
+                     symmetry: bool = True, sac: bool = True) -> Path:
     """Run (or resume) one named reproduction or study; write figures and ``report.md``; return the report.
 
     :param symmetry: fit each sample set with its mirror image (False: the thesis's protocol, see
         :meth:`Reproduction.config`); the results go to ``out/NAME`` or ``out/NAME-nosym`` (``-quick``
         appended at quick scale).
+    :param sac: the suite: also SAC's units (False: the others alone).
     """
     from sb3_adelta.experiments.sweep import aggregate
 
@@ -356,6 +365,10 @@ def run_reproduction(name: str, quick: bool = False, out: str | Any = "reproduct
         from sb3_adelta.experiments.scaling import run_scaling
 
         return run_scaling(quick, out, progress, workers, backend)
+    if name == SUITE or name in SUITE_TASKS:
+        from sb3_adelta.experiments.suite import run_suite
+
+        return run_suite(name, quick, out, progress, workers, backend, sac)
     if name in STUDIES:
         return run_study(STUDIES[name], quick, out, workers, backend, progress, base_seed)
     rep = _get(name)
