@@ -57,6 +57,7 @@ def test_one_task_runs_every_controller_resumes_and_reports(tmp_path):
         seconds = [p[2] for p in r["curve"]]
         assert seconds == sorted(seconds) and r["cpu_seconds"] > 0
         assert 0 <= r["normalized_tv"] <= 2 and 0 <= r["normalized_effort"] <= 1 and r["caps_sm"] >= 0
+        assert r["curve"][-1][1] == pytest.approx(r["episode_return"])  # the test's starts: the last point is the test
         if r["steps_to_anchor"] is not None:  # the first evaluation at the anchor's return
             first = next(p for p in r["curve"] if p[1] >= task.anchor.ret)
             assert (r["steps_to_anchor"], r["seconds_to_anchor"]) == (first[0], first[2])

@@ -47,7 +47,8 @@ class EpisodeMetricsCallback(BaseCallback):
     """Every ``eval_freq`` calls of ``on_step`` (and at the end of training), run ``num_envs``
     evaluation episodes on ``eval_env`` (a vector env) and record the metrics; every evaluation's
     summary is kept in :attr:`evaluations` as ``(num_timesteps, summary)``, and :attr:`training_seconds` holds,
-    for each, the wall seconds of training until then (from the start of training, the evaluations left out).
+    for each, the wall seconds of training until then (from the start of training, the evaluations left out);
+    :attr:`evaluation_seconds` is the wall time the evaluations took in all.
 
     :param eval_env: a vector env, e.g. ``gym.make_vec(id, num_envs=20)``; its rows are the episodes.
     :param eval_freq: evaluate every this many callback steps (SB3 algorithms: env steps;
@@ -77,10 +78,10 @@ class EpisodeMetricsCallback(BaseCallback):
         self.evaluations: list[tuple[int, Summary]] = []
         self.training_seconds: list[float] = []
         self._evaluated_at = -1
-        self._started, self._evaluating = time.perf_counter(), 0.0
+        self._started, self.evaluation_seconds = time.perf_counter(), 0.0
 
     def _on_training_start(self) -> None:
-        self._started, self._evaluating = time.perf_counter(), 0.0
+        self._started, self.evaluation_seconds = time.perf_counter(), 0.0
 
     def _on_step(self) -> bool:
         if self.eval_freq is not None and self.n_calls % self.eval_freq == 0:
@@ -94,7 +95,7 @@ class EpisodeMetricsCallback(BaseCallback):
     def evaluate(self) -> Summary:
         """Run the evaluation now, record it and return the summary."""
         began = time.perf_counter()
-        self.training_seconds.append(began - self._started - self._evaluating)
+        self.training_seconds.append(began - self._started - self.evaluation_seconds)
         # a model that trains behind VecNormalize sees the eval env through the training statistics of now
         results = evaluate_episodes(acting(self.model), self.eval_env, seed=self.seed, horizon=self.horizon,
                                     progress=self.progress)
@@ -109,7 +110,7 @@ class EpisodeMetricsCallback(BaseCallback):
             self.logger.record("eval/delta", _samples(results.delta_histogram, None))
         self.logger.dump(step=self.num_timesteps)
         self.evaluations.append((int(self.num_timesteps), summary))
-        self._evaluating += time.perf_counter() - began
+        self.evaluation_seconds += time.perf_counter() - began
         if self.verbose:
             print(f"eval at {self.num_timesteps}: success {summary['success']:.2f}, "
                   f"mean |action| {results.action_variables.describe(summary)}")

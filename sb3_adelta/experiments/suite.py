@@ -36,6 +36,7 @@ __all__ = ["CONTROLLERS", "TASKS", "Anchor", "Controller", "Task", "run_suite", 
            "suite_work"]
 
 EVAL_EPISODES = 20  # episodes per evaluation of the curve and of the test
+TEST_SEED = 10_000  # + the training seed: the starts of the curve and of the test
 METRICS = ("episode_return", "normalized_tv", "caps_sm", "normalized_effort", "steps_to_anchor",
            "seconds_to_anchor", "train_seconds", "cpu_seconds")
 AD_VALUE, AD_PPO, GRID, SAC = "adaptive delta + value", "adaptive delta + PPO", "DiscretizeAction", "SAC"
@@ -180,8 +181,9 @@ def suite_config(task: Task, quick: bool) -> dict[str, Any]:
 
 def suite_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, Any]]:
     """Train and test one (controller, seed) of a task per unit: ``unit.size`` numbers the cell (from 1),
-    ``unit.repeat`` is the training seed; the curve evaluates on seed ``1000 + repeat``'s starts, the test on
-    ``10000 + repeat``'s (the same for every controller)."""
+    ``unit.repeat`` is the training seed. The curve and the test evaluate on the starts of seed
+    ``10000 + repeat`` (the same for every controller), so the curve's last point is the test and the steps to the
+    anchor are read on the starts the final return is."""
     from sb3_adelta import zoo
     from sb3_adelta.evaluation.callbacks import EpisodeMetricsCallback
     from sb3_adelta.evaluation.episodes import acting, evaluate_episodes
@@ -194,20 +196,24 @@ def suite_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, Any]]
         model, n_timesteps, env_kwargs = zoo.make_model(cell["algo"], env_id, hp, u.repeat)
         curve_env = zoo.make_vec(env_id, config["episodes"], env_kwargs, hp.get("env_wrapper"))
         callback = EpisodeMetricsCallback(curve_env, eval_freq=max(config["eval_every"] // model.n_envs, 1),
-                                          horizon=config["horizon"], seed=1000 + u.repeat)
-        cpu = time.process_time()
+                                          horizon=config["horizon"], seed=TEST_SEED + u.repeat)
+        cpu, wall = time.process_time(), time.perf_counter()
         model.learn(n_timesteps, callback=callback, progress_bar=False)
-        cpu = time.process_time() - cpu
+        cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
         curve_env.close()
-        curve = [[step, float(s["episode_return"]), seconds]
-                 for (step, s), seconds in zip(callback.evaluations, callback.training_seconds, strict=True)]
-        reached = [point for point in curve if point[1] >= config["anchor"]]
         venv = zoo.make_vec(env_id, config["episodes"], env_kwargs, hp.get("env_wrapper"))
         try:
-            test = evaluate_episodes(acting(model), venv, seed=10_000 + u.repeat, horizon=config["horizon"])
+            test = evaluate_episodes(acting(model), venv, seed=TEST_SEED + u.repeat, horizon=config["horizon"])
             summary = test.summary()
         finally:
             venv.close()
+        curve = [[step, float(s["episode_return"]), seconds]
+                 for (step, s), seconds in zip(callback.evaluations, callback.training_seconds, strict=True)]
+        # the last point is the trained model's test: an evaluation at the last step came before its last update
+        if curve and curve[-1][0] == model.num_timesteps:
+            curve.pop()
+        curve.append([int(model.num_timesteps), float(summary["episode_return"]), wall - callback.evaluation_seconds])
+        reached = [point for point in curve if point[1] >= config["anchor"]]
         records.append({
             "size": u.size, "repeat": u.repeat, "seed": u.seed, "controller": cell["controller"],
             "n_timesteps": n_timesteps, "curve": curve, "train_seconds": curve[-1][2] if curve else None,
