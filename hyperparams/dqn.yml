@@ -122,16 +122,16 @@ InvertedPendulum-v5:       # the suite's adaptive-delta entry (reproduce suite-i
   n_timesteps: 50000
   env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32}}]
   policy: MlpPolicy
-  learning_rate: 0.001
+  learning_rate: 0.0003
   buffer_size: 50000
   learning_starts: 1000
-  batch_size: 64
+  batch_size: 128
   gamma: 0.99
   target_update_interval: 500
   train_freq: 1
   exploration_fraction: 0.2
   exploration_final_eps: 0.02
-  policy_kwargs: {net_arch: [64, 64]}
+  policy_kwargs: {net_arch: [256, 256]}
 InvertedDoublePendulum-v5: # the suite's adaptive-delta entry (reproduce suite-inverteddoublependulum; docs/suite.md)
   n_timesteps: 200000
   env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32}}]
