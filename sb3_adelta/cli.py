@@ -469,7 +469,8 @@ def build_parser() -> argparse.ArgumentParser:
     repro.set_defaults(func=cmd_reproduce)
 
     hyper = sub.add_parser("hyperparams", help="print the path of the shipped YAML (for rl_zoo3's -conf)")
-    hyper.add_argument("algo", nargs="?", choices=(*ALGOS, "dqn_linear", "pd"), default=None,
+    hyper.add_argument("algo", nargs="?", choices=(*ALGOS, "dqn_linear", "dqn_discretize", "decqn_discretize", "pd"),
+                       default=None,
                        help="the file of this algorithm (default: print the folder)")
     hyper.set_defaults(func=cmd_hyperparams)
 
