@@ -92,8 +92,10 @@ def test_rows_average_over_seeds_and_the_targets_compare_with_sac_and_the_grid()
     records = [_record(1, 0, -150.0, 0.02, 10.0), _record(1, 1, -170.0, 0.04, None),
                _record(2, 0, -180.0, 0.50, 20.0), _record(2, 1, -160.0, 0.70, 30.0),
                _record(3, 0, -140.0, 0.10, 60.0), _record(3, 1, -150.0, 0.14, 40.0)]
-    rows = suite.suite_rows(_hand_config(), records)
+    rows = suite.suite_rows(_hand_config(), records, target=-200.0)
     ad, grid, sac = rows
+    # the target read from each curve ([500, ret − 50], [1000, ret]): −200 at 500 steps, −170's at 1000
+    assert ad["reached_target"] == 2 and ad["steps_to_target"] == 750.0 and ad["seconds_to_target"] == 1.5
     assert ad["seeds"] == 2 and ad["reached"] == 1 and ad["episode_return"] == pytest.approx(-160.0)
     assert ad["seconds_to_anchor"] == 10.0 and ad["seconds_to_anchor_ci"] is None  # of the one seed that reached it
     assert ad["episode_return_ci"] == pytest.approx(12.706 * 10.0, rel=1e-3)  # t(0.975, 1) × s/√2
@@ -103,6 +105,7 @@ def test_rows_average_over_seeds_and_the_targets_compare_with_sac_and_the_grid()
     g = goal[suite.AD_VALUE]
     assert g["return_met"] and g["tv_vs_sac"] == pytest.approx(0.03 / 0.12)
     assert g["tv_vs_grid"] == pytest.approx(0.03 / 0.6) and g["time_vs_sac"] == pytest.approx(10.0 / 50.0)
+    assert g["time_to_target_vs_sac"] == pytest.approx(1.5 / 1.0)  # SAC's curves pass −200 at 500 steps, 1 s
     assert suite.AD_PPO not in goal  # no such cell
     worse = suite.suite_rows(_hand_config(), [{**r, "episode_return": -300.0} if r["size"] == 1 else r
                                               for r in records])

@@ -38,7 +38,7 @@ __all__ = ["CONTROLLERS", "TASKS", "Anchor", "Controller", "Task", "run_suite", 
 EVAL_EPISODES = 20  # episodes per evaluation of the curve and of the test
 TEST_SEED = 10_000  # + the training seed: the starts of the curve and of the test
 METRICS = ("episode_return", "normalized_tv", "caps_sm", "normalized_effort", "steps_to_anchor",
-           "seconds_to_anchor", "train_seconds", "cpu_seconds")
+           "seconds_to_anchor", "steps_to_target", "seconds_to_target", "train_seconds", "cpu_seconds")
 AD_VALUE, AD_PPO, GRID, SAC = "adaptive delta + value", "adaptive delta + PPO", "DiscretizeAction", "SAC"
 
 
@@ -225,17 +225,23 @@ def suite_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, Any]]
     return records
 
 
-def suite_rows(config: dict[str, Any], records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+def suite_rows(config: dict[str, Any], records: list[dict[str, Any]], target: float | None = None,
+               ) -> list[dict[str, Any]]:
     """One row per cell: its controller, the seeds run, per metric the mean and 95 % CI over them (the steps and
-    seconds to the anchor over the seeds that reached it, with how many did), and the mean learning curve."""
+    seconds to the anchor, and to ``target`` read from each curve, over the seeds that reached it, with how many
+    did), and the mean learning curve."""
     from sb3_adelta.evaluation.stats import mean_ci
 
     rows = []
     for i, cell in enumerate(config["cells"], 1):
         mine = sorted((r for r in records if r["size"] == i), key=lambda r: r["repeat"])
+        for r in mine:
+            first = next((p for p in r["curve"] if target is not None and p[1] >= target), None)
+            r["steps_to_target"], r["seconds_to_target"] = (None, None) if first is None else (first[0], first[2])
         row: dict[str, Any] = {"controller": cell["controller"], "kind": cell["kind"], "seeds": len(mine),
                                "n_timesteps": cell["hyperparams"]["n_timesteps"],
-                               "reached": sum(r.get("steps_to_anchor") is not None for r in mine)}
+                               "reached": sum(r.get("steps_to_anchor") is not None for r in mine),
+                               "reached_target": sum(r["steps_to_target"] is not None for r in mine)}
         for metric in METRICS:
             values = [r[metric] for r in mine if r.get(metric) is not None]
             mean, ci = mean_ci(values) if values else (None, None)
@@ -280,6 +286,7 @@ def targets(task: Task, rows: list[dict[str, Any]]) -> dict[str, Any]:
             "tv_vs_sac": ratio(r["normalized_tv"], sac and sac["normalized_tv"]),
             "tv_vs_grid": ratio(r["normalized_tv"], grid and grid["normalized_tv"]),
             "time_vs_sac": ratio(r["seconds_to_anchor"], sac and sac["seconds_to_anchor"]),
+            "time_to_target_vs_sac": ratio(r["seconds_to_target"], sac and sac["seconds_to_target"]),
         }
     return out
 
@@ -288,6 +295,16 @@ def _cell(value: float | None, ci: float | None, fmt: str) -> str:
     if value is None:
         return "—"
     return format(value, fmt) + ("" if ci is None or not math.isfinite(ci) else f" ± {format(ci, fmt)}")
+
+
+def _reached(row: dict[str, Any], count: str, what: str) -> str:
+    """``k of n: steps, seconds`` to the anchor or the target (over the k seeds that reached it)."""
+    text = f"{row[count]} of {row['seeds']}"
+    if not row[count]:
+        return text
+    steps, seconds = f"steps_to_{what}", f"seconds_to_{what}"
+    return (f"{text}: {_cell(row[steps], row[steps + '_ci'], ',.0f')}, "
+            f"{_cell(row[seconds], row[seconds + '_ci'], '.0f')} s")
 
 
 def _ratio(x: float | None) -> str:
@@ -302,17 +319,16 @@ def task_section(task: Task, rows: list[dict[str, Any]], goal: dict[str, Any], f
              + (f"; SB3 SAC's CAPS Sm {a.sm:g} (ASAP, AAAI 2026, Table 3)" if a.sm is not None else "")
              + f". Target: return ≥ {a.floor:g}." + ("" if task.sac_here else " SAC does not run here (the anchor "
                                                      "is quoted)."), "",
-             "| controller | seeds | steps | return | TV per step | CAPS Sm | effort \\|a\\| | reached the anchor | "
-             "steps to it | training s to it | training s | CPU s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| controller | seeds | steps | return | TV per step | CAPS Sm | effort \\|a\\| | reached the anchor: "
+             "seeds, steps, training s | reached the target: seeds, steps, training s | training s | CPU s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(" | ".join([
             f"| {r['controller']}", str(r["seeds"]), f"{r['n_timesteps']:,}",
             _cell(r["episode_return"], r["episode_return_ci"], ".1f"),
             _cell(r["normalized_tv"], r["normalized_tv_ci"], ".3f"), _cell(r["caps_sm"], r["caps_sm_ci"], ".3f"),
-            _cell(r["normalized_effort"], r["normalized_effort_ci"], ".2f"), f"{r['reached']} of {r['seeds']}",
-            _cell(r["steps_to_anchor"], r["steps_to_anchor_ci"], ",.0f"),
-            _cell(r["seconds_to_anchor"], r["seconds_to_anchor_ci"], ".0f"),
+            _cell(r["normalized_effort"], r["normalized_effort_ci"], ".2f"),
+            _reached(r, "reached", "anchor"), _reached(r, "reached_target", "target"),
             _cell(r["train_seconds"], r["train_seconds_ci"], ".0f"),
             _cell(r["cpu_seconds"], r["cpu_seconds_ci"], ".0f"),
         ]) + " |")
@@ -325,7 +341,7 @@ def task_section(task: Task, rows: list[dict[str, Any]], goal: dict[str, Any], f
         lines.append(f"- {label}: return target {'met' if g['return_met'] else 'missed'}; total variation "
                      f"{_ratio(g['tv_vs_sac'])} SAC's (target ≤ 0.33×), {_ratio(g['tv_vs_grid'])} "
                      f"DiscretizeAction's (target ≤ 0.20×); training seconds to the anchor {_ratio(g['time_vs_sac'])} "
-                     "SAC's (target ≤ 0.33×).")
+                     f"SAC's (target ≤ 0.33×), to the target {_ratio(g['time_to_target_vs_sac'])}.")
     if figure:
         lines += ["", f"![learning curves]({figure})"]
     return [*lines, ""]
@@ -366,7 +382,7 @@ def run_suite_task(task: Task, quick: bool = False, out: str | Any = "reproducti
     run_sweep(suite_work, config, sizes, scale.seeds(task), folder,
               workers=workers, backend=backend, chunk_size=1, progress=progress)
     elapsed = time.perf_counter() - started
-    rows = suite_rows(config, load_records(folder))
+    rows = suite_rows(config, load_records(folder), task.anchor.floor)
     goal = targets(task, rows)
     figure = _figure(task, rows, folder)
     write_summary(folder, rows=rows, targets=goal, elapsed_s=elapsed)
