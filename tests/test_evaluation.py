@@ -254,7 +254,7 @@ def test_our_id_without_its_action_report_is_refused(constant_policies):
 
 def test_normalised_tv_and_effort_are_on_the_action_scaled_to_plus_minus_one():
     # one row on [−2, 2]: A = 0, 2, −2 is x = 0, 1, −1; |Δx| = 0 (A_0 = A_1), 1, 2
-    metrics = EpisodeMetrics(1, np.array([-2.0]), np.array([2.0]), dt=0.05, gamma=1.0, trace_steps=3)
+    metrics = EpisodeMetrics(1, np.array([-2.0]), np.array([2.0]), dt=0.05, gamma=1.0, normalized=True, trace_steps=3)
     for t, a in enumerate((0.0, 2.0, -2.0)):
         metrics.update(t, np.array([[a]]), np.zeros(1))
     metrics.end(2, np.array([True]), np.array([False]))

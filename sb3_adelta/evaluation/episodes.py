@@ -266,13 +266,15 @@ class EpisodeMetrics:
     :param delta: also a histogram of log2 Δ (from :meth:`update`'s ``delta``).
     :param angle: also the mean signed angle (from :meth:`update`'s ``angle``).
     :param variables: the action's names and units, for the results' summaries (None: by index, env units).
-    :param trace_steps: keep the normalised action of every step up to this many (steps, n, n_vars), for
-        CAPS's spectral Sm (None: no trajectory, no Sm).
+    :param normalized: also the total variation and effort of the action on [−1, 1] (the sweeps' rollout leaves
+        them out: a few more array operations per step).
+    :param trace_steps: keep the action on [−1, 1] of every step up to this many (steps, n, n_vars), for CAPS's
+        spectral Sm (None: no trajectory, no Sm).
     """
 
     def __init__(self, n: int, low: NDArray, high: NDArray, dt: float, gamma: float,
                  initial: NDArray | None = None, action_bins: int | None = None, delta: bool = False,
-                 angle: bool = True, variables: ActionVariables | None = None,
+                 angle: bool = True, variables: ActionVariables | None = None, normalized: bool = False,
                  trace_steps: int | None = None) -> None:
         self.n, self.dt, self.gamma, self.action_bins, self.variables = n, dt, gamma, action_bins, variables
         self.low, self.high = np.asarray(low, np.float64).reshape(-1), np.asarray(high, np.float64).reshape(-1)
@@ -281,7 +283,8 @@ class EpisodeMetrics:
         self.ids = np.arange(n)
         self.prev = initial
         self.last_sign = np.zeros((n, n_vars))
-        names = ["returns", "discounted", "caps", "ntv", "nabs", *(["angle"] if angle else [])]
+        names = ["returns", "discounted", "caps", *(["ntv", "nabs"] if normalized else []),
+                 *(["angle"] if angle else [])]
         self.trace = None if trace_steps is None else np.zeros((trace_steps, n, n_vars), dtype=np.float32)
         self.sums = {**{name: np.zeros((n, n_vars)) for name in ("abs", "signed", "tv", "sq", "switches")},
                      **{name: np.zeros(n) for name in names}}
@@ -304,15 +307,18 @@ class EpisodeMetrics:
         self.prev = applied
         s["abs"] += np.abs(applied)
         s["signed"] += applied
-        x = 2.0 * (applied - self.low) / self.width - 1.0  # on [−1, 1]
-        s["nabs"] += np.abs(x).mean(axis=1)
-        if self.trace is not None and t < len(self.trace):
-            self.trace[t, self.ids] = x
+        if "nabs" in s or self.trace is not None:
+            x = 2.0 * (applied - self.low) / self.width - 1.0  # on [−1, 1]
+            if "nabs" in s:
+                s["nabs"] += np.abs(x).mean(axis=1)
+            if self.trace is not None and t < len(self.trace):
+                self.trace[t, self.ids] = x
         if angle is not None and "angle" in s:
             s["angle"] += angle
         abs_d, sq_d, caps_d, switched, self.last_sign = increment_terms(d, self.width, self.dt, self.last_sign)
         s["tv"] += abs_d
-        s["ntv"] += (2.0 * abs_d / self.width).mean(axis=1)
+        if "ntv" in s:
+            s["ntv"] += (2.0 * abs_d / self.width).mean(axis=1)
         s["sq"] += sq_d
         s["caps"] += caps_d
         s["switches"] += switched
@@ -386,8 +392,8 @@ class EpisodeMetrics:
             switch_rate=shaped(out["switches"] / per_step),
             mean_squared_action_rate=shaped(out["sq"] / per_step),
             caps_smoothness=shaped(out["caps"] / per_step[:, 0]),
-            normalized_tv=shaped(out["ntv"] / per_step[:, 0]),
-            normalized_effort=shaped(out["nabs"] / per_step[:, 0]),
+            normalized_tv=shaped(out["ntv"] / per_step[:, 0]) if "ntv" in out else None,
+            normalized_effort=shaped(out["nabs"] / per_step[:, 0]) if "nabs" in out else None,
             caps_sm=None if self.trace is None else shaped(spectral_smoothness(self.trace, steps)),
             action_histogram=shaped(out.get("action_hist")),
             action_bin_edges=None if bins is None else np.linspace(self.low, self.high, bins + 1, axis=1),
@@ -442,7 +448,8 @@ def evaluate_episodes(
     angle_index = env.metadata.get("angle_index")
     metrics = EpisodeMetrics(n, low, high, dt, gamma, initial=_applied(info, None, n) if "action" in info else None,
                              action_bins=action_bins, delta="delta" in info, angle=angle_index is not None,
-                             variables=variables, trace_steps=limit if limit * n * len(low) <= MAX_TRACE else None)
+                             variables=variables, normalized=True,
+                             trace_steps=limit if limit * n * len(low) <= MAX_TRACE else None)
     for t in range(limit):
         actions, _ = model.predict(obs, deterministic=deterministic)
         obs, rewards, terminated, truncated, info = env.step(actions)
