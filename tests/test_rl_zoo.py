@@ -97,7 +97,7 @@ def test_rl_zoo3_trains_every_shipped_entry_as_sb3_adelta_does(algo, name, env_i
         rl_zoo3(zoo_argv(algo, env_id, logs, "--gym-packages", "sb3_adelta", "-params",
                          *(f"{k}:{v}" for k, v in params.items()), conf=conf))
     elif algo == "decqn":  # not among rl_zoo3's algorithms: python -m sb3_adelta.rl_zoo adds it
-        rl_zoo3(zoo_argv(algo, env_id, logs, "-params", "learning_starts:50"), via="sb3_adelta")
+        rl_zoo3(zoo_argv(algo, env_id, logs, "-params", "learning_starts:50", conf=conf), via="sb3_adelta")
         params = {"learning_starts": 50}
     else:
         rl_zoo3(zoo_argv(algo, env_id, logs), via="sb3_adelta")  # the shipped file is its default -conf
@@ -118,14 +118,15 @@ def test_rl_zoo3_trains_every_shipped_entry_as_sb3_adelta_does(algo, name, env_i
         mine, zoos = ours.policy.q.arrays(), theirs.policy.q.arrays()
         assert mine.keys() == zoos.keys() and all(np.array_equal(mine[k], zoos[k]) for k in mine)
         return
-    assert theirs.num_timesteps == int(STEPS) and theirs._n_updates > 0  # it trained on its buffer
+    # it trained on its buffer, in whole rollouts of train_freq steps (rl-zoo's MountainCar SAC: 32)
+    assert int(STEPS) <= theirs.num_timesteps < int(STEPS) + entry.get("train_freq", 1) and theirs._n_updates > 0
     assert type(theirs.policy) is type(ours.policy)
     if algo in ("ppo", "a2c"):  # the same envs behind the same normalization, rl_zoo3's statistics saved
         assert config["n_envs"] == ours.n_envs == entry["n_envs"] and theirs.action_space == ours.action_space
         # A2C keeps the optimizer use_rms_prop chose, not the flag
         assert type(theirs.policy.optimizer) is type(ours.policy.optimizer)
         for key in set(entry) - {"n_timesteps", "env_kwargs", "policy", "learning_rate", "n_envs", "normalize",
-                                 "use_rms_prop"}:
+                                 "use_rms_prop", "env_wrapper"}:
             assert repr(getattr(theirs, key)) == repr(getattr(ours, key)), key
         return
     assert theirs.action_space == ours.action_space  # an env_wrapper's (DiscretizeAction's) too
