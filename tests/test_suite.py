@@ -125,3 +125,11 @@ def test_a_mean_curve_keeps_the_steps_every_seed_evaluated_at():
 def test_unknown_suite_tasks_are_named():
     with pytest.raises(ValueError, match="suite-pendulum"):
         suite.run_suite("suite-walker", quick=True)
+
+
+def test_the_suite_reads_its_shipped_files_whatever_the_working_directory(tmp_path, monkeypatch):
+    (tmp_path / "hyperparams").mkdir()  # an rl-zoo checkout's folder, with a file of the grid's name
+    (tmp_path / "hyperparams" / "dqn_discretize.yml").write_text("Pendulum-v1:\n  n_timesteps: 7\n")
+    monkeypatch.chdir(tmp_path)
+    grid = suite.suite_config(suite.TASKS_BY_SLUG["pendulum"], quick=False)["cells"][2]
+    assert grid["kind"] == suite.GRID and grid["hyperparams"]["n_timesteps"] == 20000

@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -172,7 +173,10 @@ def suite_config(task: Task, quick: bool) -> dict[str, Any]:
         algo = c.algo(task)
         params = dict(scale.overrides(algo))
         n_timesteps = params.pop("n_timesteps", None)
-        hp = zoo.resolve(algo, task.env_id, c.conf(task), params=params, n_timesteps=n_timesteps)
+        # the shipped file itself, not a file of that name under the working directory (an rl-zoo checkout's)
+        conf = None if c.conf(task) is None else resources.files("sb3_adelta.hyperparams").joinpath(
+            Path(c.conf(task)).name)
+        hp = zoo.resolve(algo, task.env_id, conf, params=params, n_timesteps=n_timesteps)
         cells.append({"controller": c.label(task), "kind": c.kind, "algo": algo, "conf": c.conf(task),
                       "hyperparams": hp})
     return {"study": "suite", "env_id": task.env_id, "cells": cells, "eval_every": scale.eval_every(task),
