@@ -133,3 +133,26 @@ def test_the_suite_reads_its_shipped_files_whatever_the_working_directory(tmp_pa
     monkeypatch.chdir(tmp_path)
     grid = suite.suite_config(suite.TASKS_BY_SLUG["pendulum"], quick=False)["cells"][2]
     assert grid["kind"] == suite.GRID and grid["hyperparams"]["n_timesteps"] == 20000
+
+
+def test_the_whole_suite_runs_every_task_and_counts_the_tasks_whose_target_is_met(tmp_path, monkeypatch):
+    ran = []
+
+    def one_task(task, quick, out, progress, workers, backend, sac):
+        ran.append((task.slug, sac))
+        folder = tmp_path / "suite" / task.slug
+        folder.mkdir(parents=True)
+        met = task.slug in ("pendulum", "hopper")
+        rows = [{"controller": "adaptive delta + DQN", "kind": suite.AD_VALUE, "seeds": 1, "n_timesteps": 10,
+                 "reached": 0, "reached_target": 0, "curve": [],
+                 **{m: None for m in suite.METRICS}, **{f"{m}_ci": None for m in suite.METRICS}}]
+        goal = {"floor": task.anchor.floor, suite.AD_VALUE: {"return_met": met, "tv_vs_sac": None, "tv_vs_grid": None,
+                                                            "time_vs_sac": None, "time_to_target_vs_sac": None}}
+        return folder, rows, goal
+
+    monkeypatch.setattr(suite, "run_suite_task", one_task)
+    report = suite.run_suite("suite", out=tmp_path, sac=False)
+    assert ran == [(t.slug, False) for t in suite.TASKS]
+    text = report.read_text()
+    assert report == tmp_path / "suite" / "report.md"
+    assert "on 2 of 8 tasks (target: 6)" in text and text.count("## ") == len(suite.TASKS)
