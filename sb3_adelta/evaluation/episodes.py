@@ -530,8 +530,9 @@ def action_range(env: gym.vector.VectorEnv) -> tuple[NDArray[np.float64], NDArra
         bounds = np.array(record.action_bounds(**_spec_kwargs(env)), dtype=np.float64)
         return -bounds, bounds
     space = getattr(env.unwrapped, "single_action_space", None)
-    if not isinstance(space, spaces.Box) and _first_plant(env) is not None:
-        space = _first_plant(env).action_space
+    plant = _first_plant(env)
+    if not isinstance(space, spaces.Box) and plant is not None:
+        space = plant.action_space
     if isinstance(space, spaces.Box):
         return space.low.astype(np.float64).reshape(-1), space.high.astype(np.float64).reshape(-1)
     space = env.single_action_space

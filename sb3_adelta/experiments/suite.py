@@ -10,7 +10,8 @@ controller of :data:`CONTROLLERS` from its shipped YAML entry for the task's gym
 - gymnasium's ``DiscretizeAction`` with 5 bins per variable + DQN or DecQN, the static grid a user would pick
   instead (``dqn_discretize.yml``, ``decqn_discretize.yml``);
 - SAC with rl-zoo's settings (``sac.yml``), run here only where the task's :attr:`Task.sac_here` says it is
-  affordable (SAC trains about 25 env steps per second on one core); elsewhere its published anchor is quoted.
+  affordable (SAC trained about 50 env steps per second on one core here); elsewhere its published anchor is
+  quoted.
 
 Each (task, controller, seed) is one unit of a resumable sweep (:func:`sb3_adelta.experiments.sweep.run_sweep`,
 on every core, Ray on a cluster). A unit evaluates every :attr:`Task.eval_every` env steps on
@@ -63,7 +64,8 @@ class Anchor:
 @dataclass(frozen=True)
 class Task:
     """One gymnasium task of the suite: its id, its number of action variables, the extra that brings its
-    simulator, the seeds per controller, the SAC anchor, whether SAC runs here and how often a unit evaluates."""
+    the seeds per controller, the SAC anchor, whether SAC runs here and how often a unit evaluates (the extra that
+    brings its simulator is :func:`sb3_adelta.registration.extra_of`'s)."""
 
     env_id: str
     slug: str  # the reproduction's name: suite-<slug>
@@ -72,7 +74,6 @@ class Task:
     anchor: Anchor
     sac_here: bool
     eval_every: int  # env steps between the curve's evaluations
-    extra: str | None = None
 
 
 _ZOO = "rl-baselines3-zoo benchmark.md (SB3 SAC, one seed)"
@@ -81,16 +82,15 @@ TASKS: tuple[Task, ...] = (
     Task("Pendulum-v1", "pendulum", 1, 5, Anchor(-157.0, 88.7, 20_000, _ZOO, sm=0.421), True, 2_000),
     Task("MountainCarContinuous-v0", "mountaincar", 1, 5, Anchor(94.7, 1.1, 50_000, _ZOO), True, 5_000),
     Task("LunarLanderContinuous-v3", "lunarlander", 2, 3, Anchor(260.4, 65.5, 500_000, _ZOO, sm=0.289), False,
-         25_000, "box2d"),
-    Task("InvertedPendulum-v5", "invertedpendulum", 1, 5, Anchor(1000.0, 0.0, 1_000_000, _TIANSHOU), True, 5_000,
-         "mujoco"),
+         25_000),
+    Task("InvertedPendulum-v5", "invertedpendulum", 1, 5, Anchor(1000.0, 0.0, 1_000_000, _TIANSHOU), True, 5_000),
     Task("InvertedDoublePendulum-v5", "inverteddoublependulum", 1, 3, Anchor(9359.5, 0.4, 1_000_000, _TIANSHOU),
-         False, 20_000, "mujoco"),
-    Task("Reacher-v5", "reacher", 2, 3, Anchor(-2.6, 0.2, 1_000_000, _TIANSHOU, sm=0.051), False, 20_000, "mujoco"),
+         False, 20_000),
+    Task("Reacher-v5", "reacher", 2, 3, Anchor(-2.6, 0.2, 1_000_000, _TIANSHOU, sm=0.051), False, 20_000),
     Task("Hopper-v5", "hopper", 3, 3, Anchor(2325.5, 1129.7, 1_000_000, _ZOO + ", Hopper-v3", sm=0.856), False,
-         50_000, "mujoco"),
+         50_000),
     Task("HalfCheetah-v5", "halfcheetah", 6, 3, Anchor(9535.5, 100.5, 1_000_000, _ZOO + ", HalfCheetah-v3"), False,
-         50_000, "mujoco"),
+         50_000),
 )
 TASKS_BY_SLUG = {t.slug: t for t in TASKS}
 
@@ -217,16 +217,21 @@ def suite_work(config: dict[str, Any], units: list[Any]) -> list[dict[str, Any]]
         if curve and curve[-1][0] == model.num_timesteps:
             curve.pop()
         curve.append([int(model.num_timesteps), float(summary["episode_return"]), wall - callback.evaluation_seconds])
-        reached = [point for point in curve if point[1] >= config["anchor"]]
+        steps_to_anchor, seconds_to_anchor = _first_at(curve, config["anchor"])
         records.append({
             "size": u.size, "repeat": u.repeat, "seed": u.seed, "controller": cell["controller"],
-            "n_timesteps": n_timesteps, "curve": curve, "train_seconds": curve[-1][2] if curve else None,
-            "cpu_seconds": cpu, "steps_to_anchor": reached[0][0] if reached else None,
-            "seconds_to_anchor": reached[0][2] if reached else None,
+            "n_timesteps": n_timesteps, "curve": curve, "train_seconds": curve[-1][2], "cpu_seconds": cpu,
+            "steps_to_anchor": steps_to_anchor, "seconds_to_anchor": seconds_to_anchor,
             **{m: float(summary[m]) for m in ("episode_return", "normalized_tv", "caps_sm", "normalized_effort")
                if m in summary},
         })
     return records
+
+
+def _first_at(curve: list[list[float]], level: float | None) -> tuple[Any, Any]:
+    """(steps, training seconds) of a curve's first point at or above ``level``; (None, None) if none is."""
+    first = next((p for p in curve if level is not None and p[1] >= level), None)
+    return (None, None) if first is None else (first[0], first[2])
 
 
 def suite_rows(config: dict[str, Any], records: list[dict[str, Any]], target: float | None = None,
@@ -238,10 +243,9 @@ def suite_rows(config: dict[str, Any], records: list[dict[str, Any]], target: fl
 
     rows = []
     for i, cell in enumerate(config["cells"], 1):
-        mine = sorted((r for r in records if r["size"] == i), key=lambda r: r["repeat"])
-        for r in mine:
-            first = next((p for p in r["curve"] if target is not None and p[1] >= target), None)
-            r["steps_to_target"], r["seconds_to_target"] = (None, None) if first is None else (first[0], first[2])
+        mine = [{**r, **dict(zip(("steps_to_target", "seconds_to_target"), _first_at(r["curve"], target),
+                                  strict=True))}
+                for r in sorted((r for r in records if r["size"] == i), key=lambda r: r["repeat"])]
         row: dict[str, Any] = {"controller": cell["controller"], "kind": cell["kind"], "seeds": len(mine),
                                "n_timesteps": cell["hyperparams"]["n_timesteps"],
                                "reached": sum(r.get("steps_to_anchor") is not None for r in mine),
