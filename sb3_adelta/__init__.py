@@ -31,6 +31,7 @@ _LAZY = {
     "HeadRewardReplayBuffer": "sb3_adelta.learners.buffers",
     "EpisodeMetricsCallback": "sb3_adelta.evaluation.callbacks",
     "DeltaPDPolicy": "sb3_adelta.learners.pd_rule",
+    "DeltaTrackingPolicy": "sb3_adelta.learners.tracking",
     "Transitions": "sb3_adelta.linear.transitions",
 }
 
@@ -56,6 +57,7 @@ __all__ = [
     "HeadRewardReplayBuffer",
     "EpisodeMetricsCallback",
     "DeltaPDPolicy",
+    "DeltaTrackingPolicy",
     "Transitions",
     "AdaptiveDelta",
     "AdaptiveDeltaConfig",
