@@ -71,7 +71,7 @@ ContinuousPendulumArray-v0:      # the static grid a user would pick instead of 
 # gymnasium's own tasks with three or more action variables: the adaptive-delta front end as the entry's
 # env_wrapper, one head per variable (reproduce suite; docs/suite.md); the static grid is hyperparams/decqn_discretize.yml.
 Hopper-v5:                 # the suite's adaptive-delta entry (reproduce suite-hopper; docs/suite.md)
-  n_timesteps: 500000
+  n_timesteps: 300000
   env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
   policy: MlpPolicy
   learning_rate: 0.00063
@@ -87,7 +87,7 @@ Hopper-v5:                 # the suite's adaptive-delta entry (reproduce suite-h
   policy_kwargs: {net_arch: [256, 256]}
   n_steps: 3  # DecQN's n-step returns (SB3's NStepReplayBuffer)
 HalfCheetah-v5:            # the suite's adaptive-delta entry (reproduce suite-halfcheetah; docs/suite.md)
-  n_timesteps: 500000
+  n_timesteps: 300000
   env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
   policy: MlpPolicy
   learning_rate: 0.00063

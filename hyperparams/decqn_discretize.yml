@@ -3,7 +3,7 @@
 # end, the same learner settings). Use with: sb3-adelta train --algo decqn -conf hyperparams/decqn_discretize.yml;
 # reproduce suite compares them.
 Hopper-v5:                 # 5 static bins per variable (reproduce suite-hopper)
-  n_timesteps: 500000
+  n_timesteps: 300000
   env_wrapper: [{gymnasium.wrappers.DiscretizeAction: {bins: 5, multidiscrete: true}}]
   policy: MlpPolicy
   learning_rate: 0.00063
@@ -19,7 +19,7 @@ Hopper-v5:                 # 5 static bins per variable (reproduce suite-hopper)
   policy_kwargs: {net_arch: [256, 256]}
   n_steps: 3  # DecQN's n-step returns (SB3's NStepReplayBuffer)
 HalfCheetah-v5:            # 5 static bins per variable (reproduce suite-halfcheetah)
-  n_timesteps: 500000
+  n_timesteps: 300000
   env_wrapper: [{gymnasium.wrappers.DiscretizeAction: {bins: 5, multidiscrete: true}}]
   policy: MlpPolicy
   learning_rate: 0.00063

@@ -104,7 +104,7 @@ MountainCarContinuous-v0:  # the suite's adaptive-delta entry (reproduce suite-m
   exploration_final_eps: 0.02
   policy_kwargs: {net_arch: [64, 64]}
 LunarLanderContinuous-v3:  # the suite's adaptive-delta entry (reproduce suite-lunarlander; docs/suite.md)
-  n_timesteps: 300000
+  n_timesteps: 200000
   env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32}}]
   policy: MlpPolicy
   learning_rate: 0.00063
@@ -133,8 +133,10 @@ InvertedPendulum-v5:       # the suite's adaptive-delta entry (reproduce suite-i
   exploration_final_eps: 0.02
   policy_kwargs: {net_arch: [256, 256]}
 InvertedDoublePendulum-v5: # the suite's adaptive-delta entry (reproduce suite-inverteddoublependulum; docs/suite.md)
-  n_timesteps: 200000
-  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32}}]
+  n_timesteps: 100000
+  # steps of 1 or 4 Δ and Δ observed: the best of the settings search, the plain front end being slope-overloaded
+  env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, magnitudes: [1, 4],
+                                                   observe: [action, delta]}}]
   policy: MlpPolicy
   learning_rate: 0.00063
   buffer_size: 200000
@@ -148,7 +150,7 @@ InvertedDoublePendulum-v5: # the suite's adaptive-delta entry (reproduce suite-i
   exploration_final_eps: 0.05
   policy_kwargs: {net_arch: [256, 256]}
 Reacher-v5:                # the suite's adaptive-delta entry (reproduce suite-reacher; docs/suite.md)
-  n_timesteps: 200000
+  n_timesteps: 100000
   env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32}}]
   policy: MlpPolicy
   learning_rate: 0.00063

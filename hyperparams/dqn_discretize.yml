@@ -31,7 +31,7 @@ MountainCarContinuous-v0:  # 5 static bins per variable (reproduce suite-mountai
   exploration_final_eps: 0.02
   policy_kwargs: {net_arch: [64, 64]}
 LunarLanderContinuous-v3:  # 5 static bins per variable (reproduce suite-lunarlander)
-  n_timesteps: 300000
+  n_timesteps: 200000
   env_wrapper: [{gymnasium.wrappers.DiscretizeAction: {bins: 5}}]
   policy: MlpPolicy
   learning_rate: 0.00063
@@ -60,7 +60,7 @@ InvertedPendulum-v5:       # 5 static bins per variable (reproduce suite-inverte
   exploration_final_eps: 0.02
   policy_kwargs: {net_arch: [256, 256]}
 InvertedDoublePendulum-v5: # 5 static bins per variable (reproduce suite-inverteddoublependulum)
-  n_timesteps: 200000
+  n_timesteps: 100000
   env_wrapper: [{gymnasium.wrappers.DiscretizeAction: {bins: 5}}]
   policy: MlpPolicy
   learning_rate: 0.00063
@@ -75,7 +75,7 @@ InvertedDoublePendulum-v5: # 5 static bins per variable (reproduce suite-inverte
   exploration_final_eps: 0.05
   policy_kwargs: {net_arch: [256, 256]}
 Reacher-v5:                # 5 static bins per variable (reproduce suite-reacher)
-  n_timesteps: 200000
+  n_timesteps: 100000
   env_wrapper: [{gymnasium.wrappers.DiscretizeAction: {bins: 5}}]
   policy: MlpPolicy
   learning_rate: 0.00063

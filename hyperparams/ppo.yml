@@ -81,7 +81,7 @@ MountainCarContinuous-v0:  # the suite's adaptive-delta PPO entry (reproduce sui
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64]}
 LunarLanderContinuous-v3:  # the suite's adaptive-delta PPO entry (reproduce suite-lunarlander)
-  n_timesteps: 300000
+  n_timesteps: 200000
   env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
   normalize: {norm_obs: true, norm_reward: false}
   n_envs: 8
@@ -111,7 +111,7 @@ InvertedPendulum-v5:       # the suite's adaptive-delta PPO entry (reproduce sui
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64]}
 InvertedDoublePendulum-v5: # the suite's adaptive-delta PPO entry (reproduce suite-inverteddoublependulum)
-  n_timesteps: 200000
+  n_timesteps: 100000
   env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
   normalize: {norm_obs: true, norm_reward: false}
   n_envs: 8
@@ -126,7 +126,7 @@ InvertedDoublePendulum-v5: # the suite's adaptive-delta PPO entry (reproduce sui
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64]}
 Reacher-v5:                # the suite's adaptive-delta PPO entry (reproduce suite-reacher)
-  n_timesteps: 200000
+  n_timesteps: 100000
   env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
   normalize: {norm_obs: true, norm_reward: false}
   n_envs: 8
@@ -141,7 +141,7 @@ Reacher-v5:                # the suite's adaptive-delta PPO entry (reproduce sui
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64]}
 Hopper-v5:                 # the suite's adaptive-delta PPO entry (reproduce suite-hopper)
-  n_timesteps: 500000
+  n_timesteps: 300000
   env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
   normalize: {norm_obs: true, norm_reward: false}
   n_envs: 8
@@ -156,7 +156,7 @@ Hopper-v5:                 # the suite's adaptive-delta PPO entry (reproduce sui
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64]}
 HalfCheetah-v5:            # the suite's adaptive-delta PPO entry (reproduce suite-halfcheetah)
-  n_timesteps: 500000
+  n_timesteps: 300000
   env_wrapper: [{sb3_adelta.AdaptiveDeltaWrapper: {resolution: 256, initial_delta: 32, action_space: multibinary}}]
   normalize: {norm_obs: true, norm_reward: false}
   n_envs: 8

@@ -33,8 +33,9 @@ def test_every_task_has_an_entry_per_controller_within_the_anchors_budget(task):
         assert name == "sb3_adelta.AdaptiveDeltaWrapper"
         wrapped = AdaptiveDeltaWrapper(gym.make(task.env_id), **kwargs)
         space = wrapped.action_space
-        if cell["algo"] == "dqn":  # joint decisions of 1–2 variables
-            assert task.n_vars <= 2 and space == gym.spaces.Discrete(2 ** task.n_vars)
+        if cell["algo"] == "dqn":  # joint decisions of 1–2 variables, each one of 2M (M magnitudes)
+            m = len(kwargs.get("magnitudes", [1]))
+            assert task.n_vars <= 2 and space == gym.spaces.Discrete((2 * m) ** task.n_vars)
         else:  # PPO's Bernoulli bits, DecQN's heads
             assert space == gym.spaces.MultiBinary(task.n_vars)
     # the value learner decides jointly while 2^n stays small, with one head per variable beyond

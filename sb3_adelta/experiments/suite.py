@@ -82,15 +82,15 @@ TASKS: tuple[Task, ...] = (
     Task("Pendulum-v1", "pendulum", 1, 5, Anchor(-157.0, 88.7, 20_000, _ZOO, sm=0.421), True, 2_000),
     Task("MountainCarContinuous-v0", "mountaincar", 1, 5, Anchor(94.7, 1.1, 50_000, _ZOO), True, 5_000),
     Task("LunarLanderContinuous-v3", "lunarlander", 2, 3, Anchor(260.4, 65.5, 500_000, _ZOO, sm=0.289), False,
-         25_000),
+         20_000),
     Task("InvertedPendulum-v5", "invertedpendulum", 1, 5, Anchor(1000.0, 0.0, 1_000_000, _TIANSHOU), True, 5_000),
     Task("InvertedDoublePendulum-v5", "inverteddoublependulum", 1, 3, Anchor(9359.5, 0.4, 1_000_000, _TIANSHOU),
-         False, 20_000),
-    Task("Reacher-v5", "reacher", 2, 3, Anchor(-2.6, 0.2, 1_000_000, _TIANSHOU, sm=0.051), False, 20_000),
+         False, 10_000),
+    Task("Reacher-v5", "reacher", 2, 3, Anchor(-2.6, 0.2, 1_000_000, _TIANSHOU, sm=0.051), False, 10_000),
     Task("Hopper-v5", "hopper", 3, 3, Anchor(2325.5, 1129.7, 1_000_000, _ZOO + ", Hopper-v3", sm=0.856), False,
-         50_000),
+         30_000),
     Task("HalfCheetah-v5", "halfcheetah", 6, 3, Anchor(9535.5, 100.5, 1_000_000, _ZOO + ", HalfCheetah-v3"), False,
-         50_000),
+         30_000),
 )
 TASKS_BY_SLUG = {t.slug: t for t in TASKS}
 
