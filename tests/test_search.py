@@ -58,7 +58,7 @@ def test_bad_decisions_levels_and_actions_are_named():
         search.decisions([8])
     with pytest.raises(ValueError, match="levels must be integers"):
         search.decisions([1.0])
-    with pytest.raises(ValueError, match=r"action must be finite and lie in \[-1.0, 1.0\]"):
+    with pytest.raises(ValueError, match=r"action must be finite and lie in \[low, high\] = \[-1.0, 1.0\]"):
         search.level_of([1.5], -1.0, 1.0)
     with pytest.raises(ValueError, match="action must be finite"):
         search.level_of([np.nan], -1.0, 1.0)

@@ -106,3 +106,38 @@ def test_bad_envs_and_actions_are_refused():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action must be 0 \\(decrease\\) or 1 \\(increase\\)"):
         env.step(2)
+
+
+def test_continuous_samples_convert_to_the_wrappers_own_search_steps():
+    from sb3_adelta.linear.transitions import Transitions
+
+    rng = np.random.default_rng(3)
+    actions = rng.uniform(-1.0, 3.0, (5, 2))
+    converted = Transitions.binary_search(np.tile([0.5, -0.5], (5, 1)), actions, np.full(5, 1.0),
+                                   np.tile([1.0, 0.0], (5, 1)), [False, False, True, False, False],
+                                   Plant(2).action_space, resolution=8)
+    assert len(converted) == 5 * 6
+    grid = np.linspace(-1.0, 3.0, 8)
+    for i, a in enumerate(actions):
+        rows = slice(6 * i, 6 * i + 6)
+        env = BinaryActionSearchWrapper(Plant(2), resolution=8)
+        obs, _ = env.reset(seed=0)
+        for row, e in zip(range(rows.start, rows.stop), converted.actions[rows], strict=True):
+            np.testing.assert_allclose(converted.obs[row], obs)
+            obs, r, _, _, info = env.step(int(e))
+            np.testing.assert_allclose(converted.next_obs[row], obs)
+            assert converted.rewards[row] == r
+        # the search ends on the level nearest each action, and only the last decision can end the episode
+        np.testing.assert_allclose(env.unwrapped.applied[0], grid[np.abs(grid[None] - a[:, None]).argmin(1)],
+                                   rtol=1e-6)
+        assert converted.terminated[rows].tolist() == [False] * 5 + [i == 2]
+
+
+def test_conversion_refuses_actions_outside_the_box_and_bad_flags():
+    from sb3_adelta.linear.transitions import Transitions
+
+    space = Plant(1).action_space
+    with pytest.raises(ValueError, match="action must be finite and lie in"):
+        Transitions.binary_search([[0.0, 0.0]], [[3.5]], [0.0], [[0.0, 0.0]], [False], space, 8)
+    with pytest.raises(ValueError, match="terminated must be 1 booleans"):
+        Transitions.binary_search([[0.0, 0.0]], [[0.5]], [0.0], [[0.0, 0.0]], ["no"], space, 8)

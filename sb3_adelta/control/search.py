@@ -42,6 +42,11 @@ class BinarySearch:
         return int(self.resolution).bit_length() - 1
 
     @property
+    def centre(self) -> float:
+        """c_0 = (R − 1) / 2, where every search starts."""
+        return (self.resolution - 1) / 2.0
+
+    @property
     def increments(self) -> NDArray[np.float64]:
         """The move of each decision in levels, R/4 … 1/2."""
         return self.resolution / 2.0 ** np.arange(2, self.depth + 2)
@@ -55,7 +60,7 @@ class BinarySearch:
         """The b decisions (±1, a new last axis) whose search ends on each level: its search path."""
         lv = np.asarray(levels)
         if not np.issubdtype(lv.dtype, np.integer) or lv.size and (lv.min() < 0 or lv.max() >= self.resolution):
-            raise ValueError(f"levels must be integers in [0, {self.resolution}), got {_describe(lv)}")
+            raise ValueError(f"levels must be integers in [0, {self.resolution}), got {describe(lv)}")
         bits = (lv[..., None] >> np.arange(self.depth - 1, -1, -1)) & 1
         return 2 * bits.astype(np.int64) - 1
 
@@ -64,33 +69,36 @@ class BinarySearch:
         what the binary policy sees of the search beside its depth."""
         e = 2 * self._bits(decisions) - 1
         steps = e * self.increments
-        start = np.full((*e.shape[:-1], 1), (self.resolution - 1) / 2.0)
+        start = np.full((*e.shape[:-1], 1), self.centre)
         return np.concatenate([start, start + np.cumsum(steps, axis=-1)], axis=-1)
 
-    def level_of(self, action: ArrayLike, low: float, high: float) -> NDArray[np.int64]:
-        """The nearest level of each continuous action on the grid of R levels over [low, high] (the grid's ends
-        being low and high); an action outside [low, high] is refused, not clipped."""
+    def level_of(self, action: ArrayLike, low: ArrayLike, high: ArrayLike) -> NDArray[np.int64]:
+        """The nearest level of each continuous action on the grid of R levels over [low, high] (numbers, or one
+        per variable on the last axis; the grid's ends are low and high); an action outside is refused, not
+        clipped."""
         a = np.asarray(action, dtype=np.float64)
-        if not high > low:
-            raise ValueError(f"high must be above low, got low={low!r}, high={high!r}")
-        if not np.all(np.isfinite(a)) or a.size and (a.min() < low or a.max() > high):
-            raise ValueError(f"action must be finite and lie in [{low}, {high}], got {_describe(a)}")
-        return np.rint((a - low) / (high - low) * (self.resolution - 1)).astype(np.int64)
+        lo, hi = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
+            raise ValueError(f"high must be above low, both finite, got low={low!r}, high={high!r}")
+        if not np.all(np.isfinite(a)) or np.any(a < lo) or np.any(a > hi):
+            raise ValueError(f"action must be finite and lie in [low, high] = [{low}, {high}], got {describe(a)}")
+        return np.rint((a - lo) / (hi - lo) * (self.resolution - 1)).astype(np.int64)
 
-    def action_at(self, levels: ArrayLike, low: float, high: float) -> NDArray[np.float64]:
+    def action_at(self, levels: ArrayLike, low: ArrayLike, high: ArrayLike) -> NDArray[np.float64]:
         """The continuous action of each level (or candidate level) on the grid over [low, high]."""
-        return low + np.asarray(levels, dtype=np.float64) * ((high - low) / (self.resolution - 1))
+        lo, hi = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
+        return lo + np.asarray(levels, dtype=np.float64) * ((hi - lo) / (self.resolution - 1))
 
     def _bits(self, decisions: ArrayLike) -> NDArray[np.int64]:
         e = np.asarray(decisions)
         if e.ndim == 0 or e.shape[-1] != self.depth or not np.all((e == 1) | (e == -1)):
             raise ValueError(f"decisions must be ±1 with log2 R = {self.depth} on the last axis, got "
-                             f"{_describe(e)}")
+                             f"{describe(e)}")
         return ((e.astype(np.int64) + 1) // 2)
 
 
-def _describe(x: NDArray) -> str:
+def describe(x: NDArray) -> str:
     """A short account of a bad array for an error message: its shape, dtype and range."""
     if x.size == 0 or not np.issubdtype(x.dtype, np.number):
         return f"shape {x.shape}, dtype {x.dtype}"
-    return f"shape {x.shape}, dtype {x.dtype}, values {x.min()!r}..{x.max()!r}"
+    return f"shape {x.shape}, dtype {x.dtype}, values {x.min()}..{x.max()}"

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from sb3_adelta.control.search import BinarySearch
 
-__all__ = ["BinaryActionSearchWrapper"]
+__all__ = ["BinaryActionSearchWrapper", "augmented_state"]
 
 
 class BinaryActionSearchWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -54,7 +54,7 @@ class BinaryActionSearchWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             np.concatenate([base.low.astype(np.float64), low, [0.0, 0.0]]),
             np.concatenate([base.high.astype(np.float64), high, [1.0, 1.0]]), dtype=np.float64)
         self._increments = self.search.increments
-        self._centre = (resolution - 1) / 2.0
+        self._centre = self.search.centre
         self._start_search(None)
 
     @property
@@ -92,8 +92,15 @@ class BinaryActionSearchWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._variable, self._depth = 0, 0
 
     def _applied(self) -> NDArray[np.float64]:
-        return self.low + self._candidate * ((self.high - self.low) / (self.search.resolution - 1))
+        return self.search.action_at(self._candidate, self.low, self.high)
 
     def _observation(self) -> NDArray[np.float64]:
-        return np.concatenate([self._obs, self._applied(),
-                               [self._depth / self.search.depth, self._variable / self.n_vars]])
+        return augmented_state(self._obs[None], self._applied()[None], np.array([self._depth]),
+                               np.array([self._variable]), self.search.depth)[0]
+
+
+def augmented_state(obs: NDArray, candidates: NDArray, depth: NDArray, variable: NDArray, b: int) -> NDArray:
+    """The binary policy's state, batched: plant observations (N, d), candidate actions (N, n) in the env's
+    units, the depth and the variable being searched (N,), with b = log2 R decisions per variable."""
+    n = candidates.shape[1]
+    return np.concatenate([obs, candidates, (depth / b)[:, None], (variable / n)[:, None]], axis=1)

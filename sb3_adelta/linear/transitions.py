@@ -3,7 +3,8 @@
 Batch learners (LSPI, FQI) learn from a fixed sample set gathered in advance with a uniformly
 random policy (thesis §5.1.5). :func:`collect_random` gathers it from a vector env in one batched
 rollout; :meth:`Transitions.from_replay_buffer` takes SB3's buffer for offline use, and
-:meth:`Transitions.augmented` adds the mirror image of every sample (:mod:`sb3_adelta.frontends.symmetry`).
+:meth:`Transitions.augmented` adds the mirror image of every sample (:mod:`sb3_adelta.frontends.symmetry`), and
+:meth:`Transitions.binary_search` turns continuous-action samples into Binary Action Search's (docs/binary_search.md).
 """
 
 from __future__ import annotations
@@ -14,9 +15,11 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
+from sb3_adelta.control.search import BinarySearch, describe
 from sb3_adelta.envs.checks import is_int
+from sb3_adelta.frontends.search import augmented_state
 from sb3_adelta.frontends.symmetry import Mirror
 
 _ARRAYS = ("obs", "actions", "rewards", "next_obs", "terminated")
@@ -104,6 +107,50 @@ class Transitions:
             rewards=flat(buffer.rewards).reshape(-1),
             next_obs=next_obs.reshape(end * buffer.n_envs, -1),
             terminated=dones & ~timeouts,
+        )
+
+    @classmethod
+    def binary_search(cls, obs: ArrayLike, actions: ArrayLike, rewards: ArrayLike, next_obs: ArrayLike,
+                      terminated: ArrayLike, action_space: gym.spaces.Box, resolution: int = 256) -> Transitions:
+        """Binary Action Search's samples from continuous-action samples (s, a, r, s', terminated): each a is
+        taken to its nearest level on the grid of ``resolution`` levels over ``action_space``, whose search path
+        gives n · log2 R samples on the augmented state of
+        :class:`~sb3_adelta.frontends.search.BinaryActionSearchWrapper`, in the order the wrapper steps: reward 0
+        and no termination inside the search; the last decision has r, terminated and the next plant state's
+        first search state. Learn from them with γ^(1 / (n log2 R)), as on the wrapper."""
+        search = BinarySearch(resolution)
+        low = np.asarray(action_space.low, np.float64).reshape(-1)
+        high = np.asarray(action_space.high, np.float64).reshape(-1)
+        s, s_next = np.asarray(obs, np.float64), np.asarray(next_obs, np.float64)
+        n_samples, n, b = len(s), low.size, search.depth
+        a = np.asarray(actions, np.float64).reshape(n_samples, n)
+        levels = search.level_of(a, low, high)  # (N, n)
+        done = np.asarray(terminated).reshape(-1)
+        if done.shape != (n_samples,) or done.dtype.kind not in "biuf" or not np.all((done == 0) | (done == 1)):
+            raise ValueError(f"terminated must be {n_samples} booleans (or 0/1), got {describe(done)}")
+        e = search.decisions(levels)  # (N, n, b)
+        path = search.candidates(e)  # (N, n, b + 1): the candidate before each decision, then the level
+        k = np.arange(n * b)
+        j, d = np.divmod(k, b)  # the variable and the depth of each decision, in the wrapper's order
+        # the candidate levels before decision k: the variables searched at their level, variable j at c_d, the
+        # later ones at the centre
+        searched = (np.arange(n)[None, :] < j[:, None])[None]
+        cand = np.where(searched, levels[:, None, :].astype(np.float64), search.centre)
+        cand[:, k, j] = path[:, j, d]
+        aug = augmented_state(np.repeat(s, n * b, axis=0), search.action_at(cand, low, high).reshape(-1, n),
+                              np.tile(d, n_samples).astype(np.float64), np.tile(j, n_samples).astype(np.float64),
+                              b)
+        aug = aug.reshape(n_samples, n * b, -1)
+        centre = np.tile(search.action_at(search.centre, low, high), (n_samples, 1))
+        first = augmented_state(s_next, centre, np.zeros(n_samples), np.zeros(n_samples), b)
+        following = np.concatenate([aug[:, 1:], first[:, None]], axis=1)
+        last = k == n * b - 1
+        return cls(
+            obs=aug.reshape(n_samples * n * b, -1),
+            actions=((e.reshape(n_samples, n * b) + 1) // 2).reshape(-1),
+            rewards=np.where(last[None], np.asarray(rewards, np.float64).reshape(-1, 1), 0.0).reshape(-1),
+            next_obs=following.reshape(n_samples * n * b, -1),
+            terminated=(last[None] & (done == 1)[:, None]).reshape(-1),
         )
 
 
