@@ -53,8 +53,7 @@ class BinaryActionSearchWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.observation_space = spaces.Box(
             np.concatenate([base.low.astype(np.float64), low, [0.0, 0.0]]),
             np.concatenate([base.high.astype(np.float64), high, [1.0, 1.0]]), dtype=np.float64)
-        self._increments = self.search.increments
-        self._centre = self.search.centre
+        self._increments = self.search.increments  # once: the property builds the array
         self._start_search(None)
 
     @property
@@ -88,7 +87,7 @@ class BinaryActionSearchWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def _start_search(self, obs: NDArray | None) -> None:
         self._obs = None if obs is None else np.asarray(obs, np.float64).reshape(-1)
-        self._candidate = np.full(self.n_vars, self._centre)
+        self._candidate = np.full(self.n_vars, self.search.centre)
         self._variable, self._depth = 0, 0
 
     def _applied(self) -> NDArray[np.float64]:
